@@ -1,0 +1,1 @@
+"""Reference model, metrics, identification and studies."""

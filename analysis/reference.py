@@ -1,0 +1,204 @@
+"""The analytical reference flight: the stand-in for the paper's pure MATLAB simulation.
+
+The model of the paper's "Analytical Modeling" section for each vehicle:
+    q' = 1/2 q (x) [0, w]              (Eqs. 1-3, quaternion body FLU -> ENU)
+    I w' = tau - w x (I w)             (Eqs. 4-5)
+    r'' = f/m R e3 - g e3              (Eq. 6)
+    [f; tau] = Gamma kf T              (Eqs. 7-10, 13-14; no motor lag, no drag)
+integrated by 4th-order Runge-Kutta with a step of at most 0.002 s, the controllers
+(controllers/cascade.py) sampled at the control rate with a zero-order hold. Each control
+period (1/90 s) is split into n = ceil(period / 0.002) equal steps so that sampling
+instants fall on step boundaries (1.85 ms at 90 Hz).
+
+    python -m analysis.reference --law tracking --vehicles 3 --out DIR
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from aircraft import model as aircraft_model
+from analysis import metrics
+from bridge import frames, scenario as scenario_mod, trajectory
+from controllers import formation
+from controllers.cascade import Command, VehicleController, VehicleState, tilt_deg
+
+MAX_STEP_S = 0.002
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """(N, 4) scalar-first unit quaternions -> (N, 3, 3) rotation matrices (body into world)."""
+    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1),
+    ], axis=-2)
+
+
+@dataclass
+class RigidBodies:
+    """N rigid bodies with state rows [r(3), v(3), q(4), w(3)] in ENU / FLU."""
+
+    mass: float
+    inertia: np.ndarray  # (3,)
+    g: float
+    drag_area: float = 0.0  # m^2; 0 is the paper's model (no perturbations)
+    air_density: float = 1.225
+    wind_enu: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    def deriv(self, x: np.ndarray, wrench: np.ndarray) -> np.ndarray:
+        v, q, w = x[:, 3:6], x[:, 6:10], x[:, 10:13]
+        f, tau = wrench[:, 0], wrench[:, 1:4]
+        R = quat_to_matrix(q)
+        acc = (f / self.mass)[:, None] * R[:, :, 2]
+        acc[:, 2] -= self.g
+        if self.drag_area:
+            rel = v - self.wind_enu
+            acc -= 0.5 * self.air_density * self.drag_area / self.mass * np.linalg.norm(rel, axis=1)[:, None] * rel
+        qw, qv = q[:, :1], q[:, 1:]
+        qdot = 0.5 * np.concatenate([-np.sum(qv * w, axis=1, keepdims=True), qw * w + np.cross(qv, w)], axis=1)
+        iw = w * self.inertia
+        wdot = (tau - np.cross(w, iw)) / self.inertia
+        return np.concatenate([v, acc, qdot, wdot], axis=1)
+
+    def rk4(self, x: np.ndarray, wrench: np.ndarray, h: float) -> np.ndarray:
+        k1 = self.deriv(x, wrench)
+        k2 = self.deriv(x + 0.5 * h * k1, wrench)
+        k3 = self.deriv(x + 0.5 * h * k2, wrench)
+        k4 = self.deriv(x + h * k3, wrench)
+        x = x + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+        x[:, 6:10] /= np.linalg.norm(x[:, 6:10], axis=1, keepdims=True)
+        return x
+
+
+def _initial_state(sc: scenario_mod.Scenario, n: int) -> np.ndarray:
+    x = np.zeros((n, 13))
+    for i in range(n):
+        x[i, 0:3] = sc.initial_position(i + 1)
+        x[i, 6] = 1.0  # level, facing east (yaw 0 in ENU): the direction of flight
+    return x
+
+
+def fly(sc: scenario_mod.Scenario, vehicles: int | None = None, law: str | None = None,
+        model: aircraft_model.VehicleModel | None = None, drag: bool = False, rows: list | None = None) -> dict:
+    """Fly the scenario in the analytical model; returns metrics and fills `rows` (CSV lines)."""
+    model = model or aircraft_model.load()
+    n = vehicles or sc.vehicles
+    law = law or sc.law
+    period = 1.0 / sc.control_rate_hz
+    sub = math.ceil(period / MAX_STEP_S - 1e-9)
+    h = period / sub
+    bodies = RigidBodies(model.mass_kg, np.array(model.inertia_kgm2), model.world.g0_m_s2,
+                         drag_area=model.drag_area_m2 if drag else 0.0,
+                         wind_enu=np.array(sc.wind.velocity_enu()))
+    ctrls = [VehicleController(model, law, sc.control_rate_hz) for _ in range(n)]
+    gamma_kf = ctrls[0].mixer.gamma.T * model.kf_n  # (8, 4): throttles -> wrench
+    x = _initial_state(sc, n)
+    ts, ia = [], []
+    tilt_max, f_min, f_max = 0.0, math.inf, -math.inf
+    for k in range(sc.periods + 1):
+        t = k * period
+        R = quat_to_matrix(x[:, 6:10])
+        throttles = np.zeros((n, 8))
+        total_err = 0.0
+        leader = None
+        for i in range(n):
+            Ri = tuple(tuple(float(c) for c in row) for row in R[i])
+            s = VehicleState(t, tuple(x[i, 0:3].tolist()), tuple(x[i, 3:6].tolist()), Ri, tuple(x[i, 10:13].tolist()))
+            if i == 0:
+                leader = (s.r, s.v)
+            r_d, rdot_d = formation.command(i + 1, t, sc.formation, *leader)
+            out = ctrls[i].step(s, Command(r_d, rdot_d))
+            throttles[i] = out.throttles
+            slot = formation.desired_slot(i + 1, t, sc.formation)
+            err = math.dist(slot, s.r)
+            total_err += err
+            tilt = tilt_deg(Ri)
+            tilt_max = max(tilt_max, tilt)
+            f_min, f_max = min(f_min, out.f), max(f_max, out.f)
+            if rows is not None:
+                rows.append(_row(t, i + 1, s, out, r_d, err))
+        ts.append(t)
+        ia.append(total_err)
+        if k == sc.periods:
+            break
+        wrench = throttles @ gamma_kf
+        for _ in range(sub):
+            x = bodies.rk4(x, wrench, h)
+    t_arr, ia_arr = np.array(ts), np.array(ia)
+    m = metrics.summary(t_arr, ia_arr, sc.settle_band_m, sc.steady_window_s)
+    m.update({
+        "law": law, "vehicles": n, "duration_s": sc.duration_s, "gains": ctrls[0].gains.as_dict(),
+        "max_tilt_deg": tilt_max, "thrust_min_n": f_min, "thrust_max_n": f_max,
+        "rk4_step_s": h, "control_rate_hz": sc.control_rate_hz, "model": "analytical (paper Eqs. 1-9)",
+        "drag": drag,
+    })
+    return m
+
+
+def _row(t, vehicle, s: VehicleState, out, r_d, err) -> str:
+    roll, pitch, heading = trajectory.euler_deg_from_ned(*frames.matrix_ned_to_euler(frames.attitude_enu_to_ned(s.R)))
+    p, q, r = frames.flu_to_frd(s.w)
+    return trajectory.format_row((t, vehicle, *s.r, *s.v, roll, pitch, heading, tilt_deg(s.R), p, q, r,
+                                  *out.throttles, out.f, *r_d, err))
+
+
+def ramp_lag(traj: dict, sc: scenario_mod.Scenario, window_s: float = 5.0) -> dict[int, float]:
+    """Mean along-track lag (m) of each vehicle behind its desired slot over the last window_s."""
+    lags = {}
+    t_end = traj["t_s"].max()
+    for v in np.unique(traj["vehicle"]).astype(int):
+        sel = (traj["vehicle"] == v) & (traj["t_s"] >= t_end - window_s + 1e-9)
+        slot_x = sc.formation.speed_m_s * traj["t_s"][sel] + formation.slot(int(v), sc.formation)[0]
+        lags[int(v)] = float(np.mean(slot_x - traj["x_east_m"][sel]))
+    return lags
+
+
+def run(out: str | Path, law: str = "tracking", vehicles: int = 3, scenario: str | Path | None = None,
+        duration_s: float | None = None, drag: bool = False) -> dict:
+    """Fly the reference, write out/metrics.json and out/trajectory.csv; return the metrics."""
+    sc = scenario_mod.load(scenario or scenario_mod.DEFAULT_SCENARIO)
+    sc = scenario_mod.with_overrides(sc, duration_s=duration_s, law=law, vehicles=vehicles)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows: list[str] = []
+    m = fly(sc, rows=rows, drag=drag)
+    (out / "trajectory.csv").write_text(trajectory.HEADER + "".join(rows))
+    m["ramp_lag_m"] = {str(k): v for k, v in ramp_lag(trajectory.read(out / "trajectory.csv"), sc).items()}
+    g = m["gains"]
+    m["ramp_lag_predicted_m"] = g["k4"] * sc.formation.speed_m_s / g["k3"]
+    (out / "metrics.json").write_text(json.dumps(m, indent=2, sort_keys=True) + "\n")
+    return m
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m analysis.reference", description=__doc__.splitlines()[0])
+    p.add_argument("--law", choices=("paper", "tracking", "integral"), default="tracking")
+    p.add_argument("--vehicles", type=int, default=3)
+    p.add_argument("--scenario", default=None, help="scenario TOML (default: the paper's triangle)")
+    p.add_argument("--duration", type=float, default=None, help="flight time, s")
+    p.add_argument("--drag", action="store_true", help="add the vehicle's isotropic drag (and the scenario's wind)")
+    p.add_argument("--out", required=True, help="output folder")
+    a = p.parse_args(argv)
+    try:
+        m = run(a.out, a.law, a.vehicles, a.scenario, a.duration, a.drag)
+    except scenario_mod.ScenarioError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    settle = "never" if m["settle_time_s"] is None else f"{m['settle_time_s']:.2f} s"
+    print(f"law={m['law']} vehicles={m['vehicles']} steady_error={m['steady_error_m']:.4f} m "
+          f"settle_time={settle} max_tilt={m['max_tilt_deg']:.1f} deg "
+          f"thrust=[{m['thrust_min_n']:.1f}, {m['thrust_max_n']:.1f}] N -> {a.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,149 @@
+"""One JSBSim octocopter: load, initialise, take throttles, step, report state in SI.
+
+The JSBSim edge: JSBSim's feet, NED and FRD stay inside this class; what comes out is the
+paper's frames (ENU position and velocity, FLU body rates, R from FLU into ENU) via
+bridge/frames.py and bridge/units.py. Property nodes are cached (5x faster than names).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+
+os.environ.setdefault("JSBSIM_DEBUG", "0")  # no start-up banner in every node
+
+import jsbsim  # noqa: E402
+
+from aircraft import model as aircraft_model  # noqa: E402
+from bridge import frames, units  # noqa: E402
+from bridge.frames import Mat3, Vec3  # noqa: E402
+
+_LAG_SETTLE_MAX = 2000
+
+
+class FdmError(RuntimeError):
+    """JSBSim failed to load the model or diverged."""
+
+
+@dataclass(frozen=True)
+class FdmState:
+    """A vehicle's state as the simulator knows it (paper frames, SI)."""
+
+    t: float  # simulated time, s
+    r: Vec3  # position, m, ENU from the origin O
+    v: Vec3  # velocity, m/s, ENU
+    R: Mat3  # attitude, FLU into ENU
+    w: Vec3  # body rates, rad/s, FLU
+    euler_ned: Vec3  # (roll, pitch, heading), rad, as JSBSim/X-Plane report them
+    geodetic: Vec3  # (lat rad, lon rad, height above the ground m)
+    throttles: tuple[float, ...]  # the motors' actual (lagged) throttles
+
+
+class Octocopter:
+    """A JSBSim FDM of `aircraft/<vehicle>` stepped at fdm_rate_hz."""
+
+    def __init__(self, initial_enu: Vec3, *, origin_lat_deg: float, origin_lon_deg: float,
+                 fdm_rate_hz: float = 360.0, yaw_enu: float = 0.0,
+                 vehicle: str = aircraft_model.DEFAULT_VEHICLE, throttles: tuple[float, ...] | None = None,
+                 model: aircraft_model.VehicleModel | None = None):
+        if fdm_rate_hz < 360.0:
+            raise ValueError(f"fdm_rate_hz must be >= 360 (JSBSim's ground contacts diverge below), got {fdm_rate_hz}")
+        self.model = model or aircraft_model.load(vehicle)
+        self.dt = 1.0 / fdm_rate_hz
+        self.tangent = frames.LocalTangentFrame(math.radians(origin_lat_deg), math.radians(origin_lon_deg),
+                                                self.model.world.radius_m)
+        root = str(aircraft_model.AIRCRAFT_ROOT)
+        f = jsbsim.FGFDMExec(root_dir=root)
+        f.set_debug_level(0)
+        if not f.load_planet(str(aircraft_model.WORLD_FILE), False):
+            raise FdmError(f"JSBSim could not load the planet {aircraft_model.WORLD_FILE}")
+        f.set_aircraft_path(".")
+        f.set_engine_path(".")
+        f.set_systems_path(".")
+        if not f.load_model(self.model.name):
+            raise FdmError(f"JSBSim could not load the aircraft {self.model.xml_path}")
+        f.set_dt(self.dt)
+        self.fdm = f
+        pm = f.get_property_manager()
+        node = pm.get_node
+        n = len(self.model.rotors)
+        self._cmd = [node(f"fcs/rotor{j}/cmd-norm", False) for j in range(1, n + 1)]
+        self._pos = [node(f"fcs/rotor{j}/pos-norm", False) for j in range(1, n + 1)]
+        names = ("position/lat-geod-rad", "position/long-gc-rad", "position/h-agl-ft",
+                 "velocities/v-north-fps", "velocities/v-east-fps", "velocities/v-down-fps",
+                 "attitude/phi-rad", "attitude/theta-rad", "attitude/psi-rad",
+                 "velocities/p-rad_sec", "velocities/q-rad_sec", "velocities/r-rad_sec")
+        self._state_nodes = [node(nm, False) for nm in names]
+        self._wind = [node(f"atmosphere/wind-{a}-fps", False) for a in ("north", "east", "down")]
+        if any(x is None for x in self._cmd + self._pos + self._state_nodes + self._wind):
+            raise FdmError(f"{self.model.xml_path}: a property the bridge needs is missing")
+        self.steps = 0
+        self._reset(initial_enu, yaw_enu, throttles or (self.model.hover_throttle,) * n)
+
+    def _reset(self, r0: Vec3, yaw_enu: float, throttles) -> None:
+        f = self.fdm
+        lat, lon, h = self.tangent.to_geodetic(r0)
+        f["ic/lat-geod-rad"] = lat
+        f["ic/long-gc-rad"] = lon
+        f["ic/h-agl-ft"] = units.m_to_ft(h)
+        f["ic/psi-true-rad"] = frames.heading_ned_from_yaw_enu(yaw_enu)
+        for k in ("ic/u-fps", "ic/v-fps", "ic/w-fps", "ic/p-rad_sec", "ic/q-rad_sec", "ic/r-rad_sec",
+                  "ic/phi-rad", "ic/theta-rad"):
+            f[k] = 0.0
+        self.set_throttles(throttles)
+        # The motor lag is a JSBSim filter that starts at zero. Throttles are set before
+        # run_ic(), and run_ic() is repeated until the filters sit at the commanded
+        # throttle, so that the flight starts trimmed instead of sinking from the first step.
+        for _ in range(_LAG_SETTLE_MAX):
+            if not f.run_ic():
+                raise FdmError("JSBSim run_ic() failed")
+            if all(abs(p.get_double_value() - c.get_double_value()) < 1e-12 for p, c in zip(self._pos, self._cmd)):
+                break
+        else:
+            raise FdmError("the motor-lag filters did not settle at the initial throttle")
+        self.steps = 0
+
+    def set_throttles(self, throttles) -> None:
+        """Rotor throttle commands T_j, each clipped to [0, 1]."""
+        for node, t in zip(self._cmd, throttles):
+            node.set_double_value(0.0 if t < 0.0 else 1.0 if t > 1.0 else float(t))
+
+    def set_wind(self, wind_enu: Vec3) -> None:
+        """Constant wind: the air's velocity (where it goes), m/s, ENU."""
+        n, e, d = frames.enu_to_ned(wind_enu)
+        for node, value in zip(self._wind, (n, e, d)):
+            node.set_double_value(units.m_to_ft(value))
+
+    def step(self, n: int = 1) -> None:
+        """Advance n FDM steps of dt."""
+        run = self.fdm.run
+        for _ in range(n):
+            if not run():
+                raise FdmError("JSBSim run() returned false")
+        self.steps += n
+
+    @property
+    def t(self) -> float:
+        return self.steps * self.dt
+
+    def state(self) -> FdmState:
+        lat, lon, h_ft, vn, ve, vd, phi, theta, psi, p, q, r = (nd.get_double_value() for nd in self._state_nodes)
+        if not math.isfinite(h_ft + phi + theta + psi + p + q + r):
+            raise FdmError(f"JSBSim diverged at t = {self.t:.4f} s")
+        h = units.ft_to_m(h_ft)
+        R = frames.attitude_ned_to_enu(frames.euler_ned_to_matrix(phi, theta, psi))
+        return FdmState(
+            t=self.t,
+            r=self.tangent.to_enu(lat, lon, h),
+            v=frames.ned_to_enu((units.ft_to_m(vn), units.ft_to_m(ve), units.ft_to_m(vd))),
+            R=R,
+            w=frames.frd_to_flu((p, q, r)),
+            euler_ned=(phi, theta, psi),
+            geodetic=(lat, lon, h),
+            throttles=tuple(nd.get_double_value() for nd in self._pos),
+        )
+
+    def property(self, name: str) -> float:
+        """Any JSBSim property by name (slow path, for tests and tools)."""
+        return self.fdm[name]

@@ -1,0 +1,224 @@
+"""Scenario files (TOML): what to fly, validated before anything starts.
+
+Every error names the field and what it accepts; unknown keys are rejected. A resolved
+scenario (every default written out) is what a run folder's scenario.toml holds.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field, fields, asdict
+from pathlib import Path
+
+from controllers.formation import FormationSpec
+from controllers.position import LAWS
+
+SCENARIO_DIR = Path(__file__).resolve().parent.parent / "runs" / "scenarios"
+DEFAULT_SCENARIO = SCENARIO_DIR / "paper_triangle.toml"
+
+
+class ScenarioError(ValueError):
+    """A scenario file or option is invalid; the message names the field."""
+
+
+def _number(where: str, value, *, minimum: float | None = None, positive: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ScenarioError(f"{where} must be a finite number, got {value!r}")
+    if positive and not value > 0:
+        raise ScenarioError(f"{where} must be > 0, got {value!r}")
+    if minimum is not None and value < minimum:
+        raise ScenarioError(f"{where} must be >= {minimum}, got {value!r}")
+    return float(value)
+
+
+def _integer(where: str, value, *, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ScenarioError(f"{where} must be a whole number >= {minimum}, got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class Wind:
+    speed_m_s: float = 0.0
+    from_deg: float = 0.0  # direction it blows from, clockwise from north
+    turbulence: str = "none"  # none | light | moderate | severe
+
+    def velocity_enu(self) -> tuple[float, float, float]:
+        """Air velocity (where the air goes), m/s, ENU."""
+        to = math.radians(self.from_deg) + math.pi
+        return (self.speed_m_s * math.sin(to), self.speed_m_s * math.cos(to), 0.0)
+
+
+@dataclass(frozen=True)
+class Expect:
+    steady_error_max_m: float | None = None
+    settle_time_max_s: float | None = None
+    link_loss_max: int | None = None
+    max_tilt_deg: float | None = None
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str = "paper_triangle"
+    description: str = ""
+    vehicles: int = 3
+    duration_s: float = 20.0
+    law: str = "tracking"
+    seed: int = 0
+    control_rate_hz: float = 90.0
+    fdm_rate_hz: float = 360.0
+    settle_band_m: float = 0.05
+    steady_window_s: float = 5.0
+    origin_lat_deg: float = -23.2102  # ITA, Sao Jose dos Campos, where the paper was written
+    origin_lon_deg: float = -45.8757
+    formation: FormationSpec = field(default_factory=FormationSpec)
+    initial_positions_m: tuple[tuple[float, float, float], ...] = ((0.0, 0.0, 2.0), (-2.0, 0.0, 2.0), (-4.0, 0.0, 2.0))
+    initial_spacing_m: float = 2.0
+    wind: Wind = field(default_factory=Wind)
+    expect: Expect = field(default_factory=Expect)
+
+    def initial_position(self, vehicle: int) -> tuple[float, float, float]:
+        """Start of vehicle i (1-based), ENU m: listed, or the line continued behind."""
+        listed = self.initial_positions_m
+        if vehicle <= len(listed):
+            return listed[vehicle - 1]
+        last = listed[-1]
+        return (last[0] - self.initial_spacing_m * (vehicle - len(listed)), last[1], last[2])
+
+    @property
+    def periods(self) -> int:
+        """Number of control periods in the flight."""
+        return int(round(self.duration_s * self.control_rate_hz))
+
+    @property
+    def substeps(self) -> int:
+        return int(round(self.fdm_rate_hz / self.control_rate_hz))
+
+    def to_dict(self) -> dict:
+        """The resolved scenario, as TOML-ready nested tables (None values dropped)."""
+        d = asdict(self)
+        d["formation"] = asdict(self.formation)
+        d["initial"] = {"positions_m": [list(p) for p in self.initial_positions_m], "spacing_m": self.initial_spacing_m}
+        del d["initial_positions_m"], d["initial_spacing_m"]
+        d["world"] = {"origin_lat_deg": d.pop("origin_lat_deg"), "origin_lon_deg": d.pop("origin_lon_deg")}
+        d["expect"] = {k: v for k, v in d["expect"].items() if v is not None}
+        return d
+
+
+_TOP = {"name", "description", "vehicles", "duration_s", "law", "seed", "control_rate_hz", "fdm_rate_hz",
+        "settle_band_m", "steady_window_s", "formation", "initial", "world", "wind", "expect", "links"}
+
+
+def _check_keys(where: str, table, allowed: set[str]) -> dict:
+    if not isinstance(table, dict):
+        raise ScenarioError(f"{where} must be a table, got {table!r}")
+    unknown = sorted(set(table) - allowed)
+    if unknown:
+        raise ScenarioError(f"{where}: unknown key {unknown[0]!r} (accepted: {', '.join(sorted(allowed))})")
+    return table
+
+
+def from_dict(d: dict, source: str = "scenario") -> Scenario:
+    """Validate a parsed scenario; raise ScenarioError naming the first bad field."""
+    _check_keys(source, d, _TOP)
+    kw: dict = {}
+    if "name" in d:
+        if not isinstance(d["name"], str) or not d["name"] or "/" in d["name"]:
+            raise ScenarioError(f"{source}: name must be a non-empty string without '/', got {d['name']!r}")
+        kw["name"] = d["name"]
+    if "description" in d:
+        kw["description"] = str(d["description"])
+    if "vehicles" in d:
+        kw["vehicles"] = _integer(f"{source}: vehicles", d["vehicles"], minimum=1)
+    if "seed" in d:
+        kw["seed"] = _integer(f"{source}: seed", d["seed"], minimum=0)
+    for key in ("duration_s", "control_rate_hz", "fdm_rate_hz", "settle_band_m", "steady_window_s"):
+        if key in d:
+            kw[key] = _number(f"{source}: {key}", d[key], positive=True)
+    if "law" in d:
+        if d["law"] not in LAWS:
+            raise ScenarioError(f"{source}: law must be one of {', '.join(LAWS)}, got {d['law']!r}")
+        kw["law"] = d["law"]
+    if "formation" in d:
+        t = _check_keys(f"{source}: [formation]", d["formation"], {f.name for f in fields(FormationSpec)})
+        kw["formation"] = FormationSpec(**{k: _number(f"{source}: [formation] {k}", v, minimum=0.0) for k, v in t.items()})
+    if "initial" in d:
+        t = _check_keys(f"{source}: [initial]", d["initial"], {"positions_m", "spacing_m"})
+        if "positions_m" in t:
+            ps = t["positions_m"]
+            if not isinstance(ps, list) or not ps:
+                raise ScenarioError(f"{source}: [initial] positions_m must be a non-empty list of [x, y, z] in m")
+            out = []
+            for i, p in enumerate(ps):
+                if not isinstance(p, list) or len(p) != 3:
+                    raise ScenarioError(f"{source}: [initial] positions_m[{i}] must be [x, y, z] in m, got {p!r}")
+                out.append(tuple(_number(f"{source}: [initial] positions_m[{i}]", c) for c in p))
+            kw["initial_positions_m"] = tuple(out)
+        if "spacing_m" in t:
+            kw["initial_spacing_m"] = _number(f"{source}: [initial] spacing_m", t["spacing_m"], minimum=0.0)
+    if "world" in d:
+        t = _check_keys(f"{source}: [world]", d["world"], {"origin_lat_deg", "origin_lon_deg"})
+        if "origin_lat_deg" in t:
+            lat = _number(f"{source}: [world] origin_lat_deg", t["origin_lat_deg"])
+            if not -89.0 <= lat <= 89.0:
+                raise ScenarioError(f"{source}: [world] origin_lat_deg must be within [-89, 89], got {lat}")
+            kw["origin_lat_deg"] = lat
+        if "origin_lon_deg" in t:
+            kw["origin_lon_deg"] = _number(f"{source}: [world] origin_lon_deg", t["origin_lon_deg"])
+    if "wind" in d:
+        t = _check_keys(f"{source}: [wind]", d["wind"], {"speed_m_s", "from_deg", "turbulence"})
+        w = {}
+        if "speed_m_s" in t:
+            w["speed_m_s"] = _number(f"{source}: [wind] speed_m_s", t["speed_m_s"], minimum=0.0)
+        if "from_deg" in t:
+            w["from_deg"] = _number(f"{source}: [wind] from_deg", t["from_deg"])
+        if "turbulence" in t:
+            if t["turbulence"] not in ("none", "light", "moderate", "severe"):
+                raise ScenarioError(f"{source}: [wind] turbulence must be none, light, moderate or severe")
+            w["turbulence"] = t["turbulence"]
+        kw["wind"] = Wind(**w)
+    if "expect" in d:
+        t = _check_keys(f"{source}: [expect]", d["expect"], {f.name for f in fields(Expect)})
+        e = {}
+        for k, v in t.items():
+            e[k] = (_integer(f"{source}: [expect] {k}", v, minimum=0) if k == "link_loss_max"
+                    else _number(f"{source}: [expect] {k}", v, positive=True))
+        kw["expect"] = Expect(**e)
+    sc = Scenario(**kw)
+    ratio = sc.fdm_rate_hz / sc.control_rate_hz
+    if abs(ratio - round(ratio)) > 1e-9 or sc.fdm_rate_hz < 360.0:
+        raise ScenarioError(
+            f"{source}: fdm_rate_hz must be an integer multiple of control_rate_hz and at least 360 "
+            f"(JSBSim's ground contacts diverge below), got {sc.fdm_rate_hz} Hz for {sc.control_rate_hz} Hz")
+    return sc
+
+
+def load(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
+    path = Path(path)
+    try:
+        with open(path, "rb") as fh:
+            d = tomllib.load(fh)
+    except FileNotFoundError:
+        raise ScenarioError(f"scenario file {path} does not exist") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    d.pop("links", None)  # link faults are read by the bridge (robustness issue)
+    return from_dict(d, source=str(path))
+
+
+def with_overrides(sc: Scenario, **changes) -> Scenario:
+    """A copy with some fields replaced, validated again (command-line options)."""
+    d = sc.to_dict()
+    for key, value in changes.items():
+        if value is None:
+            continue
+        if key == "wind_speed_m_s":
+            d["wind"]["speed_m_s"] = value
+        elif key == "wind_from_deg":
+            d["wind"]["from_deg"] = value
+        elif key == "turbulence":
+            d["wind"]["turbulence"] = value
+        else:
+            d[key] = value
+    return from_dict(d, source="options")

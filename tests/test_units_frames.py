@@ -1,0 +1,81 @@
+"""bridge/units.py and bridge/frames.py against known values."""
+
+import math
+
+import numpy as np
+import pytest
+
+from bridge import frames, units
+
+
+def test_unit_constants_known_values():
+    assert units.ft_to_m(1.0) == 0.3048
+    assert units.m_to_ft(0.3048) == pytest.approx(1.0)
+    assert units.lbf_to_n(1.0) == pytest.approx(4.4482216152605)
+    assert units.n_to_lbf(28.0269) == pytest.approx(6.30065, rel=1e-5)
+    assert units.KG_PER_SLUG == pytest.approx(14.5939029, rel=1e-8)
+    assert units.KGM2_PER_SLUGFT2 == pytest.approx(1.35581795, rel=1e-8)
+    assert units.MPS_PER_KT == pytest.approx(0.514444, rel=1e-6)
+    assert units.xml_to_si(12.0, "IN") == pytest.approx(0.3048)
+    assert units.xml_to_si(1.0, "SLUG*FT2") == pytest.approx(1.35581795, rel=1e-8)
+
+
+def test_unknown_xml_unit_is_named():
+    with pytest.raises(ValueError, match="FURLONG"):
+        units.xml_to_si(1.0, "FURLONG")
+
+
+def test_enu_ned_and_body_axes():
+    assert frames.enu_to_ned((1.0, 2.0, 3.0)) == (2.0, 1.0, -3.0)
+    assert frames.ned_to_enu(frames.enu_to_ned((1.0, 2.0, 3.0))) == (1.0, 2.0, 3.0)
+    assert frames.flu_to_frd((1.0, 2.0, 3.0)) == (1.0, -2.0, -3.0)
+    # X-Plane OpenGL: x east, y up, z south.
+    assert frames.enu_to_xplane_local((1.0, 2.0, 3.0)) == (1.0, 3.0, -2.0)
+    assert frames.xplane_local_to_enu((1.0, 3.0, -2.0)) == (1.0, 2.0, 3.0)
+
+
+def test_heading_and_yaw():
+    assert frames.heading_ned_from_yaw_enu(0.0) == pytest.approx(math.pi / 2)  # facing east
+    assert frames.heading_ned_from_yaw_enu(math.pi / 2) == pytest.approx(0.0)  # facing north
+    assert frames.yaw_enu_from_heading_ned(math.pi) == pytest.approx(-math.pi / 2)  # south
+
+
+def _apply(m, v):
+    return tuple(sum(m[i][k] * v[k] for k in range(3)) for i in range(3))
+
+
+def test_attitude_heading_east_maps_forward_to_east():
+    r_ned = frames.euler_ned_to_matrix(0.0, 0.0, math.radians(90.0))
+    r_enu = frames.attitude_ned_to_enu(r_ned)
+    assert _apply(r_enu, (1.0, 0.0, 0.0)) == pytest.approx((1.0, 0.0, 0.0), abs=1e-12)  # forward = east
+    assert _apply(r_enu, (0.0, 1.0, 0.0)) == pytest.approx((0.0, 1.0, 0.0), abs=1e-12)  # left = north
+    assert _apply(r_enu, (0.0, 0.0, 1.0)) == pytest.approx((0.0, 0.0, 1.0), abs=1e-12)  # up = up
+
+
+def test_attitude_roll_right_tilts_thrust_to_the_right():
+    # Heading north, roll 10 deg right-wing-down: the thrust axis leans east.
+    r_enu = frames.attitude_ned_to_enu(frames.euler_ned_to_matrix(math.radians(10), 0.0, 0.0))
+    up = _apply(r_enu, (0.0, 0.0, 1.0))
+    assert up[0] == pytest.approx(math.sin(math.radians(10)))
+    assert np.array(frames.attitude_enu_to_ned(r_enu)) == pytest.approx(np.array(frames.euler_ned_to_matrix(math.radians(10), 0, 0)))
+
+
+@pytest.mark.parametrize("angles", [(0.1, -0.2, 0.3), (-0.5, 0.4, 5.0), (0.0, 0.0, 0.0)])
+def test_euler_round_trip(angles):
+    back = frames.matrix_ned_to_euler(frames.euler_ned_to_matrix(*angles))
+    assert back[0] == pytest.approx(angles[0])
+    assert back[1] == pytest.approx(angles[1])
+    assert back[2] == pytest.approx(angles[2] % (2 * math.pi))
+
+
+def test_tangent_frame_north_east_up():
+    radius = 6378137.0
+    tf = frames.LocalTangentFrame(math.radians(-23.2), math.radians(-45.9), radius)
+    lat, lon, h = tf.to_geodetic((0.0, 100.0, 0.0))
+    assert lat > math.radians(-23.2) and lon == pytest.approx(math.radians(-45.9))
+    assert (lat - math.radians(-23.2)) * radius == pytest.approx(100.0, rel=1e-6)
+    lat, lon, h = tf.to_geodetic((100.0, 0.0, 5.0))
+    assert lon > math.radians(-45.9)
+    assert h == pytest.approx(5.0, abs=1e-3)  # curvature: 100^2 / (2 R) = 0.8 mm
+    for enu in [(12.5, -3.0, 2.0), (-400.0, 250.0, 30.0)]:
+        assert tf.to_enu(*tf.to_geodetic(enu)) == pytest.approx(enu, abs=1e-6)
