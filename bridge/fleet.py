@@ -1,0 +1,153 @@
+"""Starting, watching and stopping a fleet's 2N node processes.
+
+Every process started here is stopped here: on success, on a dead node, on Ctrl-C, and
+if the launcher itself dies (each child asks the kernel for SIGTERM when its parent goes).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import json
+import os
+import selectors
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+READY_TIMEOUT_S = 60.0
+STOP_GRACE_S = 1.0
+_PR_SET_PDEATHSIG = 1
+
+
+class NodeFailed(RuntimeError):
+    """A node died or misbehaved; the message names it."""
+
+
+def _die_with_parent() -> None:
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    except OSError:
+        pass
+
+
+@dataclass
+class Node:
+    name: str  # "sim 2", "controller 1"
+    proc: subprocess.Popen
+    log_path: Path
+    ready: tuple[str, int] | None = None
+    done: bool = False
+    buf: bytes = b""
+    status: dict = field(default_factory=dict)
+
+    def describe_exit(self) -> str:
+        rc = self.proc.returncode
+        how = f"was killed by signal {-rc}" if rc is not None and rc < 0 else f"exited with code {rc}"
+        tail = ""
+        try:
+            lines = self.log_path.read_text(errors="replace").strip().splitlines()
+            if lines:
+                tail = f": {lines[-1]}"
+        except OSError:
+            pass
+        return f"{self.name} (pid {self.proc.pid}) {how}{tail}"
+
+
+class Fleet:
+    def __init__(self, log_dir: Path, prefix: list[str] | None = None):
+        self.log_dir = log_dir
+        self.nodes: list[Node] = []
+        self.sel = selectors.DefaultSelector()
+        self.prefix = prefix or []
+
+    def start(self, name: str, module: str, args: list[str], wrapper: list[str] | None = None) -> Node:
+        log_path = self.log_dir / f"{name.replace(' ', '')}.log"
+        log = open(log_path, "ab")
+        cmd = [*(wrapper or []), sys.executable, "-m", module, *args]
+        env = dict(os.environ, PYTHONUNBUFFERED="1")
+        proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=log,
+                                preexec_fn=_die_with_parent, start_new_session=True, env=env)
+        log.close()
+        node = Node(name, proc, log_path)
+        os.set_blocking(proc.stdout.fileno(), False)
+        self.sel.register(proc.stdout, selectors.EVENT_READ, node)
+        self.nodes.append(node)
+        return node
+
+    def _lines(self, node: Node) -> list[str]:
+        try:
+            chunk = node.proc.stdout.read()
+        except (BlockingIOError, ValueError):
+            return []
+        if not chunk:
+            return []
+        node.buf += chunk
+        *lines, node.buf = node.buf.split(b"\n")
+        return [ln.decode(errors="replace") for ln in lines]
+
+    def pump(self, timeout: float, on_status=None) -> None:
+        """Read what the nodes printed (READY, STATUS, DONE) for up to `timeout` s."""
+        for key, _ in self.sel.select(timeout):
+            node = key.data
+            for line in self._lines(node):
+                if line.startswith("READY "):
+                    _, host, port = line.split()
+                    node.ready = (host, int(port))
+                elif line.startswith("STATUS "):
+                    node.status = json.loads(line[7:])
+                    if on_status:
+                        on_status(node)
+                elif line == "DONE":
+                    node.done = True
+
+    def wait_ready(self, nodes: list[Node]) -> None:
+        deadline = time.monotonic() + READY_TIMEOUT_S
+        while not all(n.ready for n in nodes):
+            self.check_alive()
+            if time.monotonic() > deadline:
+                late = ", ".join(n.name for n in nodes if not n.ready)
+                raise NodeFailed(f"{late} did not become ready in {READY_TIMEOUT_S:.0f} s")
+            self.pump(0.05)
+
+    def check_alive(self, may_finish: tuple[Node, ...] = ()) -> None:
+        """Raise NodeFailed naming the first node that died; those in may_finish may exit 0."""
+        for n in self.nodes:
+            rc = n.proc.poll()
+            if rc is not None and not (rc == 0 and any(n is m for m in may_finish)):
+                raise NodeFailed(n.describe_exit())
+
+    def send_line(self, node: Node, line: str) -> None:
+        try:
+            node.proc.stdin.write(line.encode() + b"\n")
+            node.proc.stdin.flush()
+        except (BrokenPipeError, OSError):
+            raise NodeFailed(node.describe_exit()) from None
+
+    def stop(self) -> None:
+        """SIGTERM every live node, SIGKILL what is left after the grace time, reap all."""
+        for n in self.nodes:
+            if n.proc.poll() is None:
+                try:
+                    n.proc.send_signal(signal.SIGTERM)
+                except ProcessLookupError:
+                    pass
+        deadline = time.monotonic() + STOP_GRACE_S
+        for n in self.nodes:
+            try:
+                n.proc.wait(max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                n.proc.kill()
+        for n in self.nodes:
+            try:
+                n.proc.wait(2.0)
+            except subprocess.TimeoutExpired:
+                pass
+            for pipe in (n.proc.stdin, n.proc.stdout):
+                try:
+                    pipe.close()
+                except (OSError, BrokenPipeError):
+                    pass
+        self.sel.close()

@@ -1,0 +1,234 @@
+"""Fly a fleet through the SIL: 2N processes (a sim node and a controller node per vehicle).
+
+    python -m bridge.launch --vehicles 3                   # the paper's triangle, lockstep
+    python -m bridge.launch --realtime                     # paced at 90 Hz, watch in QGroundControl
+
+Writes a run folder (default runs/<scenario>-<UTC time>/) with scenario.toml,
+trajectory.csv, metrics.json, flight.tlog and the paper's figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import signal
+import sys
+import time
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+
+import tomli_w
+
+from bridge import netio, runfolder, scenario as scenario_mod
+from bridge.fleet import Fleet, NodeFailed
+from controllers.gains import position_gains
+from aircraft import model as aircraft_model
+
+RUNS_DIR = scenario_mod.SCENARIO_DIR.parent
+DEFAULT_REALTIME_GCS = "udpout:127.0.0.1:14550"
+
+
+class Interrupted(Exception):
+    pass
+
+
+@dataclass
+class RunResult:
+    out: Path
+    metrics: dict
+    checks: list
+    returncode: int
+    error: str | None = None
+
+
+def _interrupt(signum, frame):
+    raise Interrupted()
+
+
+class _Progress:
+    def __init__(self, sc, stream=sys.stderr):
+        self.sc, self.stream = sc, stream
+        self.tty = stream.isatty()
+        self.t0 = time.monotonic()
+        self.errors: dict[int, float] = {}
+        self.t = 0.0
+        self._last_print = 0.0
+
+    def update(self, node) -> None:
+        st = node.status
+        self.errors[st["vehicle"]] = st["slot_error_m"]
+        self.t = max(self.t, st["t"]) if st["vehicle"] == 1 else self.t
+        now = time.monotonic()
+        wall = now - self.t0
+        rtf = self.t / wall if wall > 0 else 0.0
+        line = (f"t = {self.t:6.2f} / {self.sc.duration_s:.1f} s   {rtf:6.1f}x real time   "
+                f"I_a ~ {sum(self.errors.values()):.3f} m")
+        if self.tty:
+            print("\r" + line, end="", file=self.stream, flush=True)
+        elif now - self._last_print > 5.0:
+            print(line, file=self.stream, flush=True)
+            self._last_print = now
+
+    def done(self) -> None:
+        if self.tty:
+            print(file=self.stream)
+
+
+def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: str | None = None,
+        bind: str = "127.0.0.1", quiet: bool = False) -> tuple[float | None, str | None]:
+    """Start the fleet, fly, stop every process. Returns (flight wall time, error or None)."""
+    fleet = Fleet(out)
+    progress = _Progress(sc) if not quiet else None
+    scenario_file = out / "scenario.toml"
+    gcs_endpoint = gcs if gcs is not None else (DEFAULT_REALTIME_GCS if realtime else "none")
+    gcs_addr = netio.parse_gcs(gcs_endpoint)
+    wind = ",".join(repr(c) for c in sc.wind.velocity_enu())
+    old = {s: signal.signal(s, _interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
+    wall, error = None, None
+    try:
+        sims = []
+        for i in range(1, sc.vehicles + 1):
+            args = ["--port", "0", "--bind", bind, "--announce", "--vehicle", str(i),
+                    # "=" so that a leading minus sign is not read as an option
+                    "--initial=" + ",".join(repr(c) for c in sc.initial_position(i)),
+                    f"--origin={sc.origin_lat_deg!r},{sc.origin_lon_deg!r}", f"--wind={wind}",
+                    "--control-rate", repr(sc.control_rate_hz), "--fdm-rate", repr(sc.fdm_rate_hz),
+                    "--report", str(out / f"sim{i}.json")]
+            args.append("--start-on-subscribe" if realtime else "--lockstep")
+            sims.append(fleet.start(f"sim {i}", "bridge.simnode", args))
+        fleet.wait_ready(sims)
+        ctrls = []
+        for i, sim in enumerate(sims, start=1):
+            args = ["--vehicle", str(i), "--sim", f"{sim.ready[0]}:{sim.ready[1]}", "--scenario", str(scenario_file),
+                    "--out", str(out), "--bind", bind, "--announce", "--gcs", gcs_endpoint]
+            if realtime:
+                args.append("--realtime")
+            ctrls.append(fleet.start(f"controller {i}", "controllers.node", args))
+        fleet.wait_ready(ctrls)
+        epoch_us = int(time.time() * 1e6)
+        followers = [list(c.ready) for c in ctrls[1:]]
+        t0 = time.monotonic()
+        if progress:
+            progress.t0 = t0
+        for i, c in enumerate(ctrls, start=1):
+            go = {"followers": followers if i == 1 else [], "leader": list(ctrls[0].ready) if i > 1 else None,
+                  "gcs": list(gcs_addr) if gcs_addr else None, "epoch_us": epoch_us}
+            fleet.send_line(c, "GO " + json.dumps(go))
+        while not all(c.proc.poll() is not None for c in ctrls):
+            fleet.pump(0.1, progress.update if progress else None)
+            fleet.check_alive(may_finish=tuple(ctrls))
+        wall = time.monotonic() - t0
+        fleet.pump(0.0)
+        for c in ctrls:
+            if not c.done:
+                raise NodeFailed(f"{c.name} exited without finishing its flight")
+    except NodeFailed as exc:
+        error = str(exc)
+    except Interrupted:
+        error = "interrupted (Ctrl-C)"
+    finally:
+        fleet.stop()
+        for s, h in old.items():
+            signal.signal(s, h)
+        if progress:
+            progress.done()
+    return wall, error
+
+
+def default_out(sc: scenario_mod.Scenario) -> Path:
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%S.%fZ")
+    return RUNS_DIR / f"{sc.name}-{stamp}"
+
+
+def run(vehicles: int | None = None, scenario: str | Path | None = None, duration_s: float | None = None,
+        law: str | None = None, wind_speed: float | None = None, wind_from_deg: float | None = None,
+        realtime: bool = False, gcs: str | None = None, seed: int | None = None, out: str | Path | None = None,
+        plots: bool = True, quiet: bool = True, bind: str = "127.0.0.1") -> RunResult:
+    """Fly a scenario through the SIL and write its run folder; the launcher's whole job."""
+    sc = scenario_mod.load(scenario or scenario_mod.DEFAULT_SCENARIO)
+    sc = scenario_mod.with_overrides(sc, vehicles=vehicles, duration_s=duration_s, law=law,
+                                     wind_speed_m_s=wind_speed, wind_from_deg=wind_from_deg, seed=seed)
+    if sc.vehicles > 250:
+        raise scenario_mod.ScenarioError("vehicles must be at most 250 (MAVLink system ids)")
+    netio.parse_gcs(gcs or "none")
+    out = Path(out) if out else default_out(sc)
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "scenario.toml", "wb") as fh:
+        tomli_w.dump(sc.to_dict(), fh)
+    wall, error = fly(sc, out, realtime=realtime, gcs=gcs, bind=bind, quiet=quiet)
+    runfolder.merge_trajectory(out, sc.vehicles)
+    runfolder.merge_tlog(out, sc.vehicles)
+    gains = position_gains(aircraft_model.load().spec).as_dict()
+    m = runfolder.metrics(out, sc, wall_s=wall, realtime=realtime, gains=gains)
+    m["error"] = error
+    (out / "metrics.json").write_text(json.dumps(m, indent=2, sort_keys=True, default=_json_default) + "\n")
+    if plots and m["flown_s"] > 0:
+        from analysis import plots as plots_mod
+        plots_mod.run_folder(out, band_m=sc.settle_band_m)
+    checks = runfolder.check(m, sc.expect)
+    rc = 1 if error else 0
+    return RunResult(out, m, checks, rc, error)
+
+
+def _json_default(o):
+    if isinstance(o, float) and not math.isfinite(o):
+        return None
+    raise TypeError(type(o))
+
+
+def summary(res: RunResult) -> str:
+    m = res.metrics
+    lines = [f"run folder: {res.out}"]
+    if res.error:
+        lines.append(f"FLIGHT FAILED: {res.error}")
+    if not m["flown_s"]:
+        return "\n".join(lines + ["  nothing was flown"])
+    settle = "never" if m["settle_time_s"] is None else f"{m['settle_time_s']:.2f} s"
+    rtf = "-" if not m["realtime_factor"] else f"{m['realtime_factor']:.1f}x"
+    lines += [
+        f"  {m['vehicles']} vehicles, law {m['law']}, {m['mode']}, flew {m['flown_s']:.2f} of {m['duration_s']} s "
+        f"({rtf} real time)",
+        f"  steady error {m['steady_error_m']:.4f} m   settle time {settle} (band {m['settle_band_m']} m)",
+        f"  max tilt {m['max_tilt_deg']:.1f} deg   thrust {m['thrust_min_n']:.1f}..{m['thrust_max_n']:.1f} N   "
+        f"link loss {m['link_loss_total']}",
+    ]
+    for name, text, ok in res.checks:
+        lines.append(f"  [{'pass' if ok else 'FAIL'}] {name}: {text}")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m bridge.launch", description=__doc__.splitlines()[0])
+    p.add_argument("--vehicles", type=int, default=None, help="fleet size (default: the scenario's, 3)")
+    p.add_argument("--scenario", default=None, help="scenario TOML (default runs/scenarios/paper_triangle.toml)")
+    p.add_argument("--duration", type=float, default=None, help="flight time, s")
+    p.add_argument("--law", choices=("paper", "tracking", "integral"), default=None)
+    p.add_argument("--wind", type=float, default=None, help="wind speed, m/s")
+    p.add_argument("--wind-from", type=float, default=None, help="direction the wind blows from, deg clockwise from north")
+    p.add_argument("--realtime", action="store_true", help="pace to the wall clock at the control rate")
+    p.add_argument("--gcs", default=None, help="ground station endpoint udpout:HOST:PORT, or none "
+                   f"(default: {DEFAULT_REALTIME_GCS} in realtime, none in lockstep)")
+    p.add_argument("--seed", type=int, default=None)
+    p.add_argument("--out", default=None, help="run folder (default runs/<scenario>-<UTC time>/)")
+    p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--check", action="store_true", help="exit 1 when a threshold of the scenario's [expect] fails")
+    p.add_argument("--bind", default="127.0.0.1", help="address the nodes bind (default loopback only)")
+    a = p.parse_args(argv)
+    try:
+        res = run(a.vehicles, a.scenario, a.duration, a.law, a.wind, a.wind_from, a.realtime, a.gcs, a.seed,
+                  a.out, plots=not a.no_plots, quiet=False, bind=a.bind)
+    except (scenario_mod.ScenarioError, netio.EndpointError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(summary(res))
+    if res.returncode:
+        return res.returncode
+    if a.check and not all(ok for _, _, ok in res.checks):
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

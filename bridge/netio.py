@@ -1,0 +1,61 @@
+"""Small UDP helpers shared by the nodes: endpoints, sockets, counters."""
+
+from __future__ import annotations
+
+import socket
+from collections import Counter
+
+RCVBUF_BYTES = 4 * 1024 * 1024  # a leader may run ahead of a follower in lockstep
+
+
+class EndpointError(ValueError):
+    """A HOST:PORT or udpout:HOST:PORT that cannot be used."""
+
+
+def parse_hostport(text: str, what: str = "address") -> tuple[str, int]:
+    """'HOST:PORT' -> (host, port); raises EndpointError naming `what`."""
+    host, sep, port = text.rpartition(":")
+    if not sep or not host:
+        raise EndpointError(f"{what} must be HOST:PORT, got {text!r}")
+    try:
+        p = int(port)
+    except ValueError:
+        raise EndpointError(f"{what}: port must be a number, got {port!r}") from None
+    if not 0 <= p <= 65535:
+        raise EndpointError(f"{what}: port must be 0..65535, got {p}")
+    return host.strip("[]"), p
+
+
+def parse_gcs(text: str) -> tuple[str, int] | None:
+    """'udpout:HOST:PORT' (or 'none') -> (host, port) or None."""
+    if text in ("", "none"):
+        return None
+    if not text.startswith("udpout:"):
+        raise EndpointError(f"--gcs takes udpout:HOST:PORT or none, got {text!r}")
+    return parse_hostport(text[len("udpout:"):], "--gcs")
+
+
+def udp_socket(host: str = "127.0.0.1", port: int = 0) -> socket.socket:
+    """A bound UDP socket with a large receive buffer."""
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RCVBUF_BYTES)
+    except OSError:
+        pass
+    try:
+        s.bind((host, port))
+    except OSError as exc:
+        s.close()
+        raise EndpointError(f"cannot bind UDP {host}:{port}: {exc.strerror}") from None
+    return s
+
+
+def send(sock: socket.socket, data: bytes, addr: tuple[str, int], faults: Counter | None = None) -> bool:
+    """sendto that never raises: an absent listener (ECONNREFUSED) or a full buffer is counted."""
+    try:
+        sock.sendto(data, addr)
+        return True
+    except OSError as exc:
+        if faults is not None:
+            faults[f"send_{exc.__class__.__name__}"] += 1
+        return False

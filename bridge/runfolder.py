@@ -1,0 +1,135 @@
+"""A run folder's merged outputs: trajectory.csv, flight.tlog, metrics.json.
+
+Each node writes its own files as it flies (flushed as written); merging them here also
+works on the files of an interrupted flight, up to the moment it stopped.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from analysis import metrics as fom
+from bridge import tlog, trajectory
+
+
+def merge_trajectory(run: Path, vehicles: int) -> int:
+    """vehicle<i>.csv -> trajectory.csv, rows ordered by (time, vehicle); complete lines only."""
+    rows = []
+    for i in range(1, vehicles + 1):
+        path = run / f"vehicle{i}.csv"
+        if not path.exists():
+            continue
+        with open(path) as fh:
+            fh.readline()
+            for line in fh:
+                if line.endswith("\n") and line.count(",") == len(trajectory.COLUMNS) - 1:
+                    t = line.split(",", 1)[0]
+                    rows.append((float(t), i, line))
+    rows.sort(key=lambda r: (r[0], r[1]))
+    with open(run / "trajectory.csv", "w") as fh:
+        fh.write(trajectory.HEADER)
+        fh.writelines(r[2] for r in rows)
+    return len(rows)
+
+
+def merge_tlog(run: Path, vehicles: int) -> int:
+    return tlog.merge([run / f"vehicle{i}.tlog" for i in range(1, vehicles + 1)], run / "flight.tlog")
+
+
+def _load(path: Path) -> dict | None:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def _latency_ms(send: dict, recv: dict) -> float | None:
+    common = set(send) & set(recv)
+    if not common:
+        return None
+    return 1e3 * max(recv[k] - send[k] for k in common)
+
+
+def links(run: Path, vehicles: int) -> list[dict]:
+    """Per link: sent, received, lost and max latency, from the counters at both ends."""
+    ctrl = {i: _load(run / f"vehicle{i}.json") for i in range(1, vehicles + 1)}
+    sims = {i: _load(run / f"sim{i}.json") for i in range(1, vehicles + 1)}
+    out = []
+    leader = ctrl.get(1)
+    for j in range(2, vehicles + 1):
+        f = ctrl.get(j)
+        sent = leader["links"]["leader_out"]["sent"] if leader else None
+        rec = f["links"]["leader_in"]["received"] if f else None
+        out.append({
+            "link": f"leader->vehicle{j}", "kind": "mavlink LOCAL_POSITION_NED", "sent": sent, "received": rec,
+            "lost": None if sent is None or rec is None else sent - rec,
+            "max_latency_ms": _latency_ms(leader["links"]["leader_out"]["send_times"],
+                                          f["links"]["leader_in"]["recv_times"]) if leader and f else None,
+        })
+    for i in range(1, vehicles + 1):
+        c, s = ctrl.get(i), sims.get(i)
+        c_link = c["links"]["sim"] if c else None
+        s_link = next(iter(s["links"].values()), None) if s and s["links"] else None
+        for name, a, b, sa, rb in (
+            (f"controller{i}->sim{i}", c_link, s_link, "send_times", "recv_times"),
+            (f"sim{i}->controller{i}", s_link, c_link, "send_times", "recv_times"),
+        ):
+            sent = a["sent"] if a else None
+            rec = b["received"] if b else None
+            out.append({"link": name, "kind": "x-plane DATA", "sent": sent, "received": rec,
+                        "lost": None if sent is None or rec is None else sent - rec,
+                        "max_latency_ms": _latency_ms(a[sa], b[rb]) if a and b else None})
+    return out
+
+
+def metrics(run: Path, sc, *, wall_s: float | None, realtime: bool, gains: dict) -> dict:
+    traj = trajectory.read(run / "trajectory.csv")
+    t, ia = trajectory.formation_error(traj)
+    m = fom.summary(t, ia, sc.settle_band_m, sc.steady_window_s)
+    flown = float(t[-1]) if len(t) else 0.0
+    reports = [_load(run / f"vehicle{i}.json") for i in range(1, sc.vehicles + 1)]
+    sims = [_load(run / f"sim{i}.json") for i in range(1, sc.vehicles + 1)]
+    ls = links(run, sc.vehicles)
+    lost = [x["lost"] for x in ls if x["lost"] is not None]
+    m.update({
+        "vehicles": sc.vehicles, "duration_s": sc.duration_s, "flown_s": flown, "law": sc.law, "gains": gains,
+        "mode": "realtime" if realtime else "lockstep", "seed": sc.seed,
+        "wind": {"speed_m_s": sc.wind.speed_m_s, "from_deg": sc.wind.from_deg, "turbulence": sc.wind.turbulence},
+        "max_tilt_deg": float(np.max(traj["tilt_deg"])) if len(t) else None,
+        "thrust_min_n": float(np.min(traj["f_cmd_n"])) if len(t) else None,
+        "thrust_max_n": float(np.max(traj["f_cmd_n"])) if len(t) else None,
+        "wall_s": wall_s, "realtime_factor": (flown / wall_s) if wall_s else None,
+        "links": ls, "link_loss_total": int(sum(lost)) if lost else 0,
+        "faults": {f"vehicle{i + 1}": r["faults"] for i, r in enumerate(reports) if r},
+        "sim_faults": {f"sim{i + 1}": s["faults"] for i, s in enumerate(sims) if s},
+        "complete": all(r is not None and not r.get("interrupted") and not r.get("error") for r in reports),
+    })
+    if realtime:
+        m["tick_lateness_ms"] = {f"sim{i + 1}": s.get("tick_lateness_ms") for i, s in enumerate(sims) if s}
+    return m
+
+
+def check(m: dict, expect) -> list[tuple[str, str, bool]]:
+    """(name, text, passed) for each threshold of the scenario's [expect] table."""
+    rows = []
+    if not m.get("flown_s"):
+        return [("flight", "nothing was flown", False)]
+    if expect.steady_error_max_m is not None:
+        v = m["steady_error_m"]
+        rows.append(("steady error", f"{v:.4f} m (< {expect.steady_error_max_m} m)",
+                     v is not None and math.isfinite(v) and v < expect.steady_error_max_m))
+    if expect.settle_time_max_s is not None:
+        v = m["settle_time_s"]
+        rows.append(("settle time", ("never" if v is None else f"{v:.2f} s") + f" (< {expect.settle_time_max_s} s)",
+                     v is not None and v < expect.settle_time_max_s))
+    if expect.link_loss_max is not None:
+        v = m["link_loss_total"]
+        rows.append(("link loss", f"{v} (<= {expect.link_loss_max})", v <= expect.link_loss_max))
+    if expect.max_tilt_deg is not None:
+        v = m["max_tilt_deg"]
+        rows.append(("max tilt", f"{v:.1f} deg (<= {expect.max_tilt_deg} deg)", v is not None and v <= expect.max_tilt_deg))
+    return rows

@@ -1,0 +1,320 @@
+"""The sim node: one JSBSim octocopter behind X-Plane's UDP, as the paper's X-Plane.
+
+    python -m bridge.simnode [--port 49000]        # one vehicle, realtime, for any X-Plane client
+
+It takes throttles as DATA record 25 or as DREF of sim/flightmodel/engine/ENGN_thro_use[n],
+streams its state as DATA (records 1, 16, 17, 20, 21, 26) to every client that sent a DSEL
+(X-Plane's "select data output"), and answers RREF subscriptions at the asked rate.
+
+In lockstep (the launcher's default) nothing moves until a throttle frame arrives: each
+frame advances the FDM exactly one control period and is answered with the new state; a
+repeated frame is answered again without stepping, an out-of-order one is dropped and
+counted. In realtime it steps at the control rate against a monotonic deadline and the
+latest throttle wins.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import select
+import signal
+import struct
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+
+from bridge import netio, xplane
+from bridge.fdm import FdmError, Octocopter
+
+DSEL_RECORDS = struct.Struct("<i")
+
+
+class Stop(Exception):
+    """SIGTERM or SIGINT: finish cleanly."""
+
+
+def _raise_stop(signum, frame):
+    raise Stop()
+
+
+class SimNode:
+    def __init__(self, fdm: Octocopter, sock, *, control_rate_hz: float, lockstep: bool, log=None):
+        substeps = (1.0 / control_rate_hz) / fdm.dt
+        if abs(substeps - round(substeps)) > 1e-9:
+            raise ValueError(f"FDM rate {1 / fdm.dt} Hz is not an integer multiple of the control rate {control_rate_hz} Hz")
+        self.fdm, self.sock = fdm, sock
+        self.rate = control_rate_hz
+        self.substeps = int(round(substeps))
+        self.lockstep = lockstep
+        self.k = 0  # control periods flown
+        self.subscribers: list[tuple[str, int]] = []  # DSEL clients
+        self.rrefs: dict[tuple[str, int], dict[int, tuple[str, int]]] = {}  # addr -> index -> (name, every n ticks)
+        self.throttles = list(fdm.state().throttles)
+        self.counts: Counter = Counter()
+        self.faults: Counter = Counter()
+        self.links: dict[str, dict] = {}
+        self._logged: set[str] = set()
+        self._log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
+        self._state_packet = b""
+        self._state = None
+        self._t0 = time.monotonic()
+        self.tick_lateness: list[float] = []
+        self._refresh()
+
+    # --- bookkeeping -------------------------------------------------------------------
+    def _fault(self, kind: str, detail: str) -> None:
+        self.faults[kind] += 1
+        if kind not in self._logged:  # once per kind, so a storm cannot flood the log
+            self._logged.add(kind)
+            self._log(f"sim: dropped input ({kind}): {detail}")
+
+    def _link(self, addr) -> dict:
+        key = f"{addr[0]}:{addr[1]}"
+        return self.links.setdefault(key, {"received": 0, "sent": 0, "recv_times": {}, "send_times": {}})
+
+    def _refresh(self) -> None:
+        s = self.fdm.state()
+        self._state = xplane.SimState(s.t, s.r, s.v, s.euler_ned, s.w, s.geodetic, s.throttles)
+        self._state_packet = xplane.encode_state(s.t, time.monotonic() - self._t0, s.r, s.v, s.euler_ned, s.w,
+                                                 s.geodetic, s.throttles)
+
+    # --- input -------------------------------------------------------------------------
+    def handle(self, buf: bytes, addr) -> None:
+        kind = xplane.packet_kind(buf)
+        try:
+            if kind == "DATA":
+                self._on_data(buf, addr)
+            elif buf[:4] == b"DSEL":
+                self._on_dsel(buf, addr)
+            elif kind == "RREF":
+                self._on_rref(buf, addr)
+            elif kind == "DREF":
+                self._on_dref(buf)
+            else:
+                self._fault("unknown_packet", f"{len(buf)} bytes from {addr[0]}:{addr[1]}")
+        except xplane.XPlaneDecodeError as exc:
+            self._fault(exc.kind, str(exc))
+
+    def _apply(self, thr) -> None:
+        clipped = False
+        for i, x in enumerate(thr[: len(self.throttles)]):
+            if x is None:
+                continue
+            if x < 0.0 or x > 1.0:
+                clipped = True
+                x = min(1.0, max(0.0, x))
+            self.throttles[i] = x
+        if clipped:
+            self._fault("throttle_clipped", "throttle outside [0, 1] clipped")
+        self.fdm.set_throttles(self.throttles)
+
+    def _on_data(self, buf, addr) -> None:
+        t, thr = xplane.decode_throttles(buf, len(self.throttles))
+        self.counts["throttle_frames"] += 1
+        if not self.lockstep or t is None:
+            self._apply(thr)  # latest throttle wins
+            return
+        k = xplane.frame_index(t, self.rate)
+        link = self._link(addr)
+        if k == self.k:
+            link["received"] += 1
+            link["recv_times"][k] = time.monotonic()
+            self._apply(thr)
+            self._advance()
+            self._publish()
+        elif k == self.k - 1:
+            self.counts["repeated_frames"] += 1  # our state reply was lost: answer again, do not step
+            self._publish(repeat=True)
+        else:
+            self._fault("frame_out_of_order", f"frame {k} while at frame {self.k}")
+
+    def _on_dsel(self, buf, addr) -> None:
+        if (len(buf) - 5) % 4:
+            raise xplane.XPlaneDecodeError("dsel_length", f"DSEL of {len(buf)} bytes")
+        self.counts["dsel"] += 1
+        link = self._link(addr)
+        if addr not in self.subscribers:
+            self.subscribers.append(addr)
+            link["sent"] += 1
+            link["send_times"][self.k] = time.monotonic()
+        self._send(self._state_packet, addr)  # the current state at once: lockstep's frame 0
+
+    def _on_rref(self, buf, addr) -> None:
+        freq, index, name = xplane.decode_rref_request(buf)
+        subs = self.rrefs.setdefault(addr, {})
+        if freq == 0:
+            subs.pop(index, None)
+            return
+        if not xplane.is_readable(name):
+            raise xplane.XPlaneDecodeError("unknown_dataref", f"RREF of unknown dataref {name!r}")
+        subs[index] = (name, max(1, int(round(self.rate / freq))))
+
+    def _on_dref(self, buf) -> None:
+        value, name = xplane.decode_dref(buf)
+        base, idx = xplane.split_index(name)
+        if base not in xplane.THROTTLE_DATAREFS:
+            raise xplane.XPlaneDecodeError("unknown_dataref", f"DREF of a dataref the sim does not take: {name!r}")
+        thr: list = [None] * len(self.throttles)
+        if idx is None:
+            thr = [value] * len(self.throttles)
+        elif 0 <= idx < len(thr):
+            thr[idx] = value
+        else:
+            raise xplane.XPlaneDecodeError("dataref_index", f"DREF index {idx} out of range")
+        self._apply(thr)
+
+    # --- output ------------------------------------------------------------------------
+    def _send(self, data: bytes, addr) -> None:
+        if netio.send(self.sock, data, addr, self.faults):
+            self.counts["sent"] += 1
+
+    def _advance(self) -> None:
+        self.fdm.step(self.substeps)
+        self.k += 1
+        self._refresh()
+
+    def _publish(self, repeat: bool = False) -> None:
+        for addr in self.subscribers:
+            self._send(self._state_packet, addr)
+            if not repeat:
+                link = self._link(addr)
+                link["sent"] += 1
+                link["send_times"][self.k] = time.monotonic()
+        if repeat:
+            return
+        for addr, subs in self.rrefs.items():
+            pairs = []
+            for index, (name, every) in subs.items():
+                if self.k % every == 0:
+                    v = xplane.dataref_value(name, self._state, t=self._state.t, throttles_cmd=tuple(self.throttles))
+                    if v is not None:
+                        pairs.append((index, v))
+            if pairs:
+                self._send(xplane.encode_rref_reply(pairs), addr)
+
+    # --- loops -------------------------------------------------------------------------
+    def run_lockstep(self) -> None:
+        while True:
+            buf, addr = self.sock.recvfrom(2048)
+            self.handle(buf, addr)
+
+    def wait_for_subscriber(self) -> None:
+        while not self.subscribers:
+            buf, addr = self.sock.recvfrom(2048)
+            self.handle(buf, addr)
+
+    def run_realtime(self, duration_s: float | None = None) -> None:
+        period = 1.0 / self.rate
+        start = time.monotonic()
+        deadline = start + period
+        while duration_s is None or self.k * period < duration_s:
+            now = time.monotonic()
+            wait = deadline - now
+            if wait > 0:
+                ready, _, _ = select.select([self.sock], [], [], wait)
+                if ready:
+                    self._drain()
+                continue
+            self.tick_lateness.append(now - deadline)
+            self._advance()
+            self._publish()
+            deadline += period
+            if now - deadline > 5 * period:  # far behind (machine suspended): do not sprint to catch up
+                self.counts["resync"] += 1
+                deadline = now + period
+
+    def _drain(self) -> None:
+        while True:
+            try:
+                buf, addr = self.sock.recvfrom(2048, 0x40)  # MSG_DONTWAIT
+            except BlockingIOError:
+                return
+            self.handle(buf, addr)
+
+    def report(self) -> dict:
+        lat = sorted(self.tick_lateness)
+        return {
+            "frames": self.k, "t_s": self.k / self.rate, "counts": dict(self.counts), "faults": dict(self.faults),
+            "links": self.links,
+            "tick_lateness_ms": None if not lat else {
+                "p50": 1e3 * lat[len(lat) // 2], "p99": 1e3 * lat[int(0.99 * (len(lat) - 1))], "max": 1e3 * lat[-1]},
+        }
+
+
+def _vec(text: str, what: str) -> tuple[float, float, float]:
+    try:
+        v = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        raise SystemExit(f"error: {what} must be three numbers x,y,z, got {text!r}")
+    if len(v) != 3 or not all(math.isfinite(x) for x in v):
+        raise SystemExit(f"error: {what} must be three finite numbers x,y,z, got {text!r}")
+    return v  # type: ignore[return-value]
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m bridge.simnode", description="A JSBSim octocopter behind X-Plane's UDP.")
+    p.add_argument("--port", type=int, default=49000, help="UDP port (X-Plane's 49000; 0 picks a free one)")
+    p.add_argument("--bind", default="127.0.0.1", help="address to bind (default loopback only)")
+    p.add_argument("--lockstep", action="store_true", help="advance only on throttle frames (the launcher's mode)")
+    p.add_argument("--initial", default="0,0,2", help="initial position x,y,z in m, ENU (default 0,0,2: in the air)")
+    p.add_argument("--yaw-deg", type=float, default=0.0, help="initial yaw, deg from east, CCW")
+    p.add_argument("--origin", default="-23.2102,-45.8757", help="lat,lon of the local origin, deg")
+    p.add_argument("--wind", default="0,0,0", help="constant wind (air velocity) east,north,up in m/s")
+    p.add_argument("--control-rate", type=float, default=90.0, help="control (frame) rate, Hz")
+    p.add_argument("--fdm-rate", type=float, default=360.0, help="JSBSim rate, Hz (a multiple of the control rate)")
+    p.add_argument("--vehicle", type=int, default=1, help="vehicle number (for logs)")
+    p.add_argument("--report", default=None, help="write a JSON report here on exit")
+    p.add_argument("--announce", action="store_true", help="print 'READY host port' on stdout once bound")
+    p.add_argument("--start-on-subscribe", action="store_true",
+                   help="realtime: hold the clock at 0 until the first DSEL, so a fleet starts together")
+    a = p.parse_args(argv)
+    try:
+        lat, lon = (float(x) for x in a.origin.split(","))
+    except ValueError:
+        print(f"error: --origin must be lat,lon in deg, got {a.origin!r}", file=sys.stderr)
+        return 2
+    try:
+        sock = netio.udp_socket(a.bind, a.port)
+    except netio.EndpointError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    signal.signal(signal.SIGTERM, _raise_stop)
+    signal.signal(signal.SIGINT, _raise_stop)
+    node = None
+    try:
+        fdm = Octocopter(_vec(a.initial, "--initial"), origin_lat_deg=lat, origin_lon_deg=lon,
+                         fdm_rate_hz=a.fdm_rate, yaw_enu=math.radians(a.yaw_deg))
+        fdm.set_wind(_vec(a.wind, "--wind"))
+        node = SimNode(fdm, sock, control_rate_hz=a.control_rate, lockstep=a.lockstep,
+                       log=lambda m: print(f"[sim{a.vehicle}] {m}", file=sys.stderr, flush=True))
+        host, port = sock.getsockname()
+        if a.announce:
+            print(f"READY {host} {port}", flush=True)
+        else:
+            print(f"sim node: vehicle {a.vehicle} on udp {host}:{port}, {'lockstep' if a.lockstep else 'realtime'}",
+                  file=sys.stderr, flush=True)
+        if a.lockstep:
+            node.run_lockstep()
+        else:
+            if a.start_on_subscribe:
+                node.wait_for_subscriber()
+            node.run_realtime()
+    except Stop:
+        pass
+    except (FdmError, ValueError) as exc:
+        print(f"[sim{a.vehicle}] error: {exc}", file=sys.stderr, flush=True)
+        return 1
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a second signal must not cut the report short
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        sock.close()
+        if node is not None and a.report:
+            Path(a.report).write_text(json.dumps(node.report()) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

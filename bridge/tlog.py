@@ -1,0 +1,57 @@
+"""MAVLink telemetry logs (.tlog): each record an 8-byte big-endian microsecond Unix
+timestamp followed by one raw MAVLink packet, as MAVProxy writes them and mavlogdump.py
+and MAVExplorer read them."""
+
+from __future__ import annotations
+
+import heapq
+import struct
+from pathlib import Path
+
+_TS = struct.Struct(">Q")
+
+
+class TlogWriter:
+    """Appends records; flushed on every write so an interrupted flight leaves a readable log."""
+
+    def __init__(self, path: str | Path):
+        self._fh = open(path, "ab", buffering=0)
+
+    def write(self, t_us: int, packet: bytes) -> None:
+        self._fh.write(_TS.pack(t_us) + packet)
+
+    def close(self) -> None:
+        self._fh.close()
+
+
+def _records(path: Path):
+    """(timestamp, packet) of a tlog written by TlogWriter; stops at a cut-off last record."""
+    data = path.read_bytes()
+    off = 0
+    while off + 8 + 3 <= len(data):
+        (ts,) = _TS.unpack_from(data, off)
+        start = off + 8
+        magic = data[start]
+        if magic == 0xFD:  # MAVLink 2: header 10, payload, crc 2, signature 13 if flagged
+            if start + 10 > len(data):
+                return
+            length = 12 + data[start + 1] + (13 if data[start + 2] & 0x01 else 0)
+        elif magic == 0xFE:
+            length = 8 + data[start + 1]
+        else:
+            return
+        if start + length > len(data):
+            return
+        yield ts, data[start:start + length]
+        off = start + length
+
+
+def merge(parts: list[Path], out: Path) -> int:
+    """Merge per-node tlogs by timestamp into one; returns the number of records."""
+    streams = [((ts, i, pkt) for ts, pkt in _records(p)) for i, p in enumerate(parts) if p.exists()]
+    n = 0
+    with open(out, "wb") as fh:
+        for ts, _, pkt in heapq.merge(*streams):
+            fh.write(_TS.pack(ts) + pkt)
+            n += 1
+    return n

@@ -1,0 +1,299 @@
+"""X-Plane's UDP wire format: the one module that knows its bytes, units and axes.
+
+DATA packets: b"DATA" + one byte (X-Plane's "internal use" byte; any value accepted), then
+records of a little-endian int32 index and 8 float32 values (36 bytes each). -999 means
+"no value" in a slot. Records used here (X-Plane 11 Data Output numbering):
+
+  1  times:        real s, total s, mission s, timer s, -, zulu h, local h, hobbs h
+  16 ang. vel.:    Q, P, R rad/s (pitch, roll, yaw rates, body FRD)
+  17 attitude:     pitch deg, roll deg, true heading deg, magnetic heading deg
+  20 lat/lon/alt:  lat deg, lon deg, alt ft MSL, alt ft AGL, on runway, alt ind ft, -, -
+  21 loc/vel:      x, y, z m (OpenGL: x east, y up, z south), vX, vY, vZ m/s, dist ft, dist nm
+  25 throttle cmd: throttle 1..8, ratio 0..1
+  26 throttle act: throttle 1..8, ratio 0..1
+
+Frame counter (this project's lockstep extension, still valid X-Plane): a throttle frame
+carries record 1 with "total time" = the simulated time of the state the throttles were
+computed from; the frame index is round(t * control rate). float32 resolves it exactly
+for more than 25 hours of flight at 90 Hz.
+
+RREF (subscribe): b"RREF" + byte + int32 freq + int32 index + char[400] name (413 bytes);
+replies b"RREF," + (int32 index, float32 value) pairs to the subscriber's address; freq 0
+unsubscribes. DREF (set): b"DREF" + byte + float32 value + char[500] name (509 bytes), the
+name cut at its first NUL, trailing spaces stripped, "[n]" parsed as an array index.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import struct
+from dataclasses import dataclass
+
+from bridge import frames, units
+from bridge.frames import Vec3
+
+NO_VALUE = -999.0
+RECORD = struct.Struct("<i8f")
+HEADER_LEN = 5
+RREF_LEN = 413
+DREF_LEN = 509
+_RREF_HEAD = struct.Struct("<ii")
+_PAIR = struct.Struct("<if")
+
+REC_TIMES, REC_RATES, REC_ATTITUDE, REC_GEO, REC_LOCAL, REC_THROTTLE_CMD, REC_THROTTLE_ACT = 1, 16, 17, 20, 21, 25, 26
+KNOWN_RECORDS = frozenset((REC_TIMES, REC_RATES, REC_ATTITUDE, REC_GEO, REC_LOCAL, REC_THROTTLE_CMD, REC_THROTTLE_ACT))
+
+
+class XPlaneDecodeError(ValueError):
+    """A datagram that is not valid X-Plane UDP; `kind` names the fault for counting."""
+
+    def __init__(self, kind: str, message: str):
+        super().__init__(message)
+        self.kind = kind
+
+
+def packet_kind(buf: bytes) -> str:
+    """'DATA', 'RREF', 'DREF' or '' for anything else (by the 4-byte header)."""
+    head = bytes(buf[:4])
+    return head.decode("ascii") if head in (b"DATA", b"RREF", b"DREF") else ""
+
+
+# --- DATA ---------------------------------------------------------------------------
+
+def encode_data(records: dict[int, tuple[float, ...]]) -> bytes:
+    """DATA packet from {index: 8 values}; shorter value tuples are padded with -999."""
+    parts = [b"DATA\x00"]
+    for index, values in records.items():
+        vals = tuple(values) + (NO_VALUE,) * (8 - len(values))
+        parts.append(RECORD.pack(index, *vals))
+    return b"".join(parts)
+
+
+def decode_data(buf: bytes) -> dict[int, tuple[float, ...]]:
+    """{index: 8 values} from a DATA packet; raises XPlaneDecodeError on a malformed one."""
+    if bytes(buf[:4]) != b"DATA":
+        raise XPlaneDecodeError("not_data", "not a DATA packet")
+    body = len(buf) - HEADER_LEN
+    if body <= 0 or body % RECORD.size:
+        raise XPlaneDecodeError("data_length", f"DATA packet of {len(buf)} bytes is not 5 + 36 n")
+    out = {}
+    for off in range(HEADER_LEN, len(buf), RECORD.size):
+        index, *vals = RECORD.unpack_from(buf, off)
+        out[index] = tuple(vals)
+    return out
+
+
+# --- the simulator's state ------------------------------------------------------------
+
+@dataclass(frozen=True)
+class SimState:
+    """A vehicle's state as decoded from the sim node's DATA packet (paper frames, SI)."""
+
+    t: float  # simulated time, s
+    r: Vec3  # m, ENU
+    v: Vec3  # m/s, ENU
+    euler_ned: Vec3  # roll, pitch, heading, rad
+    w: Vec3  # body rates, rad/s, FLU
+    geodetic: Vec3  # lat rad, lon rad, height m
+    throttles: tuple[float, ...]  # actual motor throttles
+
+    @property
+    def R(self) -> frames.Mat3:
+        return frames.attitude_ned_to_enu(frames.euler_ned_to_matrix(*self.euler_ned))
+
+
+def encode_state(t: float, real_time_s: float, r: Vec3, v: Vec3, euler_ned: Vec3, w_flu: Vec3,
+                 geodetic: Vec3, throttles: tuple[float, ...], ground_height_m: float = 0.0) -> bytes:
+    """The sim node's state packet, in X-Plane's units and axes."""
+    roll, pitch, heading = euler_ned
+    p, q, rr = frames.flu_to_frd(w_flu)
+    x, y, z = frames.enu_to_xplane_local(r)
+    vx, vy, vz = frames.enu_to_xplane_local(v)
+    lat, lon, h = geodetic
+    alt_msl_ft = units.m_to_ft(h + ground_height_m)
+    hd = math.degrees(heading) % 360.0
+    return encode_data({
+        REC_TIMES: (real_time_s, t, t, t, NO_VALUE, NO_VALUE, NO_VALUE, NO_VALUE),
+        REC_RATES: (q, p, rr, NO_VALUE, NO_VALUE, NO_VALUE, NO_VALUE, NO_VALUE),
+        REC_ATTITUDE: (math.degrees(pitch), math.degrees(roll), hd, hd, NO_VALUE, NO_VALUE, NO_VALUE, NO_VALUE),
+        REC_GEO: (math.degrees(lat), math.degrees(lon), alt_msl_ft, units.m_to_ft(h), 0.0, alt_msl_ft,
+                  NO_VALUE, NO_VALUE),
+        REC_LOCAL: (x, y, z, vx, vy, vz, NO_VALUE, NO_VALUE),
+        REC_THROTTLE_ACT: tuple(throttles[:8]),
+    })
+
+
+_STATE_RECORDS = (REC_TIMES, REC_RATES, REC_ATTITUDE, REC_GEO, REC_LOCAL)
+
+
+def decode_state(buf: bytes) -> SimState:
+    """SimState from a state packet; position from record 21 (float32 keeps sub-mm there)."""
+    rec = decode_data(buf)
+    missing = [i for i in _STATE_RECORDS if i not in rec]
+    if missing:
+        raise XPlaneDecodeError("state_records", f"state packet lacks record(s) {missing}")
+    vals = [v for i in _STATE_RECORDS for v in rec[i][:6]]
+    if not all(math.isfinite(x) for x in vals):
+        raise XPlaneDecodeError("non_finite", "state packet holds NaN or infinity")
+    times, rates, att, geo, loc = (rec[i] for i in _STATE_RECORDS)
+    q, p, r = rates[0], rates[1], rates[2]
+    act = rec.get(REC_THROTTLE_ACT, (NO_VALUE,) * 8)
+    return SimState(
+        t=times[1],
+        r=frames.xplane_local_to_enu(loc[0:3]),
+        v=frames.xplane_local_to_enu(loc[3:6]),
+        euler_ned=(math.radians(att[1]), math.radians(att[0]), math.radians(att[2])),
+        w=frames.frd_to_flu((p, q, r)),
+        geodetic=(math.radians(geo[0]), math.radians(geo[1]), units.ft_to_m(geo[3])),
+        throttles=act,
+    )
+
+
+# --- throttle frames --------------------------------------------------------------------
+
+def encode_throttles(throttles: tuple[float, ...], frame_time_s: float | None = None) -> bytes:
+    """Throttle command (record 25); with frame_time_s, record 1 carries the frame counter."""
+    records: dict[int, tuple[float, ...]] = {}
+    if frame_time_s is not None:
+        records[REC_TIMES] = (NO_VALUE, frame_time_s)
+    records[REC_THROTTLE_CMD] = tuple(throttles[:8])
+    return encode_data(records)
+
+
+def decode_throttles(buf: bytes, n: int = 8) -> tuple[float | None, tuple[float | None, ...]]:
+    """(frame time s or None, throttles) from a DATA packet with record 25.
+
+    A throttle slot of -999 is None ("leave as it is"). Raises XPlaneDecodeError if there
+    is no record 25, if a record is one the sim does not take, or a value is not finite.
+    """
+    rec = decode_data(buf)
+    unknown = [i for i in rec if i not in (REC_TIMES, REC_THROTTLE_CMD)]
+    if unknown:
+        raise XPlaneDecodeError("unknown_record", f"DATA record {unknown[0]} is not an input the sim takes")
+    if REC_THROTTLE_CMD not in rec:
+        raise XPlaneDecodeError("no_throttle", "DATA input without record 25 (throttle)")
+    thr = rec[REC_THROTTLE_CMD][:n]
+    if not all(math.isfinite(x) for x in thr):
+        raise XPlaneDecodeError("non_finite", "throttle NaN or infinity")
+    t = None
+    if REC_TIMES in rec:
+        t = rec[REC_TIMES][1]
+        if not math.isfinite(t) or t == NO_VALUE:
+            raise XPlaneDecodeError("non_finite", "frame time NaN, infinity or missing")
+    return t, tuple(None if x == NO_VALUE else x for x in thr)
+
+
+def frame_index(t: float, rate_hz: float) -> int:
+    return int(round(t * rate_hz))
+
+
+# --- RREF / DREF --------------------------------------------------------------------------
+
+def encode_rref_request(freq: int, index: int, name: str) -> bytes:
+    raw = name.encode("ascii") + b"\x00"
+    if len(raw) > 400:
+        raise ValueError(f"dataref name longer than 399 bytes: {name!r}")
+    return b"RREF\x00" + _RREF_HEAD.pack(freq, index) + raw.ljust(400, b" ")
+
+
+def decode_rref_request(buf: bytes) -> tuple[int, int, str]:
+    """(freq per second, index, dataref name)."""
+    if len(buf) != RREF_LEN:
+        raise XPlaneDecodeError("rref_length", f"RREF request of {len(buf)} bytes, expected {RREF_LEN}")
+    freq, index = _RREF_HEAD.unpack_from(buf, HEADER_LEN)
+    if freq < 0 or freq > 1000:
+        raise XPlaneDecodeError("rref_freq", f"RREF frequency {freq} outside 0..1000")
+    return freq, index, _cstr(buf[13:])
+
+
+def encode_rref_reply(pairs: list[tuple[int, float]]) -> bytes:
+    return b"RREF," + b"".join(_PAIR.pack(i, v) for i, v in pairs)
+
+
+def decode_rref_reply(buf: bytes) -> list[tuple[int, float]]:
+    if bytes(buf[:4]) != b"RREF" or (len(buf) - HEADER_LEN) % _PAIR.size:
+        raise XPlaneDecodeError("rref_reply", "malformed RREF reply")
+    return [_PAIR.unpack_from(buf, o) for o in range(HEADER_LEN, len(buf), _PAIR.size)]
+
+
+def encode_dref(name: str, value: float) -> bytes:
+    raw = name.encode("ascii") + b"\x00"
+    if len(raw) > 500:
+        raise ValueError(f"dataref name longer than 499 bytes: {name!r}")
+    return b"DREF\x00" + struct.pack("<f", value) + raw.ljust(500, b" ")
+
+
+def decode_dref(buf: bytes) -> tuple[float, str]:
+    """(value, name) from a DREF packet; the name may end in "[n]"."""
+    if len(buf) != DREF_LEN:
+        raise XPlaneDecodeError("dref_length", f"DREF packet of {len(buf)} bytes, expected {DREF_LEN}")
+    (value,) = struct.unpack_from("<f", buf, HEADER_LEN)
+    if not math.isfinite(value):
+        raise XPlaneDecodeError("non_finite", "DREF value NaN or infinity")
+    return value, _cstr(buf[9:])
+
+
+def _cstr(raw: bytes) -> str:
+    raw = bytes(raw).split(b"\x00", 1)[0]
+    try:
+        return raw.decode("ascii").strip()
+    except UnicodeDecodeError:
+        raise XPlaneDecodeError("dataref_name", "dataref name is not ASCII") from None
+
+
+_INDEXED = re.compile(r"^(.*)\[(\d+)\]$")
+
+
+def split_index(name: str) -> tuple[str, int | None]:
+    """'a/b[3]' -> ('a/b', 3); 'a/b' -> ('a/b', None)."""
+    m = _INDEXED.match(name)
+    return (m.group(1), int(m.group(2))) if m else (name, None)
+
+
+# --- datarefs the sim node serves (X-Plane's names and units) --------------------------------
+
+POS = "sim/flightmodel/position/"
+THROTTLE_DATAREFS = ("sim/flightmodel/engine/ENGN_thro_use", "sim/flightmodel/engine/ENGN_thro")
+
+
+def dataref_value(name: str, s: SimState | None, *, t: float, throttles_cmd: tuple[float, ...]) -> float | None:
+    """The value of a readable dataref from the state, in X-Plane's units; None if unknown."""
+    base, idx = split_index(name)
+    if base in THROTTLE_DATAREFS:
+        i = idx or 0
+        return throttles_cmd[i] if 0 <= i < len(throttles_cmd) else None
+    if base == "sim/time/total_running_time_sec" or base == "sim/time/total_flight_time_sec":
+        return t
+    if s is None or not base.startswith(POS):
+        return None
+    key = base[len(POS):]
+    x, y, z = frames.enu_to_xplane_local(s.r)
+    vx, vy, vz = frames.enu_to_xplane_local(s.v)
+    roll, pitch, heading = s.euler_ned
+    p, q, r = frames.flu_to_frd(s.w)
+    table = {
+        "local_x": x, "local_y": y, "local_z": z,
+        "local_vx": vx, "local_vy": vy, "local_vz": vz,
+        "latitude": math.degrees(s.geodetic[0]), "longitude": math.degrees(s.geodetic[1]),
+        "elevation": s.geodetic[2], "y_agl": s.geodetic[2],
+        "theta": math.degrees(pitch), "phi": math.degrees(roll), "psi": math.degrees(heading) % 360.0,
+        "true_theta": math.degrees(pitch), "true_phi": math.degrees(roll), "true_psi": math.degrees(heading) % 360.0,
+        "P": math.degrees(p), "Q": math.degrees(q), "R": math.degrees(r),
+        "Prad": p, "Qrad": q, "Rrad": r,
+        "groundspeed": math.hypot(s.v[0], s.v[1]),
+        "vh_ind": s.v[2],
+    }
+    return table.get(key)
+
+
+def is_readable(name: str) -> bool:
+    base, idx = split_index(name)
+    if base in THROTTLE_DATAREFS:
+        return idx is None or 0 <= idx < 8
+    return base in ("sim/time/total_running_time_sec", "sim/time/total_flight_time_sec") or (
+        base.startswith(POS) and base[len(POS):] in _READABLE)
+
+
+_READABLE = frozenset(("local_x local_y local_z local_vx local_vy local_vz latitude longitude elevation y_agl "
+                       "theta phi psi true_theta true_phi true_psi P Q R Prad Qrad Rrad groundspeed vh_ind").split())

@@ -1,0 +1,104 @@
+"""The ground-station side of a controller node: telemetry out, a GCS's questions answered.
+
+Streams HEARTBEAT and SYS_STATUS at 1 Hz, ATTITUDE, LOCAL_POSITION_NED and
+GLOBAL_POSITION_INT at `stream_hz` (simulated time), and answers what QGroundControl or
+MAVProxy asks on connect: PARAM_REQUEST_LIST / PARAM_REQUEST_READ (the controller's gains
+and limits, read-only), MISSION_REQUEST_LIST (no mission: count 0), COMMAND_LONG (ACK).
+"""
+
+from __future__ import annotations
+
+import math
+
+from bridge import frames
+from bridge.xplane import SimState
+from controllers import mavlink_io
+from controllers.mavlink_io import mavlink2
+
+HEARTBEAT_HZ = 1.0
+BASE_MODE = (mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | mavlink2.MAV_MODE_FLAG_GUIDED_ENABLED
+             | mavlink2.MAV_MODE_FLAG_SAFETY_ARMED)
+ACCEPTED_COMMANDS = {mavlink2.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, mavlink2.MAV_CMD_REQUEST_MESSAGE,
+                     mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL}
+
+
+class GroundStationLink:
+    """Builds telemetry and replies for one vehicle; the node sends and logs the bytes."""
+
+    def __init__(self, mav: mavlink2.MAVLink, params: dict[str, float], control_rate_hz: float,
+                 stream_hz: float = 10.0):
+        if not 0 < stream_hz <= control_rate_hz:
+            raise ValueError(f"stream rate must be in (0, {control_rate_hz}] Hz, got {stream_hz}")
+        for name in params:
+            if len(name) > 16:
+                raise ValueError(f"MAVLink parameter names have at most 16 characters: {name!r}")
+        self.mav = mav
+        self.params = dict(params)
+        self._names = list(self.params)
+        self._every = max(1, int(round(control_rate_hz / stream_hz)))
+        self._hb_every = max(1, int(round(control_rate_hz / HEARTBEAT_HZ)))
+        self.requests = 0
+
+    def telemetry(self, k: int, s: SimState) -> list[bytes]:
+        """Messages due at control frame k (ATTITUDE etc. every few frames, HEARTBEAT at 1 Hz)."""
+        out = []
+        mav = self.mav
+        if k % self._hb_every == 0:
+            out.append(mav.heartbeat_encode(mavlink2.MAV_TYPE_OCTOROTOR, mavlink2.MAV_AUTOPILOT_GENERIC,
+                                            BASE_MODE, 0, mavlink2.MAV_STATE_ACTIVE).pack(mav))
+            out.append(mav.sys_status_encode(0, 0, 0, 0, 65535, -1, -1, 0, 0, 0, 0, 0, 0).pack(mav))
+        if k % self._every == 0:
+            ms = mavlink_io.time_boot_ms(s.t)
+            roll, pitch, heading = s.euler_ned
+            p, q, r = frames.flu_to_frd(s.w)
+            yaw = math.atan2(math.sin(heading), math.cos(heading))
+            out.append(mav.attitude_encode(ms, roll, pitch, yaw, p, q, r).pack(mav))
+            n, e, d = frames.enu_to_ned(s.r)
+            vn, ve, vd = frames.enu_to_ned(s.v)
+            out.append(mav.local_position_ned_encode(ms, n, e, d, vn, ve, vd).pack(mav))
+            lat, lon, h = s.geodetic
+            out.append(mav.global_position_int_encode(
+                ms, int(round(math.degrees(lat) * 1e7)), int(round(math.degrees(lon) * 1e7)),
+                int(round(h * 1000)), int(round(h * 1000)), int(round(vn * 100)), int(round(ve * 100)),
+                int(round(vd * 100)), int(round(math.degrees(heading) * 100)) % 36000).pack(mav))
+        return out
+
+    def handle(self, msg) -> list[bytes]:
+        """Replies to one message from a ground station (an empty list if none is due)."""
+        mav = self.mav
+        kind = msg.get_type()
+        target = getattr(msg, "target_system", 0)
+        if target not in (0, mav.srcSystem):
+            return []
+        self.requests += 1
+        if kind == "PARAM_REQUEST_LIST":
+            return [self._param(i) for i in range(len(self._names))]
+        if kind == "PARAM_REQUEST_READ":
+            name = _param_name(msg.param_id)
+            if msg.param_index >= 0 and msg.param_index < len(self._names):
+                return [self._param(msg.param_index)]
+            if name in self.params:
+                return [self._param(self._names.index(name))]
+            return []
+        if kind == "PARAM_SET":
+            name = _param_name(msg.param_id)
+            return [self._param(self._names.index(name))] if name in self.params else []  # read-only: echo
+        if kind == "MISSION_REQUEST_LIST":
+            return [mav.mission_count_encode(msg.get_srcSystem(), msg.get_srcComponent(), 0,
+                                             getattr(msg, "mission_type", 0)).pack(mav)]
+        if kind == "COMMAND_LONG":
+            result = (mavlink2.MAV_RESULT_ACCEPTED if msg.command in ACCEPTED_COMMANDS
+                      else mavlink2.MAV_RESULT_UNSUPPORTED)
+            return [mav.command_ack_encode(msg.command, result).pack(mav)]
+        return []
+
+    def _param(self, index: int) -> bytes:
+        name = self._names[index]
+        return self.mav.param_value_encode(name.encode("ascii"), float(self.params[name]),
+                                           mavlink2.MAV_PARAM_TYPE_REAL32, len(self._names), index).pack(self.mav)
+
+
+def _param_name(raw) -> str:
+    if isinstance(raw, bytes):
+        raw = raw.decode("ascii", "replace")
+    return raw.split("\x00", 1)[0]

@@ -1,0 +1,61 @@
+"""MAVLink on the inter-vehicle links: the leader's position as LOCAL_POSITION_NED.
+
+The one place that turns the paper's ENU into MAVLink's north-east-down and back, and
+simulated time into time_boot_ms. One MAVLink object encodes for a node (its sequence
+numbers); each inbound link has its own parser (its own state, no sharing between vehicles).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+os.environ.setdefault("MAVLINK20", "1")
+
+from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+
+from bridge import frames  # noqa: E402
+from bridge.frames import Vec3  # noqa: E402
+
+COMPONENT = mavlink2.MAV_COMP_ID_AUTOPILOT1
+
+
+def encoder(system_id: int) -> mavlink2.MAVLink:
+    """The MAVLink object a vehicle's node sends with (system id = vehicle number)."""
+    if not 1 <= system_id <= 255:
+        raise ValueError(f"MAVLink system id must be 1..255, got {system_id}")
+    return mavlink2.MAVLink(None, srcSystem=system_id, srcComponent=COMPONENT)
+
+
+def parser() -> mavlink2.MAVLink:
+    p = mavlink2.MAVLink(None, srcSystem=255, srcComponent=0)
+    p.robust_parsing = True
+    return p
+
+
+def time_boot_ms(t: float) -> int:
+    return int(round(t * 1000.0))
+
+
+def frame_of(ms: int, rate_hz: float) -> int:
+    """Control-frame index of a time_boot_ms stamp (unique while the period exceeds 1 ms)."""
+    return int(round(ms * rate_hz / 1000.0))
+
+
+def encode_local_position(mav: mavlink2.MAVLink, t: float, r_enu: Vec3, v_enu: Vec3) -> bytes:
+    n, e, d = frames.enu_to_ned(r_enu)
+    vn, ve, vd = frames.enu_to_ned(v_enu)
+    return mav.local_position_ned_encode(time_boot_ms(t), n, e, d, vn, ve, vd).pack(mav)
+
+
+@dataclass(frozen=True)
+class LeaderSample:
+    time_boot_ms: int
+    r: Vec3  # m, ENU
+    v: Vec3  # m/s, ENU
+    system_id: int
+
+
+def decode_local_position(msg) -> LeaderSample:
+    return LeaderSample(msg.time_boot_ms, frames.ned_to_enu((msg.x, msg.y, msg.z)),
+                        frames.ned_to_enu((msg.vx, msg.vy, msg.vz)), msg.get_srcSystem())

@@ -1,0 +1,418 @@
+"""The controller node: one vehicle's laws in the loop, as the paper's Simulink.
+
+    python -m controllers.node --vehicle 2 --sim 127.0.0.1:49001 --scenario RUN/scenario.toml --out RUN
+
+It subscribes to its sim node's state (X-Plane DSEL), runs the laws at the control rate and
+sends the 8 throttles back as DATA record 25. It is MAVLink system `vehicle`: the leader
+(1) sends LOCAL_POSITION_NED to every follower each control period; a follower computes
+Eq. 30 from it. Telemetry goes to a ground station (and to the node's tlog).
+
+Started by the launcher it prints `READY host port` (its MAVLink port), reads one `GO
+{json}` line on stdin with its peers, prints `STATUS {json}` lines while it flies and
+`DONE` at the end. Rows of trajectory.csv and tlog records are flushed as they are made.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import signal
+import socket
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+
+from aircraft import model as aircraft_model
+from bridge import frames, netio, scenario as scenario_mod, trajectory, xplane
+from bridge.tlog import TlogWriter
+from controllers import formation, mavlink_io
+from controllers.cascade import Command, VehicleController, VehicleState, tilt_deg
+from controllers.gcs import GroundStationLink
+from controllers.position import LAWS
+
+RETRY_S = 0.25  # wall time before a lockstep frame is sent again
+GIVE_UP_S = 10.0  # wall time without an answer before the node says the link is dead
+STATUS_EVERY = 45  # control frames between STATUS lines
+
+
+class Stop(Exception):
+    """SIGTERM or SIGINT."""
+
+
+class LinkTimeout(RuntimeError):
+    """A peer stopped answering; the message names the link and the frame."""
+
+
+def _raise_stop(signum, frame):
+    raise Stop()
+
+
+class ControllerNode:
+    def __init__(self, vehicle: int, sc: scenario_mod.Scenario, *, xp_sock, mav_sock, sim_addr,
+                 followers=(), leader_addr=None, gcs_sock=None, gcs_addr=None, out_dir: Path | None = None,
+                 lockstep: bool = True, epoch_us: int = 0, status=None, model=None):
+        if vehicle < 1:
+            raise ValueError(f"vehicle numbers start at 1, got {vehicle}")
+        self.i = vehicle
+        self.sc = sc
+        self.model = model or aircraft_model.load()
+        self.ctrl = VehicleController(self.model, sc.law, sc.control_rate_hz)
+        self.rate = sc.control_rate_hz
+        self.xp, self.mavsock, self.sim = xp_sock, mav_sock, sim_addr
+        self.followers = [tuple(f) for f in followers]
+        self.leader_addr = tuple(leader_addr) if leader_addr else None
+        self.gcs_sock, self.gcs_addr = gcs_sock, gcs_addr
+        self.lockstep = lockstep
+        self.epoch_us = epoch_us
+        self.status = status or (lambda d: None)
+        self.mav = mavlink_io.encoder(vehicle)
+        self.leader_parser = mavlink_io.parser()
+        self.gcs_parser = mavlink_io.parser()
+        g = self.ctrl.gains
+        lim = self.ctrl.limits
+        att = self.model.spec["attitude"]
+        self.gcs = GroundStationLink(self.mav, {
+            "FORM_VEHICLE": vehicle, "FORM_LAW": LAWS.index(sc.law),
+            "POS_K1": g.k1, "POS_K2": g.k2, "POS_K3": g.k3, "POS_K4": g.k4, "POS_KI": g.ki,
+            "LIM_F_MIN_N": lim.f_min_n, "LIM_F_MAX_N": lim.f_max_n, "LIM_PHI_MAX_DEG": math.degrees(lim.phi_max_rad),
+            "ATT_WN": att["natural_frequency_rad_s"], "ATT_ZETA": att["damping"],
+            "ATT_YAW_WN": att["yaw_natural_frequency_rad_s"], "CTRL_RATE_HZ": sc.control_rate_hz,
+        }, sc.control_rate_hz)
+        self.faults: Counter = Counter()
+        self.links = {
+            "sim": {"sent": 0, "received": 0, "retries": 0, "send_times": {}, "recv_times": {}},
+            "leader_out": {"sent": 0, "peers": len(self.followers), "send_times": {}},
+            "leader_in": {"received": 0, "recv_times": {}},
+            "gcs": {"sent": 0, "received": 0},
+        }
+        self.out_dir = out_dir
+        self._csv = self._tlog = None
+        if out_dir is not None:
+            path = Path(out_dir) / f"vehicle{vehicle}.csv"
+            self._csv = open(path, "w", buffering=1)
+            self._csv.write(trajectory.HEADER)
+            self._tlog = TlogWriter(Path(out_dir) / f"vehicle{vehicle}.tlog")
+        self._last_throttle_packet = None
+        self._leader_buf: dict[int, mavlink_io.LeaderSample] = {}
+        self._leader_latest: mavlink_io.LeaderSample | None = None
+        self.frames = 0
+        self.max_tilt = 0.0
+        self.f_range = [math.inf, -math.inf]
+
+    # --- links -----------------------------------------------------------------------------
+    def _tlog_write(self, t: float, packet: bytes) -> None:
+        if self._tlog is not None:
+            t_us = self.epoch_us + int(round(t * 1e6)) if self.lockstep else int(time.time() * 1e6)
+            self._tlog.write(t_us, packet)
+
+    def _fault(self, kind: str) -> None:
+        self.faults[kind] += 1
+
+    def _request_state(self) -> None:
+        netio.send(self.xp, b"DSEL\x00" + b"".join(i.to_bytes(4, "little") for i in (1, 16, 17, 20, 21, 26)),
+                   self.sim, self.faults)
+
+    def _recv_state(self, timeout: float) -> xplane.SimState | None:
+        self.xp.settimeout(timeout)
+        try:
+            buf, addr = self.xp.recvfrom(4096)
+        except (socket.timeout, BlockingIOError):
+            return None
+        if addr != self.sim:
+            self._fault("state_from_stranger")
+            return None
+        try:
+            return xplane.decode_state(buf)
+        except xplane.XPlaneDecodeError as exc:
+            self._fault(exc.kind)
+            return None
+
+    def _state_for(self, k: int) -> xplane.SimState:
+        """Lockstep: the sim's state at frame k, asking again (without stepping twice) on silence."""
+        deadline = time.monotonic() + GIVE_UP_S
+        while True:
+            s = self._recv_state(RETRY_S)
+            if s is not None:
+                frame = xplane.frame_index(s.t, self.rate)
+                if frame == k:
+                    link = self.links["sim"]
+                    link["received"] += 1
+                    link["recv_times"][k] = time.monotonic()
+                    return s
+                self._fault("stale_state")  # a repeat of an older frame: ignore
+                continue
+            if time.monotonic() > deadline:
+                raise LinkTimeout(f"vehicle {self.i}: no state for frame {k} from sim node "
+                                  f"{self.sim[0]}:{self.sim[1]} in {GIVE_UP_S:.0f} s")
+            self.links["sim"]["retries"] += 1
+            if self._last_throttle_packet is None:
+                self._request_state()
+            else:
+                netio.send(self.xp, self._last_throttle_packet, self.sim, self.faults)
+
+    def _drain_leader(self, timeout: float | None) -> None:
+        """Read the leader link: block up to `timeout` for the first datagram, then drain."""
+        self.mavsock.settimeout(timeout)
+        while True:
+            try:
+                buf, addr = self.mavsock.recvfrom(4096)
+            except (socket.timeout, BlockingIOError):
+                return
+            self.mavsock.settimeout(0.0)
+            self._on_leader_datagram(buf, addr)
+
+    def _on_leader_datagram(self, buf: bytes, addr) -> None:
+        try:
+            msgs = self.leader_parser.parse_buffer(buf) or []
+        except Exception:  # pymavlink raises its own MAVError on garbage
+            self._fault("mavlink_garbage")
+            return
+        for msg in msgs:
+            kind = msg.get_type()
+            if kind == "BAD_DATA":
+                self._fault("mavlink_bad_data")
+                continue
+            if kind != "LOCAL_POSITION_NED":
+                continue
+            if msg.get_srcSystem() != 1:
+                self._fault("not_the_leader")
+                continue
+            sample = mavlink_io.decode_local_position(msg)
+            if self._leader_latest is not None and sample.time_boot_ms <= self._leader_latest.time_boot_ms:
+                self._fault("leader_sample_old")
+                continue
+            link = self.links["leader_in"]
+            link["received"] += 1
+            frame = mavlink_io.frame_of(sample.time_boot_ms, self.rate)
+            link["recv_times"][frame] = time.monotonic()
+            self._leader_latest = sample
+            self._leader_buf[frame] = sample
+
+    def _leader_for(self, k: int) -> mavlink_io.LeaderSample:
+        """Lockstep: the leader's sample of frame k."""
+        deadline = time.monotonic() + GIVE_UP_S
+        while k not in self._leader_buf:
+            self._drain_leader(RETRY_S)
+            if k not in self._leader_buf and time.monotonic() > deadline:
+                raise LinkTimeout(f"vehicle {self.i}: no LOCAL_POSITION_NED of frame {k} from the leader "
+                                  f"in {GIVE_UP_S:.0f} s")
+        sample = self._leader_buf.pop(k)
+        for old in [f for f in self._leader_buf if f < k]:
+            del self._leader_buf[old]
+        return sample
+
+    def _send_leader_position(self, k: int, s: xplane.SimState) -> None:
+        packet = mavlink_io.encode_local_position(self.mav, s.t, s.r, s.v)
+        link = self.links["leader_out"]
+        for addr in self.followers:
+            netio.send(self.mavsock, packet, addr, self.faults)
+        link["sent"] += 1
+        link["send_times"][k] = time.monotonic()
+        self._tlog_write(s.t, packet)
+
+    def _poll_gcs(self) -> None:
+        if self.gcs_sock is None:
+            return
+        while True:
+            try:
+                buf, addr = self.gcs_sock.recvfrom(4096, 0x40)
+            except (BlockingIOError, ConnectionRefusedError):
+                return
+            except OSError:
+                self._fault("gcs_socket_error")
+                return
+            try:
+                msgs = self.gcs_parser.parse_buffer(buf) or []
+            except Exception:
+                self._fault("mavlink_garbage")
+                continue
+            for msg in msgs:
+                if msg.get_type() == "BAD_DATA":
+                    self._fault("mavlink_bad_data")
+                    continue
+                self.links["gcs"]["received"] += 1
+                for reply in self.gcs.handle(msg):
+                    self._send_gcs(reply, addr, None)
+
+    def _send_gcs(self, packet: bytes, addr, t: float | None) -> None:
+        if t is not None:
+            self._tlog_write(t, packet)
+        if addr is not None and self.gcs_sock is not None:
+            if netio.send(self.gcs_sock, packet, addr, self.faults):
+                self.links["gcs"]["sent"] += 1
+
+    # --- one control period ----------------------------------------------------------------
+    def _control(self, k: int, s: xplane.SimState, leader: mavlink_io.LeaderSample | None):
+        t = s.t if not self.lockstep else k / self.rate
+        if self.i == 1:
+            r_d, rdot_d = formation.command(1, t, self.sc.formation)
+        else:
+            if leader is None:  # realtime, before the first leader sample: hold position
+                r_d, rdot_d = s.r, (0.0, 0.0, 0.0)
+            else:
+                r_d, rdot_d = formation.command(self.i, t, self.sc.formation, leader.r, leader.v)
+        R = s.R
+        out = self.ctrl.step(VehicleState(t, s.r, s.v, R, s.w), Command(r_d, rdot_d))
+        slot = formation.desired_slot(self.i, t, self.sc.formation)
+        err = math.dist(slot, s.r)
+        tilt = tilt_deg(R)
+        self.max_tilt = max(self.max_tilt, tilt)
+        self.f_range = [min(self.f_range[0], out.f), max(self.f_range[1], out.f)]
+        if self._csv is not None:
+            roll, pitch, heading = trajectory.euler_deg_from_ned(*s.euler_ned)
+            p, q, r = frames.flu_to_frd(s.w)
+            self._csv.write(trajectory.format_row((t, self.i, *s.r, *s.v, roll, pitch, heading, tilt, p, q, r,
+                                                   *out.throttles, out.f, *r_d, err)))
+        for packet in self.gcs.telemetry(k, s):
+            self._send_gcs(packet, self.gcs_addr, t)
+        if k % STATUS_EVERY == 0:
+            self.status({"vehicle": self.i, "frame": k, "t": t, "slot_error_m": err})
+        self.frames = k + 1
+        return out
+
+    def _send_throttles(self, k: int, throttles) -> None:
+        packet = xplane.encode_throttles(throttles, k / self.rate)
+        self._last_throttle_packet = packet
+        link = self.links["sim"]
+        netio.send(self.xp, packet, self.sim, self.faults)
+        link["sent"] += 1
+        link["send_times"][k] = time.monotonic()
+
+    # --- flights ---------------------------------------------------------------------------
+    def fly_lockstep(self) -> None:
+        self._request_state()
+        last = self.sc.periods
+        for k in range(last + 1):
+            s = self._state_for(k)
+            leader = None
+            if self.i == 1:
+                self._send_leader_position(k, s)  # first, so followers wait as little as possible
+            else:
+                leader = self._leader_for(k)
+            out = self._control(k, s, leader)
+            if k % 9 == 0:
+                self._poll_gcs()
+            if k < last:
+                self._send_throttles(k, out.throttles)
+
+    def fly_realtime(self) -> None:
+        self._request_state()
+        last_t = -1.0
+        k = 0
+        silent_since = time.monotonic()
+        while True:
+            s = self._recv_state(0.5)
+            if s is None:
+                if time.monotonic() - silent_since > GIVE_UP_S:
+                    raise LinkTimeout(f"vehicle {self.i}: sim node {self.sim[0]}:{self.sim[1]} silent "
+                                      f"for {GIVE_UP_S:.0f} s")
+                self._request_state()
+                continue
+            silent_since = time.monotonic()
+            if s.t <= last_t:
+                self._fault("stale_state")
+                continue
+            last_t = s.t
+            k = xplane.frame_index(s.t, self.rate)
+            self.links["sim"]["received"] += 1
+            if self.i == 1:
+                self._send_leader_position(k, s)
+            else:
+                self._drain_leader(0.0)
+            out = self._control(k, s, self._leader_latest)
+            self._poll_gcs()
+            self._send_throttles(k, out.throttles)
+            if s.t >= self.sc.duration_s - 1e-9:
+                return
+
+    def report(self, interrupted: bool = False, error: str | None = None) -> dict:
+        return {"vehicle": self.i, "frames": self.frames, "faults": dict(self.faults), "links": self.links,
+                "max_tilt_deg": self.max_tilt, "thrust_min_n": self.f_range[0], "thrust_max_n": self.f_range[1],
+                "gcs_requests": self.gcs.requests, "interrupted": interrupted, "error": error}
+
+    def close(self) -> None:
+        if self._csv is not None:
+            self._csv.close()
+        if self._tlog is not None:
+            self._tlog.close()
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m controllers.node", description="One vehicle's controller node.")
+    p.add_argument("--vehicle", type=int, required=True, help="vehicle number = MAVLink system id (1 leads)")
+    p.add_argument("--sim", required=True, help="the sim node, HOST:PORT")
+    p.add_argument("--scenario", default=str(scenario_mod.DEFAULT_SCENARIO), help="scenario TOML")
+    p.add_argument("--out", default=None, help="folder for vehicle<N>.csv / .tlog / .json")
+    p.add_argument("--bind", default="127.0.0.1", help="address to bind (default loopback only)")
+    p.add_argument("--realtime", action="store_true", help="follow the sim's clock instead of lockstep")
+    p.add_argument("--gcs", default="none", help="udpout:HOST:PORT of a ground station, or none")
+    p.add_argument("--leader", default=None, help="leader's MAVLink HOST:PORT (followers; the launcher sends it)")
+    p.add_argument("--followers", default="", help="comma-separated follower HOST:PORT (leader)")
+    p.add_argument("--announce", action="store_true", help="print READY, then read GO {json} on stdin")
+    a = p.parse_args(argv)
+    tag = f"[ctrl{a.vehicle}]"
+    try:
+        sc = scenario_mod.load(a.scenario)
+        sim_addr = netio.parse_hostport(a.sim, "--sim")
+        gcs_addr = netio.parse_gcs(a.gcs)
+        xp_sock = netio.udp_socket(a.bind, 0)
+        mav_sock = netio.udp_socket(a.bind, 0)
+    except (scenario_mod.ScenarioError, netio.EndpointError) as exc:
+        print(f"{tag} error: {exc}", file=sys.stderr)
+        return 2
+    peers = {"followers": [netio.parse_hostport(f, "--followers") for f in a.followers.split(",") if f],
+             "leader": netio.parse_hostport(a.leader, "--leader") if a.leader else None,
+             "gcs": gcs_addr, "epoch_us": int(time.time() * 1e6)}
+    if a.announce:
+        host, port = mav_sock.getsockname()
+        print(f"READY {host} {port}", flush=True)
+        line = sys.stdin.readline()
+        if not line.startswith("GO "):
+            print(f"{tag} error: expected a GO line on stdin, got {line[:40]!r}", file=sys.stderr)
+            return 2
+        go = json.loads(line[3:])
+        peers.update({k: go[k] for k in ("followers", "leader", "gcs", "epoch_us") if k in go})
+    gcs_sock = netio.udp_socket(a.bind, 0) if peers["gcs"] else None
+
+    def status(d):
+        print("STATUS " + json.dumps(d), flush=True)
+
+    signal.signal(signal.SIGTERM, _raise_stop)
+    signal.signal(signal.SIGINT, _raise_stop)
+    node = None
+    interrupted, error, rc = False, None, 0
+    try:
+        node = ControllerNode(a.vehicle, sc, xp_sock=xp_sock, mav_sock=mav_sock, sim_addr=sim_addr,
+                              followers=[tuple(f) for f in peers["followers"]],
+                              leader_addr=peers["leader"], gcs_sock=gcs_sock,
+                              gcs_addr=tuple(peers["gcs"]) if peers["gcs"] else None,
+                              out_dir=Path(a.out) if a.out else None, lockstep=not a.realtime,
+                              epoch_us=int(peers["epoch_us"]), status=status)
+        if a.realtime:
+            node.fly_realtime()
+        else:
+            node.fly_lockstep()
+    except Stop:
+        interrupted = True
+    except LinkTimeout as exc:
+        error, rc = str(exc), 3
+        print(f"{tag} error: {exc}", file=sys.stderr, flush=True)
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        if node is not None:
+            node.close()
+            if a.out:
+                (Path(a.out) / f"vehicle{a.vehicle}.json").write_text(json.dumps(node.report(interrupted, error)) + "\n")
+        for s in (xp_sock, mav_sock, gcs_sock):
+            if s is not None:
+                s.close()
+    if rc == 0 and not interrupted:
+        print("DONE", flush=True)
+    return rc
+
+
+if __name__ == "__main__":
+    sys.exit(main())
