@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import socket
+import struct
+import time
 from collections import Counter
 
 RCVBUF_BYTES = 4 * 1024 * 1024  # a leader may run ahead of a follower in lockstep
@@ -35,9 +37,29 @@ def parse_gcs(text: str) -> tuple[str, int] | None:
     return parse_hostport(text[len("udpout:"):], "--gcs")
 
 
-def udp_socket(host: str = "127.0.0.1", port: int = 0) -> socket.socket:
-    """A bound UDP socket with a large receive buffer."""
+_SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35)
+_TIMESPEC = struct.Struct("@qq")
+TIMESTAMP_CMSG_SPACE = socket.CMSG_SPACE(_TIMESPEC.size)
+
+
+def kernel_rx_time(ancdata) -> float:
+    """The kernel's receive time (Unix s) from recvmsg's ancillary data; now if absent.
+
+    A datagram that waited in the buffer while its reader was busy keeps the time it
+    arrived, so link latency is the network's, not the reader's.
+    """
+    for level, kind, data in ancdata:
+        if level == socket.SOL_SOCKET and kind == _SO_TIMESTAMPNS and len(data) >= _TIMESPEC.size:
+            sec, nsec = _TIMESPEC.unpack_from(data)
+            return sec + nsec * 1e-9
+    return time.time()
+
+
+def udp_socket(host: str = "127.0.0.1", port: int = 0, kernel_timestamps: bool = False) -> socket.socket:
+    """A bound UDP socket with a large receive buffer (and kernel receive timestamps)."""
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    if kernel_timestamps:
+        s.setsockopt(socket.SOL_SOCKET, _SO_TIMESTAMPNS, 1)
     try:
         s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RCVBUF_BYTES)
     except OSError:

@@ -114,14 +114,16 @@ class SimNode:
     def _on_data(self, buf, addr) -> None:
         t, thr = xplane.decode_throttles(buf, len(self.throttles))
         self.counts["throttle_frames"] += 1
+        link = self._link(addr)
+        if t is not None:
+            k = xplane.frame_index(t, self.rate)
+            if k not in link["recv_times"]:
+                link["received"] += 1
+                link["recv_times"][k] = time.time()
         if not self.lockstep or t is None:
             self._apply(thr)  # latest throttle wins
             return
-        k = xplane.frame_index(t, self.rate)
-        link = self._link(addr)
         if k == self.k:
-            link["received"] += 1
-            link["recv_times"][k] = time.monotonic()
             self._apply(thr)
             self._advance()
             self._publish()
@@ -139,7 +141,7 @@ class SimNode:
         if addr not in self.subscribers:
             self.subscribers.append(addr)
             link["sent"] += 1
-            link["send_times"][self.k] = time.monotonic()
+            link["send_times"][self.k] = time.time()
         self._send(self._state_packet, addr)  # the current state at once: lockstep's frame 0
 
     def _on_rref(self, buf, addr) -> None:
@@ -178,11 +180,11 @@ class SimNode:
 
     def _publish(self, repeat: bool = False) -> None:
         for addr in self.subscribers:
-            self._send(self._state_packet, addr)
             if not repeat:
                 link = self._link(addr)
                 link["sent"] += 1
-                link["send_times"][self.k] = time.monotonic()
+                link["send_times"][self.k] = time.time()
+            self._send(self._state_packet, addr)
         if repeat:
             return
         for addr, subs in self.rrefs.items():

@@ -139,7 +139,7 @@ class ControllerNode:
                 if frame == k:
                     link = self.links["sim"]
                     link["received"] += 1
-                    link["recv_times"][k] = time.monotonic()
+                    link["recv_times"][k] = time.time()
                     return s
                 self._fault("stale_state")  # a repeat of an older frame: ignore
                 continue
@@ -157,13 +157,13 @@ class ControllerNode:
         self.mavsock.settimeout(timeout)
         while True:
             try:
-                buf, addr = self.mavsock.recvfrom(4096)
+                buf, ancdata, _, addr = self.mavsock.recvmsg(4096, netio.TIMESTAMP_CMSG_SPACE)
             except (socket.timeout, BlockingIOError):
                 return
             self.mavsock.settimeout(0.0)
-            self._on_leader_datagram(buf, addr)
+            self._on_leader_datagram(buf, addr, netio.kernel_rx_time(ancdata))
 
-    def _on_leader_datagram(self, buf: bytes, addr) -> None:
+    def _on_leader_datagram(self, buf: bytes, addr, rx_time: float) -> None:
         try:
             msgs = self.leader_parser.parse_buffer(buf) or []
         except Exception:  # pymavlink raises its own MAVError on garbage
@@ -175,6 +175,7 @@ class ControllerNode:
                 self._fault("mavlink_bad_data")
                 continue
             if kind != "LOCAL_POSITION_NED":
+                self._fault("leader_link_other_message")
                 continue
             if msg.get_srcSystem() != 1:
                 self._fault("not_the_leader")
@@ -186,7 +187,7 @@ class ControllerNode:
             link = self.links["leader_in"]
             link["received"] += 1
             frame = mavlink_io.frame_of(sample.time_boot_ms, self.rate)
-            link["recv_times"][frame] = time.monotonic()
+            link["recv_times"][frame] = rx_time
             self._leader_latest = sample
             self._leader_buf[frame] = sample
 
@@ -206,10 +207,10 @@ class ControllerNode:
     def _send_leader_position(self, k: int, s: xplane.SimState) -> None:
         packet = mavlink_io.encode_local_position(self.mav, s.t, s.r, s.v)
         link = self.links["leader_out"]
+        link["send_times"][k] = time.time()  # before the first send, so no latency reads negative
         for addr in self.followers:
             netio.send(self.mavsock, packet, addr, self.faults)
         link["sent"] += 1
-        link["send_times"][k] = time.monotonic()
         self._tlog_write(s.t, packet)
 
     def _poll_gcs(self) -> None:
@@ -276,9 +277,9 @@ class ControllerNode:
         packet = xplane.encode_throttles(throttles, k / self.rate)
         self._last_throttle_packet = packet
         link = self.links["sim"]
+        link["send_times"][k] = time.time()
         netio.send(self.xp, packet, self.sim, self.faults)
         link["sent"] += 1
-        link["send_times"][k] = time.monotonic()
 
     # --- flights ---------------------------------------------------------------------------
     def fly_lockstep(self) -> None:
@@ -317,6 +318,7 @@ class ControllerNode:
             last_t = s.t
             k = xplane.frame_index(s.t, self.rate)
             self.links["sim"]["received"] += 1
+            self.links["sim"]["recv_times"][k] = time.time()
             if self.i == 1:
                 self._send_leader_position(k, s)
             else:
@@ -358,7 +360,7 @@ def main(argv: list[str] | None = None) -> int:
         sim_addr = netio.parse_hostport(a.sim, "--sim")
         gcs_addr = netio.parse_gcs(a.gcs)
         xp_sock = netio.udp_socket(a.bind, 0)
-        mav_sock = netio.udp_socket(a.bind, 0)
+        mav_sock = netio.udp_socket(a.bind, 0, kernel_timestamps=True)
     except (scenario_mod.ScenarioError, netio.EndpointError) as exc:
         print(f"{tag} error: {exc}", file=sys.stderr)
         return 2

@@ -1,0 +1,189 @@
+"""Regression flights through the real launcher: processes, UDP and MAVLink on loopback, lockstep."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bridge import launch, scenario as scenario_mod, trajectory
+from tests.conftest import children_of
+
+pytestmark = pytest.mark.flight
+SCENARIOS = sorted(scenario_mod.SCENARIO_DIR.glob("*.toml"))
+
+
+def _no_children():
+    left = children_of(os.getpid())
+    assert not left, f"processes left behind: {left}"
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.stem)
+def test_scenario_meets_its_expectations(path, tmp_path):
+    res = launch.run(scenario=path, out=tmp_path / "run", plots=False)
+    assert res.returncode == 0, res.error
+    assert res.checks, f"{path.name} has no [expect] table"
+    failed = [f"{name}: {text}" for name, text, ok in res.checks if not ok]
+    assert not failed, failed
+    assert all(link["lost"] == 0 for link in res.metrics["links"])
+    _no_children()
+
+
+@pytest.fixture(scope="module")
+def paper_run(tmp_path_factory):
+    return launch.run(out=tmp_path_factory.mktemp("paper") / "run", plots=True)
+
+
+def test_paper_triangle_run_folder(paper_run):
+    out, m = paper_run.out, paper_run.metrics
+    for name in ("scenario.toml", "trajectory.csv", "metrics.json", "flight.tlog", "time_response.png", "xy.png",
+                 "formation_error.png"):
+        assert (out / name).stat().st_size > 0, name
+    assert m["steady_error_m"] < 0.02 and m["settle_time_s"] < 5.0
+    assert m["max_tilt_deg"] <= 30.0 and 2.0 <= m["thrust_min_n"] and m["thrust_max_n"] <= 40.0
+    for key in ("vehicles", "duration_s", "law", "gains", "wind", "settle_band_m", "wall_s", "realtime_factor"):
+        assert key in m
+    names = {link["link"] for link in m["links"]}
+    assert {"leader->vehicle2", "leader->vehicle3", "controller1->sim1", "sim3->controller3"} <= names
+    for link in m["links"]:
+        assert link["sent"] > 1700 and link["lost"] == 0 and link["max_latency_ms"] is not None
+    traj = trajectory.read(out / "trajectory.csv")
+    assert len(traj["t_s"]) == 3 * (20 * 90 + 1)
+    resolved = scenario_mod.load(out / "scenario.toml")
+    assert resolved.vehicles == 3 and resolved.formation.eta_m == 2.6
+
+
+def test_mavlogdump_reads_the_tlog(paper_run):
+    dump = subprocess.run([sys.executable, "-m", "pymavlink.tools.mavlogdump", "--types", "HEARTBEAT,LOCAL_POSITION_NED",
+                           "--show-source", str(paper_run.out / "flight.tlog")],
+                          capture_output=True, text=True, timeout=120)
+    assert dump.returncode == 0, dump.stderr
+    lines = dump.stdout.splitlines()
+    assert sum("LOCAL_POSITION_NED" in ln for ln in lines) >= 1801  # the leader's 90 Hz link at least
+    for sysid in (1, 2, 3):
+        assert any("HEARTBEAT" in ln and f"srcSystem={sysid} " in ln for ln in lines), sysid
+
+
+def test_same_seed_gives_the_same_trajectory_bytes(tmp_path):
+    a = launch.run(duration_s=4.0, seed=7, out=tmp_path / "a", plots=False)
+    b = launch.run(duration_s=4.0, seed=7, out=tmp_path / "b", plots=False)
+    assert a.returncode == b.returncode == 0
+    assert (tmp_path / "a" / "trajectory.csv").read_bytes() == (tmp_path / "b" / "trajectory.csv").read_bytes()
+
+
+def test_paper_law_shows_the_ramp_lag_in_sil(tmp_path):
+    res = launch.run(law="paper", out=tmp_path / "run", plots=False)
+    g = res.metrics["gains"]
+    predicted = g["k4"] * 0.5 / g["k3"]
+    traj = trajectory.read(res.out / "trajectory.csv")
+    late = traj["t_s"] >= 15.0
+    for v in (1, 2, 3):
+        sel = late & (traj["vehicle"] == v)
+        lag = np.mean(traj["xd_east_m"][sel] - traj["x_east_m"][sel])
+        assert lag == pytest.approx(predicted, rel=0.05)
+    assert res.metrics["steady_error_m"] == pytest.approx(5 * predicted, rel=0.05)
+
+
+@pytest.mark.parametrize("n", [1, 10])
+def test_fleet_sizes_fly_and_converge(n, tmp_path):
+    res = launch.run(vehicles=n, duration_s=14.0, out=tmp_path / "run", plots=False)
+    assert res.returncode == 0, res.error
+    assert res.metrics["steady_error_m"] / n < 0.01  # per vehicle, drag included
+    assert res.metrics["settle_time_s"] is not None
+    assert res.metrics["link_loss_total"] == 0
+    _no_children()
+
+
+def _launcher(tmp_path, *args):
+    return subprocess.Popen([sys.executable, "-m", "bridge.launch", "--out", str(tmp_path / "run"), "--no-plots", *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+
+
+def _wait_for_rows(path: Path, rows: int, timeout: float = 60.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if path.exists() and path.read_text().count("\n") > rows:
+            return
+        time.sleep(0.05)
+    raise AssertionError(f"{path} never reached {rows} rows")
+
+
+def _node_pids(launcher_pid: int, module: str, vehicle: int) -> list[int]:
+    out = []
+    for pid in children_of(launcher_pid):
+        try:
+            cmd = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if module.encode() in cmd and b"--vehicle" in cmd and cmd[cmd.index(b"--vehicle") + 1] == str(vehicle).encode():
+            out.append(pid)
+    return out
+
+
+@pytest.mark.parametrize("module,vehicle,name", [("bridge.simnode", 2, "sim 2"), ("controllers.node", 1, "controller 1")])
+def test_a_dead_node_stops_the_fleet_and_is_named(module, vehicle, name, tmp_path):
+    p = _launcher(tmp_path, "--duration", "600")
+    try:
+        _wait_for_rows(tmp_path / "run" / "vehicle2.csv", 200)
+        (pid,) = _node_pids(p.pid, module, vehicle)
+        os.kill(pid, signal.SIGKILL)
+        t_kill = time.monotonic()
+        out, err = p.communicate(timeout=30)
+        assert time.monotonic() - t_kill < 5.0
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+    assert p.returncode != 0
+    assert name in out and "killed by signal 9" in out
+    assert not children_of(p.pid)
+    traj = trajectory.read(tmp_path / "run" / "trajectory.csv")
+    assert len(traj["t_s"]) > 600
+    m = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert m["complete"] is False and name in m["error"]
+
+
+def test_ctrl_c_stops_everything_and_leaves_readable_logs(tmp_path):
+    p = _launcher(tmp_path, "--duration", "600")
+    try:
+        _wait_for_rows(tmp_path / "run" / "vehicle3.csv", 200)
+        os.kill(p.pid, signal.SIGINT)
+        out, err = p.communicate(timeout=30)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+    assert p.returncode != 0 and "interrupted" in out
+    assert not children_of(p.pid)
+    traj = trajectory.read(tmp_path / "run" / "trajectory.csv")
+    assert set(np.unique(traj["vehicle"]).astype(int)) == {1, 2, 3}
+    dump = subprocess.run([sys.executable, "-m", "pymavlink.tools.mavlogdump", str(tmp_path / "run" / "flight.tlog")],
+                          capture_output=True, text=True, timeout=120)
+    assert dump.returncode == 0 and "LOCAL_POSITION_NED" in dump.stdout
+
+
+@pytest.mark.parametrize("args,field", [
+    (["--vehicles", "0"], "vehicles"),
+    (["--duration", "-1"], "duration_s"),
+    (["--wind", "-3"], "speed_m_s"),
+    (["--gcs", "tcp:1.2.3.4:5"], "--gcs"),
+    (["--scenario", "/nonexistent.toml"], "does not exist"),
+])
+def test_bad_options_are_named_before_anything_starts(args, field, tmp_path):
+    res = subprocess.run([sys.executable, "-m", "bridge.launch", "--out", str(tmp_path / "run"), *args],
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 2
+    assert field in res.stderr and "Traceback" not in res.stderr
+    assert not (tmp_path / "run").exists()
+
+
+def test_unknown_scenario_key_is_rejected(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "x"\n[formation]\nspeed_m_s = 0.5\nsped = 1\n')
+    with pytest.raises(scenario_mod.ScenarioError, match="unknown key 'sped'"):
+        launch.run(scenario=bad, out=tmp_path / "run")

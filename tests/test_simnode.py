@@ -1,0 +1,106 @@
+"""The sim node's frame discipline and its X-Plane services, driven in-process over loopback."""
+
+import math
+import struct
+
+import pytest
+
+from bridge import xplane
+from bridge.fdm import Octocopter
+from bridge.simnode import SimNode
+
+
+@pytest.fixture
+def node(udp_pair):
+    sim_sock, client = udp_pair
+    fdm = Octocopter((0.0, 0.0, 2.0), origin_lat_deg=-23.2, origin_lon_deg=-45.9)
+    n = SimNode(fdm, sim_sock, control_rate_hz=90.0, lockstep=True, log=lambda m: None)
+    return n, client, sim_sock.getsockname()
+
+
+def _send(n, client, packet):
+    n.handle(packet, client.getsockname())
+
+
+def _state(client):
+    buf, _ = client.recvfrom(4096)
+    return xplane.decode_state(buf)
+
+
+def test_dsel_answers_with_frame_zero_and_each_frame_steps_once(node):
+    n, client, _ = node
+    _send(n, client, b"DSEL\x00" + struct.pack("<6i", 1, 16, 17, 20, 21, 26))
+    assert _state(client).t == 0.0
+    h = n.fdm.model.hover_throttle
+    for k in range(3):
+        _send(n, client, xplane.encode_throttles((h,) * 8, k / 90))
+        assert xplane.frame_index(_state(client).t, 90) == k + 1
+    assert n.k == 3 and n.fdm.steps == 12  # 4 FDM steps of 1/360 s per frame
+
+
+def test_repeated_frame_is_answered_again_without_stepping(node):
+    n, client, _ = node
+    _send(n, client, b"DSEL\x00" + struct.pack("<i", 21))
+    _state(client)
+    frame0 = xplane.encode_throttles((0.1,) * 8, 0.0)
+    _send(n, client, frame0)
+    first = _state(client)
+    _send(n, client, frame0)  # as if our reply had been lost
+    again = _state(client)
+    assert again.t == first.t and n.k == 1 and n.counts["repeated_frames"] == 1
+
+
+def test_out_of_order_frame_is_dropped_and_counted(node):
+    n, client, _ = node
+    _send(n, client, b"DSEL\x00" + struct.pack("<i", 21))
+    _state(client)
+    _send(n, client, xplane.encode_throttles((0.1,) * 8, 5 / 90))
+    assert n.k == 0 and n.faults["frame_out_of_order"] == 1
+
+
+def test_throttles_outside_unit_interval_are_clipped(node):
+    n, client, _ = node
+    _send(n, client, xplane.encode_throttles((1.5, -0.2, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3)))
+    assert n.throttles[:2] == [1.0, 0.0] and n.faults["throttle_clipped"] == 1
+
+
+def test_dref_sets_one_rotor_throttle(node):
+    n, client, _ = node
+    _send(n, client, xplane.encode_dref("sim/flightmodel/engine/ENGN_thro_use[2]", 0.5))
+    assert n.throttles[2] == 0.5 and n.throttles[0] == pytest.approx(n.fdm.model.hover_throttle)
+    _send(n, client, xplane.encode_dref("sim/flightmodel/engine/ENGN_thro_use", 0.25))
+    assert n.throttles == [0.25] * 8
+
+
+def test_rref_subscription_replies_at_the_asked_rate(node):
+    n, client, _ = node
+    _send(n, client, xplane.encode_rref_request(45, 3, "sim/flightmodel/position/elevation"))
+    for k in range(4):
+        _send(n, client, xplane.encode_throttles((n.fdm.model.hover_throttle,) * 8, k / 90))
+    replies = []
+    client.settimeout(0.2)
+    try:
+        while True:
+            replies.append(xplane.decode_rref_reply(client.recvfrom(4096)[0]))
+    except TimeoutError:
+        pass
+    assert len(replies) == 2  # 45 Hz of 90 Hz frames: every second frame
+    assert replies[0][0][0] == 3 and replies[0][0][1] == pytest.approx(2.0, abs=0.01)
+    _send(n, client, xplane.encode_rref_request(0, 3, "sim/flightmodel/position/elevation"))
+    assert n.rrefs[client.getsockname()] == {}
+
+
+def test_unknown_packets_and_datarefs_are_counted_not_fatal(node):
+    n, client, _ = node
+    _send(n, client, b"HELLO")
+    _send(n, client, xplane.encode_rref_request(10, 1, "sim/nothing/here"))
+    _send(n, client, xplane.encode_dref("sim/cockpit/radios/com1_freq_hz", 1.0))
+    _send(n, client, b"DATA\x00" + b"\x01" * 7)
+    assert n.faults["unknown_packet"] == 1 and n.faults["unknown_dataref"] == 2 and n.faults["data_length"] == 1
+    assert n.k == 0
+
+
+def test_inconsistent_rates_fail_fast(udp_pair):
+    fdm = Octocopter((0.0, 0.0, 2.0), origin_lat_deg=0.0, origin_lon_deg=0.0, fdm_rate_hz=400.0)
+    with pytest.raises(ValueError, match="integer multiple"):
+        SimNode(fdm, udp_pair[0], control_rate_hz=90.0, lockstep=True)
