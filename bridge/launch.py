@@ -96,7 +96,7 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
                     f"--origin={sc.origin_lat_deg!r},{sc.origin_lon_deg!r}", f"--wind={wind}",
                     "--control-rate", repr(sc.control_rate_hz), "--fdm-rate", repr(sc.fdm_rate_hz),
                     "--report", str(out / f"sim{i}.json")]
-            args.append("--start-on-subscribe" if realtime else "--lockstep")
+            args += ["--start-on-subscribe", "--duration", repr(sc.duration_s)] if realtime else ["--lockstep"]
             sims.append(fleet.start(f"sim {i}", "bridge.simnode", args))
         fleet.wait_ready(sims)
         ctrls = []
@@ -194,6 +194,10 @@ def summary(res: RunResult) -> str:
         f"  max tilt {m['max_tilt_deg']:.1f} deg   thrust {m['thrust_min_n']:.1f}..{m['thrust_max_n']:.1f} N   "
         f"link loss {m['link_loss_total']}",
     ]
+    lines.append("  vehicle  final slot error  max tilt  thrust range")
+    for v in m.get("per_vehicle", []):
+        lines.append(f"  {v['vehicle']:>7}  {v['final_slot_error_m']:>13.4f} m  {v['max_tilt_deg']:>6.1f} deg"
+                     f"  {v['thrust_min_n']:.1f}..{v['thrust_max_n']:.1f} N")
     for name, text, ok in res.checks:
         lines.append(f"  [{'pass' if ok else 'FAIL'}] {name}: {text}")
     return "\n".join(lines)

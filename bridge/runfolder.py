@@ -108,6 +108,14 @@ def metrics(run: Path, sc, *, wall_s: float | None, realtime: bool, gains: dict)
         "sim_faults": {f"sim{i + 1}": s["faults"] for i, s in enumerate(sims) if s},
         "complete": all(r is not None and not r.get("interrupted") and not r.get("error") for r in reports),
     })
+    m["per_vehicle"] = []
+    for v in np.unique(traj["vehicle"]).astype(int):
+        sel = traj["vehicle"] == v
+        m["per_vehicle"].append({
+            "vehicle": int(v), "final_slot_error_m": float(traj["slot_error_m"][sel][-1]),
+            "max_tilt_deg": float(np.max(traj["tilt_deg"][sel])),
+            "thrust_min_n": float(np.min(traj["f_cmd_n"][sel])), "thrust_max_n": float(np.max(traj["f_cmd_n"][sel])),
+        })
     if realtime:
         m["tick_lateness_ms"] = {f"sim{i + 1}": s.get("tick_lateness_ms") for i, s in enumerate(sims) if s}
     return m

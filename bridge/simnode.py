@@ -49,6 +49,7 @@ class SimNode:
         self.rate = control_rate_hz
         self.substeps = int(round(substeps))
         self.lockstep = lockstep
+        self.stepping = True
         self.k = 0  # control periods flown
         self.subscribers: list[tuple[str, int]] = []  # DSEL clients
         self.rrefs: dict[tuple[str, int], dict[int, tuple[str, int]]] = {}  # addr -> index -> (name, every n ticks)
@@ -120,6 +121,8 @@ class SimNode:
             if k not in link["recv_times"]:
                 link["received"] += 1
                 link["recv_times"][k] = time.time()
+        if not self.stepping:
+            return  # the flight is over: nothing moves any more
         if not self.lockstep or t is None:
             self._apply(thr)  # latest throttle wins
             return
@@ -210,9 +213,10 @@ class SimNode:
 
     def run_realtime(self, duration_s: float | None = None) -> None:
         period = 1.0 / self.rate
+        last = None if duration_s is None else int(round(duration_s * self.rate))
         start = time.monotonic()
         deadline = start + period
-        while duration_s is None or self.k * period < duration_s:
+        while last is None or self.k < last:
             now = time.monotonic()
             wait = deadline - now
             if wait > 0:
@@ -227,6 +231,11 @@ class SimNode:
             if now - deadline > 5 * period:  # far behind (machine suspended): do not sprint to catch up
                 self.counts["resync"] += 1
                 deadline = now + period
+
+    def idle(self) -> None:
+        """After the flight: keep answering (RREF, DSEL) without stepping, until stopped."""
+        self.stepping = False
+        self.run_lockstep()
 
     def _drain(self) -> None:
         while True:
@@ -270,6 +279,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--vehicle", type=int, default=1, help="vehicle number (for logs)")
     p.add_argument("--report", default=None, help="write a JSON report here on exit")
     p.add_argument("--announce", action="store_true", help="print 'READY host port' on stdout once bound")
+    p.add_argument("--duration", type=float, default=None,
+                   help="realtime: stop the clock after this many simulated seconds (default: run until stopped)")
     p.add_argument("--start-on-subscribe", action="store_true",
                    help="realtime: hold the clock at 0 until the first DSEL, so a fleet starts together")
     a = p.parse_args(argv)
@@ -303,7 +314,8 @@ def main(argv: list[str] | None = None) -> int:
         else:
             if a.start_on_subscribe:
                 node.wait_for_subscriber()
-            node.run_realtime()
+            node.run_realtime(a.duration)
+            node.idle()
     except Stop:
         pass
     except (FdmError, ValueError) as exc:

@@ -35,6 +35,7 @@ from controllers.position import LAWS
 RETRY_S = 0.25  # wall time before a lockstep frame is sent again
 GIVE_UP_S = 10.0  # wall time without an answer before the node says the link is dead
 STATUS_EVERY = 45  # control frames between STATUS lines
+END_GRACE_S = 0.1  # realtime: how long a follower listens for the leader's last sample
 
 
 class Stop(Exception):
@@ -326,7 +327,9 @@ class ControllerNode:
             out = self._control(k, s, self._leader_latest)
             self._poll_gcs()
             self._send_throttles(k, out.throttles)
-            if s.t >= self.sc.duration_s - 1e-9:
+            if k >= self.sc.periods:
+                if self.i != 1:
+                    self._drain_leader(END_GRACE_S)  # the leader's last sample may still be on its way
                 return
 
     def report(self, interrupted: bool = False, error: str | None = None) -> dict:

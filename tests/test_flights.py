@@ -187,3 +187,10 @@ def test_unknown_scenario_key_is_rejected(tmp_path):
     bad.write_text('name = "x"\n[formation]\nspeed_m_s = 0.5\nsped = 1\n')
     with pytest.raises(scenario_mod.ScenarioError, match="unknown key 'sped'"):
         launch.run(scenario=bad, out=tmp_path / "run")
+
+
+def test_check_fails_the_command_when_an_expectation_fails(tmp_path):
+    strict = tmp_path / "strict.toml"
+    strict.write_text('name = "strict"\nduration_s = 3.0\n[expect]\nsteady_error_max_m = 1e-9\n')
+    assert launch.main(["--scenario", str(strict), "--out", str(tmp_path / "a"), "--no-plots"]) == 0
+    assert launch.main(["--scenario", str(strict), "--out", str(tmp_path / "b"), "--no-plots", "--check"]) == 1
