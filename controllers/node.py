@@ -26,24 +26,19 @@ from pathlib import Path
 
 from aircraft import model as aircraft_model
 from bridge import frames, netio, scenario as scenario_mod, trajectory, xplane
+from bridge.simlink import GIVE_UP_S, RETRY_S, LinkTimeout, SimLink
 from bridge.tlog import TlogWriter
 from controllers import formation, mavlink_io
 from controllers.cascade import Command, VehicleController, VehicleState, tilt_deg
 from controllers.gcs import GroundStationLink
 from controllers.position import LAWS
 
-RETRY_S = 0.25  # wall time before a lockstep frame is sent again
-GIVE_UP_S = 10.0  # wall time without an answer before the node says the link is dead
 STATUS_EVERY = 45  # control frames between STATUS lines
 END_GRACE_S = 0.1  # realtime: how long a follower listens for the leader's last sample
 
 
 class Stop(Exception):
     """SIGTERM or SIGINT."""
-
-
-class LinkTimeout(RuntimeError):
-    """A peer stopped answering; the message names the link and the frame."""
 
 
 def _raise_stop(signum, frame):
@@ -61,7 +56,7 @@ class ControllerNode:
         self.model = model or aircraft_model.load()
         self.ctrl = VehicleController(self.model, sc.law, sc.control_rate_hz)
         self.rate = sc.control_rate_hz
-        self.xp, self.mavsock, self.sim = xp_sock, mav_sock, sim_addr
+        self.mavsock, self.sim = mav_sock, tuple(sim_addr)
         self.followers = [tuple(f) for f in followers]
         self.leader_addr = tuple(leader_addr) if leader_addr else None
         self.gcs_sock, self.gcs_addr = gcs_sock, gcs_addr
@@ -82,8 +77,9 @@ class ControllerNode:
             "ATT_YAW_WN": att["yaw_natural_frequency_rad_s"], "CTRL_RATE_HZ": sc.control_rate_hz,
         }, sc.control_rate_hz)
         self.faults: Counter = Counter()
+        self.simlink = SimLink(xp_sock, sim_addr, self.rate, who=f"vehicle {vehicle}", faults=self.faults)
         self.links = {
-            "sim": {"sent": 0, "received": 0, "retries": 0, "send_times": {}, "recv_times": {}},
+            "sim": self.simlink.stats,
             "leader_out": {"sent": 0, "peers": len(self.followers), "send_times": {}},
             "leader_in": {"received": 0, "recv_times": {}},
             "gcs": {"sent": 0, "received": 0},
@@ -95,7 +91,6 @@ class ControllerNode:
             self._csv = open(path, "w", buffering=1)
             self._csv.write(trajectory.HEADER)
             self._tlog = TlogWriter(Path(out_dir) / f"vehicle{vehicle}.tlog")
-        self._last_throttle_packet = None
         self._leader_buf: dict[int, mavlink_io.LeaderSample] = {}
         self._leader_latest: mavlink_io.LeaderSample | None = None
         self.frames = 0
@@ -110,48 +105,6 @@ class ControllerNode:
 
     def _fault(self, kind: str) -> None:
         self.faults[kind] += 1
-
-    def _request_state(self) -> None:
-        netio.send(self.xp, b"DSEL\x00" + b"".join(i.to_bytes(4, "little") for i in (1, 16, 17, 20, 21, 26)),
-                   self.sim, self.faults)
-
-    def _recv_state(self, timeout: float) -> xplane.SimState | None:
-        self.xp.settimeout(timeout)
-        try:
-            buf, addr = self.xp.recvfrom(4096)
-        except (socket.timeout, BlockingIOError):
-            return None
-        if addr != self.sim:
-            self._fault("state_from_stranger")
-            return None
-        try:
-            return xplane.decode_state(buf)
-        except xplane.XPlaneDecodeError as exc:
-            self._fault(exc.kind)
-            return None
-
-    def _state_for(self, k: int) -> xplane.SimState:
-        """Lockstep: the sim's state at frame k, asking again (without stepping twice) on silence."""
-        deadline = time.monotonic() + GIVE_UP_S
-        while True:
-            s = self._recv_state(RETRY_S)
-            if s is not None:
-                frame = xplane.frame_index(s.t, self.rate)
-                if frame == k:
-                    link = self.links["sim"]
-                    link["received"] += 1
-                    link["recv_times"][k] = time.time()
-                    return s
-                self._fault("stale_state")  # a repeat of an older frame: ignore
-                continue
-            if time.monotonic() > deadline:
-                raise LinkTimeout(f"vehicle {self.i}: no state for frame {k} from sim node "
-                                  f"{self.sim[0]}:{self.sim[1]} in {GIVE_UP_S:.0f} s")
-            self.links["sim"]["retries"] += 1
-            if self._last_throttle_packet is None:
-                self._request_state()
-            else:
-                netio.send(self.xp, self._last_throttle_packet, self.sim, self.faults)
 
     def _drain_leader(self, timeout: float | None) -> None:
         """Read the leader link: block up to `timeout` for the first datagram, then drain."""
@@ -274,20 +227,12 @@ class ControllerNode:
         self.frames = k + 1
         return out
 
-    def _send_throttles(self, k: int, throttles) -> None:
-        packet = xplane.encode_throttles(throttles, k / self.rate)
-        self._last_throttle_packet = packet
-        link = self.links["sim"]
-        link["send_times"][k] = time.time()
-        netio.send(self.xp, packet, self.sim, self.faults)
-        link["sent"] += 1
-
     # --- flights ---------------------------------------------------------------------------
     def fly_lockstep(self) -> None:
-        self._request_state()
+        self.simlink.subscribe()
         last = self.sc.periods
         for k in range(last + 1):
-            s = self._state_for(k)
+            s = self.simlink.state_for(k)
             leader = None
             if self.i == 1:
                 self._send_leader_position(k, s)  # first, so followers wait as little as possible
@@ -297,20 +242,20 @@ class ControllerNode:
             if k % 9 == 0:
                 self._poll_gcs()
             if k < last:
-                self._send_throttles(k, out.throttles)
+                self.simlink.send_throttles(k, out.throttles)
 
     def fly_realtime(self) -> None:
-        self._request_state()
+        self.simlink.subscribe()
         last_t = -1.0
         k = 0
         silent_since = time.monotonic()
         while True:
-            s = self._recv_state(0.5)
+            s = self.simlink.recv(0.5)
             if s is None:
                 if time.monotonic() - silent_since > GIVE_UP_S:
                     raise LinkTimeout(f"vehicle {self.i}: sim node {self.sim[0]}:{self.sim[1]} silent "
                                       f"for {GIVE_UP_S:.0f} s")
-                self._request_state()
+                self.simlink.subscribe()
                 continue
             silent_since = time.monotonic()
             if s.t <= last_t:
@@ -318,15 +263,14 @@ class ControllerNode:
                 continue
             last_t = s.t
             k = xplane.frame_index(s.t, self.rate)
-            self.links["sim"]["received"] += 1
-            self.links["sim"]["recv_times"][k] = time.time()
+            self.simlink.received(k)
             if self.i == 1:
                 self._send_leader_position(k, s)
             else:
                 self._drain_leader(0.0)
             out = self._control(k, s, self._leader_latest)
             self._poll_gcs()
-            self._send_throttles(k, out.throttles)
+            self.simlink.send_throttles(k, out.throttles)
             if k >= self.sc.periods:
                 if self.i != 1:
                     self._drain_leader(END_GRACE_S)  # the leader's last sample may still be on its way

@@ -1,0 +1,85 @@
+"""The client side of the X-Plane link to one sim node: subscribe, send frames, get states.
+
+Used by the controller node and by the identification tool. In lockstep, `state_for(k)`
+waits for the state of frame k, sending the last frame again (the sim answers a repeat
+without stepping) when the link is silent, and raises LinkTimeout naming the sim node
+when it stays silent.
+"""
+
+from __future__ import annotations
+
+import socket
+import time
+from collections import Counter
+
+from bridge import netio, xplane
+
+RETRY_S = 0.25  # wall time before a lockstep frame is sent again
+GIVE_UP_S = 10.0  # wall time without an answer before the link is declared dead
+STATE_RECORDS = (1, 16, 17, 20, 21, 26)
+
+
+class LinkTimeout(RuntimeError):
+    """A peer stopped answering; the message names the link and the frame."""
+
+
+class SimLink:
+    def __init__(self, sock: socket.socket, sim_addr: tuple[str, int], rate_hz: float, *,
+                 who: str = "client", faults: Counter | None = None):
+        self.sock, self.sim, self.rate, self.who = sock, tuple(sim_addr), rate_hz, who
+        self.faults = faults if faults is not None else Counter()
+        self.stats = {"sent": 0, "received": 0, "retries": 0, "send_times": {}, "recv_times": {}}
+        self._last_frame: bytes | None = None
+
+    def subscribe(self) -> None:
+        """DSEL: ask the sim to stream its state records here (it answers with its state at once)."""
+        netio.send(self.sock, b"DSEL\x00" + b"".join(i.to_bytes(4, "little") for i in STATE_RECORDS),
+                   self.sim, self.faults)
+
+    def recv(self, timeout: float) -> xplane.SimState | None:
+        """The next valid state packet from the sim within `timeout` s, or None."""
+        self.sock.settimeout(timeout)
+        try:
+            buf, addr = self.sock.recvfrom(4096)
+        except (socket.timeout, BlockingIOError):
+            return None
+        if addr != self.sim:
+            self.faults["state_from_stranger"] += 1
+            return None
+        try:
+            return xplane.decode_state(buf)
+        except xplane.XPlaneDecodeError as exc:
+            self.faults[exc.kind] += 1
+            return None
+
+    def received(self, k: int) -> None:
+        self.stats["received"] += 1
+        self.stats["recv_times"][k] = time.time()
+
+    def state_for(self, k: int) -> xplane.SimState:
+        """Lockstep: the sim's state at frame k, asking again (never stepping twice) on silence."""
+        deadline = time.monotonic() + GIVE_UP_S
+        while True:
+            s = self.recv(RETRY_S)
+            if s is not None:
+                if xplane.frame_index(s.t, self.rate) == k:
+                    self.received(k)
+                    return s
+                self.faults["stale_state"] += 1  # the answer to an older, repeated frame
+                continue
+            if time.monotonic() > deadline:
+                raise LinkTimeout(f"{self.who}: no state for frame {k} from sim node "
+                                  f"{self.sim[0]}:{self.sim[1]} in {GIVE_UP_S:.0f} s")
+            self.stats["retries"] += 1
+            if self._last_frame is None:
+                self.subscribe()
+            else:
+                netio.send(self.sock, self._last_frame, self.sim, self.faults)
+
+    def send_throttles(self, k: int, throttles) -> None:
+        """Throttle frame k (the throttles computed from the state of frame k)."""
+        packet = xplane.encode_throttles(throttles, k / self.rate)
+        self._last_frame = packet
+        self.stats["send_times"][k] = time.time()
+        netio.send(self.sock, packet, self.sim, self.faults)
+        self.stats["sent"] += 1
