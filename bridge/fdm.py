@@ -61,9 +61,11 @@ class Octocopter:
         f.set_aircraft_path(".")
         f.set_engine_path(".")
         f.set_systems_path(".")
+        # dt before the model: JSBSim computes its filters' coefficients (the motor lag)
+        # when it loads them, from the dt of that moment.
+        f.set_dt(self.dt)
         if not f.load_model(self.model.name):
             raise FdmError(f"JSBSim could not load the aircraft {self.model.xml_path}")
-        f.set_dt(self.dt)
         self.fdm = f
         pm = f.get_property_manager()
         node = pm.get_node

@@ -60,7 +60,12 @@ class AttitudeController:
         self.inertia = inertia_kgm2
 
     def torque(self, r: Mat3, w: Vec3, v_des: Vec3, yaw_des: float) -> Vec3:
-        e = attitude_error(r, desired_attitude(v_des, yaw_des))
+        """Torque towards the attitude with thrust axis v_des and heading yaw_des."""
+        return self.torque_to(r, w, desired_attitude(v_des, yaw_des))
+
+    def torque_to(self, r: Mat3, w: Vec3, rd: Mat3) -> Vec3:
+        """Torque towards the attitude R_d (FLU into ENU)."""
+        e = attitude_error(r, rd)
         kr, kw, i = self.gains.kr, self.gains.kw, self.inertia
         iw = (i[0] * w[0], i[1] * w[1], i[2] * w[2])
         gyro = _cross(w, iw)

@@ -1,0 +1,57 @@
+"""Identification of Table 1 through the SIL (analysis/sysid.py)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from analysis import sysid
+
+pytestmark = pytest.mark.flight
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory):
+    """One identification flight over UDP (a real sim node), reused by the tests below."""
+    import subprocess
+    import sys
+
+    from bridge import netio
+    from bridge.simlink import SimLink
+
+    proc = subprocess.Popen([sys.executable, "-m", "bridge.simnode", "--port", "0", "--announce", "--lockstep",
+                             "--initial=0,0,2"], stdout=subprocess.PIPE, text=True)
+    sock = netio.udp_socket()
+    try:
+        _, host, port = proc.stdout.readline().split()
+        yield sysid.fly_experiments(SimLink(sock, (host, int(port)), sysid.RATE_HZ), seed=1)
+    finally:
+        sock.close()
+        proc.terminate()
+        proc.wait(5)
+        proc.stdout.close()
+
+
+def test_every_estimate_within_2_percent_of_table1(data):
+    est = sysid.estimate(data)
+    for key, value in sysid.TABLE1.items():
+        assert est[key] == pytest.approx(value, rel=0.02), key
+    assert est["motor_tau_s"] == pytest.approx(0.020, rel=0.10)  # the model's 20 ms lag, found from data
+
+
+def test_ignoring_the_motor_lag_biases_the_inertias(data, monkeypatch):
+    # With the lag forced to (almost) nothing and no delay, the same data give estimates
+    # off by more than the 2 % the full model achieves.
+    monkeypatch.setattr(sysid, "_golden", lambda f, a, b, tol=1e-6: 1e-4 if a > 0 else 0.0)
+    est = sysid.estimate(data)
+    worst = max(abs(est[k] - v) / v for k, v in sysid.TABLE1.items())
+    assert worst > 0.05
+
+
+def test_cli_writes_the_table(tmp_path, capsys):
+    assert sysid.main(["--json", str(tmp_path / "sysid.json")]) == 0
+    out = json.loads((tmp_path / "sysid.json").read_text())
+    assert set(out) >= {"kf", "ktau", "I1", "I2", "I3"}
+    assert out["kf"]["table1"] == 28.0269
+    assert all(abs(out[k]["rel_error"]) < 0.02 for k in sysid.TABLE1)
+    assert "Table 1" in capsys.readouterr().out
