@@ -46,6 +46,12 @@ def read(path: str | Path) -> dict[str, np.ndarray]:
     return {name: data[:, k] for k, name in enumerate(COLUMNS)}
 
 
+def read_lines(lines: list[str]) -> dict[str, np.ndarray]:
+    """Columns of trajectory rows held in memory (format_row lines, no header)."""
+    data = np.array([[float(v) for v in ln.split(",")] for ln in lines]) if lines else np.zeros((0, len(COLUMNS)))
+    return {name: data[:, k] for k, name in enumerate(COLUMNS)}
+
+
 def formation_error(traj: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     """(t, I_a(t)): the paper's Eq. 32, summed over vehicles, at times every vehicle has."""
     t = traj["t_s"]

@@ -16,8 +16,7 @@ def _fly(sc, **kw):
 
 
 def _parse(rows):
-    data = np.array([[float(v) for v in r.split(",")] for r in rows])
-    return {name: data[:, k] for k, name in enumerate(trajectory.COLUMNS)}
+    return trajectory.read_lines(rows)
 
 
 def test_altitude_step_has_specified_overshoot_and_peak_time():
