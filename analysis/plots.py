@@ -70,6 +70,7 @@ def formation_error(curves: dict[str, tuple[np.ndarray, np.ndarray]], path: Path
     ax.set_xlabel("t, s")
     ax.set_ylabel("$I_a$, m")
     ax.set_yscale("log")
+    ax.set_ylim(bottom=1e-4)  # trajectory.csv resolves 1e-6 m; below 0.1 mm is flat
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     fig.tight_layout()

@@ -20,6 +20,8 @@ from bridge import frames, units  # noqa: E402
 from bridge.frames import Mat3, Vec3  # noqa: E402
 
 _LAG_SETTLE_MAX = 2000
+TURBULENCE_W20_KT = {"none": 0.0, "light": 15.0, "moderate": 30.0, "severe": 45.0}
+TURBULENCE_SEVERITY = {"none": 0, "light": 3, "moderate": 4, "severe": 6}  # probability-of-exceedance index
 
 
 class FdmError(RuntimeError):
@@ -80,6 +82,7 @@ class Octocopter:
         self._wind = [node(f"atmosphere/wind-{a}-fps", False) for a in ("north", "east", "down")]
         if any(x is None for x in self._cmd + self._pos + self._state_nodes + self._wind):
             raise FdmError(f"{self.model.xml_path}: a property the bridge needs is missing")
+        f["atmosphere/turb-type"] = 0  # still air unless a scenario asks for turbulence
         self.steps = 0
         self._reset(initial_enu, yaw_enu, throttles or (self.model.hover_throttle,) * n)
 
@@ -116,6 +119,25 @@ class Octocopter:
         n, e, d = frames.enu_to_ned(wind_enu)
         for node, value in zip(self._wind, (n, e, d)):
             node.set_double_value(units.m_to_ft(value))
+
+    def set_turbulence(self, level: str, seed: int) -> None:
+        """JSBSim's Tustin (MIL-F-8785C) turbulence at `level`, seeded for reproducible gusts.
+
+        At low altitude the intensity is set by the wind speed at 20 ft: 15, 30 and 45 kt
+        for light, moderate and severe turbulence (MIL-F-8785C). The gust filters scale
+        with airspeed, so turbulence needs a mean wind or motion to show.
+        """
+        if level not in TURBULENCE_W20_KT:
+            raise ValueError(f"turbulence must be one of {', '.join(TURBULENCE_W20_KT)}, got {level!r}")
+        f = self.fdm
+        f["simulation/randomseed"] = int(seed)
+        if level == "none":
+            f["atmosphere/turb-type"] = 0
+            return
+        f["atmosphere/turb-type"] = 4  # Tustin
+        f["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = units.m_to_ft(
+            TURBULENCE_W20_KT[level] * units.MPS_PER_KT)
+        f["atmosphere/turbulence/milspec/severity"] = TURBULENCE_SEVERITY[level]
 
     def step(self, n: int = 1) -> None:
         """Advance n FDM steps of dt."""

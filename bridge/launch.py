@@ -95,6 +95,7 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
                     "--initial=" + ",".join(repr(c) for c in sc.initial_position(i)),
                     f"--origin={sc.origin_lat_deg!r},{sc.origin_lon_deg!r}", f"--wind={wind}",
                     "--control-rate", repr(sc.control_rate_hz), "--fdm-rate", repr(sc.fdm_rate_hz),
+                    "--turbulence", sc.wind.turbulence, "--seed", str(sc.seed * 1000 + i),
                     "--report", str(out / f"sim{i}.json")]
             args += ["--start-on-subscribe", "--duration", repr(sc.duration_s)] if realtime else ["--lockstep"]
             sims.append(fleet.start(f"sim {i}", "bridge.simnode", args))
@@ -142,14 +143,15 @@ def default_out(sc: scenario_mod.Scenario) -> Path:
     return RUNS_DIR / f"{sc.name}-{stamp}"
 
 
-def run(vehicles: int | None = None, scenario: str | Path | None = None, duration_s: float | None = None,
+def run(*, vehicles: int | None = None, scenario: str | Path | None = None, duration_s: float | None = None,
         law: str | None = None, wind_speed: float | None = None, wind_from_deg: float | None = None,
-        realtime: bool = False, gcs: str | None = None, seed: int | None = None, out: str | Path | None = None,
-        plots: bool = True, quiet: bool = True, bind: str = "127.0.0.1") -> RunResult:
+        turbulence: str | None = None, realtime: bool = False, gcs: str | None = None, seed: int | None = None,
+        out: str | Path | None = None, plots: bool = True, quiet: bool = True, bind: str = "127.0.0.1") -> RunResult:
     """Fly a scenario through the SIL and write its run folder; the launcher's whole job."""
     sc = scenario_mod.load(scenario or scenario_mod.DEFAULT_SCENARIO)
     sc = scenario_mod.with_overrides(sc, vehicles=vehicles, duration_s=duration_s, law=law,
-                                     wind_speed_m_s=wind_speed, wind_from_deg=wind_from_deg, seed=seed)
+                                     wind_speed_m_s=wind_speed, wind_from_deg=wind_from_deg, turbulence=turbulence,
+                                     seed=seed)
     if sc.vehicles > 250:
         raise scenario_mod.ScenarioError("vehicles must be at most 250 (MAVLink system ids)")
     netio.parse_gcs(gcs or "none")
@@ -211,6 +213,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--law", choices=("paper", "tracking", "integral"), default=None)
     p.add_argument("--wind", type=float, default=None, help="wind speed, m/s")
     p.add_argument("--wind-from", type=float, default=None, help="direction the wind blows from, deg clockwise from north")
+    p.add_argument("--turbulence", choices=("none", "light", "moderate", "severe"), default=None,
+                   help="JSBSim's Tustin turbulence (MIL-F-8785C), seeded by --seed")
     p.add_argument("--realtime", action="store_true", help="pace to the wall clock at the control rate")
     p.add_argument("--gcs", default=None, help="ground station endpoint udpout:HOST:PORT, or none "
                    f"(default: {DEFAULT_REALTIME_GCS} in realtime, none in lockstep)")
@@ -221,8 +225,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--bind", default="127.0.0.1", help="address the nodes bind (default loopback only)")
     a = p.parse_args(argv)
     try:
-        res = run(a.vehicles, a.scenario, a.duration, a.law, a.wind, a.wind_from, a.realtime, a.gcs, a.seed,
-                  a.out, plots=not a.no_plots, quiet=False, bind=a.bind)
+        res = run(vehicles=a.vehicles, scenario=a.scenario, duration_s=a.duration, law=a.law, wind_speed=a.wind,
+                  wind_from_deg=a.wind_from, turbulence=a.turbulence, realtime=a.realtime, gcs=a.gcs, seed=a.seed,
+                  out=a.out, plots=not a.no_plots, quiet=False, bind=a.bind)
     except (scenario_mod.ScenarioError, netio.EndpointError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -274,6 +274,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--yaw-deg", type=float, default=0.0, help="initial yaw, deg from east, CCW")
     p.add_argument("--origin", default="-23.2102,-45.8757", help="lat,lon of the local origin, deg")
     p.add_argument("--wind", default="0,0,0", help="constant wind (air velocity) east,north,up in m/s")
+    p.add_argument("--turbulence", default="none", choices=("none", "light", "moderate", "severe"))
+    p.add_argument("--seed", type=int, default=0, help="seed of the turbulence")
     p.add_argument("--control-rate", type=float, default=90.0, help="control (frame) rate, Hz")
     p.add_argument("--fdm-rate", type=float, default=360.0, help="JSBSim rate, Hz (a multiple of the control rate)")
     p.add_argument("--vehicle", type=int, default=1, help="vehicle number (for logs)")
@@ -301,6 +303,7 @@ def main(argv: list[str] | None = None) -> int:
         fdm = Octocopter(_vec(a.initial, "--initial"), origin_lat_deg=lat, origin_lon_deg=lon,
                          fdm_rate_hz=a.fdm_rate, yaw_enu=math.radians(a.yaw_deg))
         fdm.set_wind(_vec(a.wind, "--wind"))
+        fdm.set_turbulence(a.turbulence, a.seed)
         node = SimNode(fdm, sock, control_rate_hz=a.control_rate, lockstep=a.lockstep,
                        log=lambda m: print(f"[sim{a.vehicle}] {m}", file=sys.stderr, flush=True))
         host, port = sock.getsockname()

@@ -60,6 +60,7 @@ class PositionGains:
     k4: float  # 1/s
     ki: float  # 1/s^3, used by the `integral` law only
     integral_max_accel: float  # m/s^2, anti-windup clamp of the integral term
+    integral_band_m: float  # m, an axis integrates only while its error is smaller
 
     def as_dict(self) -> dict[str, float]:
         return {"k1": self.k1, "k2": self.k2, "k3": self.k3, "k4": self.k4, "ki": self.ki}
@@ -86,6 +87,7 @@ def position_gains(spec: dict) -> PositionGains:
     return PositionGains(
         k1=loop.kp, k2=loop.kd, k3=loop.kp, k4=loop.kd, ki=ki,
         integral_max_accel=integ.get("max_accel_m_s2", 1.5),
+        integral_band_m=integ.get("band_m", 0.25),
     )
 
 

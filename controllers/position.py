@@ -6,9 +6,11 @@ Three forms of the damping term, selected by `law`:
               k4 * lambda / k3.
 - "tracking": the same law with the reference velocity fed forward, damping on
               (rdot - rdot_d); for a follower rdot_d is the leader's velocity. No ramp lag.
-- "integral": "tracking" plus integral action on the position error, with anti-windup
-              (the integral term's acceleration is clamped, and it does not integrate
-              while the output is saturated). Rejects a constant force such as steady wind.
+- "integral": "tracking" plus integral action on the position error, with anti-windup:
+              the integral term's acceleration is clamped, and an axis integrates only
+              while its output is not saturated and its error is inside a band (the
+              initial join-up is not a steady force). Rejects a constant force such as
+              steady wind.
 
 All vectors ENU (m, m/s), thrust in N.
 """
@@ -99,10 +101,13 @@ class PositionController:
         acc12 = (-k.k3 * e[0] - k.k4 * ed[0] - acc_i[0], -k.k3 * e[1] - k.k4 * ed[1] - acc_i[1])
         v, sat_v = horizontal_direction(self.mass, f, acc12, self.limits)
         if self.law == "integral":
-            # Conditional integration: hold the integral of an axis whose output is saturated.
+            # Conditional integration: hold the integral of an axis whose output is saturated,
+            # or whose error is still large (a formation being formed is not a steady force).
+            band = k.integral_band_m
             if not sat_v:
-                self._int[0] += e[0] * dt
-                self._int[1] += e[1] * dt
-            if not sat_f:
+                for axis in (0, 1):
+                    if abs(e[axis]) < band:
+                        self._int[axis] += e[axis] * dt
+            if not sat_f and abs(e[2]) < band:
                 self._int[2] += e[2] * dt
         return f, v
