@@ -38,7 +38,8 @@ class Node:
     name: str  # "sim 2", "controller 1"
     proc: subprocess.Popen
     log_path: Path
-    ready: tuple[str, int] | None = None
+    ready: tuple[str, int] | None = None  # host and first port of the READY line
+    ports: tuple[int, ...] = ()  # every port the READY line named
     done: bool = False
     buf: bytes = b""
     status: dict = field(default_factory=dict)
@@ -94,8 +95,9 @@ class Fleet:
             node = key.data
             for line in self._lines(node):
                 if line.startswith("READY "):
-                    _, host, port = line.split()
-                    node.ready = (host, int(port))
+                    _, host, *ports = line.split()
+                    node.ports = tuple(int(x) for x in ports)
+                    node.ready = (host, node.ports[0])
                 elif line.startswith("STATUS "):
                     node.status = json.loads(line[7:])
                     if on_status:

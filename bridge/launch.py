@@ -88,9 +88,9 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
     old = {s: signal.signal(s, _interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
     wall, error = None, None
     try:
-        sims = []
+        sims, ctrls = [], []
         for i in range(1, sc.vehicles + 1):
-            args = ["--port", "0", "--bind", bind, "--announce", "--vehicle", str(i),
+            args = ["--port", "0", "--bind", bind, "--announce", "--await-go", "--vehicle", str(i),
                     # "=" so that a leading minus sign is not read as an option
                     "--initial=" + ",".join(repr(c) for c in sc.initial_position(i)),
                     f"--origin={sc.origin_lat_deg!r},{sc.origin_lon_deg!r}", f"--wind={wind}",
@@ -99,22 +99,22 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
                     "--report", str(out / f"sim{i}.json")]
             args += ["--start-on-subscribe", "--duration", repr(sc.duration_s)] if realtime else ["--lockstep"]
             sims.append(fleet.start(f"sim {i}", "bridge.simnode", args))
-        fleet.wait_ready(sims)
-        ctrls = []
-        for i, sim in enumerate(sims, start=1):
-            args = ["--vehicle", str(i), "--sim", f"{sim.ready[0]}:{sim.ready[1]}", "--scenario", str(scenario_file),
-                    "--out", str(out), "--bind", bind, "--announce", "--gcs", gcs_endpoint]
+            args = ["--vehicle", str(i), "--scenario", str(scenario_file), "--out", str(out), "--bind", bind,
+                    "--announce", "--gcs", gcs_endpoint]
             if realtime:
                 args.append("--realtime")
             ctrls.append(fleet.start(f"controller {i}", "controllers.node", args))
-        fleet.wait_ready(ctrls)
+        fleet.wait_ready(sims + ctrls)  # all 2N start together: their imports overlap
         epoch_us = int(time.time() * 1e6)
         followers = [list(c.ready) for c in ctrls[1:]]
         t0 = time.monotonic()
         if progress:
             progress.t0 = t0
-        for i, c in enumerate(ctrls, start=1):
-            go = {"followers": followers if i == 1 else [], "leader": list(ctrls[0].ready) if i > 1 else None,
+        for sim, c in zip(sims, ctrls):
+            fleet.send_line(sim, "GO " + json.dumps({"owner": [c.ready[0], c.ports[1]]}))
+        for i, (sim, c) in enumerate(zip(sims, ctrls), start=1):
+            go = {"sim": list(sim.ready), "followers": followers if i == 1 else [],
+                  "leader": list(ctrls[0].ready) if i > 1 else None,
                   "gcs": list(gcs_addr) if gcs_addr else None, "epoch_us": epoch_us}
             fleet.send_line(c, "GO " + json.dumps(go))
         while not all(c.proc.poll() is not None for c in ctrls):

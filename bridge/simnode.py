@@ -49,6 +49,7 @@ class SimNode:
         self.rate = control_rate_hz
         self.substeps = int(round(substeps))
         self.lockstep = lockstep
+        self.owner: tuple[str, int] | None = None  # when set, only it may command throttles
         self.stepping = True
         self.k = 0  # control periods flown
         self.subscribers: list[tuple[str, int]] = []  # DSEL clients
@@ -93,7 +94,8 @@ class SimNode:
             elif kind == "RREF":
                 self._on_rref(buf, addr)
             elif kind == "DREF":
-                self._on_dref(buf)
+                if self._from_owner(addr):
+                    self._on_dref(buf)
             else:
                 self._fault("unknown_packet", f"{len(buf)} bytes from {addr[0]}:{addr[1]}")
         except xplane.XPlaneDecodeError as exc:
@@ -112,8 +114,16 @@ class SimNode:
             self._fault("throttle_clipped", "throttle outside [0, 1] clipped")
         self.fdm.set_throttles(self.throttles)
 
+    def _from_owner(self, addr) -> bool:
+        if self.owner is None or tuple(addr) == self.owner:
+            return True
+        self._fault("input_from_stranger", f"throttles from {addr[0]}:{addr[1]}, not from the controller")
+        return False
+
     def _on_data(self, buf, addr) -> None:
         t, thr = xplane.decode_throttles(buf, len(self.throttles))
+        if not self._from_owner(addr):
+            return
         self.counts["throttle_frames"] += 1
         link = self._link(addr)
         if t is not None:
@@ -281,6 +291,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--vehicle", type=int, default=1, help="vehicle number (for logs)")
     p.add_argument("--report", default=None, help="write a JSON report here on exit")
     p.add_argument("--announce", action="store_true", help="print 'READY host port' on stdout once bound")
+    p.add_argument("--await-go", action="store_true",
+                   help="after READY, read 'GO {json}' on stdin: the controller that alone may command throttles")
     p.add_argument("--duration", type=float, default=None,
                    help="realtime: stop the clock after this many simulated seconds (default: run until stopped)")
     p.add_argument("--start-on-subscribe", action="store_true",
@@ -309,6 +321,13 @@ def main(argv: list[str] | None = None) -> int:
         host, port = sock.getsockname()
         if a.announce:
             print(f"READY {host} {port}", flush=True)
+        if a.await_go:
+            line = sys.stdin.readline()
+            if not line.startswith("GO "):
+                print(f"[sim{a.vehicle}] error: expected a GO line on stdin, got {line[:40]!r}", file=sys.stderr)
+                return 2
+            owner = json.loads(line[3:]).get("owner")
+            node.owner = tuple(owner) if owner else None
         else:
             print(f"sim node: vehicle {a.vehicle} on udp {host}:{port}, {'lockstep' if a.lockstep else 'realtime'}",
                   file=sys.stderr, flush=True)

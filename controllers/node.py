@@ -7,8 +7,8 @@ sends the 8 throttles back as DATA record 25. It is MAVLink system `vehicle`: th
 (1) sends LOCAL_POSITION_NED to every follower each control period; a follower computes
 Eq. 30 from it. Telemetry goes to a ground station (and to the node's tlog).
 
-Started by the launcher it prints `READY host port` (its MAVLink port), reads one `GO
-{json}` line on stdin with its peers, prints `STATUS {json}` lines while it flies and
+Started by the launcher it prints `READY host mavlink-port xplane-port`, reads one `GO
+{json}` line on stdin with its peers (its sim node, the followers or the leader), prints `STATUS {json}` lines while it flies and
 `DONE` at the end. Rows of trajectory.csv and tlog records are flushed as they are made.
 """
 
@@ -291,7 +291,7 @@ class ControllerNode:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m controllers.node", description="One vehicle's controller node.")
     p.add_argument("--vehicle", type=int, required=True, help="vehicle number = MAVLink system id (1 leads)")
-    p.add_argument("--sim", required=True, help="the sim node, HOST:PORT")
+    p.add_argument("--sim", default=None, help="the sim node, HOST:PORT (the launcher sends it in GO)")
     p.add_argument("--scenario", default=str(scenario_mod.DEFAULT_SCENARIO), help="scenario TOML")
     p.add_argument("--out", default=None, help="folder for vehicle<N>.csv / .tlog / .json")
     p.add_argument("--bind", default="127.0.0.1", help="address to bind (default loopback only)")
@@ -304,7 +304,9 @@ def main(argv: list[str] | None = None) -> int:
     tag = f"[ctrl{a.vehicle}]"
     try:
         sc = scenario_mod.load(a.scenario)
-        sim_addr = netio.parse_hostport(a.sim, "--sim")
+        if a.sim is None and not a.announce:
+            raise netio.EndpointError("--sim HOST:PORT is needed when no launcher sends it")
+        sim_addr = netio.parse_hostport(a.sim, "--sim") if a.sim else None
         gcs_addr = netio.parse_gcs(a.gcs)
         xp_sock = netio.udp_socket(a.bind, 0)
         mav_sock = netio.udp_socket(a.bind, 0, kernel_timestamps=True)
@@ -316,13 +318,15 @@ def main(argv: list[str] | None = None) -> int:
              "gcs": gcs_addr, "epoch_us": int(time.time() * 1e6)}
     if a.announce:
         host, port = mav_sock.getsockname()
-        print(f"READY {host} {port}", flush=True)
+        print(f"READY {host} {port} {xp_sock.getsockname()[1]}", flush=True)
         line = sys.stdin.readline()
         if not line.startswith("GO "):
             print(f"{tag} error: expected a GO line on stdin, got {line[:40]!r}", file=sys.stderr)
             return 2
         go = json.loads(line[3:])
         peers.update({k: go[k] for k in ("followers", "leader", "gcs", "epoch_us") if k in go})
+        if go.get("sim"):
+            sim_addr = tuple(go["sim"])
     gcs_sock = netio.udp_socket(a.bind, 0) if peers["gcs"] else None
 
     def status(d):
