@@ -25,6 +25,7 @@ from bridge import netio, runfolder, scenario as scenario_mod
 from bridge.fleet import Fleet, NodeFailed
 from controllers.gains import position_gains
 from aircraft import model as aircraft_model
+from controllers.signing import SigningError, load_key
 
 RUNS_DIR = scenario_mod.SCENARIO_DIR.parent
 DEFAULT_REALTIME_GCS = "udpout:127.0.0.1:14550"
@@ -77,7 +78,7 @@ class _Progress:
 
 
 def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: str | None = None,
-        bind: str = "127.0.0.1", quiet: bool = False) -> tuple[float | None, str | None]:
+        bind: str = "127.0.0.1", quiet: bool = False, sign_key: str | None = None) -> tuple[float | None, str | None]:
     """Start the fleet, fly, stop every process. Returns (flight wall time, error or None)."""
     fleet = Fleet(out)
     progress = _Progress(sc) if not quiet else None
@@ -96,6 +97,7 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
                     f"--origin={sc.origin_lat_deg!r},{sc.origin_lon_deg!r}", f"--wind={wind}",
                     "--control-rate", repr(sc.control_rate_hz), "--fdm-rate", repr(sc.fdm_rate_hz),
                     "--turbulence", sc.wind.turbulence, "--seed", str(sc.seed * 1000 + i),
+                    "--in-loss", repr(sc.sim_link.loss), "--in-duplicate", repr(sc.sim_link.duplicate),
                     "--report", str(out / f"sim{i}.json")]
             args += ["--start-on-subscribe", "--duration", repr(sc.duration_s)] if realtime else ["--lockstep"]
             sims.append(fleet.start(f"sim {i}", "bridge.simnode", args))
@@ -103,6 +105,8 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
                     "--announce", "--gcs", gcs_endpoint]
             if realtime:
                 args.append("--realtime")
+            if sign_key:
+                args += ["--sign-key", str(sign_key)]
             ctrls.append(fleet.start(f"controller {i}", "controllers.node", args))
         fleet.wait_ready(sims + ctrls)  # all 2N start together: their imports overlap
         epoch_us = int(time.time() * 1e6)
@@ -146,20 +150,27 @@ def default_out(sc: scenario_mod.Scenario) -> Path:
 def run(*, vehicles: int | None = None, scenario: str | Path | None = None, duration_s: float | None = None,
         law: str | None = None, wind_speed: float | None = None, wind_from_deg: float | None = None,
         turbulence: str | None = None, realtime: bool = False, gcs: str | None = None, seed: int | None = None,
+        link_loss: float | None = None, link_delay_ms: float | None = None, link_duplicate: float | None = None,
+        link_reorder: float | None = None, leader_timeout_s: float | None = None, sign_key: str | Path | None = None,
         out: str | Path | None = None, plots: bool = True, quiet: bool = True, bind: str = "127.0.0.1") -> RunResult:
     """Fly a scenario through the SIL and write its run folder; the launcher's whole job."""
     sc = scenario_mod.load(scenario or scenario_mod.DEFAULT_SCENARIO)
     sc = scenario_mod.with_overrides(sc, vehicles=vehicles, duration_s=duration_s, law=law,
                                      wind_speed_m_s=wind_speed, wind_from_deg=wind_from_deg, turbulence=turbulence,
-                                     seed=seed)
+                                     seed=seed, link_loss=link_loss, link_delay_ms=link_delay_ms,
+                                     link_duplicate=link_duplicate, link_reorder=link_reorder,
+                                     leader_timeout_s=leader_timeout_s)
     if sc.vehicles > 250:
         raise scenario_mod.ScenarioError("vehicles must be at most 250 (MAVLink system ids)")
     netio.parse_gcs(gcs or "none")
+    if sign_key is not None:
+        load_key(sign_key)  # a bad key file is named before anything starts
     out = Path(out) if out else default_out(sc)
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "scenario.toml", "wb") as fh:
         tomli_w.dump(sc.to_dict(), fh)
-    wall, error = fly(sc, out, realtime=realtime, gcs=gcs, bind=bind, quiet=quiet)
+    wall, error = fly(sc, out, realtime=realtime, gcs=gcs, bind=bind, quiet=quiet,
+                      sign_key=str(Path(sign_key).resolve()) if sign_key else None)
     runfolder.merge_trajectory(out, sc.vehicles)
     runfolder.merge_tlog(out, sc.vehicles)
     gains = position_gains(aircraft_model.load().spec).as_dict()
@@ -189,6 +200,7 @@ def summary(res: RunResult) -> str:
         return "\n".join(lines + ["  nothing was flown"])
     settle = "never" if m["settle_time_s"] is None else f"{m['settle_time_s']:.2f} s"
     rtf = "-" if not m["realtime_factor"] else f"{m['realtime_factor']:.1f}x"
+    injected = sum(link.get("injected_loss") or 0 for link in m["links"])
     lines += [
         f"  {m['vehicles']} vehicles, law {m['law']}, {m['mode']}, flew {m['flown_s']:.2f} of {m['duration_s']} s "
         f"({rtf} real time)",
@@ -218,17 +230,26 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--realtime", action="store_true", help="pace to the wall clock at the control rate")
     p.add_argument("--gcs", default=None, help="ground station endpoint udpout:HOST:PORT, or none "
                    f"(default: {DEFAULT_REALTIME_GCS} in realtime, none in lockstep)")
-    p.add_argument("--seed", type=int, default=None)
+    p.add_argument("--seed", type=int, default=None, help="seeds turbulence and link faults")
+    p.add_argument("--link-loss", type=float, default=None, help="leader links: probability a datagram is lost")
+    p.add_argument("--link-delay-ms", type=float, default=None, help="leader links: added latency, ms")
+    p.add_argument("--link-dup", type=float, default=None, help="leader links: probability a datagram arrives twice")
+    p.add_argument("--link-reorder", type=float, default=None, help="leader links: probability it is overtaken")
+    p.add_argument("--leader-timeout", type=float, default=None,
+                   help="follower failsafe: leader data older than this (s) is lost; 0 disables (default 0.5)")
     p.add_argument("--out", default=None, help="run folder (default runs/<scenario>-<UTC time>/)")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--check", action="store_true", help="exit 1 when a threshold of the scenario's [expect] fails")
+    p.add_argument("--sign-key", default=None,
+                   help="sign MAVLink 2 on the inter-vehicle and GCS links: a 32-byte key file or a passphrase file")
     p.add_argument("--bind", default="127.0.0.1", help="address the nodes bind (default loopback only)")
     a = p.parse_args(argv)
     try:
         res = run(vehicles=a.vehicles, scenario=a.scenario, duration_s=a.duration, law=a.law, wind_speed=a.wind,
                   wind_from_deg=a.wind_from, turbulence=a.turbulence, realtime=a.realtime, gcs=a.gcs, seed=a.seed,
-                  out=a.out, plots=not a.no_plots, quiet=False, bind=a.bind)
-    except (scenario_mod.ScenarioError, netio.EndpointError) as exc:
+                  link_loss=a.link_loss, link_delay_ms=a.link_delay_ms, link_duplicate=a.link_dup,
+                  link_reorder=a.link_reorder, leader_timeout_s=a.leader_timeout, sign_key=a.sign_key, out=a.out, plots=not a.no_plots, quiet=False, bind=a.bind)
+    except (scenario_mod.ScenarioError, netio.EndpointError, SigningError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     print(summary(res))

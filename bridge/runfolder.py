@@ -64,9 +64,11 @@ def links(run: Path, vehicles: int) -> list[dict]:
         f = ctrl.get(j)
         sent = leader["links"]["leader_out"]["sent"] if leader else None
         rec = f["links"]["leader_in"]["received"] if f else None
+        injected = f["links"]["leader_in"].get("injected_loss", 0) if f else 0
         out.append({
             "link": f"leader->vehicle{j}", "kind": "mavlink LOCAL_POSITION_NED", "sent": sent, "received": rec,
             "lost": None if sent is None or rec is None else sent - rec,
+            "injected_loss": injected, "delivered": f["links"]["leader_in"].get("delivered") if f else None,
             "max_latency_ms": _latency_ms(leader["links"]["leader_out"]["send_times"],
                                           f["links"]["leader_in"]["recv_times"]) if leader and f else None,
         })
@@ -80,8 +82,9 @@ def links(run: Path, vehicles: int) -> list[dict]:
         ):
             sent = a["sent"] if a else None
             rec = b["received"] if b else None
+            injected = (c_link or {}).get("injected_loss", 0) if name.startswith("sim") else (s or {}).get("injected_loss", 0)
             out.append({"link": name, "kind": "x-plane DATA", "sent": sent, "received": rec,
-                        "lost": None if sent is None or rec is None else sent - rec,
+                        "lost": None if sent is None or rec is None else sent - rec, "injected_loss": injected,
                         "max_latency_ms": _latency_ms(a[sa], b[rb]) if a and b else None})
     return out
 
@@ -107,6 +110,8 @@ def metrics(run: Path, sc, *, wall_s: float | None, realtime: bool, gains: dict)
         "faults": {f"vehicle{i + 1}": r["faults"] for i, r in enumerate(reports) if r},
         "sim_faults": {f"sim{i + 1}": s["faults"] for i, s in enumerate(sims) if s},
         "complete": all(r is not None and not r.get("interrupted") and not r.get("error") for r in reports),
+        "events": sorted((e for r in reports if r for e in r.get("events", [])), key=lambda e: (e["t_s"], e["vehicle"])),
+        "leader_timeout_s": sc.leader_timeout_s,
     })
     m["per_vehicle"] = []
     for v in np.unique(traj["vehicle"]).astype(int):

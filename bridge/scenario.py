@@ -11,6 +11,7 @@ import tomllib
 from dataclasses import dataclass, field, fields, asdict
 from pathlib import Path
 
+from bridge.faults import LinkFaultSpec
 from controllers.formation import FormationSpec
 from controllers.position import LAWS
 
@@ -77,6 +78,9 @@ class Scenario:
     initial_spacing_m: float = 2.0
     wind: Wind = field(default_factory=Wind)
     expect: Expect = field(default_factory=Expect)
+    leader_link: LinkFaultSpec = field(default_factory=LinkFaultSpec)  # leader -> follower MAVLink links
+    sim_link: LinkFaultSpec = field(default_factory=LinkFaultSpec)  # controller <-> sim X-Plane links
+    leader_timeout_s: float = 0.5  # follower failsafe: leader data older than this is lost; 0 disables
 
     def initial_position(self, vehicle: int) -> tuple[float, float, float]:
         """Start of vehicle i (1-based), ENU m: listed, or the line continued behind."""
@@ -103,6 +107,15 @@ class Scenario:
         del d["initial_positions_m"], d["initial_spacing_m"]
         d["world"] = {"origin_lat_deg": d.pop("origin_lat_deg"), "origin_lon_deg": d.pop("origin_lon_deg")}
         d["expect"] = {k: v for k, v in d["expect"].items() if v is not None}
+
+        def link(spec: LinkFaultSpec) -> dict:
+            out = asdict(spec)
+            out["outages_s"] = [list(w) for w in spec.outages_s]
+            return out
+
+        sim = {k: v for k, v in link(self.sim_link).items() if k in ("loss", "duplicate")}
+        d["links"] = {"leader_timeout_s": d.pop("leader_timeout_s"), "leader": link(self.leader_link), "sim": sim}
+        del d["leader_link"], d["sim_link"]
         return d
 
 
@@ -185,6 +198,14 @@ def from_dict(d: dict, source: str = "scenario") -> Scenario:
             e[k] = (_integer(f"{source}: [expect] {k}", v, minimum=0) if k == "link_loss_max"
                     else _number(f"{source}: [expect] {k}", v, positive=True))
         kw["expect"] = Expect(**e)
+    if "links" in d:
+        t = _check_keys(f"{source}: [links]", d["links"], {"leader_timeout_s", "leader", "sim"})
+        if "leader_timeout_s" in t:
+            kw["leader_timeout_s"] = _number(f"{source}: [links] leader_timeout_s", t["leader_timeout_s"], minimum=0.0)
+        for name, allowed in (("leader", {"loss", "delay_ms", "duplicate", "reorder", "outages_s"}),
+                              ("sim", {"loss", "duplicate"})):
+            if name in t:
+                kw[f"{name}_link"] = _link_spec(f"{source}: [links.{name}]", t[name], allowed)
     sc = Scenario(**kw)
     ratio = sc.fdm_rate_hz / sc.control_rate_hz
     if abs(ratio - round(ratio)) > 1e-9 or sc.fdm_rate_hz < 360.0:
@@ -192,6 +213,33 @@ def from_dict(d: dict, source: str = "scenario") -> Scenario:
             f"{source}: fdm_rate_hz must be an integer multiple of control_rate_hz and at least 360 "
             f"(JSBSim's ground contacts diverge below), got {sc.fdm_rate_hz} Hz for {sc.control_rate_hz} Hz")
     return sc
+
+
+def _link_spec(where: str, table, allowed: set[str]) -> LinkFaultSpec:
+    t = _check_keys(where, table, allowed)
+    kw = {}
+    for key in ("loss", "duplicate", "reorder"):
+        if key in t:
+            v = _number(f"{where} {key}", t[key], minimum=0.0)
+            if v > 1.0:
+                raise ScenarioError(f"{where} {key} is a probability in [0, 1], got {v}")
+            kw[key] = v
+    if "delay_ms" in t:
+        kw["delay_ms"] = _number(f"{where} delay_ms", t["delay_ms"], minimum=0.0)
+    if "outages_s" in t:
+        windows = t["outages_s"]
+        if not isinstance(windows, list):
+            raise ScenarioError(f"{where} outages_s must be a list of [start, end] windows in s")
+        out = []
+        for i, w in enumerate(windows):
+            if not isinstance(w, list) or len(w) != 2:
+                raise ScenarioError(f"{where} outages_s[{i}] must be [start, end] in s, got {w!r}")
+            a, b = (_number(f"{where} outages_s[{i}]", x, minimum=0.0) for x in w)
+            if not a < b:
+                raise ScenarioError(f"{where} outages_s[{i}] must start before it ends, got [{a}, {b}]")
+            out.append((a, b))
+        kw["outages_s"] = tuple(out)
+    return LinkFaultSpec(**kw)
 
 
 def load(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
@@ -203,7 +251,6 @@ def load(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
         raise ScenarioError(f"scenario file {path} does not exist") from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
-    d.pop("links", None)  # link faults are read by the bridge (robustness issue)
     return from_dict(d, source=str(path))
 
 
@@ -219,6 +266,10 @@ def with_overrides(sc: Scenario, **changes) -> Scenario:
             d["wind"]["from_deg"] = value
         elif key == "turbulence":
             d["wind"]["turbulence"] = value
+        elif key in ("link_loss", "link_delay_ms", "link_duplicate", "link_reorder"):
+            d["links"]["leader"][key[len("link_"):]] = value
+        elif key == "leader_timeout_s":
+            d["links"]["leader_timeout_s"] = value
         else:
             d[key] = value
     return from_dict(d, source="options")

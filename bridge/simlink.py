@@ -14,7 +14,7 @@ from collections import Counter
 
 from bridge import netio, xplane
 
-RETRY_S = 0.25  # wall time before a lockstep frame is sent again
+RETRY_S = 0.05  # wall time before a lockstep frame is sent again (a loopback round trip is 0.1 ms)
 GIVE_UP_S = 10.0  # wall time without an answer before the link is declared dead
 STATE_RECORDS = (1, 16, 17, 20, 21, 26)
 
@@ -25,8 +25,10 @@ class LinkTimeout(RuntimeError):
 
 class SimLink:
     def __init__(self, sock: socket.socket, sim_addr: tuple[str, int], rate_hz: float, *,
-                 who: str = "client", faults: Counter | None = None):
+                 who: str = "client", faults: Counter | None = None, link_faults=None):
         self.sock, self.sim, self.rate, self.who = sock, tuple(sim_addr), rate_hz, who
+        self.link_faults = link_faults if link_faults is not None and link_faults.spec.active else None
+        self._attempts: Counter = Counter()
         self.faults = faults if faults is not None else Counter()
         self.stats = {"sent": 0, "received": 0, "retries": 0, "send_times": {}, "recv_times": {}}
         self._last_frame: bytes | None = None
@@ -47,10 +49,17 @@ class SimLink:
             self.faults["state_from_stranger"] += 1
             return None
         try:
-            return xplane.decode_state(buf)
+            s = xplane.decode_state(buf)
         except xplane.XPlaneDecodeError as exc:
             self.faults[exc.kind] += 1
             return None
+        if self.link_faults is not None:
+            # each copy of a frame's state gets its own fate, so a retry can get through
+            frame = xplane.frame_index(s.t, self.rate)
+            self._attempts[frame] += 1
+            if not self.link_faults.fate(frame * 1000 + self._attempts[frame], s.t):
+                return None
+        return s
 
     def received(self, k: int) -> None:
         self.stats["received"] += 1

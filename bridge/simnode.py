@@ -27,6 +27,7 @@ from collections import Counter
 from pathlib import Path
 
 from bridge import netio, xplane
+from bridge.faults import LinkFaultSpec, LinkFaults
 from bridge.fdm import FdmError, Octocopter
 
 DSEL_RECORDS = struct.Struct("<i")
@@ -41,7 +42,8 @@ def _raise_stop(signum, frame):
 
 
 class SimNode:
-    def __init__(self, fdm: Octocopter, sock, *, control_rate_hz: float, lockstep: bool, log=None):
+    def __init__(self, fdm: Octocopter, sock, *, control_rate_hz: float, lockstep: bool, log=None,
+                 link_faults: LinkFaults | None = None):
         substeps = (1.0 / control_rate_hz) / fdm.dt
         if abs(substeps - round(substeps)) > 1e-9:
             raise ValueError(f"FDM rate {1 / fdm.dt} Hz is not an integer multiple of the control rate {control_rate_hz} Hz")
@@ -50,6 +52,8 @@ class SimNode:
         self.substeps = int(round(substeps))
         self.lockstep = lockstep
         self.owner: tuple[str, int] | None = None  # when set, only it may command throttles
+        self.link_faults = link_faults if link_faults is not None and link_faults.spec.active else None
+        self._attempts: Counter = Counter()
         self.stepping = True
         self.k = 0  # control periods flown
         self.subscribers: list[tuple[str, int]] = []  # DSEL clients
@@ -124,6 +128,17 @@ class SimNode:
         t, thr = xplane.decode_throttles(buf, len(self.throttles))
         if not self._from_owner(addr):
             return
+        if self.link_faults is not None and t is not None:
+            frame = xplane.frame_index(t, self.rate)
+            self._attempts[frame] += 1
+            fates = self.link_faults.fate(frame * 1000 + self._attempts[frame], t)
+            if not fates:
+                return  # lost on the way in
+            if len(fates) > 1:
+                self._on_data_accepted(t, thr, addr)  # duplicated: it arrives twice
+        self._on_data_accepted(t, thr, addr)
+
+    def _on_data_accepted(self, t, thr, addr) -> None:
         self.counts["throttle_frames"] += 1
         link = self._link(addr)
         if t is not None:
@@ -259,7 +274,7 @@ class SimNode:
         lat = sorted(self.tick_lateness)
         return {
             "frames": self.k, "t_s": self.k / self.rate, "counts": dict(self.counts), "faults": dict(self.faults),
-            "links": self.links,
+            "links": self.links, "injected_loss": self.link_faults.lost if self.link_faults else 0,
             "tick_lateness_ms": None if not lat else {
                 "p50": 1e3 * lat[len(lat) // 2], "p99": 1e3 * lat[int(0.99 * (len(lat) - 1))], "max": 1e3 * lat[-1]},
         }
@@ -286,6 +301,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--wind", default="0,0,0", help="constant wind (air velocity) east,north,up in m/s")
     p.add_argument("--turbulence", default="none", choices=("none", "light", "moderate", "severe"))
     p.add_argument("--seed", type=int, default=0, help="seed of the turbulence")
+    p.add_argument("--in-loss", type=float, default=0.0, help="fault layer: probability a throttle frame is lost")
+    p.add_argument("--in-duplicate", type=float, default=0.0, help="fault layer: probability it arrives twice")
     p.add_argument("--control-rate", type=float, default=90.0, help="control (frame) rate, Hz")
     p.add_argument("--fdm-rate", type=float, default=360.0, help="JSBSim rate, Hz (a multiple of the control rate)")
     p.add_argument("--vehicle", type=int, default=1, help="vehicle number (for logs)")
@@ -316,7 +333,9 @@ def main(argv: list[str] | None = None) -> int:
                          fdm_rate_hz=a.fdm_rate, yaw_enu=math.radians(a.yaw_deg))
         fdm.set_wind(_vec(a.wind, "--wind"))
         fdm.set_turbulence(a.turbulence, a.seed)
-        node = SimNode(fdm, sock, control_rate_hz=a.control_rate, lockstep=a.lockstep,
+        faults = LinkFaults(LinkFaultSpec(loss=a.in_loss, duplicate=a.in_duplicate), a.seed, 200 + a.vehicle,
+                            1.0 / a.control_rate)
+        node = SimNode(fdm, sock, control_rate_hz=a.control_rate, lockstep=a.lockstep, link_faults=faults,
                        log=lambda m: print(f"[sim{a.vehicle}] {m}", file=sys.stderr, flush=True))
         host, port = sock.getsockname()
         if a.announce:

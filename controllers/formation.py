@@ -44,6 +44,15 @@ def desired_slot(vehicle: int, t: float, spec: FormationSpec) -> Vec3:
     return (r[0] + s[0], r[1] + s[1], r[2] + s[2])
 
 
+def extrapolate(r: Vec3, v: Vec3, age_s: float) -> Vec3:
+    """A leader sample `age_s` old, carried forward to now with its velocity (m, ENU).
+
+    LOCAL_POSITION_NED carries the velocity and the time of its sample, so a follower need
+    not lag a moving leader by v * (link delay). Exact for the leader's straight line.
+    """
+    return (r[0] + v[0] * age_s, r[1] + v[1] * age_s, r[2] + v[2] * age_s)
+
+
 def command(vehicle: int, t: float, spec: FormationSpec, leader_r: Vec3 | None = None,
             leader_v: Vec3 | None = None) -> tuple[Vec3, Vec3]:
     """Position command r_d and its rate for vehicle i (Eqs. 29-30).

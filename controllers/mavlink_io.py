@@ -59,3 +59,13 @@ class LeaderSample:
 def decode_local_position(msg) -> LeaderSample:
     return LeaderSample(msg.time_boot_ms, frames.ned_to_enu((msg.x, msg.y, msg.z)),
                         frames.ned_to_enu((msg.vx, msg.vy, msg.vz)), msg.get_srcSystem())
+
+
+def parse_datagram(p: mavlink2.MAVLink, buf: bytes) -> list:
+    """The messages of one UDP datagram. A datagram is whole, so the parser starts clean:
+    a garbage datagram that ends in half a frame cannot swallow the start of the next one."""
+    p.buf = bytearray()
+    p.buf_index = 0
+    p.expected_length = mavlink2.HEADER_LEN_V1 + 2
+    p.have_prefix_error = False
+    return p.parse_buffer(buf) or []

@@ -15,6 +15,8 @@ Started by the launcher it prints `READY host mavlink-port xplane-port`, reads o
 from __future__ import annotations
 
 import argparse
+import heapq
+import itertools
 import json
 import math
 import signal
@@ -26,15 +28,19 @@ from pathlib import Path
 
 from aircraft import model as aircraft_model
 from bridge import frames, netio, scenario as scenario_mod, trajectory, xplane
+from bridge.faults import LinkFaults
 from bridge.simlink import GIVE_UP_S, RETRY_S, LinkTimeout, SimLink
 from bridge.tlog import TlogWriter
 from controllers import formation, mavlink_io
 from controllers.cascade import Command, VehicleController, VehicleState, tilt_deg
 from controllers.gcs import GroundStationLink
+from controllers.leader_link import LeaderTracker
+from controllers.signing import SigningError, Verifier, load_key, sign_outgoing
 from controllers.position import LAWS
 
 STATUS_EVERY = 45  # control frames between STATUS lines
 END_GRACE_S = 0.1  # realtime: how long a follower listens for the leader's last sample
+MAX_LEAD_S = 1.0  # realtime: a leader sample this far ahead of our own clock is not believed
 
 
 class Stop(Exception):
@@ -48,7 +54,7 @@ def _raise_stop(signum, frame):
 class ControllerNode:
     def __init__(self, vehicle: int, sc: scenario_mod.Scenario, *, xp_sock, mav_sock, sim_addr,
                  followers=(), leader_addr=None, gcs_sock=None, gcs_addr=None, out_dir: Path | None = None,
-                 lockstep: bool = True, epoch_us: int = 0, status=None, model=None):
+                 lockstep: bool = True, epoch_us: int = 0, status=None, model=None, sign_key: bytes | None = None):
         if vehicle < 1:
             raise ValueError(f"vehicle numbers start at 1, got {vehicle}")
         self.i = vehicle
@@ -66,6 +72,10 @@ class ControllerNode:
         self.mav = mavlink_io.encoder(vehicle)
         self.leader_parser = mavlink_io.parser()
         self.gcs_parser = mavlink_io.parser()
+        self.verifier = None
+        if sign_key is not None:
+            sign_outgoing(self.mav, sign_key)
+            self.verifier = Verifier(sign_key)
         g = self.ctrl.gains
         lim = self.ctrl.limits
         att = self.model.spec["attitude"]
@@ -77,11 +87,19 @@ class ControllerNode:
             "ATT_YAW_WN": att["yaw_natural_frequency_rad_s"], "CTRL_RATE_HZ": sc.control_rate_hz,
         }, sc.control_rate_hz)
         self.faults: Counter = Counter()
-        self.simlink = SimLink(xp_sock, sim_addr, self.rate, who=f"vehicle {vehicle}", faults=self.faults)
+        period = 1.0 / self.rate
+        self.simlink = SimLink(xp_sock, sim_addr, self.rate, who=f"vehicle {vehicle}", faults=self.faults,
+                               link_faults=LinkFaults(sc.sim_link, sc.seed, 300 + vehicle, period))
+        self.tracker = LeaderTracker(sc.leader_timeout_s)
+        self.leader_faults = LinkFaults(sc.leader_link, sc.seed, 100 + vehicle, period)
+        self._fated = -1  # lockstep: leader frames whose fate is decided
+        self._schedule: list = []  # (delivery frame or time, tie, frame, sample)
+        self._tie = itertools.count()
+        self._hold = None  # the last formation command, held while the leader is lost
         self.links = {
             "sim": self.simlink.stats,
             "leader_out": {"sent": 0, "peers": len(self.followers), "send_times": {}},
-            "leader_in": {"received": 0, "recv_times": {}},
+            "leader_in": {"received": 0, "delivered": 0, "recv_times": {}},
             "gcs": {"sent": 0, "received": 0},
         }
         self.out_dir = out_dir
@@ -92,7 +110,7 @@ class ControllerNode:
             self._csv.write(trajectory.HEADER)
             self._tlog = TlogWriter(Path(out_dir) / f"vehicle{vehicle}.tlog")
         self._leader_buf: dict[int, mavlink_io.LeaderSample] = {}
-        self._leader_latest: mavlink_io.LeaderSample | None = None
+        self._own_t = 0.0
         self.frames = 0
         self.max_tilt = 0.0
         self.f_range = [math.inf, -math.inf]
@@ -118,16 +136,9 @@ class ControllerNode:
             self._on_leader_datagram(buf, addr, netio.kernel_rx_time(ancdata))
 
     def _on_leader_datagram(self, buf: bytes, addr, rx_time: float) -> None:
-        try:
-            msgs = self.leader_parser.parse_buffer(buf) or []
-        except Exception:  # pymavlink raises its own MAVError on garbage
-            self._fault("mavlink_garbage")
-            return
-        for msg in msgs:
+        """A datagram on the leader link, as it physically arrived (before the fault layer)."""
+        for msg in self._parse(self.leader_parser, buf):
             kind = msg.get_type()
-            if kind == "BAD_DATA":
-                self._fault("mavlink_bad_data")
-                continue
             if kind != "LOCAL_POSITION_NED":
                 self._fault("leader_link_other_message")
                 continue
@@ -135,28 +146,77 @@ class ControllerNode:
                 self._fault("not_the_leader")
                 continue
             sample = mavlink_io.decode_local_position(msg)
-            if self._leader_latest is not None and sample.time_boot_ms <= self._leader_latest.time_boot_ms:
-                self._fault("leader_sample_old")
-                continue
-            link = self.links["leader_in"]
-            link["received"] += 1
             frame = mavlink_io.frame_of(sample.time_boot_ms, self.rate)
+            link = self.links["leader_in"]
+            if frame in link["recv_times"]:
+                self._fault("leader_duplicate_datagram")
+                continue
+            link["received"] += 1
             link["recv_times"][frame] = rx_time
-            self._leader_latest = sample
-            self._leader_buf[frame] = sample
+            if self.lockstep:
+                self._leader_buf[frame] = sample
+            elif sample.time_boot_ms / 1000.0 > self._own_t + MAX_LEAD_S:
+                self._fault("leader_sample_future")
+            else:
+                now = time.monotonic()
+                for delay in self.leader_faults.fate(frame, sample.time_boot_ms / 1000.0):
+                    heapq.heappush(self._schedule, (now + delay, next(self._tie), frame, sample))
 
-    def _leader_for(self, k: int) -> mavlink_io.LeaderSample:
-        """Lockstep: the leader's sample of frame k."""
-        deadline = time.monotonic() + GIVE_UP_S
-        while k not in self._leader_buf:
-            self._drain_leader(RETRY_S)
-            if k not in self._leader_buf and time.monotonic() > deadline:
-                raise LinkTimeout(f"vehicle {self.i}: no LOCAL_POSITION_NED of frame {k} from the leader "
-                                  f"in {GIVE_UP_S:.0f} s")
-        sample = self._leader_buf.pop(k)
-        for old in [f for f in self._leader_buf if f < k]:
+    def _parse(self, parser, buf: bytes) -> list:
+        """Valid (and, with a key, correctly signed and fresh) messages of one datagram."""
+        try:
+            msgs = mavlink_io.parse_datagram(parser, buf)
+        except Exception:  # pymavlink raises its own MAVError on some garbage
+            self._fault("mavlink_garbage")
+            return []
+        out = []
+        for msg in msgs:
+            if msg.get_type() == "BAD_DATA":
+                self._fault("mavlink_bad_data")
+            elif self.verifier is not None and not self.verifier.check(msg):
+                self._fault("mavlink_rejected_signing")
+            else:
+                out.append(msg)
+        return out
+
+    def _deliver(self, sample: mavlink_io.LeaderSample) -> None:
+        self.links["leader_in"]["delivered"] += 1
+        if not self.tracker.offer(sample):
+            self._fault("leader_sample_old")
+
+    def _leader_lockstep(self, k: int) -> None:
+        """Lockstep: deliver every leader sample the fault layer lets through by frame k.
+
+        Fates depend on (seed, frame) only, so which samples count is known before they
+        arrive; only those are waited for.
+        """
+        while self._fated < k:
+            self._fated += 1
+            j = self._fated
+            for delay in self.leader_faults.fate(j, j / self.rate):
+                due = self.leader_faults.delivery_frame(j, delay)
+                heapq.heappush(self._schedule, (due, next(self._tie), j, None))
+        while self._schedule and self._schedule[0][0] <= k:
+            _, _, j, _ = heapq.heappop(self._schedule)
+            self._deliver(self._wait_leader_frame(j))
+        for old in [f for f in self._leader_buf if f < k - 100]:
             del self._leader_buf[old]
-        return sample
+
+    def _wait_leader_frame(self, j: int) -> mavlink_io.LeaderSample:
+        deadline = time.monotonic() + GIVE_UP_S
+        while j not in self._leader_buf:
+            self._drain_leader(RETRY_S)
+            if j not in self._leader_buf and time.monotonic() > deadline:
+                raise LinkTimeout(f"vehicle {self.i}: no LOCAL_POSITION_NED of frame {j} from the leader "
+                                  f"in {GIVE_UP_S:.0f} s")
+        return self._leader_buf[j]
+
+    def _leader_realtime(self) -> None:
+        self._drain_leader(0.0)
+        now = time.monotonic()
+        while self._schedule and self._schedule[0][0] <= now:
+            _, _, _, sample = heapq.heappop(self._schedule)
+            self._deliver(sample)
 
     def _send_leader_position(self, k: int, s: xplane.SimState) -> None:
         packet = mavlink_io.encode_local_position(self.mav, s.t, s.r, s.v)
@@ -178,15 +238,7 @@ class ControllerNode:
             except OSError:
                 self._fault("gcs_socket_error")
                 return
-            try:
-                msgs = self.gcs_parser.parse_buffer(buf) or []
-            except Exception:
-                self._fault("mavlink_garbage")
-                continue
-            for msg in msgs:
-                if msg.get_type() == "BAD_DATA":
-                    self._fault("mavlink_bad_data")
-                    continue
+            for msg in self._parse(self.gcs_parser, buf):
                 self.links["gcs"]["received"] += 1
                 for reply in self.gcs.handle(msg):
                     self._send_gcs(reply, addr, None)
@@ -199,15 +251,39 @@ class ControllerNode:
                 self.links["gcs"]["sent"] += 1
 
     # --- one control period ----------------------------------------------------------------
-    def _control(self, k: int, s: xplane.SimState, leader: mavlink_io.LeaderSample | None):
+    def _follower_command(self, t: float, s: xplane.SimState):
+        """Eq. 30 from the newest leader sample; the last slot, held, while the leader is lost."""
+        event = self.tracker.update(t)
+        if event:
+            self._announce(t, event)
+        leader = self.tracker.latest
+        if self.tracker.lost or leader is None:
+            if self._hold is None:
+                self._hold = s.r  # no formation command yet: hold where we are
+            return self._hold, (0.0, 0.0, 0.0)
+        r_l = formation.extrapolate(leader.r, leader.v, self.tracker.age(t)) if self.sc.law != "paper" else leader.r
+        r_d, rdot_d = formation.command(self.i, t, self.sc.formation, r_l, leader.v)
+        self._hold = r_d
+        return r_d, rdot_d
+
+    def _announce(self, t: float, event: str) -> None:
+        age = self.tracker.age(t)
+        if event == "leader_lost":
+            text = f"V{self.i} leader lost {age:.2f}s: holding slot"
+            severity = mavlink_io.mavlink2.MAV_SEVERITY_WARNING
+        else:
+            text = f"V{self.i} leader back: rejoining"
+            severity = mavlink_io.mavlink2.MAV_SEVERITY_INFO
+        print(f"[ctrl{self.i}] t = {t:.3f} s: {text}", file=sys.stderr, flush=True)
+        self._send_gcs(self.mav.statustext_encode(severity, text.encode()).pack(self.mav), self.gcs_addr, t)
+
+    def _control(self, k: int, s: xplane.SimState):
         t = s.t if not self.lockstep else k / self.rate
+        self._own_t = t
         if self.i == 1:
             r_d, rdot_d = formation.command(1, t, self.sc.formation)
         else:
-            if leader is None:  # realtime, before the first leader sample: hold position
-                r_d, rdot_d = s.r, (0.0, 0.0, 0.0)
-            else:
-                r_d, rdot_d = formation.command(self.i, t, self.sc.formation, leader.r, leader.v)
+            r_d, rdot_d = self._follower_command(t, s)
         R = s.R
         out = self.ctrl.step(VehicleState(t, s.r, s.v, R, s.w), Command(r_d, rdot_d))
         slot = formation.desired_slot(self.i, t, self.sc.formation)
@@ -233,12 +309,11 @@ class ControllerNode:
         last = self.sc.periods
         for k in range(last + 1):
             s = self.simlink.state_for(k)
-            leader = None
             if self.i == 1:
                 self._send_leader_position(k, s)  # first, so followers wait as little as possible
             else:
-                leader = self._leader_for(k)
-            out = self._control(k, s, leader)
+                self._leader_lockstep(k)
+            out = self._control(k, s)
             if k % 9 == 0:
                 self._poll_gcs()
             if k < last:
@@ -267,17 +342,24 @@ class ControllerNode:
             if self.i == 1:
                 self._send_leader_position(k, s)
             else:
-                self._drain_leader(0.0)
-            out = self._control(k, s, self._leader_latest)
+                self._own_t = s.t
+                self._leader_realtime()
+            out = self._control(k, s)
             self._poll_gcs()
             self.simlink.send_throttles(k, out.throttles)
             if k >= self.sc.periods:
                 if self.i != 1:
                     self._drain_leader(END_GRACE_S)  # the leader's last sample may still be on its way
+                    self.links["leader_in"]["undelivered_at_end"] = len(self._schedule)
                 return
 
     def report(self, interrupted: bool = False, error: str | None = None) -> dict:
+        self.links["leader_in"]["injected_loss"] = self.leader_faults.lost
+        self.links["sim"]["injected_loss"] = self.simlink.link_faults.lost if self.simlink.link_faults else 0
+        if self.verifier is not None:
+            self.faults.update({f"signing_{k}": v for k, v in self.verifier.rejected.items()})
         return {"vehicle": self.i, "frames": self.frames, "faults": dict(self.faults), "links": self.links,
+                "events": [dict(e, vehicle=self.i) for e in self.tracker.events],
                 "max_tilt_deg": self.max_tilt, "thrust_min_n": self.f_range[0], "thrust_max_n": self.f_range[1],
                 "gcs_requests": self.gcs.requests, "interrupted": interrupted, "error": error}
 
@@ -300,6 +382,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--leader", default=None, help="leader's MAVLink HOST:PORT (followers; the launcher sends it)")
     p.add_argument("--followers", default="", help="comma-separated follower HOST:PORT (leader)")
     p.add_argument("--announce", action="store_true", help="print READY, then read GO {json} on stdin")
+    p.add_argument("--sign-key", default=None, help="MAVLink 2 signing: a 32-byte key file, or a passphrase file")
     a = p.parse_args(argv)
     tag = f"[ctrl{a.vehicle}]"
     try:
@@ -310,7 +393,8 @@ def main(argv: list[str] | None = None) -> int:
         gcs_addr = netio.parse_gcs(a.gcs)
         xp_sock = netio.udp_socket(a.bind, 0)
         mav_sock = netio.udp_socket(a.bind, 0, kernel_timestamps=True)
-    except (scenario_mod.ScenarioError, netio.EndpointError) as exc:
+        key = load_key(a.sign_key) if a.sign_key else None
+    except (scenario_mod.ScenarioError, netio.EndpointError, SigningError) as exc:
         print(f"{tag} error: {exc}", file=sys.stderr)
         return 2
     peers = {"followers": [netio.parse_hostport(f, "--followers") for f in a.followers.split(",") if f],
@@ -342,7 +426,7 @@ def main(argv: list[str] | None = None) -> int:
                               leader_addr=peers["leader"], gcs_sock=gcs_sock,
                               gcs_addr=tuple(peers["gcs"]) if peers["gcs"] else None,
                               out_dir=Path(a.out) if a.out else None, lockstep=not a.realtime,
-                              epoch_us=int(peers["epoch_us"]), status=status)
+                              epoch_us=int(peers["epoch_us"]), status=status, sign_key=key)
         if a.realtime:
             node.fly_realtime()
         else:
