@@ -29,7 +29,7 @@ class LinkFaultSpec:
             raise ValueError(f"delay_ms must be >= 0, got {self.delay_ms}")
         for a, b in self.outages_s:
             if not 0 <= a < b:
-                raise ValueError(f"an outage is [start, end] in s with 0 <= start < end, got [{a}, {b}]")
+                raise ValueError(f"outages_s: a window is [start, end] in s with 0 <= start < end, got [{a}, {b}]")
 
     @property
     def active(self) -> bool:

@@ -77,3 +77,44 @@ def children_of(pid: int) -> list[int]:
             out.append(c)
             todo.append(c)
     return out
+
+
+def udp_ports_of(pids: list[int]) -> dict[int, list[int]]:
+    """Local UDP ports of the sockets each process holds (from /proc)."""
+    inode_port = {}
+    with open("/proc/net/udp") as fh:
+        next(fh)
+        for line in fh:
+            f = line.split()
+            inode_port[f[9]] = int(f[1].split(":")[1], 16)
+    out = {}
+    for pid in pids:
+        ports = []
+        try:
+            for fd in os.listdir(f"/proc/{pid}/fd"):
+                try:
+                    target = os.readlink(f"/proc/{pid}/fd/{fd}")
+                except OSError:
+                    continue
+                if target.startswith("socket:[") and target[8:-1] in inode_port:
+                    ports.append(inode_port[target[8:-1]])
+        except OSError:
+            continue
+        out[pid] = ports
+    return out
+
+
+def node_pids(launcher_pid: int, module: str, vehicle: int | None = None) -> list[int]:
+    """pids of the launcher's nodes of `module` (bridge.simnode / controllers.node)."""
+    out = []
+    for pid in children_of(launcher_pid):
+        try:
+            with open(f"/proc/{pid}/cmdline", "rb") as fh:
+                cmd = fh.read().split(b"\0")
+        except OSError:
+            continue
+        if module.encode() not in cmd:
+            continue
+        if vehicle is None or (b"--vehicle" in cmd and cmd[cmd.index(b"--vehicle") + 1] == str(vehicle).encode()):
+            out.append(pid)
+    return out

@@ -113,41 +113,6 @@ def _wait_for_rows(path: Path, rows: int, timeout: float = 60.0):
     raise AssertionError(f"{path} never reached {rows} rows")
 
 
-def _node_pids(launcher_pid: int, module: str, vehicle: int) -> list[int]:
-    out = []
-    for pid in children_of(launcher_pid):
-        try:
-            cmd = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
-        except OSError:
-            continue
-        if module.encode() in cmd and b"--vehicle" in cmd and cmd[cmd.index(b"--vehicle") + 1] == str(vehicle).encode():
-            out.append(pid)
-    return out
-
-
-@pytest.mark.parametrize("module,vehicle,name", [("bridge.simnode", 2, "sim 2"), ("controllers.node", 1, "controller 1")])
-def test_a_dead_node_stops_the_fleet_and_is_named(module, vehicle, name, tmp_path):
-    p = _launcher(tmp_path, "--duration", "600")
-    try:
-        _wait_for_rows(tmp_path / "run" / "vehicle2.csv", 200)
-        (pid,) = _node_pids(p.pid, module, vehicle)
-        os.kill(pid, signal.SIGKILL)
-        t_kill = time.monotonic()
-        out, err = p.communicate(timeout=30)
-        assert time.monotonic() - t_kill < 5.0
-    finally:
-        if p.poll() is None:
-            os.killpg(p.pid, signal.SIGKILL)
-            p.wait()
-    assert p.returncode != 0
-    assert name in out and "killed by signal 9" in out
-    assert not children_of(p.pid)
-    traj = trajectory.read(tmp_path / "run" / "trajectory.csv")
-    assert len(traj["t_s"]) > 600
-    m = json.loads((tmp_path / "run" / "metrics.json").read_text())
-    assert m["complete"] is False and name in m["error"]
-
-
 def test_ctrl_c_stops_everything_and_leaves_readable_logs(tmp_path):
     p = _launcher(tmp_path, "--duration", "600")
     try:
