@@ -21,7 +21,7 @@ from pathlib import Path
 
 import tomli_w
 
-from bridge import netio, runfolder, scenario as scenario_mod
+from bridge import fleetfile, netio, runfolder, scenario as scenario_mod
 from bridge.fleet import Fleet, NodeFailed
 from controllers.gains import position_gains
 from aircraft import model as aircraft_model
@@ -78,9 +78,11 @@ class _Progress:
 
 
 def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: str | None = None,
-        bind: str = "127.0.0.1", quiet: bool = False, sign_key: str | None = None) -> tuple[float | None, str | None]:
+        hosts: list[fleetfile.Host] | None = None, quiet: bool = False,
+        sign_key: str | None = None) -> tuple[float | None, str | None]:
     """Start the fleet, fly, stop every process. Returns (flight wall time, error or None)."""
     fleet = Fleet(out)
+    hosts = hosts or fleetfile.for_fleet(None, sc.vehicles, "127.0.0.1")
     progress = _Progress(sc) if not quiet else None
     scenario_file = out / "scenario.toml"
     gcs_endpoint = gcs if gcs is not None else (DEFAULT_REALTIME_GCS if realtime else "none")
@@ -90,7 +92,8 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
     wall, error = None, None
     try:
         sims, ctrls = [], []
-        for i in range(1, sc.vehicles + 1):
+        for i, host in enumerate(hosts, start=1):
+            bind, wrapper = host.address, list(host.command)
             args = ["--port", "0", "--bind", bind, "--announce", "--await-go", "--vehicle", str(i),
                     # "=" so that a leading minus sign is not read as an option
                     "--initial=" + ",".join(repr(c) for c in sc.initial_position(i)),
@@ -100,14 +103,14 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
                     "--in-loss", repr(sc.sim_link.loss), "--in-duplicate", repr(sc.sim_link.duplicate),
                     "--report", str(out / f"sim{i}.json")]
             args += ["--start-on-subscribe", "--duration", repr(sc.duration_s)] if realtime else ["--lockstep"]
-            sims.append(fleet.start(f"sim {i}", "bridge.simnode", args))
+            sims.append(fleet.start(f"sim {i}", "bridge.simnode", args, wrapper))
             args = ["--vehicle", str(i), "--scenario", str(scenario_file), "--out", str(out), "--bind", bind,
                     "--announce", "--gcs", gcs_endpoint]
             if realtime:
                 args.append("--realtime")
             if sign_key:
                 args += ["--sign-key", str(sign_key)]
-            ctrls.append(fleet.start(f"controller {i}", "controllers.node", args))
+            ctrls.append(fleet.start(f"controller {i}", "controllers.node", args, wrapper))
         fleet.wait_ready(sims + ctrls)  # all 2N start together: their imports overlap
         epoch_us = int(time.time() * 1e6)
         followers = [list(c.ready) for c in ctrls[1:]]
@@ -152,7 +155,8 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
         turbulence: str | None = None, realtime: bool = False, gcs: str | None = None, seed: int | None = None,
         link_loss: float | None = None, link_delay_ms: float | None = None, link_duplicate: float | None = None,
         link_reorder: float | None = None, leader_timeout_s: float | None = None, sign_key: str | Path | None = None,
-        out: str | Path | None = None, plots: bool = True, quiet: bool = True, bind: str = "127.0.0.1") -> RunResult:
+        out: str | Path | None = None, plots: bool = True, quiet: bool = True, bind: str = "127.0.0.1",
+        fleet_file: str | Path | None = None) -> RunResult:
     """Fly a scenario through the SIL and write its run folder; the launcher's whole job."""
     sc = scenario_mod.load(scenario or scenario_mod.DEFAULT_SCENARIO)
     sc = scenario_mod.with_overrides(sc, vehicles=vehicles, duration_s=duration_s, law=law,
@@ -163,13 +167,14 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
     if sc.vehicles > 250:
         raise scenario_mod.ScenarioError("vehicles must be at most 250 (MAVLink system ids)")
     netio.parse_gcs(gcs or "none")
+    hosts = fleetfile.for_fleet(fleetfile.load(fleet_file) if fleet_file else None, sc.vehicles, bind)
     if sign_key is not None:
         load_key(sign_key)  # a bad key file is named before anything starts
     out = Path(out) if out else default_out(sc)
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "scenario.toml", "wb") as fh:
         tomli_w.dump(sc.to_dict(), fh)
-    wall, error = fly(sc, out, realtime=realtime, gcs=gcs, bind=bind, quiet=quiet,
+    wall, error = fly(sc, out, realtime=realtime, gcs=gcs, hosts=hosts, quiet=quiet,
                       sign_key=str(Path(sign_key).resolve()) if sign_key else None)
     runfolder.merge_trajectory(out, sc.vehicles)
     runfolder.merge_tlog(out, sc.vehicles)
@@ -243,12 +248,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--sign-key", default=None,
                    help="sign MAVLink 2 on the inter-vehicle and GCS links: a 32-byte key file or a passphrase file")
     p.add_argument("--bind", default="127.0.0.1", help="address the nodes bind (default loopback only)")
+    p.add_argument("--fleet", default=None, help="fleet file: a host (address, command) per vehicle")
     a = p.parse_args(argv)
     try:
         res = run(vehicles=a.vehicles, scenario=a.scenario, duration_s=a.duration, law=a.law, wind_speed=a.wind,
                   wind_from_deg=a.wind_from, turbulence=a.turbulence, realtime=a.realtime, gcs=a.gcs, seed=a.seed,
                   link_loss=a.link_loss, link_delay_ms=a.link_delay_ms, link_duplicate=a.link_dup,
-                  link_reorder=a.link_reorder, leader_timeout_s=a.leader_timeout, sign_key=a.sign_key, out=a.out, plots=not a.no_plots, quiet=False, bind=a.bind)
+                  link_reorder=a.link_reorder, leader_timeout_s=a.leader_timeout, sign_key=a.sign_key, out=a.out,
+                  plots=not a.no_plots, quiet=False, bind=a.bind, fleet_file=a.fleet)
     except (scenario_mod.ScenarioError, netio.EndpointError, SigningError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
