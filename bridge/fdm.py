@@ -151,22 +151,22 @@ class Octocopter:
     def t(self) -> float:
         return self.steps * self.dt
 
-    def state(self) -> FdmState:
-        lat, lon, h_ft, vn, ve, vd, phi, theta, psi, p, q, r = (nd.get_double_value() for nd in self._state_nodes)
+    def flat_state(self) -> tuple:
+        """(t, r, v, euler_ned, w, geodetic, throttles) as in FdmState, without the rotation
+        matrix: the sim node's hot path needs only these."""
+        lat, lon, h_ft, vn, ve, vd, phi, theta, psi, p, q, r = [nd.get_double_value() for nd in self._state_nodes]
         if not math.isfinite(h_ft + phi + theta + psi + p + q + r):
             raise FdmError(f"JSBSim diverged at t = {self.t:.4f} s")
         h = units.ft_to_m(h_ft)
-        R = frames.attitude_ned_to_enu(frames.euler_ned_to_matrix(phi, theta, psi))
-        return FdmState(
-            t=self.t,
-            r=self.tangent.to_enu(lat, lon, h),
-            v=frames.ned_to_enu((units.ft_to_m(vn), units.ft_to_m(ve), units.ft_to_m(vd))),
-            R=R,
-            w=frames.frd_to_flu((p, q, r)),
-            euler_ned=(phi, theta, psi),
-            geodetic=(lat, lon, h),
-            throttles=tuple(nd.get_double_value() for nd in self._pos),
-        )
+        return (self.t, self.tangent.to_enu(lat, lon, h),
+                frames.ned_to_enu((units.ft_to_m(vn), units.ft_to_m(ve), units.ft_to_m(vd))),
+                (phi, theta, psi), frames.frd_to_flu((p, q, r)), (lat, lon, h),
+                tuple([nd.get_double_value() for nd in self._pos]))
+
+    def state(self) -> FdmState:
+        t, r, v, euler, w, geo, thr = self.flat_state()
+        R = frames.attitude_ned_to_enu(frames.euler_ned_to_matrix(*euler))
+        return FdmState(t=t, r=r, v=v, R=R, w=w, euler_ned=euler, geodetic=geo, throttles=thr)
 
     def property(self, name: str) -> float:
         """Any JSBSim property by name (slow path, for tests and tools)."""

@@ -33,6 +33,7 @@ def _die_with_parent() -> None:
         pass
 
 
+
 @dataclass
 class Node:
     name: str  # "sim 2", "controller 1"
@@ -65,6 +66,7 @@ class Fleet:
         self.prefix = prefix or []
 
     def start(self, name: str, module: str, args: list[str], wrapper: list[str] | None = None) -> Node:
+        """Start `python -m module args`, behind `wrapper` (e.g. ip netns exec NS) if given."""
         log_path = self.log_dir / f"{name.replace(' ', '')}.log"
         log = open(log_path, "ab")
         cmd = [*(wrapper or []), sys.executable, "-m", module, *args]

@@ -119,12 +119,9 @@ class LocalTangentFrame:
 
     def to_enu(self, lat: float, lon: float, h: float) -> Vec3:
         p = _ecef(lat, lon, h, self.radius)
-        d = (p[0] - self._o[0], p[1] - self._o[1], p[2] - self._o[2])
-        return (
-            sum(a * b for a, b in zip(self._e, d)),
-            sum(a * b for a, b in zip(self._n, d)),
-            sum(a * b for a, b in zip(self._u, d)),
-        )
+        dx, dy, dz = p[0] - self._o[0], p[1] - self._o[1], p[2] - self._o[2]
+        e, n, u = self._e, self._n, self._u
+        return (e[0] * dx + e[1] * dy, n[0] * dx + n[1] * dy + n[2] * dz, u[0] * dx + u[1] * dy + u[2] * dz)
 
     def to_geodetic(self, enu: Vec3) -> Vec3:
         """ENU (m) -> (lat rad, lon rad, h m)."""

@@ -83,6 +83,7 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
     """Start the fleet, fly, stop every process. Returns (flight wall time, error or None)."""
     fleet = Fleet(out)
     hosts = hosts or fleetfile.for_fleet(None, sc.vehicles, "127.0.0.1")
+
     progress = _Progress(sc) if not quiet else None
     scenario_file = out / "scenario.toml"
     gcs_endpoint = gcs if gcs is not None else (DEFAULT_REALTIME_GCS if realtime else "none")

@@ -17,22 +17,16 @@ from bridge import tlog, trajectory
 
 
 def merge_trajectory(run: Path, vehicles: int) -> int:
-    """vehicle<i>.csv -> trajectory.csv, rows ordered by (time, vehicle); complete lines only."""
+    """vehicle<i>.rows -> trajectory.csv, rows ordered by (time, vehicle); complete records only."""
     rows = []
     for i in range(1, vehicles + 1):
-        path = run / f"vehicle{i}.csv"
-        if not path.exists():
-            continue
-        with open(path) as fh:
-            fh.readline()
-            for line in fh:
-                if line.endswith("\n") and line.count(",") == len(trajectory.COLUMNS) - 1:
-                    t = line.split(",", 1)[0]
-                    rows.append((float(t), i, line))
+        path = run / f"vehicle{i}.rows"
+        if path.exists():
+            rows += [(r[0], i, r) for r in trajectory.read_rows(path)]
     rows.sort(key=lambda r: (r[0], r[1]))
     with open(run / "trajectory.csv", "w") as fh:
         fh.write(trajectory.HEADER)
-        fh.writelines(r[2] for r in rows)
+        fh.writelines(trajectory.format_row(r[2]) for r in rows)
     return len(rows)
 
 

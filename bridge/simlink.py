@@ -31,6 +31,7 @@ class SimLink:
         self._attempts: Counter = Counter()
         self.faults = faults if faults is not None else Counter()
         self.stats = {"sent": 0, "received": 0, "retries": 0, "send_times": {}, "recv_times": {}}
+        self.timing = {"wait": 0.0, "decode": 0.0, "send": 0.0}
         self._last_frame: bytes | None = None
 
     def subscribe(self) -> None:
@@ -41,10 +42,14 @@ class SimLink:
     def recv(self, timeout: float) -> xplane.SimState | None:
         """The next valid state packet from the sim within `timeout` s, or None."""
         self.sock.settimeout(timeout)
+        t0 = time.perf_counter()
         try:
             buf, addr = self.sock.recvfrom(4096)
         except (socket.timeout, BlockingIOError):
+            self.timing["wait"] += time.perf_counter() - t0
             return None
+        t1 = time.perf_counter()
+        self.timing["wait"] += t1 - t0
         if addr != self.sim:
             self.faults["state_from_stranger"] += 1
             return None
@@ -53,6 +58,8 @@ class SimLink:
         except xplane.XPlaneDecodeError as exc:
             self.faults[exc.kind] += 1
             return None
+        finally:
+            self.timing["decode"] += time.perf_counter() - t1
         if self.link_faults is not None:
             # each copy of a frame's state gets its own fate, so a retry can get through
             frame = xplane.frame_index(s.t, self.rate)
@@ -87,8 +94,10 @@ class SimLink:
 
     def send_throttles(self, k: int, throttles) -> None:
         """Throttle frame k (the throttles computed from the state of frame k)."""
+        t0 = time.perf_counter()
         packet = xplane.encode_throttles(throttles, k / self.rate)
         self._last_frame = packet
         self.stats["send_times"][k] = time.time()
         netio.send(self.sock, packet, self.sim, self.faults)
         self.stats["sent"] += 1
+        self.timing["send"] += time.perf_counter() - t0

@@ -65,9 +65,13 @@ class SimNode:
         self._logged: set[str] = set()
         self._log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
         self._state_packet = b""
-        self._state = None
+        self._flat: tuple = ()
         self._t0 = time.monotonic()
         self.tick_lateness: list[float] = []
+        self.tick_starts: list[float] = []
+        # where the time goes (s, summed): socket wait, decoding input, FDM, state encoding, sending
+        self.timing = {"wait": 0.0, "decode": 0.0, "fdm": 0.0, "encode": 0.0, "send": 0.0}
+        self._cpu0: float | None = None
         self._refresh()
 
     # --- bookkeeping -------------------------------------------------------------------
@@ -82,10 +86,15 @@ class SimNode:
         return self.links.setdefault(key, {"received": 0, "sent": 0, "recv_times": {}, "send_times": {}})
 
     def _refresh(self) -> None:
-        s = self.fdm.state()
-        self._state = xplane.SimState(s.t, s.r, s.v, s.euler_ned, s.w, s.geodetic, s.throttles)
-        self._state_packet = xplane.encode_state(s.t, time.monotonic() - self._t0, s.r, s.v, s.euler_ned, s.w,
-                                                 s.geodetic, s.throttles)
+        t0 = time.perf_counter()
+        self._flat = self.fdm.flat_state()
+        self._state_packet = xplane.encode_state_flat(self._flat[0], time.monotonic() - self._t0, *self._flat[1:])
+        self.timing["encode"] += time.perf_counter() - t0
+
+    @property
+    def _state(self) -> xplane.SimState:
+        """The state as the RREF datarefs read it (built only when a client subscribed)."""
+        return xplane.SimState(*self._flat)
 
     # --- input -------------------------------------------------------------------------
     def handle(self, buf: bytes, addr) -> None:
@@ -125,7 +134,9 @@ class SimNode:
         return False
 
     def _on_data(self, buf, addr) -> None:
+        t0 = time.perf_counter()
         t, thr = xplane.decode_throttles(buf, len(self.throttles))
+        self.timing["decode"] += time.perf_counter() - t0
         if not self._from_owner(addr):
             return
         if self.link_faults is not None and t is not None:
@@ -162,6 +173,8 @@ class SimNode:
             self._fault("frame_out_of_order", f"frame {k} while at frame {self.k}")
 
     def _on_dsel(self, buf, addr) -> None:
+        if self._cpu0 is None:
+            self._cpu0 = time.process_time()  # the flight starts with the first subscription
         if (len(buf) - 5) % 4:
             raise xplane.XPlaneDecodeError("dsel_length", f"DSEL of {len(buf)} bytes")
         self.counts["dsel"] += 1
@@ -202,11 +215,14 @@ class SimNode:
             self.counts["sent"] += 1
 
     def _advance(self) -> None:
+        t0 = time.perf_counter()
         self.fdm.step(self.substeps)
+        self.timing["fdm"] += time.perf_counter() - t0
         self.k += 1
         self._refresh()
 
     def _publish(self, repeat: bool = False) -> None:
+        t0 = time.perf_counter()
         for addr in self.subscribers:
             if not repeat:
                 link = self._link(addr)
@@ -215,20 +231,26 @@ class SimNode:
             self._send(self._state_packet, addr)
         if repeat:
             return
+        state = self._state if self.rrefs else None
         for addr, subs in self.rrefs.items():
             pairs = []
             for index, (name, every) in subs.items():
                 if self.k % every == 0:
-                    v = xplane.dataref_value(name, self._state, t=self._state.t, throttles_cmd=tuple(self.throttles))
+                    v = xplane.dataref_value(name, state, t=state.t, throttles_cmd=tuple(self.throttles))
                     if v is not None:
                         pairs.append((index, v))
             if pairs:
                 self._send(xplane.encode_rref_reply(pairs), addr)
+        self.timing["send"] += time.perf_counter() - t0
 
     # --- loops -------------------------------------------------------------------------
     def run_lockstep(self) -> None:
+        timing, clock = self.timing, time.perf_counter
         while True:
+            t0 = clock()
             buf, addr = self.sock.recvfrom(2048)
+            t1 = clock()
+            timing["wait"] += t1 - t0
             self.handle(buf, addr)
 
     def wait_for_subscriber(self) -> None:
@@ -250,6 +272,7 @@ class SimNode:
                     self._drain()
                 continue
             self.tick_lateness.append(now - deadline)
+            self.tick_starts.append(now)
             self._advance()
             self._publish()
             deadline += period
@@ -272,7 +295,16 @@ class SimNode:
 
     def report(self) -> dict:
         lat = sorted(self.tick_lateness)
+        period = 1.0 / self.rate
+        intervals = sorted(b - a for a, b in zip(self.tick_starts, self.tick_starts[1:]))
         return {
+            "timing_s": self.timing,
+            "cpu_s": None if self._cpu0 is None else time.process_time() - self._cpu0,
+            "tick_interval_ms": None if not intervals else {
+                "p50": 1e3 * intervals[len(intervals) // 2], "p99": 1e3 * intervals[int(0.99 * (len(intervals) - 1))],
+                "max": 1e3 * intervals[-1]},
+            # a tick missed its deadline when it started a whole period late (its slot was lost)
+            "missed_deadlines": sum(1 for x in lat if x >= period), "ticks": len(lat),
             "frames": self.k, "t_s": self.k / self.rate, "counts": dict(self.counts), "faults": dict(self.faults),
             "links": self.links, "injected_loss": self.link_faults.lost if self.link_faults else 0,
             "tick_lateness_ms": None if not lat else {

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import math
+import struct
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +29,23 @@ COLUMNS = (
 )
 HEADER = ",".join(COLUMNS) + "\n"
 _FMT = ["%.6f", "%d"] + ["%.6f"] * (len(COLUMNS) - 2)
+
+
+# A node's own log while it flies: one fixed-size binary record per row (all doubles), so
+# writing a row costs one pack and one write, and a cut-off log loses at most a partial
+# record. The launcher formats trajectory.csv from them after the flight.
+ROW = struct.Struct("<%dd" % len(COLUMNS))
+
+
+def pack_row(values) -> bytes:
+    return ROW.pack(*values)
+
+
+def read_rows(path: str | Path) -> list[tuple]:
+    """The complete records of a node's row log."""
+    data = Path(path).read_bytes()
+    n = len(data) // ROW.size
+    return [ROW.unpack_from(data, k * ROW.size) for k in range(n)]
 
 
 def format_row(values) -> str:

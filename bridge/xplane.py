@@ -125,10 +125,49 @@ def encode_state(t: float, real_time_s: float, r: Vec3, v: Vec3, euler_ned: Vec3
 
 
 _STATE_RECORDS = (REC_TIMES, REC_RATES, REC_ATTITUDE, REC_GEO, REC_LOCAL)
+_NV = NO_VALUE
+_STATE_LAYOUT = (REC_TIMES, REC_RATES, REC_ATTITUDE, REC_GEO, REC_LOCAL, REC_THROTTLE_ACT)
+_STATE_STRUCT = struct.Struct("<5x" + "i8f" * len(_STATE_LAYOUT))  # the sim node's own packet, in order
+_STATE_PACK = struct.Struct("<" + "i8f" * len(_STATE_LAYOUT))
+_D2R = math.pi / 180.0
+_FINITE_MAX = 3.4e38
+
+
+def encode_state_flat(t: float, real_time_s: float, r: Vec3, v: Vec3, euler_ned: Vec3, w_flu: Vec3,
+                      geodetic: Vec3, throttles: tuple[float, ...]) -> bytes:
+    """encode_state's packet, packed in one go (the sim node's hot path); same bytes."""
+    roll, pitch, heading = euler_ned
+    hd = math.degrees(heading) % 360.0
+    lat, lon, h = geodetic
+    h_ft = h / units.M_PER_FT
+    return b"DATA\x00" + _STATE_PACK.pack(
+        REC_TIMES, real_time_s, t, t, t, _NV, _NV, _NV, _NV,
+        REC_RATES, -w_flu[1], w_flu[0], -w_flu[2], _NV, _NV, _NV, _NV, _NV,
+        REC_ATTITUDE, math.degrees(pitch), math.degrees(roll), hd, hd, _NV, _NV, _NV, _NV,
+        REC_GEO, math.degrees(lat), math.degrees(lon), h_ft, h_ft, 0.0, h_ft, _NV, _NV,
+        REC_LOCAL, r[0], r[2], -r[1], v[0], v[2], -v[1], _NV, _NV,
+        REC_THROTTLE_ACT, *throttles[:8])
 
 
 def decode_state(buf: bytes) -> SimState:
-    """SimState from a state packet; position from record 21 (float32 keeps sub-mm there)."""
+    """SimState from a state packet; position from record 21 (float32 keeps sub-mm there).
+
+    The sim node's own layout (records 1, 16, 17, 20, 21, 26 in that order) is unpacked in
+    one go; any other valid DATA packet takes the general path.
+    """
+    if len(buf) == _STATE_STRUCT.size and buf[:4] == b"DATA":
+        v = _STATE_STRUCT.unpack(buf)
+        if v[0::9] == _STATE_LAYOUT:
+            vals = v[1:7] + v[10:16] + v[19:25] + v[28:34] + v[37:43]
+            if all(-_FINITE_MAX < x < _FINITE_MAX for x in vals):  # false for NaN and infinity
+                lx, ly, lz, lvx, lvy, lvz = v[37:43]
+                return SimState(
+                    t=v[2], r=(lx, -lz, ly), v=(lvx, -lvz, lvy),  # OpenGL x east, y up, z south
+                    euler_ned=(v[20] * _D2R, v[19] * _D2R, v[21] * _D2R),
+                    w=(v[11], -v[10], -v[12]),  # record 16 is Q, P, R (FRD); FLU is (P, -Q, -R)
+                    geodetic=(v[28] * _D2R, v[29] * _D2R, v[31] * units.M_PER_FT),
+                    throttles=v[46:54])
+            raise XPlaneDecodeError("non_finite", "state packet holds NaN or infinity")
     rec = decode_data(buf)
     missing = [i for i in _STATE_RECORDS if i not in rec]
     if missing:
@@ -161,12 +200,23 @@ def encode_throttles(throttles: tuple[float, ...], frame_time_s: float | None = 
     return encode_data(records)
 
 
+_FRAME_STRUCT = struct.Struct("<5xi8fi8f")  # a lockstep throttle frame: record 1 then record 25
+
+
 def decode_throttles(buf: bytes, n: int = 8) -> tuple[float | None, tuple[float | None, ...]]:
     """(frame time s or None, throttles) from a DATA packet with record 25.
 
     A throttle slot of -999 is None ("leave as it is"). Raises XPlaneDecodeError if there
     is no record 25, if a record is one the sim does not take, or a value is not finite.
     """
+    if len(buf) == _FRAME_STRUCT.size and buf[:4] == b"DATA":
+        v = _FRAME_STRUCT.unpack(buf)
+        if v[0] == REC_TIMES and v[9] == REC_THROTTLE_CMD:
+            t, thr = v[2], v[10:10 + n]
+            if all(-_FINITE_MAX < x < _FINITE_MAX for x in thr) and -_FINITE_MAX < t < _FINITE_MAX and t != NO_VALUE:
+                if NO_VALUE in thr:
+                    thr = tuple(None if x == NO_VALUE else x for x in thr)
+                return t, thr
     rec = decode_data(buf)
     unknown = [i for i in rec if i not in (REC_TIMES, REC_THROTTLE_CMD)]
     if unknown:

@@ -9,7 +9,8 @@ Eq. 30 from it. Telemetry goes to a ground station (and to the node's tlog).
 
 Started by the launcher it prints `READY host mavlink-port xplane-port`, reads one `GO
 {json}` line on stdin with its peers (its sim node, the followers or the leader), prints `STATUS {json}` lines while it flies and
-`DONE` at the end. Rows of trajectory.csv and tlog records are flushed as they are made.
+`DONE` at the end. Rows (vehicle<N>.rows, binary) and tlog records are written as they
+are made, so an interrupted flight leaves them complete up to that moment.
 """
 
 from __future__ import annotations
@@ -103,15 +104,15 @@ class ControllerNode:
             "gcs": {"sent": 0, "received": 0},
         }
         self.out_dir = out_dir
-        self._csv = self._tlog = None
+        self._rows = self._tlog = None
         if out_dir is not None:
-            path = Path(out_dir) / f"vehicle{vehicle}.csv"
-            self._csv = open(path, "w", buffering=1)
-            self._csv.write(trajectory.HEADER)
+            self._rows = open(Path(out_dir) / f"vehicle{vehicle}.rows", "wb", buffering=0)
             self._tlog = TlogWriter(Path(out_dir) / f"vehicle{vehicle}.tlog")
         self._leader_buf: dict[int, mavlink_io.LeaderSample] = {}
         self._own_t = 0.0
         self.frames = 0
+        # where the time goes (s, summed): the leader link, the control law, logging
+        self.timing = {"leader_link": 0.0, "control": 0.0, "log": 0.0}
         self.max_tilt = 0.0
         self.f_range = [math.inf, -math.inf]
 
@@ -278,48 +279,62 @@ class ControllerNode:
         self._send_gcs(self.mav.statustext_encode(severity, text.encode()).pack(self.mav), self.gcs_addr, t)
 
     def _control(self, k: int, s: xplane.SimState):
+        """The laws for frame k: (output, command r_d, time t)."""
+        t0 = time.perf_counter()
         t = s.t if not self.lockstep else k / self.rate
         self._own_t = t
         if self.i == 1:
             r_d, rdot_d = formation.command(1, t, self.sc.formation)
         else:
             r_d, rdot_d = self._follower_command(t, s)
+        out = self.ctrl.step(VehicleState(t, s.r, s.v, s.R, s.w), Command(r_d, rdot_d))
+        self.timing["control"] += time.perf_counter() - t0
+        return out, r_d, t
+
+    def _log(self, k: int, s: xplane.SimState, out, r_d, t: float) -> None:
+        """Row, telemetry and status for frame k: done while the sim steps the next frame."""
+        t0 = time.perf_counter()
         R = s.R
-        out = self.ctrl.step(VehicleState(t, s.r, s.v, R, s.w), Command(r_d, rdot_d))
-        slot = formation.desired_slot(self.i, t, self.sc.formation)
-        err = math.dist(slot, s.r)
+        err = math.dist(formation.desired_slot(self.i, t, self.sc.formation), s.r)
         tilt = tilt_deg(R)
         self.max_tilt = max(self.max_tilt, tilt)
         self.f_range = [min(self.f_range[0], out.f), max(self.f_range[1], out.f)]
-        if self._csv is not None:
+        if self._rows is not None:
             roll, pitch, heading = trajectory.euler_deg_from_ned(*s.euler_ned)
             p, q, r = frames.flu_to_frd(s.w)
-            self._csv.write(trajectory.format_row((t, self.i, *s.r, *s.v, roll, pitch, heading, tilt, p, q, r,
-                                                   *out.throttles, out.f, *r_d, err)))
+            self._rows.write(trajectory.pack_row((t, self.i, *s.r, *s.v, roll, pitch, heading, tilt, p, q, r,
+                                                  *out.throttles, out.f, *r_d, err)))
         for packet in self.gcs.telemetry(k, s):
             self._send_gcs(packet, self.gcs_addr, t)
         if k % STATUS_EVERY == 0:
             self.status({"vehicle": self.i, "frame": k, "t": t, "slot_error_m": err})
         self.frames = k + 1
-        return out
+        self.timing["log"] += time.perf_counter() - t0
 
     # --- flights ---------------------------------------------------------------------------
     def fly_lockstep(self) -> None:
+        self._cpu0 = time.process_time()
         self.simlink.subscribe()
         last = self.sc.periods
         for k in range(last + 1):
             s = self.simlink.state_for(k)
-            if self.i == 1:
-                self._send_leader_position(k, s)  # first, so followers wait as little as possible
-            else:
+            if self.i != 1:
+                t0 = time.perf_counter()
                 self._leader_lockstep(k)
-            out = self._control(k, s)
+                self.timing["leader_link"] += time.perf_counter() - t0
+            out, r_d, t = self._control(k, s)
+            if k < last:
+                self.simlink.send_throttles(k, out.throttles)  # first: the sim steps while we do the rest
+            if self.i == 1:
+                t0 = time.perf_counter()
+                self._send_leader_position(k, s)
+                self.timing["leader_link"] += time.perf_counter() - t0
+            self._log(k, s, out, r_d, t)
             if k % 9 == 0:
                 self._poll_gcs()
-            if k < last:
-                self.simlink.send_throttles(k, out.throttles)
 
     def fly_realtime(self) -> None:
+        self._cpu0 = time.process_time()
         self.simlink.subscribe()
         last_t = -1.0
         k = 0
@@ -344,9 +359,10 @@ class ControllerNode:
             else:
                 self._own_t = s.t
                 self._leader_realtime()
-            out = self._control(k, s)
-            self._poll_gcs()
+            out, r_d, t = self._control(k, s)
             self.simlink.send_throttles(k, out.throttles)
+            self._log(k, s, out, r_d, t)
+            self._poll_gcs()
             if k >= self.sc.periods:
                 if self.i != 1:
                     self._drain_leader(END_GRACE_S)  # the leader's last sample may still be on its way
@@ -361,11 +377,13 @@ class ControllerNode:
         return {"vehicle": self.i, "frames": self.frames, "faults": dict(self.faults), "links": self.links,
                 "events": [dict(e, vehicle=self.i) for e in self.tracker.events],
                 "max_tilt_deg": self.max_tilt, "thrust_min_n": self.f_range[0], "thrust_max_n": self.f_range[1],
-                "gcs_requests": self.gcs.requests, "interrupted": interrupted, "error": error}
+                "gcs_requests": self.gcs.requests, "interrupted": interrupted, "error": error,
+                "cpu_s": time.process_time() - self._cpu0 if hasattr(self, "_cpu0") else None,
+                "timing_s": dict(self.timing, **{f"sim_{k}": v for k, v in self.simlink.timing.items()})}
 
     def close(self) -> None:
-        if self._csv is not None:
-            self._csv.close()
+        if self._rows is not None:
+            self._rows.close()
         if self._tlog is not None:
             self._tlog.close()
 

@@ -107,7 +107,7 @@ def _launcher(tmp_path, *args):
 def _wait_for_rows(path: Path, rows: int, timeout: float = 60.0):
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
-        if path.exists() and path.read_text().count("\n") > rows:
+        if path.exists() and len(trajectory.read_rows(path)) > rows:
             return
         time.sleep(0.05)
     raise AssertionError(f"{path} never reached {rows} rows")
@@ -116,7 +116,7 @@ def _wait_for_rows(path: Path, rows: int, timeout: float = 60.0):
 def test_ctrl_c_stops_everything_and_leaves_readable_logs(tmp_path):
     p = _launcher(tmp_path, "--duration", "600")
     try:
-        _wait_for_rows(tmp_path / "run" / "vehicle3.csv", 200)
+        _wait_for_rows(tmp_path / "run" / "vehicle3.rows", 200)
         os.kill(p.pid, signal.SIGINT)
         out, err = p.communicate(timeout=30)
     finally:

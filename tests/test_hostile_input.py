@@ -31,7 +31,7 @@ def _launcher(out: Path, *args) -> subprocess.Popen:
 def _wait_rows(path: Path, rows: int, proc, timeout=60.0) -> None:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline and proc.poll() is None:
-        if path.exists() and path.read_text().count("\n") > rows:
+        if path.exists() and len(trajectory.read_rows(path)) > rows:
             return
         time.sleep(0.02)
     raise AssertionError(f"{path} never reached {rows} rows")
@@ -93,7 +93,7 @@ def _storm(launcher: subprocess.Popen, budget: int = 6000, seconds: float = 20.0
 def test_a_storm_of_random_datagrams_changes_nothing(tmp_path):
     clean = launch.run(duration_s=40.0, seed=5, out=tmp_path / "clean", plots=False)
     p = _launcher(tmp_path / "storm", "--duration", "40")
-    _wait_rows(tmp_path / "storm" / "vehicle3.csv", 20, p)
+    _wait_rows(tmp_path / "storm" / "vehicle3.rows", 20, p)
     sent = _storm(p)
     out = _finish(p)
     assert p.returncode == 0, out
@@ -113,7 +113,7 @@ def test_signed_links_reject_unsigned_forged_and_replayed_messages(tmp_path):
     key.write_bytes(os.urandom(32))
     clean = launch.run(duration_s=30.0, seed=5, sign_key=key, out=tmp_path / "clean", plots=False)
     p = _launcher(tmp_path / "attacked", "--duration", "30", "--sign-key", str(key))
-    _wait_rows(tmp_path / "attacked" / "vehicle3.csv", 200, p)
+    _wait_rows(tmp_path / "attacked" / "vehicle3.rows", 200, p)
     spoof = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)  # pretends to be the leader, no key
     forger = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
     signing.sign_outgoing(forger, os.urandom(32))
@@ -224,7 +224,7 @@ def test_killing_any_node_stops_the_fleet_within_2_s_and_loses_nothing(module, v
     out = tmp_path / "run"
     p = _launcher(out, "--duration", "600")
     try:
-        _wait_rows(out / "vehicle2.csv", 300, p)
+        _wait_rows(out / "vehicle2.rows", 300, p)
         (pid,) = node_pids(p.pid, module, vehicle)
         os.kill(pid, signal.SIGKILL)
         t_kill = time.monotonic()
@@ -239,8 +239,8 @@ def test_killing_any_node_stops_the_fleet_within_2_s_and_loses_nothing(module, v
     traj = trajectory.read(out / "trajectory.csv")
     rows = {v: int((traj["vehicle"] == v).sum()) for v in (1, 2, 3)}
     assert min(rows.values()) > 100  # vehicles in lockstep may be a few frames apart when one dies
-    csv_rows = {v: (out / f"vehicle{v}.csv").read_text().count("\n") - 1 for v in (1, 2, 3)}
-    assert rows == csv_rows  # every complete row each node wrote is in the merged file
+    logged = {v: len(trajectory.read_rows(out / f"vehicle{v}.rows")) for v in (1, 2, 3)}
+    assert rows == logged  # every complete row each node wrote is in the merged file
     dump = subprocess.run([sys.executable, "-m", "pymavlink.tools.mavlogdump", "--types", "LOCAL_POSITION_NED",
                            str(out / "flight.tlog")], capture_output=True, text=True, timeout=120)
     assert dump.returncode == 0 and dump.stdout.count("LOCAL_POSITION_NED") > 100
