@@ -1,11 +1,11 @@
-"""Axis conventions and the conversions between them: the one module that owns frames.
+"""Axis conventions and the conversions between them: the one module that owns frames
+(X-Plane's own OpenGL axes belong to its wire format, in bridge/xplane.py).
 
 - ENU: the paper's reference frame S_R, Z up. X east, Y north, Z up, origin O on the
   ground. All controller and analysis code works in it.
 - FLU: the paper's body frame S_B. X forward, Y left, Z up (the thrust axis).
 - NED / FRD: JSBSim's and MAVLink's local frame (north, east, down) and body frame
   (forward, right, down).
-- X-Plane's local OpenGL frame: x east, y up, z south.
 - Geodetic positions on the simulated spherical planet (aircraft/paper_world.xml).
 
 Rotation matrices are 3x3 nested tuples, row-major, mapping body vectors into the world.
@@ -33,16 +33,6 @@ def flu_to_frd(v: Vec3) -> Vec3:
 
 
 frd_to_flu = flu_to_frd  # the map is its own inverse
-
-
-def enu_to_xplane_local(v: Vec3) -> Vec3:
-    """(east, north, up) -> X-Plane OpenGL (x east, y up, z south)."""
-    return (v[0], v[2], -v[1])
-
-
-def xplane_local_to_enu(v: Vec3) -> Vec3:
-    """X-Plane OpenGL (x east, y up, z south) -> (east, north, up)."""
-    return (v[0], -v[2], v[1])
 
 
 def euler_ned_to_matrix(phi: float, theta: float, psi: float) -> Mat3:

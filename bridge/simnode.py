@@ -305,6 +305,8 @@ class SimNode:
                 "max": 1e3 * intervals[-1]},
             # a tick missed its deadline when it started a whole period late (its slot was lost)
             "missed_deadlines": sum(1 for x in lat if x >= period), "ticks": len(lat),
+            "missed_at_ticks": [k for k, x in enumerate(self.tick_lateness) if x >= period][:50],
+            "tick_intervals_us": [round(1e6 * (b - a)) for a, b in zip(self.tick_starts, self.tick_starts[1:])],
             "frames": self.k, "t_s": self.k / self.rate, "counts": dict(self.counts), "faults": dict(self.faults),
             "links": self.links, "injected_loss": self.link_faults.lost if self.link_faults else 0,
             "tick_lateness_ms": None if not lat else {

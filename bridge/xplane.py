@@ -45,6 +45,16 @@ REC_TIMES, REC_RATES, REC_ATTITUDE, REC_GEO, REC_LOCAL, REC_THROTTLE_CMD, REC_TH
 KNOWN_RECORDS = frozenset((REC_TIMES, REC_RATES, REC_ATTITUDE, REC_GEO, REC_LOCAL, REC_THROTTLE_CMD, REC_THROTTLE_ACT))
 
 
+def enu_to_xplane_local(v: Vec3) -> Vec3:
+    """(east, north, up) -> X-Plane's local OpenGL axes (x east, y up, z south)."""
+    return (v[0], v[2], -v[1])
+
+
+def xplane_local_to_enu(v: Vec3) -> Vec3:
+    """X-Plane's local OpenGL axes (x east, y up, z south) -> (east, north, up)."""
+    return (v[0], -v[2], v[1])
+
+
 class XPlaneDecodeError(ValueError):
     """A datagram that is not valid X-Plane UDP; `kind` names the fault for counting."""
 
@@ -108,8 +118,8 @@ def encode_state(t: float, real_time_s: float, r: Vec3, v: Vec3, euler_ned: Vec3
     """The sim node's state packet, in X-Plane's units and axes."""
     roll, pitch, heading = euler_ned
     p, q, rr = frames.flu_to_frd(w_flu)
-    x, y, z = frames.enu_to_xplane_local(r)
-    vx, vy, vz = frames.enu_to_xplane_local(v)
+    x, y, z = enu_to_xplane_local(r)
+    vx, vy, vz = enu_to_xplane_local(v)
     lat, lon, h = geodetic
     alt_msl_ft = units.m_to_ft(h + ground_height_m)
     hd = math.degrees(heading) % 360.0
@@ -129,13 +139,14 @@ _NV = NO_VALUE
 _STATE_LAYOUT = (REC_TIMES, REC_RATES, REC_ATTITUDE, REC_GEO, REC_LOCAL, REC_THROTTLE_ACT)
 _STATE_STRUCT = struct.Struct("<5x" + "i8f" * len(_STATE_LAYOUT))  # the sim node's own packet, in order
 _STATE_PACK = struct.Struct("<" + "i8f" * len(_STATE_LAYOUT))
-_D2R = math.pi / 180.0
+_D2R = units.RAD_PER_DEG
 _FINITE_MAX = 3.4e38
 
 
 def encode_state_flat(t: float, real_time_s: float, r: Vec3, v: Vec3, euler_ned: Vec3, w_flu: Vec3,
                       geodetic: Vec3, throttles: tuple[float, ...]) -> bytes:
-    """encode_state's packet, packed in one go (the sim node's hot path); same bytes."""
+    """encode_state's packet, packed in one go (the sim node's hot path); the same bytes
+    (a test holds them equal), with enu_to_xplane_local and frames.flu_to_frd inlined."""
     roll, pitch, heading = euler_ned
     hd = math.degrees(heading) % 360.0
     lat, lon, h = geodetic
@@ -161,10 +172,12 @@ def decode_state(buf: bytes) -> SimState:
             vals = v[1:7] + v[10:16] + v[19:25] + v[28:34] + v[37:43]
             if all(-_FINITE_MAX < x < _FINITE_MAX for x in vals):  # false for NaN and infinity
                 lx, ly, lz, lvx, lvy, lvz = v[37:43]
+                # Inlined on the hot path, the same as the general path below (a test holds
+                # them equal): xplane_local_to_enu, and frames.frd_to_flu of record 16's Q, P, R.
                 return SimState(
-                    t=v[2], r=(lx, -lz, ly), v=(lvx, -lvz, lvy),  # OpenGL x east, y up, z south
+                    t=v[2], r=(lx, -lz, ly), v=(lvx, -lvz, lvy),
                     euler_ned=(v[20] * _D2R, v[19] * _D2R, v[21] * _D2R),
-                    w=(v[11], -v[10], -v[12]),  # record 16 is Q, P, R (FRD); FLU is (P, -Q, -R)
+                    w=(v[11], -v[10], -v[12]),
                     geodetic=(v[28] * _D2R, v[29] * _D2R, v[31] * units.M_PER_FT),
                     throttles=v[46:54])
             raise XPlaneDecodeError("non_finite", "state packet holds NaN or infinity")
@@ -180,8 +193,8 @@ def decode_state(buf: bytes) -> SimState:
     act = rec.get(REC_THROTTLE_ACT, (NO_VALUE,) * 8)
     return SimState(
         t=times[1],
-        r=frames.xplane_local_to_enu(loc[0:3]),
-        v=frames.xplane_local_to_enu(loc[3:6]),
+        r=xplane_local_to_enu(loc[0:3]),
+        v=xplane_local_to_enu(loc[3:6]),
         euler_ned=(math.radians(att[1]), math.radians(att[0]), math.radians(att[2])),
         w=frames.frd_to_flu((p, q, r)),
         geodetic=(math.radians(geo[0]), math.radians(geo[1]), units.ft_to_m(geo[3])),
@@ -318,8 +331,8 @@ def dataref_value(name: str, s: SimState | None, *, t: float, throttles_cmd: tup
     if s is None or not base.startswith(POS):
         return None
     key = base[len(POS):]
-    x, y, z = frames.enu_to_xplane_local(s.r)
-    vx, vy, vz = frames.enu_to_xplane_local(s.v)
+    x, y, z = enu_to_xplane_local(s.r)
+    vx, vy, vz = enu_to_xplane_local(s.v)
     roll, pitch, heading = s.euler_ned
     p, q, r = frames.flu_to_frd(s.w)
     table = {

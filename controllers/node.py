@@ -200,8 +200,9 @@ class ControllerNode:
         while self._schedule and self._schedule[0][0] <= k:
             _, _, j, _ = heapq.heappop(self._schedule)
             self._deliver(self._wait_leader_frame(j))
-        for old in [f for f in self._leader_buf if f < k - 100]:
-            del self._leader_buf[old]
+        if k % 90 == 0:  # prune once a second, not every frame
+            for old in [f for f in self._leader_buf if f < k - 100]:
+                del self._leader_buf[old]
 
     def _wait_leader_frame(self, j: int) -> mavlink_io.LeaderSample:
         deadline = time.monotonic() + GIVE_UP_S

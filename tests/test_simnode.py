@@ -4,6 +4,7 @@ import math
 import struct
 
 import pytest
+from hypothesis import HealthCheck, given, settings, strategies as st
 
 from bridge import xplane
 from bridge.fdm import Octocopter
@@ -104,3 +105,15 @@ def test_inconsistent_rates_fail_fast(udp_pair):
     fdm = Octocopter((0.0, 0.0, 2.0), origin_lat_deg=0.0, origin_lon_deg=0.0, fdm_rate_hz=400.0)
     with pytest.raises(ValueError, match="integer multiple"):
         SimNode(fdm, udp_pair[0], control_rate_hz=90.0, lockstep=True)
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.one_of(st.binary(max_size=600),
+                 st.builds(lambda head, body: head + body,
+                           st.sampled_from([b"DATA\x00", b"RREF\x00", b"DREF\x00", b"DSEL\x00", b"DATA*"]),
+                           st.binary(max_size=600))))
+def test_any_datagram_is_handled_without_raising(node, buf):
+    n, client, _ = node
+    k = n.k
+    n.handle(buf, ("127.0.0.1", 9))  # a stranger: nothing it sends may step the vehicle
+    assert n.k in (k, k + 1)

@@ -29,9 +29,6 @@ def test_enu_ned_and_body_axes():
     assert frames.enu_to_ned((1.0, 2.0, 3.0)) == (2.0, 1.0, -3.0)
     assert frames.ned_to_enu(frames.enu_to_ned((1.0, 2.0, 3.0))) == (1.0, 2.0, 3.0)
     assert frames.flu_to_frd((1.0, 2.0, 3.0)) == (1.0, -2.0, -3.0)
-    # X-Plane OpenGL: x east, y up, z south.
-    assert frames.enu_to_xplane_local((1.0, 2.0, 3.0)) == (1.0, 3.0, -2.0)
-    assert frames.xplane_local_to_enu((1.0, 3.0, -2.0)) == (1.0, 2.0, 3.0)
 
 
 def test_heading_and_yaw():

@@ -68,6 +68,29 @@ def test_state_packet_units_and_axes():
     assert s.euler_ned == pytest.approx(euler) and s.w == pytest.approx(w)
 
 
+def test_xplane_local_axes():
+    # X-Plane OpenGL: x east, y up, z south.
+    assert xplane.enu_to_xplane_local((1.0, 2.0, 3.0)) == (1.0, 3.0, -2.0)
+    assert xplane.xplane_local_to_enu((1.0, 3.0, -2.0)) == (1.0, 2.0, 3.0)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.floats(-1e4, 1e4), min_size=17, max_size=17), st.floats(0, 1e5))
+def test_hot_paths_agree_with_the_general_ones(vals, t):
+    r, v, w = tuple(vals[0:3]), tuple(vals[3:6]), tuple(vals[6:9])
+    euler = (math.radians(vals[9] % 90), math.radians(vals[10] % 90), math.radians(vals[11] % 360))
+    geo = (math.radians(vals[12] % 80), math.radians(vals[13] % 180), vals[14])
+    thr = tuple(abs(x) % 1 for x in vals[9:17])
+    fast = xplane.encode_state_flat(t, 1.0, r, v, euler, w, geo, thr)
+    assert fast == xplane.encode_state(t, 1.0, r, v, euler, w, geo, thr)
+    rec = xplane.decode_data(fast)
+    shuffled = xplane.encode_data({k: rec[k] for k in (21, 26, 1, 20, 17, 16)})  # not the sim's own order
+    assert xplane.decode_state(fast) == xplane.decode_state(shuffled)
+    frame = xplane.encode_throttles(thr, t)
+    assert xplane.decode_throttles(frame) == xplane.decode_throttles(xplane.encode_data(
+        {25: xplane.decode_data(frame)[25], 1: xplane.decode_data(frame)[1]}))
+
+
 def test_rref_request_and_reply_bytes():
     req = xplane.encode_rref_request(30, 7, "sim/flightmodel/position/elevation")
     assert len(req) == 413 and req[:5] == b"RREF\x00"

@@ -1,0 +1,229 @@
+"""The benchmark: how fast the SIL flies, against the same work in one process.
+
+    python -m bridge.bench --json FILE [--runs 5] [--sizes 1,3,10,30] [--rt-sizes 3,10,20]
+
+Each figure is the median of --runs runs (at least 5 for the published table):
+- the paper's 3-vehicle 20 s flight in lockstep through the real launcher (processes, UDP,
+  MAVLink): flight-loop wall time and real-time factor (rtf_3), and the whole command's
+  wall time including start-up;
+- the floor: the same FDMs and controllers stepped in one process with no sockets, at the
+  same rates (floor_rtf_3), and the ratio of SIL time to floor time;
+- lockstep scaling for N vehicles (rtf_by_n);
+- realtime at 90 Hz for N vehicles: tick interval p50, p99 and max, and the share of missed
+  deadlines (a tick that starts a whole period late) (realtime_by_n);
+- where the time goes in one control period: each node's own section timers (wall time,
+  so it includes time spent preempted) and CPU time, and the same pieces measured alone.
+Timing is measured here only; tests check behaviour.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import timeit
+from pathlib import Path
+
+from bridge import launch, scenario as scenario_mod
+
+
+def _median(xs):
+    return statistics.median(xs) if xs else None
+
+
+def sil_once(n: int, duration_s: float = 20.0) -> dict:
+    with tempfile.TemporaryDirectory(prefix="silbench-") as tmp:
+        res = launch.run(vehicles=n, duration_s=duration_s, out=Path(tmp) / "run", plots=False)
+        if res.returncode:
+            raise RuntimeError(f"benchmark flight failed: {res.error}")
+        loop = res.metrics["wall_s"]
+        out = {"loop_s": loop, "rtf": duration_s / loop, "nodes": _node_timing(Path(tmp) / "run", n, duration_s)}
+    return out
+
+
+def _node_timing(run: Path, n: int, duration_s: float) -> dict:
+    periods = int(round(duration_s * 90)) + 1
+    ctrl, sim = {}, {}
+    cpu_c = cpu_s = 0.0
+    for i in range(1, n + 1):
+        c = json.loads((run / f"vehicle{i}.json").read_text())
+        s = json.loads((run / f"sim{i}.json").read_text())
+        for k, v in c["timing_s"].items():
+            ctrl[k] = ctrl.get(k, 0.0) + v
+        for k, v in s["timing_s"].items():
+            sim[k] = sim.get(k, 0.0) + v
+        cpu_c += c["cpu_s"] or 0.0
+        cpu_s += s["cpu_s"] or 0.0
+    per = 1e6 / (periods * n)
+    return {"controller_us": {k: v * per for k, v in ctrl.items()}, "sim_us": {k: v * per for k, v in sim.items()},
+            "controller_cpu_us": cpu_c * per, "sim_cpu_us": cpu_s * per}
+
+
+def command_once(n: int = 3) -> float:
+    with tempfile.TemporaryDirectory(prefix="silbench-") as tmp:
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "bridge.launch", "--vehicles", str(n), "--no-plots", "--out",
+                        str(Path(tmp) / "run")], check=True, capture_output=True, timeout=600)
+        return time.perf_counter() - t0
+
+
+def floor_once(n: int, duration_s: float = 20.0) -> float:
+    """Real-time factor of the same FDMs and controllers in one process, no sockets."""
+    from bridge.fdm import Octocopter
+    from controllers import formation
+    from controllers.cascade import Command, VehicleController, VehicleState
+
+    sc = scenario_mod.with_overrides(scenario_mod.load(), vehicles=n, duration_s=duration_s)
+    fdms = [Octocopter(sc.initial_position(i + 1), origin_lat_deg=sc.origin_lat_deg,
+                       origin_lon_deg=sc.origin_lon_deg, fdm_rate_hz=sc.fdm_rate_hz) for i in range(n)]
+    ctrls = [VehicleController(f.model, sc.law, sc.control_rate_hz) for f in fdms]
+    t0 = time.perf_counter()
+    for k in range(sc.periods + 1):
+        t = k / sc.control_rate_hz
+        states = [f.state() for f in fdms]
+        lead = states[0]
+        for i, (f, c, s) in enumerate(zip(fdms, ctrls, states)):
+            r_d, rdot_d = formation.command(i + 1, t, sc.formation, lead.r, lead.v)
+            out = c.step(VehicleState(t, s.r, s.v, s.R, s.w), Command(r_d, rdot_d))
+            if k < sc.periods:
+                f.set_throttles(out.throttles)
+                f.step(sc.substeps)
+    return duration_s / (time.perf_counter() - t0)
+
+
+def realtime_once(n: int, duration_s: float) -> dict:
+    with tempfile.TemporaryDirectory(prefix="silbench-") as tmp:
+        run = Path(tmp) / "run"
+        res = launch.run(vehicles=n, duration_s=duration_s, realtime=True, gcs="none", out=run, plots=False)
+        if res.returncode:
+            raise RuntimeError(f"benchmark flight failed: {res.error}")
+        intervals, ticks, missed = [], 0, 0
+        for i in range(1, n + 1):
+            s = json.loads((run / f"sim{i}.json").read_text())
+            intervals += s["tick_intervals_us"]
+            ticks += s["ticks"]
+            missed += s["missed_deadlines"]
+    intervals.sort()
+    pick = lambda q: intervals[min(len(intervals) - 1, int(q * (len(intervals) - 1)))] / 1e3
+    return {"p50_ms": pick(0.5), "p99_ms": pick(0.99), "max_ms": intervals[-1] / 1e3,
+            "missed_share": missed / ticks if ticks else None, "ticks": ticks}
+
+
+def pieces() -> dict:
+    """The parts of one vehicle's control period, each timed alone (us)."""
+    from bridge import trajectory, xplane
+    from bridge.fdm import Octocopter
+    from controllers import mavlink_io
+    from controllers.cascade import Command, VehicleController, VehicleState
+
+    o = Octocopter((0.0, 0.0, 2.0), origin_lat_deg=-23.2, origin_lon_deg=-45.9)
+    flat = o.flat_state()
+    pkt = xplane.encode_state_flat(flat[0], 0.0, *flat[1:])
+    s = xplane.decode_state(pkt)
+    c = VehicleController(o.model)
+    mav, rx = mavlink_io.encoder(1), mavlink_io.parser()
+    lpn = mavlink_io.encode_local_position(mav, 1.0, s.r, s.v)
+    frame = xplane.encode_throttles((0.1,) * 8, 1 / 90)
+    row = (1.0, 1, *s.r, *s.v, 0, 0, 90, 0, 0, 0, 0, *s.throttles, 20.9, 1, 2, 3, 0.001)
+    env = dict(o=o, xplane=xplane, pkt=pkt, s=s, c=c, VehicleState=VehicleState, Command=Command, flat=flat,
+               mavlink_io=mavlink_io, mav=mav, rx=rx, lpn=lpn, frame=frame, trajectory=trajectory, row=row)
+
+    def us(stmt, n=5000):
+        return min(timeit.repeat(stmt, number=n, repeat=3, globals=env)) / n * 1e6
+
+    return {
+        "fdm_step_4x360Hz": us("o.step(4)", 2000),
+        "fdm_state_read": us("o.flat_state()"),
+        "control_law": us("c.step(VehicleState(0.0, s.r, s.v, s.R, s.w), Command((0.0, 0.0, 2.0), (0.0, 0.0, 0.0)))"),
+        "xplane_encode_state": us("xplane.encode_state_flat(flat[0], 0.0, *flat[1:])"),
+        "xplane_decode_state": us("xplane.decode_state(pkt)"),
+        "xplane_encode_throttles": us("xplane.encode_throttles((0.1,) * 8, 1 / 90)"),
+        "xplane_decode_throttles": us("xplane.decode_throttles(frame)"),
+        "mavlink_encode_lpn": us("mavlink_io.encode_local_position(mav, 1.0, s.r, s.v)"),
+        "mavlink_decode_lpn": us("mavlink_io.parse_datagram(rx, lpn)"),
+        "row_pack": us("trajectory.pack_row(row)"),
+    }
+
+
+def run(runs: int = 5, sizes=(1, 3, 10, 30), rt_sizes=(3, 10, 20), rt_duration_s: float = 10.0,
+        log=lambda m: print(m, file=sys.stderr, flush=True)) -> dict:
+    out: dict = {"machine": {"cpus": len(__import__("os").sched_getaffinity(0)), "python": platform.python_version(),
+                             "platform": platform.platform(), "processor": platform.processor()},
+                 "runs": runs}
+    log("3 vehicles, lockstep, through the launcher ...")
+    sil3 = [sil_once(3) for _ in range(runs)]
+    out["rtf_3"] = _median([r["rtf"] for r in sil3])
+    out["loop_s_3"] = _median([r["loop_s"] for r in sil3])
+    log("the whole command, start-up included ...")
+    out["command_s_3"] = _median([command_once(3) for _ in range(runs)])
+    log("the floor: one process, no sockets ...")
+    out["floor_rtf_3"] = _median([floor_once(3) for _ in range(runs)])
+    out["sil_over_floor"] = out["floor_rtf_3"] / out["rtf_3"]
+    best = min(sil3, key=lambda r: abs(r["rtf"] - out["rtf_3"]))["nodes"]
+    out["period_breakdown_3"] = {"per_vehicle_in_flight": best, "alone_us": pieces()}
+    out["rtf_by_n"] = {}
+    for n in sizes:
+        log(f"{n} vehicles, lockstep ...")
+        out["rtf_by_n"][str(n)] = out["rtf_3"] if n == 3 else _median([sil_once(n)["rtf"] for _ in range(runs)])
+    out["realtime_by_n"] = {}
+    for n in rt_sizes:
+        log(f"{n} vehicles, realtime {rt_duration_s:g} s ...")
+        rs = [realtime_once(n, rt_duration_s) for _ in range(runs)]
+        out["realtime_by_n"][str(n)] = {k: _median([r[k] for r in rs]) for k in ("p50_ms", "p99_ms", "max_ms", "missed_share")}
+        out["realtime_by_n"][str(n)]["worst_missed_share"] = max(r["missed_share"] for r in rs)
+    return out
+
+
+def table(r: dict) -> str:
+    lines = [f"machine: {r['machine']['cpus']} cores, Python {r['machine']['python']}, {r['machine']['platform']}",
+             f"medians of {r['runs']} runs", "",
+             "| figure | value |", "| --- | --- |",
+             f"| rtf_3: 3 vehicles, 20 s lockstep, flight loop | {r['rtf_3']:.1f}x real time ({r['loop_s_3']:.3f} s) |",
+             f"| the whole command, start-up included | {r['command_s_3']:.2f} s |",
+             f"| floor_rtf_3: same FDMs and laws, one process, no sockets | {r['floor_rtf_3']:.1f}x |",
+             f"| SIL time / floor time | {r['sil_over_floor']:.2f} |"]
+    for n, v in r["rtf_by_n"].items():
+        lines.append(f"| lockstep, {n} vehicles | {v:.1f}x real time |")
+    for n, v in r["realtime_by_n"].items():
+        lines.append(f"| realtime 90 Hz, {n} vehicles: tick p50 / p99 / max | {v['p50_ms']:.2f} / {v['p99_ms']:.2f} / "
+                     f"{v['max_ms']:.2f} ms, missed {100 * v['missed_share']:.3f} % (worst run {100 * v['worst_missed_share']:.3f} %) |")
+    b = r["period_breakdown_3"]
+    nodes = b["per_vehicle_in_flight"]
+    lines += ["", "One control period, per vehicle, 3-vehicle lockstep flight (us; node timers are wall time):", "",
+              "| controller node | us | sim node | us |", "| --- | --- | --- | --- |"]
+    c_items = list(nodes["controller_us"].items()) + [("CPU", nodes["controller_cpu_us"])]
+    s_items = list(nodes["sim_us"].items()) + [("CPU", nodes["sim_cpu_us"])]
+    for i in range(max(len(c_items), len(s_items))):
+        a = c_items[i] if i < len(c_items) else ("", None)
+        s = s_items[i] if i < len(s_items) else ("", None)
+        fa = f"{a[1]:.1f}" if a[1] is not None else ""
+        fs = f"{s[1]:.1f}" if s[1] is not None else ""
+        lines.append(f"| {a[0]} | {fa} | {s[0]} | {fs} |")
+    lines += ["", "The same pieces alone (us): " + ", ".join(f"{k} {v:.1f}" for k, v in b["alone_us"].items())]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m bridge.bench", description="Benchmark the SIL.")
+    p.add_argument("--json", default=None)
+    p.add_argument("--runs", type=int, default=5)
+    p.add_argument("--sizes", default="1,3,10,30")
+    p.add_argument("--rt-sizes", default="3,10,20")
+    p.add_argument("--rt-duration", type=float, default=10.0)
+    a = p.parse_args(argv)
+    sizes = [int(x) for x in a.sizes.split(",") if x]
+    rt = [int(x) for x in a.rt_sizes.split(",") if x]
+    r = run(a.runs, sizes, rt, a.rt_duration)
+    print(table(r))
+    if a.json:
+        Path(a.json).write_text(json.dumps(r, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,24 @@
+"""The benchmark tool runs and reports every figure (what it measures is not asserted: no
+timing in tests)."""
+
+import pytest
+
+from bridge import bench
+
+pytestmark = pytest.mark.flight
+
+
+def test_bench_reports_every_figure():
+    r = bench.run(runs=1, sizes=(1,), rt_sizes=(1,), rt_duration_s=1.0, log=lambda m: None)
+    for key in ("rtf_3", "loop_s_3", "command_s_3", "floor_rtf_3", "sil_over_floor", "rtf_by_n", "realtime_by_n",
+                "period_breakdown_3", "machine"):
+        assert r[key] is not None, key
+    assert set(r["rtf_by_n"]) == {"1"} and set(r["realtime_by_n"]) == {"1"}
+    rt = r["realtime_by_n"]["1"]
+    assert rt["p50_ms"] > 0 and 0.0 <= rt["missed_share"] <= 1.0
+    nodes = r["period_breakdown_3"]["per_vehicle_in_flight"]
+    assert {"fdm", "decode", "encode", "send", "wait"} <= set(nodes["sim_us"])
+    assert {"control", "log", "sim_wait", "sim_decode"} <= set(nodes["controller_us"])
+    assert "fdm_step_4x360Hz" in r["period_breakdown_3"]["alone_us"]
+    text = bench.table(r)
+    assert "rtf_3" in text and "floor" in text
