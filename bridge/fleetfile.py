@@ -15,11 +15,10 @@ file every node binds loopback only.
 from __future__ import annotations
 
 import ipaddress
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from bridge.scenario import ScenarioError
+from bridge.scenario import ScenarioError, read_toml
 
 
 @dataclass(frozen=True)
@@ -30,13 +29,7 @@ class Host:
 
 def load(path: str | Path) -> list[Host]:
     path = Path(path)
-    try:
-        with open(path, "rb") as fh:
-            d = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ScenarioError(f"fleet file {path} does not exist") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    d = read_toml(path, "fleet file")
     unknown = sorted(set(d) - {"host"})
     if unknown:
         raise ScenarioError(f"{path}: unknown key {unknown[0]!r} (accepted: host)")

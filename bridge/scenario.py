@@ -242,16 +242,20 @@ def _link_spec(where: str, table, allowed: set[str]) -> LinkFaultSpec:
     return LinkFaultSpec(**kw)
 
 
-def load(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
+def read_toml(path: str | Path, what: str = "scenario file") -> dict:
+    """A TOML file as a dict; a missing or malformed file is a ScenarioError naming it."""
     path = Path(path)
     try:
         with open(path, "rb") as fh:
-            d = tomllib.load(fh)
+            return tomllib.load(fh)
     except FileNotFoundError:
-        raise ScenarioError(f"scenario file {path} does not exist") from None
+        raise ScenarioError(f"{what} {path} does not exist") from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
-    return from_dict(d, source=str(path))
+
+
+def load(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
+    return from_dict(read_toml(path), source=str(path))
 
 
 def with_overrides(sc: Scenario, **changes) -> Scenario:
