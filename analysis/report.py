@@ -51,7 +51,8 @@ def run(docs: str | Path = "docs", work: str | Path | None = None) -> str:
 
     md += ["## The paper's triangle, 20 s", "",
            "| law | model | settle time (I_a < 0.05 m) | steady error (max I_a, last 5 s) | max tilt | link loss |",
-           "| --- | --- | --- | --- | --- | --- |"]
+           "| --- | --- | --- | --- | --- | --- |",
+           "| (the paper) | X-Plane SIL and MATLAB | < 5 s | < 0.02 m | <= 30 deg | none |"]
     lag_note = ""
     for law in LAWS:
         ref = reference.run(work / f"reference-{law}", law=law)
