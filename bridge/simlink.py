@@ -9,6 +9,7 @@ when it stays silent.
 from __future__ import annotations
 
 import socket
+import struct
 import time
 from collections import Counter
 
@@ -29,6 +30,7 @@ class SimLink:
         self.sock, self.sim, self.rate, self.who = sock, tuple(sim_addr), rate_hz, who
         self.link_faults = link_faults if link_faults is not None and link_faults.spec.active else None
         self._attempts: Counter = Counter()
+        self._rcvtimeo: float | None = None
         self.faults = faults if faults is not None else Counter()
         self.stats = {"sent": 0, "received": 0, "retries": 0, "send_times": {}, "recv_times": {}}
         self.timing = {"wait": 0.0, "decode": 0.0, "send": 0.0}
@@ -41,7 +43,14 @@ class SimLink:
 
     def recv(self, timeout: float) -> xplane.SimState | None:
         """The next valid state packet from the sim within `timeout` s, or None."""
-        self.sock.settimeout(timeout)
+        if timeout != self._rcvtimeo:
+            # The kernel's own receive timeout on a blocking socket: one recvfrom per datagram,
+            # where a Python socket timeout would poll() first, every time.
+            self.sock.settimeout(None)
+            sec = int(timeout)
+            self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVTIMEO,
+                                 struct.pack("ll", sec, int((timeout - sec) * 1e6) or (0 if sec else 1)))
+            self._rcvtimeo = timeout
         t0 = time.perf_counter()
         try:
             buf, addr = self.sock.recvfrom(4096)
