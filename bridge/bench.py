@@ -129,9 +129,9 @@ def pieces() -> dict:
     mav, rx = mavlink_io.encoder(1), mavlink_io.parser()
     lpn = mavlink_io.encode_local_position(mav, 1.0, s.r, s.v)
     frame = xplane.encode_throttles((0.1,) * 8, 1 / 90)
-    row = (1.0, 1, *s.r, *s.v, 0, 0, 90, 0, 0, 0, 0, *s.throttles, 20.9, 1, 2, 3, 0.001)
+    raw = (1.0, 1, s.r, s.v, s.euler_ned, s.w, s.throttles, 20.9, (1.0, 2.0, 3.0))
     env = dict(o=o, xplane=xplane, pkt=pkt, s=s, c=c, VehicleState=VehicleState, Command=Command, flat=flat,
-               mavlink_io=mavlink_io, mav=mav, rx=rx, lpn=lpn, frame=frame, trajectory=trajectory, row=row)
+               mavlink_io=mavlink_io, mav=mav, rx=rx, lpn=lpn, frame=frame, trajectory=trajectory, raw=raw)
 
     def us(stmt, n=5000):
         return min(timeit.repeat(stmt, number=n, repeat=3, globals=env)) / n * 1e6
@@ -145,8 +145,8 @@ def pieces() -> dict:
         "xplane_encode_throttles": us("xplane.encode_throttles((0.1,) * 8, 1 / 90)"),
         "xplane_decode_throttles": us("xplane.decode_throttles(frame)"),
         "mavlink_encode_lpn": us("mavlink_io.encode_local_position(mav, 1.0, s.r, s.v)"),
-        "mavlink_decode_lpn": us("mavlink_io.parse_datagram(rx, lpn)"),
-        "row_pack": us("trajectory.pack_row(row)"),
+        "mavlink_decode_lpn": us("mavlink_io.fast_local_position(lpn)"),
+        "row_pack": us("trajectory.pack_raw(*raw)"),
     }
 
 

@@ -177,7 +177,7 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
         tomli_w.dump(sc.to_dict(), fh)
     wall, error = fly(sc, out, realtime=realtime, gcs=gcs, hosts=hosts, quiet=quiet,
                       sign_key=str(Path(sign_key).resolve()) if sign_key else None)
-    runfolder.merge_trajectory(out, sc.vehicles)
+    runfolder.merge_trajectory(out, sc)
     runfolder.merge_tlog(out, sc.vehicles)
     gains = position_gains(aircraft_model.load().spec).as_dict()
     m = runfolder.metrics(out, sc, wall_s=wall, realtime=realtime, gains=gains)

@@ -16,17 +16,17 @@ from analysis import metrics as fom
 from bridge import tlog, trajectory
 
 
-def merge_trajectory(run: Path, vehicles: int) -> int:
+def merge_trajectory(run: Path, sc) -> int:
     """vehicle<i>.rows -> trajectory.csv, rows ordered by (time, vehicle); complete records only."""
     rows = []
-    for i in range(1, vehicles + 1):
+    for i in range(1, sc.vehicles + 1):
         path = run / f"vehicle{i}.rows"
         if path.exists():
             rows += [(r[0], i, r) for r in trajectory.read_rows(path)]
     rows.sort(key=lambda r: (r[0], r[1]))
     with open(run / "trajectory.csv", "w") as fh:
         fh.write(trajectory.HEADER)
-        fh.writelines(trajectory.format_row(r[2]) for r in rows)
+        fh.writelines(trajectory.format_row(trajectory.derive(r[2], sc.formation)) for r in rows)
     return len(rows)
 
 

@@ -16,6 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
+from bridge import frames
+
 COLUMNS = (
     "t_s", "vehicle",
     "x_east_m", "y_north_m", "z_up_m",
@@ -31,21 +33,38 @@ HEADER = ",".join(COLUMNS) + "\n"
 _FMT = ["%.6f", "%d"] + ["%.6f"] * (len(COLUMNS) - 2)
 
 
-# A node's own log while it flies: one fixed-size binary record per row (all doubles), so
-# writing a row costs one pack and one write, and a cut-off log loses at most a partial
-# record. The launcher formats trajectory.csv from them after the flight.
-ROW = struct.Struct("<%dd" % len(COLUMNS))
+# A node's own log while it flies: one fixed-size binary record per control period with
+# what it measured and commanded (all doubles), so writing it costs one pack and one write
+# and a cut-off log loses at most a partial record. The launcher derives trajectory.csv's
+# other columns (degrees, tilt, FRD rates, slot error) from it after the flight.
+RAW_FIELDS = ("t_s", "vehicle", "x", "y", "z", "vx", "vy", "vz", "roll_rad", "pitch_rad", "heading_rad",
+              "wx_flu", "wy_flu", "wz_flu", "T1", "T2", "T3", "T4", "T5", "T6", "T7", "T8", "f_cmd_n",
+              "xd", "yd", "zd")
+RAW = struct.Struct("<%dd" % len(RAW_FIELDS))
 
 
-def pack_row(values) -> bytes:
-    return ROW.pack(*values)
+def pack_raw(t, vehicle, r, v, euler_ned, w_flu, throttles, f_cmd, r_d) -> bytes:
+    return RAW.pack(t, vehicle, *r, *v, *euler_ned, *w_flu, *throttles, f_cmd, *r_d)
 
 
 def read_rows(path: str | Path) -> list[tuple]:
-    """The complete records of a node's row log."""
+    """The complete records of a node's raw log."""
     data = Path(path).read_bytes()
-    n = len(data) // ROW.size
-    return [ROW.unpack_from(data, k * ROW.size) for k in range(n)]
+    return [RAW.unpack_from(data, k * RAW.size) for k in range(len(data) // RAW.size)]
+
+
+def derive(raw: tuple, spec) -> tuple:
+    """A trajectory.csv row (COLUMNS) from a raw record and the scenario's formation spec."""
+    from controllers.cascade import tilt_deg  # the same formulas the flight used
+    from controllers.formation import desired_slot
+
+    t, vehicle = raw[0], int(raw[1])
+    r, v, euler, w = raw[2:5], raw[5:8], raw[8:11], raw[11:14]
+    roll, pitch, heading = euler_deg_from_ned(*euler)
+    tilt = tilt_deg(frames.attitude_ned_to_enu(frames.euler_ned_to_matrix(*euler)))
+    p, q, rr = frames.flu_to_frd(w)
+    err = math.dist(desired_slot(vehicle, t, spec), r)
+    return (t, vehicle, *r, *v, roll, pitch, heading, tilt, p, q, rr, *raw[14:22], raw[22], *raw[23:26], err)
 
 
 def format_row(values) -> str:

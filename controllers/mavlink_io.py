@@ -12,7 +12,10 @@ from dataclasses import dataclass
 
 os.environ.setdefault("MAVLINK20", "1")
 
+import struct  # noqa: E402
+
 from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+from pymavlink.generator.mavcrc import x25crc  # noqa: E402
 
 from bridge import frames  # noqa: E402
 from bridge.frames import Vec3  # noqa: E402
@@ -69,3 +72,28 @@ def parse_datagram(p: mavlink2.MAVLink, buf: bytes) -> list:
     p.expected_length = mavlink2.HEADER_LEN_V1 + 2
     p.have_prefix_error = False
     return p.parse_buffer(buf) or []
+
+
+_LPN_ID = mavlink2.MAVLINK_MSG_ID_LOCAL_POSITION_NED
+_LPN_EXTRA = mavlink2.MAVLink_local_position_ned_message.crc_extra
+_LPN_LEN = 28
+_LPN_PAYLOAD = struct.Struct("<I6f")
+
+
+def fast_local_position(buf: bytes) -> LeaderSample | None:
+    """One unsigned MAVLink 2 LOCAL_POSITION_NED datagram, decoded without pymavlink's
+    byte-wise parser (the leader link's hot path); its CRC is checked. None when the
+    datagram is anything else (signed, another message, several, damaged): the caller then
+    takes the general path, which also counts what is wrong with it."""
+    n = len(buf)
+    if n < 12 or buf[0] != 0xFD or buf[2] != 0:
+        return None
+    plen = buf[1]
+    if n != 12 + plen or plen > _LPN_LEN or (buf[7] | buf[8] << 8 | buf[9] << 16) != _LPN_ID:
+        return None
+    crc = x25crc(buf[1:10 + plen])
+    crc.accumulate(bytes((_LPN_EXTRA,)))
+    if crc.crc != (buf[10 + plen] | buf[11 + plen] << 8):
+        return None
+    ms, x, y, z, vx, vy, vz = _LPN_PAYLOAD.unpack(bytes(buf[10:10 + plen]).ljust(_LPN_LEN, b"\0"))
+    return LeaderSample(ms, frames.ned_to_enu((x, y, z)), frames.ned_to_enu((vx, vy, vz)), buf[5])

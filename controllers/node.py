@@ -22,18 +22,19 @@ import json
 import math
 import signal
 import socket
+import struct
 import sys
 import time
 from collections import Counter
 from pathlib import Path
 
 from aircraft import model as aircraft_model
-from bridge import frames, netio, scenario as scenario_mod, trajectory, xplane
+from bridge import netio, scenario as scenario_mod, trajectory, xplane
 from bridge.faults import LinkFaults
 from bridge.simlink import GIVE_UP_S, RETRY_S, LinkTimeout, SimLink
 from bridge.tlog import TlogWriter
 from controllers import formation, mavlink_io
-from controllers.cascade import Command, VehicleController, VehicleState, tilt_deg
+from controllers.cascade import Command, VehicleController, VehicleState
 from controllers.gcs import GroundStationLink
 from controllers.leader_link import LeaderTracker
 from controllers.signing import SigningError, Verifier, load_key, sign_outgoing
@@ -110,11 +111,11 @@ class ControllerNode:
             self._tlog = TlogWriter(Path(out_dir) / f"vehicle{vehicle}.tlog")
         self._leader_buf: dict[int, mavlink_io.LeaderSample] = {}
         self._own_t = 0.0
+        mav_sock.settimeout(None)  # blocking; timeouts are the kernel's (SO_RCVTIMEO), see _recv_leader
+        self._mav_rcvtimeo: float | None = None
         self.frames = 0
         # where the time goes (s, summed): the leader link, the control law, logging
         self.timing = {"leader_link": 0.0, "control": 0.0, "log": 0.0}
-        self.max_tilt = 0.0
-        self.f_range = [math.inf, -math.inf]
 
     # --- links -----------------------------------------------------------------------------
     def _tlog_write(self, t: float, packet: bytes) -> None:
@@ -125,19 +126,42 @@ class ControllerNode:
     def _fault(self, kind: str) -> None:
         self.faults[kind] += 1
 
+    def _recv_leader(self, timeout: float | None) -> bool:
+        """Read one datagram of the leader link: wait up to `timeout` s (0: do not wait).
+        False when none came. The kernel's own receive timeout on a blocking socket keeps
+        it to one syscall per datagram."""
+        if timeout:
+            if timeout != self._mav_rcvtimeo:
+                sec = int(timeout)
+                self.mavsock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVTIMEO,
+                                        struct.pack("ll", sec, int((timeout - sec) * 1e6) or (0 if sec else 1)))
+                self._mav_rcvtimeo = timeout
+            flags = 0
+        else:
+            flags = socket.MSG_DONTWAIT
+        try:
+            buf, ancdata, _, addr = self.mavsock.recvmsg(4096, netio.TIMESTAMP_CMSG_SPACE, flags)
+        except (BlockingIOError, socket.timeout):
+            return False
+        self._on_leader_datagram(buf, addr, netio.kernel_rx_time(ancdata))
+        return True
+
     def _drain_leader(self, timeout: float | None) -> None:
-        """Read the leader link: block up to `timeout` for the first datagram, then drain."""
-        self.mavsock.settimeout(timeout)
-        while True:
-            try:
-                buf, ancdata, _, addr = self.mavsock.recvmsg(4096, netio.TIMESTAMP_CMSG_SPACE)
-            except (socket.timeout, BlockingIOError):
-                return
-            self.mavsock.settimeout(0.0)
-            self._on_leader_datagram(buf, addr, netio.kernel_rx_time(ancdata))
+        """Read the leader link: wait up to `timeout` for the first datagram, then take what is queued."""
+        if self._recv_leader(timeout):
+            while self._recv_leader(0.0):
+                pass
 
     def _on_leader_datagram(self, buf: bytes, addr, rx_time: float) -> None:
         """A datagram on the leader link, as it physically arrived (before the fault layer)."""
+        if self.verifier is None:
+            sample = mavlink_io.fast_local_position(buf)
+            if sample is not None:
+                if sample.system_id != 1:
+                    self._fault("not_the_leader")
+                else:
+                    self._on_leader_sample(sample, rx_time)
+                return
         for msg in self._parse(self.leader_parser, buf):
             kind = msg.get_type()
             if kind != "LOCAL_POSITION_NED":
@@ -146,22 +170,24 @@ class ControllerNode:
             if msg.get_srcSystem() != 1:
                 self._fault("not_the_leader")
                 continue
-            sample = mavlink_io.decode_local_position(msg)
-            frame = mavlink_io.frame_of(sample.time_boot_ms, self.rate)
-            link = self.links["leader_in"]
-            if frame in link["recv_times"]:
-                self._fault("leader_duplicate_datagram")
-                continue
-            link["received"] += 1
-            link["recv_times"][frame] = rx_time
-            if self.lockstep:
-                self._leader_buf[frame] = sample
-            elif sample.time_boot_ms / 1000.0 > self._own_t + MAX_LEAD_S:
-                self._fault("leader_sample_future")
-            else:
-                now = time.monotonic()
-                for delay in self.leader_faults.fate(frame, sample.time_boot_ms / 1000.0):
-                    heapq.heappush(self._schedule, (now + delay, next(self._tie), frame, sample))
+            self._on_leader_sample(mavlink_io.decode_local_position(msg), rx_time)
+
+    def _on_leader_sample(self, sample: mavlink_io.LeaderSample, rx_time: float) -> None:
+        frame = mavlink_io.frame_of(sample.time_boot_ms, self.rate)
+        link = self.links["leader_in"]
+        if frame in link["recv_times"]:
+            self._fault("leader_duplicate_datagram")
+            return
+        link["received"] += 1
+        link["recv_times"][frame] = rx_time
+        if self.lockstep:
+            self._leader_buf[frame] = sample
+        elif sample.time_boot_ms / 1000.0 > self._own_t + MAX_LEAD_S:
+            self._fault("leader_sample_future")
+        else:
+            now = time.monotonic()
+            for delay in self.leader_faults.fate(frame, sample.time_boot_ms / 1000.0):
+                heapq.heappush(self._schedule, (now + delay, next(self._tie), frame, sample))
 
     def _parse(self, parser, buf: bytes) -> list:
         """Valid (and, with a key, correctly signed and fresh) messages of one datagram."""
@@ -207,7 +233,7 @@ class ControllerNode:
     def _wait_leader_frame(self, j: int) -> mavlink_io.LeaderSample:
         deadline = time.monotonic() + GIVE_UP_S
         while j not in self._leader_buf:
-            self._drain_leader(RETRY_S)
+            self._recv_leader(RETRY_S)  # one datagram at a time: no empty read after the one we need
             if j not in self._leader_buf and time.monotonic() > deadline:
                 raise LinkTimeout(f"vehicle {self.i}: no LOCAL_POSITION_NED of frame {j} from the leader "
                                   f"in {GIVE_UP_S:.0f} s")
@@ -293,21 +319,15 @@ class ControllerNode:
         return out, r_d, t
 
     def _log(self, k: int, s: xplane.SimState, out, r_d, t: float) -> None:
-        """Row, telemetry and status for frame k: done while the sim steps the next frame."""
+        """Raw row, telemetry and status for frame k: done while the sim steps the next frame.
+        Derived columns (degrees, tilt, slot error) are computed after the flight."""
         t0 = time.perf_counter()
-        R = s.R
-        err = math.dist(formation.desired_slot(self.i, t, self.sc.formation), s.r)
-        tilt = tilt_deg(R)
-        self.max_tilt = max(self.max_tilt, tilt)
-        self.f_range = [min(self.f_range[0], out.f), max(self.f_range[1], out.f)]
         if self._rows is not None:
-            roll, pitch, heading = trajectory.euler_deg_from_ned(*s.euler_ned)
-            p, q, r = frames.flu_to_frd(s.w)
-            self._rows.write(trajectory.pack_row((t, self.i, *s.r, *s.v, roll, pitch, heading, tilt, p, q, r,
-                                                  *out.throttles, out.f, *r_d, err)))
+            self._rows.write(trajectory.pack_raw(t, self.i, s.r, s.v, s.euler_ned, s.w, out.throttles, out.f, r_d))
         for packet in self.gcs.telemetry(k, s):
             self._send_gcs(packet, self.gcs_addr, t)
         if k % STATUS_EVERY == 0:
+            err = math.dist(formation.desired_slot(self.i, t, self.sc.formation), s.r)
             self.status({"vehicle": self.i, "frame": k, "t": t, "slot_error_m": err})
         self.frames = k + 1
         self.timing["log"] += time.perf_counter() - t0
@@ -377,7 +397,6 @@ class ControllerNode:
             self.faults.update({f"signing_{k}": v for k, v in self.verifier.rejected.items()})
         return {"vehicle": self.i, "frames": self.frames, "faults": dict(self.faults), "links": self.links,
                 "events": [dict(e, vehicle=self.i) for e in self.tracker.events],
-                "max_tilt_deg": self.max_tilt, "thrust_min_n": self.f_range[0], "thrust_max_n": self.f_range[1],
                 "gcs_requests": self.gcs.requests, "interrupted": interrupted, "error": error,
                 "cpu_s": time.process_time() - self._cpu0 if hasattr(self, "_cpu0") else None,
                 "timing_s": dict(self.timing, **{f"sim_{k}": v for k, v in self.simlink.timing.items()})}
