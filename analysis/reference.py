@@ -125,7 +125,7 @@ def fly(sc: scenario_mod.Scenario, vehicles: int | None = None, law: str | None 
             tilt_max = max(tilt_max, tilt)
             f_min, f_max = min(f_min, out.f), max(f_max, out.f)
             if rows is not None:
-                rows.append(_row(t, i + 1, s, out, r_d, err))
+                rows.append(_row(t, i + 1, s, out, r_d, sc.formation))
         ts.append(t)
         ia.append(total_err)
         if k == sc.periods:
@@ -144,11 +144,11 @@ def fly(sc: scenario_mod.Scenario, vehicles: int | None = None, law: str | None 
     return m
 
 
-def _row(t, vehicle, s: VehicleState, out, r_d, err) -> str:
-    roll, pitch, heading = trajectory.euler_deg_from_ned(*frames.matrix_ned_to_euler(frames.attitude_enu_to_ned(s.R)))
-    p, q, r = frames.flu_to_frd(s.w)
-    return trajectory.format_row((t, vehicle, *s.r, *s.v, roll, pitch, heading, tilt_deg(s.R), p, q, r,
-                                  *out.throttles, out.f, *r_d, err))
+def _row(t, vehicle, s: VehicleState, out, r_d, spec) -> str:
+    """A trajectory.csv line, derived the same way as the SIL's rows."""
+    euler = frames.matrix_ned_to_euler(frames.attitude_enu_to_ned(s.R))
+    return trajectory.format_row(trajectory.derive((t, vehicle, *s.r, *s.v, *euler, *s.w, *out.throttles, out.f, *r_d),
+                                                   spec))
 
 
 def ramp_lag(traj: dict, sc: scenario_mod.Scenario, window_s: float = 5.0) -> dict[int, float]:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import random
+from collections import Counter
 from dataclasses import dataclass
 
 
@@ -46,6 +47,7 @@ class LinkFaults:
         self.spec, self.seed, self.link_id, self.period = spec, seed, link_id, period_s
         self.lost = 0
         self.duplicated = 0
+        self._copies: Counter = Counter()
 
     def fate(self, frame: int, t_sent: float) -> tuple[float, ...]:
         """Delays (s) after which the datagram of `frame`, sent at simulated time t_sent,
@@ -67,6 +69,12 @@ class LinkFaults:
             self.duplicated += 1
             return (d, d + self.period * rng.random())
         return (d,)
+
+    def fate_of_copy(self, frame: int, t_sent: float) -> tuple[float, ...]:
+        """fate() for links where a frame is sent again until it gets through (the lockstep
+        X-Plane link): each copy of a frame gets its own draw, so a retry can succeed."""
+        self._copies[frame] += 1
+        return self.fate(frame * 1000 + self._copies[frame], t_sent)
 
     def delivery_frame(self, frame: int, delay_s: float) -> int:
         """Lockstep: the first control frame at which a datagram of `frame` delayed by delay_s is there."""

@@ -122,7 +122,6 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
             fleet.send_line(sim, "GO " + json.dumps({"owner": [c.ready[0], c.ports[1]]}))
         for i, (sim, c) in enumerate(zip(sims, ctrls), start=1):
             go = {"sim": list(sim.ready), "followers": followers if i == 1 else [],
-                  "leader": list(ctrls[0].ready) if i > 1 else None,
                   "gcs": list(gcs_addr) if gcs_addr else None, "epoch_us": epoch_us}
             fleet.send_line(c, "GO " + json.dumps(go))
         while not all(c.proc.poll() is not None for c in ctrls):

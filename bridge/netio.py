@@ -72,6 +72,18 @@ def udp_socket(host: str = "127.0.0.1", port: int = 0, kernel_timestamps: bool =
     return s
 
 
+def set_recv_timeout(sock: socket.socket, timeout_s: float) -> None:
+    """Make `sock` blocking with the kernel's receive timeout (SO_RCVTIMEO): a recv then
+    costs one syscall, where a Python socket timeout would poll() first every time. A recv
+    that times out raises BlockingIOError. timeout_s must be > 0."""
+    if not timeout_s > 0:
+        raise ValueError(f"a receive timeout must be > 0 s, got {timeout_s}")
+    sock.settimeout(None)
+    sec = int(timeout_s)
+    usec = max(1, int((timeout_s - sec) * 1e6)) if sec == 0 else int((timeout_s - sec) * 1e6)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVTIMEO, struct.pack("ll", sec, usec))
+
+
 def send(sock: socket.socket, data: bytes, addr: tuple[str, int], faults: Counter | None = None) -> bool:
     """sendto that never raises: an absent listener (ECONNREFUSED) or a full buffer is counted."""
     try:

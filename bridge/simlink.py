@@ -9,7 +9,6 @@ when it stays silent.
 from __future__ import annotations
 
 import socket
-import struct
 import time
 from collections import Counter
 
@@ -29,7 +28,6 @@ class SimLink:
                  who: str = "client", faults: Counter | None = None, link_faults=None):
         self.sock, self.sim, self.rate, self.who = sock, tuple(sim_addr), rate_hz, who
         self.link_faults = link_faults if link_faults is not None and link_faults.spec.active else None
-        self._attempts: Counter = Counter()
         self._rcvtimeo: float | None = None
         self.faults = faults if faults is not None else Counter()
         self.stats = {"sent": 0, "received": 0, "retries": 0, "send_times": {}, "recv_times": {}}
@@ -44,12 +42,7 @@ class SimLink:
     def recv(self, timeout: float) -> xplane.SimState | None:
         """The next valid state packet from the sim within `timeout` s, or None."""
         if timeout != self._rcvtimeo:
-            # The kernel's own receive timeout on a blocking socket: one recvfrom per datagram,
-            # where a Python socket timeout would poll() first, every time.
-            self.sock.settimeout(None)
-            sec = int(timeout)
-            self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVTIMEO,
-                                 struct.pack("ll", sec, int((timeout - sec) * 1e6) or (0 if sec else 1)))
+            netio.set_recv_timeout(self.sock, timeout)
             self._rcvtimeo = timeout
         t0 = time.perf_counter()
         try:
@@ -69,12 +62,8 @@ class SimLink:
             return None
         finally:
             self.timing["decode"] += time.perf_counter() - t1
-        if self.link_faults is not None:
-            # each copy of a frame's state gets its own fate, so a retry can get through
-            frame = xplane.frame_index(s.t, self.rate)
-            self._attempts[frame] += 1
-            if not self.link_faults.fate(frame * 1000 + self._attempts[frame], s.t):
-                return None
+        if self.link_faults is not None and not self.link_faults.fate_of_copy(xplane.frame_index(s.t, self.rate), s.t):
+            return None
         return s
 
     def received(self, k: int) -> None:

@@ -53,7 +53,6 @@ class SimNode:
         self.lockstep = lockstep
         self.owner: tuple[str, int] | None = None  # when set, only it may command throttles
         self.link_faults = link_faults if link_faults is not None and link_faults.spec.active else None
-        self._attempts: Counter = Counter()
         self.stepping = True
         self.k = 0  # control periods flown
         self.subscribers: list[tuple[str, int]] = []  # DSEL clients
@@ -61,7 +60,7 @@ class SimNode:
         self.throttles = list(fdm.state().throttles)
         self.counts: Counter = Counter()
         self.faults: Counter = Counter()
-        self.links: dict[str, dict] = {}
+        self.links: dict[tuple[str, int], dict] = {}  # by peer address; "host:port" in the report
         self._logged: set[str] = set()
         self._log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
         self._state_packet = b""
@@ -82,8 +81,10 @@ class SimNode:
             self._log(f"sim: dropped input ({kind}): {detail}")
 
     def _link(self, addr) -> dict:
-        key = f"{addr[0]}:{addr[1]}"
-        return self.links.setdefault(key, {"received": 0, "sent": 0, "recv_times": {}, "send_times": {}})
+        link = self.links.get(addr)
+        if link is None:
+            link = self.links[addr] = {"received": 0, "sent": 0, "recv_times": {}, "send_times": {}}
+        return link
 
     def _refresh(self) -> None:
         t0 = time.perf_counter()
@@ -140,9 +141,7 @@ class SimNode:
         if not self._from_owner(addr):
             return
         if self.link_faults is not None and t is not None:
-            frame = xplane.frame_index(t, self.rate)
-            self._attempts[frame] += 1
-            fates = self.link_faults.fate(frame * 1000 + self._attempts[frame], t)
+            fates = self.link_faults.fate_of_copy(xplane.frame_index(t, self.rate), t)
             if not fates:
                 return  # lost on the way in
             if len(fates) > 1:
@@ -308,7 +307,7 @@ class SimNode:
             "missed_at_ticks": [k for k, x in enumerate(self.tick_lateness) if x >= period][:50],
             "tick_intervals_us": [round(1e6 * (b - a)) for a, b in zip(self.tick_starts, self.tick_starts[1:])],
             "frames": self.k, "t_s": self.k / self.rate, "counts": dict(self.counts), "faults": dict(self.faults),
-            "links": self.links, "injected_loss": self.link_faults.lost if self.link_faults else 0,
+            "links": {f"{a[0]}:{a[1]}": v for a, v in self.links.items()}, "injected_loss": self.link_faults.lost if self.link_faults else 0,
             "tick_lateness_ms": None if not lat else {
                 "p50": 1e3 * lat[len(lat) // 2], "p99": 1e3 * lat[int(0.99 * (len(lat) - 1))], "max": 1e3 * lat[-1]},
         }

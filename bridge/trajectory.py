@@ -17,6 +17,8 @@ from pathlib import Path
 import numpy as np
 
 from bridge import frames
+from controllers.cascade import tilt_deg  # the same formulas the flight used
+from controllers.formation import desired_slot
 
 COLUMNS = (
     "t_s", "vehicle",
@@ -55,9 +57,6 @@ def read_rows(path: str | Path) -> list[tuple]:
 
 def derive(raw: tuple, spec) -> tuple:
     """A trajectory.csv row (COLUMNS) from a raw record and the scenario's formation spec."""
-    from controllers.cascade import tilt_deg  # the same formulas the flight used
-    from controllers.formation import desired_slot
-
     t, vehicle = raw[0], int(raw[1])
     r, v, euler, w = raw[2:5], raw[5:8], raw[8:11], raw[11:14]
     roll, pitch, heading = euler_deg_from_ned(*euler)

@@ -8,9 +8,6 @@ and limits, read-only), MISSION_REQUEST_LIST (no mission: count 0), COMMAND_LONG
 
 from __future__ import annotations
 
-import math
-
-from bridge import frames
 from bridge.xplane import SimState
 from controllers import mavlink_io
 from controllers.mavlink_io import mavlink2
@@ -48,19 +45,9 @@ class GroundStationLink:
                                             BASE_MODE, 0, mavlink2.MAV_STATE_ACTIVE).pack(mav))
             out.append(mav.sys_status_encode(0, 0, 0, 0, 65535, -1, -1, 0, 0, 0, 0, 0, 0).pack(mav))
         if k % self._every == 0:
-            ms = mavlink_io.time_boot_ms(s.t)
-            roll, pitch, heading = s.euler_ned
-            p, q, r = frames.flu_to_frd(s.w)
-            yaw = math.atan2(math.sin(heading), math.cos(heading))
-            out.append(mav.attitude_encode(ms, roll, pitch, yaw, p, q, r).pack(mav))
-            n, e, d = frames.enu_to_ned(s.r)
-            vn, ve, vd = frames.enu_to_ned(s.v)
-            out.append(mav.local_position_ned_encode(ms, n, e, d, vn, ve, vd).pack(mav))
-            lat, lon, h = s.geodetic
-            out.append(mav.global_position_int_encode(
-                ms, int(round(math.degrees(lat) * 1e7)), int(round(math.degrees(lon) * 1e7)),
-                int(round(h * 1000)), int(round(h * 1000)), int(round(vn * 100)), int(round(ve * 100)),
-                int(round(vd * 100)), int(round(math.degrees(heading) * 100)) % 36000).pack(mav))
+            out.append(mavlink_io.encode_attitude(mav, s.t, s.euler_ned, s.w))
+            out.append(mavlink_io.encode_local_position(mav, s.t, s.r, s.v))
+            out.append(mavlink_io.encode_global_position(mav, s.t, s.geodetic, s.v, s.euler_ned[2]))
         return out
 
     def handle(self, msg) -> list[bytes]:

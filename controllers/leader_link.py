@@ -29,7 +29,7 @@ class LeaderTracker:
 
     def age(self, t: float) -> float:
         """Seconds since the newest sample was taken (since t = 0 if none came yet)."""
-        return t - (self.latest.time_boot_ms / 1000.0 if self.latest is not None else 0.0)
+        return t - (self.latest.t_s if self.latest is not None else 0.0)
 
     def update(self, t: float) -> str | None:
         """Call once per control period at simulated time t: 'leader_lost' or 'leader_regained'

@@ -7,6 +7,7 @@ numbers); each inbound link has its own parser (its own state, no sharing betwee
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 
@@ -51,12 +52,35 @@ def encode_local_position(mav: mavlink2.MAVLink, t: float, r_enu: Vec3, v_enu: V
     return mav.local_position_ned_encode(time_boot_ms(t), n, e, d, vn, ve, vd).pack(mav)
 
 
+def encode_attitude(mav: mavlink2.MAVLink, t: float, euler_ned: Vec3, w_flu: Vec3) -> bytes:
+    """ATTITUDE: roll, pitch, yaw (rad, yaw in (-pi, pi]) and body rates (FRD)."""
+    roll, pitch, heading = euler_ned
+    p, q, r = frames.flu_to_frd(w_flu)
+    yaw = math.atan2(math.sin(heading), math.cos(heading))
+    return mav.attitude_encode(time_boot_ms(t), roll, pitch, yaw, p, q, r).pack(mav)
+
+
+def encode_global_position(mav: mavlink2.MAVLink, t: float, geodetic: Vec3, v_enu: Vec3, heading: float) -> bytes:
+    """GLOBAL_POSITION_INT in its units: degE7, mm, cm/s NED, centidegrees."""
+    lat, lon, h = geodetic
+    vn, ve, vd = frames.enu_to_ned(v_enu)
+    return mav.global_position_int_encode(
+        time_boot_ms(t), int(round(math.degrees(lat) * 1e7)), int(round(math.degrees(lon) * 1e7)),
+        int(round(h * 1000)), int(round(h * 1000)), int(round(vn * 100)), int(round(ve * 100)),
+        int(round(vd * 100)), int(round(math.degrees(heading) * 100)) % 36000).pack(mav)
+
+
 @dataclass(frozen=True)
 class LeaderSample:
     time_boot_ms: int
     r: Vec3  # m, ENU
     v: Vec3  # m/s, ENU
     system_id: int
+
+    @property
+    def t_s(self) -> float:
+        """The sample's time, s (time_boot_ms is whole milliseconds)."""
+        return self.time_boot_ms / 1000.0
 
 
 def decode_local_position(msg) -> LeaderSample:

@@ -8,7 +8,7 @@ sends the 8 throttles back as DATA record 25. It is MAVLink system `vehicle`: th
 Eq. 30 from it. Telemetry goes to a ground station (and to the node's tlog).
 
 Started by the launcher it prints `READY host mavlink-port xplane-port`, reads one `GO
-{json}` line on stdin with its peers (its sim node, the followers or the leader), prints `STATUS {json}` lines while it flies and
+{json}` line on stdin with its peers (its sim node; for the leader, the followers), prints `STATUS {json}` lines while it flies and
 `DONE` at the end. Rows (vehicle<N>.rows, binary) and tlog records are written as they
 are made, so an interrupted flight leaves them complete up to that moment.
 """
@@ -22,7 +22,6 @@ import json
 import math
 import signal
 import socket
-import struct
 import sys
 import time
 from collections import Counter
@@ -55,7 +54,7 @@ def _raise_stop(signum, frame):
 
 class ControllerNode:
     def __init__(self, vehicle: int, sc: scenario_mod.Scenario, *, xp_sock, mav_sock, sim_addr,
-                 followers=(), leader_addr=None, gcs_sock=None, gcs_addr=None, out_dir: Path | None = None,
+                 followers=(), gcs_sock=None, gcs_addr=None, out_dir: Path | None = None,
                  lockstep: bool = True, epoch_us: int = 0, status=None, model=None, sign_key: bytes | None = None):
         if vehicle < 1:
             raise ValueError(f"vehicle numbers start at 1, got {vehicle}")
@@ -66,7 +65,6 @@ class ControllerNode:
         self.rate = sc.control_rate_hz
         self.mavsock, self.sim = mav_sock, tuple(sim_addr)
         self.followers = [tuple(f) for f in followers]
-        self.leader_addr = tuple(leader_addr) if leader_addr else None
         self.gcs_sock, self.gcs_addr = gcs_sock, gcs_addr
         self.lockstep = lockstep
         self.epoch_us = epoch_us
@@ -104,14 +102,13 @@ class ControllerNode:
             "leader_in": {"received": 0, "delivered": 0, "recv_times": {}},
             "gcs": {"sent": 0, "received": 0},
         }
-        self.out_dir = out_dir
         self._rows = self._tlog = None
         if out_dir is not None:
             self._rows = open(Path(out_dir) / f"vehicle{vehicle}.rows", "wb", buffering=0)
             self._tlog = TlogWriter(Path(out_dir) / f"vehicle{vehicle}.tlog")
         self._leader_buf: dict[int, mavlink_io.LeaderSample] = {}
         self._own_t = 0.0
-        mav_sock.settimeout(None)  # blocking; timeouts are the kernel's (SO_RCVTIMEO), see _recv_leader
+        mav_sock.settimeout(None)  # blocking; timeouts are the kernel's (netio.set_recv_timeout)
         self._mav_rcvtimeo: float | None = None
         self.frames = 0
         # where the time goes (s, summed): the leader link, the control law, logging
@@ -132,9 +129,7 @@ class ControllerNode:
         it to one syscall per datagram."""
         if timeout:
             if timeout != self._mav_rcvtimeo:
-                sec = int(timeout)
-                self.mavsock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVTIMEO,
-                                        struct.pack("ll", sec, int((timeout - sec) * 1e6) or (0 if sec else 1)))
+                netio.set_recv_timeout(self.mavsock, timeout)
                 self._mav_rcvtimeo = timeout
             flags = 0
         else:
@@ -182,11 +177,11 @@ class ControllerNode:
         link["recv_times"][frame] = rx_time
         if self.lockstep:
             self._leader_buf[frame] = sample
-        elif sample.time_boot_ms / 1000.0 > self._own_t + MAX_LEAD_S:
+        elif sample.t_s > self._own_t + MAX_LEAD_S:
             self._fault("leader_sample_future")
         else:
             now = time.monotonic()
-            for delay in self.leader_faults.fate(frame, sample.time_boot_ms / 1000.0):
+            for delay in self.leader_faults.fate(frame, sample.t_s):
                 heapq.heappush(self._schedule, (now + delay, next(self._tie), frame, sample))
 
     def _parse(self, parser, buf: bytes) -> list:
@@ -413,11 +408,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--vehicle", type=int, required=True, help="vehicle number = MAVLink system id (1 leads)")
     p.add_argument("--sim", default=None, help="the sim node, HOST:PORT (the launcher sends it in GO)")
     p.add_argument("--scenario", default=str(scenario_mod.DEFAULT_SCENARIO), help="scenario TOML")
-    p.add_argument("--out", default=None, help="folder for vehicle<N>.csv / .tlog / .json")
+    p.add_argument("--out", default=None, help="folder for vehicle<N>.rows / .tlog / .json")
     p.add_argument("--bind", default="127.0.0.1", help="address to bind (default loopback only)")
     p.add_argument("--realtime", action="store_true", help="follow the sim's clock instead of lockstep")
     p.add_argument("--gcs", default="none", help="udpout:HOST:PORT of a ground station, or none")
-    p.add_argument("--leader", default=None, help="leader's MAVLink HOST:PORT (followers; the launcher sends it)")
     p.add_argument("--followers", default="", help="comma-separated follower HOST:PORT (leader)")
     p.add_argument("--announce", action="store_true", help="print READY, then read GO {json} on stdin")
     p.add_argument("--sign-key", default=None, help="MAVLink 2 signing: a 32-byte key file, or a passphrase file")
@@ -436,7 +430,6 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{tag} error: {exc}", file=sys.stderr)
         return 2
     peers = {"followers": [netio.parse_hostport(f, "--followers") for f in a.followers.split(",") if f],
-             "leader": netio.parse_hostport(a.leader, "--leader") if a.leader else None,
              "gcs": gcs_addr, "epoch_us": int(time.time() * 1e6)}
     if a.announce:
         host, port = mav_sock.getsockname()
@@ -446,7 +439,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{tag} error: expected a GO line on stdin, got {line[:40]!r}", file=sys.stderr)
             return 2
         go = json.loads(line[3:])
-        peers.update({k: go[k] for k in ("followers", "leader", "gcs", "epoch_us") if k in go})
+        peers.update({k: go[k] for k in ("followers", "gcs", "epoch_us") if k in go})
         if go.get("sim"):
             sim_addr = tuple(go["sim"])
     gcs_sock = netio.udp_socket(a.bind, 0) if peers["gcs"] else None
@@ -461,7 +454,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         node = ControllerNode(a.vehicle, sc, xp_sock=xp_sock, mav_sock=mav_sock, sim_addr=sim_addr,
                               followers=[tuple(f) for f in peers["followers"]],
-                              leader_addr=peers["leader"], gcs_sock=gcs_sock,
+                              gcs_sock=gcs_sock,
                               gcs_addr=tuple(peers["gcs"]) if peers["gcs"] else None,
                               out_dir=Path(a.out) if a.out else None, lockstep=not a.realtime,
                               epoch_us=int(peers["epoch_us"]), status=status, sign_key=key)
