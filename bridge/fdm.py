@@ -8,8 +8,8 @@ bridge/frames.py and bridge/units.py. Property nodes are cached (5x faster than 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 import os
-from dataclasses import dataclass
 
 os.environ.setdefault("JSBSIM_DEBUG", "0")  # no start-up banner in every node
 
@@ -28,8 +28,7 @@ class FdmError(RuntimeError):
     """JSBSim failed to load the model or diverged."""
 
 
-@dataclass(frozen=True)
-class FdmState:
+class FdmState(NamedTuple):
     """A vehicle's state as the simulator knows it (paper frames, SI)."""
 
     t: float  # simulated time, s

@@ -8,7 +8,7 @@ no files; the controller node (controllers/node.py) and the analytical reference
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from aircraft.model import VehicleModel
 from bridge.frames import Mat3, Vec3
@@ -18,8 +18,7 @@ from controllers.gains import attitude_gains, position_gains
 from controllers.position import Limits, PositionController
 
 
-@dataclass(frozen=True)
-class VehicleState:
+class VehicleState(NamedTuple):
     """What the controller measures. ENU / FLU, SI."""
 
     t: float  # s
@@ -29,15 +28,13 @@ class VehicleState:
     w: Vec3  # body rates, rad/s, FLU
 
 
-@dataclass(frozen=True)
-class Command:
+class Command(NamedTuple):
     r_d: Vec3  # m, ENU
     rdot_d: Vec3  # m/s, ENU
     yaw_d: float = 0.0  # rad from east, CCW: 0 faces the direction of flight
 
 
-@dataclass(frozen=True)
-class Output:
+class Output(NamedTuple):
     throttles: tuple[float, ...]
     f: float  # commanded total thrust, N
     v_des: Vec3  # commanded thrust direction, ENU
