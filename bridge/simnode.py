@@ -244,13 +244,38 @@ class SimNode:
 
     # --- loops -------------------------------------------------------------------------
     def run_lockstep(self) -> None:
-        timing, clock = self.timing, time.perf_counter
+        timing, clock, recv, fast = self.timing, time.perf_counter, self.sock.recvfrom, self._lockstep_frame
         while True:
             t0 = clock()
-            buf, addr = self.sock.recvfrom(2048)
+            buf, addr = recv(2048)
             t1 = clock()
             timing["wait"] += t1 - t0
-            self.handle(buf, addr)
+            if not fast(buf, addr):
+                self.handle(buf, addr)
+
+    def _lockstep_frame(self, buf: bytes, addr) -> bool:
+        """The next throttle frame from the owner, with every throttle in [0, 1] and no
+        fault layer: step and publish, the same as handle() does, in fewer calls (the
+        flight's hot path). False for anything else, which handle() then takes."""
+        t0 = time.perf_counter()
+        decoded = xplane.decode_lockstep_frame(buf)
+        if (decoded is None or addr != self.owner or self.link_faults is not None or not self.stepping
+                or self.rrefs or len(self.throttles) != 8):
+            return False
+        t, thr = decoded
+        k = int(round(t * self.rate))
+        if k != self.k or not all(0.0 <= x <= 1.0 for x in thr):
+            return False
+        self.timing["decode"] += time.perf_counter() - t0
+        self.counts["throttle_frames"] += 1
+        link = self._link(addr)
+        link["received"] += 1
+        link["recv_times"][k] = time.time()
+        self.throttles[:] = thr
+        self.fdm.set_throttles(thr)
+        self._advance()
+        self._publish()
+        return True
 
     def wait_for_subscriber(self) -> None:
         while not self.subscribers:

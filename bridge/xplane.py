@@ -26,9 +26,10 @@ name cut at its first NUL, trailing spaces stripped, "[n]" parsed as an array in
 from __future__ import annotations
 
 import math
+from math import isfinite
+from typing import NamedTuple
 import re
 import struct
-from dataclasses import dataclass
 
 from bridge import frames, units
 from bridge.frames import Vec3
@@ -96,8 +97,7 @@ def decode_data(buf: bytes) -> dict[int, tuple[float, ...]]:
 
 # --- the simulator's state ------------------------------------------------------------
 
-@dataclass(frozen=True)
-class SimState:
+class SimState(NamedTuple):  # built every period: a NamedTuple is immutable and 2x cheaper than a frozen dataclass
     """A vehicle's state as decoded from the sim node's DATA packet (paper frames, SI)."""
 
     t: float  # simulated time, s
@@ -140,7 +140,6 @@ _STATE_LAYOUT = (REC_TIMES, REC_RATES, REC_ATTITUDE, REC_GEO, REC_LOCAL, REC_THR
 _STATE_STRUCT = struct.Struct("<5x" + "i8f" * len(_STATE_LAYOUT))  # the sim node's own packet, in order
 _STATE_PACK = struct.Struct("<" + "i8f" * len(_STATE_LAYOUT))
 _D2R = units.RAD_PER_DEG
-_FINITE_MAX = 3.4e38
 
 
 def encode_state_flat(t: float, real_time_s: float, r: Vec3, v: Vec3, euler_ned: Vec3, w_flu: Vec3,
@@ -169,8 +168,9 @@ def decode_state(buf: bytes) -> SimState:
     if len(buf) == _STATE_STRUCT.size and buf[:4] == b"DATA":
         v = _STATE_STRUCT.unpack(buf)
         if v[0::9] == _STATE_LAYOUT:
-            vals = v[1:7] + v[10:16] + v[19:25] + v[28:34] + v[37:43]
-            if all(-_FINITE_MAX < x < _FINITE_MAX for x in vals):  # false for NaN and infinity
+            # One sum is finite exactly when every term is (float32 values cannot overflow
+            # a double's sum; NaN and infinity propagate): cheaper than a test per value.
+            if isfinite(sum(v[1:7]) + sum(v[10:16]) + sum(v[19:25]) + sum(v[28:34]) + sum(v[37:43])):
                 lx, ly, lz, lvx, lvy, lvz = v[37:43]
                 # Inlined on the hot path, the same as the general path below (a test holds
                 # them equal): xplane_local_to_enu, and frames.frd_to_flu of record 16's Q, P, R.
@@ -206,6 +206,9 @@ def decode_state(buf: bytes) -> SimState:
 
 def encode_throttles(throttles: tuple[float, ...], frame_time_s: float | None = None) -> bytes:
     """Throttle command (record 25); with frame_time_s, record 1 carries the frame counter."""
+    if frame_time_s is not None and len(throttles) == 8:  # the lockstep frame, packed in one go
+        return _FRAME_PACK.pack(b"DATA\x00", REC_TIMES, NO_VALUE, frame_time_s, _NV, _NV, _NV, _NV, _NV, _NV,
+                                REC_THROTTLE_CMD, *throttles)
     records: dict[int, tuple[float, ...]] = {}
     if frame_time_s is not None:
         records[REC_TIMES] = (NO_VALUE, frame_time_s)
@@ -214,6 +217,7 @@ def encode_throttles(throttles: tuple[float, ...], frame_time_s: float | None = 
 
 
 _FRAME_STRUCT = struct.Struct("<5xi8fi8f")  # a lockstep throttle frame: record 1 then record 25
+_FRAME_PACK = struct.Struct("<5si8fi8f")
 
 
 def decode_throttles(buf: bytes, n: int = 8) -> tuple[float | None, tuple[float | None, ...]]:
@@ -222,14 +226,10 @@ def decode_throttles(buf: bytes, n: int = 8) -> tuple[float | None, tuple[float 
     A throttle slot of -999 is None ("leave as it is"). Raises XPlaneDecodeError if there
     is no record 25, if a record is one the sim does not take, or a value is not finite.
     """
-    if len(buf) == _FRAME_STRUCT.size and buf[:4] == b"DATA":
-        v = _FRAME_STRUCT.unpack(buf)
-        if v[0] == REC_TIMES and v[9] == REC_THROTTLE_CMD:
-            t, thr = v[2], v[10:10 + n]
-            if all(-_FINITE_MAX < x < _FINITE_MAX for x in thr) and -_FINITE_MAX < t < _FINITE_MAX and t != NO_VALUE:
-                if NO_VALUE in thr:
-                    thr = tuple(None if x == NO_VALUE else x for x in thr)
-                return t, thr
+    if n == 8:
+        frame = decode_lockstep_frame(buf)
+        if frame is not None:
+            return frame
     rec = decode_data(buf)
     unknown = [i for i in rec if i not in (REC_TIMES, REC_THROTTLE_CMD)]
     if unknown:
@@ -245,6 +245,19 @@ def decode_throttles(buf: bytes, n: int = 8) -> tuple[float | None, tuple[float 
         if not math.isfinite(t) or t == NO_VALUE:
             raise XPlaneDecodeError("non_finite", "frame time NaN, infinity or missing")
     return t, tuple(None if x == NO_VALUE else x for x in thr)
+
+
+def decode_lockstep_frame(buf: bytes) -> tuple[float, tuple[float, ...]] | None:
+    """(frame time s, 8 throttles) of a lockstep throttle frame with every value finite
+    and given; None for any other packet (decode_throttles then says what it is)."""
+    if len(buf) != _FRAME_STRUCT.size or buf[:4] != b"DATA":
+        return None
+    v = _FRAME_STRUCT.unpack(buf)
+    thr = v[10:18]
+    if v[0] != REC_TIMES or v[9] != REC_THROTTLE_CMD or not isfinite(sum(thr) + v[2]) or v[2] == NO_VALUE \
+            or NO_VALUE in thr:
+        return None
+    return v[2], thr
 
 
 def frame_index(t: float, rate_hz: float) -> int:

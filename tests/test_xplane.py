@@ -163,3 +163,24 @@ def test_throttle_frame_round_trip(values, k):
     t, thr = xplane.decode_throttles(xplane.encode_throttles(tuple(values), k / 90.0))
     assert xplane.frame_index(t, 90.0) == k
     assert thr == tuple(None if v == -999.0 else v for v in values)
+
+
+def test_lockstep_throttle_frame_is_the_general_encoding():
+    thr = (0.0, 0.125, 0.25, 0.375, 0.5, 0.625, 0.75, 1.0)
+    assert xplane.encode_throttles(thr, 2.5) == xplane.encode_data({1: (xplane.NO_VALUE, 2.5), 25: thr})
+    assert xplane.encode_throttles(thr[:4], 2.5) == xplane.encode_data({1: (xplane.NO_VALUE, 2.5), 25: thr[:4]})
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_hot_paths_reject_non_finite_values(bad):
+    pkt = bytearray(xplane.encode_state_flat(1.0, 0.0, (1.0, 2.0, 3.0), (0.0,) * 3, (0.0,) * 3, (0.0,) * 3,
+                                             (0.1, 0.2, 3.0), (0.1,) * 8))
+    for off in (5 + 4 + 4, 5 + 4 * 36 + 4 + 8):  # record 1's total time; record 21's z
+        p = bytearray(pkt)
+        struct.pack_into("<f", p, off, bad)
+        with pytest.raises(xplane.XPlaneDecodeError):
+            xplane.decode_state(bytes(p))
+    frame = bytearray(xplane.encode_throttles((0.1,) * 8, 1.0))
+    struct.pack_into("<f", frame, 5 + 36 + 4 + 12, bad)  # throttle 4
+    with pytest.raises(xplane.XPlaneDecodeError):
+        xplane.decode_throttles(bytes(frame))
