@@ -17,8 +17,13 @@ class TlogWriter:
     def __init__(self, path: str | Path):
         self._fh = open(path, "ab", buffering=0)
 
-    def write(self, t_us: int, packet: bytes) -> None:
-        self._fh.write(_TS.pack(t_us) + packet)
+    def write(self, t_us: int, packets: bytes | list[bytes]) -> None:
+        """One packet, or several stamped t_us, in one write."""
+        ts = _TS.pack(t_us)
+        if isinstance(packets, (bytes, bytearray)):
+            self._fh.write(ts + packets)
+        else:
+            self._fh.write(b"".join(ts + p for p in packets))
 
     def close(self) -> None:
         self._fh.close()

@@ -41,9 +41,9 @@ class GroundStationLink:
         out = []
         mav = self.mav
         if k % self._hb_every == 0:
-            out.append(mav.heartbeat_encode(mavlink2.MAV_TYPE_OCTOROTOR, mavlink2.MAV_AUTOPILOT_GENERIC,
-                                            BASE_MODE, 0, mavlink2.MAV_STATE_ACTIVE).pack(mav))
-            out.append(mav.sys_status_encode(0, 0, 0, 0, 65535, -1, -1, 0, 0, 0, 0, 0, 0).pack(mav))
+            out.append(mavlink_io.pack(mav, mav.heartbeat_encode(
+                mavlink2.MAV_TYPE_OCTOROTOR, mavlink2.MAV_AUTOPILOT_GENERIC, BASE_MODE, 0, mavlink2.MAV_STATE_ACTIVE)))
+            out.append(mavlink_io.pack(mav, mav.sys_status_encode(0, 0, 0, 0, 65535, -1, -1, 0, 0, 0, 0, 0, 0)))
         if k % self._every == 0:
             out.append(mavlink_io.encode_attitude(mav, s.t, s.euler_ned, s.w))
             out.append(mavlink_io.encode_local_position(mav, s.t, s.r, s.v))
@@ -71,18 +71,18 @@ class GroundStationLink:
             name = _param_name(msg.param_id)
             return [self._param(self._names.index(name))] if name in self.params else []  # read-only: echo
         if kind == "MISSION_REQUEST_LIST":
-            return [mav.mission_count_encode(msg.get_srcSystem(), msg.get_srcComponent(), 0,
-                                             getattr(msg, "mission_type", 0)).pack(mav)]
+            return [mavlink_io.pack(mav, mav.mission_count_encode(msg.get_srcSystem(), msg.get_srcComponent(), 0,
+                                                                  getattr(msg, "mission_type", 0)))]
         if kind == "COMMAND_LONG":
             result = (mavlink2.MAV_RESULT_ACCEPTED if msg.command in ACCEPTED_COMMANDS
                       else mavlink2.MAV_RESULT_UNSUPPORTED)
-            return [mav.command_ack_encode(msg.command, result).pack(mav)]
+            return [mavlink_io.pack(mav, mav.command_ack_encode(msg.command, result))]
         return []
 
     def _param(self, index: int) -> bytes:
         name = self._names[index]
-        return self.mav.param_value_encode(name.encode("ascii"), float(self.params[name]),
-                                           mavlink2.MAV_PARAM_TYPE_REAL32, len(self._names), index).pack(self.mav)
+        return mavlink_io.pack(self.mav, self.mav.param_value_encode(
+            name.encode("ascii"), float(self.params[name]), mavlink2.MAV_PARAM_TYPE_REAL32, len(self._names), index))
 
 
 def _param_name(raw) -> str:

@@ -8,15 +8,15 @@ numbers); each inbound link has its own parser (its own state, no sharing betwee
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 import os
-from dataclasses import dataclass
 
 os.environ.setdefault("MAVLINK20", "1")
 
 import struct  # noqa: E402
 
 from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
-from pymavlink.generator.mavcrc import x25crc  # noqa: E402
+from pymavlink.generator.mavcrc import mcrf4xx, x25crc  # noqa: E402
 
 from bridge import frames  # noqa: E402
 from bridge.frames import Vec3  # noqa: E402
@@ -46,10 +46,59 @@ def frame_of(ms: int, rate_hz: float) -> int:
     return int(round(ms * rate_hz / 1000.0))
 
 
+_HEADER = struct.Struct("<BBBBBBBHB")  # MAVLink 2: magic, len, incompat, compat, seq, sys, comp, msgid (24 bit)
+
+
+class _Wire(NamedTuple):
+    msg_id: int
+    crc_extra: int
+    payload: struct.Struct  # fields in wire order
+
+
+def _wire(cls) -> _Wire:
+    # The fast packer takes the fields in declaration order: right only where that is
+    # the wire order too (true for the messages it is used for; checked here).
+    if list(cls.ordered_fieldnames) != list(cls.fieldnames):
+        raise ValueError(f"{cls.msgname}: wire order differs from declaration order")
+    return _Wire(cls.id, cls.crc_extra, cls.unpacker)
+
+
+_LPN_WIRE = _wire(mavlink2.MAVLink_local_position_ned_message)
+_ATTITUDE_WIRE = _wire(mavlink2.MAVLink_attitude_message)
+_GPI_WIRE = _wire(mavlink2.MAVLink_global_position_int_message)
+
+
+def pack(mav: mavlink2.MAVLink, msg) -> bytes:
+    """The bytes of a pymavlink message, numbered by this node's sequence counter.
+
+    pymavlink's msg.pack() leaves the counter alone (only MAVLink.send() moves it), and a
+    ground station counts the gaps in it as lost packets."""
+    buf = msg.pack(mav)
+    mav.seq = (mav.seq + 1) % 256
+    return buf
+
+
+def _pack_fast(mav: mavlink2.MAVLink, wire: _Wire, *fields) -> bytes | None:
+    """The bytes pymavlink's pack() gives for an unsigned MAVLink 2 message (a test holds
+    them equal), in a few calls; None when the encoder signs (pymavlink does that)."""
+    if mav.signing.sign_outgoing:
+        return None
+    payload = wire.payload.pack(*fields).rstrip(b"\0") or b"\0"  # MAVLink 2 drops trailing zeros
+    seq = mav.seq
+    head = _HEADER.pack(0xFD, len(payload), 0, 0, seq, mav.srcSystem, mav.srcComponent,
+                        wire.msg_id & 0xFFFF, wire.msg_id >> 16)
+    body = head + payload
+    crc = _crc16(body[1:] + bytes((wire.crc_extra,)))
+    mav.seq = (seq + 1) % 256
+    return body + crc.to_bytes(2, "little")
+
+
 def encode_local_position(mav: mavlink2.MAVLink, t: float, r_enu: Vec3, v_enu: Vec3) -> bytes:
     n, e, d = frames.enu_to_ned(r_enu)
     vn, ve, vd = frames.enu_to_ned(v_enu)
-    return mav.local_position_ned_encode(time_boot_ms(t), n, e, d, vn, ve, vd).pack(mav)
+    ms = time_boot_ms(t)
+    return (_pack_fast(mav, _LPN_WIRE, ms, n, e, d, vn, ve, vd)
+            or pack(mav, mav.local_position_ned_encode(ms, n, e, d, vn, ve, vd)))
 
 
 def encode_attitude(mav: mavlink2.MAVLink, t: float, euler_ned: Vec3, w_flu: Vec3) -> bytes:
@@ -57,21 +106,22 @@ def encode_attitude(mav: mavlink2.MAVLink, t: float, euler_ned: Vec3, w_flu: Vec
     roll, pitch, heading = euler_ned
     p, q, r = frames.flu_to_frd(w_flu)
     yaw = math.atan2(math.sin(heading), math.cos(heading))
-    return mav.attitude_encode(time_boot_ms(t), roll, pitch, yaw, p, q, r).pack(mav)
+    ms = time_boot_ms(t)
+    return (_pack_fast(mav, _ATTITUDE_WIRE, ms, roll, pitch, yaw, p, q, r)
+            or pack(mav, mav.attitude_encode(ms, roll, pitch, yaw, p, q, r)))
 
 
 def encode_global_position(mav: mavlink2.MAVLink, t: float, geodetic: Vec3, v_enu: Vec3, heading: float) -> bytes:
     """GLOBAL_POSITION_INT in its units: degE7, mm, cm/s NED, centidegrees."""
     lat, lon, h = geodetic
     vn, ve, vd = frames.enu_to_ned(v_enu)
-    return mav.global_position_int_encode(
-        time_boot_ms(t), int(round(math.degrees(lat) * 1e7)), int(round(math.degrees(lon) * 1e7)),
-        int(round(h * 1000)), int(round(h * 1000)), int(round(vn * 100)), int(round(ve * 100)),
-        int(round(vd * 100)), int(round(math.degrees(heading) * 100)) % 36000).pack(mav)
+    fields = (time_boot_ms(t), int(round(math.degrees(lat) * 1e7)), int(round(math.degrees(lon) * 1e7)),
+              int(round(h * 1000)), int(round(h * 1000)), int(round(vn * 100)), int(round(ve * 100)),
+              int(round(vd * 100)), int(round(math.degrees(heading) * 100)) % 36000)
+    return _pack_fast(mav, _GPI_WIRE, *fields) or pack(mav, mav.global_position_int_encode(*fields))
 
 
-@dataclass(frozen=True)
-class LeaderSample:
+class LeaderSample(NamedTuple):
     time_boot_ms: int
     r: Vec3  # m, ENU
     v: Vec3  # m/s, ENU
@@ -102,6 +152,14 @@ _LPN_ID = mavlink2.MAVLINK_MSG_ID_LOCAL_POSITION_NED
 _LPN_EXTRA = mavlink2.MAVLink_local_position_ned_message.crc_extra
 _LPN_LEN = 28
 _LPN_PAYLOAD = struct.Struct("<I6f")
+_LPN_EXTRA_BYTE = bytes((_LPN_EXTRA,))
+
+
+def _crc16(data: bytes) -> int:
+    """MAVLink's CRC-16/MCRF4XX of data (fastcrc's one call when it is there)."""
+    if mcrf4xx is not None:
+        return mcrf4xx(data, 0xFFFF)
+    return x25crc(data).crc
 
 
 def fast_local_position(buf: bytes) -> LeaderSample | None:
@@ -115,9 +173,9 @@ def fast_local_position(buf: bytes) -> LeaderSample | None:
     plen = buf[1]
     if n != 12 + plen or plen > _LPN_LEN or (buf[7] | buf[8] << 8 | buf[9] << 16) != _LPN_ID:
         return None
-    crc = x25crc(buf[1:10 + plen])
-    crc.accumulate(bytes((_LPN_EXTRA,)))
-    if crc.crc != (buf[10 + plen] | buf[11 + plen] << 8):
+    if _crc16(bytes(buf[1:10 + plen]) + _LPN_EXTRA_BYTE) != (buf[10 + plen] | buf[11 + plen] << 8):
         return None
-    ms, x, y, z, vx, vy, vz = _LPN_PAYLOAD.unpack(bytes(buf[10:10 + plen]).ljust(_LPN_LEN, b"\0"))
-    return LeaderSample(ms, frames.ned_to_enu((x, y, z)), frames.ned_to_enu((vx, vy, vz)), buf[5])
+    payload = buf[10:10 + plen] if plen == _LPN_LEN else bytes(buf[10:10 + plen]).ljust(_LPN_LEN, b"\0")
+    ms, x, y, z, vx, vy, vz = _LPN_PAYLOAD.unpack(payload)
+    # frames.ned_to_enu, inlined: (north, east, down) -> (east, north, up)
+    return LeaderSample(ms, (y, x, -z), (vy, vx, -vz), buf[5])

@@ -115,10 +115,11 @@ class ControllerNode:
         self.timing = {"leader_link": 0.0, "control": 0.0, "log": 0.0}
 
     # --- links -----------------------------------------------------------------------------
-    def _tlog_write(self, t: float, packet: bytes) -> None:
+    def _tlog_write(self, t: float, packets: bytes | list[bytes]) -> None:
+        """Log one packet, or several with the same stamp in one write."""
         if self._tlog is not None:
             t_us = self.epoch_us + int(round(t * 1e6)) if self.lockstep else int(time.time() * 1e6)
-            self._tlog.write(t_us, packet)
+            self._tlog.write(t_us, packets)
 
     def _fault(self, kind: str) -> None:
         self.faults[kind] += 1
@@ -212,6 +213,9 @@ class ControllerNode:
         Fates depend on (seed, frame) only, so which samples count is known before they
         arrive; only those are waited for.
         """
+        if not self.leader_faults.spec.active:  # every sample arrives, at its own frame
+            self._fated = k
+            self._deliver(self._wait_leader_frame(k))
         while self._fated < k:
             self._fated += 1
             j = self._fated
@@ -226,6 +230,8 @@ class ControllerNode:
                 del self._leader_buf[old]
 
     def _wait_leader_frame(self, j: int) -> mavlink_io.LeaderSample:
+        if j in self._leader_buf:
+            return self._leader_buf[j]
         deadline = time.monotonic() + GIVE_UP_S
         while j not in self._leader_buf:
             self._recv_leader(RETRY_S)  # one datagram at a time: no empty read after the one we need
@@ -298,7 +304,7 @@ class ControllerNode:
             text = f"V{self.i} leader back: rejoining"
             severity = mavlink_io.mavlink2.MAV_SEVERITY_INFO
         print(f"[ctrl{self.i}] t = {t:.3f} s: {text}", file=sys.stderr, flush=True)
-        self._send_gcs(self.mav.statustext_encode(severity, text.encode()).pack(self.mav), self.gcs_addr, t)
+        self._send_gcs(mavlink_io.pack(self.mav, self.mav.statustext_encode(severity, text.encode())), self.gcs_addr, t)
 
     def _control(self, k: int, s: xplane.SimState):
         """The laws for frame k: (output, command r_d, time t)."""
@@ -319,8 +325,11 @@ class ControllerNode:
         t0 = time.perf_counter()
         if self._rows is not None:
             self._rows.write(trajectory.pack_raw(t, self.i, s.r, s.v, s.euler_ned, s.w, out.throttles, out.f, r_d))
-        for packet in self.gcs.telemetry(k, s):
-            self._send_gcs(packet, self.gcs_addr, t)
+        packets = self.gcs.telemetry(k, s)
+        if packets:
+            self._tlog_write(t, packets)
+            for packet in packets:
+                self._send_gcs(packet, self.gcs_addr, None)
         if k % STATUS_EVERY == 0:
             err = math.dist(formation.desired_slot(self.i, t, self.sc.formation), s.r)
             self.status({"vehicle": self.i, "frame": k, "t": t, "slot_error_m": err})

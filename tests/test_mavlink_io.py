@@ -1,0 +1,44 @@
+"""The leader link's hot decoder against pymavlink's own parser."""
+
+from hypothesis import given, settings, strategies as st
+
+from controllers import mavlink_io
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.floats(0, 3600), st.lists(st.floats(-1e4, 1e4), min_size=6, max_size=6), st.integers(1, 255))
+def test_fast_local_position_agrees_with_pymavlink(t, vals, sysid):
+    mav = mavlink_io.encoder(sysid)
+    pkt = mavlink_io.encode_local_position(mav, t, tuple(vals[:3]), tuple(vals[3:]))
+    (msg,) = mavlink_io.parse_datagram(mavlink_io.parser(), pkt)
+    assert mavlink_io.fast_local_position(pkt) == mavlink_io.decode_local_position(msg)
+
+
+def test_fast_local_position_refuses_a_damaged_datagram():
+    pkt = bytearray(mavlink_io.encode_local_position(mavlink_io.encoder(1), 1.0, (1.0, 2.0, 3.0), (0.0, 0.0, 0.0)))
+    assert mavlink_io.fast_local_position(bytes(pkt)) is not None
+    pkt[14] ^= 0x01  # one bit of the payload
+    assert mavlink_io.fast_local_position(bytes(pkt)) is None
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.lists(st.floats(-1e3, 1e3), min_size=6, max_size=6),
+       st.lists(st.integers(-2**31, 2**31 - 1), min_size=4, max_size=4), st.lists(st.integers(-2**15, 2**15 - 1),
+       min_size=3, max_size=3), st.integers(0, 35999), st.integers(1, 255), st.integers(0, 255))
+def test_fast_packer_gives_pymavlinks_bytes(ms, f, i32, i16, hdg, sysid, seq):
+    """Trailing-zero truncation, header, CRC and sequence number as pymavlink makes them."""
+    fast, slow = mavlink_io.encoder(sysid), mavlink_io.encoder(sysid)
+    for wire, encode, fields in (
+            (mavlink_io._LPN_WIRE, slow.local_position_ned_encode, (ms, *f)),
+            (mavlink_io._ATTITUDE_WIRE, slow.attitude_encode, (ms, *f)),
+            (mavlink_io._GPI_WIRE, slow.global_position_int_encode, (ms, *i32, *i16, hdg)),
+            (mavlink_io._LPN_WIRE, slow.local_position_ned_encode, (0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))):
+        fast.seq = slow.seq = seq
+        assert mavlink_io._pack_fast(fast, wire, *fields) == mavlink_io.pack(slow, encode(*fields))
+        assert fast.seq == slow.seq == (seq + 1) % 256
+
+
+def test_every_packet_of_a_node_has_the_next_sequence_number():
+    mav = mavlink_io.encoder(3)
+    seqs = [mavlink_io.encode_local_position(mav, k / 90, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))[4] for k in range(300)]
+    assert seqs == [k % 256 for k in range(300)]
