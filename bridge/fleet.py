@@ -20,6 +20,7 @@ from pathlib import Path
 READY_TIMEOUT_S = 60.0
 STOP_GRACE_S = 1.0
 _PR_SET_PDEATHSIG = 1
+_ADDR_NO_RANDOMIZE = 0x0040000  # <sys/personality.h>
 
 
 class NodeFailed(RuntimeError):
@@ -29,6 +30,18 @@ class NodeFailed(RuntimeError):
 def _die_with_parent() -> None:
     try:
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    except OSError:
+        pass
+
+
+def _die_with_parent_same_layout() -> None:
+    """_die_with_parent, and the same address-space layout in every node (no per-process
+    ASLR). Dozens of interpreters then run the same code at the same addresses, and the
+    CPU's branch predictors and caches serve all of them: measured here, 30 vehicles in
+    lockstep went from 2.7x to 3.6x real time. Only for nodes that listen on loopback."""
+    _die_with_parent()
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).personality(_ADDR_NO_RANDOMIZE)
     except OSError:
         pass
 
@@ -65,14 +78,20 @@ class Fleet:
         self.sel = selectors.DefaultSelector()
         self.prefix = prefix or []
 
-    def start(self, name: str, module: str, args: list[str], wrapper: list[str] | None = None) -> Node:
-        """Start `python -m module args`, behind `wrapper` (e.g. ip netns exec NS) if given."""
+    def start(self, name: str, module: str, args: list[str], wrapper: list[str] | None = None, *,
+              same_layout: bool = False) -> Node:
+        """Start `python -m module args`, behind `wrapper` (e.g. ip netns exec NS) if given;
+        with same_layout, without address-space randomisation (see _die_with_parent_same_layout)."""
         log_path = self.log_dir / f"{name.replace(' ', '')}.log"
         log = open(log_path, "ab")
         cmd = [*(wrapper or []), sys.executable, "-m", module, *args]
         env = dict(os.environ, PYTHONUNBUFFERED="1")
+        # Its own process group (Ctrl-C in a terminal reaches the launcher, which stops the
+        # fleet in order) but the launcher's session, so the fleet shares one scheduler
+        # autogroup instead of each node competing as a session of its own.
         proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=log,
-                                preexec_fn=_die_with_parent, start_new_session=True, env=env)
+                                preexec_fn=_die_with_parent_same_layout if same_layout else _die_with_parent,
+                                process_group=0, env=env)
         log.close()
         node = Node(name, proc, log_path)
         os.set_blocking(proc.stdout.fileno(), False)

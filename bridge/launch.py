@@ -10,6 +10,7 @@ trajectory.csv, metrics.json, flight.tlog and the paper's figures.
 from __future__ import annotations
 
 import argparse
+import ipaddress
 import json
 import math
 import signal
@@ -95,6 +96,7 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
         sims, ctrls = [], []
         for i, host in enumerate(hosts, start=1):
             bind, wrapper = host.address, list(host.command)
+            local = ipaddress.IPv4Address(bind).is_loopback  # network-facing nodes keep their ASLR
             args = ["--port", "0", "--bind", bind, "--announce", "--await-go", "--vehicle", str(i),
                     # "=" so that a leading minus sign is not read as an option
                     "--initial=" + ",".join(repr(c) for c in sc.initial_position(i)),
@@ -104,14 +106,14 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
                     "--in-loss", repr(sc.sim_link.loss), "--in-duplicate", repr(sc.sim_link.duplicate),
                     "--report", str(out / f"sim{i}.json")]
             args += ["--start-on-subscribe", "--duration", repr(sc.duration_s)] if realtime else ["--lockstep"]
-            sims.append(fleet.start(f"sim {i}", "bridge.simnode", args, wrapper))
+            sims.append(fleet.start(f"sim {i}", "bridge.simnode", args, wrapper, same_layout=local))
             args = ["--vehicle", str(i), "--scenario", str(scenario_file), "--out", str(out), "--bind", bind,
                     "--announce", "--gcs", gcs_endpoint]
             if realtime:
                 args.append("--realtime")
             if sign_key:
                 args += ["--sign-key", str(sign_key)]
-            ctrls.append(fleet.start(f"controller {i}", "controllers.node", args, wrapper))
+            ctrls.append(fleet.start(f"controller {i}", "controllers.node", args, wrapper, same_layout=local))
         fleet.wait_ready(sims + ctrls)  # all 2N start together: their imports overlap
         epoch_us = int(time.time() * 1e6)
         followers = [list(c.ready) for c in ctrls[1:]]

@@ -74,17 +74,19 @@ def _storm(launcher: subprocess.Popen, budget: int = 6000, seconds: float = 20.0
     rng = random.Random(1234)
     tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sent, end = 0, time.monotonic() + seconds
+    # The nodes are up (they write rows) and keep their ports: look them up once, so the
+    # storm is dense however fast the flight runs.
+    pids = node_pids(launcher.pid, "bridge.simnode") + node_pids(launcher.pid, "controllers.node")
+    ports = [p for ps in udp_ports_of(pids).values() for p in ps]
     try:
         while sent < budget and time.monotonic() < end and launcher.poll() is None:
-            pids = node_pids(launcher.pid, "bridge.simnode") + node_pids(launcher.pid, "controllers.node")
-            ports = [p for ps in udp_ports_of(pids).values() for p in ps]
             for port in ports:
                 try:
                     tx.sendto(_garbage(rng), ("127.0.0.1", port))
                     sent += 1
                 except OSError:
                     pass
-            time.sleep(0.001)
+            time.sleep(0.0002)
     finally:
         tx.close()
     return sent
