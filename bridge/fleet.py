@@ -34,17 +34,32 @@ def _die_with_parent() -> None:
         pass
 
 
-def _die_with_parent_same_layout() -> None:
-    """_die_with_parent, and the same address-space layout in every node (no per-process
-    ASLR). Dozens of interpreters then run the same code at the same addresses, and the
-    CPU's branch predictors and caches serve all of them: measured here, 30 vehicles in
-    lockstep went from 2.7x to 3.6x real time. Only for nodes that listen on loopback."""
-    _die_with_parent()
-    try:
-        ctypes.CDLL("libc.so.6", use_errno=True).personality(_ADDR_NO_RANDOMIZE)
-    except OSError:
-        pass
+def _preexec(same_layout: bool, batch: bool):
+    """What a node's process sets up between fork and exec (all of it survives the exec).
 
+    - It dies with the launcher (PR_SET_PDEATHSIG).
+    - same_layout: no per-process address-space randomisation, so dozens of interpreters run
+      the same code at the same addresses and the CPU's branch predictors and caches serve
+      them all (measured here: 30 vehicles in lockstep went from 2.7x to 3.6x real time).
+      Only for nodes that listen on loopback.
+    - batch: SCHED_BATCH, the kernel's policy for throughput work. A node woken by a datagram
+      then waits for the sender to block instead of preempting it halfway through its
+      period, which saves context switches in a lockstep flight (3 vehicles: 49x -> 52x real
+      time). Not for realtime flights, where the wake-up latency is the point.
+    """
+    def setup() -> None:
+        _die_with_parent()
+        if same_layout:
+            try:
+                ctypes.CDLL("libc.so.6", use_errno=True).personality(_ADDR_NO_RANDOMIZE)
+            except OSError:
+                pass
+        if batch:
+            try:
+                os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
+            except OSError:
+                pass
+    return setup
 
 
 @dataclass
@@ -79,9 +94,9 @@ class Fleet:
         self.prefix = prefix or []
 
     def start(self, name: str, module: str, args: list[str], wrapper: list[str] | None = None, *,
-              same_layout: bool = False) -> Node:
+              same_layout: bool = False, batch: bool = False) -> Node:
         """Start `python -m module args`, behind `wrapper` (e.g. ip netns exec NS) if given;
-        with same_layout, without address-space randomisation (see _die_with_parent_same_layout)."""
+        same_layout and batch as in _preexec."""
         log_path = self.log_dir / f"{name.replace(' ', '')}.log"
         log = open(log_path, "ab")
         cmd = [*(wrapper or []), sys.executable, "-m", module, *args]
@@ -90,7 +105,7 @@ class Fleet:
         # fleet in order) but the launcher's session, so the fleet shares one scheduler
         # autogroup instead of each node competing as a session of its own.
         proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=log,
-                                preexec_fn=_die_with_parent_same_layout if same_layout else _die_with_parent,
+                                preexec_fn=_preexec(same_layout, batch),
                                 process_group=0, env=env)
         log.close()
         node = Node(name, proc, log_path)

@@ -106,14 +106,16 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
                     "--in-loss", repr(sc.sim_link.loss), "--in-duplicate", repr(sc.sim_link.duplicate),
                     "--report", str(out / f"sim{i}.json")]
             args += ["--start-on-subscribe", "--duration", repr(sc.duration_s)] if realtime else ["--lockstep"]
-            sims.append(fleet.start(f"sim {i}", "bridge.simnode", args, wrapper, same_layout=local))
+            sims.append(fleet.start(f"sim {i}", "bridge.simnode", args, wrapper, same_layout=local,
+                                    batch=not realtime))
             args = ["--vehicle", str(i), "--scenario", str(scenario_file), "--out", str(out), "--bind", bind,
                     "--announce", "--gcs", gcs_endpoint]
             if realtime:
                 args.append("--realtime")
             if sign_key:
                 args += ["--sign-key", str(sign_key)]
-            ctrls.append(fleet.start(f"controller {i}", "controllers.node", args, wrapper, same_layout=local))
+            ctrls.append(fleet.start(f"controller {i}", "controllers.node", args, wrapper, same_layout=local,
+                                     batch=not realtime))
         fleet.wait_ready(sims + ctrls)  # all 2N start together: their imports overlap
         epoch_us = int(time.time() * 1e6)
         followers = [list(c.ready) for c in ctrls[1:]]
