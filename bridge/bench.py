@@ -8,7 +8,7 @@ Each figure is the median of --runs runs (at least 5 for the published table):
   wall time including start-up;
 - the floor: the same FDMs and controllers stepped in one process with no sockets, at the
   same rates (floor_rtf_3), and the ratio of SIL time to floor time;
-- lockstep scaling for N vehicles (rtf_by_n);
+- lockstep scaling for N vehicles (rtf_by_n), with the nodes' CPU per vehicle-period (cpu_us_by_n);
 - realtime at 90 Hz for N vehicles: tick interval p50, p99 and max, and the share of missed
   deadlines (a tick that starts a whole period late) (realtime_by_n);
 - where the time goes in one control period: each node's own section timers (wall time,
@@ -166,10 +166,13 @@ def run(runs: int = 5, sizes=(1, 3, 10, 30), rt_sizes=(3, 10, 20), rt_duration_s
     out["sil_over_floor"] = out["floor_rtf_3"] / out["rtf_3"]
     best = min(sil3, key=lambda r: abs(r["rtf"] - out["rtf_3"]))["nodes"]
     out["period_breakdown_3"] = {"per_vehicle_in_flight": best, "alone_us": pieces()}
-    out["rtf_by_n"] = {}
+    out["rtf_by_n"], out["cpu_us_by_n"] = {}, {}
     for n in sizes:
         log(f"{n} vehicles, lockstep ...")
-        out["rtf_by_n"][str(n)] = out["rtf_3"] if n == 3 else _median([sil_once(n)["rtf"] for _ in range(runs)])
+        rs = sil3 if n == 3 else [sil_once(n) for _ in range(runs)]
+        out["rtf_by_n"][str(n)] = _median([r["rtf"] for r in rs])
+        mid = min(rs, key=lambda r: abs(r["rtf"] - out["rtf_by_n"][str(n)]))["nodes"]
+        out["cpu_us_by_n"][str(n)] = {"controller": mid["controller_cpu_us"], "sim": mid["sim_cpu_us"]}
     out["realtime_by_n"] = {}
     for n in rt_sizes:
         log(f"{n} vehicles, realtime {rt_duration_s:g} s ...")
@@ -188,7 +191,9 @@ def table(r: dict) -> str:
              f"| floor_rtf_3: same FDMs and laws, one process, no sockets | {r['floor_rtf_3']:.1f}x |",
              f"| SIL time / floor time | {r['sil_over_floor']:.2f} |"]
     for n, v in r["rtf_by_n"].items():
-        lines.append(f"| lockstep, {n} vehicles | {v:.1f}x real time |")
+        cpu = r.get("cpu_us_by_n", {}).get(n)
+        per = f" (CPU per vehicle-period: controller {cpu['controller']:.0f} us, sim {cpu['sim']:.0f} us)" if cpu else ""
+        lines.append(f"| lockstep, {n} vehicles | {v:.1f}x real time{per} |")
     for n, v in r["realtime_by_n"].items():
         lines.append(f"| realtime 90 Hz, {n} vehicles: tick p50 / p99 / max | {v['p50_ms']:.2f} / {v['p99_ms']:.2f} / "
                      f"{v['max_ms']:.2f} ms, missed {100 * v['missed_share']:.3f} % (worst run {100 * v['worst_missed_share']:.3f} %) |")

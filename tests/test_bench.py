@@ -13,7 +13,8 @@ def test_bench_reports_every_figure():
     for key in ("rtf_3", "loop_s_3", "command_s_3", "floor_rtf_3", "sil_over_floor", "rtf_by_n", "realtime_by_n",
                 "period_breakdown_3", "machine"):
         assert r[key] is not None, key
-    assert set(r["rtf_by_n"]) == {"1"} and set(r["realtime_by_n"]) == {"1"}
+    assert set(r["rtf_by_n"]) == set(r["cpu_us_by_n"]) == {"1"} and set(r["realtime_by_n"]) == {"1"}
+    assert r["cpu_us_by_n"]["1"]["controller"] > 0 and r["cpu_us_by_n"]["1"]["sim"] > 0
     rt = r["realtime_by_n"]["1"]
     assert rt["p50_ms"] > 0 and 0.0 <= rt["missed_share"] <= 1.0
     nodes = r["period_breakdown_3"]["per_vehicle_in_flight"]

@@ -117,3 +117,36 @@ def test_any_datagram_is_handled_without_raising(node, buf):
     k = n.k
     n.handle(buf, ("127.0.0.1", 9))  # a stranger: nothing it sends may step the vehicle
     assert n.k in (k, k + 1)
+
+
+def test_the_lockstep_fast_path_does_what_handle_does(udp_pair):
+    """Two sim nodes, one fed through its fast path, one through handle(): the same state
+    packets (the real-time stamp aside), counts and link statistics; frames the fast path
+    refuses (a throttle outside [0, 1], a repeat, a stranger) fall through to handle()."""
+    sim_sock, client = udp_pair
+    nodes = []
+    for _ in range(2):
+        fdm = Octocopter((0.0, 0.0, 2.0), origin_lat_deg=-23.2, origin_lon_deg=-45.9)
+        n = SimNode(fdm, sim_sock, control_rate_hz=90.0, lockstep=True, log=lambda m: None)
+        n.owner = client.getsockname()
+        n.handle(b"DSEL\x00" + struct.pack("<6i", 1, 16, 17, 20, 21, 26), client.getsockname())
+        client.recvfrom(4096)
+        nodes.append(n)
+    fast, slow = nodes
+    h = fast.fdm.model.hover_throttle
+    frames = [xplane.encode_throttles((h + 0.01 * (k % 3),) * 8, k / 90) for k in range(5)]
+    frames.insert(3, frames[2])  # a repeat
+    frames.append(xplane.encode_throttles((1.5,) + (h,) * 7, 5 / 90))  # clipped: the general path
+    frames.append(xplane.encode_throttles((h,) * 8, 6 / 90))
+    for f in frames:
+        for n, use_fast in ((fast, True), (slow, False)):
+            if not (use_fast and n._lockstep_frame(f, client.getsockname())):
+                n.handle(f, client.getsockname())
+            n.state_bytes = client.recvfrom(4096)[0]
+        strip = lambda b: b[:9] + b[13:]  # record 1's first value is the real time
+        assert strip(fast.state_bytes) == strip(slow.state_bytes)
+    assert fast.k == slow.k == 7
+    assert fast.counts == slow.counts and fast.faults == slow.faults
+    link = lambda n: {k: (v if not isinstance(v, dict) else sorted(v)) for k, v in n.links[client.getsockname()].items()}
+    assert link(fast) == link(slow)
+    assert fast._lockstep_frame(frames[-1], ("127.0.0.1", 9)) is False  # a stranger: handle() counts it
