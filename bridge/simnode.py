@@ -263,7 +263,7 @@ class SimNode:
                 or self.rrefs or len(self.throttles) != 8):
             return False
         t, thr = decoded
-        k = int(round(t * self.rate))
+        k = xplane.frame_index(t, self.rate)
         if k != self.k or not all(0.0 <= x <= 1.0 for x in thr):
             return False
         self.timing["decode"] += time.perf_counter() - t0
