@@ -148,14 +148,17 @@ class SimNode:
                 self._on_data_accepted(t, thr, addr)  # duplicated: it arrives twice
         self._on_data_accepted(t, thr, addr)
 
-    def _on_data_accepted(self, t, thr, addr) -> None:
+    def _count_frame(self, k: int | None, addr) -> None:
+        """A throttle frame taken from addr: counted, and its first arrival timed."""
         self.counts["throttle_frames"] += 1
         link = self._link(addr)
-        if t is not None:
-            k = xplane.frame_index(t, self.rate)
-            if k not in link["recv_times"]:
-                link["received"] += 1
-                link["recv_times"][k] = time.time()
+        if k is not None and k not in link["recv_times"]:
+            link["received"] += 1
+            link["recv_times"][k] = time.time()
+
+    def _on_data_accepted(self, t, thr, addr) -> None:
+        k = xplane.frame_index(t, self.rate) if t is not None else None
+        self._count_frame(k, addr)
         if not self.stepping:
             return  # the flight is over: nothing moves any more
         if not self.lockstep or t is None:
@@ -267,10 +270,7 @@ class SimNode:
         if k != self.k or not all(0.0 <= x <= 1.0 for x in thr):
             return False
         self.timing["decode"] += time.perf_counter() - t0
-        self.counts["throttle_frames"] += 1
-        link = self._link(addr)
-        link["received"] += 1
-        link["recv_times"][k] = time.time()
+        self._count_frame(k, addr)
         self.throttles[:] = thr
         self.fdm.set_throttles(thr)
         self._advance()

@@ -177,5 +177,4 @@ def fast_local_position(buf: bytes) -> LeaderSample | None:
         return None
     payload = buf[10:10 + plen] if plen == _LPN_LEN else bytes(buf[10:10 + plen]).ljust(_LPN_LEN, b"\0")
     ms, x, y, z, vx, vy, vz = _LPN_PAYLOAD.unpack(payload)
-    # frames.ned_to_enu, inlined: (north, east, down) -> (east, north, up)
-    return LeaderSample(ms, (y, x, -z), (vy, vx, -vz), buf[5])
+    return LeaderSample(ms, frames.ned_to_enu((x, y, z)), frames.ned_to_enu((vx, vy, vz)), buf[5])

@@ -92,6 +92,7 @@ class ControllerNode:
                                link_faults=LinkFaults(sc.sim_link, sc.seed, 300 + vehicle, period))
         self.tracker = LeaderTracker(sc.leader_timeout_s)
         self.leader_faults = LinkFaults(sc.leader_link, sc.seed, 100 + vehicle, period)
+        self._leader_faulty = sc.leader_link.active
         self._fated = -1  # lockstep: leader frames whose fate is decided
         self._schedule: list = []  # (delivery frame or time, tie, frame, sample)
         self._tie = itertools.count()
@@ -213,7 +214,7 @@ class ControllerNode:
         Fates depend on (seed, frame) only, so which samples count is known before they
         arrive; only those are waited for.
         """
-        if not self.leader_faults.spec.active:  # every sample arrives, at its own frame
+        if not self._leader_faulty:  # every sample arrives, at its own frame
             self._fated = k
             self._deliver(self._wait_leader_frame(k))
         while self._fated < k:
