@@ -8,8 +8,8 @@ bridge/frames.py and bridge/units.py. Property nodes are cached (5x faster than 
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 import os
+from typing import NamedTuple
 
 os.environ.setdefault("JSBSIM_DEBUG", "0")  # no start-up banner in every node
 

@@ -26,10 +26,10 @@ name cut at its first NUL, trailing spaces stripped, "[n]" parsed as an array in
 from __future__ import annotations
 
 import math
-from math import isfinite
-from typing import NamedTuple
 import re
 import struct
+from math import isfinite
+from typing import NamedTuple
 
 from bridge import frames, units
 from bridge.frames import Vec3
@@ -97,8 +97,11 @@ def decode_data(buf: bytes) -> dict[int, tuple[float, ...]]:
 
 # --- the simulator's state ------------------------------------------------------------
 
-class SimState(NamedTuple):  # built every period: a NamedTuple is immutable and 2x cheaper than a frozen dataclass
-    """A vehicle's state as decoded from the sim node's DATA packet (paper frames, SI)."""
+class SimState(NamedTuple):
+    """A vehicle's state as decoded from the sim node's DATA packet (paper frames, SI).
+
+    Built every control period: a NamedTuple is as immutable as a frozen dataclass and
+    half as costly to build."""
 
     t: float  # simulated time, s
     r: Vec3  # m, ENU

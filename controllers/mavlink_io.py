@@ -8,8 +8,8 @@ numbers); each inbound link has its own parser (its own state, no sharing betwee
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 import os
+from typing import NamedTuple
 
 os.environ.setdefault("MAVLINK20", "1")
 
