@@ -10,7 +10,6 @@ trajectory.csv, metrics.json, flight.tlog and the paper's figures.
 from __future__ import annotations
 
 import argparse
-import ipaddress
 import json
 import math
 import signal
@@ -96,7 +95,7 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
         sims, ctrls = [], []
         for i, host in enumerate(hosts, start=1):
             bind, wrapper = host.address, list(host.command)
-            local = ipaddress.IPv4Address(bind).is_loopback  # network-facing nodes keep their ASLR
+            local = netio.is_loopback(bind)  # network-facing nodes keep their ASLR
             args = ["--port", "0", "--bind", bind, "--announce", "--await-go", "--vehicle", str(i),
                     # "=" so that a leading minus sign is not read as an option
                     "--initial=" + ",".join(repr(c) for c in sc.initial_position(i)),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ipaddress
 import socket
 import struct
 import time
@@ -35,6 +36,17 @@ def parse_gcs(text: str) -> tuple[str, int] | None:
     if not text.startswith("udpout:"):
         raise EndpointError(f"--gcs takes udpout:HOST:PORT or none, got {text!r}")
     return parse_hostport(text[len("udpout:"):], "--gcs")
+
+
+def is_loopback(host: str) -> bool:
+    """True for an address of this machine's loopback (127.x.y.z, ::1, "localhost").
+    Any other name is not resolved (no lookup leaves the machine) and counts as not."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return False
 
 
 _SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35)

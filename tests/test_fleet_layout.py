@@ -3,6 +3,8 @@ ASLR; lockstep nodes are batch work for the scheduler."""
 
 import os
 
+import pytest
+
 from bridge.fleet import Fleet
 
 ADDR_NO_RANDOMIZE = 0x0040000
@@ -26,3 +28,17 @@ def test_same_layout_only_where_asked(tmp_path):
     finally:
         fleet.stop()
     assert local.proc.returncode is not None and facing.proc.returncode is not None
+
+
+def test_which_binds_count_as_loopback():
+    from bridge.netio import is_loopback
+    assert is_loopback("127.0.0.1") and is_loopback("127.0.0.5") and is_loopback("localhost") and is_loopback("::1")
+    assert not is_loopback("10.0.0.11") and not is_loopback("0.0.0.0") and not is_loopback("uav1.example")
+
+
+@pytest.mark.flight
+def test_a_bind_by_name_flies(tmp_path):
+    """`--bind localhost` is a name, not an address: it must not trip the layout choice."""
+    from bridge import launch
+    res = launch.run(duration_s=0.5, bind="localhost", out=tmp_path / "run", plots=False)
+    assert res.returncode == 0 and res.metrics["flown_s"] > 0.4
