@@ -32,14 +32,15 @@ import argparse
 import dataclasses
 import json
 import math
-import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from aircraft import model as aircraft_model
 from bridge import netio
+from bridge.fleet import Fleet
 from bridge.simlink import SimLink
 from controllers.attitude import desired_attitude
 from controllers.cascade import VehicleController
@@ -227,30 +228,26 @@ def _golden(f, a: float, b: float, tol: float = 1e-6) -> float:
     return (a + b) / 2
 
 
-def run(seed: int = 1) -> dict:
-    """Start a sim node, fly the experiments over UDP, stop it, return the estimates."""
-    proc = subprocess.Popen([sys.executable, "-m", "bridge.simnode", "--port", "0", "--announce", "--lockstep",
-                             "--initial=0,0,2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    sock = None
-    try:
-        line = proc.stdout.readline()
-        if not line.startswith("READY "):
-            raise RuntimeError(f"sim node did not start: {proc.stderr.read()[-500:]}")
-        _, host, port = line.split()
-        sock = netio.udp_socket("127.0.0.1", 0)
-        data = fly_experiments(SimLink(sock, (host, int(port)), RATE_HZ, who="sysid"), seed)
-    finally:
-        if sock is not None:
-            sock.close()
-        proc.terminate()
+def fly(seed: int = 1) -> dict[str, np.ndarray]:
+    """Start a sim node, fly the experiments over its UDP link, stop it; the flight data."""
+    with tempfile.TemporaryDirectory(prefix="sysid-") as logs:
+        fleet = Fleet(Path(logs))
+        sock = None
         try:
-            proc.wait(5)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-        proc.stdout.close()
-        proc.stderr.close()
-    return estimate(data)
+            sim = fleet.start("sim 1", "bridge.simnode", ["--port", "0", "--announce", "--lockstep", "--initial=0,0,2"],
+                              same_layout=True, batch=True)
+            fleet.wait_ready([sim])
+            sock = netio.udp_socket("127.0.0.1", 0)
+            return fly_experiments(SimLink(sock, sim.ready, RATE_HZ, who="sysid"), seed)
+        finally:
+            if sock is not None:
+                sock.close()
+            fleet.stop()
+
+
+def run(seed: int = 1) -> dict:
+    """The estimates of one identification flight."""
+    return estimate(fly(seed))
 
 
 def table(est: dict) -> dict:

@@ -11,25 +11,9 @@ pytestmark = pytest.mark.flight
 
 
 @pytest.fixture(scope="module")
-def data(tmp_path_factory):
+def data():
     """One identification flight over UDP (a real sim node), reused by the tests below."""
-    import subprocess
-    import sys
-
-    from bridge import netio
-    from bridge.simlink import SimLink
-
-    proc = subprocess.Popen([sys.executable, "-m", "bridge.simnode", "--port", "0", "--announce", "--lockstep",
-                             "--initial=0,0,2"], stdout=subprocess.PIPE, text=True)
-    sock = netio.udp_socket()
-    try:
-        _, host, port = proc.stdout.readline().split()
-        yield sysid.fly_experiments(SimLink(sock, (host, int(port)), sysid.RATE_HZ), seed=1)
-    finally:
-        sock.close()
-        proc.terminate()
-        proc.wait(5)
-        proc.stdout.close()
+    return sysid.fly(seed=1)
 
 
 def test_every_estimate_within_2_percent_of_table1(data):
