@@ -16,7 +16,6 @@ from bridge import netio, xplane
 
 RETRY_S = 0.05  # wall time before a lockstep frame is sent again (a loopback round trip is 0.1 ms)
 GIVE_UP_S = 10.0  # wall time without an answer before the link is declared dead
-STATE_RECORDS = (1, 16, 17, 20, 21, 26)
 
 
 class LinkTimeout(RuntimeError):
@@ -36,8 +35,7 @@ class SimLink:
 
     def subscribe(self) -> None:
         """DSEL: ask the sim to stream its state records here (it answers with its state at once)."""
-        netio.send(self.sock, b"DSEL\x00" + b"".join(i.to_bytes(4, "little") for i in STATE_RECORDS),
-                   self.sim, self.faults)
+        netio.send(self.sock, xplane.encode_dsel(), self.sim, self.faults)
 
     def recv(self, timeout: float) -> xplane.SimState | None:
         """The next valid state packet from the sim within `timeout` s, or None."""

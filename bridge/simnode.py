@@ -20,7 +20,7 @@ import json
 import math
 import select
 import signal
-import struct
+import socket
 import sys
 import time
 from collections import Counter
@@ -29,8 +29,6 @@ from pathlib import Path
 from bridge import netio, xplane
 from bridge.faults import LinkFaultSpec, LinkFaults
 from bridge.fdm import FdmError, Octocopter
-
-DSEL_RECORDS = struct.Struct("<i")
 
 
 class Stop(Exception):
@@ -177,8 +175,7 @@ class SimNode:
     def _on_dsel(self, buf, addr) -> None:
         if self._cpu0 is None:
             self._cpu0 = time.process_time()  # the flight starts with the first subscription
-        if (len(buf) - 5) % 4:
-            raise xplane.XPlaneDecodeError("dsel_length", f"DSEL of {len(buf)} bytes")
+        xplane.decode_dsel(buf)  # every client gets the whole state; a malformed DSEL is counted
         self.counts["dsel"] += 1
         link = self._link(addr)
         if addr not in self.subscribers:
@@ -312,7 +309,7 @@ class SimNode:
     def _drain(self) -> None:
         while True:
             try:
-                buf, addr = self.sock.recvfrom(2048, 0x40)  # MSG_DONTWAIT
+                buf, addr = self.sock.recvfrom(2048, socket.MSG_DONTWAIT)
             except BlockingIOError:
                 return
             self.handle(buf, addr)

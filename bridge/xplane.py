@@ -139,9 +139,9 @@ def encode_state(t: float, real_time_s: float, r: Vec3, v: Vec3, euler_ned: Vec3
 
 _STATE_RECORDS = (REC_TIMES, REC_RATES, REC_ATTITUDE, REC_GEO, REC_LOCAL)
 _NV = NO_VALUE
-_STATE_LAYOUT = (REC_TIMES, REC_RATES, REC_ATTITUDE, REC_GEO, REC_LOCAL, REC_THROTTLE_ACT)
-_STATE_STRUCT = struct.Struct("<5x" + "i8f" * len(_STATE_LAYOUT))  # the sim node's own packet, in order
-_STATE_PACK = struct.Struct("<" + "i8f" * len(_STATE_LAYOUT))
+STATE_LAYOUT = (REC_TIMES, REC_RATES, REC_ATTITUDE, REC_GEO, REC_LOCAL, REC_THROTTLE_ACT)  # the sim node's
+_STATE_STRUCT = struct.Struct("<5x" + "i8f" * len(STATE_LAYOUT))  # the sim node's own packet, in order
+_STATE_PACK = struct.Struct("<" + "i8f" * len(STATE_LAYOUT))
 _D2R = units.RAD_PER_DEG
 
 
@@ -170,7 +170,7 @@ def decode_state(buf: bytes) -> SimState:
     """
     if len(buf) == _STATE_STRUCT.size and buf[:4] == b"DATA":
         v = _STATE_STRUCT.unpack(buf)
-        if v[0::9] == _STATE_LAYOUT:
+        if v[0::9] == STATE_LAYOUT:
             # One sum is finite exactly when every term is (float32 values cannot overflow
             # a double's sum; NaN and infinity propagate): cheaper than a test per value.
             if isfinite(sum(v[1:7]) + sum(v[10:16]) + sum(v[19:25]) + sum(v[28:34]) + sum(v[37:43])):
@@ -265,6 +265,20 @@ def decode_lockstep_frame(buf: bytes) -> tuple[float, tuple[float, ...]] | None:
 
 def frame_index(t: float, rate_hz: float) -> int:
     return int(round(t * rate_hz))
+
+
+# --- DSEL (select data output) -------------------------------------------------------------
+
+def encode_dsel(records: tuple[int, ...] = STATE_LAYOUT) -> bytes:
+    """Ask for DATA output of these records (default: the sim node's whole state)."""
+    return b"DSEL\x00" + struct.pack(f"<{len(records)}i", *records)
+
+
+def decode_dsel(buf: bytes) -> tuple[int, ...]:
+    """The record indices a DSEL asks for."""
+    if bytes(buf[:4]) != b"DSEL" or (len(buf) - HEADER_LEN) % 4:
+        raise XPlaneDecodeError("dsel_length", f"DSEL of {len(buf)} bytes is not 5 + 4 n")
+    return struct.unpack_from(f"<{(len(buf) - HEADER_LEN) // 4}i", buf, HEADER_LEN)
 
 
 # --- RREF / DREF --------------------------------------------------------------------------

@@ -262,7 +262,7 @@ class ControllerNode:
             return
         while True:
             try:
-                buf, addr = self.gcs_sock.recvfrom(4096, 0x40)
+                buf, addr = self.gcs_sock.recvfrom(4096, socket.MSG_DONTWAIT)
             except (BlockingIOError, ConnectionRefusedError):
                 return
             except OSError:

@@ -184,3 +184,11 @@ def test_hot_paths_reject_non_finite_values(bad):
     struct.pack_into("<f", frame, 5 + 36 + 4 + 12, bad)  # throttle 4
     with pytest.raises(xplane.XPlaneDecodeError):
         xplane.decode_throttles(bytes(frame))
+
+
+def test_dsel_bytes():
+    pkt = xplane.encode_dsel()
+    assert pkt[:5] == b"DSEL\x00" and struct.unpack("<6i", pkt[5:]) == (1, 16, 17, 20, 21, 26)
+    assert xplane.decode_dsel(pkt) == xplane.STATE_LAYOUT
+    with pytest.raises(xplane.XPlaneDecodeError):
+        xplane.decode_dsel(pkt[:-1])
