@@ -146,18 +146,19 @@ _D2R = units.RAD_PER_DEG
 
 
 def encode_state_flat(t: float, real_time_s: float, r: Vec3, v: Vec3, euler_ned: Vec3, w_flu: Vec3,
-                      geodetic: Vec3, throttles: tuple[float, ...]) -> bytes:
+                      geodetic: Vec3, throttles: tuple[float, ...], ground_height_m: float = 0.0) -> bytes:
     """encode_state's packet, packed in one go (the sim node's hot path); the same bytes
-    (a test holds them equal), with enu_to_xplane_local and frames.flu_to_frd inlined."""
+    (a test holds them equal), with this module's own enu_to_xplane_local inlined."""
     roll, pitch, heading = euler_ned
     hd = math.degrees(heading) % 360.0
     lat, lon, h = geodetic
-    h_ft = h / units.M_PER_FT
+    h_ft, msl_ft = units.m_to_ft(h), units.m_to_ft(h + ground_height_m)
+    p, q, rr = frames.flu_to_frd(w_flu)
     return b"DATA\x00" + _STATE_PACK.pack(
         REC_TIMES, real_time_s, t, t, t, _NV, _NV, _NV, _NV,
-        REC_RATES, -w_flu[1], w_flu[0], -w_flu[2], _NV, _NV, _NV, _NV, _NV,
+        REC_RATES, q, p, rr, _NV, _NV, _NV, _NV, _NV,
         REC_ATTITUDE, math.degrees(pitch), math.degrees(roll), hd, hd, _NV, _NV, _NV, _NV,
-        REC_GEO, math.degrees(lat), math.degrees(lon), h_ft, h_ft, 0.0, h_ft, _NV, _NV,
+        REC_GEO, math.degrees(lat), math.degrees(lon), msl_ft, h_ft, 0.0, msl_ft, _NV, _NV,
         REC_LOCAL, r[0], r[2], -r[1], v[0], v[2], -v[1], _NV, _NV,
         REC_THROTTLE_ACT, *throttles[:8])
 
@@ -175,13 +176,13 @@ def decode_state(buf: bytes) -> SimState:
             # a double's sum; NaN and infinity propagate): cheaper than a test per value.
             if isfinite(sum(v[1:7]) + sum(v[10:16]) + sum(v[19:25]) + sum(v[28:34]) + sum(v[37:43])):
                 lx, ly, lz, lvx, lvy, lvz = v[37:43]
-                # Inlined on the hot path, the same as the general path below (a test holds
-                # them equal): xplane_local_to_enu, and frames.frd_to_flu of record 16's Q, P, R.
+                # The same as the general path below (a test holds them equal), with this
+                # module's own xplane_local_to_enu inlined; record 16 is Q, P, R.
                 return SimState(
                     t=v[2], r=(lx, -lz, ly), v=(lvx, -lvz, lvy),
                     euler_ned=(v[20] * _D2R, v[19] * _D2R, v[21] * _D2R),
-                    w=(v[11], -v[10], -v[12]),
-                    geodetic=(v[28] * _D2R, v[29] * _D2R, v[31] * units.M_PER_FT),
+                    w=frames.frd_to_flu((v[11], v[10], v[12])),
+                    geodetic=(v[28] * _D2R, v[29] * _D2R, units.ft_to_m(v[31])),
                     throttles=v[46:54])
             raise XPlaneDecodeError("non_finite", "state packet holds NaN or infinity")
     rec = decode_data(buf)
