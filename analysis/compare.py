@@ -41,19 +41,26 @@ def deviation(sil: dict, ref: dict) -> dict[int, tuple[float, float]]:
 
 
 def run(out: str | Path, scenario: str | Path | None = None, law: str = "tracking", vehicles: int | None = None,
-        wind_speed: float | None = None) -> dict:
+        wind_speed: float | None = None, sil_run: str | Path | None = None) -> dict:
+    """Compare a SIL flight with the reference; sil_run: an existing run folder to use
+    (its scenario.toml decides the flight), else the SIL flies the scenario into OUT/sil."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    res = launch.run(scenario=scenario, law=law, vehicles=vehicles, wind_speed=wind_speed, out=out / "sil",
-                     plots=False)
-    if res.returncode:
-        raise RuntimeError(f"the SIL flight failed: {res.error}")
-    sc = scenario_mod.load(out / "sil" / "scenario.toml")
+    if sil_run is None:
+        sil_run = out / "sil"
+        res = launch.run(scenario=scenario, law=law, vehicles=vehicles, wind_speed=wind_speed, out=sil_run,
+                         plots=False)
+        if res.returncode:
+            raise RuntimeError(f"the SIL flight failed: {res.error}")
+    sil_run = Path(sil_run)
+    sil_metrics = json.loads((sil_run / "metrics.json").read_text())
+    sc = scenario_mod.load(sil_run / "scenario.toml")
+    law = sc.law
     rows: list[str] = []
     ref_metrics = reference.fly(sc, rows=rows)
     (out / "reference_trajectory.csv").write_text(trajectory.HEADER + "".join(rows))
-    sil = trajectory.read(out / "sil" / "trajectory.csv")
-    ref = trajectory.read(out / "reference_trajectory.csv")
+    sil = trajectory.read(sil_run / "trajectory.csv")
+    ref = trajectory.read_lines(rows)
     dev = deviation(sil, ref)
     # Attribution: the same reference with the vehicle's drag added. What is left between it
     # and the SIL is the motor lag (and discretisation).
@@ -75,7 +82,7 @@ def run(out: str | Path, scenario: str | Path | None = None, law: str = "trackin
             "note": "drag_m: the analytical model with and without the vehicle's drag; what remains against "
                     "the model with drag is the 20 ms motor lag and discretisation",
         },
-        "sil": {k: res.metrics[k] for k in ("steady_error_m", "settle_time_s", "max_tilt_deg")},
+        "sil": {k: sil_metrics[k] for k in ("steady_error_m", "settle_time_s", "max_tilt_deg")},
         "reference": {k: ref_metrics[k] for k in ("steady_error_m", "settle_time_s", "max_tilt_deg")},
     }
     (out / "comparison.json").write_text(json.dumps(result, indent=2) + "\n")

@@ -72,7 +72,7 @@ def run(docs: str | Path = "docs", work: str | Path | None = None) -> str:
                          ("formation_error.png", "formation_error.png")):
         shutil.copy(work / "sil-tracking" / name, docs / target)
 
-    cmp = compare.run(work / "compare")
+    cmp = compare.run(work / "compare", sil_run=work / "sil-tracking")  # the flight flown above
     shutil.copy(work / "compare" / "time_response.png", docs / "fig6_sil_vs_reference.png")
     (docs / "comparison.json").write_text(json.dumps(cmp, indent=2) + "\n")
     md += ["", "## SIL against the analytical model (`python -m analysis.compare`)", "",

@@ -19,6 +19,9 @@ def test_sil_stays_within_5_cm_of_the_analytical_model(tmp_path):
     saved = json.loads((tmp_path / "comparison.json").read_text())
     assert set(saved["max_deviation_m"]) == {"1", "2", "3"}
     assert (tmp_path / "time_response.png").stat().st_size > 0
+    # an existing run folder is compared as it is, not flown again
+    again = compare.run(tmp_path / "again", sil_run=tmp_path / "sil")
+    assert again["max_deviation_m"] == r["max_deviation_m"] and not (tmp_path / "again" / "sil").exists()
 
 
 @pytest.fixture(scope="module")
