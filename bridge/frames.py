@@ -111,6 +111,7 @@ class LocalTangentFrame:
         p = _ecef(lat, lon, h, self.radius)
         dx, dy, dz = p[0] - self._o[0], p[1] - self._o[1], p[2] - self._o[2]
         e, n, u = self._e, self._n, self._u
+        # the east axis lies in the equatorial plane: e[2] is 0
         return (e[0] * dx + e[1] * dy, n[0] * dx + n[1] * dy + n[2] * dz, u[0] * dx + u[1] * dy + u[2] * dz)
 
     def to_geodetic(self, enu: Vec3) -> Vec3:

@@ -112,6 +112,7 @@ class ControllerNode:
         mav_sock.settimeout(None)  # blocking; timeouts are the kernel's (netio.set_recv_timeout)
         self._mav_rcvtimeo: float | None = None
         self.frames = 0
+        self._cpu0: float | None = None  # process CPU time when the flight started
         # where the time goes (s, summed): the leader link, the control law, logging
         self.timing = {"leader_link": 0.0, "control": 0.0, "log": 0.0}
 
@@ -403,7 +404,7 @@ class ControllerNode:
         return {"vehicle": self.i, "frames": self.frames, "faults": dict(self.faults), "links": self.links,
                 "events": [dict(e, vehicle=self.i) for e in self.tracker.events],
                 "gcs_requests": self.gcs.requests, "interrupted": interrupted, "error": error,
-                "cpu_s": time.process_time() - self._cpu0 if hasattr(self, "_cpu0") else None,
+                "cpu_s": None if self._cpu0 is None else time.process_time() - self._cpu0,
                 "timing_s": dict(self.timing, **{f"sim_{k}": v for k, v in self.simlink.timing.items()})}
 
     def close(self) -> None:
