@@ -19,6 +19,7 @@ Timing is measured here only; tests check behaviour.
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import platform
 import statistics
@@ -29,7 +30,7 @@ import time
 import timeit
 from pathlib import Path
 
-from bridge import launch, scenario as scenario_mod
+from bridge import launch, runtime, scenario as scenario_mod
 
 
 def _median(xs):
@@ -82,18 +83,22 @@ def floor_once(n: int, duration_s: float = 20.0) -> float:
     fdms = [Octocopter(sc.initial_position(i + 1), origin_lat_deg=sc.origin_lat_deg,
                        origin_lon_deg=sc.origin_lon_deg, fdm_rate_hz=sc.fdm_rate_hz) for i in range(n)]
     ctrls = [VehicleController(f.model, sc.law, sc.control_rate_hz) for f in fdms]
-    t0 = time.perf_counter()
-    for k in range(sc.periods + 1):
-        t = k / sc.control_rate_hz
-        states = [f.state() for f in fdms]
-        lead = states[0]
-        for i, (f, c, s) in enumerate(zip(fdms, ctrls, states)):
-            r_d, rdot_d = formation.command(i + 1, t, sc.formation, lead.r, lead.v)
-            out = c.step(VehicleState(t, s.r, s.v, s.R, s.w), Command(r_d, rdot_d))
-            if k < sc.periods:
-                f.set_throttles(out.throttles)
-                f.step(sc.substeps)
-    return duration_s / (time.perf_counter() - t0)
+    runtime.start_flight()  # as the nodes do
+    try:
+        t0 = time.perf_counter()
+        for k in range(sc.periods + 1):
+            t = k / sc.control_rate_hz
+            states = [f.state() for f in fdms]
+            lead = states[0]
+            for i, (f, c, s) in enumerate(zip(fdms, ctrls, states)):
+                r_d, rdot_d = formation.command(i + 1, t, sc.formation, lead.r, lead.v)
+                out = c.step(VehicleState(t, s.r, s.v, s.R, s.w), Command(r_d, rdot_d))
+                if k < sc.periods:
+                    f.set_throttles(out.throttles)
+                    f.step(sc.substeps)
+        return duration_s / (time.perf_counter() - t0)
+    finally:
+        gc.unfreeze()  # this process goes on to launch fleets
 
 
 def realtime_once(n: int, duration_s: float) -> dict:

@@ -26,7 +26,7 @@ import time
 from collections import Counter
 from pathlib import Path
 
-from bridge import netio, xplane
+from bridge import netio, runtime, xplane
 from bridge.faults import LinkFaultSpec, LinkFaults
 from bridge.fdm import FdmError, Octocopter
 
@@ -405,6 +405,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             print(f"sim node: vehicle {a.vehicle} on udp {host}:{port}, {'lockstep' if a.lockstep else 'realtime'}",
                   file=sys.stderr, flush=True)
+        runtime.start_flight()
         if a.lockstep:
             node.run_lockstep()
         else:

@@ -28,7 +28,7 @@ from collections import Counter
 from pathlib import Path
 
 from aircraft import model as aircraft_model
-from bridge import netio, scenario as scenario_mod, trajectory, xplane
+from bridge import netio, runtime, scenario as scenario_mod, trajectory, xplane
 from bridge.faults import LinkFaults
 from bridge.simlink import GIVE_UP_S, RETRY_S, LinkTimeout, SimLink
 from bridge.tlog import TlogWriter
@@ -469,6 +469,7 @@ def main(argv: list[str] | None = None) -> int:
                               gcs_addr=tuple(peers["gcs"]) if peers["gcs"] else None,
                               out_dir=Path(a.out) if a.out else None, lockstep=not a.realtime,
                               epoch_us=int(peers["epoch_us"]), status=status, sign_key=key)
+        runtime.start_flight()
         if a.realtime:
             node.fly_realtime()
         else:

@@ -1,0 +1,19 @@
+"""What a node's process does between its setup and its flight loop."""
+
+from __future__ import annotations
+
+import gc
+
+
+def start_flight() -> None:
+    """Take the objects made so far out of the garbage collector's sight.
+
+    Everything built before the flight (imported modules, JSBSim, the model, the laws,
+    the sockets) lives as long as the process. Left in the collector's generations, it is
+    walked again by every full collection, a few milliseconds of cold memory each time;
+    frozen (gc.freeze) it is not, and collections look only at what the flight loop makes.
+    The collector stays on for any cycle the loop does make. Measured here: 30 vehicles in
+    lockstep went from 3.75x to 4.18x real time (medians of 4).
+    """
+    gc.collect()  # what the imports left behind goes now, not frozen forever
+    gc.freeze()

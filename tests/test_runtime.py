@@ -1,0 +1,25 @@
+import gc
+import weakref
+
+from bridge import runtime
+
+
+class _Node:
+    pass
+
+
+def test_start_flight_freezes_what_exists_and_still_collects_new_cycles():
+    before = _Node()
+    try:
+        runtime.start_flight()
+        assert gc.get_freeze_count() > 0
+        assert not any(o is before for o in gc.get_objects())  # out of the collector's generations
+        cycle = _Node()
+        cycle.me = cycle
+        gone = weakref.ref(cycle)
+        del cycle
+        gc.collect()
+        assert gone() is None  # a cycle made in the flight loop is still collected
+    finally:
+        gc.unfreeze()
+    assert any(o is before for o in gc.get_objects())
