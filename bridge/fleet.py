@@ -34,7 +34,7 @@ def _die_with_parent() -> None:
         pass
 
 
-def _preexec(same_layout: bool, batch: bool):
+def _preexec(same_layout: bool, batch: bool, cpu: int | None):
     """What a node's process sets up between fork and exec (all of it survives the exec).
 
     - It dies with the launcher (PR_SET_PDEATHSIG).
@@ -46,6 +46,7 @@ def _preexec(same_layout: bool, batch: bool):
       then waits for the sender to block instead of preempting it halfway through its
       period, which saves context switches in a lockstep flight (3 vehicles: 49x -> 52x real
       time). Not for realtime flights, where the wake-up latency is the point.
+    - cpu: pinned to that CPU (a lane's, bridge/lanes.py).
     """
     def setup() -> None:
         _die_with_parent()
@@ -54,9 +55,16 @@ def _preexec(same_layout: bool, batch: bool):
                 ctypes.CDLL("libc.so.6", use_errno=True).personality(_ADDR_NO_RANDOMIZE)
             except OSError:
                 pass
-        if batch:
+        # Both are Linux's; elsewhere, and where the kernel says no, the node runs as it
+        # would anyway: slower, not wrong.
+        if batch and hasattr(os, "SCHED_BATCH"):
             try:
                 os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
+            except OSError:
+                pass
+        if cpu is not None and hasattr(os, "sched_setaffinity"):
+            try:
+                os.sched_setaffinity(0, {cpu})
             except OSError:
                 pass
     return setup
@@ -94,9 +102,10 @@ class Fleet:
         self.prefix = prefix or []
 
     def start(self, name: str, module: str, args: list[str], wrapper: list[str] | None = None, *,
-              same_layout: bool = False, batch: bool = False) -> Node:
+              same_layout: bool = False, batch: bool = False, cpu: int | None = None,
+              pass_fds: tuple[int, ...] = ()) -> Node:
         """Start `python -m module args`, behind `wrapper` (e.g. ip netns exec NS) if given;
-        same_layout and batch as in _preexec."""
+        same_layout, batch and cpu as in _preexec; pass_fds: descriptors it inherits."""
         log_path = self.log_dir / f"{name.replace(' ', '')}.log"
         log = open(log_path, "ab")
         cmd = [*(wrapper or []), sys.executable, "-m", module, *args]
@@ -105,8 +114,8 @@ class Fleet:
         # fleet in order) but the launcher's session, so the fleet shares one scheduler
         # autogroup instead of each node competing as a session of its own.
         proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=log,
-                                preexec_fn=_preexec(same_layout, batch),
-                                process_group=0, env=env)
+                                preexec_fn=_preexec(same_layout, batch, cpu),
+                                process_group=0, env=env, pass_fds=pass_fds)
         log.close()
         node = Node(name, proc, log_path)
         os.set_blocking(proc.stdout.fileno(), False)

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import tomli_w
 
-from bridge import fleetfile, netio, runfolder, scenario as scenario_mod
+from bridge import fleetfile, lanes, netio, runfolder, scenario as scenario_mod
 from bridge.fleet import Fleet, NodeFailed
 from controllers.gains import position_gains
 from aircraft import model as aircraft_model
@@ -79,10 +79,14 @@ class _Progress:
 
 def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: str | None = None,
         hosts: list[fleetfile.Host] | None = None, quiet: bool = False,
-        sign_key: str | None = None) -> tuple[float | None, str | None]:
-    """Start the fleet, fly, stop every process. Returns (flight wall time, error or None)."""
+        sign_key: str | None = None, use_lanes: bool = True) -> tuple[float | None, str | None]:
+    """Start the fleet, fly, stop every process. Returns (flight wall time, error or None).
+
+    A lockstep fleet on loopback flies in lanes (bridge/lanes.py) unless use_lanes is False."""
     fleet = Fleet(out)
     hosts = hosts or fleetfile.for_fleet(None, sc.vehicles, "127.0.0.1")
+    local_fleet = all(netio.is_loopback(h.address) and not h.command for h in hosts)
+    lane_plan = lanes.Lanes(sc.vehicles) if use_lanes and local_fleet and not realtime else None
 
     progress = _Progress(sc) if not quiet else None
     scenario_file = out / "scenario.toml"
@@ -105,8 +109,9 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
                     "--in-loss", repr(sc.sim_link.loss), "--in-duplicate", repr(sc.sim_link.duplicate),
                     "--report", str(out / f"sim{i}.json")]
             args += ["--start-on-subscribe", "--duration", repr(sc.duration_s)] if realtime else ["--lockstep"]
+            cpu = lane_plan.cpu_of(i) if lane_plan else None
             sims.append(fleet.start(f"sim {i}", "bridge.simnode", args, wrapper, same_layout=local,
-                                    batch=not realtime))
+                                    batch=not realtime, cpu=cpu))
             args = ["--vehicle", str(i), "--scenario", str(scenario_file), "--out", str(out), "--bind", bind,
                     "--announce", "--gcs", gcs_endpoint]
             if realtime:
@@ -114,7 +119,11 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
             if sign_key:
                 args += ["--sign-key", str(sign_key)]
             ctrls.append(fleet.start(f"controller {i}", "controllers.node", args, wrapper, same_layout=local,
-                                     batch=not realtime))
+                                     batch=not realtime, cpu=cpu,
+                                     pass_fds=lane_plan.fds_of(i) if lane_plan else ()))
+        if lane_plan:
+            lane_go = [lane_plan.go(i) for i in range(1, sc.vehicles + 1)]
+            lane_plan.close()  # every controller has its own copies now
         fleet.wait_ready(sims + ctrls)  # all 2N start together: their imports overlap
         epoch_us = int(time.time() * 1e6)
         followers = [list(c.ready) for c in ctrls[1:]]
@@ -125,7 +134,8 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
             fleet.send_line(sim, "GO " + json.dumps({"owner": [c.ready[0], c.ports[1]]}))
         for i, (sim, c) in enumerate(zip(sims, ctrls), start=1):
             go = {"sim": list(sim.ready), "followers": followers if i == 1 else [],
-                  "gcs": list(gcs_addr) if gcs_addr else None, "epoch_us": epoch_us}
+                  "gcs": list(gcs_addr) if gcs_addr else None, "epoch_us": epoch_us,
+                  "lane": lane_go[i - 1] if lane_plan else None}
             fleet.send_line(c, "GO " + json.dumps(go))
         while not all(c.proc.poll() is not None for c in ctrls):
             fleet.pump(0.1, progress.update if progress else None)
@@ -141,6 +151,8 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
         error = "interrupted (Ctrl-C)"
     finally:
         fleet.stop()
+        if lane_plan:
+            lane_plan.close()
         for s, h in old.items():
             signal.signal(s, h)
         if progress:
@@ -159,7 +171,7 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
         link_loss: float | None = None, link_delay_ms: float | None = None, link_duplicate: float | None = None,
         link_reorder: float | None = None, leader_timeout_s: float | None = None, sign_key: str | Path | None = None,
         out: str | Path | None = None, plots: bool = True, quiet: bool = True, bind: str = "127.0.0.1",
-        fleet_file: str | Path | None = None) -> RunResult:
+        fleet_file: str | Path | None = None, use_lanes: bool = True) -> RunResult:
     """Fly a scenario through the SIL and write its run folder; the launcher's whole job."""
     sc = scenario_mod.load(scenario or scenario_mod.DEFAULT_SCENARIO)
     sc = scenario_mod.with_overrides(sc, vehicles=vehicles, duration_s=duration_s, law=law,
@@ -178,7 +190,7 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
     with open(out / "scenario.toml", "wb") as fh:
         tomli_w.dump(sc.to_dict(), fh)
     wall, error = fly(sc, out, realtime=realtime, gcs=gcs, hosts=hosts, quiet=quiet,
-                      sign_key=str(Path(sign_key).resolve()) if sign_key else None)
+                      sign_key=str(Path(sign_key).resolve()) if sign_key else None, use_lanes=use_lanes)
     runfolder.merge_trajectory(out, sc)
     runfolder.merge_tlog(out, sc.vehicles)
     gains = position_gains(aircraft_model.load().spec).as_dict()
@@ -252,13 +264,16 @@ def main(argv: list[str] | None = None) -> int:
                    help="sign MAVLink 2 on the inter-vehicle and GCS links: a 32-byte key file or a passphrase file")
     p.add_argument("--bind", default="127.0.0.1", help="address the nodes bind (default loopback only)")
     p.add_argument("--fleet", default=None, help="fleet file: a host (address, command) per vehicle")
+    p.add_argument("--no-lanes", action="store_true",
+                   help="lockstep: let the kernel interleave the nodes period by period instead of giving "
+                        "each vehicle its CPU for a batch of periods (slower; the same flight)")
     a = p.parse_args(argv)
     try:
         res = run(vehicles=a.vehicles, scenario=a.scenario, duration_s=a.duration, law=a.law, wind_speed=a.wind,
                   wind_from_deg=a.wind_from, turbulence=a.turbulence, realtime=a.realtime, gcs=a.gcs, seed=a.seed,
                   link_loss=a.link_loss, link_delay_ms=a.link_delay_ms, link_duplicate=a.link_dup,
                   link_reorder=a.link_reorder, leader_timeout_s=a.leader_timeout, sign_key=a.sign_key, out=a.out,
-                  plots=not a.no_plots, quiet=False, bind=a.bind, fleet_file=a.fleet)
+                  plots=not a.no_plots, quiet=False, bind=a.bind, fleet_file=a.fleet, use_lanes=not a.no_lanes)
     except (scenario_mod.ScenarioError, netio.EndpointError, SigningError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

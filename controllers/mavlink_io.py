@@ -153,6 +153,7 @@ _LPN_EXTRA = mavlink2.MAVLink_local_position_ned_message.crc_extra
 _LPN_LEN = 28
 _LPN_PAYLOAD = struct.Struct("<I6f")
 _LPN_EXTRA_BYTE = bytes((_LPN_EXTRA,))
+LPN_PACKET_MAX = 12 + _LPN_LEN + 13  # bytes of one LOCAL_POSITION_NED packet, signed
 
 
 def _crc16(data: bytes) -> int:
@@ -178,3 +179,23 @@ def fast_local_position(buf: bytes) -> LeaderSample | None:
     payload = buf[10:10 + plen] if plen == _LPN_LEN else bytes(buf[10:10 + plen]).ljust(_LPN_LEN, b"\0")
     ms, x, y, z, vx, vy, vz = _LPN_PAYLOAD.unpack(payload)
     return LeaderSample(ms, frames.ned_to_enu((x, y, z)), frames.ned_to_enu((vx, vy, vz)), buf[5])
+
+
+def fast_local_positions(buf: bytes) -> list[LeaderSample] | None:
+    """The samples of a datagram of one or more unsigned LOCAL_POSITION_NED packets back to
+    back (a lockstep leader sends a batch's samples in one datagram), each decoded and
+    checked as fast_local_position does. None when any part of it is anything else."""
+    n = len(buf)
+    if n == 12 + _LPN_LEN or n < 12:  # one packet, the usual case, or too short for any
+        sample = fast_local_position(buf)
+        return None if sample is None else [sample]
+    out = []
+    off = 0
+    while off < n:
+        end = off + 12 + buf[off + 1] if n - off >= 12 else n + 1
+        sample = fast_local_position(buf[off:end]) if end <= n else None
+        if sample is None:
+            return None
+        out.append(sample)
+        off = end
+    return out

@@ -20,15 +20,17 @@ import heapq
 import itertools
 import json
 import math
+import os
 import signal
 import socket
 import sys
 import time
 from collections import Counter
+from dataclasses import dataclass
 from pathlib import Path
 
 from aircraft import model as aircraft_model
-from bridge import netio, runtime, scenario as scenario_mod, trajectory, xplane
+from bridge import lanes, netio, runtime, scenario as scenario_mod, trajectory, xplane
 from bridge.faults import LinkFaults
 from bridge.simlink import GIVE_UP_S, RETRY_S, LinkTimeout, SimLink
 from bridge.tlog import TlogWriter
@@ -46,6 +48,25 @@ MAX_LEAD_S = 1.0  # realtime: a leader sample this far ahead of our own clock is
 
 class Stop(Exception):
     """SIGTERM or SIGINT."""
+
+
+@dataclass
+class Lane:
+    """This vehicle's lane (bridge/lanes.py)."""
+
+    turn: lanes.Turn
+    reports: lanes.BatchReports
+    batch: int  # control periods per turn
+    followers: list[int]  # the leader's: the vehicles whose batch reports it waits on
+
+    @classmethod
+    def from_go(cls, vehicle: int, go: dict) -> Lane:
+        """From the `lane` entry of the launcher's GO line (descriptors this process inherited)."""
+        wait_s = GIVE_UP_S * (go["lane_size"] + 1)  # a whole lane may fly its batches first
+        who = f"vehicle {vehicle}"
+        return cls(lanes.Turn(*go["turn"], timeout_s=wait_s, who=who),
+                   lanes.BatchReports(go["reports"], timeout_s=wait_s, who=who), int(go["batch"]),
+                   list(range(2, go["vehicles"] + 1)) if vehicle == 1 else [])
 
 
 def _raise_stop(signum, frame):
@@ -108,13 +129,16 @@ class ControllerNode:
             self._rows = open(Path(out_dir) / f"vehicle{vehicle}.rows", "wb", buffering=0)
             self._tlog = TlogWriter(Path(out_dir) / f"vehicle{vehicle}.tlog")
         self._leader_buf: dict[int, mavlink_io.LeaderSample] = {}
+        self._unsent: list[tuple[int, bytes]] = []  # leader: (frame, LOCAL_POSITION_NED) not yet sent
+        self._leader_bufsize = 4096  # bytes: a datagram of the leader link, at most
         self._own_t = 0.0
         mav_sock.settimeout(None)  # blocking; timeouts are the kernel's (netio.set_recv_timeout)
         self._mav_rcvtimeo: float | None = None
         self.frames = 0
         self._cpu0: float | None = None  # process CPU time when the flight started
+        self._lane: Lane | None = None
         # where the time goes (s, summed): the leader link, the control law, logging
-        self.timing = {"leader_link": 0.0, "control": 0.0, "log": 0.0}
+        self.timing = {"leader_link": 0.0, "control": 0.0, "log": 0.0, "lane_wait": 0.0}
 
     # --- links -----------------------------------------------------------------------------
     def _tlog_write(self, t: float, packets: bytes | list[bytes]) -> None:
@@ -138,7 +162,7 @@ class ControllerNode:
         else:
             flags = socket.MSG_DONTWAIT
         try:
-            buf, ancdata, _, addr = self.mavsock.recvmsg(4096, netio.TIMESTAMP_CMSG_SPACE, flags)
+            buf, ancdata, _, addr = self.mavsock.recvmsg(self._leader_bufsize, netio.TIMESTAMP_CMSG_SPACE, flags)
         except (BlockingIOError, socket.timeout):
             return False
         self._on_leader_datagram(buf, addr, netio.kernel_rx_time(ancdata))
@@ -153,12 +177,13 @@ class ControllerNode:
     def _on_leader_datagram(self, buf: bytes, addr, rx_time: float) -> None:
         """A datagram on the leader link, as it physically arrived (before the fault layer)."""
         if self.verifier is None:
-            sample = mavlink_io.fast_local_position(buf)
-            if sample is not None:
-                if sample.system_id != 1:
-                    self._fault("not_the_leader")
-                else:
-                    self._on_leader_sample(sample, rx_time)
+            samples = mavlink_io.fast_local_positions(buf)
+            if samples is not None:
+                for sample in samples:
+                    if sample.system_id != 1:
+                        self._fault("not_the_leader")
+                    else:
+                        self._on_leader_sample(sample, rx_time)
                 return
         for msg in self._parse(self.leader_parser, buf):
             kind = msg.get_type()
@@ -249,14 +274,22 @@ class ControllerNode:
             _, _, _, sample = heapq.heappop(self._schedule)
             self._deliver(sample)
 
-    def _send_leader_position(self, k: int, s: xplane.SimState) -> None:
+    def _leader_position(self, k: int, s: xplane.SimState) -> None:
+        """Frame k's LOCAL_POSITION_NED: logged now, sent with the next _publish_batch."""
         packet = mavlink_io.encode_local_position(self.mav, s.t, s.r, s.v)
-        link = self.links["leader_out"]
-        link["send_times"][k] = time.time()  # before the first send, so no latency reads negative
-        for addr in self.followers:
-            netio.send(self.mavsock, packet, addr, self.faults)
-        link["sent"] += 1
+        self._unsent.append((k, packet))
         self._tlog_write(s.t, packet)
+
+    def _publish_batch(self) -> None:
+        link = self.links["leader_out"]
+        now = time.time()  # before the first send, so no latency reads negative
+        for k, _ in self._unsent:
+            link["send_times"][k] = now
+        datagram = b"".join(packet for _, packet in self._unsent)  # MAVLink packets back to back
+        for addr in self.followers:
+            netio.send(self.mavsock, datagram, addr, self.faults)
+        link["sent"] += len(self._unsent)
+        self._unsent.clear()
 
     def _poll_gcs(self) -> None:
         if self.gcs_sock is None:
@@ -339,26 +372,55 @@ class ControllerNode:
         self.timing["log"] += time.perf_counter() - t0
 
     # --- flights ---------------------------------------------------------------------------
-    def fly_lockstep(self) -> None:
+    def fly_lockstep(self, lane: Lane | None = None) -> None:
+        """The whole flight in lockstep; with a lane, batch by batch in turns (bridge/lanes.py)."""
         self._cpu0 = time.process_time()
+        self._lane = lane
         self.simlink.subscribe()
         last = self.sc.periods
-        for k in range(last + 1):
-            s = self.simlink.state_for(k)
-            if self.i != 1:
+        step = lane.batch if lane else last + 1
+        if lane:  # a batch's samples come in one datagram
+            self._leader_bufsize = max(self._leader_bufsize, lane.batch * mavlink_io.LPN_PACKET_MAX)
+        for n, start in enumerate(range(0, last + 1, step)):
+            end = min(last, start + step - 1)
+            if lane:
                 t0 = time.perf_counter()
-                self._leader_lockstep(k)
-                self.timing["leader_link"] += time.perf_counter() - t0
-            out, r_d, t = self._control(k, s)
-            if k < last:
-                self.simlink.send_throttles(k, out.throttles)  # first: the sim steps while we do the rest
-            if self.i == 1:
-                t0 = time.perf_counter()
-                self._send_leader_position(k, s)
-                self.timing["leader_link"] += time.perf_counter() - t0
-            self._log(k, s, out, r_d, t)
-            if k % 9 == 0:
-                self._poll_gcs()
+                if self.i == 1:
+                    lane.reports.wait(lane.followers, n - lanes.AHEAD + 1)
+                else:
+                    self._wait_leader_frame(end)  # the whole batch's samples are here: no waiting in turn
+                lane.turn.take()
+                self.timing["lane_wait"] += time.perf_counter() - t0
+            for k in range(start, end + 1):
+                self._lockstep_period(k, last, lane is None)
+            if lane:
+                lane.turn.give()
+                if self.i == 1:
+                    t0 = time.perf_counter()
+                    self._publish_batch()
+                    self.timing["leader_link"] += time.perf_counter() - t0
+                else:
+                    lane.reports.report(self.i, n)
+
+    def _lockstep_period(self, k: int, last: int, publish: bool) -> None:
+        """Frame k: the leader's position goes out at once when `publish`, else with its batch."""
+        s = self.simlink.state_for(k)
+        if self.i != 1:
+            t0 = time.perf_counter()
+            self._leader_lockstep(k)
+            self.timing["leader_link"] += time.perf_counter() - t0
+        out, r_d, t = self._control(k, s)
+        if k < last:
+            self.simlink.send_throttles(k, out.throttles)  # first: the sim steps while we do the rest
+        if self.i == 1:
+            t0 = time.perf_counter()
+            self._leader_position(k, s)
+            if publish:
+                self._publish_batch()
+            self.timing["leader_link"] += time.perf_counter() - t0
+        self._log(k, s, out, r_d, t)
+        if k % 9 == 0:
+            self._poll_gcs()
 
     def fly_realtime(self) -> None:
         self._cpu0 = time.process_time()
@@ -382,7 +444,8 @@ class ControllerNode:
             k = xplane.frame_index(s.t, self.rate)
             self.simlink.received(k)
             if self.i == 1:
-                self._send_leader_position(k, s)
+                self._leader_position(k, s)
+                self._publish_batch()
             else:
                 self._own_t = s.t
                 self._leader_realtime()
@@ -405,13 +468,19 @@ class ControllerNode:
                 "events": [dict(e, vehicle=self.i) for e in self.tracker.events],
                 "gcs_requests": self.gcs.requests, "interrupted": interrupted, "error": error,
                 "cpu_s": None if self._cpu0 is None else time.process_time() - self._cpu0,
-                "timing_s": dict(self.timing, **{f"sim_{k}": v for k, v in self.simlink.timing.items()})}
+                "timing_s": dict(self.timing, **{f"sim_{k}": v for k, v in self.simlink.timing.items()}),
+                "lane": None if self._lane is None else {"batch": self._lane.batch, "cpus": _cpus()}}
 
     def close(self) -> None:
         if self._rows is not None:
             self._rows.close()
         if self._tlog is not None:
             self._tlog.close()
+
+
+def _cpus() -> list[int] | None:
+    """The CPUs this process may run on (its lane's one, when pinned)."""
+    return sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -441,7 +510,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{tag} error: {exc}", file=sys.stderr)
         return 2
     peers = {"followers": [netio.parse_hostport(f, "--followers") for f in a.followers.split(",") if f],
-             "gcs": gcs_addr, "epoch_us": int(time.time() * 1e6)}
+             "gcs": gcs_addr, "epoch_us": int(time.time() * 1e6), "lane": None}
     if a.announce:
         host, port = mav_sock.getsockname()
         print(f"READY {host} {port} {xp_sock.getsockname()[1]}", flush=True)
@@ -450,7 +519,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{tag} error: expected a GO line on stdin, got {line[:40]!r}", file=sys.stderr)
             return 2
         go = json.loads(line[3:])
-        peers.update({k: go[k] for k in ("followers", "gcs", "epoch_us") if k in go})
+        peers.update({k: go[k] for k in ("followers", "gcs", "epoch_us", "lane") if k in go})
         if go.get("sim"):
             sim_addr = tuple(go["sim"])
     gcs_sock = netio.udp_socket(a.bind, 0) if peers["gcs"] else None
@@ -473,10 +542,10 @@ def main(argv: list[str] | None = None) -> int:
         if a.realtime:
             node.fly_realtime()
         else:
-            node.fly_lockstep()
+            node.fly_lockstep(Lane.from_go(a.vehicle, peers["lane"]) if peers["lane"] else None)
     except Stop:
         interrupted = True
-    except LinkTimeout as exc:
+    except (LinkTimeout, lanes.LaneError) as exc:
         error, rc = str(exc), 3
         print(f"{tag} error: {exc}", file=sys.stderr, flush=True)
     finally:

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bridge import launch, scenario as scenario_mod, trajectory
+from bridge import lanes, launch, scenario as scenario_mod, trajectory
 from tests.conftest import children_of
 
 pytestmark = pytest.mark.flight
@@ -87,6 +87,28 @@ def test_paper_law_shows_the_ramp_lag_in_sil(tmp_path):
         lag = np.mean(traj["xd_east_m"][sel] - traj["x_east_m"][sel])
         assert lag == pytest.approx(predicted, rel=0.05)
     assert res.metrics["steady_error_m"] == pytest.approx(5 * predicted, rel=0.05)
+
+
+def test_lanes_change_the_order_of_work_not_the_flight(tmp_path):
+    """Lanes (bridge/lanes.py) against the kernel's own interleaving, with every leader-link
+    fault on so that batched samples meet loss, delay, duplicates and reordering."""
+    kw = dict(vehicles=4, duration_s=3.0, law="paper", turbulence="moderate", wind_speed=3.0, link_loss=0.1,
+              link_delay_ms=30.0, link_duplicate=0.05, link_reorder=0.1, plots=False)
+    a = launch.run(out=tmp_path / "lanes", **kw)
+    b = launch.run(out=tmp_path / "kernel", use_lanes=False, **kw)
+    assert a.returncode == b.returncode == 0, (a.error, b.error)
+    assert (tmp_path / "lanes" / "trajectory.csv").read_bytes() == (tmp_path / "kernel" / "trajectory.csv").read_bytes()
+    reports = [json.loads((tmp_path / "lanes" / f"vehicle{i}.json").read_text()) for i in range(1, 5)]
+    cpus = sorted(os.sched_getaffinity(0))
+    for i, rep in enumerate(reports, start=1):
+        assert rep["lane"]["batch"] == lanes.BATCH
+        assert rep["lane"]["cpus"] == [cpus[(i - 1) % len(cpus)]]  # pinned to its lane's CPU
+    # the same samples met the same fates
+    fates = [[(link["link"], link["delivered"], link["injected_loss"]) for link in run.metrics["links"]
+              if "delivered" in link] for run in (a, b)]
+    assert fates[0] == fates[1] and len(fates[0]) == 3
+    assert json.loads((tmp_path / "kernel" / "vehicle1.json").read_text())["lane"] is None
+    _no_children()
 
 
 @pytest.mark.parametrize("n", [1, 10])

@@ -42,3 +42,23 @@ def test_every_packet_of_a_node_has_the_next_sequence_number():
     mav = mavlink_io.encoder(3)
     seqs = [mavlink_io.encode_local_position(mav, k / 90, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))[4] for k in range(300)]
     assert seqs == [k % 256 for k in range(300)]
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.lists(st.tuples(st.floats(0, 3600), st.floats(-1e4, 1e4), st.floats(-50, 50)), min_size=1, max_size=64))
+def test_a_batch_datagram_decodes_as_pymavlink_reads_it(samples):
+    """A lockstep leader's batch: packets back to back in one datagram (how pymavlink reads a stream)."""
+    mav = mavlink_io.encoder(1)
+    buf = b"".join(mavlink_io.encode_local_position(mav, t, (x, -x, 2.0), (v, 0.0, -v)) for t, x, v in samples)
+    slow = [mavlink_io.decode_local_position(m) for m in mavlink_io.parse_datagram(mavlink_io.parser(), buf)]
+    assert mavlink_io.fast_local_positions(buf) == slow and len(slow) == len(samples)
+
+
+def test_a_batch_with_anything_wrong_in_it_goes_to_the_general_path():
+    mav = mavlink_io.encoder(1)
+    pkts = [mavlink_io.encode_local_position(mav, k / 90, (1.0, 2.0, 3.0), (0.0, 0.0, 0.0)) for k in range(3)]
+    hb = mavlink_io.pack(mav, mav.heartbeat_encode(0, 0, 0, 0, 0))
+    damaged = bytearray(pkts[1])
+    damaged[14] ^= 0x01
+    for bad in (pkts[0] + bytes(damaged) + pkts[2], pkts[0] + hb, pkts[0] + pkts[1][:-1], pkts[0] + b"\x00" * 5, b""):
+        assert mavlink_io.fast_local_positions(bad) is None
