@@ -8,7 +8,8 @@ Each figure is the median of --runs runs (at least 5 for the published table):
   wall time including start-up;
 - the floor: the same FDMs and controllers stepped in one process with no sockets, at the
   same rates (floor_rtf_3), and the ratio of SIL time to floor time;
-- lockstep scaling for N vehicles (rtf_by_n), with the nodes' CPU per vehicle-period (cpu_us_by_n);
+- lockstep scaling for N vehicles (rtf_by_n), with the nodes' CPU per vehicle-period (cpu_us_by_n),
+  and the largest N again without lanes (the kernel interleaving the nodes period by period);
 - realtime at 90 Hz for N vehicles: tick interval p50, p99 and max, and the share of missed
   deadlines (a tick that starts a whole period late) (realtime_by_n);
 - where the time goes in one control period: each node's own section timers (wall time,
@@ -37,9 +38,9 @@ def _median(xs):
     return statistics.median(xs) if xs else None
 
 
-def sil_once(n: int, duration_s: float = 20.0) -> dict:
+def sil_once(n: int, duration_s: float = 20.0, use_lanes: bool = True) -> dict:
     with tempfile.TemporaryDirectory(prefix="silbench-") as tmp:
-        res = launch.run(vehicles=n, duration_s=duration_s, out=Path(tmp) / "run", plots=False)
+        res = launch.run(vehicles=n, duration_s=duration_s, out=Path(tmp) / "run", plots=False, use_lanes=use_lanes)
         if res.returncode:
             raise RuntimeError(f"benchmark flight failed: {res.error}")
         loop = res.metrics["wall_s"]
@@ -178,6 +179,13 @@ def run(runs: int = 5, sizes=(1, 3, 10, 30), rt_sizes=(3, 10, 20), rt_duration_s
         out["rtf_by_n"][str(n)] = _median([r["rtf"] for r in rs])
         mid = min(rs, key=lambda r: abs(r["rtf"] - out["rtf_by_n"][str(n)]))["nodes"]
         out["cpu_us_by_n"][str(n)] = {"controller": mid["controller_cpu_us"], "sim": mid["sim_cpu_us"]}
+    out["without_lanes"] = {}
+    for n in sizes[-1:]:
+        log(f"{n} vehicles, lockstep, without lanes ...")
+        rs = [sil_once(n, use_lanes=False) for _ in range(runs)]
+        rtf = _median([r["rtf"] for r in rs])
+        mid = min(rs, key=lambda r: abs(r["rtf"] - rtf))["nodes"]
+        out["without_lanes"][str(n)] = {"rtf": rtf, "controller": mid["controller_cpu_us"], "sim": mid["sim_cpu_us"]}
     out["realtime_by_n"] = {}
     for n in rt_sizes:
         log(f"{n} vehicles, realtime {rt_duration_s:g} s ...")
@@ -199,6 +207,9 @@ def table(r: dict) -> str:
         cpu = r.get("cpu_us_by_n", {}).get(n)
         per = f" (CPU per vehicle-period: controller {cpu['controller']:.0f} us, sim {cpu['sim']:.0f} us)" if cpu else ""
         lines.append(f"| lockstep, {n} vehicles | {v:.1f}x real time{per} |")
+    for n, v in r.get("without_lanes", {}).items():
+        lines.append(f"| lockstep, {n} vehicles, without lanes (`--no-lanes`) | {v['rtf']:.1f}x real time (CPU per "
+                     f"vehicle-period: controller {v['controller']:.0f} us, sim {v['sim']:.0f} us) |")
     for n, v in r["realtime_by_n"].items():
         lines.append(f"| realtime 90 Hz, {n} vehicles: tick p50 / p99 / max | {v['p50_ms']:.2f} / {v['p99_ms']:.2f} / "
                      f"{v['max_ms']:.2f} ms, missed {100 * v['missed_share']:.3f} % (worst run {100 * v['worst_missed_share']:.3f} %) |")

@@ -15,11 +15,12 @@ def test_bench_reports_every_figure():
         assert r[key] is not None, key
     assert set(r["rtf_by_n"]) == set(r["cpu_us_by_n"]) == {"1"} and set(r["realtime_by_n"]) == {"1"}
     assert r["cpu_us_by_n"]["1"]["controller"] > 0 and r["cpu_us_by_n"]["1"]["sim"] > 0
+    assert set(r["without_lanes"]) == {"1"} and r["without_lanes"]["1"]["rtf"] > 0
     rt = r["realtime_by_n"]["1"]
     assert rt["p50_ms"] > 0 and 0.0 <= rt["missed_share"] <= 1.0
     nodes = r["period_breakdown_3"]["per_vehicle_in_flight"]
     assert {"fdm", "decode", "encode", "send", "wait"} <= set(nodes["sim_us"])
-    assert {"control", "log", "sim_wait", "sim_decode"} <= set(nodes["controller_us"])
+    assert {"control", "log", "sim_wait", "sim_decode", "lane_wait"} <= set(nodes["controller_us"])
     assert "fdm_step_4x360Hz" in r["period_breakdown_3"]["alone_us"]
     text = bench.table(r)
-    assert "rtf_3" in text and "floor" in text
+    assert "rtf_3" in text and "floor" in text and "without lanes" in text
