@@ -4,8 +4,9 @@
 
 It subscribes to its sim node's state (X-Plane DSEL), runs the laws at the control rate and
 sends the 8 throttles back as DATA record 25. It is MAVLink system `vehicle`: the leader
-(1) sends LOCAL_POSITION_NED to every follower each control period; a follower computes
-Eq. 30 from it. Telemetry goes to a ground station (and to the node's tlog).
+(1) sends LOCAL_POSITION_NED to every follower each control period (in a lockstep
+fleet's lanes, a batch's samples together in one datagram: bridge/lanes.py); a follower
+computes Eq. 30 from it. Telemetry goes to a ground station (and to the node's tlog).
 
 Started by the launcher it prints `READY host mavlink-port xplane-port`, reads one `GO
 {json}` line on stdin with its peers (its sim node; for the leader, the followers), prints `STATUS {json}` lines while it flies and
@@ -137,7 +138,7 @@ class ControllerNode:
         self.frames = 0
         self._cpu0: float | None = None  # process CPU time when the flight started
         self._lane: Lane | None = None
-        # where the time goes (s, summed): the leader link, the control law, logging
+        # where the time goes (s, summed): the leader link, the control law, logging, waiting in the lane
         self.timing = {"leader_link": 0.0, "control": 0.0, "log": 0.0, "lane_wait": 0.0}
 
     # --- links -----------------------------------------------------------------------------
@@ -522,6 +523,12 @@ def main(argv: list[str] | None = None) -> int:
         peers.update({k: go[k] for k in ("followers", "gcs", "epoch_us", "lane") if k in go})
         if go.get("sim"):
             sim_addr = tuple(go["sim"])
+        if peers["lane"]:
+            try:
+                peers["lane"] = Lane.from_go(a.vehicle, peers["lane"])
+            except (KeyError, TypeError, ValueError) as exc:
+                print(f"{tag} error: the GO line's lane entry is malformed ({exc!r})", file=sys.stderr)
+                return 2
     gcs_sock = netio.udp_socket(a.bind, 0) if peers["gcs"] else None
 
     def status(d):
@@ -542,7 +549,7 @@ def main(argv: list[str] | None = None) -> int:
         if a.realtime:
             node.fly_realtime()
         else:
-            node.fly_lockstep(Lane.from_go(a.vehicle, peers["lane"]) if peers["lane"] else None)
+            node.fly_lockstep(peers["lane"])
     except Stop:
         interrupted = True
     except (LinkTimeout, lanes.LaneError) as exc:

@@ -246,3 +246,13 @@ def test_killing_any_node_stops_the_fleet_within_2_s_and_loses_nothing(module, v
     dump = subprocess.run([sys.executable, "-m", "pymavlink.tools.mavlogdump", "--types", "LOCAL_POSITION_NED",
                            str(out / "flight.tlog")], capture_output=True, text=True, timeout=120)
     assert dump.returncode == 0 and dump.stdout.count("LOCAL_POSITION_NED") > 100
+
+
+def test_a_malformed_lane_in_the_go_line_is_named(spawn):
+    p = spawn("-m", "controllers.node", "--vehicle", "2", "--announce", stdin=subprocess.PIPE, text=True)
+    assert p.stdout.readline().startswith("READY ")
+    p.stdin.write('GO {"sim": ["127.0.0.1", 9], "lane": {"turn": [3]}}\n')
+    p.stdin.flush()
+    assert p.wait(30) == 2
+    err = p.stderr.read()
+    assert "lane entry is malformed" in err and "Traceback" not in err
