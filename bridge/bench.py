@@ -31,7 +31,7 @@ import time
 import timeit
 from pathlib import Path
 
-from bridge import launch, runtime, scenario as scenario_mod
+from bridge import lanes, launch, runtime, scenario as scenario_mod
 
 
 def _median(xs):
@@ -158,7 +158,7 @@ def pieces() -> dict:
 
 def run(runs: int = 5, sizes=(1, 3, 10, 30), rt_sizes=(3, 10, 20), rt_duration_s: float = 10.0,
         log=lambda m: print(m, file=sys.stderr, flush=True)) -> dict:
-    out: dict = {"machine": {"cpus": len(__import__("os").sched_getaffinity(0)), "python": platform.python_version(),
+    out: dict = {"machine": {"cpus": len(lanes.usable_cpus()), "python": platform.python_version(),
                              "platform": platform.platform(), "processor": platform.processor()},
                  "runs": runs}
     log("3 vehicles, lockstep, through the launcher ...")
