@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gc
+import os
 
 
 def start_flight() -> None:
@@ -17,3 +18,13 @@ def start_flight() -> None:
     """
     gc.collect()  # what the imports left behind goes now, not frozen forever
     gc.freeze()
+
+
+def end_flight() -> None:
+    """Give way to the nodes still flying (nice 19): a realtime fleet's vehicles start a
+    few milliseconds apart, and one node's report and exit must not push another vehicle's
+    last ticks past their deadlines. Where the kernel refuses, nothing changes."""
+    try:
+        os.nice(19)
+    except (AttributeError, OSError):
+        pass

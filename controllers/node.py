@@ -558,6 +558,7 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+        runtime.end_flight()
         if node is not None:
             node.close()
             if a.out:
