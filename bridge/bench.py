@@ -44,12 +44,14 @@ def sil_once(n: int, duration_s: float = 20.0, use_lanes: bool = True) -> dict:
         if res.returncode:
             raise RuntimeError(f"benchmark flight failed: {res.error}")
         loop = res.metrics["wall_s"]
-        out = {"loop_s": loop, "rtf": duration_s / loop, "nodes": _node_timing(Path(tmp) / "run", n, duration_s)}
+        out = {"loop_s": loop, "rtf": duration_s / loop, "nodes": _node_timing(Path(tmp) / "run")}
     return out
 
 
-def _node_timing(run: Path, n: int, duration_s: float) -> dict:
-    periods = int(round(duration_s * 90)) + 1
+def _node_timing(run: Path) -> dict:
+    """Each node's section timers and CPU time, per vehicle-period (us), from a run folder."""
+    sc = scenario_mod.load(run / "scenario.toml")
+    n, periods = sc.vehicles, sc.periods + 1  # frames 0 .. periods
     ctrl, sim = {}, {}
     cpu_c = cpu_s = 0.0
     for i in range(1, n + 1):

@@ -16,7 +16,8 @@ for a batch of periods instead:
   pipe the leader reads), so no follower's socket ever queues more than two batches.
 
 The flight itself is the same to the last bit with or without lanes: only the order in
-which the processes use the CPUs changes. Launcher side: `Lanes`. Node side: `Turn`,
+which the processes use the CPUs changes. Launcher side: `Lanes`. Node side: `Member`
+(from the `lane` entry of the GO line that `Lanes.go` writes), with its `Turn` and
 `BatchReports`.
 """
 
@@ -25,6 +26,7 @@ from __future__ import annotations
 import os
 import select
 import struct
+from dataclasses import dataclass
 
 BATCH = 64  # control periods a vehicle flies per turn; two batches of samples fit any socket queue
 AHEAD = 2  # batches the leader may run ahead of its slowest follower
@@ -82,8 +84,7 @@ class Lanes:
     def go(self, vehicle: int) -> dict:
         """The `lane` entry of vehicle's GO line."""
         r, w, report = self.fds_of(vehicle)
-        return {"cpu": self.cpu_of(vehicle), "turn": [r, w], "reports": report, "batch": self.batch,
-                "vehicles": self.vehicles,
+        return {"turn": [r, w], "reports": report, "batch": self.batch, "vehicles": self.vehicles,
                 "lane_size": sum(1 for v in range(1, self.vehicles + 1) if self.lane_of(v) == self.lane_of(vehicle))}
 
     def close(self) -> None:
@@ -145,3 +146,23 @@ class BatchReports:
             for vehicle, batch in _REPORT.iter_unpack(self._buf[:n]):
                 self.done[vehicle] = max(self.done.get(vehicle, 0), batch + 1)
             self._buf = self._buf[n:]
+
+
+@dataclass
+class Member:
+    """A controller's place in its lane."""
+
+    turn: Turn
+    reports: BatchReports
+    batch: int  # control periods per turn
+    followers: list[int]  # the leader's: the vehicles whose batch reports it waits on
+
+    @classmethod
+    def from_go(cls, vehicle: int, go: dict, give_up_s: float) -> Member:
+        """From the `lane` entry of the launcher's GO line (descriptors this process inherited);
+        a peer silent for give_up_s per vehicle of the lane is a LaneError."""
+        wait_s = give_up_s * (go["lane_size"] + 1)  # a whole lane may fly its batches first
+        who = f"vehicle {vehicle}"
+        return cls(Turn(*go["turn"], timeout_s=wait_s, who=who),
+                   BatchReports(go["reports"], timeout_s=wait_s, who=who), int(go["batch"]),
+                   list(range(2, go["vehicles"] + 1)) if vehicle == 1 else [])

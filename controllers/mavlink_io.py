@@ -148,11 +148,8 @@ def parse_datagram(p: mavlink2.MAVLink, buf: bytes) -> list:
     return p.parse_buffer(buf) or []
 
 
-_LPN_ID = mavlink2.MAVLINK_MSG_ID_LOCAL_POSITION_NED
-_LPN_EXTRA = mavlink2.MAVLink_local_position_ned_message.crc_extra
-_LPN_LEN = 28
-_LPN_PAYLOAD = struct.Struct("<I6f")
-_LPN_EXTRA_BYTE = bytes((_LPN_EXTRA,))
+_LPN_LEN = _LPN_WIRE.payload.size  # 28 bytes, untruncated
+_LPN_EXTRA_BYTE = bytes((_LPN_WIRE.crc_extra,))
 LPN_PACKET_MAX = 12 + _LPN_LEN + 13  # bytes of one LOCAL_POSITION_NED packet, signed
 
 
@@ -172,12 +169,12 @@ def fast_local_position(buf: bytes) -> LeaderSample | None:
     if n < 12 or buf[0] != 0xFD or buf[2] != 0:
         return None
     plen = buf[1]
-    if n != 12 + plen or plen > _LPN_LEN or (buf[7] | buf[8] << 8 | buf[9] << 16) != _LPN_ID:
+    if n != 12 + plen or plen > _LPN_LEN or (buf[7] | buf[8] << 8 | buf[9] << 16) != _LPN_WIRE.msg_id:
         return None
     if _crc16(bytes(buf[1:10 + plen]) + _LPN_EXTRA_BYTE) != (buf[10 + plen] | buf[11 + plen] << 8):
         return None
     payload = buf[10:10 + plen] if plen == _LPN_LEN else bytes(buf[10:10 + plen]).ljust(_LPN_LEN, b"\0")
-    ms, x, y, z, vx, vy, vz = _LPN_PAYLOAD.unpack(payload)
+    ms, x, y, z, vx, vy, vz = _LPN_WIRE.payload.unpack(payload)
     return LeaderSample(ms, frames.ned_to_enu((x, y, z)), frames.ned_to_enu((vx, vy, vz)), buf[5])
 
 
@@ -186,9 +183,8 @@ def fast_local_positions(buf: bytes) -> list[LeaderSample] | None:
     back (a lockstep leader sends a batch's samples in one datagram), each decoded and
     checked as fast_local_position does. None when any part of it is anything else."""
     n = len(buf)
-    if n == 12 + _LPN_LEN or n < 12:  # one packet, the usual case, or too short for any
-        sample = fast_local_position(buf)
-        return None if sample is None else [sample]
+    if n == 0:
+        return None
     out = []
     off = 0
     while off < n:

@@ -21,13 +21,11 @@ import heapq
 import itertools
 import json
 import math
-import os
 import signal
 import socket
 import sys
 import time
 from collections import Counter
-from dataclasses import dataclass
 from pathlib import Path
 
 from aircraft import model as aircraft_model
@@ -49,25 +47,6 @@ MAX_LEAD_S = 1.0  # realtime: a leader sample this far ahead of our own clock is
 
 class Stop(Exception):
     """SIGTERM or SIGINT."""
-
-
-@dataclass
-class Lane:
-    """This vehicle's lane (bridge/lanes.py)."""
-
-    turn: lanes.Turn
-    reports: lanes.BatchReports
-    batch: int  # control periods per turn
-    followers: list[int]  # the leader's: the vehicles whose batch reports it waits on
-
-    @classmethod
-    def from_go(cls, vehicle: int, go: dict) -> Lane:
-        """From the `lane` entry of the launcher's GO line (descriptors this process inherited)."""
-        wait_s = GIVE_UP_S * (go["lane_size"] + 1)  # a whole lane may fly its batches first
-        who = f"vehicle {vehicle}"
-        return cls(lanes.Turn(*go["turn"], timeout_s=wait_s, who=who),
-                   lanes.BatchReports(go["reports"], timeout_s=wait_s, who=who), int(go["batch"]),
-                   list(range(2, go["vehicles"] + 1)) if vehicle == 1 else [])
 
 
 def _raise_stop(signum, frame):
@@ -137,7 +116,7 @@ class ControllerNode:
         self._mav_rcvtimeo: float | None = None
         self.frames = 0
         self._cpu0: float | None = None  # process CPU time when the flight started
-        self._lane: Lane | None = None
+        self._lane: lanes.Member | None = None
         # where the time goes (s, summed): the leader link, the control law, logging, waiting in the lane
         self.timing = {"leader_link": 0.0, "control": 0.0, "log": 0.0, "lane_wait": 0.0}
 
@@ -373,7 +352,7 @@ class ControllerNode:
         self.timing["log"] += time.perf_counter() - t0
 
     # --- flights ---------------------------------------------------------------------------
-    def fly_lockstep(self, lane: Lane | None = None) -> None:
+    def fly_lockstep(self, lane: lanes.Member | None = None) -> None:
         """The whole flight in lockstep; with a lane, batch by batch in turns (bridge/lanes.py)."""
         self._cpu0 = time.process_time()
         self._lane = lane
@@ -470,18 +449,13 @@ class ControllerNode:
                 "gcs_requests": self.gcs.requests, "interrupted": interrupted, "error": error,
                 "cpu_s": None if self._cpu0 is None else time.process_time() - self._cpu0,
                 "timing_s": dict(self.timing, **{f"sim_{k}": v for k, v in self.simlink.timing.items()}),
-                "lane": None if self._lane is None else {"batch": self._lane.batch, "cpus": _cpus()}}
+                "lane": None if self._lane is None else {"batch": self._lane.batch, "cpus": lanes.usable_cpus()}}
 
     def close(self) -> None:
         if self._rows is not None:
             self._rows.close()
         if self._tlog is not None:
             self._tlog.close()
-
-
-def _cpus() -> list[int] | None:
-    """The CPUs this process may run on (its lane's one, when pinned)."""
-    return sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -525,7 +499,7 @@ def main(argv: list[str] | None = None) -> int:
             sim_addr = tuple(go["sim"])
         if peers["lane"]:
             try:
-                peers["lane"] = Lane.from_go(a.vehicle, peers["lane"])
+                peers["lane"] = lanes.Member.from_go(a.vehicle, peers["lane"], GIVE_UP_S)
             except (KeyError, TypeError, ValueError) as exc:
                 print(f"{tag} error: the GO line's lane entry is malformed ({exc!r})", file=sys.stderr)
                 return 2

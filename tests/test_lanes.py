@@ -77,3 +77,12 @@ def test_the_leader_hears_when_every_follower_is_gone():
             lanes.BatchReports(r, timeout_s=1.0, who="vehicle 1").wait([2], 1)
     finally:
         os.close(r)
+
+
+def test_a_member_reads_what_the_launcher_wrote(plan):
+    leader = lanes.Member.from_go(1, plan.go(1), give_up_s=2.0)
+    follower = lanes.Member.from_go(4, plan.go(4), give_up_s=2.0)
+    assert leader.followers == [2, 3, 4, 5] and follower.followers == []
+    assert leader.batch == follower.batch == 16
+    assert leader.turn.timeout_s == 2.0 * 4 and follower.turn.timeout_s == 2.0 * 3  # lane sizes 3 and 2, plus one
+    assert (leader.turn.r, leader.turn.w) == tuple(plan.go(3)["turn"])  # vehicles 1 and 3 share a lane
