@@ -8,6 +8,7 @@ All values SI; rotor positions in the paper's body frame (FLU: forward, left, up
 
 from __future__ import annotations
 
+import functools
 import math
 import tomllib
 import xml.etree.ElementTree as ET
@@ -54,13 +55,13 @@ class VehicleModel:
     ktau_nm: float  # reaction torque per unit throttle, N m (Eq. 14)
     motor_tau_s: float  # first-order motor lag time constant, s
     drag_area_m2: float  # CdA of the isotropic body drag, m^2
-    arm_length_m: float
+    arm_length_m: float  # the largest distance of a rotor from the CG in the body's XY plane
     world: World
     spec: dict
 
     @property
     def hover_throttle(self) -> float:
-        """Per-rotor throttle that holds the vehicle in the world's gravity: m g / (8 kf)."""
+        """Per-rotor throttle that holds the vehicle in the world's gravity: m g / (n kf)."""
         return self.mass_kg * self.world.g0_m_s2 / (len(self.rotors) * self.kf_n)
 
 
@@ -105,12 +106,22 @@ def load_world(path: Path = WORLD_FILE) -> World:
     return World(radius_m=a, gm_m3_s2=_num(root.find("GM"), f"{path}: GM"))
 
 
+def airframes() -> tuple[str, ...]:
+    """The airframes there are: every folder aircraft/<name>/ holding <name>.xml and control.toml."""
+    return tuple(sorted(p.name for p in AIRCRAFT_ROOT.iterdir()
+                        if (p / f"{p.name}.xml").is_file() and (p / "control.toml").is_file()))
+
+
+@functools.lru_cache(maxsize=None)
 def load(name: str = DEFAULT_VEHICLE) -> VehicleModel:
-    """Read aircraft/<name>/<name>.xml and control.toml into a VehicleModel (SI, FLU)."""
+    """Read aircraft/<name>/<name>.xml and control.toml into a VehicleModel (SI, FLU).
+
+    The files are read once per process; the model is immutable (its spec is not to be
+    changed: copy it with dataclasses.replace)."""
+    if name not in airframes():
+        raise ModelError(f"no airframe {name!r} (the airframes are {', '.join(airframes())})")
     folder = AIRCRAFT_ROOT / name
     xml_path = folder / f"{name}.xml"
-    if not xml_path.is_file():
-        raise ModelError(f"no vehicle {name!r}: {xml_path} does not exist")
     root = ET.parse(xml_path).getroot()
     mb = root.find("mass_balance")
     if mb is None:
@@ -136,9 +147,9 @@ def load(name: str = DEFAULT_VEHICLE) -> VehicleModel:
         pos = (-xs + 0.0, -ys + 0.0, zs)
         mz_body_down = _num(moment.find("direction/z"), f"rotor{n}-reaction direction z")
         rotors.append(Rotor(f"rotor{n}", pos, spin=1 if mz_body_down < 0 else -1))
-    arms = {round(math.hypot(r.position_m[0], r.position_m[1]), 6) for r in rotors}
-    if len(arms) != 1:
-        raise ModelError(f"{xml_path}: rotors are not on one circle (arm lengths {sorted(arms)})")
+    if len(rotors) < 4:
+        raise ModelError(f"{xml_path}: a multirotor needs at least 4 rotors, found {len(rotors)}")
+    arm = max(math.hypot(r.position_m[0], r.position_m[1]) for r in rotors)
 
     lags = {el.get("name"): el for el in root.iter("lag_filter")}
     c1s = {float(el.find("c1").text) for el in lags.values()}
@@ -160,7 +171,12 @@ def load(name: str = DEFAULT_VEHICLE) -> VehicleModel:
         ktau_nm=props["rotor/ktau-Nm"],
         motor_tau_s=1.0 / c1s.pop(),
         drag_area_m2=drag_area,
-        arm_length_m=arms.pop(),
+        arm_length_m=arm,
         world=load_world(),
         spec=spec,
     )
+
+
+def most_rotors(names) -> int:
+    """The largest rotor count among these airframes (the width of a fleet's throttle columns)."""
+    return max(len(load(n).rotors) for n in names)

@@ -19,8 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
+from aircraft import model as aircraft_model
 from analysis import plots, reference
 from bridge import launch, scenario as scenario_mod, trajectory
+from controllers import registry
 
 BOUND_M = 0.05
 
@@ -58,15 +60,16 @@ def run(out: str | Path, scenario: str | Path | None = None, law: str = "trackin
     law = sc.law
     rows: list[str] = []
     ref_metrics = reference.fly(sc, rows=rows)
-    (out / "reference_trajectory.csv").write_text(trajectory.HEADER + "".join(rows))
+    width = aircraft_model.most_rotors(sc.airframes)
+    (out / "reference_trajectory.csv").write_text(trajectory.header(width) + "".join(rows))
     sil = trajectory.read(sil_run / "trajectory.csv")
-    ref = trajectory.read_lines(rows)
+    ref = trajectory.read_lines(rows, width)
     dev = deviation(sil, ref)
     # Attribution: the same reference with the vehicle's drag added. What is left between it
     # and the SIL is the motor lag (and discretisation).
     drag_rows: list[str] = []
     reference.fly(sc, rows=drag_rows, drag=True)
-    ref_drag = trajectory.read_lines(drag_rows)
+    ref_drag = trajectory.read_lines(drag_rows, width)
     dev_drag = deviation(sil, ref_drag)
     dev_drag_only = deviation(ref_drag, ref)
     plots.time_response(sil, out / "time_response.png", reference=ref,
@@ -93,7 +96,8 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m analysis.compare", description="SIL against the analytical model.")
     p.add_argument("--out", required=True)
     p.add_argument("--scenario", default=None)
-    p.add_argument("--law", choices=("paper", "tracking", "integral"), default="tracking")
+    p.add_argument("--law", default="tracking", metavar="LAW",
+                   help=f"position law: {', '.join(registry.names())}, or module:Class (default tracking)")
     p.add_argument("--vehicles", type=int, default=None)
     a = p.parse_args(argv)
     try:

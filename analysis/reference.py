@@ -27,8 +27,10 @@ import numpy as np
 from aircraft import model as aircraft_model
 from analysis import metrics
 from bridge import frames, scenario as scenario_mod, trajectory
-from controllers import formation
-from controllers.cascade import Command, VehicleController, VehicleState, tilt_deg
+from controllers import formation, registry
+from controllers.cascade import LawFailure, tilt_deg
+from controllers.law import Heard, VehicleState
+from controllers.step import VehicleStep
 
 MAX_STEP_S = 0.002
 
@@ -45,12 +47,13 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
 
 @dataclass
 class RigidBodies:
-    """N rigid bodies with state rows [r(3), v(3), q(4), w(3)] in ENU / FLU."""
+    """N rigid bodies with state rows [r(3), v(3), q(4), w(3)] in ENU / FLU; mass (kg),
+    inertia (kg m^2, body X, Y, Z) and drag area (m^2) per body, one row each."""
 
-    mass: float
-    inertia: np.ndarray  # (3,)
+    mass: np.ndarray  # (N,)
+    inertia: np.ndarray  # (N, 3)
     g: float
-    drag_area: float = 0.0  # m^2; 0 is the paper's model (no perturbations)
+    drag_area: np.ndarray | float = 0.0  # (N,) m^2; 0 is the paper's model (no perturbations)
     air_density: float = 1.225
     wind_enu: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
@@ -60,9 +63,10 @@ class RigidBodies:
         R = quat_to_matrix(q)
         acc = (f / self.mass)[:, None] * R[:, :, 2]
         acc[:, 2] -= self.g
-        if self.drag_area:
+        if np.any(self.drag_area):
             rel = v - self.wind_enu
-            acc -= 0.5 * self.air_density * self.drag_area / self.mass * np.linalg.norm(rel, axis=1)[:, None] * rel
+            k = 0.5 * self.air_density * self.drag_area / self.mass
+            acc -= k[:, None] * np.linalg.norm(rel, axis=1)[:, None] * rel
         qw, qv = q[:, :1], q[:, 1:]
         qdot = 0.5 * np.concatenate([-np.sum(qv * w, axis=1, keepdims=True), qw * w + np.cross(qv, w)], axis=1)
         iw = w * self.inertia
@@ -87,56 +91,68 @@ def _initial_state(sc: scenario_mod.Scenario, n: int) -> np.ndarray:
     return x
 
 
-def fly(sc: scenario_mod.Scenario, vehicles: int | None = None, law: str | None = None,
-        model: aircraft_model.VehicleModel | None = None, drag: bool = False, rows: list | None = None) -> dict:
-    """Fly the scenario in the analytical model; returns metrics and fills `rows` (CSV lines)."""
-    model = model or aircraft_model.load()
-    n = vehicles or sc.vehicles
-    law = law or sc.law
+def fly(sc: scenario_mod.Scenario, drag: bool = False, rows: list | None = None) -> dict:
+    """Fly the scenario in the analytical model; returns metrics and fills `rows` (CSV lines).
+
+    Each vehicle is the scenario's own airframe, controlled by the same per-vehicle step as
+    in the SIL (controllers/step.py); it hears the leader's exact state of the same period."""
+    n = sc.vehicles
+    models = [aircraft_model.load(sc.airframe(i)) for i in range(1, n + 1)]
+    width = aircraft_model.most_rotors(sc.airframes)
     period = 1.0 / sc.control_rate_hz
     sub = math.ceil(period / MAX_STEP_S - 1e-9)
     h = period / sub
-    bodies = RigidBodies(model.mass_kg, np.array(model.inertia_kgm2), model.world.g0_m_s2,
-                         drag_area=model.drag_area_m2 if drag else 0.0,
+    bodies = RigidBodies(np.array([m.mass_kg for m in models]), np.array([m.inertia_kgm2 for m in models]),
+                         models[0].world.g0_m_s2,
+                         drag_area=np.array([m.drag_area_m2 for m in models]) if drag else 0.0,
                          wind_enu=np.array(sc.wind.velocity_enu()))
-    ctrls = [VehicleController(model, law, sc.control_rate_hz) for _ in range(n)]
-    gamma_kf = ctrls[0].mixer.gamma.T * model.kf_n  # (8, 4): throttles -> wrench
+    steps = [VehicleStep(i + 1, sc, models[i]) for i in range(n)]
+    # Vehicles of one airframe share one throttles -> wrench product (numpy does the same
+    # arithmetic for a fleet of one airframe as for one vehicle at a time).
+    groups = {}
+    for i, m in enumerate(models):
+        groups.setdefault(m.name, []).append(i)
+    group_mats = [(np.array(idx), steps[idx[0]].cascade.mixer.gamma.T * models[idx[0]].kf_n, len(models[idx[0]].rotors))
+                  for idx in groups.values()]
     x = _initial_state(sc, n)
     ts, ia = [], []
     tilt_max, f_min, f_max = 0.0, math.inf, -math.inf
     for k in range(sc.periods + 1):
         t = k * period
         R = quat_to_matrix(x[:, 6:10])
-        throttles = np.zeros((n, 8))
+        throttles = np.zeros((n, width))
         total_err = 0.0
-        leader = None
         for i in range(n):
             Ri = tuple(tuple(float(c) for c in row) for row in R[i])
             s = VehicleState(t, tuple(x[i, 0:3].tolist()), tuple(x[i, 3:6].tolist()), Ri, tuple(x[i, 10:13].tolist()))
             if i == 0:
-                leader = (s.r, s.v)
-            r_d, rdot_d = formation.command(i + 1, t, sc.formation, *leader)
-            out = ctrls[i].step(s, Command(r_d, rdot_d))
-            throttles[i] = out.throttles
-            slot = formation.desired_slot(i + 1, t, sc.formation)
-            err = math.dist(slot, s.r)
+                lead = Heard(1, t, s.r, s.v)
+            else:
+                steps[i].hear(lead)
+            res = steps[i].update(t, s)
+            out = res.output
+            throttles[i, :len(out.throttles)] = out.throttles
+            err = math.dist(formation.desired_slot(i + 1, t, sc.formation), s.r)
             total_err += err
-            tilt = tilt_deg(Ri)
-            tilt_max = max(tilt_max, tilt)
+            tilt_max = max(tilt_max, tilt_deg(Ri))
             f_min, f_max = min(f_min, out.f), max(f_max, out.f)
             if rows is not None:
-                rows.append(_row(t, i + 1, s, out, r_d, sc.formation))
+                rows.append(_row(t, i + 1, s, out, res.ref.r, sc.formation, width))
         ts.append(t)
         ia.append(total_err)
         if k == sc.periods:
             break
-        wrench = throttles @ gamma_kf
+        wrench = np.empty((n, 4))
+        for idx, gamma_kf, rotors in group_mats:
+            wrench[idx] = throttles[idx, :rotors] @ gamma_kf
         for _ in range(sub):
             x = bodies.rk4(x, wrench, h)
     t_arr, ia_arr = np.array(ts), np.array(ia)
     m = metrics.summary(t_arr, ia_arr, sc.settle_band_m, sc.steady_window_s)
+    gains = steps[0].cascade.gains
     m.update({
-        "law": law, "vehicles": n, "duration_s": sc.duration_s, "gains": ctrls[0].gains.as_dict(),
+        "law": sc.law, "vehicles": n, "airframes": list(sc.airframes), "duration_s": sc.duration_s,
+        "gains": gains.as_dict() if gains is not None else None,
         "max_tilt_deg": tilt_max, "thrust_min_n": f_min, "thrust_max_n": f_max,
         "rk4_step_s": h, "control_rate_hz": sc.control_rate_hz, "model": "analytical (paper Eqs. 1-9)",
         "drag": drag,
@@ -144,11 +160,11 @@ def fly(sc: scenario_mod.Scenario, vehicles: int | None = None, law: str | None 
     return m
 
 
-def _row(t, vehicle, s: VehicleState, out, r_d, spec) -> str:
+def _row(t, vehicle, s: VehicleState, out, r_d, spec, width: int) -> str:
     """A trajectory.csv line, derived the same way as the SIL's rows."""
     euler = frames.matrix_ned_to_euler(frames.attitude_enu_to_ned(s.R))
     return trajectory.format_row(trajectory.derive((t, vehicle, *s.r, *s.v, *euler, *s.w, *out.throttles, out.f, *r_d),
-                                                   spec))
+                                                   spec, width))
 
 
 def ramp_lag(traj: dict, sc: scenario_mod.Scenario, window_s: float = 5.0) -> dict[int, float]:
@@ -162,37 +178,44 @@ def ramp_lag(traj: dict, sc: scenario_mod.Scenario, window_s: float = 5.0) -> di
     return lags
 
 
-def run(out: str | Path, law: str = "tracking", vehicles: int = 3, scenario: str | Path | None = None,
-        duration_s: float | None = None, drag: bool = False) -> dict:
-    """Fly the reference, write out/metrics.json and out/trajectory.csv; return the metrics."""
+def run(out: str | Path, law: str | None = "tracking", vehicles: int | None = 3, scenario: str | Path | None = None,
+        duration_s: float | None = None, drag: bool = False, vehicle: str | None = None) -> dict:
+    """Fly the reference, write out/metrics.json and out/trajectory.csv; return the metrics.
+    law, vehicles and vehicle (the fleet's airframe) override the scenario's when given."""
     sc = scenario_mod.load(scenario or scenario_mod.DEFAULT_SCENARIO)
-    sc = scenario_mod.with_overrides(sc, duration_s=duration_s, law=law, vehicles=vehicles)
+    sc = scenario_mod.with_overrides(sc, duration_s=duration_s, law=law, vehicles=vehicles, vehicle=vehicle)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     rows: list[str] = []
     m = fly(sc, rows=rows, drag=drag)
-    (out / "trajectory.csv").write_text(trajectory.HEADER + "".join(rows))
+    (out / "trajectory.csv").write_text(trajectory.header(aircraft_model.most_rotors(sc.airframes)) + "".join(rows))
     m["ramp_lag_m"] = {str(k): v for k, v in ramp_lag(trajectory.read(out / "trajectory.csv"), sc).items()}
     g = m["gains"]
-    m["ramp_lag_predicted_m"] = g["k4"] * sc.formation.speed_m_s / g["k3"]
+    m["ramp_lag_predicted_m"] = g["k4"] * sc.formation.speed_m_s / g["k3"] if g else None
     (out / "metrics.json").write_text(json.dumps(m, indent=2, sort_keys=True) + "\n")
     return m
 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m analysis.reference", description=__doc__.splitlines()[0])
-    p.add_argument("--law", choices=("paper", "tracking", "integral"), default="tracking")
+    p.add_argument("--law", default="tracking", metavar="LAW",
+                   help=f"position law: {', '.join(registry.names())}, or module:Class (default tracking)")
     p.add_argument("--vehicles", type=int, default=3)
+    p.add_argument("--vehicle", default=None, metavar="AIRFRAME",
+                   help=f"airframe of the whole fleet: {', '.join(aircraft_model.airframes())} (default: the scenario's)")
     p.add_argument("--scenario", default=None, help="scenario TOML (default: the paper's triangle)")
     p.add_argument("--duration", type=float, default=None, help="flight time, s")
     p.add_argument("--drag", action="store_true", help="add the vehicle's isotropic drag (and the scenario's wind)")
     p.add_argument("--out", required=True, help="output folder")
     a = p.parse_args(argv)
     try:
-        m = run(a.out, a.law, a.vehicles, a.scenario, a.duration, a.drag)
+        m = run(a.out, a.law, a.vehicles, a.scenario, a.duration, a.drag, a.vehicle)
     except scenario_mod.ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except LawFailure as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
     settle = "never" if m["settle_time_s"] is None else f"{m['settle_time_s']:.2f} s"
     print(f"law={m['law']} vehicles={m['vehicles']} steady_error={m['steady_error_m']:.4f} m "
           f"settle_time={settle} max_tilt={m['max_tilt_deg']:.1f} deg "

@@ -20,7 +20,7 @@ from pathlib import Path
 
 from analysis import animate, compare, reference, sysid, wind_study
 from bridge import launch
-from controllers.position import LAWS
+from controllers.registry import PROJECT_LAWS as LAWS
 
 
 def _fmt_settle(v) -> str:

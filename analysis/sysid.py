@@ -1,13 +1,15 @@
-"""Identify kf, ktau, I1, I2, I3 of the simulated vehicle through the SIL, as the paper did
+"""Identify kf, ktau, I1, I2, I3 of a simulated airframe through the SIL, as the paper did
 through X-Plane ("Parameter Estimation", Table 1).
 
-    python -m analysis.sysid --json FILE
+    python -m analysis.sysid [--vehicle gyro200_x8|iris] --json FILE
 
 A sim node is started and flown over its UDP link only: the data are the states it sends
 (DATA records 16, 17, 21) and the throttles this tool commanded. Known, as in the paper:
-the mass m = 2.132 kg, g = 9.796 m/s^2 and the rotor layout (the structure of Gamma, arm
-length l). Unknown, and not read from anywhere: kf, ktau, I1, I2, I3 and the motor lag. The
-hover controller runs on deliberately wrong priors so that nothing leaks in.
+the mass (2.132 kg for the X8), g = 9.796 m/s^2 and the rotor layout (the structure of
+Gamma, the arms). Unknown, and not read from anywhere: kf, ktau, I1, I2, I3 and the motor
+lag. The hover controller runs on priors 21-28 % off the airframe's declared values so that
+nothing leaks in; the estimates are then set beside the declared values (for the X8, the
+paper's Table 1).
 
 Experiments, as the paper's, 20 s each, in one flight: (A) a random excitation added to
 rotor 1's throttle; (B1..B3) a random excitation added to the roll, pitch and yaw attitude
@@ -44,11 +46,15 @@ from bridge.fleet import Fleet
 from bridge.simlink import SimLink
 from controllers.attitude import desired_attitude
 from controllers.cascade import VehicleController
+from controllers.law import LawInput, Reference, VehicleState
 
-TABLE1 = {"kf": 28.0269, "ktau": 0.3869, "I1": 0.0628, "I2": 0.0762, "I3": 0.1014}
+HOVER = Reference((0.0, 0.0, 2.0))  # where the identification flights hover, m ENU
+
+TABLE1 = {"kf": 28.0269, "ktau": 0.3869, "I1": 0.0628, "I2": 0.0762, "I3": 0.1014}  # the paper's, the X8's
 UNITS = {"kf": "N", "ktau": "N m", "I1": "kg m^2", "I2": "kg m^2", "I3": "kg m^2"}
-# Wrong on purpose (10-30 %): the hover loop must not know the answer.
-PRIORS = {"kf": 22.0, "ktau": 0.30, "inertia": (0.08, 0.06, 0.13)}
+# Wrong on purpose (21-28 %): the hover loop must not know the answer. Factors on the declared
+# values (for the X8 these are the priors 22.0 N, 0.30 N m, 0.08 / 0.06 / 0.13 kg m^2).
+PRIOR_FACTORS = {"kf": 22.0 / 28.0269, "ktau": 0.30 / 0.3869, "inertia": (0.08 / 0.0628, 0.06 / 0.0762, 0.13 / 0.1014)}
 RATE_HZ = 90.0
 PHASE_S = 20.0
 SETTLE_S = 1.0  # data of the first second of each phase are not used (transients)
@@ -82,17 +88,33 @@ class _Excitation:
         return self.value
 
 
-def fly_experiments(link: SimLink, seed: int = 1) -> dict[str, np.ndarray]:
+def declared(model: aircraft_model.VehicleModel) -> dict[str, float]:
+    """The airframe's own values of what is identified (its XML's)."""
+    i1, i2, i3 = model.inertia_kgm2
+    return {"kf": model.kf_n, "ktau": model.ktau_nm, "I1": i1, "I2": i2, "I3": i3}
+
+
+def priors(model: aircraft_model.VehicleModel) -> aircraft_model.VehicleModel:
+    """The model the hover loop flies on: kf, ktau and inertia off by PRIOR_FACTORS."""
+    return dataclasses.replace(
+        model, kf_n=model.kf_n * PRIOR_FACTORS["kf"], ktau_nm=model.ktau_nm * PRIOR_FACTORS["ktau"],
+        inertia_kgm2=tuple(i * f for i, f in zip(model.inertia_kgm2, PRIOR_FACTORS["inertia"])))
+
+
+def fly_experiments(link: SimLink, seed: int = 1, vehicle: str = aircraft_model.DEFAULT_VEHICLE) -> dict[str, np.ndarray]:
     """Fly phases A, B1, B2, B3 in lockstep; return per-frame data (states, commanded throttles)."""
-    known = aircraft_model.load()  # used for m, g and the rotor layout only
-    prior = dataclasses.replace(known, kf_n=PRIORS["kf"], ktau_nm=PRIORS["ktau"], inertia_kgm2=PRIORS["inertia"])
-    ctrl = VehicleController(prior, law="tracking", control_rate_hz=RATE_HZ)
+    known = aircraft_model.load(vehicle)  # used for m, g and the rotor layout only
+    n_rotors = len(known.rotors)
+    ctrl = VehicleController(priors(known), law="tracking", control_rate_hz=RATE_HZ)
+    # How far the yaw phase swings the heading: an airframe whose ktau and I3 are only told
+    # apart by the Euler coupling (I1 = I2, as the Iris) needs a larger swing (its control.toml).
+    yaw_deg = known.spec.get("identification", {}).get("yaw_excitation_deg", 45.0)
     rng = np.random.default_rng(seed)
     phases = [
         ("A", {"rotor1": _Excitation(rng, 0.03)}),
         ("B1", {"roll": _Excitation(rng, math.radians(12))}),
         ("B2", {"pitch": _Excitation(rng, math.radians(12))}),
-        ("B3", {"yaw": _Excitation(rng, math.radians(45), hold=(20, 60)),
+        ("B3", {"yaw": _Excitation(rng, math.radians(yaw_deg), hold=(20, 60)),
                 "roll": _Excitation(rng, math.radians(6)), "pitch": _Excitation(rng, math.radians(6))}),
     ]
     n_phase = int(PHASE_S * RATE_HZ)
@@ -103,7 +125,7 @@ def fly_experiments(link: SimLink, seed: int = 1) -> dict[str, np.ndarray]:
         for _ in range(n_phase):
             s = link.state_for(k)
             R = s.R
-            f, v = ctrl.position.update(s.r, s.v, R[2][2], (0.0, 0.0, 2.0), (0.0, 0.0, 0.0), ctrl.dt)
+            f, v = ctrl.law.update(LawInput(s.t, ctrl.dt, VehicleState(s.t, s.r, s.v, R, s.w), HOVER, (), 1))
             rd = desired_attitude(v, exc["yaw"]() if "yaw" in exc else 0.0)
             for axis, key in ((0, "roll"), (1, "pitch")):
                 if key in exc:
@@ -118,8 +140,8 @@ def fly_experiments(link: SimLink, seed: int = 1) -> dict[str, np.ndarray]:
             phase_of.append(p_index)
             k += 1
     data = np.array(rows)
-    return {"t": data[:, 0], "v": data[:, 1:4], "w": data[:, 4:7], "v3": data[:, 7], "u": data[:, 8:16],
-            "phase": np.array(phase_of)}
+    return {"t": data[:, 0], "v": data[:, 1:4], "w": data[:, 4:7], "v3": data[:, 7], "u": data[:, 8:8 + n_rotors],
+            "phase": np.array(phase_of), "airframe": known.name}
 
 
 def _lagged_average(u: np.ndarray, tau: float, delay: float, period: float) -> np.ndarray:
@@ -163,13 +185,13 @@ def _lstsq(X: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, float]:
 
 def estimate(data: dict, model: aircraft_model.VehicleModel | None = None) -> dict:
     """Least-squares estimates of kf, ktau, I1, I2, I3 and the motor lag from flight data."""
-    known = model or aircraft_model.load()
+    known = model or aircraft_model.load(data.get("airframe", aircraft_model.DEFAULT_VEHICLE))
     m, g = known.mass_kg, known.world.g0_m_s2
     period = 1.0 / RATE_HZ
     # Rotor layout (known): columns map throttles to sum T, roll arm, pitch arm, spin sign.
     layout = np.array([[1.0, r.position_m[1], -r.position_m[0], r.spin] for r in known.rotors])
     v, w, v3, u, phase = data["v"], data["w"], data["v3"], data["u"], data["phase"]
-    combos = u @ layout  # the lag is linear: filter the four combinations, not the eight rotors
+    combos = u @ layout  # the lag is linear: filter the four combinations, not every rotor
     frame_in_phase = np.arange(len(u)) % int(PHASE_S * RATE_HZ)
     use = (frame_in_phase[:-1] >= SETTLE_S * RATE_HZ) & (phase[:-1] == phase[1:])
     dvz = (v[1:, 2] - v[:-1, 2])[use] / period
@@ -228,47 +250,64 @@ def _golden(f, a: float, b: float, tol: float = 1e-6) -> float:
     return (a + b) / 2
 
 
-def fly(seed: int = 1) -> dict[str, np.ndarray]:
-    """Start a sim node, fly the experiments over its UDP link, stop it; the flight data."""
+def fly(seed: int = 1, vehicle: str = aircraft_model.DEFAULT_VEHICLE) -> dict[str, np.ndarray]:
+    """Start a sim node of the airframe, fly the experiments over its UDP link, stop it; the flight data."""
     with tempfile.TemporaryDirectory(prefix="sysid-") as logs:
         fleet = Fleet(Path(logs))
         sock = None
         try:
-            sim = fleet.start("sim 1", "bridge.simnode", ["--port", "0", "--announce", "--lockstep", "--initial=0,0,2"],
-                              same_layout=True, batch=True)
+            sim = fleet.start("sim 1", "bridge.simnode", ["--port", "0", "--announce", "--lockstep", "--initial=0,0,2",
+                                                          "--airframe", vehicle], same_layout=True, batch=True)
             fleet.wait_ready([sim])
             sock = netio.udp_socket("127.0.0.1", 0)
-            return fly_experiments(SimLink(sock, sim.ready, RATE_HZ, who="sysid"), seed)
+            return fly_experiments(SimLink(sock, sim.ready, RATE_HZ, who="sysid"), seed, vehicle)
         finally:
             if sock is not None:
                 sock.close()
             fleet.stop()
 
 
-def run(seed: int = 1) -> dict:
-    """The estimates of one identification flight."""
-    return estimate(fly(seed))
+def run(seed: int = 1, vehicle: str = aircraft_model.DEFAULT_VEHICLE) -> dict:
+    """The estimates of one identification flight of the airframe."""
+    return estimate(fly(seed, vehicle))
 
 
-def table(est: dict) -> dict:
-    return {k: {"estimate": est[k], "table1": v, "unit": UNITS[k], "rel_error": (est[k] - v) / v}
-            for k, v in TABLE1.items()}
+def table(est: dict, vehicle: str = aircraft_model.DEFAULT_VEHICLE) -> dict:
+    """Each estimate beside the airframe's declared value; for the X8 also the paper's Table 1."""
+    model = aircraft_model.load(vehicle)
+    out = {}
+    for k, v in declared(model).items():
+        row = {"estimate": est[k], "declared": v, "unit": UNITS[k], "rel_error": (est[k] - v) / v}
+        if vehicle == aircraft_model.DEFAULT_VEHICLE:
+            row["table1"] = TABLE1[k]
+        out[k] = row
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m analysis.sysid", description="Identify Table 1 through the SIL.")
     p.add_argument("--json", default=None, help="write the estimates here")
     p.add_argument("--seed", type=int, default=1, help="seed of the excitation signals")
+    p.add_argument("--vehicle", default=aircraft_model.DEFAULT_VEHICLE, metavar="AIRFRAME",
+                   help=f"the airframe to identify: {', '.join(aircraft_model.airframes())} (default %(default)s)")
     a = p.parse_args(argv)
-    est = run(a.seed)
-    tab = table(est)
-    print(f"{'':6} {'Table 1':>10} {'identified':>12} {'error':>8}")
+    if a.vehicle not in aircraft_model.airframes():
+        print(f"error: --vehicle: no airframe {a.vehicle!r} (the airframes are {', '.join(aircraft_model.airframes())})",
+              file=sys.stderr)
+        return 2
+    est = run(a.seed, a.vehicle)
+    tab = table(est, a.vehicle)
+    print(f"airframe {a.vehicle}" + (" (declared = the paper's Table 1)" if a.vehicle == aircraft_model.DEFAULT_VEHICLE
+                                     else ""))
+    print(f"{'':6} {'declared':>10} {'identified':>12} {'error':>8}")
     for k, row in tab.items():
-        print(f"{k:6} {row['table1']:>10.4f} {row['estimate']:>12.4f} {100 * row['rel_error']:>7.2f} %  {row['unit']}")
+        print(f"{k:6} {row['declared']:>10.4f} {row['estimate']:>12.4f} {100 * row['rel_error']:>7.2f} %  {row['unit']}")
     print(f"motor lag: time constant {1e3 * est['motor_tau_s']:.1f} ms, delay {1e3 * est['motor_delay_s']:.1f} ms "
           f"({est['samples']} samples)")
     if a.json:
-        out = dict(tab, motor_tau_s={"estimate": est["motor_tau_s"], "unit": "s"},
+        model = aircraft_model.load(a.vehicle)
+        out = dict(tab, airframe=a.vehicle,
+                   motor_tau_s={"estimate": est["motor_tau_s"], "declared": model.motor_tau_s, "unit": "s"},
                    motor_delay_s={"estimate": est["motor_delay_s"], "unit": "s"})
         Path(a.json).write_text(json.dumps(out, indent=2) + "\n")
     return 0

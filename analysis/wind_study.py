@@ -22,7 +22,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from bridge import launch, scenario as scenario_mod, trajectory  # noqa: E402
-from controllers.position import LAWS  # noqa: E402
+from controllers import registry  # noqa: E402
+from controllers.registry import PROJECT_LAWS as LAWS  # noqa: E402
 
 
 def run(out: str | Path, speeds=(0.0, 2.0, 4.0), laws=LAWS, from_deg: float = 0.0, turbulence: str | None = None,
@@ -80,6 +81,14 @@ def _floats(text: str, what: str) -> list[float]:
     return vals
 
 
+def _is_law(spec: str) -> bool:
+    try:
+        registry.resolve(spec)
+    except registry.LawError:
+        return False
+    return True
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m analysis.wind_study", description="Fig. 8: formation error in wind.")
     p.add_argument("--speeds", default="0,2,4", help="wind speeds, m/s, comma-separated")
@@ -94,9 +103,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         speeds = _floats(a.speeds, "--speeds")
         laws = [x for x in a.laws.split(",") if x]
-        bad = [x for x in laws if x not in LAWS]
+        bad = [x for x in laws if not _is_law(x)]
         if bad:
-            raise scenario_mod.ScenarioError(f"--laws: {bad[0]!r} is not one of {', '.join(LAWS)}")
+            raise scenario_mod.ScenarioError(f"--laws: {bad[0]!r} is not a law (the laws are "
+                                             f"{', '.join(registry.names())}, or module:Class)")
         r = run(a.out, speeds, laws, a.from_deg, a.turbulence, a.scenario, a.duration, a.seed)
     except scenario_mod.ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -77,25 +77,25 @@ def command_once(n: int = 3) -> float:
 
 
 def floor_once(n: int, duration_s: float = 20.0) -> float:
-    """Real-time factor of the same FDMs and controllers in one process, no sockets."""
-    from bridge.fdm import Octocopter
-    from controllers import formation
-    from controllers.cascade import Command, VehicleController, VehicleState
+    """Real-time factor of the same FDMs and per-vehicle steps in one process, no sockets."""
+    from bridge.fdm import Multirotor
+    from controllers.law import Heard, VehicleState
+    from controllers.step import VehicleStep
 
     sc = scenario_mod.with_overrides(scenario_mod.load(), vehicles=n, duration_s=duration_s)
-    fdms = [Octocopter(sc.initial_position(i + 1), origin_lat_deg=sc.origin_lat_deg,
-                       origin_lon_deg=sc.origin_lon_deg, fdm_rate_hz=sc.fdm_rate_hz) for i in range(n)]
-    ctrls = [VehicleController(f.model, sc.law, sc.control_rate_hz) for f in fdms]
+    fdms = [Multirotor(sc.initial_position(i + 1), origin_lat_deg=sc.origin_lat_deg, origin_lon_deg=sc.origin_lon_deg,
+                       fdm_rate_hz=sc.fdm_rate_hz, vehicle=sc.airframe(i + 1)) for i in range(n)]
+    steps = [VehicleStep(i + 1, sc, f.model) for i, f in enumerate(fdms)]
     runtime.start_flight()  # as the nodes do
     try:
         t0 = time.perf_counter()
         for k in range(sc.periods + 1):
             t = k / sc.control_rate_hz
             states = [f.state() for f in fdms]
-            lead = states[0]
-            for i, (f, c, s) in enumerate(zip(fdms, ctrls, states)):
-                r_d, rdot_d = formation.command(i + 1, t, sc.formation, lead.r, lead.v)
-                out = c.step(VehicleState(t, s.r, s.v, s.R, s.w), Command(r_d, rdot_d))
+            lead = Heard(1, t, states[0].r, states[0].v)
+            for f, step, s in zip(fdms, steps, states):
+                step.hear(lead)
+                out = step.update(t, VehicleState(t, s.r, s.v, s.R, s.w)).output
                 if k < sc.periods:
                     f.set_throttles(out.throttles)
                     f.step(sc.substeps)
@@ -125,20 +125,23 @@ def realtime_once(n: int, duration_s: float) -> dict:
 def pieces() -> dict:
     """The parts of one vehicle's control period, each timed alone (us)."""
     from bridge import trajectory, xplane
-    from bridge.fdm import Octocopter
+    from bridge.fdm import Multirotor
     from controllers import mavlink_io
-    from controllers.cascade import Command, VehicleController, VehicleState
+    from controllers.cascade import VehicleController
+    from controllers.law import Reference, VehicleState
 
-    o = Octocopter((0.0, 0.0, 2.0), origin_lat_deg=-23.2, origin_lon_deg=-45.9)
+    o = Multirotor((0.0, 0.0, 2.0), origin_lat_deg=-23.2, origin_lon_deg=-45.9)
     flat = o.flat_state()
     pkt = xplane.encode_state_flat(flat[0], 0.0, *flat[1:])
     s = xplane.decode_state(pkt)
     c = VehicleController(o.model)
+    n_rotors = len(o.model.rotors)
     mav, rx = mavlink_io.encoder(1), mavlink_io.parser()
     lpn = mavlink_io.encode_local_position(mav, 1.0, s.r, s.v)
-    frame = xplane.encode_throttles((0.1,) * 8, 1 / 90)
+    frame = xplane.encode_throttles((0.1,) * n_rotors, 1 / 90)
     raw = (1.0, 1, s.r, s.v, s.euler_ned, s.w, s.throttles, 20.9, (1.0, 2.0, 3.0))
-    env = dict(o=o, xplane=xplane, pkt=pkt, s=s, c=c, VehicleState=VehicleState, Command=Command, flat=flat,
+    env = dict(o=o, xplane=xplane, pkt=pkt, s=s, c=c, VehicleState=VehicleState, Reference=Reference, flat=flat,
+               n_rotors=n_rotors,
                mavlink_io=mavlink_io, mav=mav, rx=rx, lpn=lpn, frame=frame, trajectory=trajectory, raw=raw)
 
     def us(stmt, n=5000):
@@ -147,10 +150,10 @@ def pieces() -> dict:
     return {
         "fdm_step_4x360Hz": us("o.step(4)", 2000),
         "fdm_state_read": us("o.flat_state()"),
-        "control_law": us("c.step(VehicleState(0.0, s.r, s.v, s.R, s.w), Command((0.0, 0.0, 2.0), (0.0, 0.0, 0.0)))"),
+        "control_law": us("c.step(VehicleState(0.0, s.r, s.v, s.R, s.w), Reference((0.0, 0.0, 2.0)))"),
         "xplane_encode_state": us("xplane.encode_state_flat(flat[0], 0.0, *flat[1:])"),
         "xplane_decode_state": us("xplane.decode_state(pkt)"),
-        "xplane_encode_throttles": us("xplane.encode_throttles((0.1,) * 8, 1 / 90)"),
+        "xplane_encode_throttles": us("xplane.encode_throttles((0.1,) * n_rotors, 1 / 90)"),
         "xplane_decode_throttles": us("xplane.decode_throttles(frame)"),
         "mavlink_encode_lpn": us("mavlink_io.encode_local_position(mav, 1.0, s.r, s.v)"),
         "mavlink_decode_lpn": us("mavlink_io.fast_local_position(lpn)"),

@@ -1,4 +1,5 @@
-"""One JSBSim octocopter: load, initialise, take throttles, step, report state in SI.
+"""One JSBSim multirotor of any airframe in aircraft/: load, initialise, take throttles, step,
+report state in SI.
 
 The JSBSim edge: JSBSim's feet, NED and FRD stay inside this class; what comes out is the
 paper's frames (ENU position and velocity, FLU body rates, R from FLU into ENU) via
@@ -41,8 +42,8 @@ class FdmState(NamedTuple):
     throttles: tuple[float, ...]  # the motors' actual (lagged) throttles
 
 
-class Octocopter:
-    """A JSBSim FDM of `aircraft/<vehicle>` stepped at fdm_rate_hz."""
+class Multirotor:
+    """A JSBSim FDM of `aircraft/<vehicle>` stepped at fdm_rate_hz, one throttle per rotor."""
 
     def __init__(self, initial_enu: Vec3, *, origin_lat_deg: float, origin_lon_deg: float,
                  fdm_rate_hz: float = 360.0, yaw_enu: float = 0.0,

@@ -23,8 +23,9 @@ import tomli_w
 
 from bridge import fleetfile, lanes, netio, runfolder, scenario as scenario_mod
 from bridge.fleet import Fleet, NodeFailed
-from controllers.gains import position_gains
 from aircraft import model as aircraft_model
+from controllers import registry
+from controllers.law import Airframe
 from controllers.signing import SigningError, load_key
 
 RUNS_DIR = scenario_mod.SCENARIO_DIR.parent
@@ -107,7 +108,7 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
                     "--control-rate", repr(sc.control_rate_hz), "--fdm-rate", repr(sc.fdm_rate_hz),
                     "--turbulence", sc.wind.turbulence, "--seed", str(sc.seed * 1000 + i),
                     "--in-loss", repr(sc.sim_link.loss), "--in-duplicate", repr(sc.sim_link.duplicate),
-                    "--report", str(out / f"sim{i}.json")]
+                    "--airframe", sc.airframe(i), "--report", str(out / f"sim{i}.json")]
             args += ["--start-on-subscribe", "--duration", repr(sc.duration_s)] if realtime else ["--lockstep"]
             cpu = lane_plan.cpu_of(i) if lane_plan else None
             sims.append(fleet.start(f"sim {i}", "bridge.simnode", args, wrapper, same_layout=local,
@@ -166,7 +167,7 @@ def default_out(sc: scenario_mod.Scenario) -> Path:
 
 
 def run(*, vehicles: int | None = None, scenario: str | Path | None = None, duration_s: float | None = None,
-        law: str | None = None, wind_speed: float | None = None, wind_from_deg: float | None = None,
+        law: str | None = None, vehicle: str | None = None, wind_speed: float | None = None, wind_from_deg: float | None = None,
         turbulence: str | None = None, realtime: bool = False, gcs: str | None = None, seed: int | None = None,
         link_loss: float | None = None, link_delay_ms: float | None = None, link_duplicate: float | None = None,
         link_reorder: float | None = None, leader_timeout_s: float | None = None, sign_key: str | Path | None = None,
@@ -174,7 +175,7 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
         fleet_file: str | Path | None = None, use_lanes: bool = True) -> RunResult:
     """Fly a scenario through the SIL and write its run folder; the launcher's whole job."""
     sc = scenario_mod.load(scenario or scenario_mod.DEFAULT_SCENARIO)
-    sc = scenario_mod.with_overrides(sc, vehicles=vehicles, duration_s=duration_s, law=law,
+    sc = scenario_mod.with_overrides(sc, vehicles=vehicles, duration_s=duration_s, law=law, vehicle=vehicle,
                                      wind_speed_m_s=wind_speed, wind_from_deg=wind_from_deg, turbulence=turbulence,
                                      seed=seed, link_loss=link_loss, link_delay_ms=link_delay_ms,
                                      link_duplicate=link_duplicate, link_reorder=link_reorder,
@@ -193,8 +194,7 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
                       sign_key=str(Path(sign_key).resolve()) if sign_key else None, use_lanes=use_lanes)
     runfolder.merge_trajectory(out, sc)
     runfolder.merge_tlog(out, sc.vehicles)
-    gains = position_gains(aircraft_model.load().spec).as_dict()
-    m = runfolder.metrics(out, sc, wall_s=wall, realtime=realtime, gains=gains)
+    m = runfolder.metrics(out, sc, wall_s=wall, realtime=realtime, gains=_gains(sc))
     m["error"] = error
     (out / "metrics.json").write_text(json.dumps(m, indent=2, sort_keys=True, default=_json_default) + "\n")
     if plots and m["flown_s"] > 0:
@@ -203,6 +203,13 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
     checks = runfolder.check(m, sc.expect)
     rc = 1 if error else 0
     return RunResult(out, m, checks, rc, error)
+
+
+def _gains(sc: scenario_mod.Scenario) -> dict | None:
+    """The leader's law gains, for laws that have the paper's (None for others)."""
+    law = registry.build(sc.law, sc.law_params_dict, Airframe.from_model(aircraft_model.load(sc.airframe(1))))
+    gains = getattr(law, "gains", None)
+    return gains.as_dict() if hasattr(gains, "as_dict") else None
 
 
 def _json_default(o):
@@ -242,7 +249,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--vehicles", type=int, default=None, help="fleet size (default: the scenario's, 3)")
     p.add_argument("--scenario", default=None, help="scenario TOML (default runs/scenarios/paper_triangle.toml)")
     p.add_argument("--duration", type=float, default=None, help="flight time, s")
-    p.add_argument("--law", choices=("paper", "tracking", "integral"), default=None)
+    p.add_argument("--law", default=None, metavar="LAW",
+                   help=f"position law: {', '.join(registry.names())}, or module:Class (default: the scenario's)")
+    p.add_argument("--vehicle", default=None, metavar="AIRFRAME",
+                   help=f"airframe of the whole fleet: {', '.join(aircraft_model.airframes())} (default: the scenario's)")
     p.add_argument("--wind", type=float, default=None, help="wind speed, m/s")
     p.add_argument("--wind-from", type=float, default=None, help="direction the wind blows from, deg clockwise from north")
     p.add_argument("--turbulence", choices=("none", "light", "moderate", "severe"), default=None,
@@ -269,7 +279,8 @@ def main(argv: list[str] | None = None) -> int:
                         "each vehicle its CPU for a batch of periods (slower; the same flight)")
     a = p.parse_args(argv)
     try:
-        res = run(vehicles=a.vehicles, scenario=a.scenario, duration_s=a.duration, law=a.law, wind_speed=a.wind,
+        res = run(vehicles=a.vehicles, scenario=a.scenario, duration_s=a.duration, law=a.law, vehicle=a.vehicle,
+                  wind_speed=a.wind,
                   wind_from_deg=a.wind_from, turbulence=a.turbulence, realtime=a.realtime, gcs=a.gcs, seed=a.seed,
                   link_loss=a.link_loss, link_delay_ms=a.link_delay_ms, link_duplicate=a.link_dup,
                   link_reorder=a.link_reorder, leader_timeout_s=a.leader_timeout, sign_key=a.sign_key, out=a.out,

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from aircraft import model as aircraft_model
 from analysis import metrics as fom
 from bridge import tlog, trajectory
 
@@ -19,14 +20,16 @@ from bridge import tlog, trajectory
 def merge_trajectory(run: Path, sc) -> int:
     """vehicle<i>.rows -> trajectory.csv, rows ordered by (time, vehicle); complete records only."""
     rows = []
+    rotors = {i: len(aircraft_model.load(sc.airframe(i)).rotors) for i in range(1, sc.vehicles + 1)}
+    width = aircraft_model.most_rotors(sc.airframes)
     for i in range(1, sc.vehicles + 1):
         path = run / f"vehicle{i}.rows"
         if path.exists():
-            rows += [(r[0], i, r) for r in trajectory.read_rows(path)]
+            rows += [(r[0], i, r) for r in trajectory.read_rows(path, rotors[i])]
     rows.sort(key=lambda r: (r[0], r[1]))
     with open(run / "trajectory.csv", "w") as fh:
-        fh.write(trajectory.HEADER)
-        fh.writelines(trajectory.format_row(trajectory.derive(r[2], sc.formation)) for r in rows)
+        fh.write(trajectory.header(width))
+        fh.writelines(trajectory.format_row(trajectory.derive(r[2], sc.formation, width)) for r in rows)
     return len(rows)
 
 
@@ -93,7 +96,8 @@ def metrics(run: Path, sc, *, wall_s: float | None, realtime: bool, gains: dict)
     ls = links(run, sc.vehicles)
     lost = [x["lost"] for x in ls if x["lost"] is not None]
     m.update({
-        "vehicles": sc.vehicles, "duration_s": sc.duration_s, "flown_s": flown, "law": sc.law, "gains": gains,
+        "vehicles": sc.vehicles, "airframes": list(sc.airframes), "duration_s": sc.duration_s, "flown_s": flown,
+        "law": sc.law, "law_params": sc.law_params_dict, "gains": gains,
         "mode": "realtime" if realtime else "lockstep", "seed": sc.seed,
         "wind": {"speed_m_s": sc.wind.speed_m_s, "from_deg": sc.wind.from_deg, "turbulence": sc.wind.turbulence},
         "max_tilt_deg": float(np.max(traj["tilt_deg"])) if len(t) else None,

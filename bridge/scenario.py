@@ -11,9 +11,11 @@ import tomllib
 from dataclasses import dataclass, field, fields, asdict
 from pathlib import Path
 
+from aircraft import model as aircraft_model
 from bridge.faults import LinkFaultSpec
+from controllers import registry
 from controllers.formation import FormationSpec
-from controllers.position import LAWS
+from controllers.law import Airframe
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "runs" / "scenarios"
 DEFAULT_SCENARIO = SCENARIO_DIR / "paper_triangle.toml"
@@ -65,7 +67,9 @@ class Scenario:
     description: str = ""
     vehicles: int = 3
     duration_s: float = 20.0
-    law: str = "tracking"
+    law: str = registry.DEFAULT_LAW  # a registry name or module:Class (controllers/registry.py)
+    law_params: tuple[tuple[str, object], ...] = ()  # the [law] table's own keys, sorted
+    vehicle: str | tuple[str, ...] = aircraft_model.DEFAULT_VEHICLE  # airframe of the fleet, or of each vehicle
     seed: int = 0
     control_rate_hz: float = 90.0
     fdm_rate_hz: float = 360.0
@@ -81,6 +85,19 @@ class Scenario:
     leader_link: LinkFaultSpec = field(default_factory=LinkFaultSpec)  # leader -> follower MAVLink links
     sim_link: LinkFaultSpec = field(default_factory=LinkFaultSpec)  # controller <-> sim X-Plane links
     leader_timeout_s: float = 0.5  # follower failsafe: leader data older than this is lost; 0 disables
+
+    @property
+    def law_params_dict(self) -> dict:
+        return dict(self.law_params)
+
+    def airframe(self, vehicle: int) -> str:
+        """The airframe (a folder of aircraft/) that vehicle i (1-based) flies."""
+        return self.vehicle if isinstance(self.vehicle, str) else self.vehicle[vehicle - 1]
+
+    @property
+    def airframes(self) -> tuple[str, ...]:
+        """The fleet's airframes, vehicle by vehicle."""
+        return tuple(self.airframe(i) for i in range(1, self.vehicles + 1))
 
     def initial_position(self, vehicle: int) -> tuple[float, float, float]:
         """Start of vehicle i (1-based), ENU m: listed, or the line continued behind."""
@@ -102,6 +119,9 @@ class Scenario:
     def to_dict(self) -> dict:
         """The resolved scenario, as TOML-ready nested tables (None values dropped)."""
         d = asdict(self)
+        d["law"] = {"name": self.law, **dict(self.law_params)}
+        del d["law_params"]
+        d["vehicle"] = self.vehicle if isinstance(self.vehicle, str) else list(self.vehicle)
         d["formation"] = asdict(self.formation)
         d["initial"] = {"positions_m": [list(p) for p in self.initial_positions_m], "spacing_m": self.initial_spacing_m}
         del d["initial_positions_m"], d["initial_spacing_m"]
@@ -119,7 +139,7 @@ class Scenario:
         return d
 
 
-_TOP = {"name", "description", "vehicles", "duration_s", "law", "seed", "control_rate_hz", "fdm_rate_hz",
+_TOP = {"name", "description", "vehicles", "duration_s", "law", "vehicle", "seed", "control_rate_hz", "fdm_rate_hz",
         "settle_band_m", "steady_window_s", "formation", "initial", "world", "wind", "expect", "links"}
 
 
@@ -150,9 +170,9 @@ def from_dict(d: dict, source: str = "scenario") -> Scenario:
         if key in d:
             kw[key] = _number(f"{source}: {key}", d[key], positive=True)
     if "law" in d:
-        if d["law"] not in LAWS:
-            raise ScenarioError(f"{source}: law must be one of {', '.join(LAWS)}, got {d['law']!r}")
-        kw["law"] = d["law"]
+        kw["law"], kw["law_params"] = _law(source, d["law"])
+    if "vehicle" in d:
+        kw["vehicle"] = _vehicle(source, d["vehicle"])
     if "formation" in d:
         t = _check_keys(f"{source}: [formation]", d["formation"], {f.name for f in fields(FormationSpec)})
         kw["formation"] = FormationSpec(**{k: _number(f"{source}: [formation] {k}", v, minimum=0.0) for k, v in t.items()})
@@ -207,12 +227,50 @@ def from_dict(d: dict, source: str = "scenario") -> Scenario:
             if name in t:
                 kw[f"{name}_link"] = _link_spec(f"{source}: [links.{name}]", t[name], allowed)
     sc = Scenario(**kw)
+    if not isinstance(sc.vehicle, str) and len(sc.vehicle) != sc.vehicles:
+        raise ScenarioError(f"{source}: vehicle lists {len(sc.vehicle)} airframes for {sc.vehicles} vehicles; "
+                            "give one airframe per vehicle, or one name for the whole fleet")
+    _check_law(source, sc)
     ratio = sc.fdm_rate_hz / sc.control_rate_hz
     if abs(ratio - round(ratio)) > 1e-9 or sc.fdm_rate_hz < 360.0:
         raise ScenarioError(
             f"{source}: fdm_rate_hz must be an integer multiple of control_rate_hz and at least 360 "
             f"(JSBSim's ground contacts diverge below), got {sc.fdm_rate_hz} Hz for {sc.control_rate_hz} Hz")
     return sc
+
+
+def _law(source: str, value) -> tuple[str, tuple]:
+    """`law = "name"` or `[law] name = "..."` plus the law's own keys."""
+    if isinstance(value, str):
+        return value, ()
+    if not isinstance(value, dict) or not isinstance(value.get("name"), str):
+        raise ScenarioError(f"{source}: law must be a name, module:Class, or a [law] table with name = \"...\" "
+                            f"and the law's own keys; got {value!r}")
+    params = {k: v for k, v in value.items() if k != "name"}
+    return value["name"], tuple(sorted(params.items()))
+
+
+def _vehicle(source: str, value) -> str | tuple[str, ...]:
+    """`vehicle = "name"` for the fleet or `vehicle = ["a", "b", ...]`, one per vehicle."""
+    names = [value] if isinstance(value, str) else value
+    if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
+        raise ScenarioError(f"{source}: vehicle must be an airframe name or a list of them, got {value!r}")
+    known = aircraft_model.airframes()
+    for n in names:
+        if n not in known:
+            raise ScenarioError(f"{source}: vehicle: no airframe {n!r} (the airframes are {', '.join(known)})")
+    return value if isinstance(value, str) else tuple(value)
+
+
+def _check_law(source: str, sc: Scenario) -> None:
+    """The law resolves and accepts its parameters on every airframe of the fleet."""
+    for name in sorted(set(sc.airframes)):
+        try:
+            registry.build(sc.law, sc.law_params_dict, Airframe.from_model(aircraft_model.load(name)))
+        except registry.LawError as exc:
+            raise ScenarioError(f"{source}: law {sc.law!r}: {exc}") from None
+        except aircraft_model.ModelError as exc:
+            raise ScenarioError(f"{source}: vehicle {name!r}: {exc}") from None
 
 
 def _link_spec(where: str, table, allowed: set[str]) -> LinkFaultSpec:
@@ -274,6 +332,8 @@ def with_overrides(sc: Scenario, **changes) -> Scenario:
             d["links"]["leader"][key[len("link_"):]] = value
         elif key == "leader_timeout_s":
             d["links"]["leader_timeout_s"] = value
+        elif key == "law":  # a new law does not inherit the parameters of another one
+            d["law"] = value if value == d["law"]["name"] else {"name": value}
         else:
             d[key] = value
     return from_dict(d, source="options")

@@ -1,4 +1,4 @@
-"""The sim node: one JSBSim octocopter behind X-Plane's UDP, as the paper's X-Plane.
+"""The sim node: one JSBSim multirotor behind X-Plane's UDP, as the paper's X-Plane.
 
     python -m bridge.simnode [--port 49000]        # one vehicle, realtime, for any X-Plane client
 
@@ -26,9 +26,10 @@ import time
 from collections import Counter
 from pathlib import Path
 
+from aircraft import model as aircraft_model
 from bridge import netio, runtime, xplane
 from bridge.faults import LinkFaultSpec, LinkFaults
-from bridge.fdm import FdmError, Octocopter
+from bridge.fdm import FdmError, Multirotor
 
 
 class Stop(Exception):
@@ -40,7 +41,7 @@ def _raise_stop(signum, frame):
 
 
 class SimNode:
-    def __init__(self, fdm: Octocopter, sock, *, control_rate_hz: float, lockstep: bool, log=None,
+    def __init__(self, fdm: Multirotor, sock, *, control_rate_hz: float, lockstep: bool, log=None,
                  link_faults: LinkFaults | None = None):
         substeps = (1.0 / control_rate_hz) / fdm.dt
         if abs(substeps - round(substeps)) > 1e-9:
@@ -259,10 +260,12 @@ class SimNode:
         flight's hot path). False for anything else, which handle() then takes."""
         t0 = time.perf_counter()
         decoded = xplane.decode_lockstep_frame(buf)
-        if (decoded is None or addr != self.owner or self.link_faults is not None or not self.stepping
-                or self.rrefs or len(self.throttles) != 8):
+        if decoded is None or addr != self.owner or self.link_faults is not None or not self.stepping or self.rrefs:
             return False
         t, thr = decoded
+        n = len(self.throttles)
+        if n != xplane.THROTTLE_SLOTS:
+            thr = thr[:n]  # the airframe's own slots; the rest are ignored
         k = xplane.frame_index(t, self.rate)
         if k != self.k or not all(0.0 <= x <= 1.0 for x in thr):
             return False
@@ -346,7 +349,7 @@ def _vec(text: str, what: str) -> tuple[float, float, float]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m bridge.simnode", description="A JSBSim octocopter behind X-Plane's UDP.")
+    p = argparse.ArgumentParser(prog="python -m bridge.simnode", description="A JSBSim multirotor behind X-Plane's UDP.")
     p.add_argument("--port", type=int, default=49000, help="UDP port (X-Plane's 49000; 0 picks a free one)")
     p.add_argument("--bind", default="127.0.0.1", help="address to bind (default loopback only)")
     p.add_argument("--lockstep", action="store_true", help="advance only on throttle frames (the launcher's mode)")
@@ -361,6 +364,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--control-rate", type=float, default=90.0, help="control (frame) rate, Hz")
     p.add_argument("--fdm-rate", type=float, default=360.0, help="JSBSim rate, Hz (a multiple of the control rate)")
     p.add_argument("--vehicle", type=int, default=1, help="vehicle number (for logs)")
+    p.add_argument("--airframe", default=aircraft_model.DEFAULT_VEHICLE,
+                   help=f"the airframe, a folder of aircraft/ ({', '.join(aircraft_model.airframes())})")
     p.add_argument("--report", default=None, help="write a JSON report here on exit")
     p.add_argument("--announce", action="store_true", help="print 'READY host port' on stdout once bound")
     p.add_argument("--await-go", action="store_true",
@@ -375,6 +380,10 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError:
         print(f"error: --origin must be lat,lon in deg, got {a.origin!r}", file=sys.stderr)
         return 2
+    if a.airframe not in aircraft_model.airframes():
+        print(f"error: --airframe: no airframe {a.airframe!r} (the airframes are "
+              f"{', '.join(aircraft_model.airframes())})", file=sys.stderr)
+        return 2
     try:
         sock = netio.udp_socket(a.bind, a.port)
     except netio.EndpointError as exc:
@@ -384,8 +393,8 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGINT, _raise_stop)
     node = None
     try:
-        fdm = Octocopter(_vec(a.initial, "--initial"), origin_lat_deg=lat, origin_lon_deg=lon,
-                         fdm_rate_hz=a.fdm_rate, yaw_enu=math.radians(a.yaw_deg))
+        fdm = Multirotor(_vec(a.initial, "--initial"), origin_lat_deg=lat, origin_lon_deg=lon,
+                         fdm_rate_hz=a.fdm_rate, yaw_enu=math.radians(a.yaw_deg), vehicle=a.airframe)
         fdm.set_wind(_vec(a.wind, "--wind"))
         fdm.set_turbulence(a.turbulence, a.seed)
         faults = LinkFaults(LinkFaultSpec(loss=a.in_loss, duplicate=a.in_duplicate), a.seed, 200 + a.vehicle,

@@ -4,13 +4,15 @@ Columns are named with their frame and unit: position and velocity in the paper'
 S_R (ENU: x east, y north, z up); attitude as aviation Euler angles (roll right-wing-down,
 pitch nose-up, heading clockwise from north) plus the paper's tilt phi (Eq. 20); body
 rates p, q, r in the forward-right-down body frame as JSBSim, X-Plane and MAVLink give
-them; throttles T1..T8; the command r_d; the slot error ||r_rd + rho_d - r|| (Eq. 32 term).
+them; throttles T1..Tn, one per rotor; the command r_d; the slot error ||r_rd + rho_d - r|| (Eq. 32 term).
 """
 
 from __future__ import annotations
 
 import csv
+import functools
 import math
+import operator
 import struct
 from pathlib import Path
 
@@ -20,72 +22,120 @@ from bridge import frames
 from controllers.cascade import tilt_deg  # the same formulas the flight used
 from controllers.formation import desired_slot
 
-COLUMNS = (
+_BEFORE = (
     "t_s", "vehicle",
     "x_east_m", "y_north_m", "z_up_m",
     "vx_east_m_s", "vy_north_m_s", "vz_up_m_s",
     "roll_deg", "pitch_deg", "heading_deg", "tilt_deg",
     "p_rad_s", "q_rad_s", "r_rad_s",
-    "T1", "T2", "T3", "T4", "T5", "T6", "T7", "T8",
+)
+_AFTER = (
     "f_cmd_n",
     "xd_east_m", "yd_north_m", "zd_up_m",
     "slot_error_m",
 )
-HEADER = ",".join(COLUMNS) + "\n"
-_FMT = ["%.6f", "%d"] + ["%.6f"] * (len(COLUMNS) - 2)
+
+
+def columns(rotors: int) -> tuple[str, ...]:
+    """The columns of a trajectory.csv whose vehicles have at most `rotors` rotors: one
+    throttle column T1..Tn per rotor (a vehicle with fewer rotors leaves the rest empty)."""
+    return _BEFORE + tuple(f"T{j}" for j in range(1, rotors + 1)) + _AFTER
+
+
+def header(rotors: int) -> str:
+    return ",".join(columns(rotors)) + "\n"
 
 
 # A node's own log while it flies: one fixed-size binary record per control period with
 # what it measured and commanded (all doubles), so writing it costs one pack and one write
 # and a cut-off log loses at most a partial record. The launcher derives trajectory.csv's
 # other columns (degrees, tilt, FRD rates, slot error) from it after the flight.
-RAW_FIELDS = ("t_s", "vehicle", "x", "y", "z", "vx", "vy", "vz", "roll_rad", "pitch_rad", "heading_rad",
-              "wx_flu", "wy_flu", "wz_flu", "T1", "T2", "T3", "T4", "T5", "T6", "T7", "T8", "f_cmd_n",
-              "xd", "yd", "zd")
-RAW = struct.Struct("<%dd" % len(RAW_FIELDS))
+def raw_fields(rotors: int) -> tuple[str, ...]:
+    return (("t_s", "vehicle", "x", "y", "z", "vx", "vy", "vz", "roll_rad", "pitch_rad", "heading_rad",
+             "wx_flu", "wy_flu", "wz_flu") + tuple(f"T{j}" for j in range(1, rotors + 1))
+            + ("f_cmd_n", "xd", "yd", "zd"))
+
+
+@functools.lru_cache(maxsize=None)
+def raw_struct(rotors: int) -> struct.Struct:
+    """The binary record of a vehicle with `rotors` rotors."""
+    return struct.Struct("<%dd" % len(raw_fields(rotors)))
 
 
 def pack_raw(t, vehicle, r, v, euler_ned, w_flu, throttles, f_cmd, r_d) -> bytes:
-    return RAW.pack(t, vehicle, *r, *v, *euler_ned, *w_flu, *throttles, f_cmd, *r_d)
+    return raw_struct(len(throttles)).pack(t, vehicle, *r, *v, *euler_ned, *w_flu, *throttles, f_cmd, *r_d)
 
 
-def read_rows(path: str | Path) -> list[tuple]:
-    """The complete records of a node's raw log."""
+def read_rows(path: str | Path, rotors: int) -> list[tuple]:
+    """The complete records of a node's raw log (its vehicle has `rotors` rotors)."""
+    raw = raw_struct(rotors)
     data = Path(path).read_bytes()
-    return [RAW.unpack_from(data, k * RAW.size) for k in range(len(data) // RAW.size)]
+    return [raw.unpack_from(data, k * raw.size) for k in range(len(data) // raw.size)]
 
 
-def derive(raw: tuple, spec) -> tuple:
-    """A trajectory.csv row (COLUMNS) from a raw record and the scenario's formation spec."""
+def derive(raw: tuple, spec, rotors: int | None = None) -> tuple:
+    """A trajectory.csv row (columns(rotors)) from a raw record and the scenario's formation
+    spec; throttle columns past the vehicle's own rotors are None (empty)."""
+    n = len(raw) - 18  # the vehicle's rotors
     t, vehicle = raw[0], int(raw[1])
     r, v, euler, w = raw[2:5], raw[5:8], raw[8:11], raw[11:14]
     roll, pitch, heading = euler_deg_from_ned(*euler)
     tilt = tilt_deg(frames.attitude_ned_to_enu(frames.euler_ned_to_matrix(*euler)))
     p, q, rr = frames.flu_to_frd(w)
     err = math.dist(desired_slot(vehicle, t, spec), r)
-    return (t, vehicle, *r, *v, roll, pitch, heading, tilt, p, q, rr, *raw[14:22], raw[22], *raw[23:26], err)
+    pad = (None,) * ((rotors or n) - n)
+    return (t, vehicle, *r, *v, roll, pitch, heading, tilt, p, q, rr, *raw[14:14 + n], *pad, raw[14 + n],
+            *raw[15 + n:18 + n], err)
+
+
+@functools.lru_cache(maxsize=None)
+def _formats(width: int) -> tuple[str, ...]:
+    return ("%.6f", "%d") + ("%.6f",) * (width - 2)
 
 
 def format_row(values) -> str:
-    """One CSV line; fixed formatting so that identical flights give identical bytes."""
-    return ",".join(f % v for f, v in zip(_FMT, values)) + "\n"
+    """One CSV line; fixed formatting so that identical flights give identical bytes. An
+    empty cell is a throttle the vehicle does not have."""
+    fmts = _formats(len(values))
+    try:
+        return ",".join(map(operator.mod, fmts, values)) + "\n"
+    except TypeError:  # a None: a rotor this vehicle lacks
+        return ",".join("" if v is None else f % v for f, v in zip(fmts, values)) + "\n"
+
+
+def rotors_of(names) -> int:
+    """How many throttle columns a header has (it must be columns(n) for that n)."""
+    n = sum(1 for c in names if len(c) > 1 and c[0] == "T" and c[1:].isdigit())
+    return n if tuple(names) == columns(n) else -1
 
 
 def read(path: str | Path) -> dict[str, np.ndarray]:
     """Columns of a trajectory.csv as float arrays (a partial last line is ignored)."""
     with open(path, newline="") as fh:
         rows = list(csv.reader(fh))
-    if not rows or tuple(rows[0]) != COLUMNS:
+    if not rows or rotors_of(rows[0]) < 0:
         raise ValueError(f"{path}: not a trajectory.csv (header differs)")
-    body = [r for r in rows[1:] if len(r) == len(COLUMNS)]
-    data = np.array(body, dtype=float) if body else np.zeros((0, len(COLUMNS)))
-    return {name: data[:, k] for k, name in enumerate(COLUMNS)}
+    names = tuple(rows[0])
+    body = [r for r in rows[1:] if len(r) == len(names)]
+    data = _floats(body, len(names))
+    return {name: data[:, k] for k, name in enumerate(names)}
 
 
-def read_lines(lines: list[str]) -> dict[str, np.ndarray]:
-    """Columns of trajectory rows held in memory (format_row lines, no header)."""
-    data = np.array([[float(v) for v in ln.split(",")] for ln in lines]) if lines else np.zeros((0, len(COLUMNS)))
-    return {name: data[:, k] for k, name in enumerate(COLUMNS)}
+def _floats(body: list[list[str]], width: int) -> np.ndarray:
+    """Rows of CSV cells as floats; an empty cell (a rotor the vehicle lacks) is NaN."""
+    if not body:
+        return np.zeros((0, width))
+    try:
+        return np.array(body, dtype=float)
+    except ValueError:
+        return np.array([[float(c) if c else math.nan for c in row] for row in body])
+
+
+def read_lines(lines: list[str], rotors: int) -> dict[str, np.ndarray]:
+    """Columns of trajectory rows held in memory (format_row lines of columns(rotors), no header)."""
+    names = columns(rotors)
+    data = _floats([ln.rstrip("\n").split(",") for ln in lines], len(names))
+    return {name: data[:, k] for k, name in enumerate(names)}
 
 
 def formation_error(traj: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:

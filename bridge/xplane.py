@@ -12,6 +12,9 @@ records of a little-endian int32 index and 8 float32 values (36 bytes each). -99
   25 throttle cmd: throttle 1..8, ratio 0..1
   26 throttle act: throttle 1..8, ratio 0..1
 
+A record has THROTTLE_SLOTS = 8 throttle slots whatever the airframe: a vehicle with fewer
+rotors fills its own and sends the rest as 0, which the sim node ignores.
+
 Frame counter (this project's lockstep extension, still valid X-Plane): a throttle frame
 carries record 1 with "total time" = the simulated time of the state the throttles were
 computed from; the frame index is round(t * control rate). float32 resolves it exactly
@@ -35,7 +38,8 @@ from bridge import frames, units
 from bridge.frames import Vec3
 
 NO_VALUE = -999.0
-RECORD = struct.Struct("<i8f")
+THROTTLE_SLOTS = 8  # values in a DATA record, so throttles in record 25 or 26
+RECORD = struct.Struct("<i%df" % THROTTLE_SLOTS)
 HEADER_LEN = 5
 RREF_LEN = 413
 DREF_LEN = 509
@@ -133,7 +137,7 @@ def encode_state(t: float, real_time_s: float, r: Vec3, v: Vec3, euler_ned: Vec3
         REC_GEO: (math.degrees(lat), math.degrees(lon), alt_msl_ft, units.m_to_ft(h), 0.0, alt_msl_ft,
                   NO_VALUE, NO_VALUE),
         REC_LOCAL: (x, y, z, vx, vy, vz, NO_VALUE, NO_VALUE),
-        REC_THROTTLE_ACT: tuple(throttles[:8]),
+        REC_THROTTLE_ACT: slots(throttles),
     })
 
 
@@ -160,7 +164,7 @@ def encode_state_flat(t: float, real_time_s: float, r: Vec3, v: Vec3, euler_ned:
         REC_ATTITUDE, math.degrees(pitch), math.degrees(roll), hd, hd, _NV, _NV, _NV, _NV,
         REC_GEO, math.degrees(lat), math.degrees(lon), msl_ft, h_ft, 0.0, msl_ft, _NV, _NV,
         REC_LOCAL, r[0], r[2], -r[1], v[0], v[2], -v[1], _NV, _NV,
-        REC_THROTTLE_ACT, *throttles[:8])
+        REC_THROTTLE_ACT, *(throttles if len(throttles) == THROTTLE_SLOTS else slots(throttles)))
 
 
 def decode_state(buf: bytes) -> SimState:
@@ -194,7 +198,7 @@ def decode_state(buf: bytes) -> SimState:
         raise XPlaneDecodeError("non_finite", "state packet holds NaN or infinity")
     times, rates, att, geo, loc = (rec[i] for i in _STATE_RECORDS)
     q, p, r = rates[0], rates[1], rates[2]
-    act = rec.get(REC_THROTTLE_ACT, (NO_VALUE,) * 8)
+    act = rec.get(REC_THROTTLE_ACT, (NO_VALUE,) * THROTTLE_SLOTS)
     return SimState(
         t=times[1],
         r=xplane_local_to_enu(loc[0:3]),
@@ -208,15 +212,26 @@ def decode_state(buf: bytes) -> SimState:
 
 # --- throttle frames --------------------------------------------------------------------
 
+def slots(throttles) -> tuple[float, ...]:
+    """A vehicle's throttles in a record's THROTTLE_SLOTS slots, the unused ones 0."""
+    n = len(throttles)
+    if n > THROTTLE_SLOTS:
+        raise ValueError(f"X-Plane's record holds {THROTTLE_SLOTS} throttles, got {n}")
+    return tuple(throttles) + (0.0,) * (THROTTLE_SLOTS - n)
+
+
 def encode_throttles(throttles: tuple[float, ...], frame_time_s: float | None = None) -> bytes:
-    """Throttle command (record 25); with frame_time_s, record 1 carries the frame counter."""
-    if frame_time_s is not None and len(throttles) == 8:  # the lockstep frame, packed in one go
+    """Throttle command (record 25); with frame_time_s, record 1 carries the frame counter.
+    Fewer throttles than slots are padded with 0 (slots)."""
+    if len(throttles) != THROTTLE_SLOTS:
+        throttles = slots(throttles)
+    if frame_time_s is not None:  # the lockstep frame, packed in one go
         return _FRAME_PACK.pack(b"DATA\x00", REC_TIMES, NO_VALUE, frame_time_s, _NV, _NV, _NV, _NV, _NV, _NV,
                                 REC_THROTTLE_CMD, *throttles)
     records: dict[int, tuple[float, ...]] = {}
     if frame_time_s is not None:
         records[REC_TIMES] = (NO_VALUE, frame_time_s)
-    records[REC_THROTTLE_CMD] = tuple(throttles[:8])
+    records[REC_THROTTLE_CMD] = tuple(throttles)
     return encode_data(records)
 
 
@@ -224,16 +239,16 @@ _FRAME_STRUCT = struct.Struct("<5xi8fi8f")  # a lockstep throttle frame: record 
 _FRAME_PACK = struct.Struct("<5si8fi8f")
 
 
-def decode_throttles(buf: bytes, n: int = 8) -> tuple[float | None, tuple[float | None, ...]]:
-    """(frame time s or None, throttles) from a DATA packet with record 25.
+def decode_throttles(buf: bytes, n: int = THROTTLE_SLOTS) -> tuple[float | None, tuple[float | None, ...]]:
+    """(frame time s or None, the first n throttles) from a DATA packet with record 25.
 
-    A throttle slot of -999 is None ("leave as it is"). Raises XPlaneDecodeError if there
-    is no record 25, if a record is one the sim does not take, or a value is not finite.
+    A throttle slot of -999 is None ("leave as it is"); slots past n are ignored. Raises
+    XPlaneDecodeError if there is no record 25, if a record is one the sim does not take,
+    or a value it takes is not finite.
     """
-    if n == 8:
-        frame = decode_lockstep_frame(buf)
-        if frame is not None:
-            return frame
+    frame = decode_lockstep_frame(buf)
+    if frame is not None:
+        return frame if n == THROTTLE_SLOTS else (frame[0], frame[1][:n])
     rec = decode_data(buf)
     unknown = [i for i in rec if i not in (REC_TIMES, REC_THROTTLE_CMD)]
     if unknown:
@@ -252,8 +267,8 @@ def decode_throttles(buf: bytes, n: int = 8) -> tuple[float | None, tuple[float 
 
 
 def decode_lockstep_frame(buf: bytes) -> tuple[float, tuple[float, ...]] | None:
-    """(frame time s, 8 throttles) of a lockstep throttle frame with every value finite
-    and given; None for any other packet (decode_throttles then says what it is)."""
+    """(frame time s, THROTTLE_SLOTS throttles) of a lockstep throttle frame with every value
+    finite and given; None for any other packet (decode_throttles then says what it is)."""
     if len(buf) != _FRAME_STRUCT.size or buf[:4] != b"DATA":
         return None
     v = _FRAME_STRUCT.unpack(buf)
@@ -384,7 +399,7 @@ def dataref_value(name: str, s: SimState | None, *, t: float, throttles_cmd: tup
 def is_readable(name: str) -> bool:
     base, idx = split_index(name)
     if base in THROTTLE_DATAREFS:
-        return idx is None or 0 <= idx < 8
+        return idx is None or 0 <= idx < THROTTLE_SLOTS
     return base in ("sim/time/total_running_time_sec", "sim/time/total_flight_time_sec") or (
         base.startswith(POS) and base[len(POS):] in _READABLE)
 

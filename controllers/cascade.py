@@ -1,67 +1,83 @@
-"""One vehicle's whole controller: position laws, attitude loop, allocation.
+"""One vehicle's control cascade below the formation: position law, attitude loop, allocation.
 
-Pure code: `VehicleController.step(state, command)` returns the 8 throttles. No sockets,
-no files; the controller node (controllers/node.py) and the analytical reference model
-(analysis/reference.py) both call it.
+Pure code: `VehicleController.step(state, ref)` returns the airframe's rotor throttles for a
+reference. No sockets, no files. The per-vehicle step (controllers/step.py) decides the
+reference and calls it; identification (analysis/sysid.py) drives its pieces directly.
 """
 
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Mapping, NamedTuple
 
 from aircraft.model import VehicleModel
 from bridge.frames import Mat3, Vec3
+from controllers import registry
 from controllers.allocation import Mixer
 from controllers.attitude import AttitudeController
-from controllers.gains import attitude_gains, position_gains
-from controllers.position import Limits, PositionController
+from controllers.gains import attitude_gains
+from controllers.law import Acceleration, Airframe, LawInput, PositionLaw, Reference, ThrustCommand, VehicleState, thrust_for
 
-
-class VehicleState(NamedTuple):
-    """What the controller measures. ENU / FLU, SI."""
-
-    t: float  # s
-    r: Vec3  # position, m
-    v: Vec3  # velocity, m/s
-    R: Mat3  # attitude, FLU into ENU
-    w: Vec3  # body rates, rad/s, FLU
-
-
-class Command(NamedTuple):
-    r_d: Vec3  # m, ENU
-    rdot_d: Vec3  # m/s, ENU
-    yaw_d: float = 0.0  # rad from east, CCW: 0 faces the direction of flight
+__all__ = ["VehicleController", "VehicleState", "Reference", "Output", "LawFailure", "tilt_deg"]
 
 
 class Output(NamedTuple):
-    throttles: tuple[float, ...]
+    throttles: tuple[float, ...]  # one per rotor, in [0, 1]
     f: float  # commanded total thrust, N
     v_des: Vec3  # commanded thrust direction, ENU
     tau: Vec3  # commanded torque, N m, FLU
 
 
+class LawFailure(RuntimeError):
+    """A position law raised, or returned something that is not a finite thrust command."""
+
+
 class VehicleController:
-    def __init__(self, model: VehicleModel, law: str = "tracking", control_rate_hz: float = 90.0):
+    """A position law (an instance, or a registry name with its parameters) over the
+    attitude loop and the allocation of one airframe."""
+
+    def __init__(self, model: VehicleModel, law: PositionLaw | str = registry.DEFAULT_LAW,
+                 control_rate_hz: float = 90.0, law_params: Mapping | None = None, vehicle: int = 1):
         if not control_rate_hz > 0:
             raise ValueError(f"control rate must be positive, got {control_rate_hz} Hz")
         self.model = model
+        self.vehicle = vehicle
         self.dt = 1.0 / control_rate_hz
-        self.gains = position_gains(model.spec)
-        self.limits = Limits.from_spec(model.spec)
-        self.position = PositionController(self.gains, self.limits, model.mass_kg, model.world.g0_m_s2, law)
+        self.airframe = Airframe.from_model(model)
+        self.law_name = law if isinstance(law, str) else type(law).__name__
+        self.law = registry.build(law, law_params, self.airframe) if isinstance(law, str) else law
         self.attitude = AttitudeController(attitude_gains(model.spec, model.inertia_kgm2), model.inertia_kgm2)
         self.mixer = Mixer(model)
 
     @property
-    def law(self) -> str:
-        return self.position.law
+    def gains(self):
+        """The law's gains, for the laws that have them (the paper's three do)."""
+        return getattr(self.law, "gains", None)
 
-    def step(self, s: VehicleState, c: Command) -> Output:
-        v3 = s.R[2][2]  # vertical component of the body Z axis: the paper's v3
-        f, v_des = self.position.update(s.r, s.v, v3, c.r_d, c.rdot_d, self.dt)
-        tau = self.attitude.torque(s.R, s.w, v_des, c.yaw_d)
-        return Output(self.mixer.throttles(f, tau), f, v_des, tau)
+    def step(self, s: VehicleState, ref: Reference, heard: tuple = ()) -> Output:
+        """Throttles for the reference; a law that raises or returns anything but a finite
+        thrust command is a LawFailure naming the law, the vehicle and the time."""
+        try:
+            out = self.law.update(LawInput(s.t, self.dt, s, ref, heard, self.vehicle))
+        except Exception as exc:
+            raise self._failure(s.t, f"raised {type(exc).__name__}: {exc}") from exc
+        try:
+            if type(out) is not ThrustCommand:
+                if not isinstance(out, (ThrustCommand, Acceleration)):
+                    raise self._failure(s.t, f"returned {out!r}, not a ThrustCommand or an Acceleration")
+                if isinstance(out, Acceleration):
+                    out = thrust_for(out.a, s.R[2][2], self.airframe)
+            f, v = out
+            finite = math.isfinite(f + v[0] + v[1] + v[2]) and len(v) == 3
+        except (TypeError, ValueError, IndexError) as exc:
+            raise self._failure(s.t, f"returned {out!r}, which is not of the interface's form ({exc})") from None
+        if not finite:
+            raise self._failure(s.t, f"returned {out!r}, which is not finite")
+        tau = self.attitude.torque(s.R, s.w, v, ref.yaw)
+        return Output(self.mixer.throttles(f, tau), f, v, tau)
+
+    def _failure(self, t: float, what: str) -> LawFailure:
+        return LawFailure(f"law {self.law_name!r} on vehicle {self.vehicle} {what} at t = {t:.3f} s")
 
 
 def tilt_deg(R: Mat3) -> float:

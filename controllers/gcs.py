@@ -19,17 +19,26 @@ ACCEPTED_COMMANDS = {mavlink2.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, mavlink2.M
                      mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL}
 
 
+_TYPES = {4: mavlink2.MAV_TYPE_QUADROTOR, 6: mavlink2.MAV_TYPE_HEXAROTOR, 8: mavlink2.MAV_TYPE_OCTOROTOR}
+
+
+def vehicle_type(rotors: int) -> int:
+    """HEARTBEAT's MAV_TYPE for a multirotor with that many rotors."""
+    return _TYPES.get(rotors, mavlink2.MAV_TYPE_GENERIC)
+
+
 class GroundStationLink:
     """Builds telemetry and replies for one vehicle; the node sends and logs the bytes."""
 
     def __init__(self, mav: mavlink2.MAVLink, params: dict[str, float], control_rate_hz: float,
-                 stream_hz: float = 10.0):
+                 stream_hz: float = 10.0, mav_type: int = mavlink2.MAV_TYPE_GENERIC):
         if not 0 < stream_hz <= control_rate_hz:
             raise ValueError(f"stream rate must be in (0, {control_rate_hz}] Hz, got {stream_hz}")
         for name in params:
             if len(name) > 16:
                 raise ValueError(f"MAVLink parameter names have at most 16 characters: {name!r}")
         self.mav = mav
+        self.mav_type = mav_type
         self.params = dict(params)
         self._names = list(self.params)
         self._every = max(1, int(round(control_rate_hz / stream_hz)))
@@ -42,7 +51,7 @@ class GroundStationLink:
         mav = self.mav
         if k % self._hb_every == 0:
             out.append(mavlink_io.pack(mav, mav.heartbeat_encode(
-                mavlink2.MAV_TYPE_OCTOROTOR, mavlink2.MAV_AUTOPILOT_GENERIC, BASE_MODE, 0, mavlink2.MAV_STATE_ACTIVE)))
+                self.mav_type, mavlink2.MAV_AUTOPILOT_GENERIC, BASE_MODE, 0, mavlink2.MAV_STATE_ACTIVE)))
             out.append(mavlink_io.pack(mav, mav.sys_status_encode(0, 0, 0, 0, 65535, -1, -1, 0, 0, 0, 0, 0, 0)))
         if k % self._every == 0:
             out.append(mavlink_io.encode_attitude(mav, s.t, s.euler_ned, s.w))

@@ -8,20 +8,20 @@ back it rejoins. A timeout of None or 0 disables the failsafe (no action is take
 
 from __future__ import annotations
 
-from controllers.mavlink_io import LeaderSample
+from controllers.law import Heard
 
 
 class LeaderTracker:
     def __init__(self, timeout_s: float | None = 0.5):
         self.timeout = timeout_s if timeout_s else None
-        self.latest: LeaderSample | None = None
+        self.latest: Heard | None = None
         self.lost = False
         self.rejected_old = 0
         self.events: list[dict] = []
 
-    def offer(self, sample: LeaderSample) -> bool:
-        """Accept a sample if it is newer than the newest accepted one."""
-        if self.latest is not None and sample.time_boot_ms <= self.latest.time_boot_ms:
+    def offer(self, sample: Heard) -> bool:
+        """Accept a sample (anything with t_s, r and v) if it is newer than the newest accepted one."""
+        if self.latest is not None and sample.t_s <= self.latest.t_s:
             self.rejected_old += 1
             return False
         self.latest = sample

@@ -148,6 +148,25 @@ def parse_datagram(p: mavlink2.MAVLink, buf: bytes) -> list:
     return p.parse_buffer(buf) or []
 
 
+def valid_messages(p: mavlink2.MAVLink, buf: bytes, verifier, faults) -> list:
+    """The valid messages of one datagram (with a signing verifier, only those correctly
+    signed and fresh); what is dropped is counted in `faults` by kind."""
+    try:
+        msgs = parse_datagram(p, buf)
+    except Exception:  # pymavlink raises its own MAVError on some garbage
+        faults["mavlink_garbage"] += 1
+        return []
+    out = []
+    for msg in msgs:
+        if msg.get_type() == "BAD_DATA":
+            faults["mavlink_bad_data"] += 1
+        elif verifier is not None and not verifier.check(msg):
+            faults["mavlink_rejected_signing"] += 1
+        else:
+            out.append(msg)
+    return out
+
+
 _LPN_LEN = _LPN_WIRE.payload.size  # 28 bytes, untruncated
 _LPN_EXTRA_BYTE = bytes((_LPN_WIRE.crc_extra,))
 LPN_PACKET_MAX = 12 + _LPN_LEN + 13  # bytes of one LOCAL_POSITION_NED packet, signed

@@ -4,14 +4,14 @@ import math
 
 import pytest
 
-from bridge.fdm import Octocopter
-from controllers.cascade import Command, VehicleController, VehicleState
+from bridge.fdm import Multirotor
+from controllers.cascade import Reference, VehicleController, VehicleState
 
 ORIGIN = dict(origin_lat_deg=-23.2, origin_lon_deg=-45.9)
 
 
 def _hover_with_torque(tau, seconds=0.3):
-    o = Octocopter((0.0, 0.0, 2.0), **ORIGIN)
+    o = Multirotor((0.0, 0.0, 2.0), **ORIGIN)
     weight = o.model.mass_kg * o.model.world.g0_m_s2
     ctrl = VehicleController(o.model)
     o.set_throttles(ctrl.mixer.throttles(weight, tau))
@@ -41,12 +41,12 @@ def test_yaw_torque_turns_counter_clockwise_seen_from_above():
 
 
 def _fly_to(target, seconds=8.0):
-    o = Octocopter((0.0, 0.0, 2.0), **ORIGIN)
+    o = Multirotor((0.0, 0.0, 2.0), **ORIGIN)
     ctrl = VehicleController(o.model, law="tracking")
     lon0, lat0 = o.state().geodetic[1], o.state().geodetic[0]
     for _ in range(int(seconds * 90)):
         st = o.state()
-        out = ctrl.step(VehicleState(st.t, st.r, st.v, st.R, st.w), Command(target, (0.0, 0.0, 0.0)))
+        out = ctrl.step(VehicleState(st.t, st.r, st.v, st.R, st.w), Reference(target))
         o.set_throttles(out.throttles)
         o.step(4)
     st = o.state()
@@ -68,4 +68,4 @@ def test_flies_north_and_climbs():
 
 def test_fdm_rate_below_360_hz_is_refused():
     with pytest.raises(ValueError, match="360"):
-        Octocopter((0.0, 0.0, 2.0), fdm_rate_hz=90.0, **ORIGIN)
+        Multirotor((0.0, 0.0, 2.0), fdm_rate_hz=90.0, **ORIGIN)

@@ -11,8 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from aircraft import model as aircraft_model
 from bridge import lanes, launch, scenario as scenario_mod, trajectory
 from tests.conftest import children_of
+
+X8_ROTORS = len(aircraft_model.load().rotors)  # the default airframe's rotor records
 
 pytestmark = pytest.mark.flight
 SCENARIOS = sorted(scenario_mod.SCENARIO_DIR.glob("*.toml"))
@@ -129,7 +132,7 @@ def _launcher(tmp_path, *args):
 def _wait_for_rows(path: Path, rows: int, timeout: float = 60.0):
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
-        if path.exists() and len(trajectory.read_rows(path)) > rows:
+        if path.exists() and len(trajectory.read_rows(path, X8_ROTORS)) > rows:
             return
         time.sleep(0.05)
     raise AssertionError(f"{path} never reached {rows} rows")

@@ -6,13 +6,16 @@ import pytest
 
 from bridge.xplane import SimState
 from controllers import mavlink_io
-from controllers.gcs import GroundStationLink
+from aircraft import model as aircraft_model
+from controllers.gcs import GroundStationLink, vehicle_type
 from controllers.mavlink_io import mavlink2
 
 
 @pytest.fixture
 def link():
-    return GroundStationLink(mavlink_io.encoder(2), {"POS_K1": 6.29, "POS_K3": 6.29, "LIM_F_MAX_N": 40.0}, 90.0)
+    x8 = aircraft_model.load("gyro200_x8")
+    return GroundStationLink(mavlink_io.encoder(2), {"POS_K1": 6.29, "POS_K3": 6.29, "LIM_F_MAX_N": 40.0}, 90.0,
+                             mav_type=vehicle_type(len(x8.rotors)))
 
 
 def _gcs():
@@ -67,3 +70,9 @@ def test_telemetry_stream(link):
     assert msgs["GLOBAL_POSITION_INT"].lat == round(-23.2e7) and msgs["GLOBAL_POSITION_INT"].hdg == 9000
     assert [m.get_type() for m in _decode(link.telemetry(1, s))] == []  # 10 Hz of 90 Hz frames
     assert msgs["LOCAL_POSITION_NED"].get_srcSystem() == 2
+
+
+def test_heartbeat_type_follows_the_rotor_count():
+    assert vehicle_type(len(aircraft_model.load("iris").rotors)) == mavlink2.MAV_TYPE_QUADROTOR
+    assert vehicle_type(len(aircraft_model.load("gyro200_x8").rotors)) == mavlink2.MAV_TYPE_OCTOROTOR
+    assert vehicle_type(6) == mavlink2.MAV_TYPE_HEXAROTOR and vehicle_type(5) == mavlink2.MAV_TYPE_GENERIC

@@ -13,12 +13,15 @@ from pathlib import Path
 import pytest
 from hypothesis import given, settings, strategies as st
 
+from aircraft import model as aircraft_model
 from bridge import launch, netio, scenario as scenario_mod, trajectory, xplane
 from bridge.tlog import _records
 from controllers import mavlink_io, signing
 from controllers.mavlink_io import mavlink2
 from controllers.node import ControllerNode
 from tests.conftest import children_of, node_pids, udp_ports_of
+
+X8_ROTORS = len(aircraft_model.load().rotors)  # the default airframe's rotor records
 
 pytestmark = pytest.mark.flight
 
@@ -31,7 +34,7 @@ def _launcher(out: Path, *args) -> subprocess.Popen:
 def _wait_rows(path: Path, rows: int, proc, timeout=60.0) -> None:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline and proc.poll() is None:
-        if path.exists() and len(trajectory.read_rows(path)) > rows:
+        if path.exists() and len(trajectory.read_rows(path, X8_ROTORS)) > rows:
             return
         time.sleep(0.02)
     raise AssertionError(f"{path} never reached {rows} rows")
@@ -185,7 +188,7 @@ def test_key_file_forms(tmp_path):
 @given(st.binary(max_size=400))
 def test_the_leader_link_handler_never_raises(buf):
     node = _bare_node()
-    node._on_leader_datagram(buf, ("127.0.0.1", 9), 0.0)
+    node.inp.on_datagram(buf, 0.0)
 
 
 _NODE = None
@@ -205,7 +208,7 @@ def _close_bare_node():
     global _NODE
     if _NODE is not None:
         _NODE.simlink.sock.close()
-        _NODE.mavsock.close()
+        _NODE.inp.sock.close()
         _NODE = None
 
 
@@ -241,7 +244,7 @@ def test_killing_any_node_stops_the_fleet_within_2_s_and_loses_nothing(module, v
     traj = trajectory.read(out / "trajectory.csv")
     rows = {v: int((traj["vehicle"] == v).sum()) for v in (1, 2, 3)}
     assert min(rows.values()) > 100  # vehicles in lockstep may be a few frames apart when one dies
-    logged = {v: len(trajectory.read_rows(out / f"vehicle{v}.rows")) for v in (1, 2, 3)}
+    logged = {v: len(trajectory.read_rows(out / f"vehicle{v}.rows", X8_ROTORS)) for v in (1, 2, 3)}
     assert rows == logged  # every complete row each node wrote is in the merged file
     dump = subprocess.run([sys.executable, "-m", "pymavlink.tools.mavlogdump", "--types", "LOCAL_POSITION_NED",
                            str(out / "flight.tlog")], capture_output=True, text=True, timeout=120)

@@ -7,7 +7,7 @@ import pytest
 
 from aircraft import model as aircraft_model
 from bridge import units
-from bridge.fdm import Octocopter
+from bridge.fdm import Multirotor
 
 TABLE1 = {"kf": 28.0269, "ktau": 0.3869, "I1": 0.0628, "I2": 0.0762, "I3": 0.1014}
 
@@ -19,7 +19,7 @@ def vehicle():
 
 @pytest.fixture(scope="module")
 def fdm():
-    return Octocopter((0.0, 0.0, 2.0), origin_lat_deg=-23.2, origin_lon_deg=-45.9)
+    return Multirotor((0.0, 0.0, 2.0), origin_lat_deg=-23.2, origin_lon_deg=-45.9)
 
 
 def test_python_view_is_table1(vehicle):
@@ -66,12 +66,12 @@ def test_motor_lag_and_drag_are_stated(vehicle):
 
 
 def test_missing_vehicle_is_named():
-    with pytest.raises(aircraft_model.ModelError, match="no vehicle 'nope'"):
+    with pytest.raises(aircraft_model.ModelError, match="no airframe 'nope' .the airframes are .*gyro200_x8"):
         aircraft_model.load("nope")
 
 
 def test_open_loop_hover_at_mg_over_8kf_barely_drifts(vehicle):
-    o = Octocopter((0.0, 0.0, 2.0), origin_lat_deg=-23.2, origin_lon_deg=-45.9)
+    o = Multirotor((0.0, 0.0, 2.0), origin_lat_deg=-23.2, origin_lon_deg=-45.9)
     assert o.state().throttles == pytest.approx((vehicle.hover_throttle,) * 8, abs=1e-12)
     o.step(3600)  # 10 s at 360 Hz
     s = o.state()

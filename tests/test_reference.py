@@ -5,6 +5,7 @@ import json
 import numpy as np
 import pytest
 
+from aircraft import model as aircraft_model
 from analysis import metrics, reference
 from bridge import scenario as scenario_mod, trajectory
 
@@ -16,7 +17,7 @@ def _fly(sc, **kw):
 
 
 def _parse(rows):
-    return trajectory.read_lines(rows)
+    return trajectory.read_lines(rows, len(aircraft_model.load().rotors))
 
 
 def test_altitude_step_has_specified_overshoot_and_peak_time():

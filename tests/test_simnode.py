@@ -7,14 +7,14 @@ import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 from bridge import xplane
-from bridge.fdm import Octocopter
+from bridge.fdm import Multirotor
 from bridge.simnode import SimNode
 
 
 @pytest.fixture
 def node(udp_pair):
     sim_sock, client = udp_pair
-    fdm = Octocopter((0.0, 0.0, 2.0), origin_lat_deg=-23.2, origin_lon_deg=-45.9)
+    fdm = Multirotor((0.0, 0.0, 2.0), origin_lat_deg=-23.2, origin_lon_deg=-45.9)
     n = SimNode(fdm, sim_sock, control_rate_hz=90.0, lockstep=True, log=lambda m: None)
     return n, client, sim_sock.getsockname()
 
@@ -102,7 +102,7 @@ def test_unknown_packets_and_datarefs_are_counted_not_fatal(node):
 
 
 def test_inconsistent_rates_fail_fast(udp_pair):
-    fdm = Octocopter((0.0, 0.0, 2.0), origin_lat_deg=0.0, origin_lon_deg=0.0, fdm_rate_hz=400.0)
+    fdm = Multirotor((0.0, 0.0, 2.0), origin_lat_deg=0.0, origin_lon_deg=0.0, fdm_rate_hz=400.0)
     with pytest.raises(ValueError, match="integer multiple"):
         SimNode(fdm, udp_pair[0], control_rate_hz=90.0, lockstep=True)
 
@@ -126,7 +126,7 @@ def test_the_lockstep_fast_path_does_what_handle_does(udp_pair):
     sim_sock, client = udp_pair
     nodes = []
     for _ in range(2):
-        fdm = Octocopter((0.0, 0.0, 2.0), origin_lat_deg=-23.2, origin_lon_deg=-45.9)
+        fdm = Multirotor((0.0, 0.0, 2.0), origin_lat_deg=-23.2, origin_lon_deg=-45.9)
         n = SimNode(fdm, sim_sock, control_rate_hz=90.0, lockstep=True, log=lambda m: None)
         n.owner = client.getsockname()
         n.handle(b"DSEL\x00" + struct.pack("<6i", 1, 16, 17, 20, 21, 26), client.getsockname())

@@ -36,6 +36,6 @@ def test_cli_writes_the_table(tmp_path, capsys):
     assert sysid.main(["--json", str(tmp_path / "sysid.json")]) == 0
     out = json.loads((tmp_path / "sysid.json").read_text())
     assert set(out) >= {"kf", "ktau", "I1", "I2", "I3"}
-    assert out["kf"]["table1"] == 28.0269
+    assert out["kf"]["table1"] == 28.0269 and out["kf"]["declared"] == 28.0269 and out["airframe"] == "gyro200_x8"
     assert all(abs(out[k]["rel_error"]) < 0.02 for k in sysid.TABLE1)
     assert "Table 1" in capsys.readouterr().out

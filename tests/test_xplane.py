@@ -168,7 +168,10 @@ def test_throttle_frame_round_trip(values, k):
 def test_lockstep_throttle_frame_is_the_general_encoding():
     thr = (0.0, 0.125, 0.25, 0.375, 0.5, 0.625, 0.75, 1.0)
     assert xplane.encode_throttles(thr, 2.5) == xplane.encode_data({1: (xplane.NO_VALUE, 2.5), 25: thr})
-    assert xplane.encode_throttles(thr[:4], 2.5) == xplane.encode_data({1: (xplane.NO_VALUE, 2.5), 25: thr[:4]})
+    # A quadrotor's frame: its four throttles, the unused slots 0, which a 4-rotor sim ignores.
+    quad = xplane.encode_throttles(thr[:4], 2.5)
+    assert quad == xplane.encode_data({1: (xplane.NO_VALUE, 2.5), 25: thr[:4] + (0.0,) * 4})
+    assert xplane.decode_throttles(quad, 4) == (2.5, thr[:4])
 
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])

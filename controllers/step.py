@@ -1,0 +1,74 @@
+"""The per-vehicle step: what one vehicle decides in one control period, as pure code.
+
+From the time, the vehicle's own state and what it has heard from the vehicles it listens
+to, it decides the reference (the leader: the path of Eq. 31; a follower: the vehicle it
+follows plus its slot, Eq. 30; held while that vehicle is lost) and runs the cascade (law,
+attitude, allocation) to throttles. The controller node, the analytical reference model
+and the benchmark's floor all call it, so the SIL and the model differ only in the physics.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+from aircraft import model as aircraft_model
+from controllers import formation
+from controllers.cascade import Output, VehicleController
+from controllers.law import Heard, Reference, VehicleState
+from controllers.leader_link import LeaderTracker
+
+LEADER = 1
+
+
+class StepResult(NamedTuple):
+    output: Output  # throttles, thrust, thrust direction, torque
+    ref: Reference  # the reference the law was given (ref.r is logged as the command r_d)
+    event: str | None  # "leader_lost" / "leader_regained" when that changed this period
+
+
+class VehicleStep:
+    """One vehicle of a scenario: `hear()` what arrives, `update()` once per period."""
+
+    def __init__(self, vehicle: int, sc, model: aircraft_model.VehicleModel | None = None):
+        if vehicle < 1:
+            raise ValueError(f"vehicle numbers start at 1, got {vehicle}")
+        self.i = vehicle
+        self.formation = sc.formation
+        self.model = model or aircraft_model.load(sc.airframe(vehicle))
+        self.cascade = VehicleController(self.model, sc.law, sc.control_rate_hz, sc.law_params_dict, vehicle)
+        self.carry_forward = getattr(self.cascade.law, "carry_forward", True)
+        self.tracker = LeaderTracker(sc.leader_timeout_s) if vehicle != LEADER else None
+        self._hold: Reference | None = None  # the last formation reference, held while the leader is lost
+
+    @property
+    def events(self) -> list[dict]:
+        return self.tracker.events if self.tracker else []
+
+    def hear(self, sample: Heard) -> bool:
+        """A sample of the vehicle this one follows; False, and ignored, when it is not
+        newer than the newest one."""
+        return self.tracker.offer(sample) if self.tracker else False
+
+    def reference(self, t: float, s: VehicleState) -> tuple[Reference, str | None]:
+        """The reference for time t: Eq. 31 for the leader; Eq. 30 from the newest sample of
+        the leader for a follower, or its last one held while the leader is lost."""
+        if self.tracker is None:
+            r, v = formation.leader_reference(t, self.formation)
+            return Reference(r, v), None
+        tracker = self.tracker
+        event = tracker.update(t)
+        leader = tracker.latest
+        if tracker.lost or leader is None:
+            if self._hold is None:
+                self._hold = Reference(s.r)  # no formation reference yet: hold where we are
+            return self._hold, event
+        r_l = formation.extrapolate(leader.r, leader.v, tracker.age(t)) if self.carry_forward else leader.r
+        r_d, rdot_d = formation.command(self.i, t, self.formation, r_l, leader.v)
+        self._hold = Reference(r_d)
+        return Reference(r_d, rdot_d), event
+
+    def update(self, t: float, s: VehicleState) -> StepResult:
+        """The throttles for period t (s); raises cascade.LawFailure if the law fails."""
+        ref, event = self.reference(t, s)
+        heard = (self.tracker.latest,) if self.tracker is not None and self.tracker.latest is not None else ()
+        return StepResult(self.cascade.step(s, ref, heard), ref, event)

@@ -1,0 +1,1 @@
+"""Examples: each one an importable run(...) that the tests call (tests/test_examples.py)."""

@@ -1,0 +1,120 @@
+"""Airframes: the Iris beside the X8, chosen for the fleet or per vehicle, rotor counts from the model."""
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from aircraft import model as aircraft_model
+from analysis import reference, sysid
+from bridge import launch, scenario as scenario_mod, trajectory, xplane
+from bridge.fdm import Multirotor
+from bridge.simnode import SimNode
+from tests.conftest import children_of
+
+IRIS = aircraft_model.load("iris")
+
+
+def test_the_iris_is_pxs_published_model():
+    assert aircraft_model.airframes() == ("gyro200_x8", "iris")
+    assert IRIS.mass_kg == 1.5
+    assert IRIS.inertia_kgm2 == pytest.approx((0.029125, 0.029125, 0.055225), rel=1e-9)
+    assert len(IRIS.rotors) == 4
+    assert IRIS.kf_n == pytest.approx(5.84e-06 * 1100.0**2, rel=1e-5)
+    assert IRIS.ktau_nm == pytest.approx(0.06 * IRIS.kf_n, rel=1e-5)
+    assert [r.position_m[:2] for r in IRIS.rotors] == [(0.13, -0.22), (-0.13, 0.2), (0.13, 0.22), (-0.13, -0.2)]
+    assert [r.spin for r in IRIS.rotors] == [-1, -1, 1, 1]  # PX4: ccw, ccw, cw, cw
+    assert IRIS.motor_tau_s == pytest.approx((0.0125 + 0.025) / 2, rel=1e-5)
+    header = IRIS.xml_path.read_text().split("-->", 1)[0]
+    for source in ("iris.sdf", "motorConstant 5.84e-06", "momentConstant 0.06", "maxRotVelocity 1100"):
+        assert source in header
+
+
+def test_the_iris_hovers_open_loop_at_its_hover_throttle():
+    o = Multirotor((0.0, 0.0, 2.0), origin_lat_deg=-23.2, origin_lon_deg=-45.9, vehicle="iris")
+    assert o.state().throttles == pytest.approx((IRIS.hover_throttle,) * 4, abs=1e-12)
+    o.step(360)
+    s = o.state()
+    assert abs(s.r[2] - 2.0) < 0.01 and math.hypot(*s.v) < 0.01
+
+
+def test_an_iris_sim_node_takes_four_throttles_and_ignores_the_other_slots():
+    fdm = Multirotor((0.0, 0.0, 2.0), origin_lat_deg=-23.2, origin_lon_deg=-45.9, vehicle="iris")
+
+    class Sock:
+        def sendto(self, data, addr):
+            return len(data)
+
+    node = SimNode(fdm, Sock(), control_rate_hz=90.0, lockstep=True)
+    node.owner = ("127.0.0.1", 5)
+    frame = xplane.encode_data({1: (xplane.NO_VALUE, 0.0), 25: (0.5, 0.6, 0.7, 0.8, 1.0, 1.0, 1.0, 1.0)})
+    node.handle(frame, ("127.0.0.1", 5))
+    assert node.throttles == pytest.approx([0.5, 0.6, 0.7, 0.8]) and node.k == 1  # float32 on the wire
+    assert xplane.decode_state(node._state_packet).throttles[4:] == (0.0,) * 4
+
+
+@pytest.mark.parametrize("value,words", [("nope", "no airframe 'nope' (the airframes are gyro200_x8, iris)"),
+                                         (["iris"], "vehicle lists 1 airframes for 3 vehicles"),
+                                         (3, "vehicle must be an airframe name")])
+def test_a_wrong_airframe_is_named(value, words):
+    with pytest.raises(scenario_mod.ScenarioError) as e:
+        scenario_mod.from_dict({"vehicle": value})
+    assert words in str(e.value)
+
+
+def test_a_wrong_airframe_on_the_command_line_is_exit_2(tmp_path):
+    res = subprocess.run([sys.executable, "-m", "bridge.launch", "--vehicle", "nope", "--out", str(tmp_path / "run")],
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 2 and "no airframe 'nope' (the airframes are gyro200_x8, iris)" in res.stderr
+    assert res.stderr.count("\n") == 1 and not (tmp_path / "run").exists()
+    res = subprocess.run([sys.executable, "-m", "analysis.sysid", "--vehicle", "nope"], capture_output=True,
+                         text=True, timeout=60)
+    assert res.returncode == 2 and "gyro200_x8, iris" in res.stderr
+
+
+def _paper_checks(m):
+    assert m["steady_error_m"] < 0.02, m["steady_error_m"]
+    assert m["settle_time_s"] is not None and m["settle_time_s"] < 5.0
+    assert m["max_tilt_deg"] <= 30.0
+
+
+@pytest.mark.flight
+def test_the_iris_flies_the_paper_triangle_alone(tmp_path):
+    res = launch.run(vehicle="iris", out=tmp_path / "run", plots=False)
+    assert res.returncode == 0, res.error
+    _paper_checks(res.metrics)
+    assert res.metrics["airframes"] == ["iris"] * 3
+    traj = trajectory.read(tmp_path / "run" / "trajectory.csv")
+    assert [c for c in traj if c.startswith("T") and c[1:].isdigit()] == ["T1", "T2", "T3", "T4"]
+    assert np.all(np.abs(traj["f_cmd_n"] - IRIS.mass_kg * IRIS.world.g0_m_s2) < 3.0)
+    _paper_checks(reference.run(tmp_path / "ref", vehicle="iris"))
+    assert not children_of(__import__("os").getpid())
+
+
+@pytest.mark.flight
+def test_a_mixed_fleet_of_x8_and_iris(tmp_path):
+    mixed = tmp_path / "mixed.toml"
+    mixed.write_text('name = "mixed"\nvehicle = ["gyro200_x8", "iris", "iris"]\n')
+    res = launch.run(scenario=mixed, out=tmp_path / "run", plots=False)
+    assert res.returncode == 0, res.error
+    _paper_checks(res.metrics)
+    traj = trajectory.read(tmp_path / "run" / "trajectory.csv")
+    x8, iris = traj["vehicle"] == 1, traj["vehicle"] == 2
+    assert np.all(np.isfinite(traj["T8"][x8])) and np.all(np.isnan(traj["T5"][iris]))  # a quad has no 5th rotor
+    hb = json.loads((tmp_path / "run" / "vehicle2.json").read_text())
+    assert hb["airframe"] == "iris"
+    _paper_checks(reference.run(tmp_path / "ref", scenario=mixed))
+
+
+@pytest.mark.flight
+def test_sysid_identifies_the_iris_within_2_percent(tmp_path):
+    assert sysid.main(["--vehicle", "iris", "--json", str(tmp_path / "iris.json")]) == 0
+    out = json.loads((tmp_path / "iris.json").read_text())
+    assert out["airframe"] == "iris"
+    assert out["kf"]["declared"] == pytest.approx(IRIS.kf_n) and out["I3"]["declared"] == pytest.approx(0.055225)
+    for key in ("kf", "ktau", "I1", "I2", "I3"):
+        assert abs(out[key]["rel_error"]) < 0.02, (key, out[key])
+    assert out["motor_tau_s"]["estimate"] == pytest.approx(IRIS.motor_tau_s, rel=0.10)
