@@ -1,4 +1,4 @@
-"""Control allocation: total thrust and torque to the 8 rotor throttles (Eqs. 9-14).
+"""Control allocation: total thrust and torque to the rotor throttles of any airframe (Eqs. 9-14).
 
 [f; tau] = Gamma fvec   (Eq. 9, rows: thrust, torque about body X, Y, Z in FLU)
 fvec     = pinv(Gamma) [f; tau]   (Eq. 12)
@@ -31,7 +31,7 @@ class Mixer:
 
     def __init__(self, model: VehicleModel):
         self.gamma = gamma_matrix(model)
-        # The paper writes (G^T G)^-1 G^T, but G is 4 x 8: G^T G is singular. The
+        # The paper writes (G^T G)^-1 G^T, but G is 4 x n (8 for the X8): G^T G is singular. The
         # Moore-Penrose inverse of a full-row-rank G is G^T (G G^T)^-1, the least-norm
         # solution, which is what Eq. 12 means.
         self.pinv = np.linalg.pinv(self.gamma)

@@ -66,12 +66,14 @@ class _Eq24to28(PositionLaw):
             a_d = ref.a
         else:
             ed, a_d = rdot, ZERO
-        acc_i = ZERO
         if self.integral:
             cap = k.integral_max_accel
             acc_i = tuple(max(-cap, min(cap, k.ki * x)) for x in self._int)
-        acc3 = -k.k1 * e[2] - k.k2 * ed[2] - acc_i[2]
-        acc12 = (-k.k3 * e[0] - k.k4 * ed[0] - acc_i[0], -k.k3 * e[1] - k.k4 * ed[1] - acc_i[1])
+            acc3 = -k.k1 * e[2] - k.k2 * ed[2] - acc_i[2]
+            acc12 = (-k.k3 * e[0] - k.k4 * ed[0] - acc_i[0], -k.k3 * e[1] - k.k4 * ed[1] - acc_i[1])
+        else:  # the integral term's 0.0 left out: x - 0.0 is x to the bit
+            acc3 = -k.k1 * e[2] - k.k2 * ed[2]
+            acc12 = (-k.k3 * e[0] - k.k4 * ed[0], -k.k3 * e[1] - k.k4 * ed[1])
         if a_d is not ZERO:  # adding +0.0 would turn a -0.0 into 0.0: skipped, the flights stay as they were
             acc3 += a_d[2]
             acc12 = (acc12[0] + a_d[0], acc12[1] + a_d[1])

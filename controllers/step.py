@@ -38,7 +38,7 @@ class VehicleStep:
         self.cascade = VehicleController(self.model, sc.law, sc.control_rate_hz, sc.law_params_dict, vehicle)
         self.carry_forward = getattr(self.cascade.law, "carry_forward", True)
         self.tracker = LeaderTracker(sc.leader_timeout_s) if vehicle != LEADER else None
-        self._hold: Reference | None = None  # the last formation reference, held while the leader is lost
+        self._hold: tuple | None = None  # the last formation position, held while the leader is lost (m, ENU)
 
     @property
     def events(self) -> list[dict]:
@@ -60,11 +60,11 @@ class VehicleStep:
         leader = tracker.latest
         if tracker.lost or leader is None:
             if self._hold is None:
-                self._hold = Reference(s.r)  # no formation reference yet: hold where we are
-            return self._hold, event
+                self._hold = s.r  # no formation reference yet: hold where we are
+            return Reference(self._hold), event
         r_l = formation.extrapolate(leader.r, leader.v, tracker.age(t)) if self.carry_forward else leader.r
         r_d, rdot_d = formation.command(self.i, t, self.formation, r_l, leader.v)
-        self._hold = Reference(r_d)
+        self._hold = r_d
         return Reference(r_d, rdot_d), event
 
     def update(self, t: float, s: VehicleState) -> StepResult:
