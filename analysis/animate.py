@@ -22,7 +22,6 @@ import numpy as np  # noqa: E402
 from matplotlib import animation  # noqa: E402
 
 from bridge import scenario as scenario_mod, trajectory  # noqa: E402
-from controllers import formation  # noqa: E402
 
 
 def render(run: str | Path, fps: float = 10.0, fmt: str = "gif", trail_s: float = 4.0) -> Path:
@@ -75,7 +74,7 @@ def render(run: str | Path, fps: float = 10.0, fmt: str = "gif", trail_s: float 
             lo = max(0, kk - trail_n)
             trails[v].set_data(d["x_east_m"][lo:kk + 1], d["y_north_m"][lo:kk + 1])
             dots[v].set_data([d["x_east_m"][kk]], [d["y_north_m"][kk]])
-            slot = formation.desired_slot(int(v), t, sc.formation)
+            slot = sc.formation_model.desired(int(v), float(t))
             rings[v].set_data([slot[0]], [slot[1]])
             zlines[v].set_data(d["t_s"][:kk + 1], d["z_up_m"][:kk + 1])
         title.set_text(f"t = {t:5.2f} s   (rings: desired slots)")

@@ -32,3 +32,32 @@ def summary(t: np.ndarray, ia: np.ndarray, band_m: float, window_s: float) -> di
         "settle_band_m": band_m,
         "steady_window_s": window_s,
     }
+
+
+def min_separation(traj: dict[str, np.ndarray]) -> dict:
+    """The closest any two vehicles came (m, 3-D), which two and when, from trajectory
+    columns; None values for a fleet of one."""
+    vehicles = np.unique(traj["vehicle"]).astype(int)
+    none = {"min_separation_m": None, "min_separation_pair": None, "min_separation_t_s": None}
+    if len(vehicles) < 2:
+        return none
+    keys = np.round(traj["t_s"] * 1e6).astype(np.int64)
+    pos, common = {}, None
+    for v in vehicles:
+        sel = traj["vehicle"] == v
+        pos[v] = dict(zip(keys[sel].tolist(), np.column_stack([traj["x_east_m"][sel], traj["y_north_m"][sel],
+                                                               traj["z_up_m"][sel]])))
+        common = set(pos[v]) if common is None else common & set(pos[v])
+    times = np.array(sorted(common or ()), dtype=np.int64)
+    if len(times) == 0:
+        return none
+    stack = np.stack([np.array([pos[v][k] for k in times.tolist()]) for v in vehicles])  # (N, T, 3)
+    best = (np.inf, None, None)
+    for a in range(len(vehicles)):
+        d = np.linalg.norm(stack[a + 1:] - stack[a], axis=2)  # (N - a - 1, T)
+        if d.size == 0:
+            continue
+        j, k = np.unravel_index(np.argmin(d), d.shape)
+        if d[j, k] < best[0]:
+            best = (float(d[j, k]), [int(vehicles[a]), int(vehicles[a + 1 + j])], float(times[k] / 1e6))
+    return {"min_separation_m": best[0], "min_separation_pair": best[1], "min_separation_t_s": best[2]}

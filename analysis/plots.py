@@ -43,9 +43,22 @@ def time_response(traj: dict, path: Path, reference: dict | None = None, title: 
     plt.close(fig)
 
 
-def xy(traj: dict, path: Path, slots: dict | None = None) -> None:
-    """Fig. 7: each vehicle's path on the x-y plane."""
+def xy(traj: dict, path: Path, formation=None, shapes_every_s: float | None = None) -> None:
+    """Fig. 7: each vehicle's track on the x-y plane; with the scenario's formation, the
+    leader's reference path (dashed) and the formation's shape as flown at intervals."""
     fig, ax = plt.subplots(figsize=(8, 4.5))
+    t_all = np.unique(traj["t_s"])
+    if formation is not None and len(t_all):
+        ref = np.array([formation.leader(float(t)).r for t in t_all])
+        ax.plot(ref[:, 0], ref[:, 1], ls="--", color="0.55", lw=1.0, label="reference path")
+        every = shapes_every_s or max(1.0, float(t_all[-1]) / 6.0)
+        for t in np.arange(0.0, float(t_all[-1]) + 1e-9, every):
+            k = t_all[np.argmin(np.abs(t_all - t))]
+            at = traj["t_s"] == k
+            pts = np.column_stack([traj["x_east_m"][at], traj["y_north_m"][at]])
+            if len(pts) > 1:
+                ring = np.vstack([pts, pts[:1]])
+                ax.plot(ring[:, 0], ring[:, 1], color="0.3", lw=0.6, alpha=0.6)
     for v in np.unique(traj["vehicle"]).astype(int):
         sel = traj["vehicle"] == v
         ax.plot(traj["x_east_m"][sel], traj["y_north_m"][sel], lw=1.5, label=f"vehicle {v}")
@@ -78,8 +91,36 @@ def formation_error(curves: dict[str, tuple[np.ndarray, np.ndarray]], path: Path
     plt.close(fig)
 
 
-def run_folder(run: Path, traj: dict | None = None, band_m: float | None = None) -> None:
+def slot_errors(traj: dict, path: Path, events=(), band_m: float | None = None) -> None:
+    """Each vehicle's slot error and I_a (Eq. 32) against time, the scenario's events marked."""
+    fig, ax = plt.subplots(figsize=(8, 4.2))
+    t, ia = trajectory.formation_error(traj)
+    ax.plot(t, ia, color="k", lw=1.4, label="$I_a$")
+    for v in np.unique(traj["vehicle"]).astype(int):
+        sel = traj["vehicle"] == v
+        ax.plot(traj["t_s"][sel], traj["slot_error_m"][sel], lw=0.9, label=f"vehicle {v}")
+    for e in events:
+        ax.axvline(e["t_s"], color="tab:red", ls="--", lw=0.9)
+        ax.text(e["t_s"], 1.0, f" {e['event']}", color="tab:red", fontsize=7, va="top",
+                transform=ax.get_xaxis_transform())
+    if band_m:
+        ax.axhline(band_m, color="gray", ls=":", lw=1, label=f"settle band {band_m} m")
+    ax.set_xlabel("t, s")
+    ax.set_ylabel("slot error, m")
+    ax.set_yscale("log")
+    ax.set_ylim(bottom=1e-4)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def run_folder(run: Path, traj: dict | None = None, band_m: float | None = None, formation=None,
+               events=()) -> None:
+    """The run folder's figures: time_response.png (Fig. 6), xy.png (Fig. 7) and
+    formation_error.png (each vehicle's slot error and I_a, events marked)."""
     traj = traj if traj is not None else trajectory.read(run / "trajectory.csv")
     time_response(traj, run / "time_response.png")
-    xy(traj, run / "xy.png")
-    formation_error({"$I_a$": trajectory.formation_error(traj)}, run / "formation_error.png", band_m)
+    xy(traj, run / "xy.png", formation)
+    slot_errors(traj, run / "formation_error.png", events, band_m)

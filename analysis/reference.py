@@ -26,8 +26,8 @@ import numpy as np
 
 from aircraft import model as aircraft_model
 from analysis import metrics
-from bridge import frames, scenario as scenario_mod, trajectory
-from controllers import formation, registry
+from bridge import frames, runfolder, scenario as scenario_mod, trajectory
+from controllers import registry
 from controllers.cascade import LawFailure, tilt_deg
 from controllers.law import Heard, VehicleState
 from controllers.step import VehicleStep
@@ -114,6 +114,7 @@ def fly(sc: scenario_mod.Scenario, drag: bool = False, rows: list | None = None)
         groups.setdefault(m.name, []).append(i)
     group_mats = [(np.array(idx), steps[idx[0]].cascade.mixer.gamma.T * models[idx[0]].kf_n, len(models[idx[0]].rotors))
                   for idx in groups.values()]
+    formation = sc.formation_model
     x = _initial_state(sc, n)
     ts, ia = [], []
     tilt_max, f_min, f_max = 0.0, math.inf, -math.inf
@@ -132,12 +133,12 @@ def fly(sc: scenario_mod.Scenario, drag: bool = False, rows: list | None = None)
             res = steps[i].update(t, s)
             out = res.output
             throttles[i, :len(out.throttles)] = out.throttles
-            err = math.dist(formation.desired_slot(i + 1, t, sc.formation), s.r)
+            err = math.dist(formation.desired(i + 1, t), s.r)
             total_err += err
             tilt_max = max(tilt_max, tilt_deg(Ri))
             f_min, f_max = min(f_min, out.f), max(f_max, out.f)
             if rows is not None:
-                rows.append(_row(t, i + 1, s, out, res.ref.r, sc.formation, width))
+                rows.append(_row(t, i + 1, s, out, res.ref.r, formation, width))
         ts.append(t)
         ia.append(total_err)
         if k == sc.periods:
@@ -160,21 +161,27 @@ def fly(sc: scenario_mod.Scenario, drag: bool = False, rows: list | None = None)
     return m
 
 
-def _row(t, vehicle, s: VehicleState, out, r_d, spec, width: int) -> str:
+def _row(t, vehicle, s: VehicleState, out, r_d, formation, width: int) -> str:
     """A trajectory.csv line, derived the same way as the SIL's rows."""
     euler = frames.matrix_ned_to_euler(frames.attitude_enu_to_ned(s.R))
     return trajectory.format_row(trajectory.derive((t, vehicle, *s.r, *s.v, *euler, *s.w, *out.throttles, out.f, *r_d),
-                                                   spec, width))
+                                                   formation, width))
 
 
 def ramp_lag(traj: dict, sc: scenario_mod.Scenario, window_s: float = 5.0) -> dict[int, float]:
-    """Mean along-track lag (m) of each vehicle behind its desired slot over the last window_s."""
+    """Mean along-track lag (m) of each vehicle behind its desired slot over the last window_s:
+    the slot error along the leader's direction of travel."""
+    f = sc.formation_model
     lags = {}
     t_end = traj["t_s"].max()
     for v in np.unique(traj["vehicle"]).astype(int):
         sel = (traj["vehicle"] == v) & (traj["t_s"] >= t_end - window_s + 1e-9)
-        slot_x = sc.formation.speed_m_s * traj["t_s"][sel] + formation.slot(int(v), sc.formation)[0]
-        lags[int(v)] = float(np.mean(slot_x - traj["x_east_m"][sel]))
+        along = []
+        for t, x, y, z in zip(traj["t_s"][sel], traj["x_east_m"][sel], traj["y_north_m"][sel], traj["z_up_m"][sel]):
+            d, p = f.desired(int(v), float(t)), f.leader(float(t))
+            speed = math.hypot(p.v[0], p.v[1], p.v[2])
+            along.append(0.0 if speed == 0 else ((d[0] - x) * p.v[0] + (d[1] - y) * p.v[1] + (d[2] - z) * p.v[2]) / speed)
+        lags[int(v)] = float(np.mean(along))
     return lags
 
 
@@ -189,18 +196,24 @@ def run(out: str | Path, law: str | None = "tracking", vehicles: int | None = 3,
     rows: list[str] = []
     m = fly(sc, rows=rows, drag=drag)
     (out / "trajectory.csv").write_text(trajectory.header(aircraft_model.most_rotors(sc.airframes)) + "".join(rows))
-    m["ramp_lag_m"] = {str(k): v for k, v in ramp_lag(trajectory.read(out / "trajectory.csv"), sc).items()}
+    traj = trajectory.read(out / "trajectory.csv")
+    m.update(metrics.min_separation(traj))
+    m["events"] = runfolder.scenario_events(sc)
+    m["checks"] = [{"name": n, "text": txt, "ok": ok} for n, txt, ok in runfolder.check(dict(m, flown_s=sc.duration_s,
+                                                                                         link_loss_total=0), sc.expect)]
+    m["ramp_lag_m"] = {str(k): v for k, v in ramp_lag(traj, sc).items()}
     g = m["gains"]
-    m["ramp_lag_predicted_m"] = g["k4"] * sc.formation.speed_m_s / g["k3"] if g else None
+    speed = math.hypot(*sc.formation_model.leader(0.0).v)
+    m["ramp_lag_predicted_m"] = g["k4"] * speed / g["k3"] if g else None
     (out / "metrics.json").write_text(json.dumps(m, indent=2, sort_keys=True) + "\n")
     return m
 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m analysis.reference", description=__doc__.splitlines()[0])
-    p.add_argument("--law", default="tracking", metavar="LAW",
-                   help=f"position law: {', '.join(registry.names())}, or module:Class (default tracking)")
-    p.add_argument("--vehicles", type=int, default=3)
+    p.add_argument("--law", default=None, metavar="LAW",
+                   help=f"position law: {', '.join(registry.names())}, or module:Class (default: the scenario's)")
+    p.add_argument("--vehicles", type=int, default=None, help="fleet size (default: the scenario's)")
     p.add_argument("--vehicle", default=None, metavar="AIRFRAME",
                    help=f"airframe of the whole fleet: {', '.join(aircraft_model.airframes())} (default: the scenario's)")
     p.add_argument("--scenario", default=None, help="scenario TOML (default: the paper's triangle)")

@@ -199,7 +199,8 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
     (out / "metrics.json").write_text(json.dumps(m, indent=2, sort_keys=True, default=_json_default) + "\n")
     if plots and m["flown_s"] > 0:
         from analysis import plots as plots_mod
-        plots_mod.run_folder(out, band_m=sc.settle_band_m)
+        plots_mod.run_folder(out, band_m=sc.settle_band_m, formation=sc.formation_model,
+                             events=runfolder.scenario_events(sc))
     checks = runfolder.check(m, sc.expect)
     rc = 1 if error else 0
     return RunResult(out, m, checks, rc, error)

@@ -29,7 +29,8 @@ def merge_trajectory(run: Path, sc) -> int:
     rows.sort(key=lambda r: (r[0], r[1]))
     with open(run / "trajectory.csv", "w") as fh:
         fh.write(trajectory.header(width))
-        fh.writelines(trajectory.format_row(trajectory.derive(r[2], sc.formation, width)) for r in rows)
+        formation = sc.formation_model
+        fh.writelines(trajectory.format_row(trajectory.derive(r[2], formation, width)) for r in rows)
     return len(rows)
 
 
@@ -108,9 +109,11 @@ def metrics(run: Path, sc, *, wall_s: float | None, realtime: bool, gains: dict)
         "faults": {f"vehicle{i + 1}": r["faults"] for i, r in enumerate(reports) if r},
         "sim_faults": {f"sim{i + 1}": s["faults"] for i, s in enumerate(sims) if s},
         "complete": all(r is not None and not r.get("interrupted") and not r.get("error") for r in reports),
-        "events": sorted((e for r in reports if r for e in r.get("events", [])), key=lambda e: (e["t_s"], e["vehicle"])),
+        "events": sorted([e for r in reports if r for e in r.get("events", [])] + scenario_events(sc),
+                         key=lambda e: (e["t_s"], e.get("vehicle", 0))),
         "leader_timeout_s": sc.leader_timeout_s,
     })
+    m.update(fom.min_separation(traj))
     m["per_vehicle"] = []
     for v in np.unique(traj["vehicle"]).astype(int):
         sel = traj["vehicle"] == v
@@ -122,6 +125,13 @@ def metrics(run: Path, sc, *, wall_s: float | None, realtime: bool, gains: dict)
     if realtime:
         m["tick_lateness_ms"] = {f"sim{i + 1}": s.get("tick_lateness_ms") for i, s in enumerate(sims) if s}
     return m
+
+
+def scenario_events(sc) -> list[dict]:
+    """The scenario's [[events]] as flown: each takes effect from the first control period at
+    or after its time (the same period every run)."""
+    return [{"t_s": e.at_s, "event": "+".join(e.kinds()), "period": math.ceil(e.at_s * sc.control_rate_hz - 1e-9),
+             "transition_s": e.transition_s, **e.to_dict()} for e in sc.events]
 
 
 def check(m: dict, expect) -> list[tuple[str, str, bool]]:
@@ -140,6 +150,12 @@ def check(m: dict, expect) -> list[tuple[str, str, bool]]:
     if expect.link_loss_max is not None:
         v = m["link_loss_total"]
         rows.append(("link loss", f"{v} (<= {expect.link_loss_max})", v <= expect.link_loss_max))
+    if expect.min_separation_m is not None:
+        v = m.get("min_separation_m")
+        pair = m.get("min_separation_pair")
+        where = "" if not pair else f" (vehicles {pair[0]} and {pair[1]} at t = {m['min_separation_t_s']:.2f} s)"
+        rows.append(("min separation", ("-" if v is None else f"{v:.2f} m") + where + f" (>= {expect.min_separation_m} m)",
+                     v is None or v >= expect.min_separation_m))
     if expect.max_tilt_deg is not None:
         v = m["max_tilt_deg"]
         rows.append(("max tilt", f"{v:.1f} deg (<= {expect.max_tilt_deg} deg)", v is not None and v <= expect.max_tilt_deg))

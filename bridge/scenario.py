@@ -6,6 +6,7 @@ scenario (every default written out) is what a run folder's scenario.toml holds.
 
 from __future__ import annotations
 
+import functools
 import math
 import tomllib
 from dataclasses import dataclass, field, fields, asdict
@@ -14,8 +15,9 @@ from pathlib import Path
 from aircraft import model as aircraft_model
 from bridge.faults import LinkFaultSpec
 from controllers import registry
-from controllers.formation import FormationSpec
-from controllers.law import Airframe
+from controllers import paths, shapes
+from controllers.formation import Formation, FormationSpec
+from controllers.law import Airframe, Limits
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "runs" / "scenarios"
 DEFAULT_SCENARIO = SCENARIO_DIR / "paper_triangle.toml"
@@ -59,6 +61,40 @@ class Expect:
     settle_time_max_s: float | None = None
     link_loss_max: int | None = None
     max_tilt_deg: float | None = None
+    min_separation_m: float | None = None  # the closest two vehicles may come, m
+
+
+@dataclass(frozen=True)
+class Event:
+    """A timed change ([[events]]): at at_s (s) the leader's path, its speed (m/s) or the
+    formation's shape changes, each over transition_s (s)."""
+
+    at_s: float
+    transition_s: float = 2.0
+    path: tuple[tuple[str, object], ...] | None = None  # a [leader]-like table
+    speed_m_s: float | None = None
+    formation: tuple[tuple[str, object], ...] | None = None  # shape, eta_m, gamma_m, slots_m
+
+    def kinds(self) -> list[str]:
+        return [k for k in ("path", "speed_m_s", "formation") if getattr(self, k) is not None]
+
+    def to_dict(self) -> dict:
+        d = {"at_s": self.at_s, "transition_s": self.transition_s}
+        for k in ("path", "formation"):
+            if getattr(self, k) is not None:
+                d[k] = {key: _listed(v) for key, v in getattr(self, k)}
+        if self.speed_m_s is not None:
+            d["speed_m_s"] = self.speed_m_s
+        return d
+
+
+def _listed(v):
+    """Tuples (as a frozen scenario holds them) back to TOML lists."""
+    return [_listed(x) for x in v] if isinstance(v, tuple) else v
+
+
+def _tupled(v):
+    return tuple(_tupled(x) for x in v) if isinstance(v, list) else v
 
 
 @dataclass(frozen=True)
@@ -77,6 +113,8 @@ class Scenario:
     steady_window_s: float = 5.0
     origin_lat_deg: float = -23.2102  # ITA, Sao Jose dos Campos, where the paper was written
     origin_lon_deg: float = -45.8757
+    leader: tuple[tuple[str, object], ...] = (("path", "line"), ("speed_m_s", 0.5), ("heading_deg", 90.0),
+                                              ("altitude_m", 2.0))  # the [leader] table: its path
     formation: FormationSpec = field(default_factory=FormationSpec)
     initial_positions_m: tuple[tuple[float, float, float], ...] = ((0.0, 0.0, 2.0), (-2.0, 0.0, 2.0), (-4.0, 0.0, 2.0))
     initial_spacing_m: float = 2.0
@@ -85,6 +123,12 @@ class Scenario:
     leader_link: LinkFaultSpec = field(default_factory=LinkFaultSpec)  # leader -> follower MAVLink links
     sim_link: LinkFaultSpec = field(default_factory=LinkFaultSpec)  # controller <-> sim X-Plane links
     leader_timeout_s: float = 0.5  # follower failsafe: leader data older than this is lost; 0 disables
+    events: tuple["Event", ...] = ()  # timed changes, in time order
+
+    @functools.cached_property
+    def formation_model(self) -> Formation:
+        """The leader's path and the fleet's slots (controllers/formation.py)."""
+        return _formation(self, "scenario")
 
     @property
     def law_params_dict(self) -> dict:
@@ -122,7 +166,12 @@ class Scenario:
         d["law"] = {"name": self.law, **dict(self.law_params)}
         del d["law_params"]
         d["vehicle"] = self.vehicle if isinstance(self.vehicle, str) else list(self.vehicle)
-        d["formation"] = asdict(self.formation)
+        d["leader"] = {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.leader}
+        if "waypoints_m" in d["leader"]:
+            d["leader"]["waypoints_m"] = [list(p) for p in d["leader"]["waypoints_m"]]
+        d["formation"] = {k: v for k, v in asdict(self.formation).items() if k != "slots_m"}
+        if self.formation.slots_m:
+            d["formation"]["slots_m"] = [list(p) for p in self.formation.slots_m]
         d["initial"] = {"positions_m": [list(p) for p in self.initial_positions_m], "spacing_m": self.initial_spacing_m}
         del d["initial_positions_m"], d["initial_spacing_m"]
         d["world"] = {"origin_lat_deg": d.pop("origin_lat_deg"), "origin_lon_deg": d.pop("origin_lon_deg")}
@@ -135,12 +184,16 @@ class Scenario:
 
         sim = {k: v for k, v in link(self.sim_link).items() if k in ("loss", "duplicate")}
         d["links"] = {"leader_timeout_s": d.pop("leader_timeout_s"), "leader": link(self.leader_link), "sim": sim}
+        d["events"] = [e.to_dict() for e in self.events]
+        if not d["events"]:
+            del d["events"]
         del d["leader_link"], d["sim_link"]
         return d
 
 
 _TOP = {"name", "description", "vehicles", "duration_s", "law", "vehicle", "seed", "control_rate_hz", "fdm_rate_hz",
-        "settle_band_m", "steady_window_s", "formation", "initial", "world", "wind", "expect", "links"}
+        "settle_band_m", "steady_window_s", "leader", "formation", "initial", "world", "wind", "expect", "links",
+        "events"}
 
 
 def _check_keys(where: str, table, allowed: set[str]) -> dict:
@@ -173,9 +226,27 @@ def from_dict(d: dict, source: str = "scenario") -> Scenario:
         kw["law"], kw["law_params"] = _law(source, d["law"])
     if "vehicle" in d:
         kw["vehicle"] = _vehicle(source, d["vehicle"])
+    leader = dict(Scenario.leader)
     if "formation" in d:
-        t = _check_keys(f"{source}: [formation]", d["formation"], {f.name for f in fields(FormationSpec)})
-        kw["formation"] = FormationSpec(**{k: _number(f"{source}: [formation] {k}", v, minimum=0.0) for k, v in t.items()})
+        t = dict(_check_keys(f"{source}: [formation]", d["formation"],
+                             {f.name for f in fields(FormationSpec)} | {"speed_m_s", "altitude_m"}))
+        for legacy in ("speed_m_s", "altitude_m"):  # the line's, from before [leader] existed
+            if legacy in t:
+                if legacy in d.get("leader", {}):
+                    raise ScenarioError(f"{source}: [formation] {legacy} and [leader] {legacy} both given; "
+                                        "keep the [leader] one")
+                leader[legacy] = t.pop(legacy)
+        kw["formation"] = _formation_spec(f"{source}: [formation]", t)
+    if "leader" in d:
+        t = d["leader"]
+        if not isinstance(t, dict):
+            raise ScenarioError(f"{source}: [leader] must be a table, got {t!r}")
+        if t.get("path", "line") != "line":
+            leader = {}
+        leader.update(t)
+    kw["leader"] = tuple((k, _tupled(v)) for k, v in leader.items())
+    if "events" in d:
+        kw["events"] = _events(source, d["events"])
     if "initial" in d:
         t = _check_keys(f"{source}: [initial]", d["initial"], {"positions_m", "spacing_m"})
         if "positions_m" in t:
@@ -231,12 +302,122 @@ def from_dict(d: dict, source: str = "scenario") -> Scenario:
         raise ScenarioError(f"{source}: vehicle lists {len(sc.vehicle)} airframes for {sc.vehicles} vehicles; "
                             "give one airframe per vehicle, or one name for the whole fleet")
     _check_law(source, sc)
+    _formation(sc, source)
     ratio = sc.fdm_rate_hz / sc.control_rate_hz
     if abs(ratio - round(ratio)) > 1e-9 or sc.fdm_rate_hz < 360.0:
         raise ScenarioError(
             f"{source}: fdm_rate_hz must be an integer multiple of control_rate_hz and at least 360 "
             f"(JSBSim's ground contacts diverge below), got {sc.fdm_rate_hz} Hz for {sc.control_rate_hz} Hz")
     return sc
+
+
+def _formation_spec(where: str, t: dict) -> FormationSpec:
+    kw = {}
+    for key in ("eta_m", "gamma_m"):
+        if key in t:
+            kw[key] = _number(f"{where} {key}", t[key], minimum=0.0)
+    if "shape" in t:
+        if t["shape"] not in shapes.SHAPES:
+            raise ScenarioError(f"{where} shape must be one of {', '.join(shapes.SHAPES)}, got {t['shape']!r}")
+        kw["shape"] = t["shape"]
+    if "frame" in t:
+        if t["frame"] not in ("leader", "world"):
+            raise ScenarioError(f"{where} frame must be \"leader\" or \"world\", got {t['frame']!r}")
+        kw["frame"] = t["frame"]
+    if "slots_m" in t:
+        slots = t["slots_m"]
+        if not isinstance(slots, list) or not all(isinstance(p, list) and len(p) == 3 for p in slots):
+            raise ScenarioError(f"{where} slots_m must be a list of [forward, left, up] in m, got {slots!r}")
+        kw["slots_m"] = tuple(tuple(_number(f"{where} slots_m[{i}]", c) for c in p) for i, p in enumerate(slots))
+    spec = FormationSpec(**kw)
+    if spec.shape == "custom" and not spec.slots_m:
+        raise ScenarioError(f"{where} shape = \"custom\" needs slots_m = [[forward, left, up], ...] for vehicles 2..N")
+    return spec
+
+
+def _events(source: str, value) -> tuple[Event, ...]:
+    if not isinstance(value, list):
+        raise ScenarioError(f"{source}: events must be [[events]] tables, got {value!r}")
+    out, last = [], -1.0
+    for n, e in enumerate(value):
+        where = f"{source}: events[{n}]"
+        t = _check_keys(where, e, {"at_s", "transition_s", "path", "speed_m_s", "formation"})
+        if "at_s" not in t:
+            raise ScenarioError(f"{where} needs at_s (s)")
+        at = _number(f"{where} at_s", t["at_s"], minimum=0.0)
+        if at < last:
+            raise ScenarioError(f"{where} at_s = {at:g} s comes before events[{n - 1}] at {last:g} s: "
+                                "events must be in time order")
+        last = at
+        kw: dict = {"at_s": at}
+        if "transition_s" in t:
+            kw["transition_s"] = _number(f"{where} transition_s", t["transition_s"], minimum=0.0)
+        if "speed_m_s" in t:
+            kw["speed_m_s"] = _number(f"{where} speed_m_s", t["speed_m_s"], positive=True)
+        for key in ("path", "formation"):
+            if key in t:
+                if not isinstance(t[key], dict):
+                    raise ScenarioError(f"{where} {key} must be a table, got {t[key]!r}")
+                kw[key] = tuple((k, _tupled(v)) for k, v in t[key].items())
+        if "formation" in kw:
+            _check_keys(f"{where} formation", dict(kw["formation"]), {"shape", "eta_m", "gamma_m", "slots_m"})
+        ev = Event(**kw)
+        if not ev.kinds():
+            raise ScenarioError(f"{where} changes nothing: give path, speed_m_s or formation")
+        out.append(ev)
+    return tuple(out)
+
+
+def _formation(sc: "Scenario", source: str) -> Formation:
+    """The scenario's path and slots, checked: fields, turns within the airframes' tilt, separation."""
+    models = [aircraft_model.load(n) for n in sorted(set(sc.airframes))]
+    accel = min(paths.turn_allowance(m.world.g0_m_s2, Limits.from_spec(m.spec).phi_max_rad) for m in models)
+    try:
+        slots = shapes.slots(sc.formation.shape, sc.vehicles, sc.formation.eta_m, sc.formation.gamma_m,
+                             sc.formation.slots_m)
+        reach = max(math.hypot(s[0], s[1]) for s in slots) if sc.formation.frame == "leader" else 0.0
+        path = paths.from_table(dict(sc.leader), sc.initial_position(1), accel, reach)
+        f = Formation(path, sc.formation, sc.vehicles)
+    except (paths.PathError, shapes.ShapeError) as exc:
+        raise ScenarioError(f"{source}: {exc}") from None
+    every_slots = [f.slots]
+    for n, ev in enumerate(sc.events):
+        where = f"{source}: events[{n}]"
+        try:
+            if ev.path is not None:
+                new = paths.from_table(dict(ev.path), f.path.sample(ev.at_s).r, accel, reach)
+                f.path = paths.Blend(f.path, paths.Shifted(new, ev.at_s), ev.at_s, ev.transition_s)
+            if ev.speed_m_s is not None:
+                now = paths._nominal(f.path)
+                if now <= 0:
+                    raise paths.PathError("speed_m_s: the path is not moving, so it has no speed to change; "
+                                          "give a path instead")
+                f.path = paths.Respeeded(f.path, ev.at_s, ev.speed_m_s / now, ev.transition_s)
+                if hasattr(f.path.path, "check_turns") and ev.speed_m_s > now:
+                    _check_faster(f.path, ev, accel)
+            if ev.formation is not None:
+                base = {k: _listed(v) for k, v in asdict(sc.formation).items() if v != ()}
+                spec = _formation_spec(f"{where} formation", {**base, **{k: _listed(v) for k, v in ev.formation}})
+                every_slots.append(f.reshape(ev.at_s, ev.transition_s, spec))
+        except (paths.PathError, shapes.ShapeError) as exc:
+            raise ScenarioError(f"{where}: {str(exc).replace('[leader] ', '')}") from None
+    sep = sc.expect.min_separation_m
+    if sep is not None and sc.vehicles > 1:
+        for n, slots in enumerate(every_slots):
+            d, i, j = shapes.closest_pair(slots)
+            if d < sep:
+                where = "[formation]" if n == 0 else f"the formation of events (change {n})"
+                raise ScenarioError(f"{source}: {where}: the slots of vehicles {i} and {j} are {d:.2f} m apart, "
+                                    f"closer than [expect] min_separation_m = {sep} m")
+    return f
+
+
+def _check_faster(path, ev: Event, accel: float) -> None:
+    """A speed-up must keep the path's turns within the allowance: sampled over a minute after it."""
+    worst = max(math.hypot(*path.sample(ev.at_s + ev.transition_s + k * 0.25).a[:2]) for k in range(240))
+    if worst > accel * 1.0001:
+        raise paths.PathError(f"speed_m_s {ev.speed_m_s:g} m/s turns at {worst:.2f} m/s^2, more than the "
+                              f"airframe's {accel:.2f} m/s^2: try {ev.speed_m_s * math.sqrt(accel / worst):.2f} m/s")
 
 
 def _law(source: str, value) -> tuple[str, tuple]:

@@ -20,7 +20,6 @@ import numpy as np
 
 from bridge import frames
 from controllers.cascade import tilt_deg  # the same formulas the flight used
-from controllers.formation import desired_slot
 
 _BEFORE = (
     "t_s", "vehicle",
@@ -73,16 +72,17 @@ def read_rows(path: str | Path, rotors: int) -> list[tuple]:
     return [raw.unpack_from(data, k * raw.size) for k in range(len(data) // raw.size)]
 
 
-def derive(raw: tuple, spec, rotors: int | None = None) -> tuple:
+def derive(raw: tuple, formation, rotors: int | None = None) -> tuple:
     """A trajectory.csv row (columns(rotors)) from a raw record and the scenario's formation
-    spec; throttle columns past the vehicle's own rotors are None (empty)."""
+    (controllers/formation.py: its desired(i, t) gives the slot error); throttle columns
+    past the vehicle's own rotors are None (empty)."""
     n = len(raw) - 18  # the vehicle's rotors
     t, vehicle = raw[0], int(raw[1])
     r, v, euler, w = raw[2:5], raw[5:8], raw[8:11], raw[11:14]
     roll, pitch, heading = euler_deg_from_ned(*euler)
     tilt = tilt_deg(frames.attitude_ned_to_enu(frames.euler_ned_to_matrix(*euler)))
     p, q, rr = frames.flu_to_frd(w)
-    err = math.dist(desired_slot(vehicle, t, spec), r)
+    err = math.dist(formation.desired(vehicle, t), r)
     pad = (None,) * ((rotors or n) - n)
     return (t, vehicle, *r, *v, roll, pitch, heading, tilt, p, q, rr, *raw[14:14 + n], *pad, raw[14 + n],
             *raw[15 + n:18 + n], err)

@@ -1,68 +1,120 @@
-"""Leader-follower formation strategy (Eqs. 29-31) for any number of vehicles.
+"""The formation: the leader's path and every vehicle's slot on it (Eqs. 29-32), pure code.
 
-Vehicle 1 leads and tracks r_rd(t) = [lambda t, 0, h] (Eq. 31, ENU: it flies east).
-Follower q tracks the leader's measured position plus its slot rho_d^q (Eq. 30).
-With 3 vehicles the slots are the paper's triangle; with more, a V that extends it row
-by row: row k holds vehicles 2k and 2k+1 at (-k eta, -k gamma, 0) and (-k eta, +k gamma, 0).
+The leader tracks its path (controllers/paths.py; Eq. 31's line by default). Each follower
+tracks the vehicle it follows plus the offset between their slots (Eq. 30 for the star,
+where that vehicle is the leader). Slots (controllers/shapes.py) are in the leader's frame
+(they turn with the path's heading psi) or in the world frame (fixed, read as east, north,
+up). In the leader's frame a slot s sits at R(psi) s from the leader, and moves with
+    d/dt R(psi) s = psi' J R(psi) s,   d2/dt2 = psi'' J R(psi) s - psi'^2 R(psi) s
+(J: a quarter turn counter-clockwise), which the followers are given as the reference's
+velocity and acceleration. The heading is the path's, known to every vehicle from the
+scenario, so no heading has to travel on the links.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 
 from bridge.frames import Vec3
+from controllers import shapes
+from controllers.law import ZERO, Reference
+from controllers.paths import PathPoint, smootherstep
 
 
 @dataclass(frozen=True)
 class FormationSpec:
-    speed_m_s: float = 0.5  # lambda
-    altitude_m: float = 2.0  # h
+    shape: str = "v"
     eta_m: float = 2.6  # longitudinal spacing
-    gamma_m: float = 1.5  # transversal spacing
-
-
-def slot(vehicle: int, spec: FormationSpec) -> Vec3:
-    """rho_d for vehicle number `vehicle` (1 = leader), m, ENU."""
-    if vehicle < 1:
-        raise ValueError(f"vehicle numbers start at 1, got {vehicle}")
-    if vehicle == 1:
-        return (0.0, 0.0, 0.0)
-    row = vehicle // 2
-    side = -1.0 if vehicle % 2 == 0 else 1.0
-    return (-row * spec.eta_m, side * row * spec.gamma_m, 0.0)
-
-
-def leader_reference(t: float, spec: FormationSpec) -> tuple[Vec3, Vec3]:
-    """r_rd(t) and its rate (Eq. 31): a straight line east at lambda, altitude h."""
-    return (spec.speed_m_s * t, 0.0, spec.altitude_m), (spec.speed_m_s, 0.0, 0.0)
-
-
-def desired_slot(vehicle: int, t: float, spec: FormationSpec) -> Vec3:
-    """r_rd(t) + rho_d^i: where vehicle i should be in the desired formation (Eq. 32)."""
-    r, _ = leader_reference(t, spec)
-    s = slot(vehicle, spec)
-    return (r[0] + s[0], r[1] + s[1], r[2] + s[2])
+    gamma_m: float = 1.5  # lateral spacing
+    frame: str = "world"  # "leader": slots turn with the leader's heading; "world": they do not
+    slots_m: tuple[Vec3, ...] = field(default=())  # shape = "custom": vehicles 2..N
 
 
 def extrapolate(r: Vec3, v: Vec3, age_s: float) -> Vec3:
-    """A leader sample `age_s` old, carried forward to now with its velocity (m, ENU).
+    """A sample `age_s` old, carried forward to now with its velocity (m, ENU).
 
     LOCAL_POSITION_NED carries the velocity and the time of its sample, so a follower need
-    not lag a moving leader by v * (link delay). Exact for the leader's straight line.
+    not lag a moving vehicle by v * (link delay). Exact for a straight line.
     """
     return (r[0] + v[0] * age_s, r[1] + v[1] * age_s, r[2] + v[2] * age_s)
 
 
-def command(vehicle: int, t: float, spec: FormationSpec, leader_r: Vec3 | None = None,
-            leader_v: Vec3 | None = None) -> tuple[Vec3, Vec3]:
-    """Position command r_d and its rate for vehicle i (Eqs. 29-30).
+class Formation:
+    """A path, a shape and a frame for a fleet of `vehicles`; `reshape()` adds a timed change
+    of shape (each slot moves to its new place over a transition, along a smootherstep)."""
 
-    The leader's command is the reference; a follower's is the leader's measured position
-    (and velocity) plus its slot, so followers need leader_r and leader_v.
-    """
-    if vehicle == 1:
-        return leader_reference(t, spec)
-    if leader_r is None or leader_v is None:
-        raise ValueError(f"follower {vehicle} needs the leader's position and velocity")
-    s = slot(vehicle, spec)
-    return (leader_r[0] + s[0], leader_r[1] + s[1], leader_r[2] + s[2]), leader_v
+    def __init__(self, path, spec: FormationSpec, vehicles: int):
+        self.path, self.spec, self.vehicles = path, spec, vehicles
+        self.slots = shapes.slots(spec.shape, vehicles, spec.eta_m, spec.gamma_m, spec.slots_m)
+        self.leader_frame = spec.frame == "leader"
+        self._reshapes: list[tuple[float, float, tuple]] = []  # (from t, over s, the new slots)
+
+    def reshape(self, t0: float, transition_s: float, spec: FormationSpec) -> tuple:
+        """From t0 the slots move to spec's over transition_s; returns the new slots."""
+        new = shapes.slots(spec.shape, self.vehicles, spec.eta_m, spec.gamma_m, spec.slots_m)
+        self._reshapes.append((t0, transition_s, new))
+        return new
+
+    def leader(self, t: float) -> PathPoint:
+        """The leader's reference at t (Eq. 31 for the default line)."""
+        return self.path.sample(t)
+
+    def slot(self, i: int, t: float) -> tuple[Vec3, Vec3, Vec3]:
+        """Vehicle i's slot (forward, left, up; m) at t, with its rates (m/s, m/s^2)."""
+        s, ds, dds = self.slots[i - 1], ZERO, ZERO
+        for t0, T, new in self._reshapes:
+            if t < t0:
+                break
+            n = new[i - 1]
+            if T <= 0 or t >= t0 + T:
+                s, ds, dds = n, ZERO, ZERO
+                continue
+            w, w1, w2 = smootherstep((t - t0) / T)
+            d = (n[0] - s[0], n[1] - s[1], n[2] - s[2])
+            s = (s[0] + w * d[0], s[1] + w * d[1], s[2] + w * d[2])
+            ds = tuple(w1 / T * x for x in d)
+            dds = tuple(w2 / (T * T) * x for x in d)
+        return s, ds, dds
+
+    def offset(self, i: int, p: PathPoint, t: float) -> tuple[Vec3, Vec3, Vec3]:
+        """Vehicle i's slot offset from the leader (m, ENU) and its rates, at path point p
+        of time t."""
+        s, ds, dds = self.slot(i, t) if self._reshapes else (self.slots[i - 1], ZERO, ZERO)
+        if not self.leader_frame:
+            return s, ds, dds
+        c, sn = math.cos(p.yaw), math.sin(p.yaw)
+        x, y = c * s[0] - sn * s[1], sn * s[0] + c * s[1]  # R(psi) s
+        dx, dy = c * ds[0] - sn * ds[1], sn * ds[0] + c * ds[1]  # R(psi) s'
+        ddx, ddy = c * dds[0] - sn * dds[1], sn * dds[0] + c * dds[1]  # R(psi) s''
+        w, dw = p.yaw_rate, p.yaw_acc
+        return ((x, y, s[2]), (-w * y + dx, w * x + dy, ds[2]),
+                (-dw * y - w * w * x - 2 * w * dy + ddx, dw * x - w * w * y + 2 * w * dx + ddy, dds[2]))
+
+    def desired(self, i: int, t: float) -> Vec3:
+        """Where vehicle i should be at t: r_rd(t) + rho_d^i (the term of Eq. 32), m ENU."""
+        p = self.leader(t)
+        o = self.offset(i, p, t)[0] if self.leader_frame or self._reshapes else self.slots[i - 1]
+        return (p.r[0] + o[0], p.r[1] + o[1], p.r[2] + o[2])
+
+    def reference(self, i: int, t: float, followed: int = 1, r_f: Vec3 | None = None,
+                  v_f: Vec3 | None = None) -> Reference:
+        """Vehicle i's reference at t: the leader's path; a follower's is the position
+        (and velocity) of the vehicle it follows plus the offset between their slots."""
+        p = self.leader(t)
+        if i == 1:
+            return Reference(p.r, p.v, p.a, p.yaw)
+        if r_f is None or v_f is None:
+            raise ValueError(f"follower {i} needs the position and velocity of vehicle {followed}")
+        if not self.leader_frame and not self._reshapes:  # fixed slots: Eq. 30 as the paper writes it
+            s, sf = self.slots[i - 1], self.slots[followed - 1]
+            d = s if followed == 1 else (s[0] - sf[0], s[1] - sf[1], s[2] - sf[2])
+            return Reference((r_f[0] + d[0], r_f[1] + d[1], r_f[2] + d[2]), v_f, p.a, p.yaw)
+        o, do, ddo = self.offset(i, p, t)
+        of, dof, ddof = self.offset(followed, p, t)
+        r = tuple(r_f[k] + o[k] - of[k] for k in range(3))
+        v = tuple(v_f[k] + do[k] - dof[k] for k in range(3))
+        # The followed vehicle's acceleration is not heard: its reference's stands in.
+        a_f = p.a if followed == 1 else tuple(p.a[k] + ddof[k] for k in range(3))
+        a = tuple(a_f[k] + ddo[k] - ddof[k] for k in range(3))
+        return Reference(r, v, a, p.yaw)  # type: ignore[arg-type]

@@ -26,7 +26,7 @@ from bridge import lanes, scenario as scenario_mod, trajectory, xplane
 from bridge.faults import LinkFaults
 from bridge.simlink import SimLink
 from bridge.tlog import TlogWriter
-from controllers import formation, mavlink_io, registry
+from controllers import mavlink_io, registry
 from controllers.gcs import GroundStationLink, vehicle_type
 from controllers.gcs_port import GcsPort
 from controllers.law import VehicleState
@@ -128,7 +128,7 @@ class ControllerNode:
             self._rows.write(trajectory.pack_raw(t, self.i, s.r, s.v, s.euler_ned, s.w, out.throttles, out.f, r_d))
         self.gcs.telemetry(k, s, t)
         if k % STATUS_EVERY == 0:
-            err = math.dist(formation.desired_slot(self.i, t, self.sc.formation), s.r)
+            err = math.dist(self.step.formation.desired(self.i, t), s.r)
             self.status({"vehicle": self.i, "frame": k, "t": t, "slot_error_m": err})
         self.frames = k + 1
         self.timing["log"] += time.perf_counter() - t0

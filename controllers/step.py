@@ -33,7 +33,7 @@ class VehicleStep:
         if vehicle < 1:
             raise ValueError(f"vehicle numbers start at 1, got {vehicle}")
         self.i = vehicle
-        self.formation = sc.formation
+        self.formation = sc.formation_model
         self.model = model or aircraft_model.load(sc.airframe(vehicle))
         self.cascade = VehicleController(self.model, sc.law, sc.control_rate_hz, sc.law_params_dict, vehicle)
         self.carry_forward = getattr(self.cascade.law, "carry_forward", True)
@@ -53,8 +53,7 @@ class VehicleStep:
         """The reference for time t: Eq. 31 for the leader; Eq. 30 from the newest sample of
         the leader for a follower, or its last one held while the leader is lost."""
         if self.tracker is None:
-            r, v = formation.leader_reference(t, self.formation)
-            return Reference(r, v), None
+            return self.formation.reference(LEADER, t), None
         tracker = self.tracker
         event = tracker.update(t)
         leader = tracker.latest
@@ -63,9 +62,9 @@ class VehicleStep:
                 self._hold = s.r  # no formation reference yet: hold where we are
             return Reference(self._hold), event
         r_l = formation.extrapolate(leader.r, leader.v, tracker.age(t)) if self.carry_forward else leader.r
-        r_d, rdot_d = formation.command(self.i, t, self.formation, r_l, leader.v)
-        self._hold = r_d
-        return Reference(r_d, rdot_d), event
+        ref = self.formation.reference(self.i, t, LEADER, r_l, leader.v)
+        self._hold = ref.r
+        return ref, event
 
     def update(self, t: float, s: VehicleState) -> StepResult:
         """The throttles for period t (s); raises cascade.LawFailure if the law fails."""

@@ -4,34 +4,33 @@ import numpy as np
 import pytest
 
 from analysis import metrics
-from controllers import formation
-from controllers.formation import FormationSpec
+from controllers import paths
+from controllers.formation import Formation, FormationSpec
 
-PAPER = FormationSpec()
+PAPER = Formation(paths.Line((0.0, 0.0, 2.0)), FormationSpec(), 6)
 
 
 def test_paper_triangle_slots():
-    assert formation.slot(1, PAPER) == (0.0, 0.0, 0.0)
-    assert formation.slot(2, PAPER) == (-2.6, -1.5, 0.0)
-    assert formation.slot(3, PAPER) == (-2.6, 1.5, 0.0)
+    assert PAPER.slots[:3] == ((0.0, 0.0, 0.0), (-2.6, -1.5, 0.0), (-2.6, 1.5, 0.0))
 
 
 def test_v_extends_row_by_row():
-    assert formation.slot(4, PAPER) == pytest.approx((-5.2, -3.0, 0.0))
-    assert formation.slot(5, PAPER) == pytest.approx((-5.2, 3.0, 0.0))
-    assert formation.slot(6, PAPER) == pytest.approx((-7.8, -4.5, 0.0))
+    assert PAPER.slots[3] == pytest.approx((-5.2, -3.0, 0.0))
+    assert PAPER.slots[4] == pytest.approx((-5.2, 3.0, 0.0))
+    assert PAPER.slots[5] == pytest.approx((-7.8, -4.5, 0.0))
 
 
 def test_leader_reference_is_eq31():
-    r, v = formation.leader_reference(4.0, PAPER)
-    assert r == (2.0, 0.0, 2.0) and v == (0.5, 0.0, 0.0)
+    ref = PAPER.reference(1, 4.0)
+    assert ref.r == (2.0, 0.0, 2.0) and ref.v == (0.5, 0.0, 0.0)
+    assert PAPER.desired(2, 4.0) == (2.0 - 2.6, -1.5, 2.0)
 
 
 def test_follower_command_is_leader_plus_slot():
-    r, v = formation.command(3, 1.0, PAPER, (1.0, 0.2, 2.1), (0.4, 0.0, 0.1))
-    assert r == pytest.approx((-1.6, 1.7, 2.1)) and v == (0.4, 0.0, 0.1)
-    with pytest.raises(ValueError, match="leader"):
-        formation.command(2, 1.0, PAPER)
+    ref = PAPER.reference(3, 1.0, 1, (1.0, 0.2, 2.1), (0.4, 0.0, 0.1))
+    assert ref.r == pytest.approx((-1.6, 1.7, 2.1)) and ref.v == (0.4, 0.0, 0.1)
+    with pytest.raises(ValueError, match="vehicle 1"):
+        PAPER.reference(2, 1.0)
 
 
 def test_settle_time_and_steady_error():

@@ -55,7 +55,7 @@ def test_tracking_law_settles_within_5_s_below_2_cm_and_keeps_constraints(paper_
 def test_paper_law_lags_a_ramp_by_k4_lambda_over_k3(paper_scenario):
     m, traj = _fly(scenario_mod.with_overrides(paper_scenario, law="paper"))
     g = m["gains"]
-    predicted = g["k4"] * paper_scenario.formation.speed_m_s / g["k3"]
+    predicted = g["k4"] * dict(paper_scenario.leader)["speed_m_s"] / g["k3"]
     late = traj["t_s"] >= traj["t_s"].max() - 5.0
     for v in (1, 2, 3):
         sel = late & (traj["vehicle"] == v)
