@@ -61,3 +61,17 @@ def min_separation(traj: dict[str, np.ndarray]) -> dict:
         if d[j, k] < best[0]:
             best = (float(d[j, k]), [int(vehicles[a]), int(vehicles[a + 1 + j])], float(times[k] / 1e6))
     return {"min_separation_m": best[0], "min_separation_pair": best[1], "min_separation_t_s": best[2]}
+
+
+def slot_errors(traj: dict[str, np.ndarray], window_s: float) -> list[dict]:
+    """Each vehicle's slot error (m): the last, the largest over the last window_s (steady)
+    and the largest of the whole flight (peak)."""
+    out = []
+    t_end = float(traj["t_s"].max()) if len(traj["t_s"]) else 0.0
+    for v in np.unique(traj["vehicle"]).astype(int):
+        sel = traj["vehicle"] == v
+        err, t = traj["slot_error_m"][sel], traj["t_s"][sel]
+        late = t >= t_end - window_s + 1e-9
+        out.append({"vehicle": int(v), "final_slot_error_m": float(err[-1]),
+                    "steady_slot_error_m": float(err[late].max()), "peak_slot_error_m": float(err.max())})
+    return out

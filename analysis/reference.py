@@ -116,6 +116,7 @@ def fly(sc: scenario_mod.Scenario, drag: bool = False, rows: list | None = None)
                   for idx in groups.values()]
     formation = sc.formation_model
     x = _initial_state(sc, n)
+    before = None  # the states of the period before
     ts, ia = [], []
     tilt_max, f_min, f_max = 0.0, math.inf, -math.inf
     for k in range(sc.periods + 1):
@@ -123,13 +124,19 @@ def fly(sc: scenario_mod.Scenario, drag: bool = False, rows: list | None = None)
         R = quat_to_matrix(x[:, 6:10])
         throttles = np.zeros((n, width))
         total_err = 0.0
+        states = [VehicleState(t, tuple(x[i, 0:3].tolist()), tuple(x[i, 3:6].tolist()),
+                               tuple(tuple(float(c) for c in row) for row in R[i]), tuple(x[i, 10:13].tolist()))
+                  for i in range(n)]
         for i in range(n):
-            Ri = tuple(tuple(float(c) for c in row) for row in R[i])
-            s = VehicleState(t, tuple(x[i, 0:3].tolist()), tuple(x[i, 3:6].tolist()), Ri, tuple(x[i, 10:13].tolist()))
-            if i == 0:
-                lead = Heard(1, t, s.r, s.v)
-            else:
-                steps[i].hear(lead)
+            s = states[i]
+            Ri = s.R
+            # What vehicle i hears, as in the SIL: the vehicle it follows at this period, any
+            # other (a mesh) one period late.
+            for j in sc.hears(i + 1):
+                if j == sc.followed(i + 1):
+                    steps[i].hear(Heard(j, t, states[j - 1].r, states[j - 1].v))
+                elif before is not None:
+                    steps[i].hear(Heard(j, t - period, before[j - 1].r, before[j - 1].v))
             res = steps[i].update(t, s)
             out = res.output
             throttles[i, :len(out.throttles)] = out.throttles
@@ -141,6 +148,7 @@ def fly(sc: scenario_mod.Scenario, drag: bool = False, rows: list | None = None)
                 rows.append(_row(t, i + 1, s, out, res.ref.r, formation, width))
         ts.append(t)
         ia.append(total_err)
+        before = states
         if k == sc.periods:
             break
         wrench = np.empty((n, 4))
@@ -198,6 +206,7 @@ def run(out: str | Path, law: str | None = "tracking", vehicles: int | None = 3,
     (out / "trajectory.csv").write_text(trajectory.header(aircraft_model.most_rotors(sc.airframes)) + "".join(rows))
     traj = trajectory.read(out / "trajectory.csv")
     m.update(metrics.min_separation(traj))
+    m["per_vehicle"] = metrics.slot_errors(traj, sc.steady_window_s)
     m["events"] = runfolder.scenario_events(sc)
     m["checks"] = [{"name": n, "text": txt, "ok": ok} for n, txt, ok in runfolder.check(dict(m, flown_s=sc.duration_s,
                                                                                          link_loss_total=0), sc.expect)]

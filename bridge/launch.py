@@ -87,7 +87,9 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
     fleet = Fleet(out)
     hosts = hosts or fleetfile.for_fleet(None, sc.vehicles, "127.0.0.1")
     local_fleet = all(netio.is_loopback(h.address) and not h.command for h in hosts)
-    lane_plan = lanes.Lanes(sc.vehicles) if use_lanes and local_fleet and not realtime else None
+    # Lanes need every vehicle's inputs upstream of it (a mesh hears both ways): see bridge/lanes.py.
+    lane_plan = (lanes.Lanes(sc.vehicles) if use_lanes and local_fleet and not realtime and sc.topology != "mesh"
+                 else None)
 
     progress = _Progress(sc) if not quiet else None
     scenario_file = out / "scenario.toml"
@@ -127,14 +129,14 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
             lane_plan.close()  # every controller has its own copies now
         fleet.wait_ready(sims + ctrls)  # all 2N start together: their imports overlap
         epoch_us = int(time.time() * 1e6)
-        followers = [list(c.ready) for c in ctrls[1:]]
+        mav = {i: list(c.ready) for i, c in enumerate(ctrls, start=1)}
         t0 = time.monotonic()
         if progress:
             progress.t0 = t0
         for sim, c in zip(sims, ctrls):
             fleet.send_line(sim, "GO " + json.dumps({"owner": [c.ready[0], c.ports[1]]}))
         for i, (sim, c) in enumerate(zip(sims, ctrls), start=1):
-            go = {"sim": list(sim.ready), "followers": followers if i == 1 else [],
+            go = {"sim": list(sim.ready), "followers": [mav[j] for j in sc.heard_by(i)],
                   "gcs": list(gcs_addr) if gcs_addr else None, "epoch_us": epoch_us,
                   "lane": lane_go[i - 1] if lane_plan else None}
             fleet.send_line(c, "GO " + json.dumps(go))

@@ -52,24 +52,26 @@ def _latency_ms(send: dict, recv: dict) -> float | None:
     return 1e3 * max(recv[k] - send[k] for k in common)
 
 
-def links(run: Path, vehicles: int) -> list[dict]:
-    """Per link: sent, received, lost and max latency, from the counters at both ends."""
+def links(run: Path, sc) -> list[dict]:
+    """Per link: sent, received, lost and max latency, from the counters at both ends; a
+    vehicle link for every pair the topology joins ("leader->vehicle2", "vehicle2->vehicle3")."""
+    vehicles = sc.vehicles
     ctrl = {i: _load(run / f"vehicle{i}.json") for i in range(1, vehicles + 1)}
     sims = {i: _load(run / f"sim{i}.json") for i in range(1, vehicles + 1)}
     out = []
-    leader = ctrl.get(1)
-    for j in range(2, vehicles + 1):
-        f = ctrl.get(j)
-        sent = leader["links"]["leader_out"]["sent"] if leader else None
-        rec = f["links"]["leader_in"]["received"] if f else None
-        injected = f["links"]["leader_in"].get("injected_loss", 0) if f else 0
-        out.append({
-            "link": f"leader->vehicle{j}", "kind": "mavlink LOCAL_POSITION_NED", "sent": sent, "received": rec,
-            "lost": None if sent is None or rec is None else sent - rec,
-            "injected_loss": injected, "delivered": f["links"]["leader_in"].get("delivered") if f else None,
-            "max_latency_ms": _latency_ms(leader["links"]["leader_out"]["send_times"],
-                                          f["links"]["leader_in"]["recv_times"]) if leader and f else None,
-        })
+    for a in range(1, vehicles + 1):
+        for b in sc.heard_by(a):
+            src, dst = ctrl.get(a), ctrl.get(b)
+            tx = src["links"]["vehicle_out"] if src else None
+            rx = dst["links"]["vehicle_in"].get(str(a)) if dst else None
+            sent = tx["sent"] if tx else None
+            rec = rx["received"] if rx else None
+            out.append({
+                "link": f"{'leader' if a == 1 else f'vehicle{a}'}->vehicle{b}", "kind": "mavlink LOCAL_POSITION_NED",
+                "sent": sent, "received": rec, "lost": None if sent is None or rec is None else sent - rec,
+                "injected_loss": rx.get("injected_loss", 0) if rx else 0, "delivered": rx.get("delivered") if rx else None,
+                "max_latency_ms": _latency_ms(tx["send_times"], rx["recv_times"]) if tx and rx else None,
+            })
     for i in range(1, vehicles + 1):
         c, s = ctrl.get(i), sims.get(i)
         c_link = c["links"]["sim"] if c else None
@@ -94,7 +96,7 @@ def metrics(run: Path, sc, *, wall_s: float | None, realtime: bool, gains: dict)
     flown = float(t[-1]) if len(t) else 0.0
     reports = [_load(run / f"vehicle{i}.json") for i in range(1, sc.vehicles + 1)]
     sims = [_load(run / f"sim{i}.json") for i in range(1, sc.vehicles + 1)]
-    ls = links(run, sc.vehicles)
+    ls = links(run, sc)
     lost = [x["lost"] for x in ls if x["lost"] is not None]
     m.update({
         "vehicles": sc.vehicles, "airframes": list(sc.airframes), "duration_s": sc.duration_s, "flown_s": flown,
@@ -111,17 +113,14 @@ def metrics(run: Path, sc, *, wall_s: float | None, realtime: bool, gains: dict)
         "complete": all(r is not None and not r.get("interrupted") and not r.get("error") for r in reports),
         "events": sorted([e for r in reports if r for e in r.get("events", [])] + scenario_events(sc),
                          key=lambda e: (e["t_s"], e.get("vehicle", 0))),
-        "leader_timeout_s": sc.leader_timeout_s,
+        "leader_timeout_s": sc.leader_timeout_s, "topology": sc.topology,
     })
     m.update(fom.min_separation(traj))
-    m["per_vehicle"] = []
-    for v in np.unique(traj["vehicle"]).astype(int):
-        sel = traj["vehicle"] == v
-        m["per_vehicle"].append({
-            "vehicle": int(v), "final_slot_error_m": float(traj["slot_error_m"][sel][-1]),
-            "max_tilt_deg": float(np.max(traj["tilt_deg"][sel])),
-            "thrust_min_n": float(np.min(traj["f_cmd_n"][sel])), "thrust_max_n": float(np.max(traj["f_cmd_n"][sel])),
-        })
+    m["per_vehicle"] = fom.slot_errors(traj, sc.steady_window_s) if len(t) else []
+    for row in m["per_vehicle"]:
+        sel = traj["vehicle"] == row["vehicle"]
+        row.update({"max_tilt_deg": float(np.max(traj["tilt_deg"][sel])),
+                    "thrust_min_n": float(np.min(traj["f_cmd_n"][sel])), "thrust_max_n": float(np.max(traj["f_cmd_n"][sel]))})
     if realtime:
         m["tick_lateness_ms"] = {f"sim{i + 1}": s.get("tick_lateness_ms") for i, s in enumerate(sims) if s}
     return m

@@ -124,11 +124,35 @@ class Scenario:
     sim_link: LinkFaultSpec = field(default_factory=LinkFaultSpec)  # controller <-> sim X-Plane links
     leader_timeout_s: float = 0.5  # follower failsafe: leader data older than this is lost; 0 disables
     events: tuple["Event", ...] = ()  # timed changes, in time order
+    topology: str = "star"  # who hears whom: star | chain | mesh | follows
+    follows: tuple[int, ...] = ()  # topology "follows": the vehicle each of vehicles 2..N follows
 
     @functools.cached_property
     def formation_model(self) -> Formation:
         """The leader's path and the fleet's slots (controllers/formation.py)."""
         return _formation(self, "scenario")
+
+    def followed(self, vehicle: int) -> int | None:
+        """The vehicle whose position vehicle i's reference is built on (None for the leader)."""
+        if vehicle == 1:
+            return None
+        if self.topology == "chain":
+            return vehicle - 1
+        if self.topology == "follows":
+            return self.follows[vehicle - 2]
+        return 1
+
+    def hears(self, vehicle: int) -> tuple[int, ...]:
+        """The vehicles whose LOCAL_POSITION_NED vehicle i receives: the one it follows, and
+        in a mesh every other vehicle."""
+        if self.topology == "mesh":
+            return tuple(j for j in range(1, self.vehicles + 1) if j != vehicle)
+        f = self.followed(vehicle)
+        return () if f is None else (f,)
+
+    def heard_by(self, vehicle: int) -> tuple[int, ...]:
+        """The vehicles that receive vehicle i's samples."""
+        return tuple(j for j in range(1, self.vehicles + 1) if vehicle in self.hears(j))
 
     @property
     def law_params_dict(self) -> dict:
@@ -184,6 +208,10 @@ class Scenario:
 
         sim = {k: v for k, v in link(self.sim_link).items() if k in ("loss", "duplicate")}
         d["links"] = {"leader_timeout_s": d.pop("leader_timeout_s"), "leader": link(self.leader_link), "sim": sim}
+        d["topology"] = {"kind": d.pop("topology")}
+        follows = d.pop("follows")
+        if follows:
+            d["topology"]["follows"] = list(follows)
         d["events"] = [e.to_dict() for e in self.events]
         if not d["events"]:
             del d["events"]
@@ -193,7 +221,7 @@ class Scenario:
 
 _TOP = {"name", "description", "vehicles", "duration_s", "law", "vehicle", "seed", "control_rate_hz", "fdm_rate_hz",
         "settle_band_m", "steady_window_s", "leader", "formation", "initial", "world", "wind", "expect", "links",
-        "events"}
+        "events", "topology"}
 
 
 def _check_keys(where: str, table, allowed: set[str]) -> dict:
@@ -247,6 +275,19 @@ def from_dict(d: dict, source: str = "scenario") -> Scenario:
     kw["leader"] = tuple((k, _tupled(v)) for k, v in leader.items())
     if "events" in d:
         kw["events"] = _events(source, d["events"])
+    if "topology" in d:
+        t = _check_keys(f"{source}: [topology]", d["topology"], {"kind", "follows"})
+        kind = t.get("kind", "follows" if "follows" in t else "star")
+        if kind not in ("star", "chain", "mesh", "follows"):
+            raise ScenarioError(f"{source}: [topology] kind must be star, chain, mesh or follows, got {kind!r}")
+        if ("follows" in t) != (kind == "follows"):
+            raise ScenarioError(f"{source}: [topology] follows = [...] goes with kind = \"follows\" (or no kind)")
+        kw["topology"] = kind
+        if "follows" in t:
+            f = t["follows"]
+            if not isinstance(f, list) or not all(isinstance(x, int) and not isinstance(x, bool) for x in f):
+                raise ScenarioError(f"{source}: [topology] follows must be a list of vehicle numbers, got {f!r}")
+            kw["follows"] = tuple(f)
     if "initial" in d:
         t = _check_keys(f"{source}: [initial]", d["initial"], {"positions_m", "spacing_m"})
         if "positions_m" in t:
@@ -302,6 +343,7 @@ def from_dict(d: dict, source: str = "scenario") -> Scenario:
         raise ScenarioError(f"{source}: vehicle lists {len(sc.vehicle)} airframes for {sc.vehicles} vehicles; "
                             "give one airframe per vehicle, or one name for the whole fleet")
     _check_law(source, sc)
+    _check_topology(source, sc)
     _formation(sc, source)
     ratio = sc.fdm_rate_hz / sc.control_rate_hz
     if abs(ratio - round(ratio)) > 1e-9 or sc.fdm_rate_hz < 360.0:
@@ -333,6 +375,28 @@ def _formation_spec(where: str, t: dict) -> FormationSpec:
     if spec.shape == "custom" and not spec.slots_m:
         raise ScenarioError(f"{where} shape = \"custom\" needs slots_m = [[forward, left, up], ...] for vehicles 2..N")
     return spec
+
+
+def _check_topology(source: str, sc: "Scenario") -> None:
+    """`follows` names a vehicle of the fleet for each follower, and leads back to vehicle 1."""
+    if sc.topology != "follows":
+        return
+    n = sc.vehicles
+    if len(sc.follows) != n - 1:
+        raise ScenarioError(f"{source}: [topology] follows lists {len(sc.follows)} vehicles for the {n - 1} "
+                            f"followers (vehicles 2..{n}), one each")
+    for i, f in enumerate(sc.follows, start=2):
+        if not 1 <= f <= n or f == i:
+            raise ScenarioError(f"{source}: [topology] follows[{i - 2}]: vehicle {i} follows vehicle {f}, "
+                                f"which is {'itself' if f == i else f'outside the fleet of {n}'}")
+    for i in range(2, n + 1):
+        seen, j = [i], i
+        while j != 1:
+            j = sc.follows[j - 2]
+            if j in seen:
+                loop = " -> ".join(str(x) for x in seen[seen.index(j):] + [j])
+                raise ScenarioError(f"{source}: [topology] follows has a cycle: {loop} never reaches the leader")
+            seen.append(j)
 
 
 def _events(source: str, value) -> tuple[Event, ...]:
@@ -513,6 +577,8 @@ def with_overrides(sc: Scenario, **changes) -> Scenario:
             d["links"]["leader"][key[len("link_"):]] = value
         elif key == "leader_timeout_s":
             d["links"]["leader_timeout_s"] = value
+        elif key == "topology":
+            d["topology"] = {"kind": value}
         elif key == "law":  # a new law does not inherit the parameters of another one
             d["law"] = value if value == d["law"]["name"] else {"name": value}
         else:

@@ -15,7 +15,7 @@ from bridge import lanes, xplane
 from bridge.simlink import GIVE_UP_S, LinkTimeout
 from controllers import mavlink_io
 
-END_GRACE_S = 0.1  # realtime: how long a follower listens for the leader's last sample
+END_GRACE_S = 0.1  # realtime: how long a vehicle listens for the last samples of those it hears
 GCS_POLL_EVERY = 9  # lockstep: frames between ground-station polls
 
 
@@ -27,6 +27,7 @@ def fly_lockstep(node, lane: lanes.Member | None = None) -> None:
     last = node.sc.periods
     step = lane.batch if lane else last + 1
     leader = node.i == 1
+    sends = bool(node.out.followers)
     if lane:  # a batch's samples come in one datagram
         node.inp.bufsize = max(node.inp.bufsize, lane.batch * mavlink_io.LPN_PACKET_MAX)
     for n, start in enumerate(range(0, last + 1, step)):
@@ -36,33 +37,33 @@ def fly_lockstep(node, lane: lanes.Member | None = None) -> None:
             if leader:
                 lane.reports.wait(lane.followers, n - lanes.AHEAD + 1)
             else:
-                node.inp.wait_frame(end)  # the whole batch's samples are here: no waiting in turn
+                node.inp.wait_batch(end)  # the whole batch's samples are here: no waiting in turn
             lane.turn.take()
             node.timing["lane_wait"] += time.perf_counter() - t0
         for k in range(start, end + 1):
             _lockstep_period(node, k, last, lane is None)
         if lane:
             lane.turn.give()
-            if leader:
+            if sends:
                 t0 = time.perf_counter()
                 node.out.publish()
                 node.timing["leader_link"] += time.perf_counter() - t0
-            else:
+            if not leader:
                 lane.reports.report(node.i, n)
+    node.inp.finish(last)
 
 
 def _lockstep_period(node, k: int, last: int, publish: bool) -> None:
     """Frame k: the leader's position goes out at once when `publish`, else with its batch."""
     s = node.simlink.state_for(k)
-    leader = node.i == 1
-    if not leader:
+    if node.inp.hears:
         t0 = time.perf_counter()
         node.inp.lockstep_frame(k)
         node.timing["leader_link"] += time.perf_counter() - t0
     out, r_d, t = node.control(k, s)
     if k < last:
         node.simlink.send_throttles(k, out.throttles)  # first: the sim steps while we do the rest
-    if leader:
+    if node.out.followers:
         t0 = time.perf_counter()
         node.out.position(k, s)
         if publish:
@@ -79,7 +80,6 @@ def fly_realtime(node) -> None:
     node.simlink.subscribe()
     last_t = -1.0
     silent_since = time.monotonic()
-    leader = node.i == 1
     while True:
         s = node.simlink.recv(0.5)
         if s is None:
@@ -95,10 +95,10 @@ def fly_realtime(node) -> None:
         last_t = s.t
         k = xplane.frame_index(s.t, node.rate)
         node.simlink.received(k)
-        if leader:
+        if node.out.followers:
             node.out.position(k, s)
             node.out.publish()
-        else:
+        if node.inp.hears:
             node.inp.own_t = s.t
             node.inp.realtime()
         out, r_d, t = node.control(k, s)
@@ -106,7 +106,6 @@ def fly_realtime(node) -> None:
         node.log(k, s, out, r_d, t)
         node.gcs.poll()
         if k >= node.sc.periods:
-            if not leader:
-                node.inp.drain(END_GRACE_S)  # the leader's last sample may still be on its way
-                node.inp.stats["undelivered_at_end"] = node.inp.undelivered
+            if node.inp.hears:
+                node.inp.drain(END_GRACE_S)  # the last samples may still be on their way
             return

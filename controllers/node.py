@@ -32,9 +32,15 @@ from controllers.gcs_port import GcsPort
 from controllers.law import VehicleState
 from controllers.signing import Verifier, sign_outgoing
 from controllers.step import VehicleStep
-from controllers.vehicle_links import LeaderIn, LeaderOut
+from controllers.vehicle_links import VehicleIn, VehicleOut
 
 STATUS_EVERY = 45  # control frames between STATUS lines
+
+
+def link_id(sender: int, receiver: int) -> int:
+    """The fault layer's id of a vehicle link (the leader's links keep the star's ids, so a
+    faulty star flight meets the same fates as before topologies)."""
+    return 100 + receiver if sender == 1 else 10000 * sender + receiver
 
 
 class ControllerNode:
@@ -63,12 +69,12 @@ class ControllerNode:
         self.gcs = GcsPort(gcs_sock, gcs_addr, GroundStationLink(
             self.mav, self._parameters(), self.rate, mav_type=vehicle_type(len(self.model.rotors))),
             self.faults, self.log_packets, self.verifier)
-        # Every node has both ends of the vehicle links; in the paper's star only the
-        # leader's sends and only the followers' hear.
-        self.out = LeaderOut(mav_sock, self.mav, followers, self.faults, self.log_packets)
-        self.inp = LeaderIn(mav_sock, vehicle, self.rate, self.faults,
-                            LinkFaults(sc.leader_link, sc.seed, 100 + vehicle, period), self.step.hear,
-                            lockstep=lockstep, verifier=self.verifier)
+        # Both ends of the vehicle links: the topology says who hears whom (`followers` are
+        # the addresses of the vehicles that hear this one).
+        self.out = VehicleOut(mav_sock, self.mav, followers, self.faults, self.log_packets)
+        self.inp = VehicleIn(mav_sock, vehicle, self.rate, self.faults,
+                             {j: LinkFaults(sc.leader_link, sc.seed, link_id(j, vehicle), period) for j in sc.hears(vehicle)},
+                             self.step.hear, lockstep=lockstep, follows=sc.followed(vehicle), verifier=self.verifier)
         mav_sock.settimeout(None)  # blocking; timeouts are the kernel's (netio.set_recv_timeout)
         self.frames = 0
         self.cpu0: float | None = None  # process CPU time when the flight started
@@ -135,9 +141,10 @@ class ControllerNode:
 
     # --- the end ---------------------------------------------------------------------------
     def report(self, interrupted: bool = False, error: str | None = None) -> dict:
-        links = {"sim": self.simlink.stats, "leader_out": self.out.stats, "leader_in": self.inp.stats,
-                 "gcs": self.gcs.stats}
-        links["leader_in"]["injected_loss"] = self.inp.link_faults.lost
+        links = {"sim": self.simlink.stats, "vehicle_out": self.out.stats,
+                 "vehicle_in": {str(j): dict(st, injected_loss=self.inp.link_faults[j].lost)
+                                for j, st in self.inp.stats.items()}, "gcs": self.gcs.stats,
+                 "undelivered_at_end": self.inp.undelivered}
         links["sim"]["injected_loss"] = self.simlink.link_faults.lost if self.simlink.link_faults else 0
         if self.verifier is not None:
             self.faults.update({f"signing_{k}": v for k, v in self.verifier.rejected.items()})

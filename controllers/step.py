@@ -37,7 +37,9 @@ class VehicleStep:
         self.model = model or aircraft_model.load(sc.airframe(vehicle))
         self.cascade = VehicleController(self.model, sc.law, sc.control_rate_hz, sc.law_params_dict, vehicle)
         self.carry_forward = getattr(self.cascade.law, "carry_forward", True)
-        self.tracker = LeaderTracker(sc.leader_timeout_s) if vehicle != LEADER else None
+        self.follows = sc.followed(vehicle)  # the topology's: the vehicle its reference is built on
+        self.tracker = LeaderTracker(sc.leader_timeout_s) if self.follows is not None else None
+        self._others: dict[int, Heard] = {}  # the newest sample of every other vehicle it hears (a mesh)
         self._hold: tuple | None = None  # the last formation position, held while the leader is lost (m, ENU)
 
     @property
@@ -45,13 +47,20 @@ class VehicleStep:
         return self.tracker.events if self.tracker else []
 
     def hear(self, sample: Heard) -> bool:
-        """A sample of the vehicle this one follows; False, and ignored, when it is not
-        newer than the newest one."""
-        return self.tracker.offer(sample) if self.tracker else False
+        """A sample of a vehicle this one hears; False, and ignored, when it is not newer
+        than the newest one of that vehicle."""
+        if sample.vehicle == self.follows:
+            return self.tracker.offer(sample)
+        old = self._others.get(sample.vehicle)
+        if old is not None and sample.t_s <= old.t_s:
+            return False
+        self._others[sample.vehicle] = sample
+        return True
 
     def reference(self, t: float, s: VehicleState) -> tuple[Reference, str | None]:
-        """The reference for time t: Eq. 31 for the leader; Eq. 30 from the newest sample of
-        the leader for a follower, or its last one held while the leader is lost."""
+        """The reference for time t: the path for the leader; for a follower, the newest
+        sample of the vehicle it follows plus the offset between their slots (Eq. 30), or its
+        last reference position held while that vehicle is lost."""
         if self.tracker is None:
             return self.formation.reference(LEADER, t), None
         tracker = self.tracker
@@ -62,7 +71,7 @@ class VehicleStep:
                 self._hold = s.r  # no formation reference yet: hold where we are
             return Reference(self._hold), event
         r_l = formation.extrapolate(leader.r, leader.v, tracker.age(t)) if self.carry_forward else leader.r
-        ref = self.formation.reference(self.i, t, LEADER, r_l, leader.v)
+        ref = self.formation.reference(self.i, t, self.follows, r_l, leader.v)
         self._hold = ref.r
         return ref, event
 
@@ -70,4 +79,6 @@ class VehicleStep:
         """The throttles for period t (s); raises cascade.LawFailure if the law fails."""
         ref, event = self.reference(t, s)
         heard = (self.tracker.latest,) if self.tracker is not None and self.tracker.latest is not None else ()
+        if self._others:
+            heard = tuple(sorted(heard + tuple(self._others.values()), key=lambda h: h.vehicle))
         return StepResult(self.cascade.step(s, ref, heard), ref, event)

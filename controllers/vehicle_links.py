@@ -1,10 +1,12 @@
-"""The vehicle-to-vehicle links: the leader's LOCAL_POSITION_NED to its followers over UDP.
+"""The vehicle-to-vehicle links: each vehicle's LOCAL_POSITION_NED to the vehicles that hear
+it, over UDP (who hears whom is the scenario's topology; the paper's star: the leader to
+every follower).
 
-`LeaderOut` is the leader's end: each period's sample is logged at once and sent with the
+`VehicleOut` is the sending end: each period's sample is logged at once and sent with the
 next `publish()` (every period, or a lane's batch in one datagram of packets back to back).
-`LeaderIn` is a follower's end: it reads datagrams, checks them (CRC, signing, the sender,
-duplicates, samples from the future), passes each through the seeded fault layer
-(bridge/faults.py) and delivers what gets through, in order, to `deliver(sample)`.
+`VehicleIn` is the hearing end: it reads datagrams, checks them (CRC, signing, the sender,
+duplicates, samples from the future), passes each through the seeded fault layer of its
+link (bridge/faults.py) and delivers what gets through, in order, to `deliver(sample)`.
 
 In lockstep the fault layer's fates depend on (seed, frame) only, so which samples a
 period needs is known before they arrive, and only those are waited for. In realtime a
@@ -29,8 +31,9 @@ MAX_LEAD_S = 1.0  # realtime: a leader sample this far ahead of our own clock is
 LEADER = 1
 
 
-class LeaderOut:
-    """The leader's end of its links to the followers."""
+class VehicleOut:
+    """A vehicle's end of its links to the vehicles that hear it (the star: the leader's to
+    every follower)."""
 
     def __init__(self, sock, mav, followers, faults: Counter, log_packets):
         self.sock, self.mav = sock, mav
@@ -58,27 +61,37 @@ class LeaderOut:
         self._unsent.clear()
 
 
-class LeaderIn:
-    """A follower's end of the link from the leader."""
+class VehicleIn:
+    """A vehicle's end of the links from the vehicles it hears (the topology's).
 
-    def __init__(self, sock, vehicle: int, rate_hz: float, faults: Counter, link_faults: LinkFaults,
-                 deliver, *, lockstep: bool, verifier=None):
+    In lockstep the sample of frame k of the vehicle it follows is used at frame k (that
+    vehicle flies frame k first); a sample of any other vehicle it hears (a mesh) at frame
+    k + 1, so that no two vehicles wait for each other within a period."""
+
+    def __init__(self, sock, vehicle: int, rate_hz: float, faults: Counter, link_faults: dict[int, LinkFaults],
+                 deliver, *, lockstep: bool, follows: int | None, verifier=None):
         self.sock, self.i, self.rate = sock, vehicle, rate_hz
         self.faults = faults
-        self.link_faults = link_faults
-        self._faulty = link_faults.spec.active
+        self.link_faults = link_faults  # by the vehicle heard
+        self.hears = tuple(sorted(link_faults))
+        self.follows = follows
+        self._faulty = {j: lf.spec.active for j, lf in link_faults.items()}
         self._deliver_to = deliver  # Heard -> bool (False: older than the newest, ignored)
         self.lockstep = lockstep
         self.verifier = verifier
         self.parser = mavlink_io.parser()
-        self.bufsize = 4096  # bytes: a datagram of the leader link, at most
+        self.bufsize = 4096  # bytes: a datagram of a vehicle link, at most
         self.own_t = 0.0  # realtime: our own clock, against which a sample from the future is judged
-        self._fated = -1  # lockstep: leader frames whose fate is decided
-        self._schedule: list = []  # (delivery frame or time, tie, frame, sample)
+        self._fated = {j: -1 for j in self.hears}  # lockstep: frames whose fate is decided
+        self._schedule: list = []  # (delivery frame or time, tie, sender, frame, sample)
         self._tie = itertools.count()
-        self._buf: dict[int, mavlink_io.LeaderSample] = {}
+        self._buf: dict[int, dict[int, mavlink_io.LeaderSample]] = {j: {} for j in self.hears}
         self._rcvtimeo: float | None = None
-        self.stats = {"received": 0, "delivered": 0, "recv_times": {}}
+        self.stats = {j: {"received": 0, "delivered": 0, "recv_times": {}} for j in self.hears}
+
+    def lag(self, j: int) -> int:
+        """Frames between a sample of vehicle j and the frame that uses it (lockstep)."""
+        return 0 if j == self.follows else 1
 
     # --- datagrams as they physically arrive ----------------------------------------------
     def recv(self, timeout: float | None) -> bool:
@@ -110,77 +123,99 @@ class LeaderIn:
             samples = mavlink_io.fast_local_positions(buf)
             if samples is not None:
                 for sample in samples:
-                    if sample.system_id != LEADER:
-                        self.faults["not_the_leader"] += 1
+                    if sample.system_id not in self._buf:
+                        self.faults["not_a_heard_vehicle"] += 1
                     else:
                         self._on_sample(sample, rx_time)
                 return
         for msg in mavlink_io.valid_messages(self.parser, buf, self.verifier, self.faults):
             if msg.get_type() != "LOCAL_POSITION_NED":
-                self.faults["leader_link_other_message"] += 1
-            elif msg.get_srcSystem() != LEADER:
-                self.faults["not_the_leader"] += 1
+                self.faults["vehicle_link_other_message"] += 1
+            elif msg.get_srcSystem() not in self._buf:
+                self.faults["not_a_heard_vehicle"] += 1
             else:
                 self._on_sample(mavlink_io.decode_local_position(msg), rx_time)
 
     def _on_sample(self, sample: mavlink_io.LeaderSample, rx_time: float) -> None:
+        j = sample.system_id
         frame = mavlink_io.frame_of(sample.time_boot_ms, self.rate)
-        if frame in self.stats["recv_times"]:
-            self.faults["leader_duplicate_datagram"] += 1
+        stats = self.stats[j]
+        if frame in stats["recv_times"]:
+            self.faults["vehicle_duplicate_datagram"] += 1
             return
-        self.stats["received"] += 1
-        self.stats["recv_times"][frame] = rx_time
+        stats["received"] += 1
+        stats["recv_times"][frame] = rx_time
         if self.lockstep:
-            self._buf[frame] = sample
+            self._buf[j][frame] = sample
         elif sample.t_s > self.own_t + MAX_LEAD_S:
-            self.faults["leader_sample_future"] += 1
+            self.faults["vehicle_sample_future"] += 1
         else:
             now = time.monotonic()
-            for delay in self.link_faults.fate(frame, sample.t_s):
-                heapq.heappush(self._schedule, (now + delay, next(self._tie), frame, sample))
+            for delay in self.link_faults[j].fate(frame, sample.t_s):
+                heapq.heappush(self._schedule, (now + delay, next(self._tie), j, frame, sample))
 
     def _deliver(self, sample: mavlink_io.LeaderSample) -> None:
-        self.stats["delivered"] += 1
+        self.stats[sample.system_id]["delivered"] += 1
         if not self._deliver_to(Heard(sample.system_id, sample.t_s, sample.r, sample.v)):
-            self.faults["leader_sample_old"] += 1
+            self.faults["vehicle_sample_old"] += 1
 
     # --- delivery ------------------------------------------------------------------------
     def lockstep_frame(self, k: int) -> None:
         """Deliver every sample the fault layer lets through by frame k."""
-        if not self._faulty:  # every sample arrives, at its own frame
-            self._fated = k
-            self._deliver(self.wait_frame(k))
-        while self._fated < k:
-            self._fated += 1
-            j = self._fated
-            for delay in self.link_faults.fate(j, j / self.rate):
-                due = self.link_faults.delivery_frame(j, delay)
-                heapq.heappush(self._schedule, (due, next(self._tie), j, None))
+        for j in self.hears:
+            lag = self.lag(j)
+            if not self._faulty[j]:  # every sample arrives, `lag` frames later
+                if k - lag >= 0:
+                    self._fated[j] = k - lag
+                    self._deliver(self.wait_frame(j, k - lag))
+                continue
+            lf = self.link_faults[j]
+            while self._fated[j] < k - lag:
+                self._fated[j] += 1
+                f = self._fated[j]
+                for delay in lf.fate(f, f / self.rate):
+                    heapq.heappush(self._schedule, (lf.delivery_frame(f, delay) + lag, next(self._tie), j, f, None))
         while self._schedule and self._schedule[0][0] <= k:
-            _, _, j, _ = heapq.heappop(self._schedule)
-            self._deliver(self.wait_frame(j))
+            _, _, j, f, _ = heapq.heappop(self._schedule)
+            self._deliver(self.wait_frame(j, f))
         if k % 90 == 0:  # prune once a second, not every frame
-            for old in [f for f in self._buf if f < k - 100]:
-                del self._buf[old]
+            for buf in self._buf.values():
+                for old in [f for f in buf if f < k - 100]:
+                    del buf[old]
 
-    def wait_frame(self, j: int) -> mavlink_io.LeaderSample:
-        """The leader's sample of frame j, waited for (LinkTimeout after GIVE_UP_S)."""
-        if j in self._buf:
-            return self._buf[j]
+    def wait_frame(self, j: int, f: int) -> mavlink_io.LeaderSample:
+        """Vehicle j's sample of frame f, waited for (LinkTimeout after GIVE_UP_S)."""
+        buf = self._buf[j]
+        if f in buf:
+            return buf[f]
         deadline = time.monotonic() + GIVE_UP_S
-        while j not in self._buf:
+        while f not in buf:
             self.recv(RETRY_S)  # one datagram at a time: no empty read after the one we need
-            if j not in self._buf and time.monotonic() > deadline:
-                raise LinkTimeout(f"vehicle {self.i}: no LOCAL_POSITION_NED of frame {j} from the leader "
+            if f not in buf and time.monotonic() > deadline:
+                who = "the leader" if j == LEADER else f"vehicle {j}"
+                raise LinkTimeout(f"vehicle {self.i}: no LOCAL_POSITION_NED of frame {f} from {who} "
                                   f"in {GIVE_UP_S:.0f} s")
-        return self._buf[j]
+        return buf[f]
+
+    def wait_batch(self, end: int) -> None:
+        """Lanes: every sample the frames up to `end` will need is here."""
+        for j in self.hears:
+            if end - self.lag(j) >= 0:
+                self.wait_frame(j, end - self.lag(j))
+
+    def finish(self, last: int) -> None:
+        """Lockstep, after the last frame: take the last samples that only a frame after it
+        would have used (a mesh's), so that every sample sent is counted as received."""
+        for j in self.hears:
+            if self.lag(j) and last >= 0:
+                self.wait_frame(j, last)
 
     def realtime(self) -> None:
         """Read what has arrived and deliver what is due on the wall clock."""
         self.drain(0.0)
         now = time.monotonic()
         while self._schedule and self._schedule[0][0] <= now:
-            _, _, _, sample = heapq.heappop(self._schedule)
+            _, _, _, _, sample = heapq.heappop(self._schedule)
             self._deliver(sample)
 
     @property

@@ -201,3 +201,69 @@ def test_events_are_applied_at_the_same_period_and_recorded(tmp_path):
     t, off = _offsets(traj, 2)
     assert np.linalg.norm(off[t >= 31.0][0]) == pytest.approx(2.5, abs=0.1)  # abreast, gamma 2.5 m
     assert np.linalg.norm(off[(t > 20.0) & (t < 24.9)], axis=1) == pytest.approx(math.hypot(2.6, 1.5), abs=0.15)
+
+
+# --- topologies ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize("topology,words", [
+    ({"kind": "ring"}, "kind must be star, chain, mesh or follows"),
+    ({"kind": "star", "follows": [1, 1]}, "follows = [...] goes with kind = \"follows\""),
+    ({"follows": [1]}, "follows lists 1 vehicles for the 2 followers"),
+    ({"follows": [1, 7]}, "vehicle 3 follows vehicle 7, which is outside the fleet of 3"),
+    ({"follows": [2, 1]}, "vehicle 2 follows vehicle 2, which is itself"),
+    ({"follows": [3, 2]}, "follows has a cycle: 2 -> 3 -> 2 never reaches the leader"),
+])
+def test_a_wrong_topology_is_named(topology, words):
+    with pytest.raises(scenario_mod.ScenarioError) as e:
+        _scenario(topology=topology)
+    assert words in str(e.value)
+
+
+def test_who_hears_whom():
+    chain = _scenario(vehicles=4, topology={"kind": "chain"})
+    assert [chain.followed(i) for i in (1, 2, 3, 4)] == [None, 1, 2, 3]
+    assert [chain.heard_by(i) for i in (1, 2, 3, 4)] == [(2,), (3,), (4,), ()]
+    mesh = _scenario(vehicles=3, topology={"kind": "mesh"})
+    assert [mesh.hears(i) for i in (1, 2, 3)] == [(2, 3), (1, 3), (1, 2)] and mesh.followed(3) == 1
+    follows = _scenario(vehicles=4, topology={"follows": [1, 2, 2]})
+    assert [follows.followed(i) for i in (2, 3, 4)] == [1, 2, 2] and follows.heard_by(2) == (3, 4)
+
+
+@pytest.mark.flight
+def test_along_a_chain_the_error_grows_and_every_link_is_a_real_stream(tmp_path):
+    from analysis import chain_study
+
+    r = chain_study.run(tmp_path)
+    chain = [v["steady_slot_error_m"] for v in r["topologies"]["chain"]["per_vehicle"]]
+    star = [v["steady_slot_error_m"] for v in r["topologies"]["star"]["per_vehicle"]]
+    assert all(b > a for a, b in zip(chain[1:], chain[2:]))  # each link passes its vehicle's lag on
+    assert chain[-1] > 2.5 * star[-1] and max(star[1:]) - min(star[1:]) < 1e-4
+    import json
+
+    links = {x["link"]: x for x in json.loads((tmp_path / "chain" / "metrics.json").read_text())["links"]}
+    for a, b in ((1, 2), (2, 3), (3, 4), (4, 5), (5, 6)):
+        name = f"{'leader' if a == 1 else f'vehicle{a}'}->vehicle{b}"
+        assert links[name]["sent"] == 1801 and links[name]["delivered"] == 1801 and links[name]["lost"] == 0
+    assert "leader->vehicle3" not in links
+
+
+@pytest.mark.flight
+def test_every_topology_flies_the_same_with_and_without_lanes(tmp_path):
+    """Lockstep stays deterministic for every topology: lanes (where they apply) change the
+    order of work only, leader-link faults on every link included."""
+    from bridge import launch
+
+    for n, topology in enumerate(({"kind": "chain"}, {"follows": [1, 1, 2]}, {"kind": "mesh"})):
+        path = tmp_path / f"t{n}.toml"
+        import tomli_w
+
+        path.write_bytes(tomli_w.dumps({"vehicles": 4, "duration_s": 3.0, "topology": topology}).encode())
+        kw = dict(scenario=path, link_loss=0.1, link_delay_ms=30.0, link_reorder=0.1, plots=False)
+        a = launch.run(out=tmp_path / f"a{n}", **kw)
+        b = launch.run(out=tmp_path / f"b{n}", use_lanes=False, **kw)
+        assert a.returncode == b.returncode == 0, (a.error, b.error)
+        assert (tmp_path / f"a{n}" / "trajectory.csv").read_bytes() == (tmp_path / f"b{n}" / "trajectory.csv").read_bytes()
+        links = [x for x in a.metrics["links"] if "sim" not in x["link"]]
+        expected = {"chain": 3, "follows": 3, "mesh": 12}[topology.get("kind", "follows")]
+        assert len(links) == expected and all(x["sent"] == x["received"] for x in links)
+        assert sum(x["injected_loss"] for x in links) > 0  # the fault layer acts on every kind of link

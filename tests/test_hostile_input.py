@@ -105,7 +105,7 @@ def test_a_storm_of_random_datagrams_changes_nothing(tmp_path):
     assert sent > 500
     assert (clean.out / "trajectory.csv").read_bytes() == (tmp_path / "storm" / "trajectory.csv").read_bytes()
     m = (tmp_path / "storm" / "metrics.json").read_text()
-    for kind in ("input_from_stranger", "state_from_stranger", "not_the_leader"):
+    for kind in ("input_from_stranger", "state_from_stranger", "not_a_heard_vehicle"):
         assert kind in m  # counted, not silently swallowed
 
 
