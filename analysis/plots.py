@@ -56,9 +56,8 @@ def xy(traj: dict, path: Path, formation=None, shapes_every_s: float | None = No
             k = t_all[np.argmin(np.abs(t_all - t))]
             at = traj["t_s"] == k
             pts = np.column_stack([traj["x_east_m"][at], traj["y_north_m"][at]])
-            if len(pts) > 1:
-                ring = np.vstack([pts, pts[:1]])
-                ax.plot(ring[:, 0], ring[:, 1], color="0.3", lw=0.6, alpha=0.6)
+            for p in pts[1:]:  # the shape as flown: each vehicle joined to the leader
+                ax.plot([pts[0][0], p[0]], [pts[0][1], p[1]], color="0.3", lw=0.6, alpha=0.6)
     for v in np.unique(traj["vehicle"]).astype(int):
         sel = traj["vehicle"] == v
         ax.plot(traj["x_east_m"][sel], traj["y_north_m"][sel], lw=1.5, label=f"vehicle {v}")

@@ -76,6 +76,14 @@ def heading_ned_from_yaw_enu(yaw_enu: float) -> float:
     return (math.pi / 2.0 - yaw_enu) % (2.0 * math.pi)
 
 
+def compass_unit(heading_deg: float) -> tuple[float, float]:
+    """(east, north) unit vector of a compass heading (deg clockwise from north); exact on
+    the four cardinal headings (sin(pi) is 1.2e-16, not 0)."""
+    rad = math.radians(heading_deg)
+    e, n = math.sin(rad), math.cos(rad)
+    return (0.0 if abs(e) < 1e-12 else e, 0.0 if abs(n) < 1e-12 else n)
+
+
 def yaw_enu_from_heading_ned(heading: float) -> float:
     """Heading from north (rad, CW) -> yaw about up from east (rad, CCW), in (-pi, pi]."""
     y = math.pi / 2.0 - heading

@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from bridge.frames import Vec3
+from bridge.frames import Vec3, compass_unit
 from controllers.law import ZERO
 
 TURN_SHARE = 0.5  # of the acceleration a tilt limit allows (g tan phi_max) a path may use to turn
@@ -50,14 +50,6 @@ def turn_allowance(g_m_s2: float, phi_max_rad: float) -> float:
     """The horizontal acceleration (m/s^2) a path may ask for: TURN_SHARE of g tan(phi_max),
     leaving the rest of the tilt to the position loop (and to followers on the outside)."""
     return TURN_SHARE * g_m_s2 * math.tan(phi_max_rad)
-
-
-def compass_unit(heading_deg: float) -> tuple[float, float]:
-    """(east, north) unit vector of a compass heading (deg clockwise from north); exact on
-    the four cardinal headings (sin(pi) is 1.2e-16, not 0)."""
-    rad = math.radians(heading_deg)
-    e, n = math.sin(rad), math.cos(rad)
-    return (0.0 if abs(e) < 1e-12 else e, 0.0 if abs(n) < 1e-12 else n)
 
 
 def _yaw_of(v: Vec3, a: Vec3, last: float) -> tuple[float, float]:

@@ -76,3 +76,11 @@ def test_tangent_frame_north_east_up():
     assert h == pytest.approx(5.0, abs=1e-3)  # curvature: 100^2 / (2 R) = 0.8 mm
     for enu in [(12.5, -3.0, 2.0), (-400.0, 250.0, 30.0)]:
         assert tf.to_enu(*tf.to_geodetic(enu)) == pytest.approx(enu, abs=1e-6)
+
+
+def test_compass_headings_as_enu_unit_vectors():
+    assert frames.compass_unit(90.0) == (1.0, 0.0)  # east, exactly: Eq. 31's line
+    assert frames.compass_unit(0.0) == (0.0, 1.0)
+    assert frames.compass_unit(180.0) == (0.0, -1.0) and frames.compass_unit(270.0) == (-1.0, 0.0)
+    e, n = frames.compass_unit(30.0)
+    assert (e, n) == pytest.approx((0.5, math.sqrt(3) / 2))
