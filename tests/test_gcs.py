@@ -42,16 +42,85 @@ def test_param_read_by_name_and_set_is_read_only(link):
     assert r.param_value == pytest.approx(6.29)
 
 
-def test_mission_list_is_empty_and_commands_are_acknowledged(link):
+def _state():
+    return SimState(1.0, (10.0, 20.0, 2.0), (0.5, 0.0, 0.0), (0.0, 0.0, math.radians(90)), (0.0, 0.0, 0.0),
+                    (math.radians(-23.2), math.radians(-45.9), 2.0), (0.1,) * 8)
+
+
+def _command(link, g, command, *params, kind="long", confirmation=0):
+    p = list(params) + [0.0] * (7 - len(params))
+    if kind == "long":
+        msg = g.command_long_encode(2, 1, command, confirmation, *p)
+    else:
+        msg = g.command_int_encode(2, 1, 0, command, 0, 0, *p[:4], int(p[4]), int(p[5]), p[6])
+    return _decode(link.handle(_decode([msg.pack(g)])[0]))
+
+
+def test_mission_list_is_empty():
     g = _gcs()
+    link = GroundStationLink(mavlink_io.encoder(2), {"POS_K1": 6.29}, 90.0)
     (r,) = _decode(link.handle(_decode([g.mission_request_list_encode(2, 1).pack(g)])[0]))
     assert r.get_type() == "MISSION_COUNT" and r.count == 0 and r.target_system == 255
-    cmd = g.command_long_encode(2, 1, mavlink2.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, 0, 1, 0, 0, 0, 0, 0, 0)
-    (r,) = _decode(link.handle(_decode([cmd.pack(g)])[0]))
-    assert r.get_type() == "COMMAND_ACK" and r.result == mavlink2.MAV_RESULT_ACCEPTED
-    cmd = g.command_long_encode(2, 1, mavlink2.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 0, 10)
-    (r,) = _decode(link.handle(_decode([cmd.pack(g)])[0]))
-    assert r.result == mavlink2.MAV_RESULT_UNSUPPORTED
+
+
+@pytest.mark.parametrize("kind", ["long", "int"])
+def test_every_command_gets_one_ack_with_the_true_result(link, kind):
+    g = _gcs()
+    ack, version = _command(link, g, mavlink2.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, 1, kind=kind)
+    assert ack.get_type() == "COMMAND_ACK" and ack.result == mavlink2.MAV_RESULT_ACCEPTED
+    assert (ack.target_system, ack.target_component) == (255, 190)  # to the sender
+    assert version.get_type() == "AUTOPILOT_VERSION"
+    assert version.capabilities == (mavlink2.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | mavlink2.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+                                    | mavlink2.MAV_PROTOCOL_CAPABILITY_COMMAND_INT)  # only what it does
+    (ack,) = _command(link, g, mavlink2.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 10, kind=kind)
+    assert ack.result == mavlink2.MAV_RESULT_UNSUPPORTED and ack.command == mavlink2.MAV_CMD_NAV_TAKEOFF
+    # before any state: a streamed message cannot be sent yet
+    (ack,) = _command(link, g, mavlink2.MAV_CMD_REQUEST_MESSAGE, mavlink2.MAVLINK_MSG_ID_ATTITUDE, kind=kind)
+    assert ack.result == mavlink2.MAV_RESULT_TEMPORARILY_REJECTED
+    link.telemetry(0, _state())
+    ack, att = _command(link, g, mavlink2.MAV_CMD_REQUEST_MESSAGE, mavlink2.MAVLINK_MSG_ID_ATTITUDE, kind=kind)
+    assert ack.result == mavlink2.MAV_RESULT_ACCEPTED and att.get_type() == "ATTITUDE" and att.time_boot_ms == 1000
+    (ack,) = _command(link, g, mavlink2.MAV_CMD_REQUEST_MESSAGE, mavlink2.MAVLINK_MSG_ID_HIL_STATE, kind=kind)
+    assert ack.result == mavlink2.MAV_RESULT_UNSUPPORTED
+    for bad in (math.nan, -3.0, 1.5):
+        (ack,) = _command(link, g, mavlink2.MAV_CMD_REQUEST_MESSAGE, bad, kind=kind)
+        assert ack.result == mavlink2.MAV_RESULT_DENIED
+
+
+def test_set_message_interval_changes_the_stream(link):
+    g = _gcs()
+    s = _state()
+
+    def frames_with(mid):
+        return [k for k in range(180) if any(m.id == mid for m in _decode(link.telemetry(k, s)))]
+
+    att = mavlink2.MAVLINK_MSG_ID_ATTITUDE
+    assert frames_with(att)[:3] == [0, 9, 18]  # 10 Hz of 90 Hz frames
+    (ack,) = _command(link, g, mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL, att, 500_000)
+    assert ack.result == mavlink2.MAV_RESULT_ACCEPTED
+    assert frames_with(att) == [0, 45, 90, 135]  # 2 Hz
+    ack, interval = _command(link, g, mavlink2.MAV_CMD_GET_MESSAGE_INTERVAL, att)
+    assert interval.get_type() == "MESSAGE_INTERVAL" and interval.interval_us == 500_000
+    (ack,) = _command(link, g, mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL, att, -1)
+    assert ack.result == mavlink2.MAV_RESULT_ACCEPTED and frames_with(att) == []
+    (ack,) = _command(link, g, mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL, att, 0)
+    assert frames_with(att)[:2] == [0, 9]  # the default again
+    (ack,) = _command(link, g, mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL, att, 1000)  # faster than a period
+    assert frames_with(att) == list(range(180))
+    for bad in (math.nan, -5.0):
+        (ack,) = _command(link, g, mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL, att, bad)
+        assert ack.result == mavlink2.MAV_RESULT_DENIED
+    (ack,) = _command(link, g, mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink2.MAVLINK_MSG_ID_HIL_STATE, 1e5)
+    assert ack.result == mavlink2.MAV_RESULT_UNSUPPORTED
+
+
+def test_a_repeated_command_is_answered_again_and_other_components_are_ignored(link):
+    g = _gcs()
+    for confirmation in (0, 1, 2):
+        ack, _ = _command(link, g, mavlink2.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, 1, confirmation=confirmation)
+        assert ack.result == mavlink2.MAV_RESULT_ACCEPTED
+    msg = g.command_long_encode(2, 42, mavlink2.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, 0, 1, 0, 0, 0, 0, 0, 0)
+    assert link.handle(_decode([msg.pack(g)])[0]) == []
 
 
 def test_requests_for_another_vehicle_are_ignored(link):
@@ -76,3 +145,60 @@ def test_heartbeat_type_follows_the_rotor_count():
     assert vehicle_type(len(aircraft_model.load("iris").rotors)) == mavlink2.MAV_TYPE_QUADROTOR
     assert vehicle_type(len(aircraft_model.load("gyro200_x8").rotors)) == mavlink2.MAV_TYPE_OCTOROTOR
     assert vehicle_type(6) == mavlink2.MAV_TYPE_HEXAROTOR and vehicle_type(5) == mavlink2.MAV_TYPE_GENERIC
+
+
+@pytest.mark.flight
+def test_a_pymavlink_ground_station_requests_messages_and_rates_over_udp(tmp_path):
+    """A realtime fleet streams to a pymavlink ground station on a UDP port; the station asks
+    vehicle 1 for AUTOPILOT_VERSION and slows its ATTITUDE to 2 Hz. Spacing is judged on the
+    messages' own time_boot_ms (simulated time), not on a clock."""
+    import socket
+    import subprocess
+    import sys
+
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", 0))
+    sock.settimeout(30.0)  # generous: a stalled machine delays, it does not fail
+    port = sock.getsockname()[1]
+    proc = subprocess.Popen([sys.executable, "-m", "bridge.launch", "--realtime", "--duration", "8", "--no-plots",
+                             "--gcs", f"udpout:127.0.0.1:{port}", "--out", str(tmp_path / "run")],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    g, rx = _gcs(), mavlink_io.parser()
+    try:
+        def messages():
+            while True:
+                buf, addr = sock.recvfrom(4096)
+                for m in mavlink_io.parse_datagram(rx, buf):
+                    yield m, addr
+
+        stream = messages()
+        addr = next(a for m, a in stream if m.get_type() == "HEARTBEAT" and m.get_srcSystem() == 1)
+        sock.sendto(g.command_long_encode(1, 1, mavlink2.MAV_CMD_REQUEST_MESSAGE, 0,
+                                          mavlink2.MAVLINK_MSG_ID_AUTOPILOT_VERSION, 0, 0, 0, 0, 0, 0).pack(g), addr)
+        got = set()
+        for m, _ in stream:
+            if m.get_srcSystem() == 1 and m.get_type() == "COMMAND_ACK":
+                assert m.command == mavlink2.MAV_CMD_REQUEST_MESSAGE and m.result == mavlink2.MAV_RESULT_ACCEPTED
+                got.add("ack")
+            if m.get_srcSystem() == 1 and m.get_type() == "AUTOPILOT_VERSION":
+                got.add("version")
+            if got == {"ack", "version"}:
+                break
+        sock.sendto(g.command_long_encode(1, 1, mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
+                                          mavlink2.MAVLINK_MSG_ID_ATTITUDE, 500_000, 0, 0, 0, 0, 0).pack(g), addr)
+        for m, _ in stream:
+            if m.get_srcSystem() == 1 and m.get_type() == "COMMAND_ACK":
+                assert m.result == mavlink2.MAV_RESULT_ACCEPTED
+                break
+        stamps = []
+        for m, _ in stream:
+            if m.get_srcSystem() == 1 and m.get_type() == "ATTITUDE":
+                stamps.append(m.time_boot_ms)
+                if len(stamps) == 4:
+                    break
+        gaps = [b - a for a, b in zip(stamps[1:], stamps[2:])]  # the first may straddle the change
+        assert gaps == [500, 500]
+    finally:
+        proc.terminate()
+        proc.wait(30)
+        sock.close()
