@@ -13,7 +13,6 @@ nodes are other processes, so a law they fly must be importable by one of the wa
 from __future__ import annotations
 
 import importlib
-import importlib.metadata
 from typing import Mapping
 
 from controllers.law import Airframe, LawParamError, PositionLaw
@@ -38,7 +37,11 @@ def register_law(name: str, cls: type) -> None:
     _registered[name] = cls
 
 
-def _entry_points() -> dict[str, importlib.metadata.EntryPoint]:
+def _entry_points() -> dict:
+    """The installed packages' laws, name -> EntryPoint (imported here, not at start-up:
+    importlib.metadata is heavy, and every node imports this module)."""
+    import importlib.metadata
+
     return {ep.name: ep for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP)}
 
 

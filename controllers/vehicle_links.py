@@ -88,6 +88,9 @@ class VehicleIn:
         self._buf: dict[int, dict[int, mavlink_io.LeaderSample]] = {j: {} for j in self.hears}
         self._rcvtimeo: float | None = None
         self.stats = {j: {"received": 0, "delivered": 0, "recv_times": {}} for j in self.hears}
+        # the paper's case, one vehicle heard and followed on a clean link: its frame k at frame k
+        self._only = self.hears[0] if len(self.hears) == 1 and follows == self.hears[0] \
+            and not self._faulty[self.hears[0]] else None
 
     def lag(self, j: int) -> int:
         """Frames between a sample of vehicle j and the frame that uses it (lockstep)."""
@@ -162,6 +165,11 @@ class VehicleIn:
     # --- delivery ------------------------------------------------------------------------
     def lockstep_frame(self, k: int) -> None:
         """Deliver every sample the fault layer lets through by frame k."""
+        if self._only is not None:
+            self._deliver(self.wait_frame(self._only, k))
+            if k % 90 == 0:
+                self._prune(k)
+            return
         for j in self.hears:
             lag = self.lag(j)
             if not self._faulty[j]:  # every sample arrives, `lag` frames later
@@ -178,10 +186,14 @@ class VehicleIn:
         while self._schedule and self._schedule[0][0] <= k:
             _, _, j, f, _ = heapq.heappop(self._schedule)
             self._deliver(self.wait_frame(j, f))
-        if k % 90 == 0:  # prune once a second, not every frame
-            for buf in self._buf.values():
-                for old in [f for f in buf if f < k - 100]:
-                    del buf[old]
+        if k % 90 == 0:
+            self._prune(k)
+
+    def _prune(self, k: int) -> None:
+        """Forget samples over 100 frames old (once a second, not every frame)."""
+        for buf in self._buf.values():
+            for old in [f for f in buf if f < k - 100]:
+                del buf[old]
 
     def wait_frame(self, j: int, f: int) -> mavlink_io.LeaderSample:
         """Vehicle j's sample of frame f, waited for (LinkTimeout after GIVE_UP_S)."""
