@@ -267,3 +267,46 @@ def test_every_topology_flies_the_same_with_and_without_lanes(tmp_path):
         expected = {"chain": 3, "follows": 3, "mesh": 12}[topology.get("kind", "follows")]
         assert len(links) == expected and all(x["sent"] == x["received"] for x in links)
         assert sum(x["injected_loss"] for x in links) > 0  # the fault layer acts on every kind of link
+
+
+# --- path and speed events ------------------------------------------------------------------
+
+def test_a_path_event_starts_the_new_path_where_the_leader_is_without_a_jump():
+    sc = _scenario(duration_s=30.0, events=[{"at_s": 10.0, "transition_s": 3.0,
+                                             "path": {"path": "circle", "center_m": [5.0, 8.0, 2.0], "radius_m": 8.0,
+                                                      "speed_m_s": 0.5}}])
+    f = sc.formation_model
+    before, at = f.leader(10.0 - 1e-6), f.leader(10.0)
+    assert math.dist(before.r, at.r) < 1e-5 and math.dist(before.v, at.v) < 1e-5  # continuous
+    for t in (10.5, 11.5, 12.5):  # the blend: velocity is the derivative of position
+        p = f.leader(t)
+        assert p.v == pytest.approx(_fd(lambda x: f.leader(x).r, t), abs=1e-3)
+        assert p.a == pytest.approx(_fd(lambda x: f.leader(x).v, t), abs=1e-2)
+    late = f.leader(20.0)
+    assert math.dist(late.r[:2], (5.0, 8.0)) == pytest.approx(8.0, abs=1e-9)  # on the new circle
+    assert math.hypot(*late.v) == pytest.approx(0.5)
+
+
+def test_a_speed_event_ramps_the_speed_and_keeps_the_path():
+    sc = _scenario(duration_s=30.0, events=[{"at_s": 4.0, "transition_s": 2.0, "speed_m_s": 1.5}])
+    f = sc.formation_model
+    assert f.leader(3.0).v == (0.5, 0.0, 0.0)
+    assert f.leader(5.0).v[0] == pytest.approx(1.0) and f.leader(5.0).a[0] == pytest.approx(0.5)
+    assert f.leader(7.0).v[0] == pytest.approx(1.5) and f.leader(7.0).a == (0.0, 0.0, 0.0)
+    assert f.leader(7.0).r[0] == pytest.approx(2.0 + (0.5 + 1.5) / 2 * 2.0 + 1.5 * 1.0)  # the ramp, integrated
+    assert f.leader(7.0).r[1:] == (0.0, 2.0)
+
+
+def test_a_faster_speed_that_would_turn_too_hard_is_refused():
+    with pytest.raises(scenario_mod.ScenarioError, match=r"events\[0\]: speed_m_s 6 m/s turns at .* try 3\.7"):
+        _scenario(leader={"path": "circle", "center_m": [0, 5, 2], "radius_m": 5.0, "speed_m_s": 1.0},
+                  events=[{"at_s": 1.0, "speed_m_s": 6.0}])
+
+
+@pytest.mark.flight
+def test_compare_works_on_any_scenario(tmp_path):
+    from analysis import compare
+
+    r = compare.run(tmp_path, scenario=scenario_mod.SCENARIO_DIR / "diamond_circle.toml", law=None)
+    assert set(r["max_deviation_m"]) == {"1", "2", "3", "4"} and r["vehicles"] == 4
+    assert max(r["max_deviation_m"].values()) < 0.25  # the SIL's drag at 1 m/s, mostly
