@@ -13,6 +13,7 @@ from dataclasses import dataclass, field, fields, asdict
 from pathlib import Path
 
 from aircraft import model as aircraft_model
+from bridge import checks
 from bridge.faults import LinkFaultSpec
 from controllers import registry
 from controllers import paths, shapes
@@ -28,13 +29,7 @@ class ScenarioError(ValueError):
 
 
 def _number(where: str, value, *, minimum: float | None = None, positive: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ScenarioError(f"{where} must be a finite number, got {value!r}")
-    if positive and not value > 0:
-        raise ScenarioError(f"{where} must be > 0, got {value!r}")
-    if minimum is not None and value < minimum:
-        raise ScenarioError(f"{where} must be >= {minimum}, got {value!r}")
-    return float(value)
+    return checks.number(where, value, minimum=minimum, positive=positive, error=ScenarioError)
 
 
 def _integer(where: str, value, *, minimum: int) -> int:
@@ -344,7 +339,9 @@ def from_dict(d: dict, source: str = "scenario") -> Scenario:
                             "give one airframe per vehicle, or one name for the whole fleet")
     _check_law(source, sc)
     _check_topology(source, sc)
-    _formation(sc, source)
+    # Built (and so checked) once: formation_model is a cached_property, whose value lives in
+    # the instance's __dict__, so a frozen dataclass can be handed it without a second build.
+    sc.__dict__["formation_model"] = _formation(sc, source)
     ratio = sc.fdm_rate_hz / sc.control_rate_hz
     if abs(ratio - round(ratio)) > 1e-9 or sc.fdm_rate_hz < 360.0:
         raise ScenarioError(

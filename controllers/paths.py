@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+from bridge import checks
 from bridge.frames import Vec3, compass_unit
 from controllers.law import ZERO
 
@@ -61,13 +62,7 @@ def _yaw_of(v: Vec3, a: Vec3, last: float) -> tuple[float, float]:
 
 
 def _number(where: str, value, *, positive: bool = False, minimum: float | None = None) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise PathError(f"{where} must be a finite number, got {value!r}")
-    if positive and not value > 0:
-        raise PathError(f"{where} must be > 0, got {value!r}")
-    if minimum is not None and value < minimum:
-        raise PathError(f"{where} must be >= {minimum}, got {value!r}")
-    return float(value)
+    return checks.number(where, value, minimum=minimum, positive=positive, error=PathError)
 
 
 def _point(where: str, value) -> Vec3:

@@ -216,11 +216,18 @@ class VehicleIn:
                 self.wait_frame(j, end - self.lag(j))
 
     def finish(self, last: int) -> None:
-        """Lockstep, after the last frame: take the last samples that only a frame after it
-        would have used (a mesh's), so that every sample sent is counted as received."""
+        """Lockstep, after the last frame: read every sample still on its way (those the fault
+        layer dropped, which nothing waited for, and a mesh's last), so that what each link
+        counts as received does not depend on how fast the machine ran."""
         for j in self.hears:
-            if self.lag(j) and last >= 0:
-                self.wait_frame(j, last)
+            seen = self.stats[j]["recv_times"]
+            for f in range(last + 1):
+                if f in seen:
+                    continue
+                deadline = time.monotonic() + GIVE_UP_S
+                while f not in seen:
+                    if not self.recv(RETRY_S) and time.monotonic() > deadline:
+                        raise LinkTimeout(f"vehicle {self.i}: frame {f} of vehicle {j} never came")
 
     def realtime(self) -> None:
         """Read what has arrived and deliver what is due on the wall clock."""

@@ -1,0 +1,18 @@
+"""Checks of user-given fields whose errors name the field (scenarios, paths, options)."""
+
+from __future__ import annotations
+
+import math
+
+
+def number(where: str, value, *, minimum: float | None = None, positive: bool = False,
+           error: type[Exception] = ValueError) -> float:
+    """value as a float, if it is a finite number (not a bool) within the bounds; else
+    error("<where> must be ...") naming what it accepts and what it got."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise error(f"{where} must be a finite number, got {value!r}")
+    if positive and not value > 0:
+        raise error(f"{where} must be > 0, got {value!r}")
+    if minimum is not None and value < minimum:
+        raise error(f"{where} must be >= {minimum}, got {value!r}")
+    return float(value)
