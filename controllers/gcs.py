@@ -1,7 +1,9 @@
 """The ground-station side of a controller node: telemetry out, a GCS's questions answered.
 
-Streams HEARTBEAT and SYS_STATUS at 1 Hz, ATTITUDE, LOCAL_POSITION_NED and
-GLOBAL_POSITION_INT at `stream_hz` (simulated time), and answers what QGroundControl,
+Streams HEARTBEAT, SYS_STATUS (the sensors the SIL stands in for: present, enabled,
+healthy), HOME_POSITION (where the vehicle started) and EXTENDED_SYS_STATE (in the air, or
+on the ground below 0.3 m) at 1 Hz, and ATTITUDE, LOCAL_POSITION_NED, GLOBAL_POSITION_INT
+and GPS_RAW_INT (a 3D fix of the true state) at `stream_hz` (simulated time), and answers what QGroundControl,
 MAVProxy or MAVSDK ask: PARAM_REQUEST_LIST / PARAM_REQUEST_READ (the controller's gains
 and limits, read-only: PARAM_SET is answered with the unchanged value), MISSION_REQUEST_LIST
 (no mission: count 0), and commands.
@@ -37,7 +39,16 @@ CAPABILITIES = (mavlink2.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | mavlink2.MAV_PROTOCO
 HEARTBEAT, SYS_STATUS = mavlink2.MAVLINK_MSG_ID_HEARTBEAT, mavlink2.MAVLINK_MSG_ID_SYS_STATUS
 ATTITUDE, LOCAL_POSITION_NED = mavlink2.MAVLINK_MSG_ID_ATTITUDE, mavlink2.MAVLINK_MSG_ID_LOCAL_POSITION_NED
 GLOBAL_POSITION_INT = mavlink2.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
-STREAM_ORDER = (HEARTBEAT, SYS_STATUS, ATTITUDE, LOCAL_POSITION_NED, GLOBAL_POSITION_INT)
+HOME_POSITION, EXTENDED_SYS_STATE = mavlink2.MAVLINK_MSG_ID_HOME_POSITION, mavlink2.MAVLINK_MSG_ID_EXTENDED_SYS_STATE
+GPS_RAW_INT = mavlink2.MAVLINK_MSG_ID_GPS_RAW_INT
+STREAM_ORDER = (HEARTBEAT, SYS_STATUS, ATTITUDE, LOCAL_POSITION_NED, GLOBAL_POSITION_INT, HOME_POSITION,
+                EXTENDED_SYS_STATE, GPS_RAW_INT)
+# The SIL hands the controller the true state, standing in for these sensors: all present,
+# enabled and healthy (MAVSDK and QGroundControl read them as "position OK").
+SENSORS = (mavlink2.MAV_SYS_STATUS_SENSOR_3D_GYRO | mavlink2.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+           | mavlink2.MAV_SYS_STATUS_SENSOR_3D_MAG | mavlink2.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+           | mavlink2.MAV_SYS_STATUS_SENSOR_GPS)
+LANDED_BELOW_M = 0.3  # height above the ground under which EXTENDED_SYS_STATE says on the ground
 
 
 _TYPES = {4: mavlink2.MAV_TYPE_QUADROTOR, 6: mavlink2.MAV_TYPE_HEXAROTOR, 8: mavlink2.MAV_TYPE_OCTOROTOR}
@@ -65,7 +76,8 @@ class GroundStationLink:
         self.rate = control_rate_hz
         hb, fast = max(1, int(round(control_rate_hz / HEARTBEAT_HZ))), max(1, int(round(control_rate_hz / stream_hz)))
         self.default_every = {HEARTBEAT: hb, SYS_STATUS: hb, ATTITUDE: fast, LOCAL_POSITION_NED: fast,
-                              GLOBAL_POSITION_INT: fast}
+                              GLOBAL_POSITION_INT: fast, HOME_POSITION: hb, EXTENDED_SYS_STATE: hb, GPS_RAW_INT: fast}
+        self.home: SimState | None = None  # the first state: where the vehicle started
         self.every = dict(self.default_every)  # frames between two of each streamed message; 0: off
         self._due = self._schedule()
         self.last: SimState | None = None  # the newest state, for messages asked for
@@ -80,16 +92,28 @@ class GroundStationLink:
             return mavlink_io.pack(mav, mav.heartbeat_encode(
                 self.mav_type, mavlink2.MAV_AUTOPILOT_GENERIC, BASE_MODE, 0, mavlink2.MAV_STATE_ACTIVE))
         if mid == SYS_STATUS:
-            return mavlink_io.pack(mav, mav.sys_status_encode(0, 0, 0, 0, 65535, -1, -1, 0, 0, 0, 0, 0, 0))
+            return mavlink_io.pack(mav, mav.sys_status_encode(SENSORS, SENSORS, SENSORS, 0, 65535, -1, -1,
+                                                              0, 0, 0, 0, 0, 0))
         if mid == ATTITUDE:
             return mavlink_io.encode_attitude(mav, s.t, s.euler_ned, s.w)
         if mid == LOCAL_POSITION_NED:
             return mavlink_io.encode_local_position(mav, s.t, s.r, s.v)
-        return mavlink_io.encode_global_position(mav, s.t, s.geodetic, s.v, s.euler_ned[2])
+        if mid == GLOBAL_POSITION_INT:
+            return mavlink_io.encode_global_position(mav, s.t, s.geodetic, s.v, s.euler_ned[2])
+        if mid == HOME_POSITION:
+            home = self.home or s
+            return mavlink_io.encode_home(mav, home.geodetic, home.r)
+        if mid == EXTENDED_SYS_STATE:
+            landed = (mavlink2.MAV_LANDED_STATE_ON_GROUND if s.geodetic[2] < LANDED_BELOW_M
+                      else mavlink2.MAV_LANDED_STATE_IN_AIR)
+            return mavlink_io.pack(mav, mav.extended_sys_state_encode(mavlink2.MAV_VTOL_STATE_UNDEFINED, landed))
+        return mavlink_io.encode_gps_raw(mav, s.t, s.geodetic, s.v)
 
     def telemetry(self, k: int, s: SimState) -> list[bytes]:
         """Messages due at control frame k (ATTITUDE etc. every few frames, HEARTBEAT at 1 Hz)."""
         self.last = s
+        if self.home is None:
+            self.home = s
         return [self._message(mid, s) for mid, every in self._due if k % every == 0]
 
     def handle(self, msg) -> list[bytes]:

@@ -121,6 +121,24 @@ def encode_global_position(mav: mavlink2.MAVLink, t: float, geodetic: Vec3, v_en
     return _pack_fast(mav, _GPI_WIRE, *fields) or pack(mav, mav.global_position_int_encode(*fields))
 
 
+def encode_gps_raw(mav: mavlink2.MAVLink, t: float, geodetic: Vec3, v_enu: Vec3) -> bytes:
+    """GPS_RAW_INT of the true state (a 3D fix): degE7, mm, cm/s ground speed, cdeg course."""
+    lat, lon, h = geodetic
+    speed = math.hypot(v_enu[0], v_enu[1])
+    cog = int(round(math.degrees(math.atan2(v_enu[0], v_enu[1])) * 100)) % 36000 if speed > 0.01 else 65535
+    return pack(mav, mav.gps_raw_int_encode(int(round(t * 1e6)), mavlink2.GPS_FIX_TYPE_3D_FIX,
+                                            int(round(math.degrees(lat) * 1e7)), int(round(math.degrees(lon) * 1e7)),
+                                            int(round(h * 1000)), 100, 100, int(round(speed * 100)), cog, 12))
+
+
+def encode_home(mav: mavlink2.MAVLink, geodetic: Vec3, r_enu: Vec3) -> bytes:
+    """HOME_POSITION: where the vehicle started, degE7 and mm, and local NED (m)."""
+    lat, lon, h = geodetic
+    n, e, d = frames.enu_to_ned(r_enu)
+    return pack(mav, mav.home_position_encode(int(round(math.degrees(lat) * 1e7)), int(round(math.degrees(lon) * 1e7)),
+                                              int(round(h * 1000)), n, e, d, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0))
+
+
 class LeaderSample(NamedTuple):
     time_boot_ms: int
     r: Vec3  # m, ENU

@@ -132,7 +132,8 @@ def test_telemetry_stream(link):
     s = SimState(1.0, (10.0, 20.0, 2.0), (0.5, 0.0, 0.0), (0.0, 0.0, math.radians(90)), (0.0, 0.0, 0.0),
                  (math.radians(-23.2), math.radians(-45.9), 2.0), (0.1,) * 8)
     msgs = {m.get_type(): m for m in _decode(link.telemetry(0, s))}
-    assert set(msgs) == {"HEARTBEAT", "SYS_STATUS", "ATTITUDE", "LOCAL_POSITION_NED", "GLOBAL_POSITION_INT"}
+    assert set(msgs) == {"HEARTBEAT", "SYS_STATUS", "ATTITUDE", "LOCAL_POSITION_NED", "GLOBAL_POSITION_INT",
+                         "HOME_POSITION", "EXTENDED_SYS_STATE", "GPS_RAW_INT"}
     assert msgs["HEARTBEAT"].type == mavlink2.MAV_TYPE_OCTOROTOR
     lpn = msgs["LOCAL_POSITION_NED"]
     assert (lpn.x, lpn.y, lpn.z) == pytest.approx((20.0, 10.0, -2.0))  # north, east, down
@@ -202,3 +203,25 @@ def test_a_pymavlink_ground_station_requests_messages_and_rates_over_udp(tmp_pat
         proc.terminate()
         proc.wait(30)
         sock.close()
+
+
+def test_what_clients_need_before_they_treat_a_node_as_a_vehicle(link):
+    s = _state()
+    msgs = {m.get_type(): m for m in _decode(link.telemetry(0, s))}
+    st = msgs["SYS_STATUS"]
+    gps_bit = mavlink2.MAV_SYS_STATUS_SENSOR_GPS
+    assert st.onboard_control_sensors_present & gps_bit and st.onboard_control_sensors_enabled & gps_bit
+    assert st.onboard_control_sensors_health == st.onboard_control_sensors_present  # every one healthy
+    home = msgs["HOME_POSITION"]
+    assert home.latitude == round(-23.2e7) and home.altitude == 2000 and (home.x, home.y, home.z) == (20.0, 10.0, -2.0)
+    assert msgs["EXTENDED_SYS_STATE"].landed_state == mavlink2.MAV_LANDED_STATE_IN_AIR  # 2 m up
+    gps = msgs["GPS_RAW_INT"]
+    assert gps.fix_type == mavlink2.GPS_FIX_TYPE_3D_FIX and gps.lat == round(-23.2e7) and gps.vel == 50
+    assert gps.cog == 9000  # moving east
+    moved = s._replace(r=(30.0, 20.0, 0.1), geodetic=(s.geodetic[0], s.geodetic[1], 0.1))
+    later = {m.get_type(): m for m in _decode(link.telemetry(90, moved))}
+    assert (later["HOME_POSITION"].x, later["HOME_POSITION"].y) == (20.0, 10.0)  # home stays where it started
+    assert later["EXTENDED_SYS_STATE"].landed_state == mavlink2.MAV_LANDED_STATE_ON_GROUND
+    g = _gcs()
+    ack, home = _command(link, g, mavlink2.MAV_CMD_REQUEST_MESSAGE, mavlink2.MAVLINK_MSG_ID_HOME_POSITION)
+    assert ack.result == mavlink2.MAV_RESULT_ACCEPTED and home.get_type() == "HOME_POSITION" and home.x == 20.0
