@@ -115,6 +115,8 @@ def fly(sc: scenario_mod.Scenario, drag: bool = False, rows: list | None = None)
     group_mats = [(np.array(idx), steps[idx[0]].cascade.mixer.gamma.T * models[idx[0]].kf_n, len(models[idx[0]].rotors))
                   for idx in groups.values()]
     formation = sc.formation_model
+    # what each vehicle hears, decided once: (vehicle, followed?) pairs
+    hearing = [[(j, j == sc.followed(i)) for j in sc.hears(i)] for i in range(1, n + 1)]
     x = _initial_state(sc, n)
     before = None  # the states of the period before
     ts, ia = [], []
@@ -132,8 +134,8 @@ def fly(sc: scenario_mod.Scenario, drag: bool = False, rows: list | None = None)
             Ri = s.R
             # What vehicle i hears, as in the SIL: the vehicle it follows at this period, any
             # other (a mesh) one period late.
-            for j in sc.hears(i + 1):
-                if j == sc.followed(i + 1):
+            for j, followed in hearing[i]:
+                if followed:
                     steps[i].hear(Heard(j, t, states[j - 1].r, states[j - 1].v))
                 elif before is not None:
                     steps[i].hear(Heard(j, t - period, before[j - 1].r, before[j - 1].v))

@@ -449,7 +449,7 @@ def _formation(sc: "Scenario", source: str) -> Formation:
                 new = paths.from_table(dict(ev.path), f.path.sample(ev.at_s).r, accel, reach)
                 f.path = paths.Blend(f.path, paths.Shifted(new, ev.at_s), ev.at_s, ev.transition_s)
             if ev.speed_m_s is not None:
-                now = paths._nominal(f.path)
+                now = paths.nominal_speed(f.path)
                 if now <= 0:
                     raise paths.PathError("speed_m_s: the path is not moving, so it has no speed to change; "
                                           "give a path instead")

@@ -68,7 +68,9 @@ class VehicleController:
                 if isinstance(out, Acceleration):
                     out = thrust_for(out.a, s.R[2][2], self.airframe)
             f, v = out
-            finite = math.isfinite(f + v[0] + v[1] + v[2]) and len(v) == 3
+            if len(v) != 3:
+                raise ValueError(f"its thrust direction has {len(v)} components, not 3")
+            finite = math.isfinite(f + v[0] + v[1] + v[2])
         except (TypeError, ValueError, IndexError) as exc:
             raise self._failure(s.t, f"returned {out!r}, which is not of the interface's form ({exc})") from None
         if not finite:

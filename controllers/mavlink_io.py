@@ -125,7 +125,8 @@ def encode_gps_raw(mav: mavlink2.MAVLink, t: float, geodetic: Vec3, v_enu: Vec3)
     """GPS_RAW_INT of the true state (a 3D fix): degE7, mm, cm/s ground speed, cdeg course."""
     lat, lon, h = geodetic
     speed = math.hypot(v_enu[0], v_enu[1])
-    cog = int(round(math.degrees(math.atan2(v_enu[0], v_enu[1])) * 100)) % 36000 if speed > 0.01 else 65535
+    course = frames.heading_ned_from_yaw_enu(math.atan2(v_enu[1], v_enu[0]))  # rad, clockwise from north
+    cog = int(round(math.degrees(course) * 100)) % 36000 if speed > 0.01 else 65535
     return pack(mav, mav.gps_raw_int_encode(int(round(t * 1e6)), mavlink2.GPS_FIX_TYPE_3D_FIX,
                                             int(round(math.degrees(lat) * 1e7)), int(round(math.degrees(lon) * 1e7)),
                                             int(round(h * 1000)), 100, 100, int(round(speed * 100)), cog, 12))

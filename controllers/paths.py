@@ -28,7 +28,7 @@ import math
 from typing import NamedTuple
 
 from bridge import checks
-from bridge.frames import Vec3, compass_unit
+from bridge.frames import Vec3, compass_unit, yaw_enu_from_heading_ned
 from controllers.law import ZERO
 
 TURN_SHARE = 0.5  # of the acceleration a tilt limit allows (g tan phi_max) a path may use to turn
@@ -80,8 +80,7 @@ class _Headed:
         if yaw == "fixed":
             if yaw_deg is None:
                 raise PathError("[leader] yaw = \"fixed\" needs yaw_deg (compass heading, deg clockwise from north)")
-            e, n = compass_unit(_number("[leader] yaw_deg", yaw_deg))
-            self._fixed: float | None = math.atan2(n, e)
+            self._fixed: float | None = yaw_enu_from_heading_ned(math.radians(_number("[leader] yaw_deg", yaw_deg)))
         else:
             self._fixed = None
         self._rest_yaw = initial_rad
@@ -398,7 +397,7 @@ def from_table(table: dict, start: Vec3, turn_accel: float, reach_m: float = 0.0
     return path
 
 
-def _nominal(path) -> float:
+def nominal_speed(path) -> float:
     """A path's speed (m/s); a figure-8's mean speed over a lap."""
     if hasattr(path, "nominal_speed"):
         return path.nominal_speed
@@ -413,7 +412,7 @@ class Shifted:
 
     def __init__(self, path, t0: float):
         self.path, self.t0 = path, t0
-        self.nominal_speed = _nominal(path)
+        self.nominal_speed = nominal_speed(path)
 
     def sample(self, t: float) -> PathPoint:
         return self.path.sample(t - self.t0)
@@ -425,7 +424,7 @@ class Respeeded:
 
     def __init__(self, path, t0: float, ratio: float, ramp_s: float):
         self.path, self.t0, self.ratio, self.ramp = path, t0, ratio, ramp_s
-        self.nominal_speed = _nominal(path) * ratio
+        self.nominal_speed = nominal_speed(path) * ratio
 
     def _tau(self, t: float) -> tuple[float, float, float]:
         """Path time, its rate and its second derivative at flight time t."""
@@ -455,7 +454,7 @@ class Blend:
 
     def __init__(self, old, new, t0: float, T: float):
         self.old, self.new, self.t0, self.T = old, new, t0, T
-        self.nominal_speed = _nominal(new)
+        self.nominal_speed = nominal_speed(new)
 
     def sample(self, t: float) -> PathPoint:
         if t < self.t0:

@@ -310,3 +310,9 @@ def test_compare_works_on_any_scenario(tmp_path):
     r = compare.run(tmp_path, scenario=scenario_mod.SCENARIO_DIR / "diamond_circle.toml", law=None)
     assert set(r["max_deviation_m"]) == {"1", "2", "3", "4"} and r["vehicles"] == 4
     assert max(r["max_deviation_m"].values()) < 0.25  # the SIL's drag at 1 m/s, mostly
+
+
+def test_a_fixed_yaw_is_a_compass_heading():
+    north = paths.Line(START, yaw="fixed", yaw_deg=0.0).sample(3.0)
+    assert north.yaw == pytest.approx(math.pi / 2) and north.yaw_rate == 0.0  # ENU yaw of north
+    assert paths.Circle(START, [0, 10, 2], 10.0, 1.0, yaw="fixed", yaw_deg=90.0).sample(7.0).yaw == pytest.approx(0.0)
