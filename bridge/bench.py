@@ -11,7 +11,9 @@ Each figure is the median of --runs runs (at least 5 for the published table):
 - lockstep scaling for N vehicles (rtf_by_n), with the nodes' CPU per vehicle-period (cpu_us_by_n),
   and the largest N again without lanes (the kernel interleaving the nodes period by period);
 - realtime at 90 Hz for N vehicles: tick interval p50, p99 and max, and the share of missed
-  deadlines (a tick that starts a whole period late) (realtime_by_n);
+  deadlines (a tick that starts a whole period late) (realtime_by_n); and the 3 vehicles
+  again while a ground station throws 10,000 commands at the leader's API port over the
+  flight (realtime_flood_3);
 - where the time goes in one control period: each node's own section timers (wall time,
   so it includes time spent preempted) and CPU time, and the same pieces measured alone.
 Timing is measured here only; tests check behaviour.
@@ -23,10 +25,12 @@ import argparse
 import gc
 import json
 import platform
+import socket
 import statistics
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import timeit
 from pathlib import Path
@@ -104,10 +108,50 @@ def floor_once(n: int, duration_s: float = 20.0) -> float:
         gc.unfreeze()  # this process goes on to launch fleets
 
 
-def realtime_once(n: int, duration_s: float) -> dict:
+def _flood(sock, count: int, duration_s: float, done: threading.Event, sent: list) -> None:
+    """Wait for the leader's first telemetry on its API port, then send `count` commands
+    over `duration_s`: requests answered, and gotos refused (farther than max_goto_m)."""
+    from controllers.mavlink_io import mavlink2 as M
+
+    g = M.MAVLink(None, srcSystem=255, srcComponent=190)
+    packets = [g.command_long_encode(1, 1, M.MAV_CMD_REQUEST_MESSAGE, 0, M.MAVLINK_MSG_ID_ATTITUDE, 0, 0, 0, 0, 0,
+                                     0).pack(g),
+               g.command_int_encode(1, 1, M.MAV_FRAME_GLOBAL, M.MAV_CMD_DO_REPOSITION, 0, 0, -1, 1, 0, float("nan"),
+                                    int(20e7), int(-45e7), 2.0).pack(g)]
+    try:
+        _, node = sock.recvfrom(4096)
+    except OSError:
+        return
+    t0 = time.monotonic()
+    for k in range(count):
+        if done.is_set():
+            break
+        sock.sendto(packets[k % 2], node)
+        sent[0] += 1
+        lag = t0 + (k + 1) * duration_s / count - time.monotonic()
+        if lag > 0 and k % 10 == 9:
+            time.sleep(lag)
+
+
+def realtime_once(n: int, duration_s: float, flood: int = 0) -> dict:
     with tempfile.TemporaryDirectory(prefix="silbench-") as tmp:
         run = Path(tmp) / "run"
-        res = launch.run(vehicles=n, duration_s=duration_s, realtime=True, gcs="none", out=run, plots=False)
+        api, thread, done, sent = 0, None, threading.Event(), [0]
+        if flood:
+            sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            sock.bind(("127.0.0.1", 0))
+            sock.settimeout(30.0)
+            api = sock.getsockname()[1]
+            thread = threading.Thread(target=_flood, args=(sock, flood, duration_s * 0.9, done, sent), daemon=True)
+            thread.start()
+        try:
+            res = launch.run(vehicles=n, duration_s=duration_s, realtime=True, gcs="none", out=run, plots=False,
+                             api_port_base=api)
+        finally:
+            done.set()
+            if thread:
+                thread.join(5)
+                sock.close()
         if res.returncode:
             raise RuntimeError(f"benchmark flight failed: {res.error}")
         intervals, ticks, missed = [], 0, 0
@@ -116,10 +160,15 @@ def realtime_once(n: int, duration_s: float) -> dict:
             intervals += s["tick_intervals_us"]
             ticks += s["ticks"]
             missed += s["missed_deadlines"]
+        answered = json.loads((run / "vehicle1.json").read_text())["gcs_requests"]
     intervals.sort()
     pick = lambda q: intervals[min(len(intervals) - 1, int(q * (len(intervals) - 1)))] / 1e3
-    return {"p50_ms": pick(0.5), "p99_ms": pick(0.99), "max_ms": intervals[-1] / 1e3,
-            "missed_share": missed / ticks if ticks else None, "ticks": ticks}
+    out = {"p50_ms": pick(0.5), "p99_ms": pick(0.99), "max_ms": intervals[-1] / 1e3,
+           "missed_share": missed / ticks if ticks else None, "ticks": ticks}
+    if flood:
+        out["commands_sent"] = sent[0]
+        out["commands_handled"] = answered
+    return out
 
 
 def pieces() -> dict:
@@ -197,6 +246,11 @@ def run(runs: int = 5, sizes=(1, 3, 10, 30), rt_sizes=(3, 10, 20), rt_duration_s
         rs = [realtime_once(n, rt_duration_s) for _ in range(runs)]
         out["realtime_by_n"][str(n)] = {k: _median([r[k] for r in rs]) for k in ("p50_ms", "p99_ms", "max_ms", "missed_share")}
         out["realtime_by_n"][str(n)]["worst_missed_share"] = max(r["missed_share"] for r in rs)
+    log(f"3 vehicles, realtime {rt_duration_s:g} s, 10,000 commands at the leader ...")
+    rs = [realtime_once(3, rt_duration_s, flood=10_000) for _ in range(runs)]
+    out["realtime_flood_3"] = {k: _median([r[k] for r in rs]) for k in ("p50_ms", "p99_ms", "max_ms", "missed_share",
+                                                                          "commands_sent", "commands_handled")}
+    out["realtime_flood_3"]["worst_missed_share"] = max(r["missed_share"] for r in rs)
     return out
 
 
@@ -218,6 +272,11 @@ def table(r: dict) -> str:
     for n, v in r["realtime_by_n"].items():
         lines.append(f"| realtime 90 Hz, {n} vehicles: tick p50 / p99 / max | {v['p50_ms']:.2f} / {v['p99_ms']:.2f} / "
                      f"{v['max_ms']:.2f} ms, missed {100 * v['missed_share']:.3f} % (worst run {100 * v['worst_missed_share']:.3f} %) |")
+    if "realtime_flood_3" in r:
+        v = r["realtime_flood_3"]
+        lines.append(f"| realtime 90 Hz, 3 vehicles, {v['commands_sent']:.0f} commands at the leader: tick p50 / p99 / max | "
+                     f"{v['p50_ms']:.2f} / {v['p99_ms']:.2f} / {v['max_ms']:.2f} ms, missed {100 * v['missed_share']:.3f} % "
+                     f"(worst run {100 * v['worst_missed_share']:.3f} %) |")
     b = r["period_breakdown_3"]
     nodes = b["per_vehicle_in_flight"]
     lines += ["", "One control period, per vehicle, 3-vehicle lockstep flight (us; node timers are wall time):", "",

@@ -30,6 +30,7 @@ from controllers.signing import SigningError, load_key
 
 RUNS_DIR = scenario_mod.SCENARIO_DIR.parent
 DEFAULT_REALTIME_GCS = "udpout:127.0.0.1:14550"
+DEFAULT_API_PORT_BASE = 14540  # vehicle i's API port is base + i - 1, as in PX4 SITL
 
 
 class Interrupted(Exception):
@@ -80,10 +81,13 @@ class _Progress:
 
 def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: str | None = None,
         hosts: list[fleetfile.Host] | None = None, quiet: bool = False,
-        sign_key: str | None = None, use_lanes: bool = True) -> tuple[float | None, str | None]:
+        sign_key: str | None = None, use_lanes: bool = True,
+        api_port_base: int | None = None) -> tuple[float | None, str | None]:
     """Start the fleet, fly, stop every process. Returns (flight wall time, error or None).
 
-    A lockstep fleet on loopback flies in lanes (bridge/lanes.py) unless use_lanes is False."""
+    A lockstep fleet on loopback flies in lanes (bridge/lanes.py) unless use_lanes is False.
+    Vehicle i streams to, and takes commands on, its API port api_port_base + i - 1 (by
+    default 14540 + i - 1 in realtime, none in lockstep; 0: none)."""
     fleet = Fleet(out)
     hosts = hosts or fleetfile.for_fleet(None, sc.vehicles, "127.0.0.1")
     local_fleet = all(netio.is_loopback(h.address) and not h.command for h in hosts)
@@ -95,6 +99,8 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
     scenario_file = out / "scenario.toml"
     gcs_endpoint = gcs if gcs is not None else (DEFAULT_REALTIME_GCS if realtime else "none")
     gcs_addr = netio.parse_gcs(gcs_endpoint)
+    api_base = api_port_base if api_port_base is not None else (DEFAULT_API_PORT_BASE if realtime else 0)
+    api_host = gcs_addr[0] if gcs_addr else "127.0.0.1"
     wind = ",".join(repr(c) for c in sc.wind.velocity_enu())
     old = {s: signal.signal(s, _interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
     wall, error = None, None
@@ -138,6 +144,7 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
         for i, (sim, c) in enumerate(zip(sims, ctrls), start=1):
             go = {"sim": list(sim.ready), "followers": [mav[j] for j in sc.heard_by(i)],
                   "gcs": list(gcs_addr) if gcs_addr else None, "epoch_us": epoch_us,
+                  "api": [api_host, api_base + i - 1] if api_base else None,
                   "lane": lane_go[i - 1] if lane_plan else None}
             fleet.send_line(c, "GO " + json.dumps(go))
         while not all(c.proc.poll() is not None for c in ctrls):
@@ -174,7 +181,7 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
         link_loss: float | None = None, link_delay_ms: float | None = None, link_duplicate: float | None = None,
         link_reorder: float | None = None, leader_timeout_s: float | None = None, sign_key: str | Path | None = None,
         out: str | Path | None = None, plots: bool = True, quiet: bool = True, bind: str = "127.0.0.1",
-        fleet_file: str | Path | None = None, use_lanes: bool = True) -> RunResult:
+        fleet_file: str | Path | None = None, use_lanes: bool = True, api_port_base: int | None = None) -> RunResult:
     """Fly a scenario through the SIL and write its run folder; the launcher's whole job."""
     sc = scenario_mod.load(scenario or scenario_mod.DEFAULT_SCENARIO)
     sc = scenario_mod.with_overrides(sc, vehicles=vehicles, duration_s=duration_s, law=law, vehicle=vehicle,
@@ -185,6 +192,9 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
     if sc.vehicles > 250:
         raise scenario_mod.ScenarioError("vehicles must be at most 250 (MAVLink system ids)")
     netio.parse_gcs(gcs or "none")
+    if api_port_base is not None and api_port_base != 0 and not 1024 <= api_port_base <= 65535 - sc.vehicles + 1:
+        raise netio.EndpointError(f"--api-port-base must be 0 (none) or a port in [1024, {65536 - sc.vehicles}] "
+                                  f"for {sc.vehicles} vehicles, got {api_port_base}")
     hosts = fleetfile.for_fleet(fleetfile.load(fleet_file) if fleet_file else None, sc.vehicles, bind)
     if sign_key is not None:
         load_key(sign_key)  # a bad key file is named before anything starts
@@ -193,7 +203,8 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
     with open(out / "scenario.toml", "wb") as fh:
         tomli_w.dump(sc.to_dict(), fh)
     wall, error = fly(sc, out, realtime=realtime, gcs=gcs, hosts=hosts, quiet=quiet,
-                      sign_key=str(Path(sign_key).resolve()) if sign_key else None, use_lanes=use_lanes)
+                      sign_key=str(Path(sign_key).resolve()) if sign_key else None, use_lanes=use_lanes,
+                      api_port_base=api_port_base)
     runfolder.merge_trajectory(out, sc)
     runfolder.merge_tlog(out, sc.vehicles)
     m = runfolder.metrics(out, sc, wall_s=wall, realtime=realtime, gains=_gains(sc))
@@ -263,6 +274,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--realtime", action="store_true", help="pace to the wall clock at the control rate")
     p.add_argument("--gcs", default=None, help="ground station endpoint udpout:HOST:PORT, or none "
                    f"(default: {DEFAULT_REALTIME_GCS} in realtime, none in lockstep)")
+    p.add_argument("--api-port-base", type=int, default=None, metavar="N",
+                   help="vehicle i's own MAVLink port (MAVSDK, pymavlink scripts) is N + i - 1; 0: none "
+                        f"(default: {DEFAULT_API_PORT_BASE} in realtime, none in lockstep)")
     p.add_argument("--seed", type=int, default=None, help="seeds turbulence and link faults")
     p.add_argument("--link-loss", type=float, default=None, help="leader links: probability a datagram is lost")
     p.add_argument("--link-delay-ms", type=float, default=None, help="leader links: added latency, ms")
@@ -287,7 +301,8 @@ def main(argv: list[str] | None = None) -> int:
                   wind_from_deg=a.wind_from, turbulence=a.turbulence, realtime=a.realtime, gcs=a.gcs, seed=a.seed,
                   link_loss=a.link_loss, link_delay_ms=a.link_delay_ms, link_duplicate=a.link_dup,
                   link_reorder=a.link_reorder, leader_timeout_s=a.leader_timeout, sign_key=a.sign_key, out=a.out,
-                  plots=not a.no_plots, quiet=False, bind=a.bind, fleet_file=a.fleet, use_lanes=not a.no_lanes)
+                  plots=not a.no_plots, quiet=False, bind=a.bind, fleet_file=a.fleet, use_lanes=not a.no_lanes,
+                  api_port_base=a.api_port_base)
     except (scenario_mod.ScenarioError, netio.EndpointError, SigningError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -129,8 +129,14 @@ def metrics(run: Path, sc, *, wall_s: float | None, realtime: bool, gains: dict)
 def scenario_events(sc) -> list[dict]:
     """The scenario's [[events]] as flown: each takes effect from the first control period at
     or after its time (the same period every run)."""
-    return [{"t_s": e.at_s, "event": "+".join(e.kinds()), "period": math.ceil(e.at_s * sc.control_rate_hz - 1e-9),
-             "transition_s": e.transition_s, **e.to_dict()} for e in sc.events]
+    out = []
+    for e in sc.events:
+        d = e.to_dict()
+        if "vehicle" in d:  # whom it was for: a list, kept apart from a report's own vehicle number
+            d["for_vehicles"] = d.pop("vehicle")
+        out.append({"t_s": e.at_s, "event": "+".join(e.kinds()),
+                    "period": math.ceil(e.at_s * sc.control_rate_hz - 1e-9), "transition_s": e.transition_s, **d})
+    return out
 
 
 def check(m: dict, expect) -> list[tuple[str, str, bool]]:

@@ -13,11 +13,12 @@ from dataclasses import dataclass, field, fields, asdict
 from pathlib import Path
 
 from aircraft import model as aircraft_model
-from bridge import checks
+from bridge import checks, frames, scenario_commands
 from bridge.faults import LinkFaultSpec
 from controllers import registry
 from controllers import paths, shapes
 from controllers.formation import Formation, FormationSpec
+from controllers.guidance import Settings as GuidanceSettings
 from controllers.law import Airframe, Limits
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "runs" / "scenarios"
@@ -62,24 +63,38 @@ class Expect:
 @dataclass(frozen=True)
 class Event:
     """A timed change ([[events]]): at at_s (s) the leader's path, its speed (m/s) or the
-    formation's shape changes, each over transition_s (s)."""
+    formation's shape changes, each over transition_s (s); or a command, a mission or
+    parameters go to some vehicles (bridge/scenario_commands.py)."""
 
     at_s: float
     transition_s: float = 2.0
     path: tuple[tuple[str, object], ...] | None = None  # a [leader]-like table
     speed_m_s: float | None = None
     formation: tuple[tuple[str, object], ...] | None = None  # shape, eta_m, gamma_m, slots_m
+    command: tuple[tuple[str, object], ...] | None = None  # ("name", ...) and the command's keys
+    mission: tuple[tuple[float, float, float], ...] | None = None  # waypoints, m ENU
+    param: tuple[tuple[str, float], ...] | None = None
+    vehicle: tuple[int, ...] | None = None  # whom command, mission and param are for
 
     def kinds(self) -> list[str]:
-        return [k for k in ("path", "speed_m_s", "formation") if getattr(self, k) is not None]
+        return [k for k in ("path", "speed_m_s", "formation", "command", "mission", "param")
+                if getattr(self, k) is not None]
 
     def to_dict(self) -> dict:
         d = {"at_s": self.at_s, "transition_s": self.transition_s}
-        for k in ("path", "formation"):
+        for k in ("path", "formation", "param"):
             if getattr(self, k) is not None:
                 d[k] = {key: _listed(v) for key, v in getattr(self, k)}
         if self.speed_m_s is not None:
             d["speed_m_s"] = self.speed_m_s
+        if self.command is not None:
+            c = dict(self.command)
+            d["command"] = c.pop("name")
+            d.update({k: _listed(v) for k, v in c.items()})
+        if self.mission is not None:
+            d["mission"] = _listed(self.mission)
+        if self.vehicle is not None:
+            d["vehicle"] = list(self.vehicle)
         return d
 
 
@@ -121,11 +136,23 @@ class Scenario:
     events: tuple["Event", ...] = ()  # timed changes, in time order
     topology: str = "star"  # who hears whom: star | chain | mesh | follows
     follows: tuple[int, ...] = ()  # topology "follows": the vehicle each of vehicles 2..N follows
+    guidance: GuidanceSettings = field(default_factory=GuidanceSettings)  # commanded flight ([guidance])
 
     @functools.cached_property
     def formation_model(self) -> Formation:
         """The leader's path and the fleet's slots (controllers/formation.py)."""
         return _formation(self, "scenario")
+
+    def tangent_frame(self) -> frames.LocalTangentFrame:
+        """The ENU frame at the scenario's origin on the simulated planet (lat/lon <-> m)."""
+        radius = aircraft_model.load(self.airframe(1)).world.radius_m
+        return frames.LocalTangentFrame(math.radians(self.origin_lat_deg), math.radians(self.origin_lon_deg), radius)
+
+    def commands_for(self, vehicle: int) -> list[tuple[float, object]]:
+        """(at_s, command) of the [[events]] for vehicle i, for its per-vehicle step."""
+        if not any(ev.command or ev.mission or ev.param for ev in self.events):
+            return []
+        return scenario_commands.commands_for(self, vehicle, self.tangent_frame())
 
     def followed(self, vehicle: int) -> int | None:
         """The vehicle whose position vehicle i's reference is built on (None for the leader)."""
@@ -210,13 +237,15 @@ class Scenario:
         d["events"] = [e.to_dict() for e in self.events]
         if not d["events"]:
             del d["events"]
+        if self.guidance == GuidanceSettings():
+            del d["guidance"]
         del d["leader_link"], d["sim_link"]
         return d
 
 
 _TOP = {"name", "description", "vehicles", "duration_s", "law", "vehicle", "seed", "control_rate_hz", "fdm_rate_hz",
         "settle_band_m", "steady_window_s", "leader", "formation", "initial", "world", "wind", "expect", "links",
-        "events", "topology"}
+        "events", "topology", "guidance"}
 
 
 def _check_keys(where: str, table, allowed: set[str]) -> dict:
@@ -270,6 +299,10 @@ def from_dict(d: dict, source: str = "scenario") -> Scenario:
     kw["leader"] = tuple((k, _tupled(v)) for k, v in leader.items())
     if "events" in d:
         kw["events"] = _events(source, d["events"])
+    if "guidance" in d:
+        t = _check_keys(f"{source}: [guidance]", d["guidance"], {f.name for f in fields(GuidanceSettings)})
+        kw["guidance"] = GuidanceSettings(**{k: _number(f"{source}: [guidance] {k}", v, positive=True)
+                                             for k, v in t.items()})
     if "topology" in d:
         t = _check_keys(f"{source}: [topology]", d["topology"], {"kind", "follows"})
         kind = t.get("kind", "follows" if "follows" in t else "star")
@@ -342,6 +375,7 @@ def from_dict(d: dict, source: str = "scenario") -> Scenario:
     # Built (and so checked) once: formation_model is a cached_property, whose value lives in
     # the instance's __dict__, so a frozen dataclass can be handed it without a second build.
     sc.__dict__["formation_model"] = _formation(sc, source)
+    scenario_commands.check(sc, source, ScenarioError)
     ratio = sc.fdm_rate_hz / sc.control_rate_hz
     if abs(ratio - round(ratio)) > 1e-9 or sc.fdm_rate_hz < 360.0:
         raise ScenarioError(
@@ -402,7 +436,7 @@ def _events(source: str, value) -> tuple[Event, ...]:
     out, last = [], -1.0
     for n, e in enumerate(value):
         where = f"{source}: events[{n}]"
-        t = _check_keys(where, e, {"at_s", "transition_s", "path", "speed_m_s", "formation"})
+        t = _check_keys(where, e, {"at_s", "transition_s", "path", "speed_m_s", "formation"} | scenario_commands.KEYS)
         if "at_s" not in t:
             raise ScenarioError(f"{where} needs at_s (s)")
         at = _number(f"{where} at_s", t["at_s"], minimum=0.0)
@@ -413,8 +447,9 @@ def _events(source: str, value) -> tuple[Event, ...]:
         kw: dict = {"at_s": at}
         if "transition_s" in t:
             kw["transition_s"] = _number(f"{where} transition_s", t["transition_s"], minimum=0.0)
-        if "speed_m_s" in t:
+        if "speed_m_s" in t and "command" not in t:
             kw["speed_m_s"] = _number(f"{where} speed_m_s", t["speed_m_s"], positive=True)
+        kw.update(scenario_commands.parse(where, t, ScenarioError))
         for key in ("path", "formation"):
             if key in t:
                 if not isinstance(t[key], dict):
@@ -424,7 +459,7 @@ def _events(source: str, value) -> tuple[Event, ...]:
             _check_keys(f"{where} formation", dict(kw["formation"]), {"shape", "eta_m", "gamma_m", "slots_m"})
         ev = Event(**kw)
         if not ev.kinds():
-            raise ScenarioError(f"{where} changes nothing: give path, speed_m_s or formation")
+            raise ScenarioError(f"{where} changes nothing: give path, speed_m_s, formation, command, mission or param")
         out.append(ev)
     return tuple(out)
 

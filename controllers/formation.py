@@ -13,6 +13,7 @@ scenario, so no heading has to travel on the links.
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field
 
@@ -49,6 +50,12 @@ class Formation:
         self.slots = shapes.slots(spec.shape, vehicles, spec.eta_m, spec.gamma_m, spec.slots_m)
         self.leader_frame = spec.frame == "leader"
         self._reshapes: list[tuple[float, float, tuple]] = []  # (from t, over s, the new slots)
+
+    def copy(self) -> "Formation":
+        """A copy that can be changed (a new path, a reshape) without changing this one."""
+        f = copy.copy(self)
+        f._reshapes = list(self._reshapes)
+        return f
 
     def reshape(self, t0: float, transition_s: float, spec: FormationSpec) -> tuple:
         """From t0 the slots move to spec's over transition_s; returns the new slots."""

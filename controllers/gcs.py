@@ -1,99 +1,139 @@
-"""The ground-station side of a controller node: telemetry out, a GCS's questions answered.
+"""The ground-station side of a controller node: telemetry out, a GCS's questions and commands answered.
 
-Streams HEARTBEAT, SYS_STATUS (the sensors the SIL stands in for: present, enabled,
-healthy), HOME_POSITION (where the vehicle started) and EXTENDED_SYS_STATE (in the air, or
-on the ground below 0.3 m) at 1 Hz, and ATTITUDE, LOCAL_POSITION_NED, GLOBAL_POSITION_INT
-and GPS_RAW_INT (a 3D fix of the true state) at `stream_hz` (simulated time), and answers what QGroundControl,
-MAVProxy or MAVSDK ask: PARAM_REQUEST_LIST / PARAM_REQUEST_READ (the controller's gains
-and limits, read-only: PARAM_SET is answered with the unchanged value), MISSION_REQUEST_LIST
-(no mission: count 0), and commands.
+Streams HEARTBEAT (the mode, PX4's encoding: controllers/gcs_modes.py), SYS_STATUS (the
+sensors the SIL stands in for: present, enabled, healthy), HOME_POSITION (where the vehicle
+started), EXTENDED_SYS_STATE (in the air, landing, or on the ground below 0.3 m) and, while
+there is a mission, MISSION_CURRENT at 1 Hz; ATTITUDE, LOCAL_POSITION_NED,
+GLOBAL_POSITION_INT and GPS_RAW_INT (a 3D fix of the true state) at `stream_hz` (simulated
+time). A change of mode sends a HEARTBEAT at once, with a STATUSTEXT; a mission item reached
+sends MISSION_ITEM_REACHED.
 
-Commands (COMMAND_LONG or COMMAND_INT) get exactly one COMMAND_ACK, addressed to the
-sender, whose result is what was done:
-- MAV_CMD_REQUEST_MESSAGE (param1 = message id): ACCEPTED and the message, for the streamed
-  messages and AUTOPILOT_VERSION; TEMPORARILY_REJECTED before the first state; UNSUPPORTED
-  for any other message;
-- MAV_CMD_SET_MESSAGE_INTERVAL (param1 id, param2 interval us; 0 the default, -1 off) for
-  a streamed message: ACCEPTED and the stream changed (an interval shorter than a control
-  period streams every period); GET_MESSAGE_INTERVAL: ACCEPTED and MESSAGE_INTERVAL;
-- MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: ACCEPTED and AUTOPILOT_VERSION, whose capability
-  bits are only what the node does (MAVLink 2, float parameters, COMMAND_INT);
-- a NaN or out-of-range parameter: DENIED; any other command: UNSUPPORTED.
-A command repeated (a higher confirmation number) is answered again: each of these is
-idempotent. Commands for another system or component are ignored.
+Answers what QGroundControl, MAVProxy or MAVSDK ask and command:
+- parameters (controllers/params.py): PARAM_REQUEST_LIST / _READ, and PARAM_SET, range-
+  checked: a refused value is answered with the unchanged value and a STATUSTEXT saying why;
+- the mission protocol (controllers/gcs_mission.py);
+- offboard setpoints: SET_POSITION_TARGET_LOCAL_NED (frame LOCAL_NED) and
+  SET_POSITION_TARGET_GLOBAL_INT, position and/or velocity (type_mask), yaw;
+- commands (COMMAND_LONG or COMMAND_INT), each with exactly one COMMAND_ACK to the sender
+  whose result is what was done: the steering commands (controllers/gcs_commands.py);
+  REQUEST_MESSAGE (a streamed message, AUTOPILOT_VERSION or MISSION_CURRENT; TEMPORARILY_REJECTED
+  before the first state); SET_MESSAGE_INTERVAL (param2 us; 0 the default, -1 off) and
+  GET_MESSAGE_INTERVAL for a streamed message; REQUEST_AUTOPILOT_CAPABILITIES
+  (AUTOPILOT_VERSION: MAVLink 2, float parameters, COMMAND_INT, MISSION_INT, and
+  SET_POSITION_TARGET_LOCAL_NED / GLOBAL_INT). A NaN or out-of-range parameter is DENIED, any
+  other command UNSUPPORTED; a refusal's reason goes to the sender as STATUSTEXT.
+A steering command repeated with a higher confirmation number (the sender missed the ACK)
+is answered with the first one's result and not carried out twice. Messages for another
+system or component are ignored.
 """
 
 from __future__ import annotations
 
 import math
 
+from bridge import frames
 from bridge.xplane import SimState
-from controllers import mavlink_io
+from controllers import gcs_modes, guidance, mavlink_io
+from controllers.gcs_commands import STEERING, Steering
+from controllers.gcs_mission import MissionServer
 from controllers.mavlink_io import mavlink2
+from controllers.params import ParamRefused
+from controllers.step import SetParam
 
+M = mavlink2
 HEARTBEAT_HZ = 1.0
-BASE_MODE = (mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | mavlink2.MAV_MODE_FLAG_GUIDED_ENABLED
-             | mavlink2.MAV_MODE_FLAG_SAFETY_ARMED)
-CAPABILITIES = (mavlink2.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | mavlink2.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
-                | mavlink2.MAV_PROTOCOL_CAPABILITY_COMMAND_INT)
-HEARTBEAT, SYS_STATUS = mavlink2.MAVLINK_MSG_ID_HEARTBEAT, mavlink2.MAVLINK_MSG_ID_SYS_STATUS
-ATTITUDE, LOCAL_POSITION_NED = mavlink2.MAVLINK_MSG_ID_ATTITUDE, mavlink2.MAVLINK_MSG_ID_LOCAL_POSITION_NED
-GLOBAL_POSITION_INT = mavlink2.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
-HOME_POSITION, EXTENDED_SYS_STATE = mavlink2.MAVLINK_MSG_ID_HOME_POSITION, mavlink2.MAVLINK_MSG_ID_EXTENDED_SYS_STATE
-GPS_RAW_INT = mavlink2.MAVLINK_MSG_ID_GPS_RAW_INT
+CAPABILITIES = (M.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | M.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+                | M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT | M.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+                | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+                | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT)
+HEARTBEAT, SYS_STATUS = M.MAVLINK_MSG_ID_HEARTBEAT, M.MAVLINK_MSG_ID_SYS_STATUS
+ATTITUDE, LOCAL_POSITION_NED = M.MAVLINK_MSG_ID_ATTITUDE, M.MAVLINK_MSG_ID_LOCAL_POSITION_NED
+GLOBAL_POSITION_INT = M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
+HOME_POSITION, EXTENDED_SYS_STATE = M.MAVLINK_MSG_ID_HOME_POSITION, M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE
+GPS_RAW_INT, MISSION_CURRENT = M.MAVLINK_MSG_ID_GPS_RAW_INT, M.MAVLINK_MSG_ID_MISSION_CURRENT
 STREAM_ORDER = (HEARTBEAT, SYS_STATUS, ATTITUDE, LOCAL_POSITION_NED, GLOBAL_POSITION_INT, HOME_POSITION,
-                EXTENDED_SYS_STATE, GPS_RAW_INT)
+                EXTENDED_SYS_STATE, GPS_RAW_INT, MISSION_CURRENT)
 # The SIL hands the controller the true state, standing in for these sensors: all present,
 # enabled and healthy (MAVSDK and QGroundControl read them as "position OK").
-SENSORS = (mavlink2.MAV_SYS_STATUS_SENSOR_3D_GYRO | mavlink2.MAV_SYS_STATUS_SENSOR_3D_ACCEL
-           | mavlink2.MAV_SYS_STATUS_SENSOR_3D_MAG | mavlink2.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
-           | mavlink2.MAV_SYS_STATUS_SENSOR_GPS)
-LANDED_BELOW_M = 0.3  # height above the ground under which EXTENDED_SYS_STATE says on the ground
+SENSORS = (M.MAV_SYS_STATUS_SENSOR_3D_GYRO | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+           | M.MAV_SYS_STATUS_SENSOR_3D_MAG | M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+           | M.MAV_SYS_STATUS_SENSOR_GPS)
+# No geofence is present, and none is breached: its health bit says "no fault" (MAVProxy
+# reads a clear bit as a breach).
+HEALTHY = SENSORS | M.MAV_SYS_STATUS_GEOFENCE
+LANDED_BELOW_M = guidance.Settings.landed_below_m  # height under which EXTENDED_SYS_STATE says on the ground
+STATUSTEXT_CHARS = 50
+# SET_POSITION_TARGET_* type_mask: the bits that say "ignore" for position, velocity, yaw
+IGNORE_POSITION, IGNORE_VELOCITY, IGNORE_YAW = 0b111, 0b111000, 1 << 10
+SETPOINT_FRAMES_GLOBAL = (M.MAV_FRAME_GLOBAL_INT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                          M.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT)
 
 
-_TYPES = {4: mavlink2.MAV_TYPE_QUADROTOR, 6: mavlink2.MAV_TYPE_HEXAROTOR, 8: mavlink2.MAV_TYPE_OCTOROTOR}
+_TYPES = {4: M.MAV_TYPE_QUADROTOR, 6: M.MAV_TYPE_HEXAROTOR, 8: M.MAV_TYPE_OCTOROTOR}
 
 
 def vehicle_type(rotors: int) -> int:
     """HEARTBEAT's MAV_TYPE for a multirotor with that many rotors."""
-    return _TYPES.get(rotors, mavlink2.MAV_TYPE_GENERIC)
+    return _TYPES.get(rotors, M.MAV_TYPE_GENERIC)
+
+
+def statustext(mav: M.MAVLink, severity: int, text: str, chunk_id: int) -> list[bytes]:
+    """STATUSTEXT packets of a text: one, or 50-character chunks sharing chunk_id (MAVLink 2)."""
+    raw = text.encode("utf-8", "replace")
+    if len(raw) <= STATUSTEXT_CHARS:
+        return [mavlink_io.pack(mav, mav.statustext_encode(severity, raw))]
+    parts = [raw[k:k + STATUSTEXT_CHARS] for k in range(0, len(raw), STATUSTEXT_CHARS)]
+    return [mavlink_io.pack(mav, mav.statustext_encode(severity, part, chunk_id, n)) for n, part in enumerate(parts)]
 
 
 class GroundStationLink:
-    """Builds telemetry and replies for one vehicle; the node sends and logs the bytes."""
+    """Builds telemetry and replies for one vehicle's step; the node sends and logs the bytes."""
 
-    def __init__(self, mav: mavlink2.MAVLink, params: dict[str, float], control_rate_hz: float,
-                 stream_hz: float = 10.0, mav_type: int = mavlink2.MAV_TYPE_GENERIC):
+    def __init__(self, mav: M.MAVLink, step, tangent: frames.LocalTangentFrame, control_rate_hz: float,
+                 stream_hz: float = 10.0, mav_type: int = M.MAV_TYPE_GENERIC):
         if not 0 < stream_hz <= control_rate_hz:
             raise ValueError(f"stream rate must be in (0, {control_rate_hz}] Hz, got {stream_hz}")
-        for name in params:
+        for name in step.params.names:
             if len(name) > 16:
                 raise ValueError(f"MAVLink parameter names have at most 16 characters: {name!r}")
-        self.mav = mav
-        self.mav_type = mav_type
-        self.params = dict(params)
-        self._names = list(self.params)
+        self.mav, self.step, self.mav_type = mav, step, mav_type
+        self.params = step.params
         self.rate = control_rate_hz
+        self.missions = MissionServer(step, tangent, mav, self._pack)
+        self.steering = Steering(step, tangent, self.missions)
         hb, fast = max(1, int(round(control_rate_hz / HEARTBEAT_HZ))), max(1, int(round(control_rate_hz / stream_hz)))
         self.default_every = {HEARTBEAT: hb, SYS_STATUS: hb, ATTITUDE: fast, LOCAL_POSITION_NED: fast,
-                              GLOBAL_POSITION_INT: fast, HOME_POSITION: hb, EXTENDED_SYS_STATE: hb, GPS_RAW_INT: fast}
+                              GLOBAL_POSITION_INT: fast, HOME_POSITION: hb, EXTENDED_SYS_STATE: hb, GPS_RAW_INT: fast,
+                              MISSION_CURRENT: hb}
         self.home: SimState | None = None  # the first state: where the vehicle started
         self.every = dict(self.default_every)  # frames between two of each streamed message; 0: off
         self._due = self._schedule()
         self.last: SimState | None = None  # the newest state, for messages asked for
+        self.now = 0.0  # the flight time of the newest period, s: when commands take effect
         self.requests = 0
+        self.refused = 0  # commands, setpoints and parameters refused
+        self._last_steer: tuple | None = None  # (key, result, reason) of the last steering command
+        self._chunk_id = 0
+        self._setpoint_warned = -math.inf
+
+    def _pack(self, msg) -> bytes:
+        return mavlink_io.pack(self.mav, msg)
 
     def _schedule(self) -> list[tuple[int, int]]:
         return [(mid, self.every[mid]) for mid in STREAM_ORDER if self.every[mid]]
 
-    def _message(self, mid: int, s: SimState) -> bytes:
-        mav = self.mav
+    def text(self, severity: int, text: str) -> list[bytes]:
+        self._chunk_id = self._chunk_id % 65535 + 1
+        return statustext(self.mav, severity, text, self._chunk_id)
+
+    def _message(self, mid: int, s: SimState) -> bytes | None:
+        mav, g = self.mav, self.step.guidance
         if mid == HEARTBEAT:
-            return mavlink_io.pack(mav, mav.heartbeat_encode(
-                self.mav_type, mavlink2.MAV_AUTOPILOT_GENERIC, BASE_MODE, 0, mavlink2.MAV_STATE_ACTIVE))
+            return self._pack(mav.heartbeat_encode(
+                self.mav_type, gcs_modes.AUTOPILOT, gcs_modes.base_mode(g.mode, g.armed), gcs_modes.custom_mode(g.mode),
+                M.MAV_STATE_ACTIVE if g.armed else M.MAV_STATE_STANDBY))
         if mid == SYS_STATUS:
-            return mavlink_io.pack(mav, mav.sys_status_encode(SENSORS, SENSORS, SENSORS, 0, 65535, -1, -1,
-                                                              0, 0, 0, 0, 0, 0))
+            return self._pack(mav.sys_status_encode(SENSORS, SENSORS, HEALTHY, 0, 65535, -1, -1, 0, 0, 0, 0, 0, 0))
         if mid == ATTITUDE:
             return mavlink_io.encode_attitude(mav, s.t, s.euler_ned, s.w)
         if mid == LOCAL_POSITION_NED:
@@ -104,73 +144,162 @@ class GroundStationLink:
             home = self.home or s
             return mavlink_io.encode_home(mav, home.geodetic, home.r)
         if mid == EXTENDED_SYS_STATE:
-            landed = (mavlink2.MAV_LANDED_STATE_ON_GROUND if s.geodetic[2] < LANDED_BELOW_M
-                      else mavlink2.MAV_LANDED_STATE_IN_AIR)
-            return mavlink_io.pack(mav, mav.extended_sys_state_encode(mavlink2.MAV_VTOL_STATE_UNDEFINED, landed))
+            if s.geodetic[2] < LANDED_BELOW_M or not g.armed:
+                landed = M.MAV_LANDED_STATE_ON_GROUND
+            else:
+                landed = M.MAV_LANDED_STATE_LANDING if g.mode == "land" else M.MAV_LANDED_STATE_IN_AIR
+            return self._pack(mav.extended_sys_state_encode(M.MAV_VTOL_STATE_UNDEFINED, landed))
+        if mid == MISSION_CURRENT:
+            return self.missions.current_message() if g.mission or self.missions.items else None
         return mavlink_io.encode_gps_raw(mav, s.t, s.geodetic, s.v)
 
-    def telemetry(self, k: int, s: SimState) -> list[bytes]:
-        """Messages due at control frame k (ATTITUDE etc. every few frames, HEARTBEAT at 1 Hz)."""
+    def telemetry(self, k: int, s: SimState, t: float | None = None) -> list[bytes]:
+        """Messages due at control frame k (ATTITUDE etc. every few frames, HEARTBEAT at 1 Hz),
+        after what the vehicle has to tell (a new mode, a mission item reached)."""
         self.last = s
+        self.now = s.t if t is None else t
         if self.home is None:
             self.home = s
-        return [self._message(mid, s) for mid, every in self._due if k % every == 0]
+        out = self._notices(s) if self.step.guidance.notices else []
+        for mid, every in self._due:
+            if k % every == 0:
+                packet = self._message(mid, s)
+                if packet is not None:
+                    out.append(packet)
+        return out
 
+    def _notices(self, s: SimState) -> list[bytes]:
+        out = []
+        notices, self.step.guidance.notices = self.step.guidance.notices, []
+        for n in notices:
+            if n.kind == "mode":
+                out.append(self._message(HEARTBEAT, s))
+                out += self.text(M.MAV_SEVERITY_INFO, f"V{self.step.i} mode {n.value}")
+            elif n.kind == "current":
+                out.append(self.missions.current_message())
+            elif n.kind == "reached":
+                out.append(self.missions.reached_message(n.value))
+            else:
+                out += self.text(n.severity, str(n.value))
+        return out
+
+    # --- requests and commands -------------------------------------------------------------
     def handle(self, msg) -> list[bytes]:
         """Replies to one message from a ground station (an empty list if none is due)."""
-        mav = self.mav
         kind = msg.get_type()
         target = getattr(msg, "target_system", 0)
-        if target not in (0, mav.srcSystem):
+        if target not in (0, self.mav.srcSystem):
             return []
-        if kind in ("COMMAND_LONG", "COMMAND_INT") and msg.target_component not in (0, mav.srcComponent):
+        if getattr(msg, "target_component", 0) not in (0, self.mav.srcComponent):
             return []
         self.requests += 1
+        if kind.startswith("PARAM_"):
+            return self._param_message(kind, msg)
+        if kind.startswith("MISSION_"):
+            replies = self.missions.handle(self.now, msg)
+            if self.missions.status:
+                self.refused += 1
+                replies += self.text(M.MAV_SEVERITY_WARNING, self.missions.status)
+            return replies
+        if kind in ("SET_POSITION_TARGET_LOCAL_NED", "SET_POSITION_TARGET_GLOBAL_INT"):
+            return self._setpoint(kind, msg)
+        if kind == "SET_MODE":
+            result, reason = self.steering.set_mode(self.now, msg.base_mode, msg.custom_mode)
+            return self._ack(msg, M.MAVLINK_MSG_ID_SET_MODE, result, reason)
+        if kind in ("COMMAND_LONG", "COMMAND_INT"):
+            if msg.command in STEERING:
+                return self._steer(msg)
+            result, extra = self._command(msg.command, msg.param1, msg.param2)
+            return self._ack(msg, msg.command, result, None) + extra
+        return []
+
+    def _ack(self, msg, command: int, result: int, reason: str | None) -> list[bytes]:
+        ack = self._pack(self.mav.command_ack_encode(command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()))
+        if reason is None:
+            return [ack]
+        self.refused += 1
+        return [ack] + self.text(M.MAV_SEVERITY_WARNING, reason)
+
+    def _steer(self, msg) -> list[bytes]:
+        key = (msg.get_srcSystem(), msg.get_srcComponent(), msg.command, msg.param1, msg.param2, msg.param3,
+               msg.param4, getattr(msg, "param5", getattr(msg, "x", 0)), getattr(msg, "param6", getattr(msg, "y", 0)),
+               getattr(msg, "param7", getattr(msg, "z", 0)))
+        if getattr(msg, "confirmation", 0) > 0 and self._last_steer and self._last_steer[0] == key:
+            _, result, reason = self._last_steer  # a retransmission: the ACK was lost, the command was done
+            return self._ack(msg, msg.command, result, reason)
+        result, reason = self.steering.run(self.now, msg)
+        self._last_steer = (key, result, reason)
+        return self._ack(msg, msg.command, result, reason)
+
+    def _setpoint(self, kind: str, msg) -> list[bytes]:
+        mask = msg.type_mask
+        try:
+            if kind == "SET_POSITION_TARGET_LOCAL_NED":
+                if msg.coordinate_frame != M.MAV_FRAME_LOCAL_NED:
+                    raise guidance.CommandRefused(f"offboard setpoints in frame {msg.coordinate_frame}: only "
+                                                  "LOCAL_NED (1) is supported")
+                r = None if mask & IGNORE_POSITION else frames.ned_to_enu((msg.x, msg.y, msg.z))
+            else:
+                if msg.coordinate_frame not in SETPOINT_FRAMES_GLOBAL:
+                    raise guidance.CommandRefused(f"offboard setpoints in frame {msg.coordinate_frame}: only the "
+                                                  "GLOBAL_*_INT frames are supported")
+                r = None if mask & IGNORE_POSITION else self.steering.tangent.to_enu(
+                    math.radians(msg.lat_int * 1e-7), math.radians(msg.lon_int * 1e-7), msg.alt)
+            v = None if mask & IGNORE_VELOCITY else frames.ned_to_enu((msg.vx, msg.vy, msg.vz))
+            yaw = None if mask & IGNORE_YAW or math.isnan(msg.yaw) else frames.yaw_enu_from_heading_ned(msg.yaw)
+            self.step.command(self.now, guidance.Setpoint(r, v, yaw))
+        except guidance.CommandRefused as exc:
+            self.refused += 1
+            if self.now - self._setpoint_warned >= 1.0:  # a stream of bad setpoints: one warning a second
+                self._setpoint_warned = self.now
+                return self.text(M.MAV_SEVERITY_WARNING, str(exc))
+        return []
+
+    def _param_message(self, kind: str, msg) -> list[bytes]:
+        names = self.params.names
         if kind == "PARAM_REQUEST_LIST":
-            return [self._param(i) for i in range(len(self._names))]
+            return [self._param(i) for i in range(len(names))]
         if kind == "PARAM_REQUEST_READ":
             name = _param_name(msg.param_id)
-            if msg.param_index >= 0 and msg.param_index < len(self._names):
+            if 0 <= msg.param_index < len(names):
                 return [self._param(msg.param_index)]
-            if name in self.params:
-                return [self._param(self._names.index(name))]
-            return []
+            return [self._param(names.index(name))] if name in names else []
         if kind == "PARAM_SET":
             name = _param_name(msg.param_id)
-            return [self._param(self._names.index(name))] if name in self.params else []  # read-only: echo
-        if kind == "MISSION_REQUEST_LIST":
-            return [mavlink_io.pack(mav, mav.mission_count_encode(msg.get_srcSystem(), msg.get_srcComponent(), 0,
-                                                                  getattr(msg, "mission_type", 0)))]
-        if kind in ("COMMAND_LONG", "COMMAND_INT"):
-            result, extra = self._command(msg.command, msg.param1, msg.param2)
-            ack = mavlink_io.pack(mav, mav.command_ack_encode(msg.command, result, 0, 0, msg.get_srcSystem(),
-                                                              msg.get_srcComponent()))
-            return [ack] + extra
+            if name not in names:
+                self.refused += 1
+                return self.text(M.MAV_SEVERITY_WARNING, f"V{self.step.i} has no parameter {name}")
+            try:
+                self.step.command(self.now, SetParam(name, msg.param_value))
+            except ParamRefused as exc:  # answered with the value still in force
+                self.refused += 1
+                return [self._param(names.index(name))] + self.text(M.MAV_SEVERITY_WARNING, str(exc))
+            return [self._param(names.index(name))]
         return []
 
     def _command(self, command: int, p1: float, p2: float) -> tuple[int, list[bytes]]:
-        """(MAV_RESULT, the messages the command sends) of a command, carried out."""
-        R = mavlink2
-        if command in (R.MAV_CMD_REQUEST_MESSAGE, R.MAV_CMD_SET_MESSAGE_INTERVAL, R.MAV_CMD_GET_MESSAGE_INTERVAL):
+        """(MAV_RESULT, the messages the command sends) of a message-stream command, carried out."""
+        if command in (M.MAV_CMD_REQUEST_MESSAGE, M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAV_CMD_GET_MESSAGE_INTERVAL):
             if not math.isfinite(p1) or p1 != int(p1) or p1 < 0:
-                return R.MAV_RESULT_DENIED, []
+                return M.MAV_RESULT_DENIED, []
             mid = int(p1)
-            if command == R.MAV_CMD_REQUEST_MESSAGE:
-                if mid == R.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
-                    return R.MAV_RESULT_ACCEPTED, [self._autopilot_version()]
+            if command == M.MAV_CMD_REQUEST_MESSAGE:
+                if mid == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
+                    return M.MAV_RESULT_ACCEPTED, [self._autopilot_version()]
                 if mid not in self.every:
-                    return R.MAV_RESULT_UNSUPPORTED, []
-                if self.last is None:
-                    return R.MAV_RESULT_TEMPORARILY_REJECTED, []
-                return R.MAV_RESULT_ACCEPTED, [self._message(mid, self.last)]
+                    return M.MAV_RESULT_UNSUPPORTED, []
+                if self.last is None and mid != MISSION_CURRENT:
+                    return M.MAV_RESULT_TEMPORARILY_REJECTED, []
+                packet = self.missions.current_message() if mid == MISSION_CURRENT else self._message(mid, self.last)
+                return M.MAV_RESULT_ACCEPTED, [packet]
             if mid not in self.every:
-                return R.MAV_RESULT_UNSUPPORTED, []
-            if command == R.MAV_CMD_GET_MESSAGE_INTERVAL:
+                return M.MAV_RESULT_UNSUPPORTED, []
+            if command == M.MAV_CMD_GET_MESSAGE_INTERVAL:
                 every = self.every[mid]
                 us = int(round(every * 1e6 / self.rate)) if every else -1
-                return R.MAV_RESULT_ACCEPTED, [mavlink_io.pack(self.mav, self.mav.message_interval_encode(mid, us))]
+                return M.MAV_RESULT_ACCEPTED, [self._pack(self.mav.message_interval_encode(mid, us))]
             if not math.isfinite(p2) or (p2 < 0 and p2 != -1):
-                return R.MAV_RESULT_DENIED, []
+                return M.MAV_RESULT_DENIED, []
             if p2 == -1:
                 self.every[mid] = 0
             elif p2 == 0:
@@ -178,22 +307,22 @@ class GroundStationLink:
             else:
                 self.every[mid] = max(1, int(round(p2 * 1e-6 * self.rate)))
             self._due = self._schedule()
-            return R.MAV_RESULT_ACCEPTED, []
-        if command == R.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
+            return M.MAV_RESULT_ACCEPTED, []
+        if command == M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
             if p1 != 1:
-                return R.MAV_RESULT_DENIED, []
-            return R.MAV_RESULT_ACCEPTED, [self._autopilot_version()]
-        return R.MAV_RESULT_UNSUPPORTED, []
+                return M.MAV_RESULT_DENIED, []
+            return M.MAV_RESULT_ACCEPTED, [self._autopilot_version()]
+        return M.MAV_RESULT_UNSUPPORTED, []
 
     def _autopilot_version(self) -> bytes:
         mav = self.mav
-        return mavlink_io.pack(mav, mav.autopilot_version_encode(CAPABILITIES, 0, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8,
-                                                                 0, 0, mav.srcSystem))
+        return self._pack(mav.autopilot_version_encode(CAPABILITIES, 0, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0,
+                                                       mav.srcSystem))
 
     def _param(self, index: int) -> bytes:
-        name = self._names[index]
-        return mavlink_io.pack(self.mav, self.mav.param_value_encode(
-            name.encode("ascii"), float(self.params[name]), mavlink2.MAV_PARAM_TYPE_REAL32, len(self._names), index))
+        name = self.params.names[index]
+        return self._pack(self.mav.param_value_encode(name.encode("ascii"), self.params.value(name),
+                                                      M.MAV_PARAM_TYPE_REAL32, len(self.params.names), index))
 
 
 def _param_name(raw) -> str:

@@ -1,7 +1,10 @@
-"""The controller node's ground-station socket: requests in, replies and telemetry out.
+"""The controller node's ground-station sockets: requests in, replies and telemetry out.
 
-What to send and how to answer is controllers/gcs.py's (pure); this is the socket's side:
+What to send and how to answer is controllers/gcs.py's (pure); this is the sockets' side:
 polling without blocking the control loop, sending, and logging what goes out to the tlog.
+A node has up to two endpoints, each a socket of its own: the ground-station stream that
+every vehicle sends to (14550), and the vehicle's API port (14540 + i - 1, as PX4 SITL's).
+Telemetry goes to both; a reply goes back to whoever asked, on the socket it came in on.
 """
 
 from __future__ import annotations
@@ -13,10 +16,13 @@ from bridge import netio
 from controllers import mavlink_io
 from controllers.gcs import GroundStationLink
 
+MAX_DATAGRAMS_PER_POLL = 64  # a flood waits in the kernel (and overflows there), not in the control loop
+
 
 class GcsPort:
-    def __init__(self, sock, addr, link: GroundStationLink, faults: Counter, log_packets, verifier=None):
-        self.sock, self.addr, self.link = sock, addr, link
+    def __init__(self, endpoints, link: GroundStationLink, faults: Counter, log_packets, verifier=None):
+        self.endpoints = [(sock, tuple(addr)) for sock, addr in endpoints if sock is not None and addr is not None]
+        self.link = link
         self.faults = faults
         self._log = log_packets  # (t, packet or packets) -> None: the node's tlog
         self.verifier = verifier
@@ -24,37 +30,40 @@ class GcsPort:
         self.stats = {"sent": 0, "received": 0}
 
     def poll(self) -> None:
-        """Answer every request that has arrived; never waits."""
-        if self.sock is None:
-            return
-        while True:
-            try:
-                buf, addr = self.sock.recvfrom(4096, socket.MSG_DONTWAIT)
-            except (BlockingIOError, ConnectionRefusedError):
-                return
-            except OSError:
-                self.faults["gcs_socket_error"] += 1
-                return
-            for msg in mavlink_io.valid_messages(self.parser, buf, self.verifier, self.faults):
-                self.stats["received"] += 1
-                for reply in self.link.handle(msg):
-                    self._send(reply, addr)
+        """Answer the requests that have arrived (at most MAX_DATAGRAMS_PER_POLL per socket); never waits."""
+        for sock, _ in self.endpoints:
+            for _ in range(MAX_DATAGRAMS_PER_POLL):
+                try:
+                    buf, addr = sock.recvfrom(4096, socket.MSG_DONTWAIT)
+                except (BlockingIOError, ConnectionRefusedError):
+                    break
+                except OSError:
+                    self.faults["gcs_socket_error"] += 1
+                    break
+                for msg in mavlink_io.valid_messages(self.parser, buf, self.verifier, self.faults):
+                    self.stats["received"] += 1
+                    replies = self.link.handle(msg)
+                    if replies:
+                        self._log(self.link.now, replies)
+                        for reply in replies:
+                            self._send(sock, reply, addr)
 
-    def _send(self, packet: bytes, addr) -> None:
-        if addr is not None and self.sock is not None:
-            if netio.send(self.sock, packet, addr, self.faults):
-                self.stats["sent"] += 1
+    def _send(self, sock, packet: bytes, addr) -> None:
+        if netio.send(sock, packet, addr, self.faults):
+            self.stats["sent"] += 1
 
     def telemetry(self, k: int, s, t: float) -> None:
-        """The messages due at frame k: logged, and streamed to the ground station."""
-        packets = self.link.telemetry(k, s)
+        """The messages due at frame k: logged, and streamed to every endpoint."""
+        packets = self.link.telemetry(k, s, t)
         if packets:
             self._log(t, packets)
-            for packet in packets:
-                self._send(packet, self.addr)
+            for sock, addr in self.endpoints:
+                for packet in packets:
+                    self._send(sock, packet, addr)
 
     def statustext(self, t: float, severity: int, text: str) -> None:
-        mav = self.link.mav
-        packet = mavlink_io.pack(mav, mav.statustext_encode(severity, text.encode()))
-        self._log(t, packet)
-        self._send(packet, self.addr)
+        packets = self.link.text(severity, text)
+        self._log(t, packets)
+        for sock, addr in self.endpoints:
+            for packet in packets:
+                self._send(sock, packet, addr)

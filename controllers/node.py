@@ -26,7 +26,7 @@ from bridge import lanes, scenario as scenario_mod, trajectory, xplane
 from bridge.faults import LinkFaults
 from bridge.simlink import SimLink
 from bridge.tlog import TlogWriter
-from controllers import mavlink_io, registry
+from controllers import mavlink_io
 from controllers.gcs import GroundStationLink, vehicle_type
 from controllers.gcs_port import GcsPort
 from controllers.law import VehicleState
@@ -45,7 +45,7 @@ def link_id(sender: int, receiver: int) -> int:
 
 class ControllerNode:
     def __init__(self, vehicle: int, sc: scenario_mod.Scenario, *, xp_sock, mav_sock, sim_addr,
-                 followers=(), gcs_sock=None, gcs_addr=None, out_dir: Path | None = None,
+                 followers=(), gcs_sock=None, gcs_addr=None, api_sock=None, api_addr=None, out_dir: Path | None = None,
                  lockstep: bool = True, epoch_us: int = 0, status=None, model=None, sign_key: bytes | None = None):
         self.step = VehicleStep(vehicle, sc, model)
         self.i, self.sc, self.model = vehicle, sc, self.step.model
@@ -66,9 +66,10 @@ class ControllerNode:
         if out_dir is not None:
             self._rows = open(Path(out_dir) / f"vehicle{vehicle}.rows", "wb", buffering=0)
             self._tlog = TlogWriter(Path(out_dir) / f"vehicle{vehicle}.tlog")
-        self.gcs = GcsPort(gcs_sock, gcs_addr, GroundStationLink(
-            self.mav, self._parameters(), self.rate, mav_type=vehicle_type(len(self.model.rotors))),
-            self.faults, self.log_packets, self.verifier)
+        link = GroundStationLink(self.mav, self.step, sc.tangent_frame(), self.rate,
+                                 mav_type=vehicle_type(len(self.model.rotors)))
+        self.gcs = GcsPort([(gcs_sock, gcs_addr), (api_sock, api_addr)], link, self.faults, self.log_packets,
+                           self.verifier)
         # Both ends of the vehicle links: the topology says who hears whom (`followers` are
         # the addresses of the vehicles that hear this one).
         self.out = VehicleOut(mav_sock, self.mav, followers, self.faults, self.log_packets)
@@ -81,21 +82,6 @@ class ControllerNode:
         self.lane: lanes.Member | None = None
         # where the time goes (s, summed): the leader link, the control law, logging, waiting in the lane
         self.timing = {"leader_link": 0.0, "control": 0.0, "log": 0.0, "lane_wait": 0.0}
-
-    def _parameters(self) -> dict[str, float]:
-        """What a ground station reads: the law (FORM_LAW, registry order; -1 for another
-        law), its gains where it has the paper's, the limits and the attitude loop."""
-        params = {"FORM_VEHICLE": self.i, "FORM_LAW": registry.builtin_index(self.sc.law)}
-        g = self.step.cascade.gains
-        if g is not None:
-            params.update({"POS_K1": g.k1, "POS_K2": g.k2, "POS_K3": g.k3, "POS_K4": g.k4, "POS_KI": g.ki})
-        lim, att = self.step.cascade.airframe.limits, self.model.spec["attitude"]
-        params.update({
-            "LIM_F_MIN_N": lim.f_min_n, "LIM_F_MAX_N": lim.f_max_n, "LIM_PHI_MAX_DEG": math.degrees(lim.phi_max_rad),
-            "ATT_WN": att["natural_frequency_rad_s"], "ATT_ZETA": att["damping"],
-            "ATT_YAW_WN": att["yaw_natural_frequency_rad_s"], "CTRL_RATE_HZ": self.rate,
-            "AIRFRAME_ROTORS": len(self.model.rotors)})
-        return params
 
     def log_packets(self, t: float, packets: bytes | list[bytes]) -> None:
         """Log one packet, or several with the same stamp in one write."""
@@ -151,7 +137,7 @@ class ControllerNode:
         return {"vehicle": self.i, "airframe": self.model.name, "law": self.sc.law, "frames": self.frames,
                 "faults": dict(self.faults), "links": links,
                 "events": [dict(e, vehicle=self.i) for e in self.step.events],
-                "gcs_requests": self.gcs.link.requests, "interrupted": interrupted, "error": error,
+                "gcs_requests": self.gcs.link.requests, "gcs_refused": self.gcs.link.refused, "interrupted": interrupted, "error": error,
                 "cpu_s": None if self.cpu0 is None else time.process_time() - self.cpu0,
                 "timing_s": dict(self.timing, **{f"sim_{k}": v for k, v in self.simlink.timing.items()}),
                 "lane": None if self.lane is None else {"batch": self.lane.batch, "cpus": lanes.usable_cpus()}}

@@ -41,6 +41,8 @@ def _arguments(argv):
     p.add_argument("--bind", default="127.0.0.1", help="address to bind (default loopback only)")
     p.add_argument("--realtime", action="store_true", help="follow the sim's clock instead of lockstep")
     p.add_argument("--gcs", default="none", help="udpout:HOST:PORT of a ground station, or none")
+    p.add_argument("--api", default="none", help="udpout:HOST:PORT of this vehicle's API port (MAVSDK, "
+                   "pymavlink scripts), or none")
     p.add_argument("--followers", default="", help="comma-separated follower HOST:PORT (leader)")
     p.add_argument("--announce", action="store_true", help="print READY, then read GO {json} on stdin")
     p.add_argument("--sign-key", default=None, help="MAVLink 2 signing: a 32-byte key file, or a passphrase file")
@@ -55,7 +57,7 @@ def _handshake(a, tag: str, mav_sock, xp_sock, peers: dict) -> str | None:
     if not line.startswith("GO "):
         return f"{tag} error: expected a GO line on stdin, got {line[:40]!r}"
     go = json.loads(line[3:])
-    peers.update({k: go[k] for k in ("followers", "gcs", "epoch_us", "lane") if k in go})
+    peers.update({k: go[k] for k in ("followers", "gcs", "api", "epoch_us", "lane") if k in go})
     if go.get("sim"):
         peers["sim"] = tuple(go["sim"])
     if peers["lane"]:
@@ -78,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
         mav_sock = netio.udp_socket(a.bind, 0, kernel_timestamps=True)
         key = load_key(a.sign_key) if a.sign_key else None
         peers = {"followers": [netio.parse_hostport(f, "--followers") for f in a.followers.split(",") if f],
-                 "gcs": gcs_addr, "epoch_us": int(time.time() * 1e6), "lane": None,
+                 "gcs": gcs_addr, "api": netio.parse_gcs(a.api), "epoch_us": int(time.time() * 1e6), "lane": None,
                  "sim": netio.parse_hostport(a.sim, "--sim") if a.sim else None}
     except (scenario_mod.ScenarioError, netio.EndpointError, SigningError) as exc:
         print(f"{tag} error: {exc}", file=sys.stderr)
@@ -89,6 +91,7 @@ def main(argv: list[str] | None = None) -> int:
             print(problem, file=sys.stderr)
             return 2
     gcs_sock = netio.udp_socket(a.bind, 0) if peers["gcs"] else None
+    api_sock = netio.udp_socket(a.bind, 0) if peers["api"] else None
 
     def status(d):
         print("STATUS " + json.dumps(d), flush=True)
@@ -100,7 +103,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         node = ControllerNode(a.vehicle, sc, xp_sock=xp_sock, mav_sock=mav_sock, sim_addr=tuple(peers["sim"]),
                               followers=[tuple(f) for f in peers["followers"]], gcs_sock=gcs_sock,
-                              gcs_addr=tuple(peers["gcs"]) if peers["gcs"] else None,
+                              gcs_addr=tuple(peers["gcs"]) if peers["gcs"] else None, api_sock=api_sock,
+                              api_addr=tuple(peers["api"]) if peers["api"] else None,
                               out_dir=Path(a.out) if a.out else None, lockstep=not a.realtime,
                               epoch_us=int(peers["epoch_us"]), status=status, sign_key=key)
         runtime.start_flight()
@@ -121,7 +125,7 @@ def main(argv: list[str] | None = None) -> int:
             node.close()
             if a.out:
                 (Path(a.out) / f"vehicle{a.vehicle}.json").write_text(json.dumps(node.report(interrupted, error)) + "\n")
-        for s in (xp_sock, mav_sock, gcs_sock):
+        for s in (xp_sock, mav_sock, gcs_sock, api_sock):
             if s is not None:
                 s.close()
     if rc == 0 and not interrupted:

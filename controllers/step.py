@@ -5,6 +5,10 @@ to, it decides the reference (the leader: the path of Eq. 31; a follower: the ve
 follows plus its slot, Eq. 30; held while that vehicle is lost) and runs the cascade (law,
 attitude, allocation) to throttles. The controller node, the analytical reference model
 and the benchmark's floor all call it, so the SIL and the model differ only in the physics.
+
+What the vehicle is told beyond its slot (hold, goto, mission, offboard, land; a change of
+speed; a parameter) reaches it through one entry point, `command()`, from a ground station
+or from the scenario's [[events]] at their times (controllers/guidance.py has the modes).
 """
 
 from __future__ import annotations
@@ -12,10 +16,11 @@ from __future__ import annotations
 from typing import NamedTuple
 
 from aircraft import model as aircraft_model
-from controllers import formation
+from controllers import formation, guidance, paths
 from controllers.cascade import Output, VehicleController
-from controllers.law import Heard, Reference, VehicleState
+from controllers.law import ZERO, Heard, Reference, VehicleState
 from controllers.leader_link import LeaderTracker
+from controllers.params import ParamRefused, VehicleParams
 
 LEADER = 1
 
@@ -26,6 +31,11 @@ class StepResult(NamedTuple):
     event: str | None  # "leader_lost" / "leader_regained" when that changed this period
 
 
+class SetParam(NamedTuple):
+    name: str
+    value: float
+
+
 class VehicleStep:
     """One vehicle of a scenario: `hear()` what arrives, `update()` once per period."""
 
@@ -33,9 +43,17 @@ class VehicleStep:
         if vehicle < 1:
             raise ValueError(f"vehicle numbers start at 1, got {vehicle}")
         self.i = vehicle
-        self.formation = sc.formation_model
+        self.formation = sc.formation_model  # shared until this vehicle changes its own (copied then)
+        self.spec = sc.formation
+        self.rate = sc.control_rate_hz
+        self.law_name = sc.law
         self.model = model or aircraft_model.load(sc.airframe(vehicle))
         self.cascade = VehicleController(self.model, sc.law, sc.control_rate_hz, sc.law_params_dict, vehicle)
+        self.guidance = guidance.Guidance(vehicle, sc.guidance, sc.initial_position(vehicle))
+        self.params = VehicleParams(self)
+        self._scheduled = list(sc.commands_for(vehicle))  # (at_s, command) from [[events]], in time order
+        self._recorded: list[dict] = []  # commands and parameters, for metrics.json events
+        self._idle = Output((0.0,) * len(self.model.rotors), 0.0, (0.0, 0.0, 1.0), ZERO)
         self.carry_forward = getattr(self.cascade.law, "carry_forward", True)
         self.follows = sc.followed(vehicle)  # the topology's: the vehicle its reference is built on
         self.tracker = LeaderTracker(sc.leader_timeout_s) if self.follows is not None else None
@@ -44,7 +62,47 @@ class VehicleStep:
 
     @property
     def events(self) -> list[dict]:
-        return self.tracker.events if self.tracker else []
+        """Leader lost and regained, modes, mission items reached, parameters, in time order."""
+        own = (self.tracker.events if self.tracker else []) + self.guidance.events + self._recorded
+        return sorted(own, key=lambda e: e["t_s"]) if self._recorded or self.guidance.events else own
+
+    def record(self, event: dict) -> None:
+        self._recorded.append(event)
+
+    def command(self, t: float, cmd, by: str = "gcs") -> str:
+        """Carry out a command (a controllers.guidance record or a SetParam) at time t (s):
+        what was done, or guidance.CommandRefused / params.ParamRefused with the reason."""
+        if isinstance(cmd, SetParam):
+            value = self.params.set(t, cmd.name, cmd.value)
+            return f"{cmd.name} = {value:g}"
+        if isinstance(cmd, guidance.SetSpeed) and self.guidance.mode == "formation":
+            return self._respeed(t, cmd.speed_m_s)
+        done = self.guidance.apply(t, cmd)
+        if not isinstance(cmd, guidance.Setpoint):
+            self.record({"t_s": round(t, 6), "event": "command", "command": type(cmd).__name__, "by": by,
+                         "result": done})
+        return done
+
+    def _respeed(self, t: float, speed: float) -> str:
+        """The leader's path flown at a new speed from t (over RESHAPE_S)."""
+        if self.follows is not None:
+            raise guidance.CommandRefused(f"V{self.i} flies its slot at vehicle {self.follows}'s speed: "
+                                          "command the leader, or take this vehicle out of the formation")
+        guidance.Guidance._check_speed(speed)
+        now = paths.nominal_speed(self.formation.path)
+        if now <= 0:
+            raise guidance.CommandRefused(f"V{self.i}'s path is not moving: it has no speed to change")
+        f = self.formation.copy()
+        f.path = paths.Respeeded(f.path, t, speed / now, 2.0)
+        self.formation = f
+        self.record({"t_s": round(t, 6), "event": "command", "command": "SetSpeed", "result": f"path at {speed:g} m/s"})
+        return f"path speed {speed:g} m/s"
+
+    def reshape(self, t: float, transition_s: float, spec) -> None:
+        """This vehicle's formation takes spec's slots from t over transition_s (its own copy)."""
+        f = self.formation.copy()
+        f.reshape(t, transition_s, spec)
+        self.formation, self.spec = f, spec
 
     def hear(self, sample: Heard) -> bool:
         """A sample of a vehicle this one hears; False, and ignored, when it is not newer
@@ -77,8 +135,23 @@ class VehicleStep:
 
     def update(self, t: float, s: VehicleState) -> StepResult:
         """The throttles for period t (s); raises cascade.LawFailure if the law fails."""
+        if self._scheduled and t >= self._scheduled[0][0] - 1e-9:
+            self._run_scheduled(t)
         ref, event = self.reference(t, s)
+        ref = self.guidance.reference(t, s.r, s.v, ref)
+        if not self.guidance.armed:
+            return StepResult(self._idle, ref, event)
         heard = (self.tracker.latest,) if self.tracker is not None and self.tracker.latest is not None else ()
         if self._others:
             heard = tuple(sorted(heard + tuple(self._others.values()), key=lambda h: h.vehicle))
         return StepResult(self.cascade.step(s, ref, heard), ref, event)
+
+    def _run_scheduled(self, t: float) -> None:
+        """The scenario's commands that fall due by t; a refused one is recorded with its reason."""
+        while self._scheduled and t >= self._scheduled[0][0] - 1e-9:
+            _, cmd = self._scheduled.pop(0)
+            try:
+                self.command(t, cmd, by="scenario")
+            except (guidance.CommandRefused, ParamRefused) as exc:
+                self.record({"t_s": round(t, 6), "event": "command_refused", "command": type(cmd).__name__,
+                             "by": "scenario", "reason": str(exc)})

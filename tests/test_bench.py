@@ -22,5 +22,8 @@ def test_bench_reports_every_figure():
     assert {"fdm", "decode", "encode", "send", "wait"} <= set(nodes["sim_us"])
     assert {"control", "log", "sim_wait", "sim_decode", "lane_wait"} <= set(nodes["controller_us"])
     assert "fdm_step_4x360Hz" in r["period_breakdown_3"]["alone_us"]
+    flood = r["realtime_flood_3"]
+    assert flood["p50_ms"] > 0 and 0.0 <= flood["missed_share"] <= 1.0
+    assert isinstance(flood["commands_sent"], int) and isinstance(flood["commands_handled"], int)
     text = bench.table(r)
-    assert "rtf_3" in text and "floor" in text and "without lanes" in text
+    assert "rtf_3" in text and "floor" in text and "without lanes" in text and "commands at the leader" in text

@@ -7,15 +7,23 @@ import pytest
 from bridge.xplane import SimState
 from controllers import mavlink_io
 from aircraft import model as aircraft_model
+from bridge import scenario as scenario_mod
 from controllers.gcs import GroundStationLink, vehicle_type
 from controllers.mavlink_io import mavlink2
+from controllers.step import VehicleStep
+
+
+def make_link(vehicle=2):
+    """The GCS link of a vehicle of the paper's triangle (no sockets)."""
+    sc = scenario_mod.load(scenario_mod.DEFAULT_SCENARIO)
+    step = VehicleStep(vehicle, sc)
+    return GroundStationLink(mavlink_io.encoder(vehicle), step, sc.tangent_frame(), 90.0,
+                             mav_type=vehicle_type(len(step.model.rotors)))
 
 
 @pytest.fixture
 def link():
-    x8 = aircraft_model.load("gyro200_x8")
-    return GroundStationLink(mavlink_io.encoder(2), {"POS_K1": 6.29, "POS_K3": 6.29, "LIM_F_MAX_N": 40.0}, 90.0,
-                             mav_type=vehicle_type(len(x8.rotors)))
+    return make_link()
 
 
 def _gcs():
@@ -30,16 +38,18 @@ def _decode(packets):
 def test_param_request_list_returns_every_gain(link):
     g = _gcs()
     replies = _decode(link.handle(_decode([g.param_request_list_encode(2, 1).pack(g)])[0]))
-    assert [m.param_id for m in replies] == ["POS_K1", "POS_K3", "LIM_F_MAX_N"]
-    assert all(m.param_count == 3 for m in replies) and replies[2].param_value == 40.0
+    names = [m.param_id for m in replies]
+    assert names[:7] == ["FORM_VEHICLE", "FORM_LAW", "POS_K1", "POS_K2", "POS_K3", "POS_K4", "POS_KI"]
+    assert {"LIM_PHI_MAX_DEG", "FORM_ETA_M", "FORM_GAMMA_M", "GUID_CRUISE_M_S"} <= set(names)
+    assert all(m.param_count == len(names) for m in replies)
+    assert replies[names.index("FORM_VEHICLE")].param_value == 2.0
+    assert replies[names.index("POS_K1")].param_value == pytest.approx(link.step.cascade.law.gains.k1)
 
 
-def test_param_read_by_name_and_set_is_read_only(link):
+def test_param_read_by_name(link):
     g = _gcs()
     (r,) = _decode(link.handle(_decode([g.param_request_read_encode(2, 1, b"POS_K3", -1).pack(g)])[0]))
-    assert r.param_id == "POS_K3" and r.param_index == 1
-    (r,) = _decode(link.handle(_decode([g.param_set_encode(2, 1, b"POS_K1", 99.0, 9).pack(g)])[0]))
-    assert r.param_value == pytest.approx(6.29)
+    assert r.param_id == "POS_K3" and r.param_index == 4
 
 
 def _state():
@@ -56,9 +66,8 @@ def _command(link, g, command, *params, kind="long", confirmation=0):
     return _decode(link.handle(_decode([msg.pack(g)])[0]))
 
 
-def test_mission_list_is_empty():
+def test_mission_list_is_empty_at_first(link):
     g = _gcs()
-    link = GroundStationLink(mavlink_io.encoder(2), {"POS_K1": 6.29}, 90.0)
     (r,) = _decode(link.handle(_decode([g.mission_request_list_encode(2, 1).pack(g)])[0]))
     assert r.get_type() == "MISSION_COUNT" and r.count == 0 and r.target_system == 255
 
@@ -71,7 +80,10 @@ def test_every_command_gets_one_ack_with_the_true_result(link, kind):
     assert (ack.target_system, ack.target_component) == (255, 190)  # to the sender
     assert version.get_type() == "AUTOPILOT_VERSION"
     assert version.capabilities == (mavlink2.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | mavlink2.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
-                                    | mavlink2.MAV_PROTOCOL_CAPABILITY_COMMAND_INT)  # only what it does
+                                    | mavlink2.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+                                    | mavlink2.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+                                    | mavlink2.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+                                    | mavlink2.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT)  # what it does
     (ack,) = _command(link, g, mavlink2.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 10, kind=kind)
     assert ack.result == mavlink2.MAV_RESULT_UNSUPPORTED and ack.command == mavlink2.MAV_CMD_NAV_TAKEOFF
     # before any state: a streamed message cannot be sent yet
@@ -211,7 +223,8 @@ def test_what_clients_need_before_they_treat_a_node_as_a_vehicle(link):
     st = msgs["SYS_STATUS"]
     gps_bit = mavlink2.MAV_SYS_STATUS_SENSOR_GPS
     assert st.onboard_control_sensors_present & gps_bit and st.onboard_control_sensors_enabled & gps_bit
-    assert st.onboard_control_sensors_health == st.onboard_control_sensors_present  # every one healthy
+    present = st.onboard_control_sensors_present
+    assert st.onboard_control_sensors_health & present == present  # every one healthy
     home = msgs["HOME_POSITION"]
     assert home.latitude == round(-23.2e7) and home.altitude == 2000 and (home.x, home.y, home.z) == (20.0, 10.0, -2.0)
     assert msgs["EXTENDED_SYS_STATE"].landed_state == mavlink2.MAV_LANDED_STATE_IN_AIR  # 2 m up
