@@ -167,6 +167,7 @@ def fly(sc: scenario_mod.Scenario, drag: bool = False, rows: list | None = None)
         "max_tilt_deg": tilt_max, "thrust_min_n": f_min, "thrust_max_n": f_max,
         "rk4_step_s": h, "control_rate_hz": sc.control_rate_hz, "model": "analytical (paper Eqs. 1-9)",
         "drag": drag,
+        "vehicle_events": [dict(e, vehicle=st.i) for st in steps for e in st.events],
     })
     return m
 
@@ -209,7 +210,7 @@ def run(out: str | Path, law: str | None = "tracking", vehicles: int | None = 3,
     traj = trajectory.read(out / "trajectory.csv")
     m.update(metrics.min_separation(traj))
     m["per_vehicle"] = metrics.slot_errors(traj, sc.steady_window_s)
-    m["events"] = runfolder.scenario_events(sc)
+    m["events"] = runfolder.fleet_events(m.pop("vehicle_events"), sc)
     m["checks"] = [{"name": n, "text": txt, "ok": ok} for n, txt, ok in runfolder.check(dict(m, flown_s=sc.duration_s,
                                                                                          link_loss_total=0), sc.expect)]
     m["ramp_lag_m"] = {str(k): v for k, v in ramp_lag(traj, sc).items()}

@@ -111,8 +111,7 @@ def metrics(run: Path, sc, *, wall_s: float | None, realtime: bool, gains: dict)
         "faults": {f"vehicle{i + 1}": r["faults"] for i, r in enumerate(reports) if r},
         "sim_faults": {f"sim{i + 1}": s["faults"] for i, s in enumerate(sims) if s},
         "complete": all(r is not None and not r.get("interrupted") and not r.get("error") for r in reports),
-        "events": sorted([e for r in reports if r for e in r.get("events", [])] + scenario_events(sc),
-                         key=lambda e: (e["t_s"], e.get("vehicle", 0))),
+        "events": fleet_events([e for r in reports if r for e in r.get("events", [])], sc),
         "leader_timeout_s": sc.leader_timeout_s, "topology": sc.topology,
     })
     m.update(fom.min_separation(traj))
@@ -124,6 +123,12 @@ def metrics(run: Path, sc, *, wall_s: float | None, realtime: bool, gains: dict)
     if realtime:
         m["tick_lateness_ms"] = {f"sim{i + 1}": s.get("tick_lateness_ms") for i, s in enumerate(sims) if s}
     return m
+
+
+def fleet_events(vehicle_events: list[dict], sc) -> list[dict]:
+    """What the vehicles report (each event with its vehicle) and the scenario's [[events]],
+    in time order, vehicle by vehicle within a period."""
+    return sorted(vehicle_events + scenario_events(sc), key=lambda e: (e["t_s"], e.get("vehicle", 0)))
 
 
 def scenario_events(sc) -> list[dict]:

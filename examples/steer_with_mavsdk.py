@@ -4,7 +4,8 @@
     python examples/steer_with_mavsdk.py            # vehicle 1's API port, 14540
 
 Connects to one vehicle's API port, reads its position, attitude and mode, flies a goto
-20 m north, holds 5 s of simulated time, then flies a 4-waypoint square mission. The
+20 m north, holds 5 s of simulated time, flies a 4-waypoint square mission, then 5 m north
+again in offboard (position setpoints, which MAVSDK streams at 20 Hz) and holds. The
 followers keep their slots off the leader throughout. Waits are on what the vehicle
 reports, each bounded by `limit_s` of wall time.
 """
@@ -42,6 +43,7 @@ def run(api_port: int = 14540, *, goto_north_m: float = 20.0, side_m: float = 8.
     from mavsdk import ComponentType, Configuration, Mavsdk
     from mavsdk.plugins.action import Action
     from mavsdk.plugins.mission import Mission, MissionItem, MissionPlan
+    from mavsdk.plugins.offboard import Offboard, PositionNedYaw
     from mavsdk.plugins.telemetry import FlightMode, Telemetry
 
     seen: dict = {}
@@ -52,7 +54,7 @@ def run(api_port: int = 14540, *, goto_north_m: float = 20.0, side_m: float = 8.
         if system is None:
             raise TimeoutError(f"no vehicle on API port {api_port}")
         seen["system_id"] = system.get_system_id()
-        tel, action, mission = Telemetry(system), Action(system), Mission(system)
+        tel, action, mission, offboard = Telemetry(system), Action(system), Mission(system), Offboard(system)
         seen["start"] = _wait("a position", lambda: p if abs((p := tel.position()).latitude_deg) > 1 else None, limit_s)
         seen["yaw_deg"] = tel.attitude_euler().yaw_deg
         _wait("armed, in formation", lambda: tel.armed() and tel.flight_mode() == FlightMode.FOLLOW_ME, limit_s)
@@ -87,8 +89,26 @@ def run(api_port: int = 14540, *, goto_north_m: float = 20.0, side_m: float = 8.
         seen["end"] = tel.position()
         seen["mission_end_error_m"] = math.dist(north_east_m(seen["end"], held), (0.0, 0.0))
         seen["downloaded_items"] = len(mission.download_mission().mission_items)
-        seen["final_mode"] = _wait("hold after the mission", lambda: m if (m := tel.flight_mode()) == FlightMode.HOLD
-                                   else None, limit_s)
+        seen["after_mission_mode"] = _wait("hold after the mission",
+                                           lambda: m if (m := tel.flight_mode()) == FlightMode.HOLD else None, limit_s)
+
+        ned = tel.position_velocity_ned().position  # LOCAL_POSITION_NED: the scenario's frame
+        target = (ned.north_m + 5.0, ned.east_m, ned.down_m)
+        offboard.set_position_ned(PositionNedYaw(*target, yaw_deg=tel.attitude_euler().yaw_deg))
+        offboard.start()
+        _wait("mode offboard", lambda: tel.flight_mode() == FlightMode.OFFBOARD, limit_s)
+        seen["offboard_mode"] = FlightMode.OFFBOARD
+
+        def offboard_error() -> float:
+            p = tel.position_velocity_ned().position
+            return math.dist((p.north_m, p.east_m, p.down_m), target)
+
+        _wait("at the offboard setpoint", lambda: offboard_error() < 0.2, limit_s)
+        seen["offboard_error_m"] = offboard_error()
+        offboard.stop()
+        seen["final_mode"] = _wait("hold after offboard",
+                                   lambda: m if (m := tel.flight_mode()) == FlightMode.HOLD else None, limit_s)
+        seen["systems"] = len(sdk.get_systems())  # the API port is one vehicle's
     finally:
         sdk.destroy()
     return seen

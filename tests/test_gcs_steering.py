@@ -265,3 +265,27 @@ def test_long_reasons_go_out_in_statustext_chunks():
     chunks = [m for m in replies if m.get_type() == "STATUSTEXT"]
     assert len(chunks) > 1 and len({m.id for m in chunks}) == 1 and [m.chunk_seq for m in chunks] == list(range(len(chunks)))
     assert "farther than max_goto_m" in "".join(m.text for m in chunks)
+
+
+def test_set_mode_message_pause_continue_set_current_and_other_systems():
+    link = _flying()
+    gc = _gcs()
+    (ack,) = _send(link, gc.set_mode_encode(1, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 4 << 16 | 3 << 24), gc)
+    assert ack.command == M.MAVLINK_MSG_ID_SET_MODE and ack.result == M.MAV_RESULT_ACCEPTED
+    assert link.step.guidance.mode == "hold"
+    (ack, *text) = _send(link, gc.set_mode_encode(1, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 4 << 16 | 5 << 24), gc)
+    assert ack.result == M.MAV_RESULT_DENIED and "none of this vehicle's" in _texts(text)  # RTL is not ours
+    _upload(link, [_wp(3, 0), _wp(3, 3), _wp(0, 3)])
+    (cur,) = _send(link, gc.mission_set_current_encode(1, 1, 2), gc)
+    assert cur.get_type() == "MISSION_CURRENT" and cur.seq == 2 and link.step.guidance.current == 2
+    assert _ack(_long(link, M.MAV_CMD_DO_PAUSE_CONTINUE, 1)).result == M.MAV_RESULT_ACCEPTED  # continue: fly it
+    assert link.step.guidance.mode == "mission" and link.step.guidance.current == 2
+    assert _ack(_long(link, M.MAV_CMD_DO_PAUSE_CONTINUE, 0)).result == M.MAV_RESULT_ACCEPTED  # pause: hold
+    assert link.step.guidance.mode == "hold"
+    assert _ack(_long(link, M.MAV_CMD_DO_PAUSE_CONTINUE, 7)).result == M.MAV_RESULT_DENIED
+    (ack,) = _send(link, gc.mission_set_current_encode(1, 1, 9), gc)[:1]
+    assert ack.get_type() == "MISSION_ACK" and ack.type == M.MAV_MISSION_INVALID_SEQUENCE
+    # commands for another system, or another component, are not ours: no answer, nothing done
+    assert _long(link, M.MAV_CMD_NAV_LAND, target=2) == []
+    other = gc.command_long_encode(1, 42, M.MAV_CMD_NAV_LAND, 0, 0, 0, 0, 0, 0, 0, 0)
+    assert _send(link, other, gc) == [] and link.step.guidance.mode == "hold"

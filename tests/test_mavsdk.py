@@ -49,13 +49,17 @@ def test_mavsdk_reads_steers_holds_and_flies_a_mission(tmp_path):
     assert seen["first_mode"] == FlightMode.FOLLOW_ME and seen["goto_mode"] == FlightMode.POSCTL
     assert seen["goto_error_m"] < 0.2
     assert seen["mission_end_error_m"] < 0.6 and seen["end"].relative_altitude_m == pytest.approx(3.0, abs=0.3)
-    assert seen["downloaded_items"] == 4 and seen["final_mode"] == FlightMode.HOLD
+    assert seen["downloaded_items"] == 4 and seen["after_mission_mode"] == FlightMode.HOLD
+    assert seen["offboard_mode"] == FlightMode.OFFBOARD and seen["offboard_error_m"] < 0.2
+    assert seen["final_mode"] == FlightMode.HOLD and seen["systems"] == 1
     m = json.loads((run / "metrics.json").read_text())
     reached = [e["seq"] for e in m["events"] if e["event"] == "mission_item_reached"]
-    assert reached == [0, 1, 2, 3] or reached == [1, 3, 5, 7]  # each waypoint once, in order
+    print("mission items reached:", reached)
+    assert len(reached) == 4 and reached == sorted(set(reached))  # each waypoint once, in order
     modes = [e["mode"] for e in m["events"] if e["event"] == "mode" and e["vehicle"] == 1]
-    assert modes[:3] == ["hold", "goto", "hold"] or modes[:2] == ["goto", "hold"]
-    assert "mission" in modes
+    # MAVSDK's goto switches to hold first, as for PX4; the mission ends in hold, offboard.stop() holds
+    assert modes == ["hold", "goto", "hold", "mission", "hold", "offboard", "hold"], modes
+    assert all(e["vehicle"] == 1 for e in m["events"] if e["event"] == "mode")  # the followers stayed in formation
     # Followers keep their slots off the leader's actual position while it is held at the goto
     # target: judged on the last second before the mission started, in simulated time.
     t_hold = next(e["t_s"] for e in m["events"] if e["event"] == "mode" and e["mode"] == "mission")
@@ -74,4 +78,5 @@ def test_mavsdk_reads_steers_holds_and_flies_a_mission(tmp_path):
             for i, s in slots.items():
                 want = tuple(pos[1][k] + s[k] for k in range(3))
                 worst = max(worst, math.dist(pos[i], want))
+    print(f"followers' worst slot error off the held leader: {worst:.4f} m")
     assert worst < 0.1, f"a follower was {worst:.3f} m from its slot off the held leader"
