@@ -3,9 +3,10 @@
     python -m analysis.wind_study --speeds 0,2,4 --out DIR [--laws paper,tracking,integral]
                                   [--from-deg 0] [--turbulence light]
 
-Flies the scenario through the SIL at each wind speed and with each law, and writes
+A sweep (analysis/sweep.py; runs/sweeps/wind_study.toml is the same as a file) of the
+scenario through the SIL at each wind speed and with each law, plus its plot: writes
 DIR/fig8.png (I_a(t) per speed, one panel per law), DIR/wind_study.json (steady error and
-settle time per law per speed) and the run folders. The wind blows from `--from-deg`
+settle time per law per speed), and the sweep's results.csv and run folders. The wind blows from `--from-deg`
 (clockwise from north; default 0: from the north, across the formation's eastward path).
 """
 
@@ -21,28 +22,47 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from bridge import launch, scenario as scenario_mod, trajectory  # noqa: E402
+from analysis import sweep, sweep_spec  # noqa: E402
+from bridge import scenario as scenario_mod, trajectory  # noqa: E402
 from controllers import registry  # noqa: E402
 from controllers.registry import PROJECT_LAWS as LAWS  # noqa: E402
 
 
+def sweep_table(speeds=(0.0, 2.0, 4.0), laws=LAWS, from_deg: float = 0.0, turbulence: str | None = None,
+                scenario: str | Path | None = None, duration_s: float | None = None, seed: int | None = None) -> dict:
+    """The study as a sweep file's table (runs/sweeps/wind_study.toml is the default one)."""
+    scen = Path(scenario) if scenario else scenario_mod.DEFAULT_SCENARIO
+    grid: dict = {"law": list(laws), "wind.speed_m_s": [float(v) for v in speeds], "wind.from_deg": [float(from_deg)]}
+    if turbulence:
+        grid["wind.turbulence"] = [turbulence]
+    if duration_s is not None:
+        grid["duration_s"] = [float(duration_s)]
+    return {"scenario": str(scen.resolve()), "seed": scenario_mod.load(scen).seed if seed is None else seed,
+            "grid": grid}
+
+
 def run(out: str | Path, speeds=(0.0, 2.0, 4.0), laws=LAWS, from_deg: float = 0.0, turbulence: str | None = None,
-        scenario: str | Path | None = None, duration_s: float | None = None, seed: int | None = None) -> dict:
+        scenario: str | Path | None = None, duration_s: float | None = None, seed: int | None = None,
+        workers: int | None = None) -> dict:
+    """Fly the study as a sweep (analysis/sweep.py) into out/ and draw Fig. 8 from its flights."""
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    sw = sweep_spec.from_dict(sweep_table(speeds, laws, from_deg, turbulence, scenario, duration_s, seed),
+                              "wind study")
+    sweep.run(sw, out, workers=workers, keep=True, quiet=True)
+    rows = {(dict(r["values"])["law"], dict(r["values"])["wind.speed_m_s"]): r
+            for r in (json.loads(line) for line in (out / "results.jsonl").read_text().splitlines())}
     results: dict = {"from_deg": from_deg, "turbulence": turbulence or "none", "laws": {}}
     curves: dict = {}
     for law in laws:
         results["laws"][law] = {}
         for v in speeds:
-            folder = out / f"{law}-wind{v:g}"
-            res = launch.run(scenario=scenario, law=law, wind_speed=v, wind_from_deg=from_deg, turbulence=turbulence,
-                             duration_s=duration_s, seed=seed, out=folder, plots=False)
-            if res.returncode:
-                raise RuntimeError(f"flight {folder.name} failed: {res.error}")
-            m = res.metrics
+            r = rows[(law, float(v))]
+            if r["error"]:
+                raise RuntimeError(f"the flight of {law} in {v:g} m/s failed: {r['error']}")
+            m = r["metrics"]
+            folder = out / "flights" / r["key"]
             results["laws"][law][f"{v:g}"] = {"steady_error_m": m["steady_error_m"], "settle_time_s": m["settle_time_s"],
-                                              "max_tilt_deg": m["max_tilt_deg"], "run": folder.name}
+                                              "max_tilt_deg": m["max_tilt_deg"], "run": f"flights/{r['key']}"}
             curves[(law, v)] = trajectory.formation_error(trajectory.read(folder / "trajectory.csv"))
     results["settle_band_m"] = m["settle_band_m"]
     _figure(curves, laws, speeds, out / "fig8.png", m["settle_band_m"], turbulence)
@@ -108,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
             raise scenario_mod.ScenarioError(f"--laws: {bad[0]!r} is not a law (the laws are "
                                              f"{', '.join(registry.names())}, or module:Class)")
         r = run(a.out, speeds, laws, a.from_deg, a.turbulence, a.scenario, a.duration, a.seed)
-    except scenario_mod.ScenarioError as exc:
+    except (scenario_mod.ScenarioError, sweep_spec.SweepError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     print(f"{'law':10} " + " ".join(f"{'wind ' + format(v, 'g') + ' m/s':>24}" for v in speeds))

@@ -14,6 +14,9 @@ Each figure is the median of --runs runs (at least 5 for the published table):
   deadlines (a tick that starts a whole period late) (realtime_by_n); and the 3 vehicles
   again while a ground station throws 10,000 commands at the leader's API port over the
   flight (realtime_flood_3);
+- a sweep of the 3-vehicle triangle (20 s flights, one per seed) on a Dask LocalCluster with
+  2 workers and with 1: flights per second, and CPU per flight (every process of the flight)
+  (sweep_flights_per_s, sweep_cpu_per_flight_s, sweep_by_workers);
 - where the time goes in one control period: each node's own section timers (wall time,
   so it includes time spent preempted) and CPU time, and the same pieces measured alone.
 Timing is measured here only; tests check behaviour.
@@ -171,6 +174,22 @@ def realtime_once(n: int, duration_s: float, flood: int = 0) -> dict:
     return out
 
 
+def sweep_once(flights: int, workers: int) -> dict:
+    """A sweep of `flights` triangles (one seed each) on `workers` local workers, start-up included."""
+    from analysis import sweep
+
+    with tempfile.TemporaryDirectory(prefix="silbench-") as tmp:
+        spec = Path(tmp) / "sweep.toml"
+        spec.write_text(f'scenario = "paper_triangle"\nrepeats = {flights}\n')
+        t0 = time.monotonic()
+        s = sweep.run(spec, Path(tmp) / "out", workers=workers, quiet=True)
+        wall = time.monotonic() - t0
+    if s["failed"]:
+        raise RuntimeError(f"{s['failed']} benchmark sweep flights failed")
+    return {"flights": flights, "workers": workers, "wall_s": wall, "flights_per_s": flights / wall,
+            "cpu_per_flight_s": s["cpu_per_flight_s"], "wall_per_flight_s": s["wall_per_flight_s"]}
+
+
 def pieces() -> dict:
     """The parts of one vehicle's control period, each timed alone (us)."""
     from bridge import trajectory, xplane
@@ -211,7 +230,7 @@ def pieces() -> dict:
 
 
 def run(runs: int = 5, sizes=(1, 3, 10, 30), rt_sizes=(3, 10, 20), rt_duration_s: float = 10.0,
-        log=lambda m: print(m, file=sys.stderr, flush=True)) -> dict:
+        log=lambda m: print(m, file=sys.stderr, flush=True), sweep_flights: int = 24) -> dict:
     out: dict = {"machine": {"cpus": len(lanes.usable_cpus()), "python": platform.python_version(),
                              "platform": platform.platform(), "processor": platform.processor()},
                  "runs": runs}
@@ -251,6 +270,15 @@ def run(runs: int = 5, sizes=(1, 3, 10, 30), rt_sizes=(3, 10, 20), rt_duration_s
     out["realtime_flood_3"] = {k: _median([r[k] for r in rs]) for k in ("p50_ms", "p99_ms", "max_ms", "missed_share",
                                                                           "commands_sent", "commands_handled")}
     out["realtime_flood_3"]["worst_missed_share"] = max(r["missed_share"] for r in rs)
+    if sweep_flights:
+        out["sweep_by_workers"] = {}
+        for w in (2, 1):
+            log(f"a sweep of {sweep_flights} flights on {w} Dask worker(s) ...")
+            out["sweep_by_workers"][str(w)] = sweep_once(sweep_flights, w)
+        two, one = out["sweep_by_workers"]["2"], out["sweep_by_workers"]["1"]
+        out["sweep_flights_per_s"] = two["flights_per_s"]
+        out["sweep_cpu_per_flight_s"] = two["cpu_per_flight_s"]
+        out["sweep_speedup_2_over_1"] = two["flights_per_s"] / one["flights_per_s"]
     return out
 
 
@@ -277,6 +305,11 @@ def table(r: dict) -> str:
         lines.append(f"| realtime 90 Hz, 3 vehicles, {v['commands_sent']:.0f} commands at the leader: tick p50 / p99 / max | "
                      f"{v['p50_ms']:.2f} / {v['p99_ms']:.2f} / {v['max_ms']:.2f} ms, missed {100 * v['missed_share']:.3f} % "
                      f"(worst run {100 * v['worst_missed_share']:.3f} %) |")
+    for w, v in r.get("sweep_by_workers", {}).items():
+        lines.append(f"| sweep of {v['flights']} triangles, {w} Dask worker(s) | {v['flights_per_s']:.2f} flights/s, "
+                     f"CPU {v['cpu_per_flight_s']:.2f} s per flight |")
+    if "sweep_speedup_2_over_1" in r:
+        lines.append(f"| sweep throughput, 2 workers / 1 | {r['sweep_speedup_2_over_1']:.2f} |")
     b = r["period_breakdown_3"]
     nodes = b["per_vehicle_in_flight"]
     lines += ["", "One control period, per vehicle, 3-vehicle lockstep flight (us; node timers are wall time):", "",
@@ -300,10 +333,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--sizes", default="1,3,10,30")
     p.add_argument("--rt-sizes", default="3,10,20")
     p.add_argument("--rt-duration", type=float, default=10.0)
+    p.add_argument("--sweep-flights", type=int, default=24, help="flights of the sweep figures (0: none)")
     a = p.parse_args(argv)
     sizes = [int(x) for x in a.sizes.split(",") if x]
     rt = [int(x) for x in a.rt_sizes.split(",") if x]
-    r = run(a.runs, sizes, rt, a.rt_duration)
+    r = run(a.runs, sizes, rt, a.rt_duration, sweep_flights=a.sweep_flights)
     print(table(r))
     if a.json:
         Path(a.json).write_text(json.dumps(r, indent=2) + "\n")

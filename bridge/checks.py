@@ -16,3 +16,16 @@ def number(where: str, value, *, minimum: float | None = None, positive: bool = 
     if minimum is not None and value < minimum:
         raise error(f"{where} must be >= {minimum}, got {value!r}")
     return float(value)
+
+
+def points(where: str, value, *, error: type[Exception] = ValueError) -> tuple[tuple[float, float, float], ...]:
+    """A non-empty list of [x, y, z] points (m), each coordinate a finite number; else
+    error naming the field, or the point, that is wrong."""
+    if not isinstance(value, list) or not value:
+        raise error(f"{where} must be a non-empty list of [x, y, z] in m, got {value!r}")
+    out = []
+    for i, p in enumerate(value):
+        if not isinstance(p, list) or len(p) != 3:
+            raise error(f"{where}[{i}] must be [x, y, z] in m, got {p!r}")
+        out.append(tuple(number(f"{where}[{i}]", c, error=error) for c in p))
+    return tuple(out)

@@ -14,6 +14,7 @@ import signal
 import subprocess
 import sys
 import time
+import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -94,12 +95,33 @@ class Node:
         return f"{self.name} (pid {self.proc.pid}) {how}{tail}"
 
 
+_FLYING: "weakref.WeakSet[Fleet]" = weakref.WeakSet()  # this process's fleets in flight (a sweep worker flies one)
+
+
+def stop_all() -> int:
+    """SIGTERM every node of every fleet this process is flying (from another thread: a sweep
+    stopped by Ctrl-C); each fleet's launcher then fails its flight and reaps them. The
+    number of nodes signalled."""
+    n = 0
+    for f in list(_FLYING):
+        for node in f.nodes:
+            if node.proc.poll() is None:
+                try:
+                    node.proc.send_signal(signal.SIGTERM)
+                    n += 1
+                except ProcessLookupError:
+                    pass
+    return n
+
+
 class Fleet:
-    def __init__(self, log_dir: Path, prefix: list[str] | None = None):
+    def __init__(self, log_dir: Path, prefix: list[str] | None = None, spawner=None):
         self.log_dir = log_dir
+        self.spawner = spawner  # a bridge.spawner.Spawner: local nodes are forked warm from it
         self.nodes: list[Node] = []
         self.sel = selectors.DefaultSelector()
         self.prefix = prefix or []
+        _FLYING.add(self)
 
     def start(self, name: str, module: str, args: list[str], wrapper: list[str] | None = None, *,
               same_layout: bool = False, batch: bool = False, cpu: int | None = None,
@@ -113,9 +135,13 @@ class Fleet:
         # Its own process group (Ctrl-C in a terminal reaches the launcher, which stops the
         # fleet in order) but the launcher's session, so the fleet shares one scheduler
         # autogroup instead of each node competing as a session of its own.
-        proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=log,
-                                preexec_fn=_preexec(same_layout, batch, cpu),
-                                process_group=0, env=env, pass_fds=pass_fds)
+        if self.spawner is not None and not wrapper:
+            proc = self.spawner.spawn(module, args, env=env, stderr_fd=log.fileno(), pass_fds=pass_fds, batch=batch,
+                                      cpu=cpu)
+        else:
+            proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=log,
+                                    preexec_fn=_preexec(same_layout, batch, cpu),
+                                    process_group=0, env=env, pass_fds=pass_fds)
         log.close()
         node = Node(name, proc, log_path)
         os.set_blocking(proc.stdout.fileno(), False)
@@ -175,6 +201,7 @@ class Fleet:
 
     def stop(self) -> None:
         """SIGTERM every live node, SIGKILL what is left after the grace time, reap all."""
+        _FLYING.discard(self)
         for n in self.nodes:
             if n.proc.poll() is None:
                 try:

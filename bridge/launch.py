@@ -14,6 +14,7 @@ import json
 import math
 import signal
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -82,13 +83,14 @@ class _Progress:
 def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: str | None = None,
         hosts: list[fleetfile.Host] | None = None, quiet: bool = False,
         sign_key: str | None = None, use_lanes: bool = True,
-        api_port_base: int | None = None) -> tuple[float | None, str | None]:
+        api_port_base: int | None = None, spawner=None) -> tuple[float | None, str | None]:
     """Start the fleet, fly, stop every process. Returns (flight wall time, error or None).
 
     A lockstep fleet on loopback flies in lanes (bridge/lanes.py) unless use_lanes is False.
     Vehicle i streams to, and takes commands on, its API port api_port_base + i - 1 (by
-    default 14540 + i - 1 in realtime, none in lockstep; 0: none)."""
-    fleet = Fleet(out)
+    default 14540 + i - 1 in realtime, none in lockstep; 0: none). With a spawner
+    (bridge/spawner.py) the local nodes are forked warm from it instead of started cold."""
+    fleet = Fleet(out, spawner=spawner)
     hosts = hosts or fleetfile.for_fleet(None, sc.vehicles, "127.0.0.1")
     local_fleet = all(netio.is_loopback(h.address) and not h.command for h in hosts)
     # Lanes need every vehicle's inputs upstream of it (a mesh hears both ways): see bridge/lanes.py.
@@ -102,7 +104,10 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
     api_base = api_port_base if api_port_base is not None else (DEFAULT_API_PORT_BASE if realtime else 0)
     api_host = gcs_addr[0] if gcs_addr else "127.0.0.1"
     wind = ",".join(repr(c) for c in sc.wind.velocity_enu())
-    old = {s: signal.signal(s, _interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
+    # Ctrl-C stops the fleet in order. Only the main thread may set handlers: a flight flown
+    # from another thread (a sweep's Dask worker) is stopped through fleet.stop_all().
+    main_thread = threading.current_thread() is threading.main_thread()
+    old = {s: signal.signal(s, _interrupt) for s in (signal.SIGINT, signal.SIGTERM)} if main_thread else {}
     wall, error = None, None
     try:
         sims, ctrls = [], []
@@ -181,7 +186,8 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
         link_loss: float | None = None, link_delay_ms: float | None = None, link_duplicate: float | None = None,
         link_reorder: float | None = None, leader_timeout_s: float | None = None, sign_key: str | Path | None = None,
         out: str | Path | None = None, plots: bool = True, quiet: bool = True, bind: str = "127.0.0.1",
-        fleet_file: str | Path | None = None, use_lanes: bool = True, api_port_base: int | None = None) -> RunResult:
+        fleet_file: str | Path | None = None, use_lanes: bool = True, api_port_base: int | None = None,
+        spawner=None) -> RunResult:
     """Fly a scenario through the SIL and write its run folder; the launcher's whole job."""
     sc = scenario_mod.load(scenario or scenario_mod.DEFAULT_SCENARIO)
     sc = scenario_mod.with_overrides(sc, vehicles=vehicles, duration_s=duration_s, law=law, vehicle=vehicle,
@@ -204,7 +210,7 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
         tomli_w.dump(sc.to_dict(), fh)
     wall, error = fly(sc, out, realtime=realtime, gcs=gcs, hosts=hosts, quiet=quiet,
                       sign_key=str(Path(sign_key).resolve()) if sign_key else None, use_lanes=use_lanes,
-                      api_port_base=api_port_base)
+                      api_port_base=api_port_base, spawner=spawner)
     runfolder.merge_trajectory(out, sc)
     runfolder.merge_tlog(out, sc.vehicles)
     m = runfolder.metrics(out, sc, wall_s=wall, realtime=realtime, gains=_gains(sc))

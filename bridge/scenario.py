@@ -319,15 +319,8 @@ def from_dict(d: dict, source: str = "scenario") -> Scenario:
     if "initial" in d:
         t = _check_keys(f"{source}: [initial]", d["initial"], {"positions_m", "spacing_m"})
         if "positions_m" in t:
-            ps = t["positions_m"]
-            if not isinstance(ps, list) or not ps:
-                raise ScenarioError(f"{source}: [initial] positions_m must be a non-empty list of [x, y, z] in m")
-            out = []
-            for i, p in enumerate(ps):
-                if not isinstance(p, list) or len(p) != 3:
-                    raise ScenarioError(f"{source}: [initial] positions_m[{i}] must be [x, y, z] in m, got {p!r}")
-                out.append(tuple(_number(f"{source}: [initial] positions_m[{i}]", c) for c in p))
-            kw["initial_positions_m"] = tuple(out)
+            kw["initial_positions_m"] = checks.points(f"{source}: [initial] positions_m", t["positions_m"],
+                                                      error=ScenarioError)
         if "spacing_m" in t:
             kw["initial_spacing_m"] = _number(f"{source}: [initial] spacing_m", t["spacing_m"], minimum=0.0)
     if "world" in d:

@@ -65,15 +65,7 @@ def parse(where: str, t: dict, vehicles_error) -> dict:
     elif (COMMAND_KEYS - {"speed_m_s"}) & set(t):
         raise err(f"{where} {sorted((COMMAND_KEYS - {'speed_m_s'}) & set(t))[0]} goes with command = \"goto\"")
     if "mission" in t:
-        m = t["mission"]
-        if not isinstance(m, list) or not m:
-            raise err(f"{where} mission must be a non-empty list of [x, y, z] in m (ENU)")
-        pts = []
-        for n, p in enumerate(m):
-            if not isinstance(p, list) or len(p) != 3:
-                raise err(f"{where} mission[{n}] must be [x, y, z] in m, got {p!r}")
-            pts.append(tuple(number(f"mission[{n}]", x) for x in p))
-        kw["mission"] = tuple(pts)
+        kw["mission"] = checks.points(f"{where} mission", t["mission"], error=err)
     if "param" in t:
         p = t["param"]
         if not isinstance(p, dict) or not p:

@@ -9,7 +9,7 @@ pytestmark = pytest.mark.flight
 
 
 def test_bench_reports_every_figure():
-    r = bench.run(runs=1, sizes=(1,), rt_sizes=(1,), rt_duration_s=1.0, log=lambda m: None)
+    r = bench.run(runs=1, sizes=(1,), rt_sizes=(1,), rt_duration_s=1.0, log=lambda m: None, sweep_flights=2)
     for key in ("rtf_3", "loop_s_3", "command_s_3", "floor_rtf_3", "sil_over_floor", "rtf_by_n", "realtime_by_n",
                 "period_breakdown_3", "machine"):
         assert r[key] is not None, key
@@ -25,5 +25,6 @@ def test_bench_reports_every_figure():
     flood = r["realtime_flood_3"]
     assert flood["p50_ms"] > 0 and 0.0 <= flood["missed_share"] <= 1.0
     assert isinstance(flood["commands_sent"], int) and isinstance(flood["commands_handled"], int)
+    assert r["sweep_flights_per_s"] > 0 and r["sweep_cpu_per_flight_s"] > 0 and set(r["sweep_by_workers"]) == {"1", "2"}
     text = bench.table(r)
     assert "rtf_3" in text and "floor" in text and "without lanes" in text and "commands at the leader" in text

@@ -4,9 +4,12 @@ The test builds its own hosts (namespaces, a bridge in a fourth namespace, veth 
 and removes them after; the leader's LOCAL_POSITION_NED crosses real interfaces.
 """
 
+import csv
 import os
 import shutil
+import signal
 import subprocess
+import sys
 
 import pytest
 
@@ -74,3 +77,41 @@ def test_fleet_file_errors_are_named(tmp_path):
     bad.write_text('[[host]]\naddress = "10.0.0.1"\n')
     with pytest.raises(scenario_mod.ScenarioError, match="1 host"):
         fleetfile.for_fleet(fleetfile.load(bad), 3, "127.0.0.1")
+
+
+def test_a_sweep_on_a_scheduler_and_a_worker_in_two_other_hosts(hosts, tmp_path):
+    """`dask scheduler` on one host, `dask worker` on another, the sweep's client beside the
+    scheduler: the flights are flown on the worker's host (on its own loopback)."""
+    sched_host, worker_host = hosts[0], hosts[1]
+    address = f"tcp://{sched_host.address}:8786"
+    spec = tmp_path / "sweep.toml"
+    spec.write_text('scenario = "paper_triangle"\nrepeats = 2\n[grid]\nduration_s = [3.0]\n')
+    procs = []
+    try:
+        procs.append(subprocess.Popen([*sched_host.command, sys.executable, "-m", "distributed.cli.dask_scheduler",
+                                       "--host", sched_host.address, "--port", "8786", "--no-dashboard"],
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True))
+        procs.append(subprocess.Popen([*worker_host.command, sys.executable, "-m", "distributed.cli.dask_worker",
+                                       address, "--host", worker_host.address, "--nthreads", "1", "--no-dashboard",
+                                       "--name", "worker-on-host-2"],
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True))
+        res = subprocess.run([*sched_host.command, sys.executable, "-m", "analysis.sweep", str(spec), "--out",
+                              str(tmp_path / "out"), "--scheduler", address], capture_output=True, text=True,
+                             timeout=300)
+        assert res.returncode == 0, res.stdout + res.stderr
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGTERM)
+        for p in procs:
+            try:
+                p.wait(20)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait()
+    with open(tmp_path / "out" / "results.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 2 and all(r["error"] == "" for r in rows)
+    assert all(r["worker"].startswith(f"tcp://{worker_host.address}:") for r in rows)
+    assert all(r["complete"] == "True" and float(r["flown_s"]) == 3.0 for r in rows)
+    assert not children_of(os.getpid())

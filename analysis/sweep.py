@@ -1,0 +1,369 @@
+"""Sweeps: grids and Monte Carlo of real SIL flights, on Dask distributed.
+
+    python -m analysis.sweep SWEEP.toml --out DIR [--workers N] [--scheduler tcp://HOST:8786] [--keep]
+
+Every point is a lockstep flight through the launcher's own flight code (processes, UDP,
+MAVLink), run on a Dask worker: by default a LocalCluster on this machine, one worker per
+usable CPU, each worker's flights pinned to its own CPU (the flight's lanes use only that
+CPU); with --scheduler, the workers of an existing cluster (`dask scheduler`, `dask worker`,
+or dask-jobqueue's). The sweep file is analysis/sweep_spec.py's.
+
+DIR gets, as flights finish:
+- results.csv: one row per flight: the varied fields (named as in the sweep file), seed,
+  every scalar of the flight's metrics.json, wall_s, cpu_s (the flight's processes), the
+  worker that flew it, and error (empty when there is none); results.jsonl holds the same
+  rows as they come;
+- flights/<key>/metrics.json for every flight (the whole run folder with --keep);
+- summary.json and plots/<metric>_vs_<field>.png (each metric against each varied field,
+  one series per law) at the end.
+Rerunning into the same DIR resumes: finished flights are not flown again. A changed sweep
+file aimed at an existing DIR is refused. Ctrl-C stops every flight and process; the rows
+already finished stay. A flight that fails is a row with its error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import os
+import resource
+import shutil
+import sys
+import time
+from pathlib import Path
+
+from analysis import sweep_spec
+
+SUMMARY_METRICS = ("steady_error_m", "settle_time_s", "max_tilt_deg", "min_separation_m", "link_loss_total")
+TIMING = ("loop_wall_s", "realtime_factor")  # metrics that differ from run to run; the rest are the flight's
+
+
+class SweepStopped(Exception):
+    """Ctrl-C."""
+
+
+# --- on a worker -----------------------------------------------------------------------------
+def _cpu_s() -> float:
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def _pin(cpus_per_worker: int | None) -> None:
+    """Pin this worker thread, and so the flight's processes and lanes, to the worker's own
+    CPUs (worker k of a LocalCluster gets CPUs k * n .. k * n + n - 1 of the machine's)."""
+    if not cpus_per_worker:
+        return
+    from distributed import get_worker
+
+    try:
+        index = int(get_worker().name)
+    except (ValueError, TypeError):
+        return
+    cpus = sorted(json.loads(os.environ["FORMATION_SIL_CPUS"]))
+    os.sched_setaffinity(0, [cpus[(index * cpus_per_worker + k) % len(cpus)] for k in range(cpus_per_worker)])
+
+
+_WARM = None  # this worker process's fork server (bridge/spawner.py), kept for all its flights
+
+
+def _spawner():
+    global _WARM
+    from bridge.spawner import Spawner
+
+    if _WARM is None or not _WARM.alive():
+        _WARM = Spawner()
+    return _WARM
+
+
+def fly_point(task: dict) -> dict:
+    """One flight on a worker: its row (never raises: a failure is the row's error)."""
+    from bridge import launch
+    import tomli_w
+
+    _pin(task.get("cpus_per_worker"))
+    out = Path(task["out"])
+    if out.exists():
+        shutil.rmtree(out)  # a flight cut short before: flown again from the start
+    out.mkdir(parents=True)
+    scenario = out / "point.toml"
+    with open(scenario, "wb") as fh:
+        tomli_w.dump(task["scenario"], fh)
+    t0, c0 = time.monotonic(), _cpu_s()
+    metrics, error, spawner = {}, None, None
+    try:
+        spawner = _spawner() if task.get("warm", True) else None
+        c0 += spawner.cpu_s() if spawner else 0.0
+        res = launch.run(scenario=scenario, out=out, plots=False, quiet=True, spawner=spawner)
+        metrics, error = res.metrics, res.error
+        if error is None and res.returncode:
+            error = f"the flight exited {res.returncode}"
+    except Exception as exc:  # a bad point or a dead node: the row says so, the sweep goes on
+        error = f"{type(exc).__name__}: {exc}"
+    wall = time.monotonic() - t0
+    try:
+        cpu = _cpu_s() + (spawner.cpu_s() if spawner else 0.0) - c0  # every process of the flight
+    except Exception:  # the server went with the flight: its CPU is not known
+        cpu = math.nan
+    if not task.get("keep"):
+        for p in out.iterdir():
+            if p.name != "metrics.json":
+                shutil.rmtree(p) if p.is_dir() else p.unlink()
+    row = {"key": task["key"], "values": task["values"], "seed": task["seed"], "wall_s": wall, "cpu_s": cpu,
+           "error": error or "", "worker": _worker_address()}
+    row["metrics"] = {k: v for k, v in metrics.items() if _scalar(v) and k not in ("wall_s", "error", "seed")}
+    if isinstance(metrics.get("wall_s"), (int, float)):
+        row["metrics"]["loop_wall_s"] = metrics["wall_s"]  # the flight loop alone; the row's wall_s is the whole flight
+    return row
+
+
+def _worker_address() -> str:
+    from distributed import get_worker
+
+    try:
+        return get_worker().address
+    except ValueError:  # not on a worker (called directly)
+        return ""
+
+
+def _scalar(v) -> bool:
+    return v is None or isinstance(v, (bool, int, float, str))
+
+
+# --- the sweep -------------------------------------------------------------------------------
+def _rows(path: Path) -> list[dict]:
+    if not path.exists():
+        return []
+    rows = []
+    for line in path.read_text().splitlines():
+        try:
+            rows.append(json.loads(line))
+        except json.JSONDecodeError:
+            break  # a line cut short by a kill: flown again
+    return rows
+
+
+def write_csv(path: Path, fields: list[str], rows: list[dict]) -> None:
+    """results.csv from the rows (written aside, then moved: never half a file)."""
+    metric_cols = sorted({k for r in rows for k in r["metrics"]} - set(fields))
+    cols = fields + ["seed"] + metric_cols + ["wall_s", "cpu_s", "worker", "error"]
+    tmp = path.with_suffix(".csv.tmp")
+    with open(tmp, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(cols)
+        for r in rows:
+            values = dict(r["values"])
+            w.writerow([values.get(f, "") for f in fields] + [r["seed"]]
+                       + ["" if r["metrics"].get(k) is None else r["metrics"][k] for k in metric_cols]
+                       + [f"{r['wall_s']:.3f}", f"{r['cpu_s']:.3f}", r.get("worker", ""), r["error"]])
+    tmp.replace(path)
+
+
+class Progress:
+    def __init__(self, total: int, done: int, stream=sys.stderr):
+        self.total, self.done, self.failed, self.stream = total, done, 0, stream
+        self.start_done, self.t0 = done, time.monotonic()
+        self.tty = stream.isatty()
+
+    def update(self, failed: bool = False) -> None:
+        self.done += 1
+        self.failed += int(failed)
+        flown = self.done - self.start_done
+        rate = flown / max(1e-9, time.monotonic() - self.t0)
+        left = (self.total - self.done) / rate if rate > 0 else math.inf
+        width = 30
+        bar = "#" * int(width * self.done / max(1, self.total))
+        eta = "?" if not math.isfinite(left) else f"{int(left // 60)}:{int(left % 60):02d}"
+        line = f"[{bar:<{width}}] {self.done}/{self.total} flights, {self.failed} failed, {eta} left"
+        print(("\r" + line) if self.tty else line, end="" if self.tty else "\n", file=self.stream, flush=True)
+
+    def close(self) -> None:
+        if self.tty:
+            print(file=self.stream)
+
+
+def run(sweep_file, out: str | Path, *, workers: int | None = None, scheduler: str | None = None,
+        keep: bool = False, quiet: bool = False) -> dict:
+    """Fly a sweep (a sweep file, or a sweep_spec.Sweep) into DIR, resuming what is there; the summary."""
+    sw = sweep_file if isinstance(sweep_file, sweep_spec.Sweep) else sweep_spec.load(sweep_file)
+    points = sw.check()  # every point's scenario, before anything flies
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    meta = out / "sweep.json"
+    if meta.exists():
+        old = json.loads(meta.read_text())
+        if old.get("fingerprint") != sw.fingerprint:
+            raise sweep_spec.SweepError(f"{out} holds another sweep (made from {old.get('sweep_file')}); the sweep "
+                                        "file or its scenario has changed since. Use a new --out, or delete it")
+    else:
+        source = "a sweep table" if isinstance(sweep_file, sweep_spec.Sweep) else str(Path(sweep_file).resolve())
+        meta.write_text(json.dumps({"fingerprint": sw.fingerprint, "sweep_file": source,
+                                    "fields": sw.fields, "points": len(points)}, indent=2) + "\n")
+    jsonl = out / "results.jsonl"
+    rows = _rows(jsonl)
+    done = {r["key"] for r in rows}
+    todo = [p for p in points if p.key not in done]
+    progress = None if quiet else Progress(len(points), len(points) - len(todo))
+    try:
+        if todo:
+            _fly(sw, todo, out, jsonl, workers=workers, scheduler=scheduler, keep=keep, progress=progress)
+    finally:  # stopped or not, results.csv has every finished flight
+        if progress:
+            progress.close()
+        rows = _rows(jsonl)
+        write_csv(out / "results.csv", sw.fields, rows)
+    summary = summarize(sw.fields, rows)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+    plot(out / "plots", sw.fields, rows)
+    return summary
+
+
+def _fly(sw, todo, out: Path, jsonl: Path, *, workers, scheduler, keep, progress) -> list[dict]:
+    import logging
+
+    from distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    per_worker = None
+    if scheduler:
+        client = Client(scheduler, timeout="30s")
+    else:
+        cpus = sorted(os.sched_getaffinity(0))
+        n = workers or len(cpus)
+        per_worker = max(1, len(cpus) // n)
+        os.environ["FORMATION_SIL_CPUS"] = json.dumps(cpus)  # the workers inherit it
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                               dashboard_address=None, silence_logs=logging.ERROR)
+        client = Client(cluster)
+    new: list[dict] = []
+    futures = []
+    try:
+        tasks = [{"key": p.key, "values": [list(v) for v in p.values], "seed": p.seed,
+                  "scenario": sw.scenario_dict(p), "out": str(out / "flights" / p.key), "keep": keep,
+                  "cpus_per_worker": per_worker} for p in todo]
+        futures = [client.submit(fly_point, t, key=f"flight-{t['key']}", pure=False) for t in tasks]
+        with open(jsonl, "a") as fh:
+            last_csv = time.monotonic()
+            for fut in as_completed(futures):
+                row = fut.result()
+                fh.write(json.dumps(row) + "\n")
+                fh.flush()
+                new.append(row)
+                if progress:
+                    progress.update(failed=bool(row["error"]))
+                if time.monotonic() - last_csv > 1.0:
+                    write_csv(out / "results.csv", sw.fields, _rows(jsonl))
+                    last_csv = time.monotonic()
+    except KeyboardInterrupt:
+        client.cancel(futures)
+        client.run(_stop_flights)  # each worker stops the fleets it is flying: no process is left
+        raise SweepStopped() from None
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+            _stop_resource_tracker()
+    return new
+
+
+def _stop_resource_tracker() -> None:
+    """multiprocessing's resource tracker, started for the LocalCluster's spawned workers,
+    would outlive the sweep until this process exits: it is stopped with the cluster."""
+    from multiprocessing import resource_tracker
+
+    stop = getattr(resource_tracker._resource_tracker, "_stop", None)
+    if stop is not None:
+        try:
+            stop()
+        except (OSError, ChildProcessError):
+            pass
+
+
+def _stop_flights() -> int:
+    from bridge import fleet
+
+    return fleet.stop_all()
+
+
+def summarize(fields: list[str], rows: list[dict]) -> dict:
+    ok = [r for r in rows if not r["error"]]
+    out: dict = {"flights": len(rows), "failed": len(rows) - len(ok), "fields": fields, "metrics": {}, "by_field": {},
+                 "cpu_per_flight_s": _mean([r["cpu_s"] for r in rows]), "wall_per_flight_s": _mean([r["wall_s"] for r in rows])}
+    for m in SUMMARY_METRICS:
+        vals = [r["metrics"].get(m) for r in ok if isinstance(r["metrics"].get(m), (int, float))]
+        if vals:
+            out["metrics"][m] = {"mean": _mean(vals), "min": min(vals), "max": max(vals), "n": len(vals)}
+    for f in fields:
+        groups: dict = {}
+        for r in ok:
+            groups.setdefault(json.dumps(dict(r["values"])[f]), []).append(r)
+        out["by_field"][f] = {k: {m: _mean([g["metrics"].get(m) for g in grp if isinstance(g["metrics"].get(m), (int, float))])
+                                  for m in SUMMARY_METRICS} for k, grp in groups.items()}
+    return out
+
+
+def _mean(xs):
+    xs = [x for x in xs if x is not None]
+    return sum(xs) / len(xs) if xs else None
+
+
+def plot(folder: Path, fields: list[str], rows: list[dict]) -> None:
+    """Each summary metric against each numeric varied field, one series per law."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ok = [r for r in rows if not r["error"]]
+    if not ok:
+        return
+    folder.mkdir(parents=True, exist_ok=True)
+    laws = sorted({r["metrics"].get("law", "?") for r in ok})
+    for f in fields:
+        xs = [dict(r["values"])[f] for r in ok]
+        if not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in xs):
+            continue  # a field of names (a law, an airframe) is a series, not an axis
+        for m in SUMMARY_METRICS:
+            if not any(isinstance(r["metrics"].get(m), (int, float)) for r in ok):
+                continue
+            fig, ax = plt.subplots(figsize=(5.5, 3.8))
+            for law in laws:
+                pts = sorted((dict(r["values"])[f], r["metrics"][m]) for r in ok
+                             if r["metrics"].get("law", "?") == law and isinstance(r["metrics"].get(m), (int, float)))
+                if pts:
+                    ax.plot([p[0] for p in pts], [p[1] for p in pts], "o", ms=4, alpha=0.7, label=law)
+            ax.set_xlabel(f)
+            ax.set_ylabel(m)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8)
+            fig.tight_layout()
+            fig.savefig(folder / f"{m}_vs_{f.replace('.', '_')}.png", dpi=110)
+            plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m analysis.sweep", description="Fly a sweep of SIL flights on Dask.")
+    p.add_argument("sweep", help="sweep file (TOML)")
+    p.add_argument("--out", required=True, help="folder for results.csv, summary.json, plots/ and flights/")
+    p.add_argument("--workers", type=int, default=None, help="local workers (default: one per usable CPU)")
+    p.add_argument("--scheduler", default=None, help="an existing Dask scheduler, tcp://HOST:8786")
+    p.add_argument("--keep", action="store_true", help="keep each flight's whole run folder")
+    a = p.parse_args(argv)
+    if a.workers is not None and a.workers < 1:
+        print("error: --workers must be >= 1", file=sys.stderr)
+        return 2
+    try:
+        s = run(a.sweep, a.out, workers=a.workers, scheduler=a.scheduler, keep=a.keep)
+    except sweep_spec.SweepError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except SweepStopped:
+        print("\nstopped: the finished flights are in results.csv; run again to go on", file=sys.stderr)
+        return 130
+    print(f"{s['flights']} flights, {s['failed']} failed -> {Path(a.out) / 'results.csv'}")
+    return 1 if s["failed"] else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

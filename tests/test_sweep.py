@@ -1,0 +1,164 @@
+"""Sweeps: the sweep file checked before anything flies, and real SIL flights on a Dask LocalCluster
+(on loopback): rows, resume, a refused change, a failed flight as a row, and Ctrl-C."""
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from analysis import sweep, sweep_spec
+from bridge import launch
+from tests.conftest import children_of
+
+
+def _spec(tmp_path, text, name="s.toml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def test_points_grid_random_and_repeats_with_independent_streams(tmp_path):
+    base = 'scenario = "paper_triangle"\nrepeats = 2\nseed = 7\n[grid]\n"wind.speed_m_s" = [0.0, 2.0]\nlaw = ["tracking", "paper"]\n'
+    one = sweep_spec.load(_spec(tmp_path, base + '[random]\nsamples = 3\n"wind.from_deg" = { uniform = [0.0, 360.0] }\n'))
+    pts = one.check()
+    assert len(pts) == 2 * 2 * 3 * 2 and len({p.key for p in pts}) == len(pts)
+    assert sorted({p.seed for p in pts}) == [7, 8]  # the same seeds at every point
+    two = sweep_spec.load(_spec(tmp_path, base + '[random]\nsamples = 3\n"links.leader.loss" = { choice = [0.0, 0.1] }\n'
+                                '"wind.from_deg" = { uniform = [0.0, 360.0] }\n', "t.toml"))
+    assert two.draws()["wind.from_deg"] == one.draws()["wind.from_deg"]  # a new field leaves the others' draws
+    assert all(0.0 <= v < 360.0 for v in one.draws()["wind.from_deg"])
+    assert set(two.draws()["links.leader.loss"]) <= {0.0, 0.1}
+    assert one.fingerprint != two.fingerprint
+    d = one.scenario_dict(pts[-1])
+    assert d["law"] == {"name": "paper"} and d["wind"]["speed_m_s"] == 2.0 and d["seed"] == 8
+
+
+@pytest.mark.parametrize("text, words", [
+    ('[grid]\n"wind.gust" = [1.0]\n', "no field 'gust' in 'wind'"),
+    ('[grid]\n"weather.speed" = [1.0]\n', "no table 'weather'"),
+    ('[grid]\n"wind.turbulence" = ["hurricane"]\n', "wind.turbulence = 'hurricane' is not a scenario"),
+    ('[grid]\nlaw = ["nosuchlaw"]\n', "law = 'nosuchlaw'"),
+    ('[grid]\nseed = [1, 2]\n', "flight seeds come from"),
+    ('[random]\n"wind.from_deg" = { uniform = [0.0, 360.0] }\n', "needs samples = N"),
+    ('[random]\nsamples = 2\n"wind.from_deg" = { gamma = [1.0, 2.0] }\n', "must be one of"),
+    ('[random]\nsamples = 2\n"wind.from_deg" = { uniform = [5.0, 1.0] }\n', "low < high"),
+    ('repeats = 0\n', "repeats must be a whole number >= 1"),
+    ('colour = "red"\n', "unknown key 'colour'"),
+])
+def test_a_bad_sweep_file_is_named_before_anything_flies(tmp_path, text, words):
+    with pytest.raises(sweep_spec.SweepError, match=words.replace("(", r"\(").replace("[", r"\[")):
+        sweep_spec.load(_spec(tmp_path, 'scenario = "paper_triangle"\n' + text)).check()
+
+
+def test_an_unknown_scenario_is_named(tmp_path):
+    with pytest.raises(sweep_spec.SweepError, match="neither a file nor one of"):
+        sweep_spec.load(_spec(tmp_path, 'scenario = "nowhere"\n'))
+
+
+SMALL = """scenario = "paper_triangle"
+repeats = 2
+seed = 3
+[grid]
+law = ["tracking", "paper"]
+"duration_s" = [4.0]
+"""
+
+
+@pytest.mark.flight
+def test_a_sweep_flies_real_flights_resumes_and_refuses_a_changed_file(tmp_path):
+    spec = _spec(tmp_path, SMALL)
+    out = tmp_path / "out"
+    s = sweep.run(spec, out, workers=2, quiet=True)
+    assert s["flights"] == 4 and s["failed"] == 0
+    with open(out / "results.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 4 and {r["law"] for r in rows} == {"tracking", "paper"} and {r["seed"] for r in rows} == {"3", "4"}
+    for col in ("duration_s", "steady_error_m", "settle_time_s", "max_tilt_deg", "wall_s", "cpu_s", "error"):
+        assert col in rows[0], col
+    assert all(r["error"] == "" and float(r["cpu_s"]) > 0 for r in rows)
+    flights = sorted((out / "flights").iterdir())
+    assert len(flights) == 4 and all([p.name for p in f.iterdir()] == ["metrics.json"] for f in flights)
+    assert (out / "summary.json").exists() and list((out / "plots").glob("*.png"))
+    # a row is a standalone launch of the same scenario and seed: the same metrics
+    row = next(r for r in rows if r["law"] == "paper" and r["seed"] == "4")
+    alone = launch.run(law="paper", duration_s=4.0, seed=4, out=tmp_path / "alone", plots=False).metrics
+    for k, v in alone.items():
+        if k in row and k not in sweep.TIMING and k not in ("wall_s", "error") and v is not None:
+            assert str(v) == row[k], k
+    # resume: nothing flown again
+    before = (out / "results.jsonl").read_text()
+    s = sweep.run(spec, out, workers=2, quiet=True)
+    assert s["flights"] == 4 and (out / "results.jsonl").read_text() == before
+    # a changed sweep file aimed at the same folder is refused
+    spec.write_text(SMALL.replace("repeats = 2", "repeats = 3"))
+    with pytest.raises(sweep_spec.SweepError, match="holds another sweep"):
+        sweep.run(spec, out, workers=1, quiet=True)
+    assert not children_of(os.getpid())
+
+
+FAILING_LAW = '''
+from controllers.law import PositionLaw, ThrustCommand
+
+
+class Breaks(PositionLaw):
+    """Hovers, then fails at 1 s (a law that diverges)."""
+
+    def update(self, inp):
+        if inp.t > 1.0:
+            raise RuntimeError("diverged")
+        return ThrustCommand(self.airframe.mass_kg * self.airframe.g_m_s2, (0.0, 0.0, 1.0))
+'''
+
+
+@pytest.mark.flight
+def test_a_failing_flight_is_a_row_with_its_error_not_the_end_of_the_sweep(tmp_path, monkeypatch):
+    (tmp_path / "laws").mkdir()
+    (tmp_path / "laws" / "breaking.py").write_text(FAILING_LAW)
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(tmp_path / "laws"), os.environ.get("PYTHONPATH", "")]))
+    sys.path.insert(0, str(tmp_path / "laws"))  # this process checks the law before anything flies
+    try:
+        spec = _spec(tmp_path, 'scenario = "paper_triangle"\n[grid]\nlaw = ["tracking", "breaking:Breaks"]\n'
+                               'duration_s = [3.0]\n')
+        s = sweep.run(spec, tmp_path / "out", workers=1, quiet=True)
+    finally:
+        sys.path.remove(str(tmp_path / "laws"))
+    assert s["flights"] == 2 and s["failed"] == 1
+    with open(tmp_path / "out" / "results.csv") as fh:
+        rows = {r["law"]: r for r in csv.DictReader(fh)}
+    assert rows["tracking"]["error"] == ""
+    assert "diverged" in rows["breaking:Breaks"]["error"] and "vehicle" in rows["breaking:Breaks"]["error"]
+
+
+@pytest.mark.flight
+def test_ctrl_c_stops_the_sweep_leaves_no_process_and_keeps_the_finished_rows(tmp_path):
+    spec = _spec(tmp_path, 'scenario = "paper_triangle"\nrepeats = 12\n[grid]\nduration_s = [6.0]\n')
+    out = tmp_path / "out"
+    p = subprocess.Popen([sys.executable, "-m", "analysis.sweep", str(spec), "--out", str(out), "--workers", "2"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 180
+        while time.monotonic() < deadline and p.poll() is None:
+            if (out / "results.jsonl").exists() and (out / "results.jsonl").read_text().count("\n") >= 2:
+                break
+            time.sleep(0.1)
+        assert p.poll() is None, p.communicate()
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=120)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+    assert p.returncode == 130 and "stopped" in err
+    finished = (out / "results.jsonl").read_text().count("\n")
+    with open(out / "results.csv") as fh:
+        assert 2 <= len(list(csv.DictReader(fh))) == finished < 12
+    assert not children_of(os.getpid())  # the workers and every flight's nodes are gone
+    # and it resumes from there
+    s = sweep.run(spec, out, workers=2, quiet=True)
+    assert s["flights"] == 12 and s["failed"] == 0
