@@ -17,6 +17,7 @@ are started cold, as before.
 from __future__ import annotations
 
 import fcntl
+import gc
 import importlib
 import io
 import json
@@ -169,6 +170,11 @@ class WarmProcess:
 def _serve(sock: socket.socket, warm: list[str]) -> None:
     for name in warm:
         importlib.import_module(name)
+    # What the imports made is frozen before any fork: a child's collections (a node's
+    # runtime.start_flight() makes a full one) then walk only what the child makes, and do
+    # not write every object's header, which would copy every page of the heap.
+    gc.collect()
+    gc.freeze()
     wake_r, wake_w = os.pipe()
     os.set_blocking(wake_w, False)
     signal.set_wakeup_fd(wake_w)
