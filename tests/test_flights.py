@@ -162,6 +162,7 @@ def test_ctrl_c_stops_everything_and_leaves_readable_logs(tmp_path):
     (["--duration", "-1"], "duration_s"),
     (["--wind", "-3"], "speed_m_s"),
     (["--gcs", "tcp:1.2.3.4:5"], "--gcs"),
+    (["--api-port-base", "80"], "--api-port-base must be 0 (none) or a port in [1024"),
     (["--scenario", "/nonexistent.toml"], "does not exist"),
 ])
 def test_bad_options_are_named_before_anything_starts(args, field, tmp_path):
