@@ -114,8 +114,11 @@ def test_inconsistent_rates_fail_fast(udp_pair):
                            st.binary(max_size=600))))
 def test_any_datagram_is_handled_without_raising(node, buf):
     n, client, _ = node
+    n.owner = client.getsockname()  # the controller the launcher named: only it may step the vehicle
     k = n.k
     n.handle(buf, ("127.0.0.1", 9))  # a stranger: nothing it sends may step the vehicle
+    assert n.k == k
+    n.handle(buf, client.getsockname())  # the owner: at most one frame per datagram, and no exception
     assert n.k in (k, k + 1)
 
 
