@@ -211,6 +211,7 @@ def run(out: str | Path, law: str | None = "tracking", vehicles: int | None = 3,
     m.update(metrics.min_separation(traj))
     m["per_vehicle"] = metrics.slot_errors(traj, sc.steady_window_s)
     m["events"] = runfolder.fleet_events(m.pop("vehicle_events"), sc)
+    m["crashes"] = [e for e in m["events"] if e["event"] == "crash"]
     m["checks"] = [{"name": n, "text": txt, "ok": ok} for n, txt, ok in runfolder.check(dict(m, flown_s=sc.duration_s,
                                                                                          link_loss_total=0), sc.expect)]
     m["ramp_lag_m"] = {str(k): v for k, v in ramp_lag(traj, sc).items()}

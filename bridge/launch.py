@@ -255,6 +255,14 @@ def summary(res: RunResult) -> str:
         f"  max tilt {m['max_tilt_deg']:.1f} deg   thrust {m['thrust_min_n']:.1f}..{m['thrust_max_n']:.1f} N   "
         f"link loss {m['link_loss_total']}",
     ]
+    rt = m.get("realtime")
+    if rt is not None and not rt["ok"] and rt["missed_pct"] is not None:
+        lines.append(f"  WARNING: this host could not hold {m['control_rate_hz']:g} Hz for {m['vehicles']} vehicles: p99 lateness "
+                     f"{rt['p99_lateness_ms']:.1f} ms, {rt['missed_pct']:.2f} % of ticks missed (max "
+                     f"{rt['max_lateness_ms']:.0f} ms late); the flight is not what the laws would do on time. "
+                     "Try lockstep (no --realtime), or fewer vehicles")
+    for c in m.get("crashes", []):
+        lines.append(f"  CRASH: vehicle {c['vehicle']} at t = {c['t_s']:.2f} s: {c['why']}")
     lines.append("  vehicle  final slot error  max tilt  thrust range")
     for v in m.get("per_vehicle", []):
         lines.append(f"  {v['vehicle']:>7}  {v['final_slot_error_m']:>13.4f} m  {v['max_tilt_deg']:>6.1f} deg"

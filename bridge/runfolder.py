@@ -101,7 +101,7 @@ def metrics(run: Path, sc, *, wall_s: float | None, realtime: bool, gains: dict)
     m.update({
         "vehicles": sc.vehicles, "airframes": list(sc.airframes), "duration_s": sc.duration_s, "flown_s": flown,
         "law": sc.law, "law_params": sc.law_params_dict, "gains": gains,
-        "mode": "realtime" if realtime else "lockstep", "seed": sc.seed,
+        "mode": "realtime" if realtime else "lockstep", "seed": sc.seed, "control_rate_hz": sc.control_rate_hz,
         "wind": {"speed_m_s": sc.wind.speed_m_s, "from_deg": sc.wind.from_deg, "turbulence": sc.wind.turbulence},
         "max_tilt_deg": float(np.max(traj["tilt_deg"])) if len(t) else None,
         "thrust_min_n": float(np.min(traj["f_cmd_n"])) if len(t) else None,
@@ -112,6 +112,7 @@ def metrics(run: Path, sc, *, wall_s: float | None, realtime: bool, gains: dict)
         "sim_faults": {f"sim{i + 1}": s["faults"] for i, s in enumerate(sims) if s},
         "complete": all(r is not None and not r.get("interrupted") and not r.get("error") for r in reports),
         "events": fleet_events([e for r in reports if r for e in r.get("events", [])], sc),
+        "crashes": [e for r in reports if r for e in r.get("events", []) if e["event"] == "crash"],
         "leader_timeout_s": sc.leader_timeout_s, "topology": sc.topology,
     })
     m.update(fom.min_separation(traj))
@@ -122,7 +123,34 @@ def metrics(run: Path, sc, *, wall_s: float | None, realtime: bool, gains: dict)
                     "thrust_min_n": float(np.min(traj["f_cmd_n"][sel])), "thrust_max_n": float(np.max(traj["f_cmd_n"][sel]))})
     if realtime:
         m["tick_lateness_ms"] = {f"sim{i + 1}": s.get("tick_lateness_ms") for i, s in enumerate(sims) if s}
+        m["realtime"] = realtime_health([s for s in sims if s])
     return m
+
+
+REALTIME_MISSED_PCT_MAX = 0.1  # a realtime flight holds its rate when fewer ticks than this miss their slot ...
+REALTIME_P99_MS_MAX = 5.0  # ... and 99 % of the ticks start less than this late
+
+
+def realtime_health(sims: list[dict]) -> dict:
+    """Whether the host held the control rate, from the sim nodes' tick reports: the share of
+    ticks that started a whole period late (missed), the worst node's p99 lateness and the
+    latest tick, and `ok` against REALTIME_MISSED_PCT_MAX and REALTIME_P99_MS_MAX."""
+    ticks = sum(s.get("ticks") or 0 for s in sims)
+    missed = sum(s.get("missed_deadlines") or 0 for s in sims)
+    lat = [s["tick_lateness_ms"] for s in sims if s.get("tick_lateness_ms")]
+    p99 = max((x["p99"] for x in lat), default=None)
+    worst = max((x["max"] for x in lat), default=None)
+    pct = 100.0 * missed / ticks if ticks else None
+    ok = pct is not None and pct < REALTIME_MISSED_PCT_MAX and p99 is not None and p99 < REALTIME_P99_MS_MAX
+    return {"missed_pct": pct, "p99_lateness_ms": p99, "max_lateness_ms": worst, "ok": ok, "ticks": ticks,
+            "limits": {"missed_pct_max": REALTIME_MISSED_PCT_MAX, "p99_lateness_ms_max": REALTIME_P99_MS_MAX}}
+
+
+def _realtime_text(rt: dict) -> str:
+    if rt["missed_pct"] is None:
+        return "no ticks reported"
+    return (f"{rt['missed_pct']:.3f} % of ticks missed (< {rt['limits']['missed_pct_max']} %), p99 lateness "
+            f"{rt['p99_lateness_ms']:.2f} ms (< {rt['limits']['p99_lateness_ms_max']} ms), max {rt['max_lateness_ms']:.1f} ms")
 
 
 def fleet_events(vehicle_events: list[dict], sc) -> list[dict]:
@@ -160,6 +188,13 @@ def check(m: dict, expect) -> list[tuple[str, str, bool]]:
     if expect.link_loss_max is not None:
         v = m["link_loss_total"]
         rows.append(("link loss", f"{v} (<= {expect.link_loss_max})", v <= expect.link_loss_max))
+    rt = m.get("realtime")
+    if rt is not None:
+        rows.append(("realtime", _realtime_text(rt), bool(rt["ok"])))
+    crashes = m.get("crashes") or []
+    rows.append(("crashes", f"{len(crashes)} (<= {expect.crashes_max})"
+                 + "".join(f"; vehicle {c['vehicle']} at {c['t_s']:.2f} s: {c['why']}" for c in crashes[:3]),
+                 len(crashes) <= expect.crashes_max))
     if expect.min_separation_m is not None:
         v = m.get("min_separation_m")
         pair = m.get("min_separation_pair")

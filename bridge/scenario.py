@@ -58,6 +58,7 @@ class Expect:
     link_loss_max: int | None = None
     max_tilt_deg: float | None = None
     min_separation_m: float | None = None  # the closest two vehicles may come, m
+    crashes_max: int = 0  # crashes (controllers/crash.py) a flight may have
 
 
 @dataclass(frozen=True)
@@ -348,7 +349,7 @@ def from_dict(d: dict, source: str = "scenario") -> Scenario:
         t = _check_keys(f"{source}: [expect]", d["expect"], {f.name for f in fields(Expect)})
         e = {}
         for k, v in t.items():
-            e[k] = (_integer(f"{source}: [expect] {k}", v, minimum=0) if k == "link_loss_max"
+            e[k] = (_integer(f"{source}: [expect] {k}", v, minimum=0) if k in ("link_loss_max", "crashes_max")
                     else _number(f"{source}: [expect] {k}", v, positive=True))
         kw["expect"] = Expect(**e)
     if "links" in d:

@@ -18,6 +18,7 @@ from typing import NamedTuple
 from aircraft import model as aircraft_model
 from controllers import formation, guidance, paths
 from controllers.cascade import Output, VehicleController
+from controllers.crash import CrashWatch
 from controllers.law import ZERO, Heard, Reference, VehicleState
 from controllers.leader_link import LeaderTracker
 from controllers.params import ParamRefused, VehicleParams
@@ -54,6 +55,7 @@ class VehicleStep:
         self._scheduled = list(sc.commands_for(vehicle))  # (at_s, command) from [[events]], in time order
         self._recorded: list[dict] = []  # commands and parameters, for metrics.json events
         self._idle = Output((0.0,) * len(self.model.rotors), 0.0, (0.0, 0.0, 1.0), ZERO)
+        self.crash = CrashWatch(vehicle)  # the ground of the simulated world is flat at z = 0
         self.carry_forward = getattr(self.cascade.law, "carry_forward", True)
         self.follows = sc.followed(vehicle)  # the topology's: the vehicle its reference is built on
         self.tracker = LeaderTracker(sc.leader_timeout_s) if self.follows is not None else None
@@ -137,6 +139,8 @@ class VehicleStep:
         """The throttles for period t (s); raises cascade.LawFailure if the law fails."""
         if self._scheduled and t >= self._scheduled[0][0] - 1e-9:
             self._run_scheduled(t)
+        if self.crash.crash is None and self.crash.check(t, s.r[2], s.v, s.R):
+            self._crashed(t)
         ref, event = self.reference(t, s)
         ref = self.guidance.reference(t, s.r, s.v, ref)
         if not self.guidance.armed:
@@ -155,3 +159,8 @@ class VehicleStep:
             except (guidance.CommandRefused, ParamRefused) as exc:
                 self.record({"t_s": round(t, 6), "event": "command_refused", "command": type(cmd).__name__,
                              "by": "scenario", "reason": str(exc)})
+
+    def _crashed(self, t: float) -> None:
+        why = self.crash.crash["why"]
+        self.record(dict(self.crash.crash))
+        self.guidance.notices.append(guidance.Notice("text", f"V{self.i} CRASHED at {t:.2f} s: {why}", 2))
