@@ -261,8 +261,11 @@ def summary(res: RunResult) -> str:
                      f"{rt['p99_lateness_ms']:.1f} ms, {rt['missed_pct']:.2f} % of ticks missed (max "
                      f"{rt['max_lateness_ms']:.0f} ms late); the flight is not what the laws would do on time. "
                      "Try lockstep (no --realtime), or fewer vehicles")
-    for c in m.get("crashes", []):
+    crashes = m.get("crashes", [])
+    for c in crashes[:10]:
         lines.append(f"  CRASH: vehicle {c['vehicle']} at t = {c['t_s']:.2f} s: {c['why']}")
+    if len(crashes) > 10:
+        lines.append(f"  ... and {len(crashes) - 10} more crashes (metrics.json: crashes)")
     lines.append("  vehicle  final slot error  max tilt  thrust range")
     for v in m.get("per_vehicle", []):
         lines.append(f"  {v['vehicle']:>7}  {v['final_slot_error_m']:>13.4f} m  {v['max_tilt_deg']:>6.1f} deg"
