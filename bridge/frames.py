@@ -122,6 +122,10 @@ class LocalTangentFrame:
         # the east axis lies in the equatorial plane: e[2] is 0
         return (e[0] * dx + e[1] * dy, n[0] * dx + n[1] * dy + n[2] * dz, u[0] * dx + u[1] * dy + u[2] * dz)
 
+    def enu_of_degrees(self, lat_deg: float, lon_deg: float, h_m: float) -> Vec3:
+        """A position in degrees and metres above the sphere (MAVLink's, a scenario's) -> ENU m."""
+        return self.to_enu(math.radians(lat_deg), math.radians(lon_deg), h_m)
+
     def to_geodetic(self, enu: Vec3) -> Vec3:
         """ENU (m) -> (lat rad, lon rad, h m)."""
         x = tuple(self._o[k] + enu[0] * self._e[k] + enu[1] * self._n[k] + enu[2] * self._u[k] for k in range(3))

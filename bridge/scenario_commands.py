@@ -15,8 +15,6 @@ lockstep. Keys of an event, besides at_s:
 
 from __future__ import annotations
 
-import math
-
 from bridge import checks
 from bridge.frames import LocalTangentFrame
 from controllers import guidance
@@ -113,7 +111,7 @@ def _command(c: dict, tangent: LocalTangentFrame):
         if "to_m" in c:
             r = c["to_m"]
         else:
-            r = tangent.to_enu(math.radians(c["lat_deg"]), math.radians(c["lon_deg"]), c["alt_m"])
+            r = tangent.enu_of_degrees(c["lat_deg"], c["lon_deg"], c["alt_m"])
         return guidance.Goto(tuple(r), speed)
     if name == "speed":
         return guidance.SetSpeed(speed)

@@ -243,8 +243,8 @@ class GroundStationLink:
                 if msg.coordinate_frame not in SETPOINT_FRAMES_GLOBAL:
                     raise guidance.CommandRefused(f"offboard setpoints in frame {msg.coordinate_frame}: only the "
                                                   "GLOBAL_*_INT frames are supported")
-                r = None if mask & IGNORE_POSITION else self.steering.tangent.to_enu(
-                    math.radians(msg.lat_int * 1e-7), math.radians(msg.lon_int * 1e-7), msg.alt)
+                r = None if mask & IGNORE_POSITION else self.steering.tangent.enu_of_degrees(
+                    mavlink_io.from_deg_e7(msg.lat_int), mavlink_io.from_deg_e7(msg.lon_int), msg.alt)
             v = None if mask & IGNORE_VELOCITY else frames.ned_to_enu((msg.vx, msg.vy, msg.vz))
             yaw = None if mask & IGNORE_YAW or math.isnan(msg.yaw) else frames.yaw_enu_from_heading_ned(msg.yaw)
             self.step.command(self.now, guidance.Setpoint(r, v, yaw))

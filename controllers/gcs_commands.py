@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 
 from bridge import frames
-from controllers import gcs_modes, guidance
+from controllers import gcs_modes, guidance, mavlink_io
 from controllers.mavlink_io import mavlink2 as M
 from controllers.params import ParamRefused
 
@@ -45,7 +45,7 @@ class Refused(Exception):
 def global_to_enu(tangent: frames.LocalTangentFrame, lat_deg: float, lon_deg: float, alt_m: float):
     """A global position (deg, m above the ground; the ground of the simulated planet is at
     0 m, so AMSL and relative altitudes agree) -> m ENU in the scenario's frame."""
-    return tangent.to_enu(math.radians(lat_deg), math.radians(lon_deg), alt_m)
+    return tangent.enu_of_degrees(lat_deg, lon_deg, alt_m)
 
 
 class Steering:
@@ -150,7 +150,7 @@ def _position(msg) -> tuple[float | None, float | None]:
     """(lat, lon) in degrees of a command's param5/6 (COMMAND_LONG) or x/y (COMMAND_INT,
     degE7); None where the command leaves it to the vehicle (NaN, 0 or INT32_MAX)."""
     if hasattr(msg, "x"):
-        vals = [None if v in (0, INT32_MAX) else v * 1e-7 for v in (msg.x, msg.y)]
+        vals = [None if v in (0, INT32_MAX) else mavlink_io.from_deg_e7(v) for v in (msg.x, msg.y)]
     else:
         vals = [None if (math.isnan(v) or v == 0.0) else v for v in (msg.param5, msg.param6)]
     return vals[0], vals[1]

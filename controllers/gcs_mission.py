@@ -19,8 +19,8 @@ from __future__ import annotations
 import math
 
 from bridge import frames
-from controllers import guidance
-from controllers.gcs_commands import GLOBAL_FRAMES, global_to_enu
+from controllers import guidance, mavlink_io
+from controllers.gcs_commands import GLOBAL_FRAMES
 from controllers.mavlink_io import mavlink2 as M
 from controllers.params import ParamRefused
 
@@ -62,7 +62,7 @@ class MissionServer:
             expected = len(up["items"])
             if msg.seq != expected:
                 return [self._request(peer, expected)]
-            x, y = (msg.x, msg.y) if kind == "MISSION_ITEM_INT" else (int(round(msg.x * 1e7)), int(round(msg.y * 1e7)))
+            x, y = (msg.x, msg.y) if kind == "MISSION_ITEM_INT" else (mavlink_io.to_deg_e7(msg.x), mavlink_io.to_deg_e7(msg.y))
             up["items"].append((msg.seq, msg.frame, msg.command, msg.param1, msg.param2, msg.param3, msg.param4,
                                 x, y, msg.z))
             if len(up["items"]) < up["count"]:
@@ -78,7 +78,8 @@ class MissionServer:
             current = 1 if self.seqs and seq == self.seqs[min(self.step.guidance.current, len(self.seqs) - 1)] else 0
             if kind == "MISSION_REQUEST":
                 return [self._pack(mav.mission_item_encode(peer[0], peer[1], seq, frame, cmd, current, 1, p1, p2, p3,
-                                                           p4, x * 1e-7, y * 1e-7, z, mtype))]
+                                                           p4, mavlink_io.from_deg_e7(x), mavlink_io.from_deg_e7(y), z,
+                                                           mtype))]
             return [self._pack(mav.mission_item_int_encode(peer[0], peer[1], seq, frame, cmd, current, 1, p1, p2, p3,
                                                            p4, x, y, z, mtype))]
         if kind == "MISSION_CLEAR_ALL":
@@ -118,7 +119,7 @@ class MissionServer:
             if not all(math.isfinite(v) for v in (p1, p2, z)) or p1 < 0 or p2 < 0:
                 self.status = f"mission item {seq}: hold time, acceptance radius and altitude must be finite and >= 0"
                 return M.MAV_MISSION_INVALID_PARAM1
-            r = global_to_enu(self.tangent, x * 1e-7, y * 1e-7, z)
+            r = self.tangent.enu_of_degrees(mavlink_io.from_deg_e7(x), mavlink_io.from_deg_e7(y), z)
             yaw = None if math.isnan(p4) else frames.yaw_enu_from_heading_ned(math.radians(p4))
             flown.append(guidance.MissionItem(r, p1, p2 if p2 > 0 else DEFAULT_ACCEPT_M, yaw, speed))
             seqs.append(seq)

@@ -24,7 +24,7 @@ the scenario's frame (origin on the ground), times are the flight's seconds.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from bridge.frames import Vec3
 from controllers.law import ZERO, Reference

@@ -111,6 +111,16 @@ def encode_attitude(mav: mavlink2.MAVLink, t: float, euler_ned: Vec3, w_flu: Vec
             or pack(mav, mav.attitude_encode(ms, roll, pitch, yaw, p, q, r)))
 
 
+def from_deg_e7(v: int) -> float:
+    """A latitude or longitude in MAVLink's degE7 (int) -> degrees."""
+    return v * 1e-7
+
+
+def to_deg_e7(deg: float) -> int:
+    """Degrees -> MAVLink's degE7 (int)."""
+    return int(round(deg * 1e7))
+
+
 def encode_global_position(mav: mavlink2.MAVLink, t: float, geodetic: Vec3, v_enu: Vec3, heading: float) -> bytes:
     """GLOBAL_POSITION_INT in its units: degE7, mm, cm/s NED, centidegrees."""
     lat, lon, h = geodetic

@@ -13,7 +13,7 @@ from analysis import reference
 from bridge import launch
 from bridge.tlog import _records
 from controllers.crash import CrashWatch
-from controllers.mavlink_io import mavlink2, parser
+from controllers.mavlink_io import parser
 
 LAWS = '''
 from controllers.law import PositionLaw, ThrustCommand

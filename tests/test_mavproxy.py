@@ -9,7 +9,6 @@ Waits are on MAVProxy's output lines, each bounded by a generous limit; nothing 
 import json
 import queue
 import subprocess
-import sys
 import threading
 import time
 

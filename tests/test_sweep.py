@@ -2,13 +2,11 @@
 (on loopback): rows, resume, a refused change, a failed flight as a row, and Ctrl-C."""
 
 import csv
-import json
 import os
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 

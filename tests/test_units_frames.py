@@ -84,3 +84,16 @@ def test_compass_headings_as_enu_unit_vectors():
     assert frames.compass_unit(180.0) == (0.0, -1.0) and frames.compass_unit(270.0) == (-1.0, 0.0)
     e, n = frames.compass_unit(30.0)
     assert (e, n) == pytest.approx((0.5, math.sqrt(3) / 2))
+
+
+def test_degrees_and_dege7_conversions_with_known_values():
+    from bridge.frames import LocalTangentFrame
+    from controllers import mavlink_io
+
+    radius = 6378137.0
+    f = LocalTangentFrame(math.radians(-23.2102), math.radians(-45.8757), radius)
+    assert f.enu_of_degrees(-23.2102, -45.8757, 2.0) == pytest.approx((0.0, 0.0, 2.0), abs=1e-6)
+    north = f.enu_of_degrees(-23.2102 + 1e-4, -45.8757, 0.0)  # 1e-4 deg of latitude: 11.13 m north
+    assert north[1] == pytest.approx(radius * math.pi / 180 * 1e-4, rel=1e-6) and abs(north[0]) < 1e-6
+    assert mavlink_io.to_deg_e7(-23.2102) == -232102000 and mavlink_io.from_deg_e7(-232102000) == pytest.approx(-23.2102)
+    assert mavlink_io.to_deg_e7(mavlink_io.from_deg_e7(2**31 - 1)) == 2**31 - 1
