@@ -50,10 +50,11 @@ def _cpu_s() -> float:
     return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
-def _pin(cpus_per_worker: int | None) -> None:
+def _pin(cpus_per_worker: int | None, cpus: list[int] | None) -> None:
     """Pin this worker thread, and so the flight's processes and lanes, to the worker's own
-    CPUs (worker k of a LocalCluster gets CPUs k * n .. k * n + n - 1 of the machine's)."""
-    if not cpus_per_worker:
+    CPUs (worker k of a LocalCluster gets CPUs k * n .. k * n + n - 1 of `cpus`, the CPUs the
+    sweep was started with)."""
+    if not cpus_per_worker or not cpus:
         return
     from distributed import get_worker
 
@@ -61,7 +62,6 @@ def _pin(cpus_per_worker: int | None) -> None:
         index = int(get_worker().name)
     except (ValueError, TypeError):
         return
-    cpus = sorted(json.loads(os.environ["FORMATION_SIL_CPUS"]))
     os.sched_setaffinity(0, [cpus[(index * cpus_per_worker + k) % len(cpus)] for k in range(cpus_per_worker)])
 
 
@@ -82,7 +82,7 @@ def fly_point(task: dict) -> dict:
     from bridge import launch
     import tomli_w
 
-    _pin(task.get("cpus_per_worker"))
+    _pin(task.get("cpus_per_worker"), task.get("cpus"))
     out = Path(task["out"])
     if out.exists():
         shutil.rmtree(out)  # a flight cut short before: flown again from the start
@@ -225,14 +225,13 @@ def _fly(sw, todo, out: Path, jsonl: Path, *, workers, scheduler, keep, progress
     from distributed import Client, LocalCluster, as_completed
 
     cluster = None
-    per_worker = None
+    per_worker, cpus = None, None
     if scheduler:
         client = Client(scheduler, timeout="30s")
     else:
         cpus = sorted(os.sched_getaffinity(0))
         n = workers or len(cpus)
         per_worker = max(1, len(cpus) // n)
-        os.environ["FORMATION_SIL_CPUS"] = json.dumps(cpus)  # the workers inherit it
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                                dashboard_address=None, silence_logs=logging.ERROR)
         client = Client(cluster)
@@ -241,7 +240,7 @@ def _fly(sw, todo, out: Path, jsonl: Path, *, workers, scheduler, keep, progress
     try:
         tasks = [{"key": p.key, "values": [list(v) for v in p.values], "seed": p.seed,
                   "scenario": sw.scenario_dict(p), "out": str(out / "flights" / p.key), "keep": keep,
-                  "cpus_per_worker": per_worker} for p in todo]
+                  "cpus_per_worker": per_worker, "cpus": cpus} for p in todo]
         futures = [client.submit(fly_point, t, key=f"flight-{t['key']}", pure=False) for t in tasks]
         with open(jsonl, "a") as fh:
             last_csv = time.monotonic()

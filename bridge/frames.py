@@ -76,6 +76,12 @@ def heading_ned_from_yaw_enu(yaw_enu: float) -> float:
     return (math.pi / 2.0 - yaw_enu) % (2.0 * math.pi)
 
 
+def yaw_enu_from_heading_deg(heading_deg: float) -> float:
+    """A compass heading (deg clockwise from north: MAVLink's, a scenario's) -> yaw about up
+    from east (rad, counter-clockwise), in (-pi, pi]."""
+    return yaw_enu_from_heading_ned(math.radians(heading_deg))
+
+
 def compass_unit(heading_deg: float) -> tuple[float, float]:
     """(east, north) unit vector of a compass heading (deg clockwise from north); exact on
     the four cardinal headings (sin(pi) is 1.2e-16, not 0)."""

@@ -142,7 +142,7 @@ class Steering:
         if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
             raise Refused(M.MAV_RESULT_DENIED, f"DO_REPOSITION to latitude {lat}, longitude {lon}: out of range")
         r = global_to_enu(self.tangent, lat, lon, alt)
-        yaw = None if math.isnan(p4) else frames.yaw_enu_from_heading_ned(math.radians(p4))
+        yaw = None if math.isnan(p4) else frames.yaw_enu_from_heading_deg(p4)
         return guidance.Goto(r, None if p1 == -1 else p1, yaw)
 
 

@@ -120,7 +120,7 @@ class MissionServer:
                 self.status = f"mission item {seq}: hold time, acceptance radius and altitude must be finite and >= 0"
                 return M.MAV_MISSION_INVALID_PARAM1
             r = self.tangent.enu_of_degrees(mavlink_io.from_deg_e7(x), mavlink_io.from_deg_e7(y), z)
-            yaw = None if math.isnan(p4) else frames.yaw_enu_from_heading_ned(math.radians(p4))
+            yaw = None if math.isnan(p4) else frames.yaw_enu_from_heading_deg(p4)
             flown.append(guidance.MissionItem(r, p1, p2 if p2 > 0 else DEFAULT_ACCEPT_M, yaw, speed))
             seqs.append(seq)
             speed = None

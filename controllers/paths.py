@@ -28,7 +28,7 @@ import math
 from typing import NamedTuple
 
 from bridge import checks
-from bridge.frames import Vec3, compass_unit, yaw_enu_from_heading_ned
+from bridge.frames import Vec3, compass_unit, yaw_enu_from_heading_deg
 from controllers.law import ZERO
 
 TURN_SHARE = 0.5  # of the acceleration a tilt limit allows (g tan phi_max) a path may use to turn
@@ -80,7 +80,7 @@ class _Headed:
         if yaw == "fixed":
             if yaw_deg is None:
                 raise PathError("[leader] yaw = \"fixed\" needs yaw_deg (compass heading, deg clockwise from north)")
-            self._fixed: float | None = yaw_enu_from_heading_ned(math.radians(_number("[leader] yaw_deg", yaw_deg)))
+            self._fixed: float | None = yaw_enu_from_heading_deg(_number("[leader] yaw_deg", yaw_deg))
         else:
             self._fixed = None
         self._rest_yaw = initial_rad

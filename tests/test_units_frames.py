@@ -97,3 +97,10 @@ def test_degrees_and_dege7_conversions_with_known_values():
     assert north[1] == pytest.approx(radius * math.pi / 180 * 1e-4, rel=1e-6) and abs(north[0]) < 1e-6
     assert mavlink_io.to_deg_e7(-23.2102) == -232102000 and mavlink_io.from_deg_e7(-232102000) == pytest.approx(-23.2102)
     assert mavlink_io.to_deg_e7(mavlink_io.from_deg_e7(2**31 - 1)) == 2**31 - 1
+
+
+def test_compass_degrees_to_enu_yaw_known_values():
+    assert frames.yaw_enu_from_heading_deg(90.0) == pytest.approx(0.0)  # east
+    assert frames.yaw_enu_from_heading_deg(0.0) == pytest.approx(math.pi / 2)  # north
+    assert frames.yaw_enu_from_heading_deg(180.0) == pytest.approx(-math.pi / 2)  # south
+    assert abs(frames.yaw_enu_from_heading_deg(270.0)) == pytest.approx(math.pi)  # west: +-pi, the same yaw
