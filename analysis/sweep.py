@@ -207,11 +207,10 @@ def run(sweep_file, out: str | Path, *, workers: int | None = None, scheduler: s
     progress = None if quiet else Progress(len(points), len(points) - len(todo))
     try:
         if todo:
-            _fly(sw, todo, out, jsonl, workers=workers, scheduler=scheduler, keep=keep, progress=progress)
+            _fly(sw, todo, out, jsonl, rows, workers=workers, scheduler=scheduler, keep=keep, progress=progress)
     finally:  # stopped or not, results.csv has every finished flight
         if progress:
             progress.close()
-        rows = _rows(jsonl)
         write_csv(out / "results.csv", sw.fields, rows)
     summary = summarize(sw.fields, rows)
     (out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
@@ -219,7 +218,8 @@ def run(sweep_file, out: str | Path, *, workers: int | None = None, scheduler: s
     return summary
 
 
-def _fly(sw, todo, out: Path, jsonl: Path, *, workers, scheduler, keep, progress) -> list[dict]:
+def _fly(sw, todo, out: Path, jsonl: Path, rows: list[dict], *, workers, scheduler, keep, progress) -> None:
+    """Fly `todo`, appending each finished flight's row to `rows` and to results.jsonl."""
     import logging
 
     from distributed import Client, LocalCluster, as_completed
@@ -235,7 +235,6 @@ def _fly(sw, todo, out: Path, jsonl: Path, *, workers, scheduler, keep, progress
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                                dashboard_address=None, silence_logs=logging.ERROR)
         client = Client(cluster)
-    new: list[dict] = []
     futures = []
     try:
         tasks = [{"key": p.key, "values": [list(v) for v in p.values], "seed": p.seed,
@@ -248,11 +247,11 @@ def _fly(sw, todo, out: Path, jsonl: Path, *, workers, scheduler, keep, progress
                 row = fut.result()
                 fh.write(json.dumps(row) + "\n")
                 fh.flush()
-                new.append(row)
+                rows.append(row)
                 if progress:
                     progress.update(failed=bool(row["error"]))
                 if time.monotonic() - last_csv > 1.0:
-                    write_csv(out / "results.csv", sw.fields, _rows(jsonl))
+                    write_csv(out / "results.csv", sw.fields, rows)
                     last_csv = time.monotonic()
     except KeyboardInterrupt:
         client.cancel(futures)
@@ -263,7 +262,6 @@ def _fly(sw, todo, out: Path, jsonl: Path, *, workers, scheduler, keep, progress
         if cluster is not None:
             cluster.close()
             _stop_resource_tracker()
-    return new
 
 
 def _stop_resource_tracker() -> None:

@@ -132,6 +132,11 @@ class LocalTangentFrame:
         """A position in degrees and metres above the sphere (MAVLink's, a scenario's) -> ENU m."""
         return self.to_enu(math.radians(lat_deg), math.radians(lon_deg), h_m)
 
+    def degrees_of_enu(self, enu: Vec3) -> Vec3:
+        """ENU (m) -> (lat deg, lon deg, h m): enu_of_degrees' inverse."""
+        lat, lon, h = self.to_geodetic(enu)
+        return (math.degrees(lat), math.degrees(lon), h)
+
     def to_geodetic(self, enu: Vec3) -> Vec3:
         """ENU (m) -> (lat rad, lon rad, h m)."""
         x = tuple(self._o[k] + enu[0] * self._e[k] + enu[1] * self._n[k] + enu[2] * self._u[k] for k in range(3))

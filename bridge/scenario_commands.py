@@ -125,6 +125,8 @@ def _command(c: dict, tangent: LocalTangentFrame):
 def check(sc, where: str, err) -> None:
     """What can be known before the flight: each vehicle exists, each target is within
     [guidance] max_goto_m of the vehicle's start and above the ground."""
+    if not any(ev.command or ev.mission or ev.param for ev in sc.events):
+        return
     for n, ev in enumerate(sc.events):
         for v in targets(ev, sc.vehicles):
             if v > sc.vehicles:

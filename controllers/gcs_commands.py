@@ -132,12 +132,12 @@ class Steering:
             raise Refused(M.MAV_RESULT_DENIED, f"DO_REPOSITION speed must be -1 (keep) or > 0 m/s, got {p1}")
         last = self.step.guidance.last
         here = last.r if last is not None else self.step.guidance.home
-        geo = self.tangent.to_geodetic(here)
+        here_lat, here_lon, here_alt = self.tangent.degrees_of_enu(here)
         lat, lon = _position(msg)
         alt = msg.z if hasattr(msg, "z") else msg.param7
-        lat = math.degrees(geo[0]) if lat is None else lat
-        lon = math.degrees(geo[1]) if lon is None else lon
-        alt = geo[2] if math.isnan(alt) else alt
+        lat = here_lat if lat is None else lat
+        lon = here_lon if lon is None else lon
+        alt = here_alt if math.isnan(alt) else alt
         _finite((lat, lon, alt))
         if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
             raise Refused(M.MAV_RESULT_DENIED, f"DO_REPOSITION to latitude {lat}, longitude {lon}: out of range")

@@ -32,6 +32,7 @@ from controllers.moves import Move, Still, stopping_point
 from controllers.paths import smootherstep
 
 MODES = ("formation", "hold", "goto", "mission", "offboard", "land")
+CRITICAL, WARNING, INFO = 2, 4, 6  # a notice's severity: syslog's numbers, which MAVLink's MAV_SEVERITY uses
 MAX_SPEED_M_S = 15.0  # the fastest cruise speed a command may ask for
 LANDED_SPEED_M_S = 0.2
 LANDED_FOR_S = 1.0
@@ -39,6 +40,12 @@ LANDED_FOR_S = 1.0
 
 class CommandRefused(ValueError):
     """A command that is not carried out; str() is the reason, for the ground station."""
+
+
+def check_speed(v: float) -> None:
+    """A commanded speed (m/s): CommandRefused unless finite and in (0, MAX_SPEED_M_S]."""
+    if not (math.isfinite(v) and 0.0 < v <= MAX_SPEED_M_S):
+        raise CommandRefused(f"speed must be in (0, {MAX_SPEED_M_S:g}] m/s, got {v}")
 
 
 @dataclass(frozen=True)
@@ -114,7 +121,7 @@ class Notice:
 
     kind: str
     value: object
-    severity: int = 6  # MAV_SEVERITY_INFO
+    severity: int = INFO
 
 
 class Guidance:
@@ -156,13 +163,13 @@ class Guidance:
         if isinstance(cmd, Goto):
             self._check_target("goto", cmd.r)
             if cmd.speed_m_s is not None:
-                self._check_speed(cmd.speed_m_s)
+                check_speed(cmd.speed_m_s)
                 self.cruise = cmd.speed_m_s
             self._traj = self._move(t, cmd.r, cmd.yaw)
             self._enter(t, "goto")
             return f"goto {math.dist(self._from(t).r, cmd.r):.1f} m at {self.cruise:g} m/s"
         if isinstance(cmd, SetSpeed):
-            self._check_speed(cmd.speed_m_s)
+            check_speed(cmd.speed_m_s)
             self.cruise = cmd.speed_m_s
             if self.mode in ("goto", "mission") and self._traj is not None and t < self._traj.end_s:
                 self._traj = self._move(t, self._traj.p1, self._traj.yaw)  # the same target, re-timed
@@ -236,7 +243,7 @@ class Guidance:
         for n, item in enumerate(items):
             self._check_target(f"mission item {n}", item.r)
             if item.speed_m_s is not None:
-                self._check_speed(item.speed_m_s)
+                check_speed(item.speed_m_s)
             if not (math.isfinite(item.hold_s) and item.hold_s >= 0 and math.isfinite(item.accept_m)
                     and item.accept_m > 0):
                 raise CommandRefused(f"mission item {n}: hold time and acceptance radius must be finite, >= 0 and > 0")
@@ -264,11 +271,6 @@ class Guidance:
             raise CommandRefused(f"{what} is {d:.0f} m from home, farther than max_goto_m = {self.cfg.max_goto_m:g} m")
         if r[2] < 0.0:
             raise CommandRefused(f"{what} is {-r[2]:.1f} m below the ground")
-
-    @staticmethod
-    def _check_speed(v: float) -> None:
-        if not (math.isfinite(v) and 0.0 < v <= MAX_SPEED_M_S):
-            raise CommandRefused(f"speed must be in (0, {MAX_SPEED_M_S:g}] m/s, got {v}")
 
     # --- the reference ---------------------------------------------------------------------
     def _from(self, t: float) -> Reference:
@@ -353,7 +355,7 @@ class Guidance:
         last = self._from(t)
         if t - self._setpoint_t > self.cfg.offboard_timeout_s:
             self.notices.append(Notice("text", f"V{self.i} offboard setpoints stopped "
-                                               f"{t - self._setpoint_t:.2f} s ago: holding", 4))
+                                               f"{t - self._setpoint_t:.2f} s ago: holding", WARNING))
             self.events.append({"t_s": round(t, 6), "event": "offboard_timeout"})
             self._set_mode(t, "hold")
             return None

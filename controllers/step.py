@@ -66,7 +66,7 @@ class VehicleStep:
     def events(self) -> list[dict]:
         """Leader lost and regained, modes, mission items reached, parameters, in time order."""
         own = (self.tracker.events if self.tracker else []) + self.guidance.events + self._recorded
-        return sorted(own, key=lambda e: e["t_s"]) if self._recorded or self.guidance.events else own
+        return sorted(own, key=lambda e: e["t_s"])
 
     def record(self, event: dict) -> None:
         self._recorded.append(event)
@@ -90,7 +90,7 @@ class VehicleStep:
         if self.follows is not None:
             raise guidance.CommandRefused(f"V{self.i} flies its slot at vehicle {self.follows}'s speed: "
                                           "command the leader, or take this vehicle out of the formation")
-        guidance.Guidance._check_speed(speed)
+        guidance.check_speed(speed)
         now = paths.nominal_speed(self.formation.path)
         if now <= 0:
             raise guidance.CommandRefused(f"V{self.i}'s path is not moving: it has no speed to change")
@@ -163,4 +163,5 @@ class VehicleStep:
     def _crashed(self, t: float) -> None:
         why = self.crash.crash["why"]
         self.record(dict(self.crash.crash))
-        self.guidance.notices.append(guidance.Notice("text", f"V{self.i} CRASHED at {t:.2f} s: {why}", 2))
+        self.guidance.notices.append(guidance.Notice("text", f"V{self.i} CRASHED at {t:.2f} s: {why}",
+                                                      guidance.CRITICAL))

@@ -61,9 +61,11 @@ def _flood(g, rng):
 
 
 def test_a_flood_of_10000_commands_leaves_a_lockstep_flight_as_it_was(tmp_path):
-    clean = launch.run(duration_s=30.0, seed=5, out=tmp_path / "clean", plots=False)
+    # 90 s of lockstep flight (several seconds of wall time) to throw the flood into, so that
+    # a stall of this test process cannot leave the flight over before the first command
+    clean = launch.run(duration_s=90.0, seed=5, out=tmp_path / "clean", plots=False)
     sock, port = _api_socket()
-    p = _launcher(tmp_path / "flood", "--duration", "30", "--api-port-base", str(port))
+    p = _launcher(tmp_path / "flood", "--duration", "90", "--api-port-base", str(port))
     g, rng = M.MAVLink(None, srcSystem=255, srcComponent=190), random.Random(1)
     try:
         _, node = sock.recvfrom(4096)  # vehicle 1's first telemetry: the flight is under way

@@ -135,7 +135,9 @@ def test_a_failing_flight_is_a_row_with_its_error_not_the_end_of_the_sweep(tmp_p
 
 @pytest.mark.flight
 def test_ctrl_c_stops_the_sweep_leaves_no_process_and_keeps_the_finished_rows(tmp_path):
-    spec = _spec(tmp_path, 'scenario = "paper_triangle"\nrepeats = 12\n[grid]\nduration_s = [6.0]\n')
+    # 30 flights: after the second one ends, over ten seconds of flying are left, so the signal
+    # comes while flights are under way even if this test process stalls for a while
+    spec = _spec(tmp_path, 'scenario = "paper_triangle"\nrepeats = 30\n[grid]\nduration_s = [4.0]\n')
     out = tmp_path / "out"
     p = subprocess.Popen([sys.executable, "-m", "analysis.sweep", str(spec), "--out", str(out), "--workers", "2"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
@@ -155,8 +157,8 @@ def test_ctrl_c_stops_the_sweep_leaves_no_process_and_keeps_the_finished_rows(tm
     assert p.returncode == 130 and "stopped" in err
     finished = (out / "results.jsonl").read_text().count("\n")
     with open(out / "results.csv") as fh:
-        assert 2 <= len(list(csv.DictReader(fh))) == finished < 12
+        assert 2 <= len(list(csv.DictReader(fh))) == finished < 30
     assert not children_of(os.getpid())  # the workers and every flight's nodes are gone
     # and it resumes from there
     s = sweep.run(spec, out, workers=2, quiet=True)
-    assert s["flights"] == 12 and s["failed"] == 0
+    assert s["flights"] == 30 and s["failed"] == 0
