@@ -28,6 +28,7 @@ from aircraft import model as aircraft_model
 from analysis import metrics
 from bridge import frames, runfolder, scenario as scenario_mod, trajectory
 from controllers import registry
+from controllers.allocation import gamma_matrix
 from controllers.cascade import LawFailure, tilt_deg
 from controllers.law import Heard, VehicleState
 from controllers.step import VehicleStep
@@ -106,18 +107,21 @@ def fly(sc: scenario_mod.Scenario, drag: bool = False, rows: list | None = None)
                          models[0].world.g0_m_s2,
                          drag_area=np.array([m.drag_area_m2 for m in models]) if drag else 0.0,
                          wind_enu=np.array(sc.wind.velocity_enu()))
-    steps = [VehicleStep(i + 1, sc, models[i]) for i in range(n)]
+    steps = [VehicleStep(i + 1, sc, models[i], motor_tau_s=0.0) for i in range(n)]  # this model has no motor lag
     # Vehicles of one airframe share one throttles -> wrench product (numpy does the same
     # arithmetic for a fleet of one airframe as for one vehicle at a time).
     groups = {}
     for i, m in enumerate(models):
         groups.setdefault(m.name, []).append(i)
-    group_mats = [(np.array(idx), steps[idx[0]].cascade.mixer.gamma.T * models[idx[0]].kf_n, len(models[idx[0]].rotors))
+    group_mats = [(np.array(idx), gamma_matrix(models[idx[0]]).T * models[idx[0]].kf_n, len(models[idx[0]].rotors))
                   for idx in groups.values()]
     formation = sc.formation_model
     # what each vehicle hears, decided once: (vehicle, followed?) pairs
     hearing = [[(j, j == sc.followed(i)) for j in sc.hears(i)] for i in range(1, n + 1)]
     x = _initial_state(sc, n)
+    # motor failures: (period from which the rotor gives nothing, vehicle index, rotor index)
+    failures = [(round(at * sc.control_rate_hz), i, rotor - 1)
+                for i in range(n) for at, rotor in sc.motor_failures_for(i + 1)]
     before = None  # the states of the period before
     ts, ia = [], []
     tilt_max, f_min, f_max = 0.0, math.inf, -math.inf
@@ -153,6 +157,9 @@ def fly(sc: scenario_mod.Scenario, drag: bool = False, rows: list | None = None)
         before = states
         if k == sc.periods:
             break
+        for k_fail, i, j in failures:
+            if k >= k_fail:
+                throttles[i, j] = 0.0  # this model has no motor lag: the thrust goes at once
         wrench = np.empty((n, 4))
         for idx, gamma_kf, rotors in group_mats:
             wrench[idx] = throttles[idx, :rotors] @ gamma_kf
@@ -197,11 +204,14 @@ def ramp_lag(traj: dict, sc: scenario_mod.Scenario, window_s: float = 5.0) -> di
 
 
 def run(out: str | Path, law: str | None = "tracking", vehicles: int | None = 3, scenario: str | Path | None = None,
-        duration_s: float | None = None, drag: bool = False, vehicle: str | None = None) -> dict:
+        duration_s: float | None = None, drag: bool = False, vehicle: str | None = None,
+        motor_failures=()) -> dict:
     """Fly the reference, write out/metrics.json and out/trajectory.csv; return the metrics.
-    law, vehicles and vehicle (the fleet's airframe) override the scenario's when given."""
+    law, vehicles and vehicle (the fleet's airframe) override the scenario's when given;
+    motor_failures ("V:R@T" or (V, R, T)) add to its events."""
     sc = scenario_mod.load(scenario or scenario_mod.DEFAULT_SCENARIO)
-    sc = scenario_mod.with_overrides(sc, duration_s=duration_s, law=law, vehicles=vehicles, vehicle=vehicle)
+    sc = scenario_mod.with_overrides(sc, duration_s=duration_s, law=law, vehicles=vehicles, vehicle=vehicle,
+                                     motor_failures=scenario_mod.motor_failure_options(motor_failures))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     rows: list[str] = []
@@ -210,7 +220,13 @@ def run(out: str | Path, law: str | None = "tracking", vehicles: int | None = 3,
     traj = trajectory.read(out / "trajectory.csv")
     m.update(metrics.min_separation(traj))
     m["per_vehicle"] = metrics.slot_errors(traj, sc.steady_window_s)
-    m["events"] = runfolder.fleet_events(m.pop("vehicle_events"), sc)
+    events = m.pop("vehicle_events")
+    m["events"] = runfolder.fleet_events(events, sc)
+    injected = [{"motor_failures": [{"t_s": at, "rotor": r} for at, r in sc.motor_failures_for(i)]}
+                for i in range(1, sc.vehicles + 1)]
+    heard = [{"events": [e for e in events if e["vehicle"] == i]} for i in range(1, sc.vehicles + 1)]
+    m["motor_failures"] = [runfolder.after_failure(f, traj, sc.settle_band_m)
+                           for f in runfolder.motor_failures(injected, heard)]
     m["crashes"] = [e for e in m["events"] if e["event"] == "crash"]
     m["checks"] = [{"name": n, "text": txt, "ok": ok} for n, txt, ok in runfolder.check(dict(m, flown_s=sc.duration_s,
                                                                                          link_loss_total=0), sc.expect)]
@@ -232,10 +248,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--scenario", default=None, help="scenario TOML (default: the paper's triangle)")
     p.add_argument("--duration", type=float, default=None, help="flight time, s")
     p.add_argument("--drag", action="store_true", help="add the vehicle's isotropic drag (and the scenario's wind)")
+    p.add_argument("--motor-failure", action="append", default=[], metavar="V:R@T",
+                   help="vehicle V's rotor R gives no thrust from T s on (at once: this model has no motor lag)")
     p.add_argument("--out", required=True, help="output folder")
     a = p.parse_args(argv)
     try:
-        m = run(a.out, a.law, a.vehicles, a.scenario, a.duration, a.drag, a.vehicle)
+        m = run(a.out, a.law, a.vehicles, a.scenario, a.duration, a.drag, a.vehicle, a.motor_failure)
     except scenario_mod.ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -83,6 +83,7 @@ class Multirotor:
         if any(x is None for x in self._cmd + self._pos + self._state_nodes + self._wind):
             raise FdmError(f"{self.model.xml_path}: a property the bridge needs is missing")
         f["atmosphere/turb-type"] = 0  # still air unless a scenario asks for turbulence
+        self.failed: frozenset[int] = frozenset()  # rotors (1-based) that give no thrust
         self.steps = 0
         self._reset(initial_enu, yaw_enu, throttles or (self.model.hover_throttle,) * n)
 
@@ -110,9 +111,19 @@ class Multirotor:
         self.steps = 0
 
     def set_throttles(self, throttles) -> None:
-        """Rotor throttle commands T_j, each clipped to [0, 1]."""
+        """Rotor throttle commands T_j, each clipped to [0, 1]; a failed rotor's is 0."""
         for node, t in zip(self._cmd, throttles):
             node.set_double_value(0.0 if t < 0.0 else 1.0 if t > 1.0 else float(t))
+        for j in self.failed:
+            self._cmd[j - 1].set_double_value(0.0)
+
+    def fail_rotor(self, rotor: int) -> None:
+        """Rotor `rotor` (1-based, as rotorN in the XML) gives no thrust from now on: its motor
+        stops, spinning down through the motor lag, whatever it is commanded."""
+        if not 1 <= rotor <= len(self._cmd):
+            raise ValueError(f"{self.model.name} has rotors 1 to {len(self._cmd)}, not {rotor}")
+        self.failed = self.failed | {rotor}
+        self._cmd[rotor - 1].set_double_value(0.0)
 
     def set_wind(self, wind_enu: Vec3) -> None:
         """Constant wind: the air's velocity (where it goes), m/s, ENU."""

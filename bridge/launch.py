@@ -122,6 +122,7 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
                     "--turbulence", sc.wind.turbulence, "--seed", str(sc.seed * 1000 + i),
                     "--in-loss", repr(sc.sim_link.loss), "--in-duplicate", repr(sc.sim_link.duplicate),
                     "--airframe", sc.airframe(i), "--report", str(out / f"sim{i}.json")]
+            args += [f"--motor-failure={rotor}@{at!r}" for at, rotor in sc.motor_failures_for(i)]
             args += ["--start-on-subscribe", "--duration", repr(sc.duration_s)] if realtime else ["--lockstep"]
             cpu = lane_plan.cpu_of(i) if lane_plan else None
             sims.append(fleet.start(f"sim {i}", "bridge.simnode", args, wrapper, same_layout=local,
@@ -187,14 +188,15 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
         link_reorder: float | None = None, leader_timeout_s: float | None = None, sign_key: str | Path | None = None,
         out: str | Path | None = None, plots: bool = True, quiet: bool = True, bind: str = "127.0.0.1",
         fleet_file: str | Path | None = None, use_lanes: bool = True, api_port_base: int | None = None,
-        spawner=None) -> RunResult:
+        motor_failures=(), spawner=None) -> RunResult:
     """Fly a scenario through the SIL and write its run folder; the launcher's whole job."""
     sc = scenario_mod.load(scenario or scenario_mod.DEFAULT_SCENARIO)
     sc = scenario_mod.with_overrides(sc, vehicles=vehicles, duration_s=duration_s, law=law, vehicle=vehicle,
                                      wind_speed_m_s=wind_speed, wind_from_deg=wind_from_deg, turbulence=turbulence,
                                      seed=seed, link_loss=link_loss, link_delay_ms=link_delay_ms,
                                      link_duplicate=link_duplicate, link_reorder=link_reorder,
-                                     leader_timeout_s=leader_timeout_s)
+                                     leader_timeout_s=leader_timeout_s,
+                                     motor_failures=scenario_mod.motor_failure_options(motor_failures))
     if sc.vehicles > 250:
         raise scenario_mod.ScenarioError("vehicles must be at most 250 (MAVLink system ids)")
     netio.parse_gcs(gcs or "none")
@@ -261,6 +263,8 @@ def summary(res: RunResult) -> str:
                      f"{rt['p99_lateness_ms']:.1f} ms, {rt['missed_pct']:.2f} % of ticks missed (max "
                      f"{rt['max_lateness_ms']:.0f} ms late); the flight is not what the laws would do on time. "
                      "Try lockstep (no --realtime), or fewer vehicles")
+    for f in m.get("motor_failures", []):
+        lines.append(f"  MOTOR FAILURE: {runfolder.motor_text(f)}")
     crashes = m.get("crashes", [])
     for c in crashes[:10]:
         lines.append(f"  CRASH: vehicle {c['vehicle']} at t = {c['t_s']:.2f} s: {c['why']}")
@@ -307,6 +311,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--sign-key", default=None,
                    help="sign MAVLink 2 on the inter-vehicle and GCS links: a 32-byte key file or a passphrase file")
     p.add_argument("--bind", default="127.0.0.1", help="address the nodes bind (default loopback only)")
+    p.add_argument("--motor-failure", action="append", default=[], metavar="V:R@T",
+                   help="vehicle V's rotor R gives no thrust from T s on (as [[events]] motor_failure); may be repeated")
     p.add_argument("--fleet", default=None, help="fleet file: a host (address, command) per vehicle")
     p.add_argument("--no-lanes", action="store_true",
                    help="lockstep: let the kernel interleave the nodes period by period instead of giving "
@@ -319,7 +325,7 @@ def main(argv: list[str] | None = None) -> int:
                   link_loss=a.link_loss, link_delay_ms=a.link_delay_ms, link_duplicate=a.link_dup,
                   link_reorder=a.link_reorder, leader_timeout_s=a.leader_timeout, sign_key=a.sign_key, out=a.out,
                   plots=not a.no_plots, quiet=False, bind=a.bind, fleet_file=a.fleet, use_lanes=not a.no_lanes,
-                  api_port_base=a.api_port_base)
+                  api_port_base=a.api_port_base, motor_failures=a.motor_failure)
     except (scenario_mod.ScenarioError, netio.EndpointError, SigningError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -113,6 +113,7 @@ def metrics(run: Path, sc, *, wall_s: float | None, realtime: bool, gains: dict)
         "complete": all(r is not None and not r.get("interrupted") and not r.get("error") for r in reports),
         "events": fleet_events([e for r in reports if r for e in r.get("events", [])], sc),
         "crashes": [e for r in reports if r for e in r.get("events", []) if e["event"] == "crash"],
+        "motor_failures": [after_failure(f, traj, sc.settle_band_m) for f in motor_failures(sims, reports)],
         "leader_timeout_s": sc.leader_timeout_s, "topology": sc.topology,
     })
     m.update(fom.min_separation(traj))
@@ -125,6 +126,41 @@ def metrics(run: Path, sc, *, wall_s: float | None, realtime: bool, gains: dict)
         m["tick_lateness_ms"] = {f"sim{i + 1}": s.get("tick_lateness_ms") for i, s in enumerate(sims) if s}
         m["realtime"] = realtime_health([s for s in sims if s])
     return m
+
+
+def motor_failures(sims: list, reports: list) -> list[dict]:
+    """Each injected motor failure (from the sim nodes) with its detection by the vehicle
+    (detected_s, after_s, reallocated), or detected_s None when it was never judged failed;
+    and detections of rotors that did not fail (injected False), which should never be."""
+    out = []
+    for i, (sim, rep) in enumerate(zip(sims, reports), start=1):
+        found = [e for e in (rep or {}).get("events", []) if e["event"] == "motor_failure_detected"]
+        for f in (sim or {}).get("motor_failures", []):
+            d = next((e for e in found if e["rotor"] == f["rotor"]), None)
+            if d is not None:
+                found.remove(d)
+            out.append({"vehicle": i, "rotor": f["rotor"], "t_s": f["t_s"], "injected": True,
+                        "detected_s": d["t_s"] if d else None, "after_s": round(d["t_s"] - f["t_s"], 6) if d else None,
+                        "reallocated": d["reallocated"] if d else None})
+        out += [{"vehicle": i, "rotor": d["rotor"], "t_s": None, "injected": False, "detected_s": d["t_s"],
+                 "after_s": None, "reallocated": d["reallocated"]} for d in found]
+    return out
+
+
+def after_failure(f: dict, traj: dict, band_m: float) -> dict:
+    """The failed vehicle's flight from its failure on: largest slot error (m) and tilt (deg),
+    lowest height (m), and when its slot error was last outside the settle band (s)."""
+    if not f["injected"] or not len(traj["t_s"]):
+        return f
+    sel = (traj["vehicle"] == f["vehicle"]) & (traj["t_s"] >= f["t_s"] - 1e-9)
+    if not sel.any():
+        return f
+    err, t = traj["slot_error_m"][sel], traj["t_s"][sel]
+    out = np.nonzero(err > band_m)[0]
+    return {**f, "max_slot_error_after_m": float(err.max()), "max_tilt_after_deg": float(traj["tilt_deg"][sel].max()),
+            "min_height_after_m": float(traj["z_up_m"][sel].min()),
+            "back_in_band_s": None if len(out) and out[-1] == len(t) - 1 else
+            round(float(t[out[-1] + 1] - f["t_s"]), 6) if len(out) else 0.0}
 
 
 REALTIME_MISSED_PCT_MAX = 0.1  # a realtime flight holds its rate when fewer ticks than this miss their slot ...
@@ -172,6 +208,19 @@ def scenario_events(sc) -> list[dict]:
     return out
 
 
+def motor_text(f: dict) -> str:
+    who = f"vehicle {f['vehicle']} rotor {f['rotor']}"
+    if not f["injected"]:
+        return f"{who} judged failed at {f['detected_s']:.2f} s but it did not fail"
+    if f["detected_s"] is None:
+        return f"{who} failed at {f['t_s']:.2f} s, never detected"
+    text = (f"{who} failed at {f['t_s']:.2f} s, detected {1e3 * f['after_s']:.0f} ms later, "
+            + ("re-allocated" if f["reallocated"] else "could not re-allocate"))
+    if "max_slot_error_after_m" in f:
+        text += f"; after it: slot error <= {f['max_slot_error_after_m']:.3f} m, tilt <= {f['max_tilt_after_deg']:.0f} deg"
+    return text
+
+
 def check(m: dict, expect) -> list[tuple[str, str, bool]]:
     """(name, text, passed) for each threshold of the scenario's [expect] table."""
     rows = []
@@ -195,6 +244,12 @@ def check(m: dict, expect) -> list[tuple[str, str, bool]]:
     rows.append(("crashes", f"{len(crashes)} (<= {expect.crashes_max})"
                  + "".join(f"; vehicle {c['vehicle']} at {c['t_s']:.2f} s: {c['why']}" for c in crashes[:3]),
                  len(crashes) <= expect.crashes_max))
+    mf = m.get("motor_failures") or []
+    if mf:
+        missed = [f for f in mf if f["injected"] and f["detected_s"] is None]
+        false = [f for f in mf if not f["injected"]]
+        text = "; ".join(motor_text(f) for f in mf[:4])
+        rows.append(("motor failures", text, not missed and not false))
     if expect.min_separation_m is not None:
         v = m.get("min_separation_m")
         pair = m.get("min_separation_pair")

@@ -76,9 +76,10 @@ class Event:
     mission: tuple[tuple[float, float, float], ...] | None = None  # waypoints, m ENU
     param: tuple[tuple[str, float], ...] | None = None
     vehicle: tuple[int, ...] | None = None  # whom command, mission and param are for
+    motor_failure: tuple[int, int] | None = None  # (vehicle, rotor): that rotor gives no thrust from at_s
 
     def kinds(self) -> list[str]:
-        return [k for k in ("path", "speed_m_s", "formation", "command", "mission", "param")
+        return [k for k in ("path", "speed_m_s", "formation", "command", "mission", "param", "motor_failure")
                 if getattr(self, k) is not None]
 
     def to_dict(self) -> dict:
@@ -96,6 +97,8 @@ class Event:
             d["mission"] = _listed(self.mission)
         if self.vehicle is not None:
             d["vehicle"] = list(self.vehicle)
+        if self.motor_failure is not None:
+            d["motor_failure"] = {"vehicle": self.motor_failure[0], "rotor": self.motor_failure[1]}
         return d
 
 
@@ -154,6 +157,11 @@ class Scenario:
         if not any(ev.command or ev.mission or ev.param for ev in self.events):
             return []
         return scenario_commands.commands_for(self, vehicle, self.tangent_frame())
+
+    def motor_failures_for(self, vehicle: int) -> tuple[tuple[float, int], ...]:
+        """(at_s, rotor) of the motor failures of vehicle i, in time order (the sim node's faults)."""
+        return tuple((ev.at_s, ev.motor_failure[1]) for ev in self.events
+                     if ev.motor_failure is not None and ev.motor_failure[0] == vehicle)
 
     def followed(self, vehicle: int) -> int | None:
         """The vehicle whose position vehicle i's reference is built on (None for the leader)."""
@@ -370,6 +378,7 @@ def from_dict(d: dict, source: str = "scenario") -> Scenario:
     # the instance's __dict__, so a frozen dataclass can be handed it without a second build.
     sc.__dict__["formation_model"] = _formation(sc, source)
     scenario_commands.check(sc, source, ScenarioError)
+    _check_motor_failures(source, sc)
     ratio = sc.fdm_rate_hz / sc.control_rate_hz
     if abs(ratio - round(ratio)) > 1e-9 or sc.fdm_rate_hz < 360.0:
         raise ScenarioError(
@@ -430,7 +439,8 @@ def _events(source: str, value) -> tuple[Event, ...]:
     out, last = [], -1.0
     for n, e in enumerate(value):
         where = f"{source}: events[{n}]"
-        t = _check_keys(where, e, {"at_s", "transition_s", "path", "speed_m_s", "formation"} | scenario_commands.KEYS)
+        t = _check_keys(where, e, {"at_s", "transition_s", "path", "speed_m_s", "formation", "motor_failure"}
+                        | scenario_commands.KEYS)
         if "at_s" not in t:
             raise ScenarioError(f"{where} needs at_s (s)")
         at = _number(f"{where} at_s", t["at_s"], minimum=0.0)
@@ -451,11 +461,31 @@ def _events(source: str, value) -> tuple[Event, ...]:
                 kw[key] = tuple((k, _tupled(v)) for k, v in t[key].items())
         if "formation" in kw:
             _check_keys(f"{where} formation", dict(kw["formation"]), {"shape", "eta_m", "gamma_m", "slots_m"})
+        if "motor_failure" in t:
+            mf = _check_keys(f"{where} motor_failure", t["motor_failure"], {"vehicle", "rotor"})
+            if set(mf) != {"vehicle", "rotor"}:
+                raise ScenarioError(f"{where} motor_failure needs vehicle and rotor: {{ vehicle = N, rotor = R }}")
+            kw["motor_failure"] = (_integer(f"{where} motor_failure vehicle", mf["vehicle"], minimum=1),
+                                   _integer(f"{where} motor_failure rotor", mf["rotor"], minimum=1))
         ev = Event(**kw)
         if not ev.kinds():
-            raise ScenarioError(f"{where} changes nothing: give path, speed_m_s, formation, command, mission or param")
+            raise ScenarioError(f"{where} changes nothing: give path, speed_m_s, formation, command, mission, "
+                                "param or motor_failure")
         out.append(ev)
     return tuple(out)
+
+
+def _check_motor_failures(source: str, sc: "Scenario") -> None:
+    for n, ev in enumerate(sc.events):
+        if ev.motor_failure is None:
+            continue
+        v, rotor = ev.motor_failure
+        if v > sc.vehicles:
+            raise ScenarioError(f"{source}: events[{n}] motor_failure is for vehicle {v}, but the fleet has {sc.vehicles}")
+        rotors = len(aircraft_model.load(sc.airframe(v)).rotors)
+        if rotor > rotors:
+            raise ScenarioError(f"{source}: events[{n}] motor_failure rotor {rotor}: vehicle {v}'s "
+                                f"{sc.airframe(v)} has rotors 1 to {rotors}")
 
 
 def _formation(sc: "Scenario", source: str) -> Formation:
@@ -587,6 +617,24 @@ def load(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
     return from_dict(read_toml(path), source=str(path))
 
 
+def motor_failure_option(text: str) -> tuple[int, int, float]:
+    """The launcher's --motor-failure V:R@T as (vehicle V, rotor R, T s)."""
+    v, colon, rest = text.partition(":")
+    r, at, t = rest.partition("@")
+    try:
+        out = (int(v), int(r), float(t))
+    except ValueError:
+        out = None
+    if not (colon and at) or out is None or out[0] < 1 or out[1] < 1 or not (math.isfinite(out[2]) and out[2] >= 0):
+        raise ScenarioError(f"--motor-failure must be V:R@T (vehicle:rotor@time in s, e.g. 2:3@8), got {text!r}")
+    return out
+
+
+def motor_failure_options(items) -> list[tuple[int, int, float]] | None:
+    """Options' motor failures, each "V:R@T" or (V, R, T), as (V, R, T); None for none."""
+    return [motor_failure_option(x) if isinstance(x, str) else tuple(x) for x in items] or None
+
+
 def with_overrides(sc: Scenario, **changes) -> Scenario:
     """A copy with some fields replaced, validated again (command-line options)."""
     d = sc.to_dict()
@@ -605,6 +653,9 @@ def with_overrides(sc: Scenario, **changes) -> Scenario:
             d["links"]["leader_timeout_s"] = value
         elif key == "topology":
             d["topology"] = {"kind": value}
+        elif key == "motor_failures":  # (vehicle, rotor, at_s), each an [[events]] motor_failure
+            added = [{"at_s": t, "motor_failure": {"vehicle": v, "rotor": r}} for v, r, t in value]
+            d["events"] = sorted(d.get("events", []) + added, key=lambda e: e["at_s"])
         elif key == "law":  # a new law does not inherit the parameters of another one
             d["law"] = value if value == d["law"]["name"] else {"name": value}
         else:

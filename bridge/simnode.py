@@ -42,7 +42,7 @@ def _raise_stop(signum, frame):
 
 class SimNode:
     def __init__(self, fdm: Multirotor, sock, *, control_rate_hz: float, lockstep: bool, log=None,
-                 link_faults: LinkFaults | None = None):
+                 link_faults: LinkFaults | None = None, motor_failures: tuple[tuple[float, int], ...] = ()):
         substeps = (1.0 / control_rate_hz) / fdm.dt
         if abs(substeps - round(substeps)) > 1e-9:
             raise ValueError(f"FDM rate {1 / fdm.dt} Hz is not an integer multiple of the control rate {control_rate_hz} Hz")
@@ -54,6 +54,9 @@ class SimNode:
         self.link_faults = link_faults if link_faults is not None and link_faults.spec.active else None
         self.stepping = True
         self.k = 0  # control periods flown
+        # (first period, rotor) of each motor failure, in time order: the rotor stops from that period on
+        self._failures = sorted((int(round(t * control_rate_hz)), r) for t, r in motor_failures)
+        self.failures_done: list[dict] = []
         self.subscribers: list[tuple[str, int]] = []  # DSEL clients
         self.rrefs: dict[tuple[str, int], dict[int, tuple[str, int]]] = {}  # addr -> index -> (name, every n ticks)
         self.throttles = list(fdm.state().throttles)
@@ -216,10 +219,20 @@ class SimNode:
 
     def _advance(self) -> None:
         t0 = time.perf_counter()
+        if self._failures and self.k >= self._failures[0][0]:
+            self._fail_motors()
         self.fdm.step(self.substeps)
         self.timing["fdm"] += time.perf_counter() - t0
         self.k += 1
         self._refresh()
+
+    def _fail_motors(self) -> None:
+        while self._failures and self.k >= self._failures[0][0]:
+            _, rotor = self._failures.pop(0)
+            self.fdm.fail_rotor(rotor)
+            t = self.k / self.rate
+            self.failures_done.append({"t_s": round(t, 6), "event": "motor_failure", "rotor": rotor})
+            self._log(f"sim: motor failure injected: rotor {rotor} gives no thrust from t = {t:.3f} s")
 
     def _publish(self, repeat: bool = False) -> None:
         t0 = time.perf_counter()
@@ -331,7 +344,8 @@ class SimNode:
             "missed_deadlines": sum(1 for x in lat if x >= period), "ticks": len(lat),
             "missed_at_ticks": [k for k, x in enumerate(self.tick_lateness) if x >= period][:50],
             "tick_intervals_us": [round(1e6 * (b - a)) for a, b in zip(self.tick_starts, self.tick_starts[1:])],
-            "frames": self.k, "t_s": self.k / self.rate, "counts": dict(self.counts), "faults": dict(self.faults),
+            "frames": self.k, "t_s": self.k / self.rate, "motor_failures": self.failures_done,
+            "counts": dict(self.counts), "faults": dict(self.faults),
             "links": {f"{a[0]}:{a[1]}": v for a, v in self.links.items()}, "injected_loss": self.link_faults.lost if self.link_faults else 0,
             "tick_lateness_ms": None if not lat else {
                 "p50": 1e3 * lat[len(lat) // 2], "p99": 1e3 * lat[int(0.99 * (len(lat) - 1))], "max": 1e3 * lat[-1]},
@@ -346,6 +360,19 @@ def _vec(text: str, what: str) -> tuple[float, float, float]:
     if len(v) != 3 or not all(math.isfinite(x) for x in v):
         raise SystemExit(f"error: {what} must be three finite numbers x,y,z, got {text!r}")
     return v  # type: ignore[return-value]
+
+
+def _motor_failure(text: str, airframe: str) -> tuple[float, int]:
+    """'R@T' as (T s, rotor R), R among the airframe's rotors."""
+    rotor, at, t = text.partition("@")
+    try:
+        r, t_s = int(rotor), float(t)
+    except ValueError:
+        raise ValueError(f"expected R@T (rotor number @ time in s), got {text!r}") from None
+    n = len(aircraft_model.load(airframe).rotors)
+    if not at or not 1 <= r <= n or not (math.isfinite(t_s) and t_s >= 0):
+        raise ValueError(f"expected R@T with R in 1..{n} (the {airframe}'s rotors) and T >= 0 s, got {text!r}")
+    return (t_s, r)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -366,6 +393,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--vehicle", type=int, default=1, help="vehicle number (for logs)")
     p.add_argument("--airframe", default=aircraft_model.DEFAULT_VEHICLE,
                    help=f"the airframe, a folder of aircraft/ ({', '.join(aircraft_model.airframes())})")
+    p.add_argument("--motor-failure", action="append", default=[], metavar="R@T",
+                   help="rotor R (1-based) gives no thrust from simulated time T (s); may be repeated")
     p.add_argument("--report", default=None, help="write a JSON report here on exit")
     p.add_argument("--announce", action="store_true", help="print 'READY host port' on stdout once bound")
     p.add_argument("--await-go", action="store_true",
@@ -385,6 +414,11 @@ def main(argv: list[str] | None = None) -> int:
               f"{', '.join(aircraft_model.airframes())})", file=sys.stderr)
         return 2
     try:
+        failures = tuple(_motor_failure(x, a.airframe) for x in a.motor_failure)
+    except ValueError as exc:
+        print(f"error: --motor-failure: {exc}", file=sys.stderr)
+        return 2
+    try:
         sock = netio.udp_socket(a.bind, a.port)
     except netio.EndpointError as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -400,6 +434,7 @@ def main(argv: list[str] | None = None) -> int:
         faults = LinkFaults(LinkFaultSpec(loss=a.in_loss, duplicate=a.in_duplicate), a.seed, 200 + a.vehicle,
                             1.0 / a.control_rate)
         node = SimNode(fdm, sock, control_rate_hz=a.control_rate, lockstep=a.lockstep, link_faults=faults,
+                       motor_failures=failures,
                        log=lambda m: print(f"[sim{a.vehicle}] {m}", file=sys.stderr, flush=True))
         host, port = sock.getsockname()
         if a.announce:

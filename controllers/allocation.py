@@ -26,26 +26,66 @@ def gamma_matrix(model: VehicleModel) -> np.ndarray:
     return np.array(cols, dtype=float).T
 
 
-class Mixer:
-    """Maps (f in N, tau in N m, body FLU) to per-rotor throttles in [0, 1]."""
+class AllocationError(ValueError):
+    """The rotors left cannot produce thrust and torque about all three axes independently."""
 
-    def __init__(self, model: VehicleModel):
-        self.gamma = gamma_matrix(model)
+
+class Mixer:
+    """Maps (f in N, tau in N m, body FLU) to per-rotor throttles in [0, 1], over all the
+    airframe's rotors or all but the failed ones (`without`, 1-based rotor numbers)."""
+
+    def __init__(self, model: VehicleModel, without: frozenset[int] | set[int] = frozenset()):
+        self.model = model
+        self.without = frozenset(without)
+        full = gamma_matrix(model)
+        self.gamma = full.copy()
+        for j in self.without:
+            if not 1 <= j <= full.shape[1]:
+                raise ValueError(f"{model.name} has rotors 1 to {full.shape[1]}, not {j}")
+            self.gamma[:, j - 1] = 0.0  # a failed rotor's column: it produces nothing
+        if np.linalg.matrix_rank(self.gamma) < 4:
+            raise AllocationError(f"{model.name} without rotor(s) {', '.join(map(str, sorted(self.without)))} "
+                                  f"has {full.shape[1] - len(self.without)} rotors that cannot set thrust and "
+                                  "three torques independently")
         # The paper writes (G^T G)^-1 G^T, but G is 4 x n (8 for the X8): G^T G is singular. The
         # Moore-Penrose inverse of a full-row-rank G is G^T (G G^T)^-1, the least-norm
-        # solution, which is what Eq. 12 means.
+        # solution, which is what Eq. 12 means. A zeroed column gets a zero row: that rotor
+        # is commanded nothing and the others share its work.
         self.pinv = np.linalg.pinv(self.gamma)
+        for j in self.without:
+            self.pinv[j - 1, :] = 0.0  # exactly nothing, not pinv's round-off of it
         self._rows = tuple(tuple(float(v) / model.kf_n for v in row) for row in self.pinv)
+        self._cols = tuple(tuple(float(v) * model.kf_n for v in col) for col in full.T)  # wrench per unit throttle
+        self.sent: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)  # [f, tau] of the last throttles
+        self.last: tuple[float, ...] = (0.0,) * full.shape[1]  # the last throttles
 
     def throttles(self, f: float, tau: tuple[float, float, float]) -> tuple[float, ...]:
         """Throttles T_j in [0, 1] that produce thrust f (N) and torque tau (N m, FLU)."""
         t1, t2, t3 = tau
         out = []
+        clipped = False
         for a, b, c, d in self._rows:
             t = a * f + b * t1 + c * t2 + d * t3
-            out.append(0.0 if t < 0.0 else 1.0 if t > 1.0 else t)
-        return tuple(out)
+            if t < 0.0:
+                t, clipped = 0.0, True
+            elif t > 1.0:
+                t, clipped = 1.0, True
+            out.append(t)
+        out = tuple(out)
+        self.last = out
+        # What the rotors are asked for: exactly [f, tau] unless a throttle was clipped.
+        self.sent = self.wrench_of(out) if clipped else (f, t1, t2, t3)
+        return out
 
+    def wrench_of(self, throttles) -> tuple[float, float, float, float]:
+        """[f N, tau1, tau2, tau3 N m] that these throttles give with every rotor working."""
+        w0 = w1 = w2 = w3 = 0.0
+        for (a, b, c, d), t in zip(self._cols, throttles):
+            w0 += a * t
+            w1 += b * t
+            w2 += c * t
+            w3 += d * t
+        return (w0, w1, w2, w3)
     def wrench(self, throttles, kf: float) -> tuple[float, float, float, float]:
         """[f, tau1, tau2, tau3] produced by the given throttles (inverse check)."""
         w = self.gamma @ (np.asarray(throttles, dtype=float) * kf)

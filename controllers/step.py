@@ -17,11 +17,13 @@ from typing import NamedTuple
 
 from aircraft import model as aircraft_model
 from controllers import formation, guidance, paths
+from controllers.allocation import AllocationError, Mixer
 from controllers.cascade import Output, VehicleController
 from controllers.crash import CrashWatch
 from controllers.law import ZERO, Heard, Reference, VehicleState
 from controllers.leader_link import LeaderTracker
 from controllers.params import ParamRefused, VehicleParams
+from controllers.rotor_watch import RotorWatch
 
 LEADER = 1
 
@@ -40,7 +42,9 @@ class SetParam(NamedTuple):
 class VehicleStep:
     """One vehicle of a scenario: `hear()` what arrives, `update()` once per period."""
 
-    def __init__(self, vehicle: int, sc, model: aircraft_model.VehicleModel | None = None):
+    def __init__(self, vehicle: int, sc, model: aircraft_model.VehicleModel | None = None,
+                 motor_tau_s: float | None = None):
+        """`motor_tau_s`: the plant's motor lag for the rotor watch (the model's; 0 for a plant without)."""
         if vehicle < 1:
             raise ValueError(f"vehicle numbers start at 1, got {vehicle}")
         self.i = vehicle
@@ -56,6 +60,7 @@ class VehicleStep:
         self._recorded: list[dict] = []  # commands and parameters, for metrics.json events
         self._idle = Output((0.0,) * len(self.model.rotors), 0.0, (0.0, 0.0, 1.0), ZERO)
         self.crash = CrashWatch(vehicle)  # the ground of the simulated world is flat at z = 0
+        self.rotor_watch = RotorWatch(self.model, sc.control_rate_hz, sc.fdm_rate_hz, motor_tau_s)
         self.carry_forward = getattr(self.cascade.law, "carry_forward", True)
         self.follows = sc.followed(vehicle)  # the topology's: the vehicle its reference is built on
         self.tracker = LeaderTracker(sc.leader_timeout_s) if self.follows is not None else None
@@ -144,7 +149,11 @@ class VehicleStep:
         ref, event = self.reference(t, s)
         ref = self.guidance.reference(t, s.r, s.v, ref)
         if not self.guidance.armed:
+            self.rotor_watch.reset()
             return StepResult(self._idle, ref, event)
+        failed = self.rotor_watch.check(s, self.cascade.mixer)
+        if failed is not None:
+            self._rotor_failed(t, failed)
         heard = (self.tracker.latest,) if self.tracker is not None and self.tracker.latest is not None else ()
         if self._others:
             heard = tuple(sorted(heard + tuple(self._others.values()), key=lambda h: h.vehicle))
@@ -159,6 +168,22 @@ class VehicleStep:
             except (guidance.CommandRefused, ParamRefused) as exc:
                 self.record({"t_s": round(t, 6), "event": "command_refused", "command": type(cmd).__name__,
                              "by": "scenario", "reason": str(exc)})
+
+    def _rotor_failed(self, t: float, rotor: int) -> None:
+        """Allocate over the rotors left (the pseudo-inverse without the failed columns), if they can fly."""
+        out = sorted(self.rotor_watch.failed)
+        event = {"t_s": round(t, 6), "event": "motor_failure_detected", "rotor": rotor}
+        try:
+            self.cascade.mixer = Mixer(self.model, without=frozenset(out))
+        except AllocationError as exc:
+            event["reallocated"] = False
+            text = f"V{self.i} motor {rotor} FAILED at {t:.2f} s; cannot fly on: {exc}"
+        else:
+            event["reallocated"] = True
+            left = len(self.model.rotors) - len(out)
+            text = f"V{self.i} motor {rotor} failed at {t:.2f} s: flying on {left} rotors"
+        self.record(event)
+        self.guidance.notices.append(guidance.Notice("text", text, guidance.CRITICAL))
 
     def _crashed(self, t: float) -> None:
         why = self.crash.crash["why"]

@@ -1,0 +1,149 @@
+"""Rotor failure detection from the vehicle's own motion. Pure code.
+
+The vehicle knows what it asked of its rotors (the wrench [f, tau] of the throttles it sent,
+through the motor's first-order lag) and sees what it got: from two consecutive states, the
+torque J dw/dt + w x J w (body FLU, N m) and the thrust m (dv/dt + g z) . b3 (N). A rotor
+that gives nothing leaves a residual got - asked of about -c_j Gamma_j, where c_j is the
+thrust it was asked for and Gamma_j its column of the allocation matrix (thrust, roll and
+pitch arms, reaction torque). Rotor j is judged failed when, for CONFIRM_PERIODS periods in
+a row, the residual is that rotor's signature: nearer to -c_j Gamma_j than MATCH of the
+signature's size, and the best match among the rotors.
+
+It reads no rotor telemetry (not the sim's actual-throttle record): only the states the
+control law already uses. Aerodynamic drag and ground contact are not in its model: it
+watches only above MIN_HEIGHT_M, and the match is loose enough for drag at formation speeds.
+"""
+
+from __future__ import annotations
+
+import math
+
+from aircraft.model import VehicleModel
+from controllers.allocation import gamma_matrix
+from controllers.law import VehicleState
+
+CONFIRM_PERIODS = 3  # consecutive periods with the same rotor's signature (33 ms at 90 Hz)
+MATCH = 0.5  # |residual - signature| below this share of |signature|
+MIN_THRUST_N = 0.3  # a rotor asked for less than this cannot be told from noise
+MIN_HEIGHT_M = 0.5  # m above the ground: below, contact forces are in the motion
+WARM_UP_PERIODS = 8  # after a reset, periods of states before judging: the lag forgets its unknown start
+
+
+class RotorWatch:
+    """Watches one vehicle's rotors: `check(state, mixer)` each period before the cascade runs."""
+
+    def __init__(self, model: VehicleModel, control_rate_hz: float, fdm_rate_hz: float = 360.0,
+                 motor_tau_s: float | None = None):
+        """`motor_tau_s`: the plant's motor lag (s), the model's by default; 0 for a plant without one."""
+        self.model = model
+        self.period = 1.0 / control_rate_hz
+        self.m, self.g = model.mass_kg, model.world.g0_m_s2
+        self.J = model.inertia_kgm2
+        self.arm = model.arm_length_m
+        # JSBSim's motor lag over one period, as weights of (output at the start, new input, old input)
+        tau = model.motor_tau_s if motor_tau_s is None else motor_tau_s
+        self._lag_end, self._lag_mean = ((0.0, 1.0, 0.0),) * 2 if tau == 0 else _lag_weights(
+            tau, fdm_rate_hz, int(round(fdm_rate_hz / control_rate_hz)))
+        L = self.arm
+        # each rotor's [f, tau / L] per unit throttle (N), and its size
+        cols = [(col[0], col[1] / L, col[2] / L, col[3] / L) for col in gamma_matrix(model).T * model.kf_n]
+        self._signature = tuple((*map(float, col), math.sqrt(sum(float(v) ** 2 for v in col))) for col in cols)
+        # |residual| below this cannot be within MATCH of a signature of MIN_THRUST_N or more
+        self._quiet2 = ((1.0 - MATCH) * MIN_THRUST_N) ** 2
+        self.failed: set[int] = set()
+        self.nearest = math.inf  # the smallest miss seen (1: a residual as large as a rotor's loss, 0: exactly one)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the last state (after a gap in the states, or while disarmed)."""
+        self._prev: VehicleState | None = None
+        self._lag: tuple | None = None  # (the rotors' wrench at the last state as the lag has it, its input then)
+        self._streak = (0, 0)  # (rotor, periods in a row)
+        self._warm = 0  # periods of states since the reset
+
+    def check(self, s: VehicleState, mixer) -> int | None:
+        """A rotor (1-based) newly judged failed at this state, or None. `mixer` is the
+        allocation that produced the throttles flown since the last state (controllers/allocation.py)."""
+        prev, self._prev = self._prev, s
+        sent, lag = mixer.sent, self._lag
+        if prev is None or lag is None:
+            # The lag's output at the start is not known: taken to be what was sent, and not
+            # judged on until WARM_UP_PERIODS have made it forget that guess.
+            self._lag = None if prev is None else (sent, sent)
+            return None
+        y0, before = lag
+        (a, b, c), (am, bm, cm) = self._lag_end, self._lag_mean
+        self._lag = ((a * y0[0] + b * sent[0] + c * before[0], a * y0[1] + b * sent[1] + c * before[1],
+                      a * y0[2] + b * sent[2] + c * before[2], a * y0[3] + b * sent[3] + c * before[3]), sent)
+        self._warm += 1
+        dt = s.t - prev.t
+        if s.r[2] < MIN_HEIGHT_M or self._warm < WARM_UP_PERIODS or not 0.5 * self.period < dt < 1.5 * self.period:
+            self._streak = (0, 0)  # on the ground, warming up, or a state lost or repeated
+            return None
+        got = self._wrench(prev, s, dt)
+        L = self.arm
+        # got - asked, the torques over the arm length: all four in N
+        e0 = got[0] - (am * y0[0] + bm * sent[0] + cm * before[0])
+        e1 = (got[1] - (am * y0[1] + bm * sent[1] + cm * before[1])) / L
+        e2 = (got[2] - (am * y0[2] + bm * sent[2] + cm * before[2])) / L
+        e3 = (got[3] - (am * y0[3] + bm * sent[3] + cm * before[3])) / L
+        if e0 * e0 + e1 * e1 + e2 * e2 + e3 * e3 < self._quiet2:  # smaller than any rotor's signature could match
+            self._streak = (0, 0)
+            return None
+        best, best_miss = 0, math.inf
+        for j, u in enumerate(mixer.last, start=1):
+            k0, k1, k2, k3, size = self._signature[j - 1]  # of a unit throttle, in N
+            if j in self.failed or u * k0 < MIN_THRUST_N:
+                continue
+            # the residual if rotor j gave nothing: -u (k0, k1, k2, k3)
+            d0, d1, d2, d3 = e0 + u * k0, e1 + u * k1, e2 + u * k2, e3 + u * k3
+            miss = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2 + d3 * d3) / (u * size)
+            if miss < best_miss:
+                best, best_miss = j, miss
+        self.nearest = min(self.nearest, best_miss)
+        if best_miss >= MATCH:
+            self._streak = (0, 0)
+            return None
+        rotor, n = self._streak
+        n = n + 1 if rotor == best else 1
+        self._streak = (best, n)
+        if n < CONFIRM_PERIODS:
+            return None
+        self.failed.add(best)
+        self.reset()
+        return best
+
+    def _wrench(self, a: VehicleState, b: VehicleState, dt: float) -> tuple[float, float, float, float]:
+        """[f N, tau N m FLU] that moved the vehicle from state a to state b."""
+        I1, I2, I3 = self.J
+        w = [(x + y) / 2 for x, y in zip(a.w, b.w)]
+        al = [(y - x) / dt for x, y in zip(a.w, b.w)]
+        # Euler: tau = J dw/dt + w x (J w)
+        t1 = I1 * al[0] + (I3 - I2) * w[1] * w[2]
+        t2 = I2 * al[1] + (I1 - I3) * w[2] * w[0]
+        t3 = I3 * al[2] + (I2 - I1) * w[0] * w[1]
+        acc = [(y - x) / dt for x, y in zip(a.v, b.v)]
+        acc[2] += self.g
+        b3 = [(a.R[k][2] + b.R[k][2]) / 2 for k in range(3)]
+        f = self.m * (acc[0] * b3[0] + acc[1] * b3[1] + acc[2] * b3[2])
+        return (f, t1, t2, t3)
+
+
+def _lag_weights(tau_s: float, fdm_rate_hz: float, substeps: int):
+    """JSBSim's lag_filter (Tustin: y_n = ca (x_n + x_n-1) + cb y_n-1) over one control period
+    of `substeps` FDM steps with a new input u from its first step on: the output at the
+    period's end and its mean over the period's steps, each as weights of (y at the start,
+    u, the input before u)."""
+    dt = 1.0 / fdm_rate_hz
+    ca = dt / tau_s / (2.0 + dt / tau_s)
+    cb = (2.0 - dt / tau_s) / (2.0 + dt / tau_s)
+    y = (1.0, 0.0, 0.0)  # weights of (y0, u, u_before)
+    total = [0.0, 0.0, 0.0]
+    prev_in = (0.0, 0.0, 1.0)
+    for _ in range(substeps):
+        # JSBSim computes the forces of a step before its flight controls: a step's thrust is
+        # the lag's output of the step before.
+        total = [a + b for a, b in zip(total, y)]
+        y = tuple(ca * (i + p) + cb * w for i, p, w in zip((0.0, 1.0, 0.0), prev_in, y))
+        prev_in = (0.0, 1.0, 0.0)
+    return y, tuple(x / substeps for x in total)
