@@ -160,8 +160,9 @@ class Fleet:
         *lines, node.buf = node.buf.split(b"\n")
         return [ln.decode(errors="replace") for ln in lines]
 
-    def pump(self, timeout: float, on_status=None) -> None:
-        """Read what the nodes printed (READY, STATUS, DONE) for up to `timeout` s."""
+    def pump(self, timeout: float, on_status=None, on_ticks=None) -> None:
+        """Read what the nodes printed (READY, STATUS, TICKS, DONE) for up to `timeout` s;
+        on_status(node) after a STATUS, on_ticks(node, ticks, missed, late_ms) after a TICKS."""
         for key, _ in self.sel.select(timeout):
             node = key.data
             for line in self._lines(node):
@@ -173,6 +174,10 @@ class Fleet:
                     node.status = json.loads(line[7:])
                     if on_status:
                         on_status(node)
+                elif line.startswith("TICKS "):  # a realtime sim node's timing (bridge/overrun.py)
+                    _, ticks, missed, late = line.split()
+                    if on_ticks:
+                        on_ticks(node, int(ticks), int(missed), float(late))
                 elif line == "DONE":
                     node.done = True
 

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import tomli_w
 
-from bridge import fleetfile, lanes, netio, runfolder, scenario as scenario_mod
+from bridge import fleetfile, lanes, netio, overrun, runfolder, scenario as scenario_mod
 from bridge.fleet import Fleet, NodeFailed
 from aircraft import model as aircraft_model
 from controllers import registry
@@ -32,10 +32,15 @@ from controllers.signing import SigningError, load_key
 RUNS_DIR = scenario_mod.SCENARIO_DIR.parent
 DEFAULT_REALTIME_GCS = "udpout:127.0.0.1:14550"
 DEFAULT_API_PORT_BASE = 14540  # vehicle i's API port is base + i - 1, as in PX4 SITL
+ON_OVERRUN = ("warn", "stop")  # what a realtime flight does when the host falls behind for good
 
 
 class Interrupted(Exception):
     pass
+
+
+class Overrun(Exception):
+    """--on-overrun stop: the host fell behind for good (bridge/overrun.py)."""
 
 
 @dataclass
@@ -52,13 +57,20 @@ def _interrupt(signum, frame):
 
 
 class _Progress:
-    def __init__(self, sc, stream=sys.stderr):
-        self.sc, self.stream = sc, stream
+    def __init__(self, sc, stream=sys.stderr, watch: overrun.OverrunWatch | None = None):
+        self.sc, self.stream, self.watch = sc, stream, watch
         self.tty = stream.isatty()
         self.t0 = time.monotonic()
         self.errors: dict[int, float] = {}
         self.t = 0.0
         self._last_print = 0.0
+        self._warned = False
+
+    def ticks(self) -> None:
+        """A sim node's tick report arrived: the first time the fleet is behind, say so at once."""
+        if self.watch.behind and not self._warned:
+            self._warned = True
+            print(("\n" if self.tty else "") + "WARNING: " + self.watch.text(), file=self.stream, flush=True)
 
     def update(self, node) -> None:
         st = node.status
@@ -69,6 +81,8 @@ class _Progress:
         rtf = self.t / wall if wall > 0 else 0.0
         line = (f"t = {self.t:6.2f} / {self.sc.duration_s:.1f} s   {rtf:6.1f}x real time   "
                 f"I_a ~ {sum(self.errors.values()):.3f} m")
+        if self.watch is not None and self.watch.behind:
+            line += "   BEHIND: " + self.watch.text()
         if self.tty:
             print("\r" + line, end="", file=self.stream, flush=True)
         elif now - self._last_print > 5.0:
@@ -83,8 +97,13 @@ class _Progress:
 def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: str | None = None,
         hosts: list[fleetfile.Host] | None = None, quiet: bool = False,
         sign_key: str | None = None, use_lanes: bool = True,
-        api_port_base: int | None = None, spawner=None) -> tuple[float | None, str | None]:
+        api_port_base: int | None = None, spawner=None, watch: overrun.OverrunWatch | None = None,
+        on_overrun: str = "warn", tick_load_ms: float = 0.0) -> tuple[float | None, str | None]:
     """Start the fleet, fly, stop every process. Returns (flight wall time, error or None).
+
+    In realtime the sim nodes' tick reports feed `watch` while the vehicles fly; with
+    on_overrun "stop" the flight ends at its first sustained overrun (bridge/overrun.py).
+    tick_load_ms of CPU burnt per sim tick rehearses a slower host.
 
     A lockstep fleet on loopback flies in lanes (bridge/lanes.py) unless use_lanes is False.
     Vehicle i streams to, and takes commands on, its API port api_port_base + i - 1 (by
@@ -97,7 +116,14 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
     lane_plan = (lanes.Lanes(sc.vehicles) if use_lanes and local_fleet and not realtime and sc.topology != "mesh"
                  else None)
 
-    progress = _Progress(sc) if not quiet else None
+    progress = _Progress(sc, watch=watch) if not quiet else None
+    vehicle_of: dict[int, int] = {}  # id(sim node) -> vehicle
+
+    def ticks(node, n: int, missed: int, late_ms: float) -> None:
+        if watch is not None:
+            watch.report(vehicle_of[id(node)], n, missed, late_ms)
+            if progress:
+                progress.ticks()
     scenario_file = out / "scenario.toml"
     gcs_endpoint = gcs if gcs is not None else (DEFAULT_REALTIME_GCS if realtime else "none")
     gcs_addr = netio.parse_gcs(gcs_endpoint)
@@ -123,10 +149,12 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
                     "--in-loss", repr(sc.sim_link.loss), "--in-duplicate", repr(sc.sim_link.duplicate),
                     "--airframe", sc.airframe(i), "--report", str(out / f"sim{i}.json")]
             args += [f"--motor-failure={rotor}@{at!r}" for at, rotor in sc.motor_failures_for(i)]
-            args += ["--start-on-subscribe", "--duration", repr(sc.duration_s)] if realtime else ["--lockstep"]
+            args += (["--start-on-subscribe", "--duration", repr(sc.duration_s), f"--tick-load-ms={tick_load_ms!r}"]
+                     if realtime else ["--lockstep"])
             cpu = lane_plan.cpu_of(i) if lane_plan else None
             sims.append(fleet.start(f"sim {i}", "bridge.simnode", args, wrapper, same_layout=local,
                                     batch=not realtime, cpu=cpu))
+            vehicle_of[id(sims[-1])] = i
             args = ["--vehicle", str(i), "--scenario", str(scenario_file), "--out", str(out), "--bind", bind,
                     "--announce", "--gcs", gcs_endpoint]
             if realtime:
@@ -154,8 +182,10 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
                   "lane": lane_go[i - 1] if lane_plan else None}
             fleet.send_line(c, "GO " + json.dumps(go))
         while not all(c.proc.poll() is not None for c in ctrls):
-            fleet.pump(0.1, progress.update if progress else None)
+            fleet.pump(0.1, progress.update if progress else None, ticks)
             fleet.check_alive(may_finish=tuple(ctrls))
+            if on_overrun == "stop" and watch is not None and watch.sustained:
+                raise Overrun(watch.stop_text())
         wall = time.monotonic() - t0
         fleet.pump(0.0)
         for c in ctrls:
@@ -165,6 +195,8 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
         error = str(exc)
     except Interrupted:
         error = "interrupted (Ctrl-C)"
+    except Overrun as exc:
+        error = str(exc)
     finally:
         fleet.stop()
         if lane_plan:
@@ -188,8 +220,12 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
         link_reorder: float | None = None, leader_timeout_s: float | None = None, sign_key: str | Path | None = None,
         out: str | Path | None = None, plots: bool = True, quiet: bool = True, bind: str = "127.0.0.1",
         fleet_file: str | Path | None = None, use_lanes: bool = True, api_port_base: int | None = None,
-        motor_failures=(), spawner=None) -> RunResult:
+        motor_failures=(), on_overrun: str = "warn", tick_load_ms: float = 0.0, spawner=None) -> RunResult:
     """Fly a scenario through the SIL and write its run folder; the launcher's whole job."""
+    if on_overrun not in ON_OVERRUN:
+        raise scenario_mod.ScenarioError(f"--on-overrun must be {' or '.join(ON_OVERRUN)}, got {on_overrun!r}")
+    if not (math.isfinite(tick_load_ms) and tick_load_ms >= 0):
+        raise scenario_mod.ScenarioError(f"--tick-load-ms must be a time >= 0 ms, got {tick_load_ms}")
     sc = scenario_mod.load(scenario or scenario_mod.DEFAULT_SCENARIO)
     sc = scenario_mod.with_overrides(sc, vehicles=vehicles, duration_s=duration_s, law=law, vehicle=vehicle,
                                      wind_speed_m_s=wind_speed, wind_from_deg=wind_from_deg, turbulence=turbulence,
@@ -210,13 +246,19 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "scenario.toml", "wb") as fh:
         tomli_w.dump(sc.to_dict(), fh)
+    watch = (overrun.OverrunWatch(sc.vehicles, sc.control_rate_hz, runfolder.REALTIME_MISSED_PCT_MAX,
+                                  runfolder.REALTIME_P99_MS_MAX) if realtime else None)
     wall, error = fly(sc, out, realtime=realtime, gcs=gcs, hosts=hosts, quiet=quiet,
                       sign_key=str(Path(sign_key).resolve()) if sign_key else None, use_lanes=use_lanes,
-                      api_port_base=api_port_base, spawner=spawner)
+                      api_port_base=api_port_base, spawner=spawner, watch=watch, on_overrun=on_overrun,
+                      tick_load_ms=tick_load_ms)
     runfolder.merge_trajectory(out, sc)
     runfolder.merge_tlog(out, sc.vehicles)
     m = runfolder.metrics(out, sc, wall_s=wall, realtime=realtime, gains=_gains(sc))
     m["error"] = error
+    if watch is not None and m.get("realtime") is not None:
+        # when the fleet first fell behind for good, as the launcher saw it while flying
+        m["realtime"].update(sustained_overrun=watch.first_sustained, on_overrun=on_overrun)
     (out / "metrics.json").write_text(json.dumps(m, indent=2, sort_keys=True, default=_json_default) + "\n")
     if plots and m["flown_s"] > 0:
         from analysis import plots as plots_mod
@@ -293,6 +335,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--turbulence", choices=("none", "light", "moderate", "severe"), default=None,
                    help="JSBSim's Tustin turbulence (MIL-F-8785C), seeded by --seed")
     p.add_argument("--realtime", action="store_true", help="pace to the wall clock at the control rate")
+    p.add_argument("--on-overrun", choices=ON_OVERRUN, default="warn",
+                   help="realtime: when the host falls behind for good (a sim node missing over 10 %% of its "
+                        "ticks for 1 s), warn (default) or stop the flight there, cleanly")
+    p.add_argument("--tick-load-ms", type=float, default=0.0, metavar="MS",
+                   help="realtime: burn MS of CPU in each sim node after each tick, to rehearse a slower host")
     p.add_argument("--gcs", default=None, help="ground station endpoint udpout:HOST:PORT, or none "
                    f"(default: {DEFAULT_REALTIME_GCS} in realtime, none in lockstep)")
     p.add_argument("--api-port-base", type=int, default=None, metavar="N",
@@ -325,7 +372,8 @@ def main(argv: list[str] | None = None) -> int:
                   link_loss=a.link_loss, link_delay_ms=a.link_delay_ms, link_duplicate=a.link_dup,
                   link_reorder=a.link_reorder, leader_timeout_s=a.leader_timeout, sign_key=a.sign_key, out=a.out,
                   plots=not a.no_plots, quiet=False, bind=a.bind, fleet_file=a.fleet, use_lanes=not a.no_lanes,
-                  api_port_base=a.api_port_base, motor_failures=a.motor_failure)
+                  api_port_base=a.api_port_base, motor_failures=a.motor_failure, on_overrun=a.on_overrun,
+                  tick_load_ms=a.tick_load_ms)
     except (scenario_mod.ScenarioError, netio.EndpointError, SigningError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

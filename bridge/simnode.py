@@ -27,7 +27,7 @@ from collections import Counter
 from pathlib import Path
 
 from aircraft import model as aircraft_model
-from bridge import netio, runtime, xplane
+from bridge import netio, overrun, runtime, xplane
 from bridge.faults import LinkFaultSpec, LinkFaults
 from bridge.fdm import FdmError, Multirotor
 
@@ -295,11 +295,15 @@ class SimNode:
             buf, addr = self.sock.recvfrom(2048)
             self.handle(buf, addr)
 
-    def run_realtime(self, duration_s: float | None = None) -> None:
+    def run_realtime(self, duration_s: float | None = None, on_ticks=None, load_s: float = 0.0) -> None:
+        """Step at the control rate against a monotonic deadline. Every REPORT_EVERY ticks,
+        on_ticks(ticks, missed, worst lateness of the window in ms) (bridge/overrun.py). load_s
+        of extra CPU work per tick rehearses a slower host."""
         period = 1.0 / self.rate
         last = None if duration_s is None else int(round(duration_s * self.rate))
         start = time.monotonic()
         deadline = start + period
+        missed, window_late = 0, 0.0
         while last is None or self.k < last:
             now = time.monotonic()
             wait = deadline - now
@@ -308,10 +312,18 @@ class SimNode:
                 if ready:
                     self._drain()
                 continue
-            self.tick_lateness.append(now - deadline)
+            late = now - deadline
+            self.tick_lateness.append(late)
             self.tick_starts.append(now)
+            missed += late >= period
+            window_late = max(window_late, late)
             self._advance()
             self._publish()
+            if load_s:
+                _burn(load_s)
+            if on_ticks is not None and len(self.tick_lateness) % overrun.REPORT_EVERY == 0:
+                on_ticks(len(self.tick_lateness), missed, 1e3 * window_late)
+                window_late = 0.0
             deadline += period
             if now - deadline > 5 * period:  # far behind (machine suspended): do not sprint to catch up
                 self.counts["resync"] += 1
@@ -362,6 +374,13 @@ def _vec(text: str, what: str) -> tuple[float, float, float]:
     return v  # type: ignore[return-value]
 
 
+def _burn(seconds: float) -> None:
+    """Busy CPU work for `seconds` (a slower host, rehearsed)."""
+    end = time.perf_counter() + seconds
+    while time.perf_counter() < end:
+        pass
+
+
 def _motor_failure(text: str, airframe: str) -> tuple[float, int]:
     """'R@T' as (T s, rotor R), R among the airframe's rotors."""
     rotor, at, t = text.partition("@")
@@ -395,6 +414,8 @@ def main(argv: list[str] | None = None) -> int:
                    help=f"the airframe, a folder of aircraft/ ({', '.join(aircraft_model.airframes())})")
     p.add_argument("--motor-failure", action="append", default=[], metavar="R@T",
                    help="rotor R (1-based) gives no thrust from simulated time T (s); may be repeated")
+    p.add_argument("--tick-load-ms", type=float, default=0.0, metavar="MS",
+                   help="realtime: burn MS of CPU after each tick, to rehearse a host that cannot keep up")
     p.add_argument("--report", default=None, help="write a JSON report here on exit")
     p.add_argument("--announce", action="store_true", help="print 'READY host port' on stdout once bound")
     p.add_argument("--await-go", action="store_true",
@@ -412,6 +433,9 @@ def main(argv: list[str] | None = None) -> int:
     if a.airframe not in aircraft_model.airframes():
         print(f"error: --airframe: no airframe {a.airframe!r} (the airframes are "
               f"{', '.join(aircraft_model.airframes())})", file=sys.stderr)
+        return 2
+    if not (math.isfinite(a.tick_load_ms) and a.tick_load_ms >= 0):
+        print(f"error: --tick-load-ms must be a time >= 0 ms, got {a.tick_load_ms}", file=sys.stderr)
         return 2
     try:
         failures = tuple(_motor_failure(x, a.airframe) for x in a.motor_failure)
@@ -455,7 +479,10 @@ def main(argv: list[str] | None = None) -> int:
         else:
             if a.start_on_subscribe:
                 node.wait_for_subscriber()
-            node.run_realtime(a.duration)
+            # tick reports for the launcher's overrun watch, on the announce channel (stdout)
+            on_ticks = ((lambda n, missed, late: print(f"TICKS {n} {missed} {late:.3f}", flush=True))
+                        if a.announce else None)
+            node.run_realtime(a.duration, on_ticks, a.tick_load_ms / 1e3)
             node.idle()
     except Stop:
         pass
