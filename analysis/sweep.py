@@ -37,7 +37,7 @@ from pathlib import Path
 from analysis import sweep_spec
 
 SUMMARY_METRICS = ("steady_error_m", "settle_time_s", "max_tilt_deg", "min_separation_m", "link_loss_total")
-TIMING = ("loop_wall_s", "realtime_factor")  # metrics that differ from run to run; the rest are the flight's
+TIMING = ("loop_wall_s", "realtime_factor", "startup_s")  # metrics that differ from run to run; the rest are the flight's
 
 
 class SweepStopped(Exception):

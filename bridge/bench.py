@@ -1,6 +1,7 @@
 """The benchmark: how fast the SIL flies, against the same work in one process.
 
     python -m bridge.bench --json FILE [--runs 5] [--sizes 1,3,10,30] [--rt-sizes 3,10,20]
+                           [--scale-sizes 40,60,100] [--startup-sizes 3,30,100] [--lockstep-big 100]
 
 Each figure is the median of --runs runs (at least 5 for the published table):
 - the paper's 3-vehicle 20 s flight in lockstep through the real launcher (processes, UDP,
@@ -17,6 +18,10 @@ Each figure is the median of --runs runs (at least 5 for the published table):
 - a sweep of the 3-vehicle triangle (20 s flights, one per seed) on a Dask LocalCluster with
   2 workers and with 1: flights per second, and CPU per flight (every process of the flight)
   (sweep_flights_per_s, sweep_cpu_per_flight_s, sweep_by_workers);
+- fleets at scale, one run each, warm-started from a fork server as the command line does:
+  start-up (launch to GO) by fleet size, warm and cold (startup_by_n); lockstep at 100
+  vehicles (lockstep_big); realtime at 40, 60 and 100 vehicles: missed ticks, p99 lateness,
+  crashes and leader samples lost (realtime_at_scale);
 - where the time goes in one control period: each node's own section timers (wall time,
   so it includes time spent preempted) and CPU time, and the same pieces measured alone.
 Timing is measured here only; tests check behaviour.
@@ -174,6 +179,49 @@ def realtime_once(n: int, duration_s: float, flood: int = 0) -> dict:
     return out
 
 
+def startup_once(n: int, warm: bool) -> dict:
+    """Seconds from the launch to the fleet's GO for n vehicles: forked warm from a fork server
+    (its own start counted in) as the command line does, or each node a fresh interpreter."""
+    from bridge.spawner import Spawner
+
+    with tempfile.TemporaryDirectory(prefix="silbench-") as tmp:
+        t0 = time.monotonic()
+        spawner = Spawner() if warm else None
+        server_s = time.monotonic() - t0
+        try:
+            res = launch.run(vehicles=n, duration_s=0.5, out=Path(tmp) / "run", plots=False, spawner=spawner)
+        finally:
+            if spawner is not None:
+                spawner.close()
+        if res.returncode:
+            raise RuntimeError(f"benchmark flight failed: {res.error}")
+        return {"ready_s": server_s + res.metrics["startup_s"], "fork_server_s": server_s}
+
+
+def at_scale_once(n: int, duration_s: float, realtime: bool) -> dict:
+    """n vehicles, warm-started as the command line does: lockstep (real-time factor) or
+    realtime at 90 Hz (the realtime health of metrics.json, crashes, leader samples lost)."""
+    from bridge.spawner import Spawner
+
+    with tempfile.TemporaryDirectory(prefix="silbench-") as tmp:
+        spawner = Spawner()
+        try:
+            res = launch.run(vehicles=n, duration_s=duration_s, realtime=realtime, gcs="none", api_port_base=0,
+                             out=Path(tmp) / "run", plots=False, spawner=spawner)
+        finally:
+            spawner.close()
+        m = res.metrics
+        if res.returncode:
+            raise RuntimeError(f"benchmark flight failed: {res.error}")
+        out = {"startup_s": m["startup_s"], "loop_s": m["wall_s"], "rtf": m["realtime_factor"]}
+        if realtime:
+            rt = m["realtime"]
+            out.update(missed_pct=rt["missed_pct"], p99_lateness_ms=rt["p99_lateness_ms"],
+                       max_lateness_ms=rt["max_lateness_ms"], ok=rt["ok"], crashes=len(m["crashes"]),
+                       leader_samples_lost=m["link_loss_total"])
+        return out
+
+
 def sweep_once(flights: int, workers: int) -> dict:
     """A sweep of `flights` triangles (one seed each) on `workers` local workers, start-up included."""
     from analysis import sweep
@@ -230,7 +278,8 @@ def pieces() -> dict:
 
 
 def run(runs: int = 5, sizes=(1, 3, 10, 30), rt_sizes=(3, 10, 20), rt_duration_s: float = 10.0,
-        log=lambda m: print(m, file=sys.stderr, flush=True), sweep_flights: int = 24) -> dict:
+        log=lambda m: print(m, file=sys.stderr, flush=True), sweep_flights: int = 24,
+        scale_sizes=(40, 60, 100), startup_sizes=(3, 30, 100), lockstep_big: int = 100) -> dict:
     out: dict = {"machine": {"cpus": len(lanes.usable_cpus()), "python": platform.python_version(),
                              "platform": platform.platform(), "processor": platform.processor()},
                  "runs": runs}
@@ -270,6 +319,20 @@ def run(runs: int = 5, sizes=(1, 3, 10, 30), rt_sizes=(3, 10, 20), rt_duration_s
     out["realtime_flood_3"] = {k: _median([r[k] for r in rs]) for k in ("p50_ms", "p99_ms", "max_ms", "missed_share",
                                                                           "commands_sent", "commands_handled")}
     out["realtime_flood_3"]["worst_missed_share"] = max(r["missed_share"] for r in rs)
+    # Fleets at scale: one run each (a 100-vehicle realtime flight takes most of a minute).
+    out["startup_by_n"] = {}
+    for n in startup_sizes:
+        log(f"start-up, {n} vehicles, warm and cold ...")
+        warm, cold = startup_once(n, True), startup_once(n, False)
+        out["startup_by_n"][str(n)] = {"warm_s": warm["ready_s"], "cold_s": cold["ready_s"],
+                                       "fork_server_s": warm["fork_server_s"]}
+    if lockstep_big:
+        log(f"{lockstep_big} vehicles, lockstep {rt_duration_s:g} s ...")
+        out["lockstep_big"] = dict(at_scale_once(lockstep_big, rt_duration_s, realtime=False), vehicles=lockstep_big)
+    out["realtime_at_scale"] = {}
+    for n in scale_sizes:
+        log(f"{n} vehicles, realtime {rt_duration_s:g} s, warm-started ...")
+        out["realtime_at_scale"][str(n)] = at_scale_once(n, rt_duration_s, realtime=True)
     if sweep_flights:
         out["sweep_by_workers"] = {}
         for w in (2, 1):
@@ -305,6 +368,17 @@ def table(r: dict) -> str:
         lines.append(f"| realtime 90 Hz, 3 vehicles, {v['commands_sent']:.0f} commands at the leader: tick p50 / p99 / max | "
                      f"{v['p50_ms']:.2f} / {v['p99_ms']:.2f} / {v['max_ms']:.2f} ms, missed {100 * v['missed_share']:.3f} % "
                      f"(worst run {100 * v['worst_missed_share']:.3f} %) |")
+    for n, v in r.get("startup_by_n", {}).items():
+        lines.append(f"| start-up, {n} vehicles: launch to GO | {v['warm_s']:.2f} s warm (fork server "
+                     f"{v['fork_server_s']:.2f} s of it), {v['cold_s']:.2f} s cold (`--cold-start`) |")
+    if "lockstep_big" in r:
+        v = r["lockstep_big"]
+        lines.append(f"| lockstep, {v['vehicles']} vehicles, warm-started | {v['rtf']:.2f}x real time "
+                     f"(start-up {v['startup_s']:.2f} s) |")
+    for n, v in r.get("realtime_at_scale", {}).items():
+        lines.append(f"| realtime 90 Hz, {n} vehicles: missed / p99 lateness / crashes / leader samples lost | "
+                     f"{v['missed_pct']:.2f} % / {v['p99_lateness_ms']:.1f} ms / {v['crashes']} / "
+                     f"{v['leader_samples_lost']} ({'holds' if v['ok'] else 'does not hold'}) |")
     for w, v in r.get("sweep_by_workers", {}).items():
         lines.append(f"| sweep of {v['flights']} triangles, {w} Dask worker(s) | {v['flights_per_s']:.2f} flights/s, "
                      f"CPU {v['cpu_per_flight_s']:.2f} s per flight |")
@@ -334,10 +408,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--rt-sizes", default="3,10,20")
     p.add_argument("--rt-duration", type=float, default=10.0)
     p.add_argument("--sweep-flights", type=int, default=24, help="flights of the sweep figures (0: none)")
+    p.add_argument("--scale-sizes", default="40,60,100", help="realtime fleets at scale, one run each")
+    p.add_argument("--startup-sizes", default="3,30,100", help="fleets whose start-up is timed, warm and cold")
+    p.add_argument("--lockstep-big", type=int, default=100, help="the large lockstep fleet (0: none)")
     a = p.parse_args(argv)
     sizes = [int(x) for x in a.sizes.split(",") if x]
     rt = [int(x) for x in a.rt_sizes.split(",") if x]
-    r = run(a.runs, sizes, rt, a.rt_duration, sweep_flights=a.sweep_flights)
+    r = run(a.runs, sizes, rt, a.rt_duration, sweep_flights=a.sweep_flights,
+            scale_sizes=[int(x) for x in a.scale_sizes.split(",") if x],
+            startup_sizes=[int(x) for x in a.startup_sizes.split(",") if x], lockstep_big=a.lockstep_big)
     print(table(r))
     if a.json:
         Path(a.json).write_text(json.dumps(r, indent=2) + "\n")

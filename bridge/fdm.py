@@ -29,6 +29,10 @@ class FdmError(RuntimeError):
     """JSBSim failed to load the model or diverged."""
 
 
+class FdmDiverged(FdmError):
+    """The model's state left any physical range (after a crash, JSBSim's ground reactions can do that)."""
+
+
 class FdmState(NamedTuple):
     """A vehicle's state as the simulator knows it (paper frames, SI)."""
 
@@ -166,8 +170,9 @@ class Multirotor:
         """(t, r, v, euler_ned, w, geodetic, throttles) as in FdmState, without the rotation
         matrix: the sim node's hot path needs only these."""
         lat, lon, h_ft, vn, ve, vd, phi, theta, psi, p, q, r = [nd.get_double_value() for nd in self._state_nodes]
-        if not math.isfinite(h_ft + phi + theta + psi + p + q + r):
-            raise FdmError(f"JSBSim diverged at t = {self.t:.4f} s")
+        # NaN fails the comparison too; past 1e15 (ft, ft/s, rad/s) no state is a flight any more
+        if not (h_ft * h_ft + vn * vn + ve * ve + vd * vd + p * p + q * q + r * r + phi + theta + psi) < 1e30:
+            raise FdmDiverged(f"JSBSim diverged at t = {self.t:.4f} s")
         h = units.ft_to_m(h_ft)
         return (self.t, self.tangent.to_enu(lat, lon, h),
                 frames.ned_to_enu((units.ft_to_m(vn), units.ft_to_m(ve), units.ft_to_m(vd))),

@@ -24,6 +24,7 @@ import tomli_w
 
 from bridge import fleetfile, lanes, netio, overrun, runfolder, scenario as scenario_mod
 from bridge.fleet import Fleet, NodeFailed
+from bridge.spawner import Spawner, SpawnerError
 from aircraft import model as aircraft_model
 from controllers import registry
 from controllers.law import Airframe
@@ -98,8 +99,9 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
         hosts: list[fleetfile.Host] | None = None, quiet: bool = False,
         sign_key: str | None = None, use_lanes: bool = True,
         api_port_base: int | None = None, spawner=None, watch: overrun.OverrunWatch | None = None,
-        on_overrun: str = "warn", tick_load_ms: float = 0.0) -> tuple[float | None, str | None]:
-    """Start the fleet, fly, stop every process. Returns (flight wall time, error or None).
+        on_overrun: str = "warn", tick_load_ms: float = 0.0) -> tuple[float | None, str | None, float | None]:
+    """Start the fleet, fly, stop every process. Returns (flight wall time, error or None,
+    start-up wall time: from the call to the fleet's GO).
 
     In realtime the sim nodes' tick reports feed `watch` while the vehicles fly; with
     on_overrun "stop" the flight ends at its first sustained overrun (bridge/overrun.py).
@@ -109,6 +111,7 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
     Vehicle i streams to, and takes commands on, its API port api_port_base + i - 1 (by
     default 14540 + i - 1 in realtime, none in lockstep; 0: none). With a spawner
     (bridge/spawner.py) the local nodes are forked warm from it instead of started cold."""
+    started = time.monotonic()
     fleet = Fleet(out, spawner=spawner)
     hosts = hosts or fleetfile.for_fleet(None, sc.vehicles, "127.0.0.1")
     local_fleet = all(netio.is_loopback(h.address) and not h.command for h in hosts)
@@ -134,7 +137,7 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
     # from another thread (a sweep's Dask worker) is stopped through fleet.stop_all().
     main_thread = threading.current_thread() is threading.main_thread()
     old = {s: signal.signal(s, _interrupt) for s in (signal.SIGINT, signal.SIGTERM)} if main_thread else {}
-    wall, error = None, None
+    wall, error, startup = None, None, None
     try:
         sims, ctrls = [], []
         for i, host in enumerate(hosts, start=1):
@@ -171,6 +174,7 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
         epoch_us = int(time.time() * 1e6)
         mav = {i: list(c.ready) for i, c in enumerate(ctrls, start=1)}
         t0 = time.monotonic()
+        startup = t0 - started
         if progress:
             progress.t0 = t0
         for sim, c in zip(sims, ctrls):
@@ -205,7 +209,7 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
             signal.signal(s, h)
         if progress:
             progress.done()
-    return wall, error
+    return wall, error, startup
 
 
 def default_out(sc: scenario_mod.Scenario) -> Path:
@@ -220,8 +224,11 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
         link_reorder: float | None = None, leader_timeout_s: float | None = None, sign_key: str | Path | None = None,
         out: str | Path | None = None, plots: bool = True, quiet: bool = True, bind: str = "127.0.0.1",
         fleet_file: str | Path | None = None, use_lanes: bool = True, api_port_base: int | None = None,
-        motor_failures=(), on_overrun: str = "warn", tick_load_ms: float = 0.0, spawner=None) -> RunResult:
-    """Fly a scenario through the SIL and write its run folder; the launcher's whole job."""
+        motor_failures=(), on_overrun: str = "warn", tick_load_ms: float = 0.0, spawner=None,
+        warm_start: bool = False) -> RunResult:
+    """Fly a scenario through the SIL and write its run folder; the launcher's whole job.
+    With warm_start and no spawner given, a fork server of this run's own forks the local
+    nodes (the command line's default)."""
     if on_overrun not in ON_OVERRUN:
         raise scenario_mod.ScenarioError(f"--on-overrun must be {' or '.join(ON_OVERRUN)}, got {on_overrun!r}")
     if not (math.isfinite(tick_load_ms) and tick_load_ms >= 0):
@@ -248,14 +255,25 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
         tomli_w.dump(sc.to_dict(), fh)
     watch = (overrun.OverrunWatch(sc.vehicles, sc.control_rate_hz, runfolder.REALTIME_MISSED_PCT_MAX,
                                   runfolder.REALTIME_P99_MS_MAX) if realtime else None)
-    wall, error = fly(sc, out, realtime=realtime, gcs=gcs, hosts=hosts, quiet=quiet,
-                      sign_key=str(Path(sign_key).resolve()) if sign_key else None, use_lanes=use_lanes,
-                      api_port_base=api_port_base, spawner=spawner, watch=watch, on_overrun=on_overrun,
-                      tick_load_ms=tick_load_ms)
+    own = None
+    if warm_start and spawner is None and not any(h.command for h in hosts):
+        try:
+            spawner = own = Spawner()  # one warm interpreter forks every node: 100 vehicles start in seconds
+        except SpawnerError as exc:
+            print(f"note: {exc}; starting the nodes cold", file=sys.stderr)
+    try:
+        wall, error, startup = fly(sc, out, realtime=realtime, gcs=gcs, hosts=hosts, quiet=quiet,
+                                   sign_key=str(Path(sign_key).resolve()) if sign_key else None, use_lanes=use_lanes,
+                                   api_port_base=api_port_base, spawner=spawner, watch=watch, on_overrun=on_overrun,
+                                   tick_load_ms=tick_load_ms)
+    finally:
+        if own is not None:
+            own.close()
     runfolder.merge_trajectory(out, sc)
     runfolder.merge_tlog(out, sc.vehicles)
     m = runfolder.metrics(out, sc, wall_s=wall, realtime=realtime, gains=_gains(sc))
     m["error"] = error
+    m["startup_s"] = startup  # wall time from the launch to the fleet's GO (None when it never started)
     if watch is not None and m.get("realtime") is not None:
         # when the fleet first fell behind for good, as the launcher saw it while flying
         m["realtime"].update(sustained_overrun=watch.first_sustained, on_overrun=on_overrun)
@@ -361,6 +379,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--motor-failure", action="append", default=[], metavar="V:R@T",
                    help="vehicle V's rotor R gives no thrust from T s on (as [[events]] motor_failure); may be repeated")
     p.add_argument("--fleet", default=None, help="fleet file: a host (address, command) per vehicle")
+    p.add_argument("--cold-start", action="store_true",
+                   help="start each node as a fresh interpreter instead of forking it warm from a fork server "
+                        "(bridge/spawner.py; slower to start, the same flight)")
     p.add_argument("--no-lanes", action="store_true",
                    help="lockstep: let the kernel interleave the nodes period by period instead of giving "
                         "each vehicle its CPU for a batch of periods (slower; the same flight)")
@@ -373,7 +394,7 @@ def main(argv: list[str] | None = None) -> int:
                   link_reorder=a.link_reorder, leader_timeout_s=a.leader_timeout, sign_key=a.sign_key, out=a.out,
                   plots=not a.no_plots, quiet=False, bind=a.bind, fleet_file=a.fleet, use_lanes=not a.no_lanes,
                   api_port_base=a.api_port_base, motor_failures=a.motor_failure, on_overrun=a.on_overrun,
-                  tick_load_ms=a.tick_load_ms)
+                  tick_load_ms=a.tick_load_ms, warm_start=not a.cold_start)
     except (scenario_mod.ScenarioError, netio.EndpointError, SigningError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -52,9 +52,12 @@ def _latency_ms(send: dict, recv: dict) -> float | None:
     return 1e3 * max(recv[k] - send[k] for k in common)
 
 
-def links(run: Path, sc) -> list[dict]:
+def links(run: Path, sc, realtime: bool = False) -> list[dict]:
     """Per link: sent, received, lost and max latency, from the counters at both ends; a
-    vehicle link for every pair the topology joins ("leader->vehicle2", "vehicle2->vehicle3")."""
+    vehicle link for every pair the topology joins ("leader->vehicle2", "vehicle2->vehicle3").
+
+    In realtime the nodes stop on their own clocks: samples sent after the last one the
+    receiver got, as it stopped, are `in_flight_at_end`, not lost."""
     vehicles = sc.vehicles
     ctrl = {i: _load(run / f"vehicle{i}.json") for i in range(1, vehicles + 1)}
     sims = {i: _load(run / f"sim{i}.json") for i in range(1, vehicles + 1)}
@@ -66,9 +69,11 @@ def links(run: Path, sc) -> list[dict]:
             rx = dst["links"]["vehicle_in"].get(str(a)) if dst else None
             sent = tx["sent"] if tx else None
             rec = rx["received"] if rx else None
+            lost = None if sent is None or rec is None else sent - rec
+            tail = _in_flight_at_end(tx, rx) if realtime and lost else 0
             out.append({
                 "link": f"{'leader' if a == 1 else f'vehicle{a}'}->vehicle{b}", "kind": "mavlink LOCAL_POSITION_NED",
-                "sent": sent, "received": rec, "lost": None if sent is None or rec is None else sent - rec,
+                "sent": sent, "received": rec, "lost": None if lost is None else lost - tail, "in_flight_at_end": tail,
                 "injected_loss": rx.get("injected_loss", 0) if rx else 0, "delivered": rx.get("delivered") if rx else None,
                 "max_latency_ms": _latency_ms(tx["send_times"], rx["recv_times"]) if tx and rx else None,
             })
@@ -96,7 +101,7 @@ def metrics(run: Path, sc, *, wall_s: float | None, realtime: bool, gains: dict)
     flown = float(t[-1]) if len(t) else 0.0
     reports = [_load(run / f"vehicle{i}.json") for i in range(1, sc.vehicles + 1)]
     sims = [_load(run / f"sim{i}.json") for i in range(1, sc.vehicles + 1)]
-    ls = links(run, sc)
+    ls = links(run, sc, realtime)
     lost = [x["lost"] for x in ls if x["lost"] is not None]
     m.update({
         "vehicles": sc.vehicles, "airframes": list(sc.airframes), "duration_s": sc.duration_s, "flown_s": flown,
@@ -112,7 +117,7 @@ def metrics(run: Path, sc, *, wall_s: float | None, realtime: bool, gains: dict)
         "sim_faults": {f"sim{i + 1}": s["faults"] for i, s in enumerate(sims) if s},
         "complete": all(r is not None and not r.get("interrupted") and not r.get("error") for r in reports),
         "events": fleet_events([e for r in reports if r for e in r.get("events", [])], sc),
-        "crashes": [e for r in reports if r for e in r.get("events", []) if e["event"] == "crash"],
+        "crashes": crashes(reports, sims),
         "motor_failures": [after_failure(f, traj, sc.settle_band_m) for f in motor_failures(sims, reports)],
         "leader_timeout_s": sc.leader_timeout_s, "topology": sc.topology,
     })
@@ -126,6 +131,26 @@ def metrics(run: Path, sc, *, wall_s: float | None, realtime: bool, gains: dict)
         m["tick_lateness_ms"] = {f"sim{i + 1}": s.get("tick_lateness_ms") for i, s in enumerate(sims) if s}
         m["realtime"] = realtime_health([s for s in sims if s])
     return m
+
+
+def _in_flight_at_end(tx: dict, rx: dict) -> int:
+    """Samples (by frame) sent after the last frame the receiver got."""
+    got = [int(k) for k in rx.get("recv_times", {})]
+    last = max(got, default=-1)
+    return sum(1 for k in tx.get("send_times", {}) if int(k) > last)
+
+
+def crashes(reports: list, sims: list) -> list[dict]:
+    """The controllers' crash events, and a crash for each vehicle whose FDM diverged without
+    one (its state left any physical range: the sim node held it there)."""
+    out = [e for r in reports if r for e in r.get("events", []) if e["event"] == "crash"]
+    named = {e["vehicle"] for e in out}
+    for i, sim in enumerate(sims, start=1):
+        t = (sim or {}).get("diverged_at_s")
+        if t is not None and i not in named:
+            out.append({"t_s": t, "event": "crash", "vehicle": i,
+                        "why": "its FDM diverged (the state left any physical range)"})
+    return out
 
 
 def motor_failures(sims: list, reports: list) -> list[dict]:

@@ -29,7 +29,7 @@ from pathlib import Path
 from aircraft import model as aircraft_model
 from bridge import netio, overrun, runtime, xplane
 from bridge.faults import LinkFaultSpec, LinkFaults
-from bridge.fdm import FdmError, Multirotor
+from bridge.fdm import FdmDiverged, FdmError, Multirotor
 
 
 class Stop(Exception):
@@ -57,6 +57,7 @@ class SimNode:
         # (first period, rotor) of each motor failure, in time order: the rotor stops from that period on
         self._failures = sorted((int(round(t * control_rate_hz)), r) for t, r in motor_failures)
         self.failures_done: list[dict] = []
+        self.diverged_at_s: float | None = None  # when the FDM left any physical range
         self.subscribers: list[tuple[str, int]] = []  # DSEL clients
         self.rrefs: dict[tuple[str, int], dict[int, tuple[str, int]]] = {}  # addr -> index -> (name, every n ticks)
         self.throttles = list(fdm.state().throttles)
@@ -221,10 +222,25 @@ class SimNode:
         t0 = time.perf_counter()
         if self._failures and self.k >= self._failures[0][0]:
             self._fail_motors()
-        self.fdm.step(self.substeps)
+        if self.diverged_at_s is None:
+            self.fdm.step(self.substeps)
         self.timing["fdm"] += time.perf_counter() - t0
         self.k += 1
-        self._refresh()
+        try:
+            self._refresh()
+        except FdmDiverged as exc:
+            self._wreck(str(exc))
+
+    def _wreck(self, why: str) -> None:
+        """The FDM diverged (a crashed vehicle, in practice): the flight goes on for the rest of
+        the fleet, and this vehicle stays where its last physical state left it, at rest."""
+        if self.diverged_at_s is None:
+            self.diverged_at_s = self.k / self.rate
+            self._log(f"sim: {why}; the vehicle is held at its last physical state from now on")
+        t, r, _, euler, _, geo, thr = self._flat
+        t = self.k * self.substeps * self.fdm.dt  # as the FDM's own clock counts
+        self._flat = (t, r, (0.0, 0.0, 0.0), euler, (0.0, 0.0, 0.0), geo, (0.0,) * len(thr))
+        self._state_packet = xplane.encode_state_flat(self._flat[0], time.monotonic() - self._t0, *self._flat[1:])
 
     def _fail_motors(self) -> None:
         while self._failures and self.k >= self._failures[0][0]:
@@ -357,6 +373,7 @@ class SimNode:
             "missed_at_ticks": [k for k, x in enumerate(self.tick_lateness) if x >= period][:50],
             "tick_intervals_us": [round(1e6 * (b - a)) for a, b in zip(self.tick_starts, self.tick_starts[1:])],
             "frames": self.k, "t_s": self.k / self.rate, "motor_failures": self.failures_done,
+            "diverged_at_s": self.diverged_at_s,
             "counts": dict(self.counts), "faults": dict(self.faults),
             "links": {f"{a[0]}:{a[1]}": v for a, v in self.links.items()}, "injected_loss": self.link_faults.lost if self.link_faults else 0,
             "tick_lateness_ms": None if not lat else {

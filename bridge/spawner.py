@@ -267,6 +267,7 @@ def _child(req: dict, fds: list[int], server_fds: list[int]) -> None:
             except OSError:
                 pass
         sys.argv = [req["module"], *req["args"]]
+        _set_name(process_name(req["module"], req["args"]))
         try:
             runpy.run_module(req["module"], run_name="__main__", alter_sys=True)
             code = 0
@@ -288,6 +289,22 @@ def _child(req: dict, fds: list[int], server_fds: list[int]) -> None:
             sys.stderr.flush()
         finally:
             os._exit(code)
+
+
+def process_name(module: str, args: list[str]) -> str:
+    """What ps and top call a warm node (its command line is the server's): the module's
+    last name and the vehicle, e.g. "simnode3", "node12"; at most 15 characters (Linux's)."""
+    vehicle = args[args.index("--vehicle") + 1] if "--vehicle" in args[:-1] else ""
+    return f"{module.rsplit('.', 1)[-1]}{vehicle}"[:15]
+
+
+def _set_name(name: str) -> None:
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(15, name.encode(), 0, 0, 0)  # PR_SET_NAME
+    except (OSError, AttributeError):
+        pass  # not Linux: the name is only for people reading ps
 
 
 if __name__ == "__main__":

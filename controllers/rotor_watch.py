@@ -116,16 +116,17 @@ class RotorWatch:
     def _wrench(self, a: VehicleState, b: VehicleState, dt: float) -> tuple[float, float, float, float]:
         """[f N, tau N m FLU] that moved the vehicle from state a to state b."""
         I1, I2, I3 = self.J
-        w = [(x + y) / 2 for x, y in zip(a.w, b.w)]
-        al = [(y - x) / dt for x, y in zip(a.w, b.w)]
+        (p0, q0, r0), (p1, q1, r1) = a.w, b.w
+        p, q, r = 0.5 * (p0 + p1), 0.5 * (q0 + q1), 0.5 * (r0 + r1)
         # Euler: tau = J dw/dt + w x (J w)
-        t1 = I1 * al[0] + (I3 - I2) * w[1] * w[2]
-        t2 = I2 * al[1] + (I1 - I3) * w[2] * w[0]
-        t3 = I3 * al[2] + (I2 - I1) * w[0] * w[1]
-        acc = [(y - x) / dt for x, y in zip(a.v, b.v)]
-        acc[2] += self.g
-        b3 = [(a.R[k][2] + b.R[k][2]) / 2 for k in range(3)]
-        f = self.m * (acc[0] * b3[0] + acc[1] * b3[1] + acc[2] * b3[2])
+        t1 = (I1 * (p1 - p0) / dt + (I3 - I2) * q * r)
+        t2 = (I2 * (q1 - q0) / dt + (I1 - I3) * r * p)
+        t3 = (I3 * (r1 - r0) / dt + (I2 - I1) * p * q)
+        (u0, v0, w0), (u1, v1, w1) = a.v, b.v
+        Ra, Rb = a.R, b.R
+        # thrust: m (dv/dt + g z) along the mean body z axis
+        f = 0.5 * self.m * (((u1 - u0) / dt) * (Ra[0][2] + Rb[0][2]) + ((v1 - v0) / dt) * (Ra[1][2] + Rb[1][2])
+                            + ((w1 - w0) / dt + self.g) * (Ra[2][2] + Rb[2][2]))
         return (f, t1, t2, t3)
 
 

@@ -105,16 +105,26 @@ def udp_ports_of(pids: list[int]) -> dict[int, list[int]]:
 
 
 def node_pids(launcher_pid: int, module: str, vehicle: int | None = None) -> list[int]:
-    """pids of the launcher's nodes of `module` (bridge.simnode / controllers.node)."""
+    """pids of the launcher's nodes of `module` (bridge.simnode / controllers.node), started
+    cold (by their command line) or forked warm by bridge/spawner.py (by their name)."""
+    from bridge.spawner import process_name
+
     out = []
+    short = module.rsplit(".", 1)[-1]
     for pid in children_of(launcher_pid):
         try:
             with open(f"/proc/{pid}/cmdline", "rb") as fh:
                 cmd = fh.read().split(b"\0")
+            with open(f"/proc/{pid}/comm") as fh:
+                comm = fh.read().strip()
         except OSError:
             continue
-        if module.encode() not in cmd:
-            continue
-        if vehicle is None or (b"--vehicle" in cmd and cmd[cmd.index(b"--vehicle") + 1] == str(vehicle).encode()):
+        if vehicle is None:
+            warm = comm.startswith(short) and comm[len(short):].isdigit()
+        else:
+            warm = comm == process_name(module, ["--vehicle", str(vehicle)])
+        cold = module.encode() in cmd and b"bridge.spawner" not in cmd and (
+            vehicle is None or (b"--vehicle" in cmd and cmd[cmd.index(b"--vehicle") + 1] == str(vehicle).encode()))
+        if warm or cold:
             out.append(pid)
     return out

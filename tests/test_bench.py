@@ -9,7 +9,8 @@ pytestmark = pytest.mark.flight
 
 
 def test_bench_reports_every_figure():
-    r = bench.run(runs=1, sizes=(1,), rt_sizes=(1,), rt_duration_s=1.0, log=lambda m: None, sweep_flights=2)
+    r = bench.run(runs=1, sizes=(1,), rt_sizes=(1,), rt_duration_s=1.0, log=lambda m: None, sweep_flights=2,
+                  scale_sizes=(2,), startup_sizes=(2,), lockstep_big=2)
     for key in ("rtf_3", "loop_s_3", "command_s_3", "floor_rtf_3", "sil_over_floor", "rtf_by_n", "realtime_by_n",
                 "period_breakdown_3", "machine"):
         assert r[key] is not None, key
@@ -26,5 +27,12 @@ def test_bench_reports_every_figure():
     assert flood["p50_ms"] > 0 and 0.0 <= flood["missed_share"] <= 1.0
     assert isinstance(flood["commands_sent"], int) and isinstance(flood["commands_handled"], int)
     assert r["sweep_flights_per_s"] > 0 and r["sweep_cpu_per_flight_s"] > 0 and set(r["sweep_by_workers"]) == {"1", "2"}
+    up = r["startup_by_n"]["2"]
+    assert up["warm_s"] > up["fork_server_s"] > 0 and up["cold_s"] > 0
+    assert r["lockstep_big"]["vehicles"] == 2 and r["lockstep_big"]["rtf"] > 0
+    big = r["realtime_at_scale"]["2"]
+    assert 0.0 <= big["missed_pct"] <= 100.0 and big["crashes"] >= 0 and big["leader_samples_lost"] >= 0
     text = bench.table(r)
     assert "rtf_3" in text and "floor" in text and "without lanes" in text and "commands at the leader" in text
+    assert "start-up, 2 vehicles" in text and "lockstep, 2 vehicles, warm-started" in text
+    assert "realtime 90 Hz, 2 vehicles: missed" in text

@@ -153,3 +153,34 @@ def test_the_lockstep_fast_path_does_what_handle_does(udp_pair):
     link = lambda n: {k: (v if not isinstance(v, dict) else sorted(v)) for k, v in n.links[client.getsockname()].items()}
     assert link(fast) == link(slow)
     assert fast._lockstep_frame(frames[-1], ("127.0.0.1", 9)) is False  # a stranger: handle() counts it
+
+
+def test_a_diverged_fdm_holds_the_vehicle_at_rest_and_the_fleet_flies_on(node, monkeypatch):
+    from bridge import runfolder
+    from bridge.fdm import FdmDiverged
+
+    n, client, _ = node
+    _send(n, client, b"DSEL\x00" + struct.pack("<6i", 1, 16, 17, 20, 21, 26))
+    _state(client)
+    h = n.fdm.model.hover_throttle
+    for k in range(3):
+        _send(n, client, xplane.encode_throttles((h,) * 8, k / 90))
+        good = _state(client)
+
+    def diverged():
+        raise FdmDiverged("JSBSim diverged at t = 0.0333 s")
+
+    monkeypatch.setattr(n.fdm, "flat_state", diverged)
+    for k in range(3, 6):  # the lockstep frames go on, answered with the held state
+        _send(n, client, xplane.encode_throttles((h,) * 8, k / 90))
+        held = _state(client)
+        assert xplane.frame_index(held.t, 90) == k + 1
+        assert held.r == pytest.approx(good.r, abs=1e-3) and held.v == (0.0, 0.0, 0.0)
+    assert n.diverged_at_s == pytest.approx(4 / 90) and n.fdm.steps == 16  # found after frame 4, not stepped after it
+    rep = n.report()
+    assert rep["diverged_at_s"] == n.diverged_at_s
+    crashes = runfolder.crashes([{"events": []}, {"events": []}], [{"diverged_at_s": None}, rep])
+    assert crashes == [{"t_s": n.diverged_at_s, "event": "crash", "vehicle": 2,
+                        "why": "its FDM diverged (the state left any physical range)"}]
+    named = [{"events": [{"t_s": 0.02, "event": "crash", "vehicle": 2, "why": "tilt 95 deg, past 90"}]}]
+    assert runfolder.crashes([{"events": []}] + named, [None, rep]) == named[0]["events"]  # one crash a vehicle
