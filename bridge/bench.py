@@ -218,7 +218,9 @@ def at_scale_once(n: int, duration_s: float, realtime: bool) -> dict:
             rt = m["realtime"]
             out.update(missed_pct=rt["missed_pct"], p99_lateness_ms=rt["p99_lateness_ms"],
                        max_lateness_ms=rt["max_lateness_ms"], ok=rt["ok"], crashes=len(m["crashes"]),
-                       leader_samples_lost=m["link_loss_total"])
+                       leader_samples_lost=m["link_loss_total"],
+                       # sent before the receiver stopped flying but never read: a late, overloaded fleet
+                       leader_samples_unread_at_end=m["link_in_flight_at_end_total"])
         return out
 
 
@@ -376,9 +378,10 @@ def table(r: dict) -> str:
         lines.append(f"| lockstep, {v['vehicles']} vehicles, warm-started | {v['rtf']:.2f}x real time "
                      f"(start-up {v['startup_s']:.2f} s) |")
     for n, v in r.get("realtime_at_scale", {}).items():
-        lines.append(f"| realtime 90 Hz, {n} vehicles: missed / p99 lateness / crashes / leader samples lost | "
-                     f"{v['missed_pct']:.2f} % / {v['p99_lateness_ms']:.1f} ms / {v['crashes']} / "
-                     f"{v['leader_samples_lost']} ({'holds' if v['ok'] else 'does not hold'}) |")
+        lines.append(f"| realtime 90 Hz, {n} vehicles: missed / p99 lateness / crashes / leader samples lost "
+                     f"(unread at the end) | {v['missed_pct']:.2f} % / {v['p99_lateness_ms']:.1f} ms / {v['crashes']} / "
+                     f"{v['leader_samples_lost']} ({v.get('leader_samples_unread_at_end', '-')}) "
+                     f"({'holds' if v['ok'] else 'does not hold'}) |")
     for w, v in r.get("sweep_by_workers", {}).items():
         lines.append(f"| sweep of {v['flights']} triangles, {w} Dask worker(s) | {v['flights_per_s']:.2f} flights/s, "
                      f"CPU {v['cpu_per_flight_s']:.2f} s per flight |")

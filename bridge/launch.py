@@ -315,7 +315,9 @@ def summary(res: RunResult) -> str:
         f"({rtf} real time)",
         f"  steady error {m['steady_error_m']:.4f} m   settle time {settle} (band {m['settle_band_m']} m)",
         f"  max tilt {m['max_tilt_deg']:.1f} deg   thrust {m['thrust_min_n']:.1f}..{m['thrust_max_n']:.1f} N   "
-        f"link loss {m['link_loss_total']}",
+        f"link loss {m['link_loss_total']}"
+        + (f" ({m['link_in_flight_at_end_total']} unread as receivers stopped)"
+           if m.get("link_in_flight_at_end_total") else ""),
     ]
     rt = m.get("realtime")
     if rt is not None and not rt["ok"] and rt["missed_pct"] is not None:

@@ -113,6 +113,8 @@ def metrics(run: Path, sc, *, wall_s: float | None, realtime: bool, gains: dict)
         "thrust_max_n": float(np.max(traj["f_cmd_n"])) if len(t) else None,
         "wall_s": wall_s, "realtime_factor": (flown / wall_s) if wall_s else None,
         "links": ls, "link_loss_total": int(sum(lost)) if lost else 0,
+        # realtime: samples a receiver never got because it had stopped first (not the network's loss)
+        "link_in_flight_at_end_total": int(sum(x.get("in_flight_at_end") or 0 for x in ls)),
         "faults": {f"vehicle{i + 1}": r["faults"] for i, r in enumerate(reports) if r},
         "sim_faults": {f"sim{i + 1}": s["faults"] for i, s in enumerate(sims) if s},
         "complete": all(r is not None and not r.get("interrupted") and not r.get("error") for r in reports),

@@ -32,6 +32,7 @@ def test_bench_reports_every_figure():
     assert r["lockstep_big"]["vehicles"] == 2 and r["lockstep_big"]["rtf"] > 0
     big = r["realtime_at_scale"]["2"]
     assert 0.0 <= big["missed_pct"] <= 100.0 and big["crashes"] >= 0 and big["leader_samples_lost"] >= 0
+    assert big["leader_samples_unread_at_end"] >= 0
     text = bench.table(r)
     assert "rtf_3" in text and "floor" in text and "without lanes" in text and "commands at the leader" in text
     assert "start-up, 2 vehicles" in text and "lockstep, 2 vehicles, warm-started" in text
