@@ -56,7 +56,9 @@ def run(api_port: int = 14540, *, goto_north_m: float = 20.0, side_m: float = 8.
         seen["system_id"] = system.get_system_id()
         tel, action, mission, offboard = Telemetry(system), Action(system), Mission(system), Offboard(system)
         seen["start"] = _wait("a position", lambda: p if abs((p := tel.position()).latitude_deg) > 1 else None, limit_s)
-        seen["yaw_deg"] = tel.attitude_euler().yaw_deg
+        # position and attitude come in separate messages: wait for each, not for the first
+        seen["yaw_deg"] = _wait("an attitude", lambda: a if math.isfinite((a := tel.attitude_euler()).yaw_deg) else None,
+                                limit_s).yaw_deg
         _wait("armed, in formation", lambda: tel.armed() and tel.flight_mode() == FlightMode.FOLLOW_ME, limit_s)
         seen["first_mode"] = tel.flight_mode()
 
