@@ -233,6 +233,9 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
         raise scenario_mod.ScenarioError(f"--on-overrun must be {' or '.join(ON_OVERRUN)}, got {on_overrun!r}")
     if not (math.isfinite(tick_load_ms) and tick_load_ms >= 0):
         raise scenario_mod.ScenarioError(f"--tick-load-ms must be a time >= 0 ms, got {tick_load_ms}")
+    if not realtime and (tick_load_ms or on_overrun != "warn"):
+        raise scenario_mod.ScenarioError("--tick-load-ms and --on-overrun are for realtime flights (--realtime): "
+                                         "a lockstep flight waits for every node and cannot fall behind")
     sc = scenario_mod.load(scenario or scenario_mod.DEFAULT_SCENARIO)
     sc = scenario_mod.with_overrides(sc, vehicles=vehicles, duration_s=duration_s, law=law, vehicle=vehicle,
                                      wind_speed_m_s=wind_speed, wind_from_deg=wind_from_deg, turbulence=turbulence,

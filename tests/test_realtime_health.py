@@ -10,6 +10,7 @@ import sys
 import pytest
 
 from bridge import launch, overrun, runfolder
+from bridge import scenario as scenario_mod
 from bridge.scenario import Expect
 
 
@@ -96,3 +97,12 @@ def test_the_launcher_warns_while_it_flies_and_flies_on_by_default(tmp_path):
     assert "flew 2.00 of 2.0 s" in res.stdout and "WARNING: this host could not hold 90 Hz" in res.stdout
     m = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert m["realtime"]["sustained_overrun"] is not None and m["realtime"]["on_overrun"] == "warn"
+
+
+def test_realtime_options_on_a_lockstep_flight_are_named_before_anything_starts(tmp_path):
+    for kw in ({"tick_load_ms": 20.0}, {"on_overrun": "stop"}):
+        with pytest.raises(scenario_mod.ScenarioError, match="for realtime flights"):
+            launch.run(out=tmp_path / "run", plots=False, **kw)
+    with pytest.raises(scenario_mod.ScenarioError, match="--on-overrun must be warn or stop"):
+        launch.run(realtime=True, out=tmp_path / "run", plots=False, on_overrun="panic")
+    assert not (tmp_path / "run").exists()
