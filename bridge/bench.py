@@ -181,35 +181,20 @@ def realtime_once(n: int, duration_s: float, flood: int = 0) -> dict:
 
 def startup_once(n: int, warm: bool) -> dict:
     """Seconds from the launch to the fleet's GO for n vehicles: forked warm from a fork server
-    (its own start counted in) as the command line does, or each node a fresh interpreter."""
-    from bridge.spawner import Spawner
-
+    of the run's own (its start counted in) as the command line does, or each node cold."""
     with tempfile.TemporaryDirectory(prefix="silbench-") as tmp:
-        t0 = time.monotonic()
-        spawner = Spawner() if warm else None
-        server_s = time.monotonic() - t0
-        try:
-            res = launch.run(vehicles=n, duration_s=0.5, out=Path(tmp) / "run", plots=False, spawner=spawner)
-        finally:
-            if spawner is not None:
-                spawner.close()
+        res = launch.run(vehicles=n, duration_s=0.5, out=Path(tmp) / "run", plots=False, warm_start=warm)
         if res.returncode:
             raise RuntimeError(f"benchmark flight failed: {res.error}")
-        return {"ready_s": server_s + res.metrics["startup_s"], "fork_server_s": server_s}
+        return {"ready_s": res.metrics["startup_s"]}
 
 
 def at_scale_once(n: int, duration_s: float, realtime: bool) -> dict:
     """n vehicles, warm-started as the command line does: lockstep (real-time factor) or
     realtime at 90 Hz (the realtime health of metrics.json, crashes, leader samples lost)."""
-    from bridge.spawner import Spawner
-
     with tempfile.TemporaryDirectory(prefix="silbench-") as tmp:
-        spawner = Spawner()
-        try:
-            res = launch.run(vehicles=n, duration_s=duration_s, realtime=realtime, gcs="none", api_port_base=0,
-                             out=Path(tmp) / "run", plots=False, spawner=spawner)
-        finally:
-            spawner.close()
+        res = launch.run(vehicles=n, duration_s=duration_s, realtime=realtime, gcs="none", api_port_base=0,
+                         out=Path(tmp) / "run", plots=False, warm_start=True)
         m = res.metrics
         if res.returncode:
             raise RuntimeError(f"benchmark flight failed: {res.error}")
@@ -326,8 +311,7 @@ def run(runs: int = 5, sizes=(1, 3, 10, 30), rt_sizes=(3, 10, 20), rt_duration_s
     for n in startup_sizes:
         log(f"start-up, {n} vehicles, warm and cold ...")
         warm, cold = startup_once(n, True), startup_once(n, False)
-        out["startup_by_n"][str(n)] = {"warm_s": warm["ready_s"], "cold_s": cold["ready_s"],
-                                       "fork_server_s": warm["fork_server_s"]}
+        out["startup_by_n"][str(n)] = {"warm_s": warm["ready_s"], "cold_s": cold["ready_s"]}
     if lockstep_big:
         log(f"{lockstep_big} vehicles, lockstep {rt_duration_s:g} s ...")
         out["lockstep_big"] = dict(at_scale_once(lockstep_big, rt_duration_s, realtime=False), vehicles=lockstep_big)
@@ -371,8 +355,8 @@ def table(r: dict) -> str:
                      f"{v['p50_ms']:.2f} / {v['p99_ms']:.2f} / {v['max_ms']:.2f} ms, missed {100 * v['missed_share']:.3f} % "
                      f"(worst run {100 * v['worst_missed_share']:.3f} %) |")
     for n, v in r.get("startup_by_n", {}).items():
-        lines.append(f"| start-up, {n} vehicles: launch to GO | {v['warm_s']:.2f} s warm (fork server "
-                     f"{v['fork_server_s']:.2f} s of it), {v['cold_s']:.2f} s cold (`--cold-start`) |")
+        lines.append(f"| start-up, {n} vehicles: launch to GO | {v['warm_s']:.2f} s warm (its fork server's start "
+                     f"included), {v['cold_s']:.2f} s cold (`--cold-start`) |")
     if "lockstep_big" in r:
         v = r["lockstep_big"]
         lines.append(f"| lockstep, {v['vehicles']} vehicles, warm-started | {v['rtf']:.2f}x real time "

@@ -272,11 +272,13 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
     finally:
         if own is not None:
             own.close()
+    if startup is not None and own is not None:
+        startup += own.started_s  # the fork server this run started is part of its start-up
     runfolder.merge_trajectory(out, sc)
     runfolder.merge_tlog(out, sc.vehicles)
     m = runfolder.metrics(out, sc, wall_s=wall, realtime=realtime, gains=_gains(sc))
     m["error"] = error
-    m["startup_s"] = startup  # wall time from the launch to the fleet's GO (None when it never started)
+    m["startup_s"] = startup  # wall time from the launch (its own fork server's start too) to GO; None: never
     if watch is not None and m.get("realtime") is not None:
         # when the fleet first fell behind for good, as the launcher saw it while flying
         m["realtime"].update(sustained_overrun=watch.first_sustained, on_overrun=on_overrun)

@@ -43,6 +43,7 @@ class SpawnerError(RuntimeError):
 
 class Spawner:
     def __init__(self, warm=WARM, timeout_s: float = 60.0):
+        t0 = time.monotonic()
         ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
         # The server ends, and stops its nodes, when this end of the socket closes: when this
         # process ends, however it ends, and whichever thread started it.
@@ -56,6 +57,7 @@ class Spawner:
         if reply is None:
             self.close()
             raise SpawnerError("the fork server did not start")
+        self.started_s = time.monotonic() - t0  # wall time until the server was ready (s)
 
     def _read(self, timeout: float | None) -> bool:
         """Read one message if one comes within timeout (s); False if none did."""

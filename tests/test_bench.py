@@ -28,7 +28,7 @@ def test_bench_reports_every_figure():
     assert isinstance(flood["commands_sent"], int) and isinstance(flood["commands_handled"], int)
     assert r["sweep_flights_per_s"] > 0 and r["sweep_cpu_per_flight_s"] > 0 and set(r["sweep_by_workers"]) == {"1", "2"}
     up = r["startup_by_n"]["2"]
-    assert up["warm_s"] > up["fork_server_s"] > 0 and up["cold_s"] > 0
+    assert up["warm_s"] > 0 and up["cold_s"] > 0
     assert r["lockstep_big"]["vehicles"] == 2 and r["lockstep_big"]["rtf"] > 0
     big = r["realtime_at_scale"]["2"]
     assert 0.0 <= big["missed_pct"] <= 100.0 and big["crashes"] >= 0 and big["leader_samples_lost"] >= 0
