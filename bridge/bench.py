@@ -189,16 +189,18 @@ def startup_once(n: int, warm: bool) -> dict:
         return {"ready_s": res.metrics["startup_s"]}
 
 
-def at_scale_once(n: int, duration_s: float, realtime: bool) -> dict:
-    """n vehicles, warm-started as the command line does: lockstep (real-time factor) or
-    realtime at 90 Hz (the realtime health of metrics.json, crashes, leader samples lost)."""
+def at_scale_once(n: int, duration_s: float, realtime: bool, pack: int = 0) -> dict:
+    """n vehicles, warm-started as the command line does, in packs of `pack` (0: a process
+    pair each): lockstep (real-time factor, CPU per vehicle-period) or realtime at 90 Hz
+    (the realtime health of metrics.json, crashes, leader samples lost)."""
     with tempfile.TemporaryDirectory(prefix="silbench-") as tmp:
         res = launch.run(vehicles=n, duration_s=duration_s, realtime=realtime, gcs="none", api_port_base=0,
-                         out=Path(tmp) / "run", plots=False, warm_start=True)
+                         out=Path(tmp) / "run", plots=False, warm_start=True, pack=pack)
         m = res.metrics
         if res.returncode:
             raise RuntimeError(f"benchmark flight failed: {res.error}")
-        out = {"startup_s": m["startup_s"], "loop_s": m["wall_s"], "rtf": m["realtime_factor"]}
+        out = {"startup_s": m["startup_s"], "loop_s": m["wall_s"], "rtf": m["realtime_factor"], "pack": pack,
+               "cpu_us_per_vehicle_period": _cpu_per_vehicle_period(Path(tmp) / "run", n)}
         if realtime:
             rt = m["realtime"]
             out.update(missed_pct=rt["missed_pct"], p99_lateness_ms=rt["p99_lateness_ms"],
@@ -207,6 +209,18 @@ def at_scale_once(n: int, duration_s: float, realtime: bool) -> dict:
                        # sent before the receiver stopped flying but never read: a late, overloaded fleet
                        leader_samples_unread_at_end=m["link_in_flight_at_end_total"])
         return out
+
+
+def _cpu_per_vehicle_period(run: Path, n: int) -> float | None:
+    """Every node's CPU time (a pack's shared among its nodes) over vehicles x periods, us."""
+    total, periods = 0.0, 0
+    for i in range(1, n + 1):
+        sim, ctrl = (json.loads((run / f"{f}{i}.json").read_text()) for f in ("sim", "vehicle"))
+        if sim.get("cpu_s") is None or ctrl.get("cpu_s") is None:
+            return None
+        total += sim["cpu_s"] + ctrl["cpu_s"]
+        periods += max(1, ctrl["frames"])
+    return 1e6 * total / periods
 
 
 def sweep_once(flights: int, workers: int) -> dict:
@@ -266,7 +280,8 @@ def pieces() -> dict:
 
 def run(runs: int = 5, sizes=(1, 3, 10, 30), rt_sizes=(3, 10, 20), rt_duration_s: float = 10.0,
         log=lambda m: print(m, file=sys.stderr, flush=True), sweep_flights: int = 24,
-        scale_sizes=(40, 60, 100), startup_sizes=(3, 30, 100), lockstep_big: int = 100) -> dict:
+        scale_sizes=(40, 60, 100), startup_sizes=(3, 30, 100), lockstep_big: int = 100,
+        scale_packs: int = 4) -> dict:
     out: dict = {"machine": {"cpus": len(lanes.usable_cpus()), "python": platform.python_version(),
                              "platform": platform.platform(), "processor": platform.processor()},
                  "runs": runs}
@@ -315,10 +330,19 @@ def run(runs: int = 5, sizes=(1, 3, 10, 30), rt_sizes=(3, 10, 20), rt_duration_s
     if lockstep_big:
         log(f"{lockstep_big} vehicles, lockstep {rt_duration_s:g} s ...")
         out["lockstep_big"] = dict(at_scale_once(lockstep_big, rt_duration_s, realtime=False), vehicles=lockstep_big)
-    out["realtime_at_scale"] = {}
+        if scale_packs:
+            k = -(-lockstep_big // 2)  # two packs: one per CPU of this machine
+            log(f"{lockstep_big} vehicles, lockstep {rt_duration_s:g} s, in packs of {k} ...")
+            out["lockstep_big_packed"] = dict(at_scale_once(lockstep_big, rt_duration_s, realtime=False, pack=k),
+                                              vehicles=lockstep_big)
+    out["realtime_at_scale"], out["realtime_at_scale_packed"] = {}, {}
     for n in scale_sizes:
         log(f"{n} vehicles, realtime {rt_duration_s:g} s, warm-started ...")
         out["realtime_at_scale"][str(n)] = at_scale_once(n, rt_duration_s, realtime=True)
+        if scale_packs:
+            k = -(-n // scale_packs)
+            log(f"{n} vehicles, realtime {rt_duration_s:g} s, in packs of {k} ...")
+            out["realtime_at_scale_packed"][str(n)] = at_scale_once(n, rt_duration_s, realtime=True, pack=k)
     if sweep_flights:
         out["sweep_by_workers"] = {}
         for w in (2, 1):
@@ -357,15 +381,17 @@ def table(r: dict) -> str:
     for n, v in r.get("startup_by_n", {}).items():
         lines.append(f"| start-up, {n} vehicles: launch to GO | {v['warm_s']:.2f} s warm (its fork server's start "
                      f"included), {v['cold_s']:.2f} s cold (`--cold-start`) |")
-    if "lockstep_big" in r:
-        v = r["lockstep_big"]
-        lines.append(f"| lockstep, {v['vehicles']} vehicles, warm-started | {v['rtf']:.2f}x real time "
-                     f"(start-up {v['startup_s']:.2f} s) |")
-    for n, v in r.get("realtime_at_scale", {}).items():
-        lines.append(f"| realtime 90 Hz, {n} vehicles: missed / p99 lateness / crashes / leader samples lost "
-                     f"(unread at the end) | {v['missed_pct']:.2f} % / {v['p99_lateness_ms']:.1f} ms / {v['crashes']} / "
-                     f"{v['leader_samples_lost']} ({v.get('leader_samples_unread_at_end', '-')}) "
-                     f"({'holds' if v['ok'] else 'does not hold'}) |")
+    for key in ("lockstep_big", "lockstep_big_packed"):
+        if key in r:
+            v = r[key]
+            lines.append(f"| lockstep, {v['vehicles']} vehicles, warm-started{_packed(v)} | {v['rtf']:.2f}x real time "
+                         f"(start-up {v['startup_s']:.2f} s{_cpu(v)}) |")
+    for key in ("realtime_at_scale", "realtime_at_scale_packed"):
+        for n, v in r.get(key, {}).items():
+            lines.append(f"| realtime 90 Hz, {n} vehicles{_packed(v)}: missed / p99 lateness / crashes / leader "
+                         f"samples lost (unread at the end) | {v['missed_pct']:.2f} % / {v['p99_lateness_ms']:.1f} ms / "
+                         f"{v['crashes']} / {v['leader_samples_lost']} ({v.get('leader_samples_unread_at_end', '-')}) "
+                         f"({'holds' if v['ok'] else 'does not hold'}{_cpu(v)}) |")
     for w, v in r.get("sweep_by_workers", {}).items():
         lines.append(f"| sweep of {v['flights']} triangles, {w} Dask worker(s) | {v['flights_per_s']:.2f} flights/s, "
                      f"CPU {v['cpu_per_flight_s']:.2f} s per flight |")
@@ -387,6 +413,15 @@ def table(r: dict) -> str:
     return "\n".join(lines)
 
 
+def _packed(v: dict) -> str:
+    return f", in packs of {v['pack']} (`--pack {v['pack']}`)" if v.get("pack") else ""
+
+
+def _cpu(v: dict) -> str:
+    cpu = v.get("cpu_us_per_vehicle_period")
+    return f"; CPU {cpu:.0f} us per vehicle-period" if cpu else ""
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m bridge.bench", description="Benchmark the SIL.")
     p.add_argument("--json", default=None)
@@ -398,12 +433,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--scale-sizes", default="40,60,100", help="realtime fleets at scale, one run each")
     p.add_argument("--startup-sizes", default="3,30,100", help="fleets whose start-up is timed, warm and cold")
     p.add_argument("--lockstep-big", type=int, default=100, help="the large lockstep fleet (0: none)")
+    p.add_argument("--scale-packs", type=int, default=4,
+                   help="the fleets at scale again in this many packs (--pack; 0: not); the large lockstep fleet in two")
     a = p.parse_args(argv)
     sizes = [int(x) for x in a.sizes.split(",") if x]
     rt = [int(x) for x in a.rt_sizes.split(",") if x]
     r = run(a.runs, sizes, rt, a.rt_duration, sweep_flights=a.sweep_flights,
             scale_sizes=[int(x) for x in a.scale_sizes.split(",") if x],
-            startup_sizes=[int(x) for x in a.startup_sizes.split(",") if x], lockstep_big=a.lockstep_big)
+            startup_sizes=[int(x) for x in a.startup_sizes.split(",") if x], lockstep_big=a.lockstep_big,
+            scale_packs=a.scale_packs)
     print(table(r))
     if a.json:
         Path(a.json).write_text(json.dumps(r, indent=2) + "\n")

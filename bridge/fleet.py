@@ -162,7 +162,8 @@ class Fleet:
 
     def pump(self, timeout: float, on_status=None, on_ticks=None) -> None:
         """Read what the nodes printed (READY, STATUS, TICKS, DONE) for up to `timeout` s;
-        on_status(node) after a STATUS, on_ticks(node, ticks, missed, late_ms) after a TICKS."""
+        on_status(node) after a STATUS, on_ticks(node, ticks, missed, late_ms, vehicle or None)
+        after a TICKS."""
         for key, _ in self.sel.select(timeout):
             node = key.data
             for line in self._lines(node):
@@ -175,9 +176,9 @@ class Fleet:
                     if on_status:
                         on_status(node)
                 elif line.startswith("TICKS "):  # a realtime sim node's timing (bridge/overrun.py)
-                    _, ticks, missed, late = line.split()
+                    _, ticks, missed, late, *vehicle = line.split()  # a pack names the vehicle
                     if on_ticks:
-                        on_ticks(node, int(ticks), int(missed), float(late))
+                        on_ticks(node, int(ticks), int(missed), float(late), int(vehicle[0]) if vehicle else None)
                 elif line == "DONE":
                     node.done = True
 

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import tomli_w
 
-from bridge import fleetfile, lanes, netio, overrun, runfolder, scenario as scenario_mod
+from bridge import fleet_start, fleetfile, lanes, netio, overrun, runfolder, scenario as scenario_mod
 from bridge.fleet import Fleet, NodeFailed
 from bridge.spawner import Spawner, SpawnerError
 from aircraft import model as aircraft_model
@@ -99,7 +99,7 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
         hosts: list[fleetfile.Host] | None = None, quiet: bool = False,
         sign_key: str | None = None, use_lanes: bool = True,
         api_port_base: int | None = None, spawner=None, watch: overrun.OverrunWatch | None = None,
-        on_overrun: str = "warn", tick_load_ms: float = 0.0) -> tuple[float | None, str | None, float | None]:
+        on_overrun: str = "warn", tick_load_ms: float = 0.0, pack: int = 0) -> tuple[float | None, str | None, float | None]:
     """Start the fleet, fly, stop every process. Returns (flight wall time, error or None,
     start-up wall time: from the call to the fleet's GO).
 
@@ -110,81 +110,42 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
     A lockstep fleet on loopback flies in lanes (bridge/lanes.py) unless use_lanes is False.
     Vehicle i streams to, and takes commands on, its API port api_port_base + i - 1 (by
     default 14540 + i - 1 in realtime, none in lockstep; 0: none). With a spawner
-    (bridge/spawner.py) the local nodes are forked warm from it instead of started cold."""
+    (bridge/spawner.py) the local nodes are forked warm from it instead of started cold.
+    pack K > 0 flies K vehicles per process (bridge/pack.py), on one host."""
     started = time.monotonic()
     fleet = Fleet(out, spawner=spawner)
     hosts = hosts or fleetfile.for_fleet(None, sc.vehicles, "127.0.0.1")
     local_fleet = all(netio.is_loopback(h.address) and not h.command for h in hosts)
     # Lanes need every vehicle's inputs upstream of it (a mesh hears both ways): see bridge/lanes.py.
     lane_plan = (lanes.Lanes(sc.vehicles) if use_lanes and local_fleet and not realtime and sc.topology != "mesh"
-                 else None)
+                 and not pack else None)
 
     progress = _Progress(sc, watch=watch) if not quiet else None
     vehicle_of: dict[int, int] = {}  # id(sim node) -> vehicle
 
-    def ticks(node, n: int, missed: int, late_ms: float) -> None:
+    def ticks(node, n: int, missed: int, late_ms: float, vehicle: int | None = None) -> None:
         if watch is not None:
-            watch.report(vehicle_of[id(node)], n, missed, late_ms)
+            watch.report(vehicle or vehicle_of[id(node)], n, missed, late_ms)
             if progress:
                 progress.ticks()
-    scenario_file = out / "scenario.toml"
     gcs_endpoint = gcs if gcs is not None else (DEFAULT_REALTIME_GCS if realtime else "none")
     gcs_addr = netio.parse_gcs(gcs_endpoint)
     api_base = api_port_base if api_port_base is not None else (DEFAULT_API_PORT_BASE if realtime else 0)
     api_host = gcs_addr[0] if gcs_addr else "127.0.0.1"
-    wind = ",".join(repr(c) for c in sc.wind.velocity_enu())
     # Ctrl-C stops the fleet in order. Only the main thread may set handlers: a flight flown
     # from another thread (a sweep's Dask worker) is stopped through fleet.stop_all().
     main_thread = threading.current_thread() is threading.main_thread()
     old = {s: signal.signal(s, _interrupt) for s in (signal.SIGINT, signal.SIGTERM)} if main_thread else {}
     wall, error, startup = None, None, None
     try:
-        sims, ctrls = [], []
-        for i, host in enumerate(hosts, start=1):
-            bind, wrapper = host.address, list(host.command)
-            local = netio.is_loopback(bind)  # network-facing nodes keep their ASLR
-            args = ["--port", "0", "--bind", bind, "--announce", "--await-go", "--vehicle", str(i),
-                    # "=" so that a leading minus sign is not read as an option
-                    "--initial=" + ",".join(repr(c) for c in sc.initial_position(i)),
-                    f"--origin={sc.origin_lat_deg!r},{sc.origin_lon_deg!r}", f"--wind={wind}",
-                    "--control-rate", repr(sc.control_rate_hz), "--fdm-rate", repr(sc.fdm_rate_hz),
-                    "--turbulence", sc.wind.turbulence, "--seed", str(sc.seed * 1000 + i),
-                    "--in-loss", repr(sc.sim_link.loss), "--in-duplicate", repr(sc.sim_link.duplicate),
-                    "--airframe", sc.airframe(i), "--report", str(out / f"sim{i}.json")]
-            args += [f"--motor-failure={rotor}@{at!r}" for at, rotor in sc.motor_failures_for(i)]
-            args += (["--start-on-subscribe", "--duration", repr(sc.duration_s), f"--tick-load-ms={tick_load_ms!r}"]
-                     if realtime else ["--lockstep"])
-            cpu = lane_plan.cpu_of(i) if lane_plan else None
-            sims.append(fleet.start(f"sim {i}", "bridge.simnode", args, wrapper, same_layout=local,
-                                    batch=not realtime, cpu=cpu))
-            vehicle_of[id(sims[-1])] = i
-            args = ["--vehicle", str(i), "--scenario", str(scenario_file), "--out", str(out), "--bind", bind,
-                    "--announce", "--gcs", gcs_endpoint]
-            if realtime:
-                args.append("--realtime")
-            if sign_key:
-                args += ["--sign-key", str(sign_key)]
-            ctrls.append(fleet.start(f"controller {i}", "controllers.node", args, wrapper, same_layout=local,
-                                     batch=not realtime, cpu=cpu,
-                                     pass_fds=lane_plan.fds_of(i) if lane_plan else ()))
-        if lane_plan:
-            lane_go = [lane_plan.go(i) for i in range(1, sc.vehicles + 1)]
-            lane_plan.close()  # every controller has its own copies now
-        fleet.wait_ready(sims + ctrls)  # all 2N start together: their imports overlap
-        epoch_us = int(time.time() * 1e6)
-        mav = {i: list(c.ready) for i, c in enumerate(ctrls, start=1)}
-        t0 = time.monotonic()
+        w = fleet_start.Wiring(sc, out, realtime, gcs_endpoint, api_host, api_base, sign_key, tick_load_ms)
+        started_fleet = (fleet_start.start_packs(fleet, w, pack, hosts[0].address) if pack
+                         else fleet_start.start_nodes(fleet, w, hosts, lane_plan))
+        ctrls, t0 = started_fleet.ctrls, started_fleet.go_at
+        vehicle_of.update(started_fleet.vehicle_of)
         startup = t0 - started
         if progress:
             progress.t0 = t0
-        for sim, c in zip(sims, ctrls):
-            fleet.send_line(sim, "GO " + json.dumps({"owner": [c.ready[0], c.ports[1]]}))
-        for i, (sim, c) in enumerate(zip(sims, ctrls), start=1):
-            go = {"sim": list(sim.ready), "followers": [mav[j] for j in sc.heard_by(i)],
-                  "gcs": list(gcs_addr) if gcs_addr else None, "epoch_us": epoch_us,
-                  "api": [api_host, api_base + i - 1] if api_base else None,
-                  "lane": lane_go[i - 1] if lane_plan else None}
-            fleet.send_line(c, "GO " + json.dumps(go))
         while not all(c.proc.poll() is not None for c in ctrls):
             fleet.pump(0.1, progress.update if progress else None, ticks)
             fleet.check_alive(may_finish=tuple(ctrls))
@@ -225,7 +186,7 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
         out: str | Path | None = None, plots: bool = True, quiet: bool = True, bind: str = "127.0.0.1",
         fleet_file: str | Path | None = None, use_lanes: bool = True, api_port_base: int | None = None,
         motor_failures=(), on_overrun: str = "warn", tick_load_ms: float = 0.0, spawner=None,
-        warm_start: bool = False) -> RunResult:
+        warm_start: bool = False, pack: int = 0) -> RunResult:
     """Fly a scenario through the SIL and write its run folder; the launcher's whole job.
     With warm_start and no spawner given, a fork server of this run's own forks the local
     nodes (the command line's default)."""
@@ -236,6 +197,11 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
     if not realtime and (tick_load_ms or on_overrun != "warn"):
         raise scenario_mod.ScenarioError("--tick-load-ms and --on-overrun are for realtime flights (--realtime): "
                                          "a lockstep flight waits for every node and cannot fall behind")
+    if not isinstance(pack, int) or pack < 0:
+        raise scenario_mod.ScenarioError(f"--pack must be a number of vehicles per process >= 1, got {pack!r}")
+    if pack and fleet_file:
+        raise scenario_mod.ScenarioError("--pack puts vehicles in processes on this host: it cannot be combined "
+                                         "with --fleet")
     sc = scenario_mod.load(scenario or scenario_mod.DEFAULT_SCENARIO)
     sc = scenario_mod.with_overrides(sc, vehicles=vehicles, duration_s=duration_s, law=law, vehicle=vehicle,
                                      wind_speed_m_s=wind_speed, wind_from_deg=wind_from_deg, turbulence=turbulence,
@@ -243,6 +209,9 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
                                      link_duplicate=link_duplicate, link_reorder=link_reorder,
                                      leader_timeout_s=leader_timeout_s,
                                      motor_failures=scenario_mod.motor_failure_options(motor_failures))
+    if pack and not realtime and sc.topology == "mesh":
+        raise scenario_mod.ScenarioError("--pack in lockstep needs every vehicle to hear only vehicles before it; "
+                                         "a mesh hears both ways: fly it unpacked or in realtime")
     if sc.vehicles > 250:
         raise scenario_mod.ScenarioError("vehicles must be at most 250 (MAVLink system ids)")
     netio.parse_gcs(gcs or "none")
@@ -268,7 +237,7 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
         wall, error, startup = fly(sc, out, realtime=realtime, gcs=gcs, hosts=hosts, quiet=quiet,
                                    sign_key=str(Path(sign_key).resolve()) if sign_key else None, use_lanes=use_lanes,
                                    api_port_base=api_port_base, spawner=spawner, watch=watch, on_overrun=on_overrun,
-                                   tick_load_ms=tick_load_ms)
+                                   tick_load_ms=tick_load_ms, pack=pack)
     finally:
         if own is not None:
             own.close()
@@ -329,7 +298,7 @@ def summary(res: RunResult) -> str:
         lines.append(f"  WARNING: this host could not hold {m['control_rate_hz']:g} Hz for {m['vehicles']} vehicles: p99 lateness "
                      f"{rt['p99_lateness_ms']:.1f} ms, {rt['missed_pct']:.2f} % of ticks missed (max "
                      f"{rt['max_lateness_ms']:.0f} ms late); the flight is not what the laws would do on time. "
-                     "Try lockstep (no --realtime), or fewer vehicles")
+                     "Try packs (--pack K: docs/performance.md), lockstep (no --realtime), or fewer vehicles")
     for f in m.get("motor_failures", []):
         lines.append(f"  MOTOR FAILURE: {runfolder.motor_text(f)}")
     crashes = m.get("crashes", [])
@@ -365,6 +334,10 @@ def main(argv: list[str] | None = None) -> int:
                         "ticks for 1 s), warn (default) or stop the flight there, cleanly")
     p.add_argument("--tick-load-ms", type=float, default=0.0, metavar="MS",
                    help="realtime: burn MS of CPU in each sim node after each tick, to rehearse a slower host")
+    p.add_argument("--pack", type=int, default=0, metavar="K",
+                   help="fly K vehicles per process, each still behind its own X-Plane socket and "
+                        "MAVLink system id (bridge/pack.py; what holds 90 Hz for large fleets). Default: a "
+                        "process pair per vehicle, as in the paper")
     p.add_argument("--gcs", default=None, help="ground station endpoint udpout:HOST:PORT, or none "
                    f"(default: {DEFAULT_REALTIME_GCS} in realtime, none in lockstep)")
     p.add_argument("--api-port-base", type=int, default=None, metavar="N",
@@ -401,7 +374,7 @@ def main(argv: list[str] | None = None) -> int:
                   link_reorder=a.link_reorder, leader_timeout_s=a.leader_timeout, sign_key=a.sign_key, out=a.out,
                   plots=not a.no_plots, quiet=False, bind=a.bind, fleet_file=a.fleet, use_lanes=not a.no_lanes,
                   api_port_base=a.api_port_base, motor_failures=a.motor_failure, on_overrun=a.on_overrun,
-                  tick_load_ms=a.tick_load_ms, warm_start=not a.cold_start)
+                  tick_load_ms=a.tick_load_ms, warm_start=not a.cold_start, pack=a.pack)
     except (scenario_mod.ScenarioError, netio.EndpointError, SigningError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -79,5 +79,5 @@ class OverrunWatch:
         f = self.first_sustained
         return (f"stopped at t = {f['t_s']:.2f} s (--on-overrun stop): this host cannot hold {self.rate:g} Hz for "
                 f"{self.vehicles} vehicles: vehicle {f['vehicle']}'s sim missed {f['window_missed_pct']:.0f} % of its "
-                f"ticks for {SUSTAINED_WINDOWS * REPORT_EVERY / self.rate:.1f} s; try lockstep (no --realtime), "
-                "or fewer vehicles")
+                f"ticks for {SUSTAINED_WINDOWS * REPORT_EVERY / self.rate:.1f} s; try packs (--pack K), lockstep "
+                "(no --realtime), or fewer vehicles")

@@ -38,13 +38,17 @@ class SimLink:
         netio.send(self.sock, xplane.encode_dsel(), self.sim, self.faults)
 
     def recv(self, timeout: float) -> xplane.SimState | None:
-        """The next valid state packet from the sim within `timeout` s, or None."""
-        if timeout != self._rcvtimeo:
+        """The next valid state packet from the sim within `timeout` s (0: only one already
+        queued), or None."""
+        flags = 0
+        if not timeout:
+            flags = socket.MSG_DONTWAIT
+        elif timeout != self._rcvtimeo:
             netio.set_recv_timeout(self.sock, timeout)
             self._rcvtimeo = timeout
         t0 = time.perf_counter()
         try:
-            buf, addr = self.sock.recvfrom(4096)
+            buf, addr = self.sock.recvfrom(4096, flags)
         except (socket.timeout, BlockingIOError):
             self.timing["wait"] += time.perf_counter() - t0
             return None

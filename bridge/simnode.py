@@ -71,6 +71,8 @@ class SimNode:
         self._t0 = time.monotonic()
         self.tick_lateness: list[float] = []
         self.tick_starts: list[float] = []
+        self._missed = 0  # realtime ticks that lost their slot
+        self._window_late = 0.0  # the worst lateness since the last tick report, s
         # where the time goes (s, summed): socket wait, decoding input, FDM, state encoding, sending
         self.timing = {"wait": 0.0, "decode": 0.0, "fdm": 0.0, "encode": 0.0, "send": 0.0}
         self._cpu0: float | None = None
@@ -317,46 +319,60 @@ class SimNode:
         of extra CPU work per tick rehearses a slower host."""
         period = 1.0 / self.rate
         last = None if duration_s is None else int(round(duration_s * self.rate))
-        start = time.monotonic()
-        deadline = start + period
-        missed, window_late = 0, 0.0
+        deadline = time.monotonic() + period
         while last is None or self.k < last:
             now = time.monotonic()
             wait = deadline - now
             if wait > 0:
                 ready, _, _ = select.select([self.sock], [], [], wait)
                 if ready:
-                    self._drain()
+                    self.drain()
                 continue
-            late = now - deadline
-            self.tick_lateness.append(late)
-            self.tick_starts.append(now)
-            missed += late >= period
-            window_late = max(window_late, late)
-            self._advance()
-            self._publish()
-            if load_s:
-                _burn(load_s)
-            if on_ticks is not None and len(self.tick_lateness) % overrun.REPORT_EVERY == 0:
-                on_ticks(len(self.tick_lateness), missed, 1e3 * window_late)
-                window_late = 0.0
-            deadline += period
-            if now - deadline > 5 * period:  # far behind (machine suspended): do not sprint to catch up
-                self.counts["resync"] += 1
-                deadline = now + period
+            self.tick(deadline, now, on_ticks, load_s)
+            deadline = self.next_deadline(deadline, now)
+
+    def tick(self, deadline: float, now: float, on_ticks=None, load_s: float = 0.0) -> None:
+        """Realtime: one tick due at `deadline`, started at `now` (both time.monotonic(), s):
+        its lateness counted, the FDM stepped one period and the state sent."""
+        period = 1.0 / self.rate
+        late = now - deadline
+        self.tick_lateness.append(late)
+        self.tick_starts.append(now)
+        self._missed += late >= period
+        self._window_late = max(self._window_late, late)
+        self._advance()
+        self._publish()
+        if load_s:
+            _burn(load_s)
+        if on_ticks is not None and len(self.tick_lateness) % overrun.REPORT_EVERY == 0:
+            on_ticks(len(self.tick_lateness), self._missed, 1e3 * self._window_late)
+            self._window_late = 0.0
+
+    def next_deadline(self, deadline: float, now: float) -> float:
+        """The deadline after `deadline`; far behind (a suspended machine) it starts afresh
+        from `now` instead of sprinting to catch up."""
+        period = 1.0 / self.rate
+        deadline += period
+        if now - deadline > 5 * period:
+            self.counts["resync"] += 1
+            deadline = now + period
+        return deadline
 
     def idle(self) -> None:
         """After the flight: keep answering (RREF, DSEL) without stepping, until stopped."""
         self.stepping = False
         self.run_lockstep()
 
-    def _drain(self) -> None:
+    def drain(self) -> None:
+        """Take every datagram queued on the socket, without waiting."""
+        fast = self._lockstep_frame if self.lockstep else None
         while True:
             try:
                 buf, addr = self.sock.recvfrom(2048, socket.MSG_DONTWAIT)
             except BlockingIOError:
                 return
-            self.handle(buf, addr)
+            if fast is None or not fast(buf, addr):
+                self.handle(buf, addr)
 
     def report(self) -> dict:
         lat = sorted(self.tick_lateness)
@@ -385,9 +401,9 @@ def _vec(text: str, what: str) -> tuple[float, float, float]:
     try:
         v = tuple(float(x) for x in text.split(","))
     except ValueError:
-        raise SystemExit(f"error: {what} must be three numbers x,y,z, got {text!r}")
+        raise ValueError(f"{what} must be three numbers x,y,z, got {text!r}") from None
     if len(v) != 3 or not all(math.isfinite(x) for x in v):
-        raise SystemExit(f"error: {what} must be three finite numbers x,y,z, got {text!r}")
+        raise ValueError(f"{what} must be three finite numbers x,y,z, got {text!r}")
     return v  # type: ignore[return-value]
 
 
@@ -411,7 +427,28 @@ def _motor_failure(text: str, airframe: str) -> tuple[float, int]:
     return (t_s, r)
 
 
-def main(argv: list[str] | None = None) -> int:
+def scenario_args(sc, vehicle: int, *, bind: str, realtime: bool, tick_load_ms: float = 0.0,
+                  report: Path | None = None) -> list[str]:
+    """The command line of vehicle's sim node in scenario sc (bridge.scenario.Scenario): the
+    one mapping from a scenario to a sim node, used by the launcher and by packs (bridge/pack.py)."""
+    wind = ",".join(repr(c) for c in sc.wind.velocity_enu())
+    args = ["--port", "0", "--bind", bind, "--vehicle", str(vehicle),
+            # "=" so that a leading minus sign is not read as an option
+            "--initial=" + ",".join(repr(c) for c in sc.initial_position(vehicle)),
+            f"--origin={sc.origin_lat_deg!r},{sc.origin_lon_deg!r}", f"--wind={wind}",
+            "--control-rate", repr(sc.control_rate_hz), "--fdm-rate", repr(sc.fdm_rate_hz),
+            "--turbulence", sc.wind.turbulence, "--seed", str(sc.seed * 1000 + vehicle),
+            "--in-loss", repr(sc.sim_link.loss), "--in-duplicate", repr(sc.sim_link.duplicate),
+            "--airframe", sc.airframe(vehicle)]
+    if report is not None:
+        args += ["--report", str(report)]
+    args += [f"--motor-failure={rotor}@{at!r}" for at, rotor in sc.motor_failures_for(vehicle)]
+    args += (["--start-on-subscribe", "--duration", repr(sc.duration_s), f"--tick-load-ms={tick_load_ms!r}"]
+             if realtime else ["--lockstep"])
+    return args
+
+
+def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m bridge.simnode", description="A JSBSim multirotor behind X-Plane's UDP.")
     p.add_argument("--port", type=int, default=49000, help="UDP port (X-Plane's 49000; 0 picks a free one)")
     p.add_argument("--bind", default="127.0.0.1", help="address to bind (default loopback only)")
@@ -441,24 +478,39 @@ def main(argv: list[str] | None = None) -> int:
                    help="realtime: stop the clock after this many simulated seconds (default: run until stopped)")
     p.add_argument("--start-on-subscribe", action="store_true",
                    help="realtime: hold the clock at 0 until the first DSEL, so a fleet starts together")
-    a = p.parse_args(argv)
+    return p
+
+
+def build(a: argparse.Namespace, sock, log=None) -> SimNode:
+    """The sim node that arguments `a` (parser()) describe, on socket `sock`. ValueError
+    names a bad argument; FdmError a model that would not load."""
     try:
         lat, lon = (float(x) for x in a.origin.split(","))
     except ValueError:
-        print(f"error: --origin must be lat,lon in deg, got {a.origin!r}", file=sys.stderr)
-        return 2
+        raise ValueError(f"--origin must be lat,lon in deg, got {a.origin!r}") from None
     if a.airframe not in aircraft_model.airframes():
-        print(f"error: --airframe: no airframe {a.airframe!r} (the airframes are "
-              f"{', '.join(aircraft_model.airframes())})", file=sys.stderr)
-        return 2
+        raise ValueError(f"--airframe: no airframe {a.airframe!r} (the airframes are "
+                         f"{', '.join(aircraft_model.airframes())})")
     if not (math.isfinite(a.tick_load_ms) and a.tick_load_ms >= 0):
-        print(f"error: --tick-load-ms must be a time >= 0 ms, got {a.tick_load_ms}", file=sys.stderr)
-        return 2
+        raise ValueError(f"--tick-load-ms must be a time >= 0 ms, got {a.tick_load_ms}")
     try:
         failures = tuple(_motor_failure(x, a.airframe) for x in a.motor_failure)
     except ValueError as exc:
-        print(f"error: --motor-failure: {exc}", file=sys.stderr)
-        return 2
+        raise ValueError(f"--motor-failure: {exc}") from None
+    initial, wind = _vec(a.initial, "--initial"), _vec(a.wind, "--wind")
+    fdm = Multirotor(initial, origin_lat_deg=lat, origin_lon_deg=lon,
+                     fdm_rate_hz=a.fdm_rate, yaw_enu=math.radians(a.yaw_deg), vehicle=a.airframe)
+    fdm.set_wind(wind)
+    fdm.set_turbulence(a.turbulence, a.seed)
+    faults = LinkFaults(LinkFaultSpec(loss=a.in_loss, duplicate=a.in_duplicate), a.seed, 200 + a.vehicle,
+                        1.0 / a.control_rate)
+    return SimNode(fdm, sock, control_rate_hz=a.control_rate, lockstep=a.lockstep, link_faults=faults,
+                   motor_failures=failures,
+                   log=log or (lambda m: print(f"[sim{a.vehicle}] {m}", file=sys.stderr, flush=True)))
+
+
+def main(argv: list[str] | None = None) -> int:
+    a = parser().parse_args(argv)
     try:
         sock = netio.udp_socket(a.bind, a.port)
     except netio.EndpointError as exc:
@@ -468,15 +520,11 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGINT, _raise_stop)
     node = None
     try:
-        fdm = Multirotor(_vec(a.initial, "--initial"), origin_lat_deg=lat, origin_lon_deg=lon,
-                         fdm_rate_hz=a.fdm_rate, yaw_enu=math.radians(a.yaw_deg), vehicle=a.airframe)
-        fdm.set_wind(_vec(a.wind, "--wind"))
-        fdm.set_turbulence(a.turbulence, a.seed)
-        faults = LinkFaults(LinkFaultSpec(loss=a.in_loss, duplicate=a.in_duplicate), a.seed, 200 + a.vehicle,
-                            1.0 / a.control_rate)
-        node = SimNode(fdm, sock, control_rate_hz=a.control_rate, lockstep=a.lockstep, link_faults=faults,
-                       motor_failures=failures,
-                       log=lambda m: print(f"[sim{a.vehicle}] {m}", file=sys.stderr, flush=True))
+        try:
+            node = build(a, sock)
+        except ValueError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
         host, port = sock.getsockname()
         if a.announce:
             print(f"READY {host} {port}", flush=True)

@@ -32,7 +32,7 @@ import sys
 import time
 import warnings
 
-WARM = ("numpy", "jsbsim", "pymavlink.dialects.v20.common", "bridge.simnode", "controllers.node", "bridge.launch")
+WARM = ("numpy", "jsbsim", "pymavlink.dialects.v20.common", "bridge.simnode", "controllers.node", "bridge.pack", "bridge.launch")
 _MAX_FDS = 64
 _HIGH_FD = 512  # received descriptors are parked above this before they take their numbers
 

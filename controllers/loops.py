@@ -41,7 +41,7 @@ def fly_lockstep(node, lane: lanes.Member | None = None) -> None:
             lane.turn.take()
             node.timing["lane_wait"] += time.perf_counter() - t0
         for k in range(start, end + 1):
-            _lockstep_period(node, k, last, lane is None)
+            lockstep_period(node, k, last, lane is None)
         if lane:
             lane.turn.give()
             if sends:
@@ -53,8 +53,9 @@ def fly_lockstep(node, lane: lanes.Member | None = None) -> None:
     node.inp.finish(last)
 
 
-def _lockstep_period(node, k: int, last: int, publish: bool) -> None:
-    """Frame k: the leader's position goes out at once when `publish`, else with its batch."""
+def lockstep_period(node, k: int, last: int, publish: bool) -> None:
+    """Frame k: the leader's position goes out at once when `publish`, else with its batch
+    (a lane's, or a pack's: bridge/pack.py)."""
     s = node.simlink.state_for(k)
     if node.inp.hears:
         t0 = time.perf_counter()
@@ -93,19 +94,25 @@ def fly_realtime(node) -> None:
             node.faults["stale_state"] += 1
             continue
         last_t = s.t
-        k = xplane.frame_index(s.t, node.rate)
-        node.simlink.received(k)
-        if node.out.followers:
-            node.out.position(k, s)
-            node.out.publish()
-        if node.inp.hears:
-            node.inp.own_t = s.t
-            node.inp.realtime()
-        out, r_d, t = node.control(k, s)
-        node.simlink.send_throttles(k, out.throttles)
-        node.log(k, s, out, r_d, t)
-        node.gcs.poll()
-        if k >= node.sc.periods:
+        if answer(node, s):
             if node.inp.hears:
                 node.inp.drain(END_GRACE_S)  # the last samples may still be on their way
             return
+
+
+def answer(node, s) -> bool:
+    """Realtime: answer the sim's newer state s (its throttles, the samples to those who hear
+    this vehicle, the row, the ground station). True once it was the flight's last period."""
+    k = xplane.frame_index(s.t, node.rate)
+    node.simlink.received(k)
+    if node.out.followers:
+        node.out.position(k, s)
+        node.out.publish()
+    if node.inp.hears:
+        node.inp.own_t = s.t
+        node.inp.realtime()
+    out, r_d, t = node.control(k, s)
+    node.simlink.send_throttles(k, out.throttles)
+    node.log(k, s, out, r_d, t)
+    node.gcs.poll()
+    return k >= node.sc.periods

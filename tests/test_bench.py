@@ -32,8 +32,13 @@ def test_bench_reports_every_figure():
     assert r["lockstep_big"]["vehicles"] == 2 and r["lockstep_big"]["rtf"] > 0
     big = r["realtime_at_scale"]["2"]
     assert 0.0 <= big["missed_pct"] <= 100.0 and big["crashes"] >= 0 and big["leader_samples_lost"] >= 0
-    assert big["leader_samples_unread_at_end"] >= 0
+    assert big["leader_samples_unread_at_end"] >= 0 and big["cpu_us_per_vehicle_period"] > 0
+    packed = r["realtime_at_scale_packed"]["2"]
+    assert packed["pack"] == 1 and 0.0 <= packed["missed_pct"] <= 100.0 and packed["cpu_us_per_vehicle_period"] > 0
+    assert r["lockstep_big_packed"]["pack"] == 1 and r["lockstep_big_packed"]["rtf"] > 0
     text = bench.table(r)
     assert "rtf_3" in text and "floor" in text and "without lanes" in text and "commands at the leader" in text
     assert "start-up, 2 vehicles" in text and "lockstep, 2 vehicles, warm-started" in text
     assert "realtime 90 Hz, 2 vehicles: missed" in text
+    assert "realtime 90 Hz, 2 vehicles, in packs of 1 (`--pack 1`): missed" in text
+    assert "lockstep, 2 vehicles, warm-started, in packs of 1" in text

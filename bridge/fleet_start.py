@@ -1,0 +1,135 @@
+"""The processes of one flight and their handshake: who starts with which arguments, and the
+GO line that wires each to its peers once all have said READY.
+
+Two shapes of fleet:
+- `start_nodes`: the paper's, a sim node and a controller node per vehicle (2N processes),
+  in lanes when the launcher gives a lane plan (bridge/lanes.py);
+- `start_packs`: `--pack K`, K vehicles per process (bridge/pack.py).
+Both return the processes whose exit ends the flight, once the GO lines are sent.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from bridge import netio, simnode
+from bridge.fleet import Fleet, Node
+
+
+@dataclass(frozen=True)
+class Wiring:
+    """What every process of a flight is told."""
+
+    sc: object  # bridge.scenario.Scenario
+    out: Path  # the run folder
+    realtime: bool
+    gcs_endpoint: str  # "udpout:HOST:PORT" or "none"
+    api_host: str
+    api_base: int  # vehicle i's API port is api_base + i - 1; 0: none
+    sign_key: str | None = None
+    tick_load_ms: float = 0.0
+
+    @property
+    def gcs_addr(self):
+        return netio.parse_gcs(self.gcs_endpoint)
+
+    def api(self, vehicle: int):
+        return [self.api_host, self.api_base + vehicle - 1] if self.api_base else None
+
+
+@dataclass
+class Started:
+    ctrls: list[Node]  # the processes whose exit ends the flight
+    vehicle_of: dict[int, int]  # id(a sim node's Node) -> its vehicle, for tick reports
+    go_at: float  # time.monotonic() when the GO lines went out
+
+
+def start_nodes(fleet: Fleet, w: Wiring, hosts, lane_plan=None) -> Started:
+    """A sim node and a controller node per vehicle, on hosts (bridge/fleetfile.py)."""
+    sc, out = w.sc, w.out
+    sims, ctrls, vehicle_of = [], [], {}
+    for i, host in enumerate(hosts, start=1):
+        bind, wrapper = host.address, list(host.command)
+        local = netio.is_loopback(bind)  # network-facing nodes keep their ASLR
+        args = ["--announce", "--await-go"] + simnode.scenario_args(
+            sc, i, bind=bind, realtime=w.realtime, tick_load_ms=w.tick_load_ms, report=out / f"sim{i}.json")
+        cpu = lane_plan.cpu_of(i) if lane_plan else None
+        sims.append(fleet.start(f"sim {i}", "bridge.simnode", args, wrapper, same_layout=local,
+                                batch=not w.realtime, cpu=cpu))
+        vehicle_of[id(sims[-1])] = i
+        args = ["--vehicle", str(i), "--scenario", str(out / "scenario.toml"), "--out", str(out), "--bind", bind,
+                "--announce", "--gcs", w.gcs_endpoint]
+        if w.realtime:
+            args.append("--realtime")
+        if w.sign_key:
+            args += ["--sign-key", str(w.sign_key)]
+        ctrls.append(fleet.start(f"controller {i}", "controllers.node", args, wrapper, same_layout=local,
+                                 batch=not w.realtime, cpu=cpu,
+                                 pass_fds=lane_plan.fds_of(i) if lane_plan else ()))
+    if lane_plan:
+        lane_go = [lane_plan.go(i) for i in range(1, sc.vehicles + 1)]
+        lane_plan.close()  # every controller has its own copies now
+    fleet.wait_ready(sims + ctrls)  # all 2N start together: their imports overlap
+    epoch_us = int(time.time() * 1e6)
+    mav = {i: list(c.ready) for i, c in enumerate(ctrls, start=1)}
+    go_at = time.monotonic()
+    for sim, c in zip(sims, ctrls):
+        fleet.send_line(sim, "GO " + json.dumps({"owner": [c.ready[0], c.ports[1]]}))
+    gcs_addr = w.gcs_addr
+    for i, (sim, c) in enumerate(zip(sims, ctrls), start=1):
+        go = {"sim": list(sim.ready), "followers": [mav[j] for j in sc.heard_by(i)],
+              "gcs": list(gcs_addr) if gcs_addr else None, "epoch_us": epoch_us, "api": w.api(i),
+              "lane": lane_go[i - 1] if lane_plan else None}
+        fleet.send_line(c, "GO " + json.dumps(go))
+    return Started(ctrls, vehicle_of, go_at)
+
+
+def pack_groups(vehicles: int, pack: int) -> list[list[int]]:
+    """Vehicles 1..N in packs of `pack`, in order (the last may be smaller)."""
+    if pack < 1:
+        raise ValueError(f"a pack holds at least one vehicle, got {pack}")
+    return [list(range(a, min(a + pack, vehicles + 1))) for a in range(1, vehicles + 1, pack)]
+
+
+def start_packs(fleet: Fleet, w: Wiring, pack: int, bind: str) -> Started:
+    """Vehicles in packs of `pack` (bridge/pack.py), all on `bind`. Pack p of P starts its
+    clock p/P of a period after the first, so packs that share a CPU take turns."""
+    sc, out = w.sc, w.out
+    groups = pack_groups(sc.vehicles, pack)
+    # lockstep: the other packs report their batches to the leader's (bridge/pack.py)
+    reports = os.pipe() if not w.realtime and len(groups) > 1 else None
+    nodes = []
+    for p, g in enumerate(groups):
+        args = ["--vehicles", f"{g[0]}-{g[-1]}", "--scenario", str(out / "scenario.toml"), "--out", str(out),
+                "--bind", bind, "--gcs", w.gcs_endpoint, f"--tick-load-ms={w.tick_load_ms!r}"]
+        if w.realtime:
+            args.append("--realtime")
+        if w.sign_key:
+            args += ["--sign-key", str(w.sign_key)]
+        fds = () if reports is None else (reports[0] if p == 0 else reports[1],)
+        nodes.append(fleet.start(f"pack {g[0]}-{g[-1]}", "bridge.pack", args, same_layout=True,
+                                 batch=not w.realtime, pass_fds=fds))
+    if reports is not None:
+        for fd in reports:  # every pack has its own copy: a pack that dies shows as an end of file
+            os.close(fd)
+    fleet.wait_ready(nodes)
+    mav = {}
+    for node, g in zip(nodes, groups):
+        for n, v in enumerate(g):
+            mav[v] = [node.ready[0], node.ports[3 * n + 1]]
+    epoch_us = int(time.time() * 1e6)
+    go_at = time.monotonic()
+    period = 1.0 / sc.control_rate_hz
+    for p, (node, g) in enumerate(zip(nodes, groups)):
+        go = {"epoch_us": epoch_us, "phase_s": p * period / len(groups),
+              "vehicles": {str(v): {"followers": [mav[j] for j in sc.heard_by(v)], "api": w.api(v)} for v in g}}
+        if reports is not None:
+            go["reports"] = reports[0] if p == 0 else reports[1]
+            if p == 0:
+                go["packs"] = [h[0] for h in groups[1:]]
+        fleet.send_line(node, "GO " + json.dumps(go))
+    return Started(nodes, {}, go_at)

@@ -1,0 +1,128 @@
+"""Packs (--pack K): several vehicles in one process, each still behind its own sockets.
+
+Lockstep packs must fly the same flight to the last bit as the paper's process pairs; a
+realtime pack reports each vehicle's ticks; a MAVLink client steers a packed vehicle on its
+own port. No clock is judged here (how fast packs are is the benchmark's).
+"""
+
+import json
+import math
+import subprocess
+import sys
+import time
+
+import pytest
+from pymavlink import mavutil
+
+from bridge import fleet_start, launch, scenario as scenario_mod
+from tests.conftest import free_udp_port
+
+M = mavutil.mavlink
+CHAIN = scenario_mod.SCENARIO_DIR / "chain_six.toml"
+
+
+def test_vehicles_go_into_packs_in_order():
+    assert fleet_start.pack_groups(7, 3) == [[1, 2, 3], [4, 5, 6], [7]]
+    assert fleet_start.pack_groups(3, 10) == [[1, 2, 3]]
+    with pytest.raises(ValueError, match="at least one vehicle"):
+        fleet_start.pack_groups(3, 0)
+
+
+def test_bad_packs_are_refused_before_anything_starts(tmp_path):
+    with pytest.raises(scenario_mod.ScenarioError, match="--pack must be"):
+        launch.run(pack=-1, out=tmp_path / "a", plots=False)
+    mesh = tmp_path / "mesh.toml"
+    mesh.write_text('name = "mesh"\nvehicles = 3\nduration_s = 1.0\n[topology]\nkind = "mesh"\n')
+    with pytest.raises(scenario_mod.ScenarioError, match="a mesh hears both ways"):
+        launch.run(scenario=mesh, pack=2, out=tmp_path / "b", plots=False)
+    r = subprocess.run([sys.executable, "-m", "bridge.launch", "--pack", "-3", "--out", str(tmp_path / "c")],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "--pack must be a number of vehicles per process" in r.stderr
+    assert not (tmp_path / "a").exists() and not (tmp_path / "c").exists()
+
+
+@pytest.mark.flight
+@pytest.mark.parametrize("scenario, vehicles, pack", [(None, 3, 2), (CHAIN, 6, 4)],
+                         ids=["star-3-in-packs-of-2", "chain-6-in-packs-of-4"])
+def test_a_lockstep_pack_flies_the_same_flight_to_the_last_bit(tmp_path, scenario, vehicles, pack):
+    # 2 s is three batches: the leader's pack waits on the others' batch reports, and in the
+    # chain vehicle 5 (second pack) hears vehicle 4 (first pack)
+    kw = dict(scenario=scenario, vehicles=vehicles, duration_s=2.0, plots=False)
+    alone = launch.run(out=tmp_path / "alone", **kw)
+    packed = launch.run(out=tmp_path / "packed", pack=pack, **kw)
+    assert alone.returncode == 0 and packed.returncode == 0, (alone.error, packed.error)
+    assert (tmp_path / "packed" / "trajectory.csv").read_bytes() == (tmp_path / "alone" / "trajectory.csv").read_bytes()
+    assert packed.metrics["link_loss_total"] == 0 and packed.metrics["crashes"] == []
+    rep = json.loads((tmp_path / "packed" / f"vehicle{vehicles}.json").read_text())
+    assert rep["pack"]["vehicles"] == list(range(pack + 1, vehicles + 1)) and rep["frames"] == 181
+    assert sorted(p.name for p in (tmp_path / "packed").glob("pack*.log")) == [
+        f"pack1-{pack}.log", f"pack{pack + 1}-{vehicles}.log"]
+
+
+@pytest.mark.flight
+def test_a_realtime_pack_counts_every_vehicles_ticks(tmp_path):
+    res = launch.run(realtime=True, duration_s=2.0, pack=2, gcs="none", api_port_base=0, out=tmp_path / "run",
+                     plots=False)
+    assert res.returncode == 0, res.error
+    rt = res.metrics["realtime"]
+    assert rt["ticks"] == 3 * 180 and set(rt) >= {"missed_pct", "p99_lateness_ms", "max_lateness_ms", "ok"}
+    for i in (1, 2, 3):
+        sim = json.loads((tmp_path / "run" / f"sim{i}.json").read_text())
+        assert sim["ticks"] == 180 and sim["frames"] == 180 and sim["pack"]["vehicles"] == ([1, 2] if i < 3 else [3])
+    # every throttle frame the controllers sent reached their sims, the last one too
+    assert res.metrics["link_loss_total"] == 0
+    assert res.metrics["flown_s"] == pytest.approx(2.0, abs=0.02)
+
+
+@pytest.mark.flight
+def test_on_overrun_stop_ends_a_packed_flight_and_names_the_vehicle(tmp_path):
+    # 20 ms of extra work per vehicle and 11.1 ms tick: no host keeps 90 Hz
+    res = launch.run(realtime=True, duration_s=60.0, pack=3, gcs="none", api_port_base=0, out=tmp_path / "run",
+                     plots=False, tick_load_ms=20.0, on_overrun="stop")
+    assert res.returncode == 1 and "(--on-overrun stop): this host cannot hold 90 Hz for 3 vehicles" in res.error
+    first = res.metrics["realtime"]["sustained_overrun"]
+    assert first["vehicle"] in (1, 2, 3) and first["window_missed_pct"] > 10
+    assert not res.metrics["realtime"]["ok"]
+    for i in (1, 2, 3):  # the pack was stopped, and still wrote every vehicle's files
+        rep = json.loads((tmp_path / "run" / f"vehicle{i}.json").read_text())
+        assert rep["interrupted"] and rep["frames"] > 0
+
+
+def _until(conn, predicate, limit_s=60.0):
+    deadline = time.monotonic() + limit_s
+    while time.monotonic() < deadline:
+        msg = conn.recv_match(blocking=True, timeout=0.5)
+        if msg is not None and predicate(msg):
+            return msg
+    raise AssertionError("the vehicle never sent what was waited for")
+
+
+@pytest.mark.flight
+def test_pymavlink_steers_a_packed_vehicle_on_its_own_port(tmp_path):
+    base = free_udp_port()  # vehicle 3's API port; the fleet's base is two below
+    run = tmp_path / "run"
+    fleet = subprocess.Popen([sys.executable, "-m", "bridge.launch", "--realtime", "--pack", "2", "--duration", "120",
+                              "--no-plots", "--gcs", "none", "--api-port-base", str(base - 2), "--out", str(run)],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{base}", source_system=255, source_component=190)
+    try:
+        hb = conn.wait_heartbeat(timeout=60)
+        assert hb is not None and conn.target_system == 3 and hb.get_srcComponent() == 1
+        conn.mav.command_long_send(3, 1, M.MAV_CMD_DO_SET_MODE, 0, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 4, 3,
+                                   0, 0, 0, 0)
+        ack = _until(conn, lambda m: m.get_type() == "COMMAND_ACK" and m.command == M.MAV_CMD_DO_SET_MODE)
+        assert ack.result == M.MAV_RESULT_ACCEPTED
+        hb = _until(conn, lambda m: m.get_type() == "HEARTBEAT" and m.get_srcSystem() == 3)
+        assert mavutil.mode_string_v10(hb) == "LOITER"
+        t0 = _until(conn, lambda m: m.get_type() == "LOCAL_POSITION_NED").time_boot_ms
+        # once it has stopped (4 s of simulated time), it stays put: 2 s later it is where it was
+        here = _until(conn, lambda m: m.get_type() == "LOCAL_POSITION_NED" and m.time_boot_ms > t0 + 4000)
+        later = _until(conn, lambda m: m.get_type() == "LOCAL_POSITION_NED" and m.time_boot_ms > here.time_boot_ms + 2000)
+        assert math.dist((here.x, here.y, here.z), (later.x, later.y, later.z)) < 0.1
+    finally:
+        conn.close()
+        fleet.terminate()
+        fleet.wait(60)
+    for i in (1, 2, 3):  # stopped mid-flight: each vehicle's files are there, readable
+        rep = json.loads((run / f"vehicle{i}.json").read_text())
+        assert rep["interrupted"] and rep["frames"] > 0 and "pack" in rep
