@@ -4,8 +4,8 @@
 
 Every point is a lockstep flight through the launcher's own flight code (processes, UDP,
 MAVLink), run on a Dask worker: by default a LocalCluster on this machine, one worker per
-usable CPU, each worker's flights pinned to its own CPU, each flight's vehicles in one
-pack (bridge/pack.py: one process, the same flight to the byte); with --scheduler, the workers of an existing cluster (`dask scheduler`, `dask worker`,
+usable CPU, each worker's flights pinned to its own CPU, each flight's vehicles in a pack
+per CPU of its worker (bridge/pack.py: the same flight to the byte); with --scheduler, the workers of an existing cluster (`dask scheduler`, `dask worker`,
 or dask-jobqueue's). The sweep file is analysis/sweep_spec.py's.
 
 DIR gets, as flights finish:
@@ -96,7 +96,7 @@ def fly_point(task: dict) -> dict:
         spawner = _spawner() if task.get("warm", True) else None
         c0 += spawner.cpu_s() if spawner else 0.0
         res = launch.run(scenario=scenario, out=out, plots=False, quiet=True, spawner=spawner,
-                         pack=_one_pack(scenario))
+                         pack=_pack_size(scenario))
         metrics, error = res.metrics, res.error
         if error is None and res.returncode:
             error = f"the flight exited {res.returncode}"
@@ -119,14 +119,15 @@ def fly_point(task: dict) -> dict:
     return row
 
 
-def _one_pack(scenario: Path) -> int:
-    """The flight's vehicles in one pack (bridge/pack.py): a worker's flight has one CPU, and in
-    one process it is the same flight to the byte for less CPU (the 3-vehicle triangle: about
-    170 against 215 us a vehicle-period). A mesh cannot be packed in lockstep: 0, unpacked."""
-    from bridge import scenario as scenario_mod
+def _pack_size(scenario: Path) -> int:
+    """The flight's vehicles in one pack per CPU this worker may use (bridge/pack.py): the same
+    flight to the byte, for less CPU than a process pair per vehicle (the 3-vehicle triangle
+    in one pack: about 170 against 215 us a vehicle-period). A mesh cannot be packed in
+    lockstep: 0, unpacked."""
+    from bridge import lanes, scenario as scenario_mod
 
     sc = scenario_mod.load(scenario)
-    return 0 if sc.topology == "mesh" else sc.vehicles
+    return 0 if sc.topology == "mesh" else -(-sc.vehicles // max(1, len(lanes.usable_cpus())))
 
 
 def _worker_address() -> str:
