@@ -20,8 +20,10 @@ Each figure is the median of --runs runs (at least 5 for the published table):
   (sweep_flights_per_s, sweep_cpu_per_flight_s, sweep_by_workers);
 - fleets at scale, one run each, warm-started from a fork server as the command line does:
   start-up (launch to GO) by fleet size, warm and cold (startup_by_n); lockstep at 100
-  vehicles (lockstep_big); realtime at 40, 60 and 100 vehicles: missed ticks, p99 lateness,
-  crashes and leader samples lost (realtime_at_scale);
+  vehicles (lockstep_big), and again in a pack per CPU (lockstep_big_packed); realtime at
+  40, 60 and 100 vehicles: missed ticks, p99 lateness, crashes and leader samples lost
+  (realtime_at_scale), and again in packs of 10 (realtime_at_scale_packed); the CPU per
+  vehicle-period of each;
 - where the time goes in one control period: each node's own section timers (wall time,
   so it includes time spent preempted) and CPU time, and the same pieces measured alone.
 Timing is measured here only; tests check behaviour.
@@ -281,7 +283,7 @@ def pieces() -> dict:
 def run(runs: int = 5, sizes=(1, 3, 10, 30), rt_sizes=(3, 10, 20), rt_duration_s: float = 10.0,
         log=lambda m: print(m, file=sys.stderr, flush=True), sweep_flights: int = 24,
         scale_sizes=(40, 60, 100), startup_sizes=(3, 30, 100), lockstep_big: int = 100,
-        scale_packs: int = 4) -> dict:
+        scale_pack: int = 10) -> dict:
     out: dict = {"machine": {"cpus": len(lanes.usable_cpus()), "python": platform.python_version(),
                              "platform": platform.platform(), "processor": platform.processor()},
                  "runs": runs}
@@ -330,8 +332,8 @@ def run(runs: int = 5, sizes=(1, 3, 10, 30), rt_sizes=(3, 10, 20), rt_duration_s
     if lockstep_big:
         log(f"{lockstep_big} vehicles, lockstep {rt_duration_s:g} s ...")
         out["lockstep_big"] = dict(at_scale_once(lockstep_big, rt_duration_s, realtime=False), vehicles=lockstep_big)
-        if scale_packs:
-            k = -(-lockstep_big // 2)  # two packs: one per CPU of this machine
+        if scale_pack:
+            k = -(-lockstep_big // len(lanes.usable_cpus()))  # a pack per CPU: the fewest processes
             log(f"{lockstep_big} vehicles, lockstep {rt_duration_s:g} s, in packs of {k} ...")
             out["lockstep_big_packed"] = dict(at_scale_once(lockstep_big, rt_duration_s, realtime=False, pack=k),
                                               vehicles=lockstep_big)
@@ -339,8 +341,8 @@ def run(runs: int = 5, sizes=(1, 3, 10, 30), rt_sizes=(3, 10, 20), rt_duration_s
     for n in scale_sizes:
         log(f"{n} vehicles, realtime {rt_duration_s:g} s, warm-started ...")
         out["realtime_at_scale"][str(n)] = at_scale_once(n, rt_duration_s, realtime=True)
-        if scale_packs:
-            k = -(-n // scale_packs)
+        if scale_pack:
+            k = min(n, scale_pack)
             log(f"{n} vehicles, realtime {rt_duration_s:g} s, in packs of {k} ...")
             out["realtime_at_scale_packed"][str(n)] = at_scale_once(n, rt_duration_s, realtime=True, pack=k)
     if sweep_flights:
@@ -433,15 +435,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--scale-sizes", default="40,60,100", help="realtime fleets at scale, one run each")
     p.add_argument("--startup-sizes", default="3,30,100", help="fleets whose start-up is timed, warm and cold")
     p.add_argument("--lockstep-big", type=int, default=100, help="the large lockstep fleet (0: none)")
-    p.add_argument("--scale-packs", type=int, default=4,
-                   help="the fleets at scale again in this many packs (--pack; 0: not); the large lockstep fleet in two")
+    p.add_argument("--scale-pack", type=int, default=10,
+                   help="the realtime fleets at scale again in packs of this many vehicles (--pack; 0: not), and "
+                        "the large lockstep fleet in a pack per CPU")
     a = p.parse_args(argv)
     sizes = [int(x) for x in a.sizes.split(",") if x]
     rt = [int(x) for x in a.rt_sizes.split(",") if x]
     r = run(a.runs, sizes, rt, a.rt_duration, sweep_flights=a.sweep_flights,
             scale_sizes=[int(x) for x in a.scale_sizes.split(",") if x],
             startup_sizes=[int(x) for x in a.startup_sizes.split(",") if x], lockstep_big=a.lockstep_big,
-            scale_packs=a.scale_packs)
+            scale_pack=a.scale_pack)
     print(table(r))
     if a.json:
         Path(a.json).write_text(json.dumps(r, indent=2) + "\n")

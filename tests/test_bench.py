@@ -3,7 +3,7 @@ timing in tests)."""
 
 import pytest
 
-from bridge import bench
+from bridge import bench, lanes
 
 pytestmark = pytest.mark.flight
 
@@ -34,11 +34,12 @@ def test_bench_reports_every_figure():
     assert 0.0 <= big["missed_pct"] <= 100.0 and big["crashes"] >= 0 and big["leader_samples_lost"] >= 0
     assert big["leader_samples_unread_at_end"] >= 0 and big["cpu_us_per_vehicle_period"] > 0
     packed = r["realtime_at_scale_packed"]["2"]
-    assert packed["pack"] == 1 and 0.0 <= packed["missed_pct"] <= 100.0 and packed["cpu_us_per_vehicle_period"] > 0
-    assert r["lockstep_big_packed"]["pack"] == 1 and r["lockstep_big_packed"]["rtf"] > 0
+    assert packed["pack"] == 2 and 0.0 <= packed["missed_pct"] <= 100.0 and packed["cpu_us_per_vehicle_period"] > 0
+    per_cpu = -(-2 // len(lanes.usable_cpus()))  # the large lockstep fleet: a pack per CPU
+    assert r["lockstep_big_packed"]["pack"] == per_cpu and r["lockstep_big_packed"]["rtf"] > 0
     text = bench.table(r)
     assert "rtf_3" in text and "floor" in text and "without lanes" in text and "commands at the leader" in text
     assert "start-up, 2 vehicles" in text and "lockstep, 2 vehicles, warm-started" in text
     assert "realtime 90 Hz, 2 vehicles: missed" in text
-    assert "realtime 90 Hz, 2 vehicles, in packs of 1 (`--pack 1`): missed" in text
-    assert "lockstep, 2 vehicles, warm-started, in packs of 1" in text
+    assert "realtime 90 Hz, 2 vehicles, in packs of 2 (`--pack 2`): missed" in text
+    assert f"lockstep, 2 vehicles, warm-started, in packs of {per_cpu}" in text
