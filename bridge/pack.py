@@ -174,6 +174,7 @@ def fly_lockstep(members: list[Member], last: int, *, batch: int = lanes.BATCH, 
     more than a few batches. The flight is the same to the last bit as unpacked."""
     for m in members:
         m.ctrl.cpu0 = time.process_time()
+        m.ctrl.simlink.serve = m.sim.drain  # a lost frame or state is asked for again, and served here
         m.ctrl.inp.bufsize = max(m.ctrl.inp.bufsize, batch * mavlink_io.LPN_PACKET_MAX)
         m.ctrl.simlink.subscribe()
         m.sim.drain()  # the subscription: the state of frame 0 is on its way to the controller

@@ -32,6 +32,7 @@ class SimLink:
         self.stats = {"sent": 0, "received": 0, "retries": 0, "send_times": {}, "recv_times": {}}
         self.timing = {"wait": 0.0, "decode": 0.0, "send": 0.0}
         self._last_frame: bytes | None = None
+        self.serve = None  # () -> None: lets a sim in this same process take what was sent (a pack)
 
     def subscribe(self) -> None:
         """DSEL: ask the sim to stream its state records here (it answers with its state at once)."""
@@ -73,10 +74,13 @@ class SimLink:
         self.stats["recv_times"][k] = time.time()
 
     def state_for(self, k: int) -> xplane.SimState:
-        """Lockstep: the sim's state at frame k, asking again (never stepping twice) on silence."""
+        """Lockstep: the sim's state at frame k, asking again (never stepping twice) on silence.
+        With `serve` set (a pack's sim, flown in this same loop: bridge/pack.py) an answer not
+        already queued will not come by waiting: the frame is sent again at once and the sim
+        served."""
         deadline = time.monotonic() + GIVE_UP_S
         while True:
-            s = self.recv(RETRY_S)
+            s = self.recv(0.0 if self.serve is not None else RETRY_S)
             if s is not None:
                 if xplane.frame_index(s.t, self.rate) == k:
                     self.received(k)
@@ -91,6 +95,8 @@ class SimLink:
                 self.subscribe()
             else:
                 netio.send(self.sock, self._last_frame, self.sim, self.faults)
+            if self.serve is not None:
+                self.serve()
 
     def send_throttles(self, k: int, throttles) -> None:
         """Throttle frame k (the throttles computed from the state of frame k)."""

@@ -60,6 +60,23 @@ def test_a_lockstep_pack_flies_the_same_flight_to_the_last_bit(tmp_path, scenari
 
 
 @pytest.mark.flight
+def test_a_lockstep_pack_meets_link_faults_as_the_process_pairs_do(tmp_path):
+    # a lost throttle frame or state is asked for again: in a pack the sim that must answer
+    # runs in the same loop, so it is served at once instead of waited for
+    faulty = tmp_path / "faulty.toml"
+    faulty.write_text('name = "faulty"\nduration_s = 2.0\n[links.sim]\nloss = 0.05\nduplicate = 0.05\n'
+                      '[links.leader]\nloss = 0.1\ndelay_ms = 30.0\nduplicate = 0.05\n')
+    alone = launch.run(scenario=faulty, out=tmp_path / "alone", plots=False)
+    packed = launch.run(scenario=faulty, out=tmp_path / "packed", pack=2, plots=False)
+    assert alone.returncode == 0 and packed.returncode == 0, (alone.error, packed.error)
+    assert (tmp_path / "packed" / "trajectory.csv").read_bytes() == (tmp_path / "alone" / "trajectory.csv").read_bytes()
+    for i in (1, 2, 3):
+        a, p = (json.loads((tmp_path / run / f"vehicle{i}.json").read_text())["links"] for run in ("alone", "packed"))
+        assert p["sim"]["retries"] == a["sim"]["retries"] > 0
+        assert {j: v["delivered"] for j, v in p["vehicle_in"].items()} == {j: v["delivered"] for j, v in a["vehicle_in"].items()}
+
+
+@pytest.mark.flight
 def test_a_realtime_pack_counts_every_vehicles_ticks(tmp_path):
     res = launch.run(realtime=True, duration_s=2.0, pack=2, gcs="none", api_port_base=0, out=tmp_path / "run",
                      plots=False)
