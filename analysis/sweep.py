@@ -37,7 +37,9 @@ from pathlib import Path
 from analysis import sweep_spec
 
 SUMMARY_METRICS = ("steady_error_m", "settle_time_s", "max_tilt_deg", "min_separation_m", "link_loss_total")
-TIMING = ("loop_wall_s", "realtime_factor", "startup_s")  # metrics that differ from run to run; the rest are the flight's
+# metrics of how a flight ran, not of what it flew (they differ from run to run, or from a
+# standalone launch, which is not packed); the rest are the flight's
+TIMING = ("loop_wall_s", "realtime_factor", "startup_s", "pack")
 
 
 class SweepStopped(Exception):

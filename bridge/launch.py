@@ -34,6 +34,10 @@ RUNS_DIR = scenario_mod.SCENARIO_DIR.parent
 DEFAULT_REALTIME_GCS = "udpout:127.0.0.1:14550"
 DEFAULT_API_PORT_BASE = 14540  # vehicle i's API port is base + i - 1, as in PX4 SITL
 ON_OVERRUN = ("warn", "stop")  # what a realtime flight does when the host falls behind for good
+# The command line's default in realtime: a fleet larger than this flies in packs of AUTO_PACK
+# (measured on 2 cores: 20 vehicles hold 90 Hz as process pairs, 40 do not; 60 hold in packs of 10)
+AUTO_PACK_ABOVE = 30
+AUTO_PACK = 10
 
 
 class Interrupted(Exception):
@@ -173,6 +177,12 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
     return wall, error, startup
 
 
+def default_pack(vehicles: int, realtime: bool, fleet_file: bool) -> int:
+    """Vehicles per process when the command line does not say: packs of AUTO_PACK for a
+    realtime fleet of more than AUTO_PACK_ABOVE on this host, else 0 (a process pair each)."""
+    return AUTO_PACK if realtime and vehicles > AUTO_PACK_ABOVE and not fleet_file else 0
+
+
 def default_out(sc: scenario_mod.Scenario) -> Path:
     stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%S.%fZ")
     return RUNS_DIR / f"{sc.name}-{stamp}"
@@ -186,10 +196,12 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
         out: str | Path | None = None, plots: bool = True, quiet: bool = True, bind: str = "127.0.0.1",
         fleet_file: str | Path | None = None, use_lanes: bool = True, api_port_base: int | None = None,
         motor_failures=(), on_overrun: str = "warn", tick_load_ms: float = 0.0, spawner=None,
-        warm_start: bool = False, pack: int = 0) -> RunResult:
+        warm_start: bool = False, pack: int | None = 0) -> RunResult:
     """Fly a scenario through the SIL and write its run folder; the launcher's whole job.
     With warm_start and no spawner given, a fork server of this run's own forks the local
-    nodes (the command line's default)."""
+    nodes (the command line's default). pack K > 0 flies K vehicles per process
+    (bridge/pack.py); None: the command line's default, packs of AUTO_PACK for a realtime
+    fleet of more than AUTO_PACK_ABOVE vehicles on this host, else a process pair each."""
     if on_overrun not in ON_OVERRUN:
         raise scenario_mod.ScenarioError(f"--on-overrun must be {' or '.join(ON_OVERRUN)}, got {on_overrun!r}")
     if not (math.isfinite(tick_load_ms) and tick_load_ms >= 0):
@@ -197,8 +209,9 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
     if not realtime and (tick_load_ms or on_overrun != "warn"):
         raise scenario_mod.ScenarioError("--tick-load-ms and --on-overrun are for realtime flights (--realtime): "
                                          "a lockstep flight waits for every node and cannot fall behind")
-    if not isinstance(pack, int) or pack < 0:
-        raise scenario_mod.ScenarioError(f"--pack must be a number of vehicles per process >= 1, got {pack!r}")
+    if pack is not None and (not isinstance(pack, int) or pack < 0):
+        raise scenario_mod.ScenarioError(f"--pack must be a number of vehicles per process >= 1 (0: a process pair "
+                                         f"per vehicle), got {pack!r}")
     if pack and fleet_file:
         raise scenario_mod.ScenarioError("--pack puts vehicles in processes on this host: it cannot be combined "
                                          "with --fleet")
@@ -209,6 +222,11 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
                                      link_duplicate=link_duplicate, link_reorder=link_reorder,
                                      leader_timeout_s=leader_timeout_s,
                                      motor_failures=scenario_mod.motor_failure_options(motor_failures))
+    if pack is None:
+        pack = default_pack(sc.vehicles, realtime, fleet_file is not None)
+        if pack and not quiet:
+            print(f"note: {sc.vehicles} vehicles in realtime fly in packs of {pack} (bridge/pack.py); "
+                  "--pack 0 for a process pair each", file=sys.stderr)
     if pack and not realtime and sc.topology == "mesh":
         raise scenario_mod.ScenarioError("--pack in lockstep needs every vehicle to hear only vehicles before it; "
                                          "a mesh hears both ways: fly it unpacked or in realtime")
@@ -248,6 +266,7 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
     m = runfolder.metrics(out, sc, wall_s=wall, realtime=realtime, gains=_gains(sc))
     m["error"] = error
     m["startup_s"] = startup  # wall time from the launch (its own fork server's start too) to GO; None: never
+    m["pack"] = pack  # vehicles per process; 0: a process pair per vehicle
     if watch is not None and m.get("realtime") is not None:
         # when the fleet first fell behind for good, as the launcher saw it while flying
         m["realtime"].update(sustained_overrun=watch.first_sustained, on_overrun=on_overrun)
@@ -334,10 +353,11 @@ def main(argv: list[str] | None = None) -> int:
                         "ticks for 1 s), warn (default) or stop the flight there, cleanly")
     p.add_argument("--tick-load-ms", type=float, default=0.0, metavar="MS",
                    help="realtime: burn MS of CPU in each sim node after each tick, to rehearse a slower host")
-    p.add_argument("--pack", type=int, default=0, metavar="K",
+    p.add_argument("--pack", type=int, default=None, metavar="K",
                    help="fly K vehicles per process, each still behind its own X-Plane socket and "
-                        "MAVLink system id (bridge/pack.py; what holds 90 Hz for large fleets). Default: a "
-                        "process pair per vehicle, as in the paper")
+                        "MAVLink system id (bridge/pack.py; what holds 90 Hz for large fleets); 0: a process "
+                        "pair per vehicle, as in the paper. Default: packs of "
+                        f"{AUTO_PACK} for a realtime fleet of more than {AUTO_PACK_ABOVE}, else 0")
     p.add_argument("--gcs", default=None, help="ground station endpoint udpout:HOST:PORT, or none "
                    f"(default: {DEFAULT_REALTIME_GCS} in realtime, none in lockstep)")
     p.add_argument("--api-port-base", type=int, default=None, metavar="N",

@@ -23,6 +23,17 @@ def udp_pair():
     b.close()
 
 
+def until_message(conn, predicate, limit_s: float = 60.0):
+    """The first message from pymavlink connection `conn` that satisfies predicate, waited for
+    up to a generous wall-clock limit (a bound on a hang, not a timing)."""
+    deadline = time.monotonic() + limit_s
+    while time.monotonic() < deadline:
+        msg = conn.recv_match(blocking=True, timeout=0.5)
+        if msg is not None and predicate(msg):
+            return msg
+    raise AssertionError("the vehicle never sent what was waited for")
+
+
 def free_udp_port() -> int:
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     s.bind(("127.0.0.1", 0))

@@ -14,20 +14,11 @@ import time
 import pytest
 from pymavlink import mavutil
 
-from tests.conftest import free_udp_port
+from tests.conftest import free_udp_port, until_message
 
 pytestmark = pytest.mark.flight
 M = mavutil.mavlink
 POSITION_ONLY = 0b0000_1101_1111_1000  # type_mask: use x, y, z and yaw; ignore the rest
-
-
-def _until(conn, predicate, limit_s=60.0):
-    deadline = time.monotonic() + limit_s
-    while time.monotonic() < deadline:
-        msg = conn.recv_match(blocking=True, timeout=0.5)
-        if msg is not None and predicate(msg):
-            return msg
-    raise AssertionError("the vehicle never sent what was waited for")
 
 
 def test_offboard_setpoints_fly_a_follower_out_and_it_holds_when_they_stop(tmp_path):
@@ -44,10 +35,10 @@ def test_offboard_setpoints_fly_a_follower_out_and_it_holds_when_they_stop(tmp_p
         def set_mode(main, sub=0):
             conn.mav.command_long_send(2, 1, M.MAV_CMD_DO_SET_MODE, 0, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, main, sub,
                                        0, 0, 0, 0)
-            return _until(conn, lambda m: m.get_type() == "COMMAND_ACK" and m.command == M.MAV_CMD_DO_SET_MODE)
+            return until_message(conn, lambda m: m.get_type() == "COMMAND_ACK" and m.command == M.MAV_CMD_DO_SET_MODE)
 
         assert set_mode(6).result == M.MAV_RESULT_DENIED  # no setpoint yet: refused, as PX4 does
-        here = _until(conn, lambda m: m.get_type() == "LOCAL_POSITION_NED")
+        here = until_message(conn, lambda m: m.get_type() == "LOCAL_POSITION_NED")
         target = (here.x + 3.0, here.y, -3.0)  # 3 m north of it, 3 m up (NED)
 
         def setpoint():
@@ -58,7 +49,7 @@ def test_offboard_setpoints_fly_a_follower_out_and_it_holds_when_they_stop(tmp_p
             setpoint()
             time.sleep(0.05)
         assert set_mode(6).result == M.MAV_RESULT_ACCEPTED
-        hb = _until(conn, lambda m: m.get_type() == "HEARTBEAT")  # sent at once on the change
+        hb = until_message(conn, lambda m: m.get_type() == "HEARTBEAT")  # sent at once on the change
         assert mavutil.mode_string_v10(hb) == "OFFBOARD"
         deadline = time.monotonic() + 60
         while True:  # a script streams its setpoints while the vehicle flies to them
@@ -67,11 +58,11 @@ def test_offboard_setpoints_fly_a_follower_out_and_it_holds_when_they_stop(tmp_p
             if m is not None and math.dist((m.x, m.y, m.z), target) < 0.1:
                 break
             assert time.monotonic() < deadline, "never reached the offboard setpoint"
-        text = _until(conn, lambda m: m.get_type() == "STATUSTEXT" and "offboard setpoints stopped" in m.text)
+        text = until_message(conn, lambda m: m.get_type() == "STATUSTEXT" and "offboard setpoints stopped" in m.text)
         assert "holding" in text.text
-        hb = _until(conn, lambda m: m.get_type() == "HEARTBEAT")
+        hb = until_message(conn, lambda m: m.get_type() == "HEARTBEAT")
         assert mavutil.mode_string_v10(hb) == "LOITER"
-        still = _until(conn, lambda m: m.get_type() == "LOCAL_POSITION_NED")
+        still = until_message(conn, lambda m: m.get_type() == "LOCAL_POSITION_NED")
         assert math.dist((still.x, still.y, still.z), target) < 0.3  # it holds where it was sent
         assert set_mode(4, 8).result == M.MAV_RESULT_ACCEPTED  # back into the formation
     finally:

@@ -9,13 +9,12 @@ import json
 import math
 import subprocess
 import sys
-import time
 
 import pytest
 from pymavlink import mavutil
 
 from bridge import fleet_start, launch, scenario as scenario_mod
-from tests.conftest import free_udp_port
+from tests.conftest import free_udp_port, until_message
 
 M = mavutil.mavlink
 CHAIN = scenario_mod.SCENARIO_DIR / "chain_six.toml"
@@ -26,6 +25,27 @@ def test_vehicles_go_into_packs_in_order():
     assert fleet_start.pack_groups(3, 10) == [[1, 2, 3]]
     with pytest.raises(ValueError, match="at least one vehicle"):
         fleet_start.pack_groups(3, 0)
+
+
+def test_large_realtime_fleets_fly_in_packs_unless_told_otherwise():
+    assert launch.default_pack(3, realtime=True, fleet_file=False) == 0  # the paper's process pairs
+    assert launch.default_pack(launch.AUTO_PACK_ABOVE, realtime=True, fleet_file=False) == 0
+    assert launch.default_pack(60, realtime=True, fleet_file=False) == launch.AUTO_PACK
+    assert launch.default_pack(60, realtime=False, fleet_file=False) == 0  # lockstep flies in lanes
+    assert launch.default_pack(60, realtime=True, fleet_file=True) == 0  # other hosts: a pair each
+
+
+@pytest.mark.flight
+def test_the_command_line_packs_a_large_realtime_fleet_and_says_so(tmp_path):
+    n = launch.AUTO_PACK_ABOVE + 1
+    r = subprocess.run([sys.executable, "-m", "bridge.launch", "--vehicles", str(n), "--realtime", "--duration", "0.5",
+                        "--gcs", "none", "--api-port-base", "0", "--no-plots", "--out", str(tmp_path / "run")],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert f"note: {n} vehicles in realtime fly in packs of {launch.AUTO_PACK}" in r.stderr
+    m = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert m["pack"] == launch.AUTO_PACK and m["realtime"]["ticks"] == n * 45
+    assert len(list((tmp_path / "run").glob("pack*.log"))) == -(-n // launch.AUTO_PACK)
 
 
 def test_bad_packs_are_refused_before_anything_starts(tmp_path):
@@ -53,6 +73,7 @@ def test_a_lockstep_pack_flies_the_same_flight_to_the_last_bit(tmp_path, scenari
     assert alone.returncode == 0 and packed.returncode == 0, (alone.error, packed.error)
     assert (tmp_path / "packed" / "trajectory.csv").read_bytes() == (tmp_path / "alone" / "trajectory.csv").read_bytes()
     assert packed.metrics["link_loss_total"] == 0 and packed.metrics["crashes"] == []
+    assert packed.metrics["pack"] == pack and alone.metrics["pack"] == 0
     rep = json.loads((tmp_path / "packed" / f"vehicle{vehicles}.json").read_text())
     assert rep["pack"]["vehicles"] == list(range(pack + 1, vehicles + 1)) and rep["frames"] == 181
     assert sorted(p.name for p in (tmp_path / "packed").glob("pack*.log")) == [
@@ -105,15 +126,6 @@ def test_on_overrun_stop_ends_a_packed_flight_and_names_the_vehicle(tmp_path):
         assert rep["interrupted"] and rep["frames"] > 0
 
 
-def _until(conn, predicate, limit_s=60.0):
-    deadline = time.monotonic() + limit_s
-    while time.monotonic() < deadline:
-        msg = conn.recv_match(blocking=True, timeout=0.5)
-        if msg is not None and predicate(msg):
-            return msg
-    raise AssertionError("the vehicle never sent what was waited for")
-
-
 @pytest.mark.flight
 def test_pymavlink_steers_a_packed_vehicle_on_its_own_port(tmp_path):
     base = free_udp_port()  # vehicle 3's API port; the fleet's base is two below
@@ -127,14 +139,14 @@ def test_pymavlink_steers_a_packed_vehicle_on_its_own_port(tmp_path):
         assert hb is not None and conn.target_system == 3 and hb.get_srcComponent() == 1
         conn.mav.command_long_send(3, 1, M.MAV_CMD_DO_SET_MODE, 0, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 4, 3,
                                    0, 0, 0, 0)
-        ack = _until(conn, lambda m: m.get_type() == "COMMAND_ACK" and m.command == M.MAV_CMD_DO_SET_MODE)
+        ack = until_message(conn, lambda m: m.get_type() == "COMMAND_ACK" and m.command == M.MAV_CMD_DO_SET_MODE)
         assert ack.result == M.MAV_RESULT_ACCEPTED
-        hb = _until(conn, lambda m: m.get_type() == "HEARTBEAT" and m.get_srcSystem() == 3)
+        hb = until_message(conn, lambda m: m.get_type() == "HEARTBEAT" and m.get_srcSystem() == 3)
         assert mavutil.mode_string_v10(hb) == "LOITER"
-        t0 = _until(conn, lambda m: m.get_type() == "LOCAL_POSITION_NED").time_boot_ms
+        t0 = until_message(conn, lambda m: m.get_type() == "LOCAL_POSITION_NED").time_boot_ms
         # once it has stopped (4 s of simulated time), it stays put: 2 s later it is where it was
-        here = _until(conn, lambda m: m.get_type() == "LOCAL_POSITION_NED" and m.time_boot_ms > t0 + 4000)
-        later = _until(conn, lambda m: m.get_type() == "LOCAL_POSITION_NED" and m.time_boot_ms > here.time_boot_ms + 2000)
+        here = until_message(conn, lambda m: m.get_type() == "LOCAL_POSITION_NED" and m.time_boot_ms > t0 + 4000)
+        later = until_message(conn, lambda m: m.get_type() == "LOCAL_POSITION_NED" and m.time_boot_ms > here.time_boot_ms + 2000)
         assert math.dist((here.x, here.y, here.z), (later.x, later.y, later.z)) < 0.1
     finally:
         conn.close()
