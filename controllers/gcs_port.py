@@ -48,18 +48,21 @@ class GcsPort:
                         for reply in replies:
                             self._send(sock, reply, addr)
 
-    def _send(self, sock, packet: bytes, addr) -> None:
+    def _send(self, sock, packet: bytes, addr, messages: int = 1) -> None:
         if netio.send(sock, packet, addr, self.faults):
-            self.stats["sent"] += 1
+            self.stats["sent"] += messages
 
     def telemetry(self, k: int, s, t: float) -> None:
-        """The messages due at frame k: logged, and streamed to every endpoint."""
+        """The messages due at frame k: logged, and streamed to every endpoint in one datagram
+        (MAVLink packets back to back, as every MAVLink UDP reader takes them): a system call
+        per endpoint and frame instead of one per message, which a fleet of 60 on two CPUs
+        needs (the 4-5 messages due together, every 9th frame, came as a burst)."""
         packets = self.link.telemetry(k, s, t)
         if packets:
             self._log(t, packets)
+            datagram = packets[0] if len(packets) == 1 else b"".join(packets)
             for sock, addr in self.endpoints:
-                for packet in packets:
-                    self._send(sock, packet, addr)
+                self._send(sock, datagram, addr, len(packets))
 
     def statustext(self, t: float, severity: int, text: str) -> None:
         packets = self.link.text(severity, text)
