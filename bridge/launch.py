@@ -304,7 +304,8 @@ def summary(res: RunResult) -> str:
     rtf = "-" if not m["realtime_factor"] else f"{m['realtime_factor']:.1f}x"
     injected = sum(link.get("injected_loss") or 0 for link in m["links"])
     lines += [
-        f"  {m['vehicles']} vehicles, law {m['law']}, {m['mode']}, flew {m['flown_s']:.2f} of {m['duration_s']} s "
+        f"  {m['vehicles']} vehicles, law {m['law']}, {m['mode']}"
+        + (f" in packs of {m['pack']}" if m.get("pack") else "") + f", flew {m['flown_s']:.2f} of {m['duration_s']} s "
         f"({rtf} real time)",
         f"  steady error {m['steady_error_m']:.4f} m   settle time {settle} (band {m['settle_band_m']} m)",
         f"  max tilt {m['max_tilt_deg']:.1f} deg   thrust {m['thrust_min_n']:.1f}..{m['thrust_max_n']:.1f} N   "
@@ -317,7 +318,8 @@ def summary(res: RunResult) -> str:
         lines.append(f"  WARNING: this host could not hold {m['control_rate_hz']:g} Hz for {m['vehicles']} vehicles: p99 lateness "
                      f"{rt['p99_lateness_ms']:.1f} ms, {rt['missed_pct']:.2f} % of ticks missed (max "
                      f"{rt['max_lateness_ms']:.0f} ms late); the flight is not what the laws would do on time. "
-                     "Try packs (--pack K: docs/performance.md), lockstep (no --realtime), or fewer vehicles")
+                     + ("Try lockstep (no --realtime), or fewer vehicles" if m.get("pack") else
+                        "Try packs (--pack K: docs/performance.md), lockstep (no --realtime), or fewer vehicles"))
     for f in m.get("motor_failures", []):
         lines.append(f"  MOTOR FAILURE: {runfolder.motor_text(f)}")
     crashes = m.get("crashes", [])

@@ -13,7 +13,7 @@ import sys
 import pytest
 from pymavlink import mavutil
 
-from bridge import fleet_start, launch, scenario as scenario_mod
+from bridge import fleet_start, launch, runfolder, scenario as scenario_mod
 from tests.conftest import free_udp_port, until_message
 
 M = mavutil.mavlink
@@ -46,6 +46,21 @@ def test_the_command_line_packs_a_large_realtime_fleet_and_says_so(tmp_path):
     m = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert m["pack"] == launch.AUTO_PACK and m["realtime"]["ticks"] == n * 45
     assert len(list((tmp_path / "run").glob("pack*.log"))) == -(-n // launch.AUTO_PACK)
+
+
+def test_the_summary_says_a_fleet_flew_in_packs_and_what_else_to_try():
+    sim = {"ticks": 900, "missed_deadlines": 20, "tick_lateness_ms": {"p50": 0.1, "p99": 44.0, "max": 300.0}}
+    m = {"flown_s": 10.0, "duration_s": 10.0, "settle_time_s": None, "realtime_factor": 0.9, "links": [],
+         "vehicles": 100, "law": "tracking", "mode": "realtime", "steady_error_m": 1.0, "settle_band_m": 0.05,
+         "max_tilt_deg": 20.0, "thrust_min_n": 0.0, "thrust_max_n": 40.0, "link_loss_total": 0,
+         "control_rate_hz": 90.0, "realtime": runfolder.realtime_health([sim]), "crashes": [], "pack": 10}
+    text = launch.summary(launch.RunResult(out="run", metrics=m, checks=[], returncode=0))
+    assert "100 vehicles, law tracking, realtime in packs of 10, flew 10.00" in text
+    assert "WARNING: this host could not hold 90 Hz for 100 vehicles" in text and "Try lockstep" in text
+    assert "--pack K" not in text  # it is packed already
+    m["pack"] = 0
+    text = launch.summary(launch.RunResult(out="run", metrics=m, checks=[], returncode=0))
+    assert "realtime, flew" in text and "Try packs (--pack K" in text
 
 
 def test_bad_packs_are_refused_before_anything_starts(tmp_path):
