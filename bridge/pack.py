@@ -1,6 +1,6 @@
 """A pack: several vehicles, each with its sim node and its controller node, in one process.
 
-    python -m bridge.launch --vehicles 100 --realtime --pack 25     # four packs of 25
+    python -m bridge.launch --vehicles 60 --realtime --pack 10      # six packs of 10
 
 Each vehicle in a pack keeps what it has alone: its JSBSim behind its own X-Plane socket
 (any X-Plane client may still subscribe to it), its controller behind its own sockets and
@@ -9,12 +9,15 @@ and the controller still talk X-Plane UDP to each other. What a pack saves is pr
 one wake-up per period for K vehicles instead of 2K processes woken in turn, and no context
 switch between a vehicle's sim and its controller.
 
-Realtime: one clock at the control rate for the pack. At each tick, vehicle by vehicle, the
-sim takes the throttles that came, steps one period and sends its state; the controller
-answers it at once, so its throttles are in place for the next tick, as alone. A vehicle's
-tick is late by when its FDM steps, and each vehicle's ticks are reported as a sim node's
-are (TICKS lines, bridge/overrun.py). The launcher starts the packs' clocks a fraction of a
-period apart (`phase_s`), so that packs sharing a CPU take turns instead of colliding.
+Realtime (`fly_realtime`): one clock at the control rate for the pack. At each tick every
+sim steps one period and sends its state, then every controller answers, then every sim
+takes its throttles, so each vehicle's throttles are in place for its next step, as alone.
+A vehicle's tick is late by when its FDM steps, and each vehicle's ticks are reported as a
+sim node's are (TICKS lines, bridge/overrun.py). The launcher starts the packs' clocks a
+fraction of a period apart (`phase_s`), so that packs sharing a CPU take turns.
+
+Lockstep (`fly_lockstep`): batch by batch, as a lane flies (bridge/lanes.py); the flight is
+the unpacked flight to the byte.
 
 Launcher handshake (stdin/stdout, as a node's): `READY host` then, for each vehicle in
 order, its sim, MAVLink and X-Plane-client ports; one `GO {json}` line back with
