@@ -68,7 +68,6 @@ class Member:
     sim: SimNode
     ctrl: ControllerNode | None = None
     last_t: float = -1.0
-    done: bool = False
 
     def answer(self) -> None:
         """The controller answers the newest state its sim sent (realtime)."""
@@ -84,8 +83,7 @@ class Member:
             self.ctrl.faults["stale_state"] += 1
             return
         self.last_t = s.t
-        if loops.answer(self.ctrl, s):
-            self.done = True
+        loops.answer(self.ctrl, s)  # the pack's clock, not the answer, says when the flight ends
 
 
 def parse_range(text: str) -> list[int]:
