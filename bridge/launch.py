@@ -35,7 +35,8 @@ DEFAULT_REALTIME_GCS = "udpout:127.0.0.1:14550"
 DEFAULT_API_PORT_BASE = 14540  # vehicle i's API port is base + i - 1, as in PX4 SITL
 ON_OVERRUN = ("warn", "stop")  # what a realtime flight does when the host falls behind for good
 # The command line's default in realtime: a fleet larger than this flies in packs of AUTO_PACK
-# (measured on 2 cores: 20 vehicles hold 90 Hz as process pairs, 40 do not; 60 hold in packs of 10)
+# (measured on 2 cores: 20 vehicles hold 90 Hz as process pairs, 40 do not; in packs of 10, 40 hold
+# and 60 are at the edge: docs/performance.md)
 AUTO_PACK_ABOVE = 30
 AUTO_PACK = 10
 
@@ -357,7 +358,7 @@ def main(argv: list[str] | None = None) -> int:
                    help="realtime: burn MS of CPU in each sim node after each tick, to rehearse a slower host")
     p.add_argument("--pack", type=int, default=None, metavar="K",
                    help="fly K vehicles per process, each still behind its own X-Plane socket and "
-                        "MAVLink system id (bridge/pack.py; what holds 90 Hz for large fleets); 0: a process "
+                        "MAVLink system id (bridge/pack.py; fewer processes, for large fleets); 0: a process "
                         "pair per vehicle, as in the paper. Default: packs of "
                         f"{AUTO_PACK} for a realtime fleet of more than {AUTO_PACK_ABOVE}, else 0")
     p.add_argument("--gcs", default=None, help="ground station endpoint udpout:HOST:PORT, or none "

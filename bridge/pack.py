@@ -67,7 +67,6 @@ class Member:
     vehicle: int
     sim: SimNode
     ctrl: ControllerNode | None = None
-    last_t: float = -1.0
 
     def answer(self) -> None:
         """The controller answers the newest state its sim sent (realtime)."""
@@ -77,13 +76,8 @@ class Member:
             if nxt is None:
                 break
             s = nxt
-        if s is None:
-            return
-        if s.t <= self.last_t:
-            self.ctrl.faults["stale_state"] += 1
-            return
-        self.last_t = s.t
-        loops.answer(self.ctrl, s)  # the pack's clock, not the answer, says when the flight ends
+        if s is not None:
+            loops.answer(self.ctrl, s)  # the pack's clock, not the answer, says when the flight ends
 
 
 def parse_range(text: str) -> list[int]:
@@ -199,7 +193,7 @@ def fly_lockstep(members: list[Member], last: int, *, batch: int = lanes.BATCH, 
 
 
 def _fine_timers() -> None:
-    """Ask Linux for 1 us of timer slack instead of 50 us: a member's slot is a sleep."""
+    """Ask Linux for 1 us of timer slack instead of 50 us: a realtime pack sleeps to each tick."""
     try:
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_TIMERSLACK, 1000)
     except OSError:
@@ -218,8 +212,6 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError("a lockstep pack needs every vehicle to hear only vehicles before it: not a mesh")
         if vehicles[-1] > sc.vehicles:
             raise ValueError(f"--vehicles {a.vehicles}: the scenario has {sc.vehicles} vehicles")
-        if not (a.tick_load_ms >= 0):
-            raise ValueError(f"--tick-load-ms must be a time >= 0 ms, got {a.tick_load_ms}")
         gcs_addr = netio.parse_gcs(a.gcs)
         key = load_key(a.sign_key) if a.sign_key else None
         members, ports = [], []
@@ -275,8 +267,8 @@ def main(argv: list[str] | None = None) -> int:
                                     lockstep=not a.realtime, epoch_us=int(go["epoch_us"]), status=status,
                                     sign_key=key)
         runtime.start_flight()
-        _fine_timers()
         if a.realtime:
+            _fine_timers()
             fly_realtime(members, sc.control_rate_hz, sc.duration_s, phase_s=float(go.get("phase_s", 0.0)),
                          load_s=a.tick_load_ms / 1e3, report_ticks=report_ticks)
         else:

@@ -79,7 +79,6 @@ def fly_realtime(node) -> None:
     """Answer every new state of the sim's own clock until the flight's last period."""
     node.cpu0 = time.process_time()
     node.simlink.subscribe()
-    last_t = -1.0
     silent_since = time.monotonic()
     while True:
         s = node.simlink.recv(0.5)
@@ -90,10 +89,6 @@ def fly_realtime(node) -> None:
             node.simlink.subscribe()
             continue
         silent_since = time.monotonic()
-        if s.t <= last_t:
-            node.faults["stale_state"] += 1
-            continue
-        last_t = s.t
         if answer(node, s):
             if node.inp.hears:
                 node.inp.drain(END_GRACE_S)  # the last samples may still be on their way
@@ -101,8 +96,13 @@ def fly_realtime(node) -> None:
 
 
 def answer(node, s) -> bool:
-    """Realtime: answer the sim's newer state s (its throttles, the samples to those who hear
-    this vehicle, the row, the ground station). True once it was the flight's last period."""
+    """Realtime: answer the sim's state s (its throttles, the samples to those who hear this
+    vehicle, the row, the ground station) unless it is no newer than the last one answered
+    (counted stale). True once it was the flight's last period."""
+    if s.t <= node.answered_t:
+        node.faults["stale_state"] += 1
+        return False
+    node.answered_t = s.t
     k = xplane.frame_index(s.t, node.rate)
     node.simlink.received(k)
     if node.out.followers:

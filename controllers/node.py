@@ -78,6 +78,7 @@ class ControllerNode:
                              self.step.hear, lockstep=lockstep, follows=sc.followed(vehicle), verifier=self.verifier)
         mav_sock.settimeout(None)  # blocking; timeouts are the kernel's (netio.set_recv_timeout)
         self.frames = 0
+        self.answered_t = -1.0  # realtime: the sim time of the newest state answered, s
         self.cpu0: float | None = None  # process CPU time when the flight started
         self.lane: lanes.Member | None = None
         # where the time goes (s, summed): the leader link, the control law, logging, waiting in the lane
