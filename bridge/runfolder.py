@@ -17,8 +17,9 @@ from analysis import metrics as fom
 from bridge import tlog, trajectory
 
 
-def merge_trajectory(run: Path, sc) -> int:
-    """vehicle<i>.rows -> trajectory.csv, rows ordered by (time, vehicle); complete records only."""
+def merge_trajectory(run: Path, sc) -> list[str]:
+    """vehicle<i>.rows -> trajectory.csv, rows ordered by (time, vehicle); complete records
+    only. Returns the lines written after the header (metrics() reads them from memory)."""
     rows = []
     rotors = {i: len(aircraft_model.load(sc.airframe(i)).rotors) for i in range(1, sc.vehicles + 1)}
     width = aircraft_model.most_rotors(sc.airframes)
@@ -27,11 +28,12 @@ def merge_trajectory(run: Path, sc) -> int:
         if path.exists():
             rows += [(r[0], i, r) for r in trajectory.read_rows(path, rotors[i])]
     rows.sort(key=lambda r: (r[0], r[1]))
+    formation = sc.formation_model
+    lines = [trajectory.format_row(trajectory.derive(r[2], formation, width)) for r in rows]
     with open(run / "trajectory.csv", "w") as fh:
         fh.write(trajectory.header(width))
-        formation = sc.formation_model
-        fh.writelines(trajectory.format_row(trajectory.derive(r[2], formation, width)) for r in rows)
-    return len(rows)
+        fh.writelines(lines)
+    return lines
 
 
 def merge_tlog(run: Path, vehicles: int) -> int:
@@ -52,15 +54,16 @@ def _latency_ms(send: dict, recv: dict) -> float | None:
     return 1e3 * max(recv[k] - send[k] for k in common)
 
 
-def links(run: Path, sc, realtime: bool = False) -> list[dict]:
+def links(run: Path, sc, realtime: bool = False, reports: tuple[list, list] | None = None) -> list[dict]:
     """Per link: sent, received, lost and max latency, from the counters at both ends; a
     vehicle link for every pair the topology joins ("leader->vehicle2", "vehicle2->vehicle3").
 
     In realtime the nodes stop on their own clocks: samples sent after the last one the
-    receiver got, as it stopped, are `in_flight_at_end`, not lost."""
+    receiver got, as it stopped, are `in_flight_at_end`, not lost. `reports`: the run's
+    (controller reports, sim reports) of vehicles 1..n, when already loaded."""
     vehicles = sc.vehicles
-    ctrl = {i: _load(run / f"vehicle{i}.json") for i in range(1, vehicles + 1)}
-    sims = {i: _load(run / f"sim{i}.json") for i in range(1, vehicles + 1)}
+    ctrl_list, sim_list = reports if reports is not None else _reports(run, vehicles)
+    ctrl, sims = dict(enumerate(ctrl_list, start=1)), dict(enumerate(sim_list, start=1))
     out = []
     for a in range(1, vehicles + 1):
         for b in sc.heard_by(a):
@@ -94,14 +97,25 @@ def links(run: Path, sc, realtime: bool = False) -> list[dict]:
     return out
 
 
-def metrics(run: Path, sc, *, wall_s: float | None, realtime: bool, gains: dict) -> dict:
-    traj = trajectory.read(run / "trajectory.csv")
+def _reports(run: Path, vehicles: int) -> tuple[list, list]:
+    """The controllers' and the sim nodes' reports of vehicles 1..n (None where missing)."""
+    return ([_load(run / f"vehicle{i}.json") for i in range(1, vehicles + 1)],
+            [_load(run / f"sim{i}.json") for i in range(1, vehicles + 1)])
+
+
+def metrics(run: Path, sc, *, wall_s: float | None, realtime: bool, gains: dict,
+            lines: list[str] | None = None) -> dict:
+    """metrics.json's figures; `lines`: trajectory.csv's rows as merge_trajectory wrote them
+    (the same values as reading the file back, without reading it)."""
+    if lines is None:
+        traj = trajectory.read(run / "trajectory.csv")
+    else:
+        traj = trajectory.read_lines(lines, aircraft_model.most_rotors(sc.airframes))
     t, ia = trajectory.formation_error(traj)
     m = fom.summary(t, ia, sc.settle_band_m, sc.steady_window_s)
     flown = float(t[-1]) if len(t) else 0.0
-    reports = [_load(run / f"vehicle{i}.json") for i in range(1, sc.vehicles + 1)]
-    sims = [_load(run / f"sim{i}.json") for i in range(1, sc.vehicles + 1)]
-    ls = links(run, sc, realtime)
+    reports, sims = _reports(run, sc.vehicles)
+    ls = links(run, sc, realtime, (reports, sims))
     lost = [x["lost"] for x in ls if x["lost"] is not None]
     m.update({
         "vehicles": sc.vehicles, "airframes": list(sc.airframes), "duration_s": sc.duration_s, "flown_s": flown,

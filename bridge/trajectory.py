@@ -12,7 +12,6 @@ from __future__ import annotations
 import csv
 import functools
 import math
-import operator
 import struct
 from pathlib import Path
 
@@ -93,14 +92,18 @@ def _formats(width: int) -> tuple[str, ...]:
     return ("%.6f", "%d") + ("%.6f",) * (width - 2)
 
 
-def format_row(values) -> str:
+@functools.lru_cache(maxsize=None)
+def _line_format(width: int) -> str:
+    return ",".join(_formats(width)) + "\n"
+
+
+def format_row(values: tuple) -> str:
     """One CSV line; fixed formatting so that identical flights give identical bytes. An
     empty cell is a throttle the vehicle does not have."""
-    fmts = _formats(len(values))
     try:
-        return ",".join(map(operator.mod, fmts, values)) + "\n"
+        return _line_format(len(values)) % values  # one format for the whole line: the merge's hot path
     except TypeError:  # a None: a rotor this vehicle lacks
-        return ",".join("" if v is None else f % v for f, v in zip(fmts, values)) + "\n"
+        return ",".join("" if v is None else f % v for f, v in zip(_formats(len(values)), values)) + "\n"
 
 
 def rotors_of(names) -> int:
