@@ -183,7 +183,7 @@ def fly_lockstep(members: list[Member], last: int, *, batch: int = lanes.BATCH, 
             for k in range(start, end + 1):
                 loops.lockstep_period(node, k, last, False)
                 if k < last:
-                    m.sim.drain()  # frame k's throttles: the sim steps to k + 1 and sends that state
+                    m.sim.drain(until_step=True)  # frame k's throttles: the sim steps to k + 1 and sends that state
             if node.out.followers:
                 node.out.publish()
         if reports is not None and not leads:

@@ -363,9 +363,12 @@ class SimNode:
         self.stepping = False
         self.run_lockstep()
 
-    def drain(self) -> None:
-        """Take every datagram queued on the socket, without waiting."""
+    def drain(self, until_step: bool = False) -> None:
+        """Take every datagram queued on the socket, without waiting; with `until_step`, stop
+        once the FDM has stepped (a pack in lockstep: the frame its controller just sent), and
+        so not pay for an empty read each period. What is left waits for the next drain."""
         fast = self._lockstep_frame if self.lockstep else None
+        k = self.k
         while True:
             try:
                 buf, addr = self.sock.recvfrom(2048, socket.MSG_DONTWAIT)
@@ -373,6 +376,8 @@ class SimNode:
                 return
             if fast is None or not fast(buf, addr):
                 self.handle(buf, addr)
+            if until_step and self.k != k:
+                return
 
     def report(self) -> dict:
         lat = sorted(self.tick_lateness)
