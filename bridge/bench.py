@@ -277,7 +277,25 @@ def pieces() -> dict:
         "mavlink_encode_lpn": us("mavlink_io.encode_local_position(mav, 1.0, s.r, s.v)"),
         "mavlink_decode_lpn": us("mavlink_io.fast_local_position(lpn)"),
         "row_pack": us("trajectory.pack_raw(*raw)"),
+        **fdm_after_idle(o),
     }
+
+
+def fdm_after_idle(o, gaps_ms=(1.0, 11.1), n: int = 200) -> dict:
+    """The FDM's period (four 360 Hz steps, us) when it follows an idle gap: what a realtime
+    vehicle pays each tick, against back to back in `pieces`. On a shared VM the caches decay
+    while the CPU idles (the host runs other work on it), and the step costs more the longer
+    the gap: this is the host's, not the code's."""
+    out = {}
+    for gap in gaps_ms:
+        total = 0.0
+        for _ in range(n):
+            time.sleep(gap / 1e3)
+            t0 = time.perf_counter()
+            o.step(4)
+            total += time.perf_counter() - t0
+        out[f"fdm_step_4x360Hz_after_{gap:g}ms_idle"] = total / n * 1e6
+    return out
 
 
 def run(runs: int = 5, sizes=(1, 3, 10, 30), rt_sizes=(3, 10, 20), rt_duration_s: float = 10.0,

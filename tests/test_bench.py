@@ -22,7 +22,9 @@ def test_bench_reports_every_figure():
     nodes = r["period_breakdown_3"]["per_vehicle_in_flight"]
     assert {"fdm", "decode", "encode", "send", "wait"} <= set(nodes["sim_us"])
     assert {"control", "log", "sim_wait", "sim_decode", "lane_wait"} <= set(nodes["controller_us"])
-    assert "fdm_step_4x360Hz" in r["period_breakdown_3"]["alone_us"]
+    alone = r["period_breakdown_3"]["alone_us"]
+    assert alone["fdm_step_4x360Hz"] > 0
+    assert alone["fdm_step_4x360Hz_after_1ms_idle"] > 0 and alone["fdm_step_4x360Hz_after_11.1ms_idle"] > 0
     flood = r["realtime_flood_3"]
     assert flood["p50_ms"] > 0 and 0.0 <= flood["missed_share"] <= 1.0
     assert isinstance(flood["commands_sent"], int) and isinstance(flood["commands_handled"], int)
