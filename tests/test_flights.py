@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from aircraft import model as aircraft_model
-from bridge import lanes, launch, scenario as scenario_mod, trajectory
+from bridge import lanes, launch, runfolder, scenario as scenario_mod, trajectory
 from tests.conftest import children_of
 
 X8_ROTORS = len(aircraft_model.load().rotors)  # the default airframe's rotor records
@@ -59,6 +59,18 @@ def test_paper_triangle_run_folder(paper_run):
     assert len(traj["t_s"]) == 3 * (20 * 90 + 1)
     resolved = scenario_mod.load(out / "scenario.toml")
     assert resolved.vehicles == 3 and resolved.formation.eta_m == 2.6
+
+
+def test_metrics_read_back_from_the_run_folder_are_the_flights(paper_run):
+    """metrics.json is computed from the trajectory lines in memory; computing it again from
+    the files of the run folder (as for an interrupted or older run) gives the same figures."""
+    out = paper_run.out
+    sc = scenario_mod.load(out / "scenario.toml")
+    again = runfolder.metrics(out, sc, wall_s=paper_run.metrics["wall_s"], realtime=False,
+                              gains=paper_run.metrics["gains"])
+    stored = json.loads((out / "metrics.json").read_text())
+    for key, value in again.items():
+        assert json.loads(json.dumps(value, default=str)) == stored[key], key
 
 
 def test_mavlogdump_reads_the_tlog(paper_run):
