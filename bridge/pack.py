@@ -33,7 +33,6 @@ import argparse
 import ctypes
 import json
 import os
-import signal
 import sys
 import time
 from dataclasses import dataclass
@@ -50,14 +49,6 @@ from controllers.signing import SigningError, load_key
 
 
 _PR_SET_TIMERSLACK = 29  # <linux/prctl.h>
-
-
-class Stop(Exception):
-    """SIGTERM or SIGINT."""
-
-
-def _raise_stop(signum, frame):
-    raise Stop()
 
 
 @dataclass
@@ -248,8 +239,7 @@ def main(argv: list[str] | None = None) -> int:
         sys.stdout.write("".join(f"TICKS {x}\n" for x in lines))
         sys.stdout.flush()
 
-    signal.signal(signal.SIGTERM, _raise_stop)
-    signal.signal(signal.SIGINT, _raise_stop)
+    runtime.stop_on_signals()
     interrupted, error, rc = False, None, 0
     cpu0 = time.process_time()
     try:
@@ -276,14 +266,13 @@ def main(argv: list[str] | None = None) -> int:
             fly_lockstep(members, sc.periods, pack_id=members[0].vehicle, other_packs=tuple(go.get("packs", ())),
                          reports=None if reports is None else lanes.BatchReports(
                              int(reports), timeout_s=GIVE_UP_S * (len(go.get("packs", ())) + 1), who=tag))
-    except Stop:
+    except runtime.Stop:
         interrupted = True
     except (LinkTimeout, LawFailure, FdmError, ValueError, lanes.LaneError) as exc:
         error, rc = str(exc), 3
         print(f"{tag} error: {exc}", file=sys.stderr, flush=True)
     finally:
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        runtime.ignore_signals()
         runtime.end_flight()
         _write_reports(members, out, interrupted, error, time.process_time() - cpu0)
         for s in socks:

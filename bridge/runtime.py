@@ -4,6 +4,27 @@ from __future__ import annotations
 
 import gc
 import os
+import signal
+
+
+class Stop(Exception):
+    """SIGTERM or SIGINT: the node finishes its flight cleanly and writes its reports."""
+
+
+def _raise_stop(signum, frame):
+    raise Stop()
+
+
+def stop_on_signals() -> None:
+    """From now on SIGTERM and SIGINT raise Stop (in the main thread, wherever it is)."""
+    signal.signal(signal.SIGTERM, _raise_stop)
+    signal.signal(signal.SIGINT, _raise_stop)
+
+
+def ignore_signals() -> None:
+    """From now on SIGTERM and SIGINT are ignored: a second signal must not cut the reports short."""
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def start_flight() -> None:

@@ -19,7 +19,6 @@ import argparse
 import json
 import math
 import select
-import signal
 import socket
 import sys
 import time
@@ -30,14 +29,6 @@ from aircraft import model as aircraft_model
 from bridge import netio, overrun, runtime, xplane
 from bridge.faults import LinkFaultSpec, LinkFaults
 from bridge.fdm import FdmDiverged, FdmError, Multirotor
-
-
-class Stop(Exception):
-    """SIGTERM or SIGINT: finish cleanly."""
-
-
-def _raise_stop(signum, frame):
-    raise Stop()
 
 
 class SimNode:
@@ -521,8 +512,7 @@ def main(argv: list[str] | None = None) -> int:
     except netio.EndpointError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    signal.signal(signal.SIGTERM, _raise_stop)
-    signal.signal(signal.SIGINT, _raise_stop)
+    runtime.stop_on_signals()
     node = None
     try:
         try:
@@ -554,14 +544,13 @@ def main(argv: list[str] | None = None) -> int:
                         if a.announce else None)
             node.run_realtime(a.duration, on_ticks, a.tick_load_ms / 1e3)
             node.idle()
-    except Stop:
+    except runtime.Stop:
         pass
     except (FdmError, ValueError) as exc:
         print(f"[sim{a.vehicle}] error: {exc}", file=sys.stderr, flush=True)
         return 1
     finally:
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a second signal must not cut the report short
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        runtime.ignore_signals()
         sock.close()
         if node is not None and a.report:
             Path(a.report).write_text(json.dumps(node.report()) + "\n")

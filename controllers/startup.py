@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import signal
 import sys
 import time
 from pathlib import Path
@@ -22,14 +21,6 @@ from controllers import loops
 from controllers.cascade import LawFailure
 from controllers.node import ControllerNode
 from controllers.signing import SigningError, load_key
-
-
-class Stop(Exception):
-    """SIGTERM or SIGINT."""
-
-
-def _raise_stop(signum, frame):
-    raise Stop()
 
 
 def _arguments(argv):
@@ -96,8 +87,7 @@ def main(argv: list[str] | None = None) -> int:
     def status(d):
         print("STATUS " + json.dumps(d), flush=True)
 
-    signal.signal(signal.SIGTERM, _raise_stop)
-    signal.signal(signal.SIGINT, _raise_stop)
+    runtime.stop_on_signals()
     node = None
     interrupted, error, rc = False, None, 0
     try:
@@ -112,14 +102,13 @@ def main(argv: list[str] | None = None) -> int:
             loops.fly_realtime(node)
         else:
             loops.fly_lockstep(node, peers["lane"])
-    except Stop:
+    except runtime.Stop:
         interrupted = True
     except (LinkTimeout, lanes.LaneError, LawFailure) as exc:
         error, rc = str(exc), 3
         print(f"{tag} error: {exc}", file=sys.stderr, flush=True)
     finally:
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        runtime.ignore_signals()
         runtime.end_flight()
         if node is not None:
             node.close()
