@@ -1,18 +1,20 @@
 """Sweeps: grids and Monte Carlo of real SIL flights, on Dask distributed.
 
-    python -m analysis.sweep SWEEP.toml --out DIR [--workers N] [--scheduler tcp://HOST:8786] [--keep]
+    python -m analysis.sweep SWEEP.toml --out DIR [--workers N [--cpus-per-worker C]]
+                             [--scheduler tcp://HOST:8786] [--keep]
 
 Every point is a lockstep flight through the launcher's own flight code (processes, UDP,
 MAVLink), run on a Dask worker: by default a LocalCluster on this machine, one worker per
-usable CPU, each worker's flights pinned to its own CPU, each flight's vehicles in a pack
-per CPU of its worker (bridge/pack.py: the same flight to the byte); with --scheduler, the workers of an existing cluster (`dask scheduler`, `dask worker`,
-or dask-jobqueue's). The sweep file is analysis/sweep_spec.py's.
+usable CPU, each worker's flights pinned to its own CPUs (the usable CPUs shared out, or
+--cpus-per-worker each), each flight's vehicles in a pack per CPU of its worker
+(bridge/pack.py: the same flight to the byte); with --scheduler, the workers of an existing
+cluster (`dask scheduler`, `dask worker`, or dask-jobqueue's). The sweep file is analysis/sweep_spec.py's.
 
 DIR gets, as flights finish:
 - results.csv: one row per flight: the varied fields (named as in the sweep file), seed,
   every scalar of the flight's metrics.json, wall_s, cpu_s (the flight's processes), the
   worker that flew it, and error (empty when there is none); results.jsonl holds the same
-  rows as they come;
+  rows as they come, each with the CPUs its flight was pinned to (`cpus`);
 - flights/<key>/metrics.json for every flight (the whole run folder with --keep);
 - summary.json and plots/<metric>_vs_<field>.png (each metric against each varied field,
   one series per law) at the end.
@@ -85,6 +87,7 @@ def fly_point(task: dict) -> dict:
     import tomli_w
 
     _pin(task.get("cpus_per_worker"), task.get("cpus"))
+    pinned = sorted(os.sched_getaffinity(0))
     out = Path(task["out"])
     if out.exists():
         shutil.rmtree(out)  # a flight cut short before: flown again from the start
@@ -114,7 +117,7 @@ def fly_point(task: dict) -> dict:
             if p.name != "metrics.json":
                 shutil.rmtree(p) if p.is_dir() else p.unlink()
     row = {"key": task["key"], "values": task["values"], "seed": task["seed"], "wall_s": wall, "cpu_s": cpu,
-           "error": error or "", "worker": _worker_address()}
+           "error": error or "", "worker": _worker_address(), "cpus": pinned}
     row["metrics"] = {k: v for k, v in metrics.items() if _scalar(v) and k not in ("wall_s", "error", "seed")}
     if isinstance(metrics.get("wall_s"), (int, float)):
         row["metrics"]["loop_wall_s"] = metrics["wall_s"]  # the flight loop alone; the row's wall_s is the whole flight
@@ -198,9 +201,13 @@ class Progress:
 
 
 def run(sweep_file, out: str | Path, *, workers: int | None = None, scheduler: str | None = None,
-        keep: bool = False, quiet: bool = False) -> dict:
-    """Fly a sweep (a sweep file, or a sweep_spec.Sweep) into DIR, resuming what is there; the summary."""
+        keep: bool = False, quiet: bool = False, cpus_per_worker: int | None = None) -> dict:
+    """Fly a sweep (a sweep file, or a sweep_spec.Sweep) into DIR, resuming what is there; the summary.
+
+    On the local cluster, `workers` (default: one per usable CPU) share out the usable CPUs,
+    or get `cpus_per_worker` each (workers x cpus_per_worker must not exceed them)."""
     sw = sweep_file if isinstance(sweep_file, sweep_spec.Sweep) else sweep_spec.load(sweep_file)
+    placement = _placement(workers, cpus_per_worker, scheduler)
     points = sw.check()  # every point's scenario, before anything flies
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -221,7 +228,7 @@ def run(sweep_file, out: str | Path, *, workers: int | None = None, scheduler: s
     progress = None if quiet else Progress(len(points), len(points) - len(todo))
     try:
         if todo:
-            _fly(sw, todo, out, jsonl, rows, workers=workers, scheduler=scheduler, keep=keep, progress=progress)
+            _fly(sw, todo, out, jsonl, rows, placement=placement, scheduler=scheduler, keep=keep, progress=progress)
     finally:  # stopped or not, results.csv has every finished flight
         if progress:
             progress.close()
@@ -232,7 +239,28 @@ def run(sweep_file, out: str | Path, *, workers: int | None = None, scheduler: s
     return summary
 
 
-def _fly(sw, todo, out: Path, jsonl: Path, rows: list[dict], *, workers, scheduler, keep, progress) -> None:
+def _placement(workers: int | None, cpus_per_worker: int | None, scheduler: str | None):
+    """(local workers, CPUs each, the usable CPUs) of a local cluster; None with a scheduler."""
+    if workers is not None and workers < 1:
+        raise sweep_spec.SweepError(f"--workers must be 1 or more, got {workers}")
+    if cpus_per_worker is not None and cpus_per_worker < 1:
+        raise sweep_spec.SweepError(f"--cpus-per-worker must be 1 or more, got {cpus_per_worker}")
+    if scheduler:
+        if workers is not None or cpus_per_worker is not None:
+            raise sweep_spec.SweepError("--workers and --cpus-per-worker are for the local cluster; with --scheduler "
+                                        "the cluster's own workers fly (dask worker --nthreads, taskset)")
+        return None
+    cpus = sorted(os.sched_getaffinity(0))
+    n = workers or len(cpus)
+    if cpus_per_worker is None:
+        return n, max(1, len(cpus) // n), cpus
+    if n * cpus_per_worker > len(cpus):
+        raise sweep_spec.SweepError(f"{n} workers x {cpus_per_worker} CPUs each need {n * cpus_per_worker} CPUs; "
+                                    f"this process may use {len(cpus)} (CPUs {', '.join(map(str, cpus))})")
+    return n, cpus_per_worker, cpus
+
+
+def _fly(sw, todo, out: Path, jsonl: Path, rows: list[dict], *, placement, scheduler, keep, progress) -> None:
     """Fly `todo`, appending each finished flight's row to `rows` and to results.jsonl."""
     import logging
 
@@ -243,9 +271,7 @@ def _fly(sw, todo, out: Path, jsonl: Path, rows: list[dict], *, workers, schedul
     if scheduler:
         client = Client(scheduler, timeout="30s")
     else:
-        cpus = sorted(os.sched_getaffinity(0))
-        n = workers or len(cpus)
-        per_worker = max(1, len(cpus) // n)
+        n, per_worker, cpus = placement
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                                dashboard_address=None, silence_logs=logging.ERROR)
         client = Client(cluster)
@@ -358,14 +384,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("sweep", help="sweep file (TOML)")
     p.add_argument("--out", required=True, help="folder for results.csv, summary.json, plots/ and flights/")
     p.add_argument("--workers", type=int, default=None, help="local workers (default: one per usable CPU)")
+    p.add_argument("--cpus-per-worker", type=int, default=None,
+                   help="CPUs pinned to each local worker (default: the usable CPUs shared out among the workers)")
     p.add_argument("--scheduler", default=None, help="an existing Dask scheduler, tcp://HOST:8786")
     p.add_argument("--keep", action="store_true", help="keep each flight's whole run folder")
     a = p.parse_args(argv)
-    if a.workers is not None and a.workers < 1:
-        print("error: --workers must be >= 1", file=sys.stderr)
-        return 2
     try:
-        s = run(a.sweep, a.out, workers=a.workers, scheduler=a.scheduler, keep=a.keep)
+        s = run(a.sweep, a.out, workers=a.workers, scheduler=a.scheduler, keep=a.keep,
+                cpus_per_worker=a.cpus_per_worker)
     except sweep_spec.SweepError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

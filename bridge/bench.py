@@ -17,7 +17,10 @@ Each figure is the median of --runs runs (at least 5 for the published table):
   flight (realtime_flood_3);
 - a sweep of the 3-vehicle triangle (20 s flights, one per seed) on a Dask LocalCluster with
   2 workers and with 1: flights per second, and CPU per flight (every process of the flight)
-  (sweep_flights_per_s, sweep_cpu_per_flight_s, sweep_by_workers);
+  (sweep_flights_per_s, sweep_cpu_per_flight_s, sweep_by_workers); a lone worker is given
+  every CPU, so it is flown again on one CPU ("1x1cpu"), as each of the two workers has:
+  the ratio of the two at the same CPUs a worker is how the throughput scales with workers
+  (sweep_speedup_2_over_1, sweep_speedup_2_over_1_same_cpus);
 - fleets at scale, one run each, warm-started from a fork server as the command line does:
   start-up (launch to GO) by fleet size, warm and cold (startup_by_n); lockstep at 100
   vehicles (lockstep_big), and again in a pack per CPU (lockstep_big_packed); realtime at
@@ -225,19 +228,21 @@ def _cpu_per_vehicle_period(run: Path, n: int) -> float | None:
     return 1e6 * total / periods
 
 
-def sweep_once(flights: int, workers: int) -> dict:
-    """A sweep of `flights` triangles (one seed each) on `workers` local workers, start-up included."""
+def sweep_once(flights: int, workers: int, cpus_per_worker: int | None = None) -> dict:
+    """A sweep of `flights` triangles (one seed each) on `workers` local workers (each with
+    `cpus_per_worker` CPUs, or the CPUs shared out), start-up included."""
     from analysis import sweep
 
     with tempfile.TemporaryDirectory(prefix="silbench-") as tmp:
         spec = Path(tmp) / "sweep.toml"
         spec.write_text(f'scenario = "paper_triangle"\nrepeats = {flights}\n')
         t0 = time.monotonic()
-        s = sweep.run(spec, Path(tmp) / "out", workers=workers, quiet=True)
+        s = sweep.run(spec, Path(tmp) / "out", workers=workers, cpus_per_worker=cpus_per_worker, quiet=True)
         wall = time.monotonic() - t0
     if s["failed"]:
         raise RuntimeError(f"{s['failed']} benchmark sweep flights failed")
-    return {"flights": flights, "workers": workers, "wall_s": wall, "flights_per_s": flights / wall,
+    return {"flights": flights, "workers": workers, "cpus_per_worker": cpus_per_worker, "wall_s": wall,
+            "flights_per_s": flights / wall,
             "cpu_per_flight_s": s["cpu_per_flight_s"], "wall_per_flight_s": s["wall_per_flight_s"]}
 
 
@@ -368,10 +373,13 @@ def run(runs: int = 5, sizes=(1, 3, 10, 30), rt_sizes=(3, 10, 20), rt_duration_s
         for w in (2, 1):
             log(f"a sweep of {sweep_flights} flights on {w} Dask worker(s) ...")
             out["sweep_by_workers"][str(w)] = sweep_once(sweep_flights, w)
-        two, one = out["sweep_by_workers"]["2"], out["sweep_by_workers"]["1"]
+        log(f"a sweep of {sweep_flights} flights on 1 Dask worker with 1 CPU ...")
+        out["sweep_by_workers"]["1x1cpu"] = sweep_once(sweep_flights, 1, cpus_per_worker=1)
+        two, one, one_cpu = (out["sweep_by_workers"][k] for k in ("2", "1", "1x1cpu"))
         out["sweep_flights_per_s"] = two["flights_per_s"]
         out["sweep_cpu_per_flight_s"] = two["cpu_per_flight_s"]
         out["sweep_speedup_2_over_1"] = two["flights_per_s"] / one["flights_per_s"]
+        out["sweep_speedup_2_over_1_same_cpus"] = two["flights_per_s"] / one_cpu["flights_per_s"]
     return out
 
 
@@ -413,10 +421,13 @@ def table(r: dict) -> str:
                          f"{v['crashes']} / {v['leader_samples_lost']} ({v.get('leader_samples_unread_at_end', '-')}) "
                          f"({'holds' if v['ok'] else 'does not hold'}{_cpu(v)}) |")
     for w, v in r.get("sweep_by_workers", {}).items():
-        lines.append(f"| sweep of {v['flights']} triangles, {w} Dask worker(s) | {v['flights_per_s']:.2f} flights/s, "
-                     f"CPU {v['cpu_per_flight_s']:.2f} s per flight |")
+        on = f" on {v['cpus_per_worker']} CPU" if v.get("cpus_per_worker") else ""
+        lines.append(f"| sweep of {v['flights']} triangles, {v['workers']} Dask worker(s){on} | "
+                     f"{v['flights_per_s']:.2f} flights/s, CPU {v['cpu_per_flight_s']:.2f} s per flight |")
     if "sweep_speedup_2_over_1" in r:
-        lines.append(f"| sweep throughput, 2 workers / 1 | {r['sweep_speedup_2_over_1']:.2f} |")
+        lines.append(f"| sweep throughput, 2 workers / 1 (a lone worker on every CPU) | {r['sweep_speedup_2_over_1']:.2f} |")
+    if "sweep_speedup_2_over_1_same_cpus" in r:
+        lines.append(f"| sweep throughput, 2 workers / 1, one CPU a worker | {r['sweep_speedup_2_over_1_same_cpus']:.2f} |")
     b = r["period_breakdown_3"]
     nodes = b["per_vehicle_in_flight"]
     lines += ["", "One control period, per vehicle, 3-vehicle lockstep flight (us; node timers are wall time):", "",

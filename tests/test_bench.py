@@ -28,7 +28,8 @@ def test_bench_reports_every_figure():
     flood = r["realtime_flood_3"]
     assert flood["p50_ms"] > 0 and 0.0 <= flood["missed_share"] <= 1.0
     assert isinstance(flood["commands_sent"], int) and isinstance(flood["commands_handled"], int)
-    assert r["sweep_flights_per_s"] > 0 and r["sweep_cpu_per_flight_s"] > 0 and set(r["sweep_by_workers"]) == {"1", "2"}
+    assert r["sweep_flights_per_s"] > 0 and r["sweep_cpu_per_flight_s"] > 0 and set(r["sweep_by_workers"]) == {"1", "2", "1x1cpu"}
+    assert r["sweep_speedup_2_over_1"] > 0 and r["sweep_speedup_2_over_1_same_cpus"] > 0
     up = r["startup_by_n"]["2"]
     assert up["warm_s"] > 0 and up["cold_s"] > 0
     assert r["lockstep_big"]["vehicles"] == 2 and r["lockstep_big"]["rtf"] > 0

@@ -2,6 +2,7 @@
 (on loopback): rows, resume, a refused change, a failed flight as a row, and Ctrl-C."""
 
 import csv
+import json
 import os
 import signal
 import subprocess
@@ -123,7 +124,7 @@ def test_a_failing_flight_is_a_row_with_its_error_not_the_end_of_the_sweep(tmp_p
     try:
         spec = _spec(tmp_path, 'scenario = "paper_triangle"\n[grid]\nlaw = ["tracking", "breaking:Breaks"]\n'
                                'duration_s = [3.0]\n')
-        s = sweep.run(spec, tmp_path / "out", workers=1, quiet=True)
+        s = sweep.run(spec, tmp_path / "out", workers=1, cpus_per_worker=1, quiet=True)
     finally:
         sys.path.remove(str(tmp_path / "laws"))
     assert s["flights"] == 2 and s["failed"] == 1
@@ -131,6 +132,23 @@ def test_a_failing_flight_is_a_row_with_its_error_not_the_end_of_the_sweep(tmp_p
         rows = {r["law"]: r for r in csv.DictReader(fh)}
     assert rows["tracking"]["error"] == ""
     assert "diverged" in rows["breaking:Breaks"]["error"] and "vehicle" in rows["breaking:Breaks"]["error"]
+    # one worker on one CPU: its flights were pinned there, and the triangle flew as one pack
+    first = sorted(os.sched_getaffinity(0))[0]
+    jsonl = [json.loads(line) for line in (tmp_path / "out" / "results.jsonl").read_text().splitlines()]
+    assert [r["cpus"] for r in jsonl] == [[first], [first]]
+    assert rows["tracking"]["pack"] == "3"
+
+
+def test_workers_and_cpus_that_cannot_be_placed_are_refused_before_anything_flies(tmp_path, capsys):
+    spec = _spec(tmp_path, 'scenario = "paper_triangle"\n')
+    n = len(os.sched_getaffinity(0))
+    with pytest.raises(sweep_spec.SweepError, match=f"need {2 * n} CPUs; this process may use {n}"):
+        sweep.run(spec, tmp_path / "a", workers=2, cpus_per_worker=n, quiet=True)
+    with pytest.raises(sweep_spec.SweepError, match="for the local cluster"):
+        sweep.run(spec, tmp_path / "b", workers=2, scheduler="tcp://127.0.0.1:1", quiet=True)
+    assert sweep.main([str(spec), "--out", str(tmp_path / "c"), "--cpus-per-worker", "0"]) == 2
+    assert "--cpus-per-worker must be 1 or more, got 0" in capsys.readouterr().err
+    assert not any((tmp_path / d).exists() for d in "abc")
 
 
 @pytest.mark.flight
