@@ -100,8 +100,9 @@ def fly_point(task: dict) -> dict:
     try:
         spawner = _spawner() if task.get("warm", True) else None
         c0 += spawner.cpu_s() if spawner else 0.0
+        # without --keep only metrics.json stays, and no metric comes from the tlog: none is made
         res = launch.run(scenario=scenario, out=out, plots=False, quiet=True, spawner=spawner,
-                         pack=_pack_size(scenario))
+                         pack=_pack_size(scenario), tlog=bool(task.get("keep")))
         metrics, error = res.metrics, res.error
         if error is None and res.returncode:
             error = f"the flight exited {res.returncode}"

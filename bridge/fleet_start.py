@@ -32,6 +32,7 @@ class Wiring:
     api_base: int  # vehicle i's API port is api_base + i - 1; 0: none
     sign_key: str | None = None
     tick_load_ms: float = 0.0
+    tlog: bool = True  # each controller writes its vehicle<N>.tlog
 
     @property
     def gcs_addr(self):
@@ -67,6 +68,8 @@ def start_nodes(fleet: Fleet, w: Wiring, hosts, lane_plan=None) -> Started:
             args.append("--realtime")
         if w.sign_key:
             args += ["--sign-key", str(w.sign_key)]
+        if not w.tlog:
+            args.append("--no-tlog")
         ctrls.append(fleet.start(f"controller {i}", "controllers.node", args, wrapper, same_layout=local,
                                  batch=not w.realtime, cpu=cpu,
                                  pass_fds=lane_plan.fds_of(i) if lane_plan else ()))
@@ -110,6 +113,8 @@ def start_packs(fleet: Fleet, w: Wiring, pack: int, bind: str) -> Started:
             args.append("--realtime")
         if w.sign_key:
             args += ["--sign-key", str(w.sign_key)]
+        if not w.tlog:
+            args.append("--no-tlog")
         fds = () if reports is None else (reports[0] if p == 0 else reports[1],)
         nodes.append(fleet.start(f"pack {g[0]}-{g[-1]}", "bridge.pack", args, same_layout=True,
                                  batch=not w.realtime, pass_fds=fds))

@@ -104,7 +104,8 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
         hosts: list[fleetfile.Host] | None = None, quiet: bool = False,
         sign_key: str | None = None, use_lanes: bool = True,
         api_port_base: int | None = None, spawner=None, watch: overrun.OverrunWatch | None = None,
-        on_overrun: str = "warn", tick_load_ms: float = 0.0, pack: int = 0) -> tuple[float | None, str | None, float | None]:
+        on_overrun: str = "warn", tick_load_ms: float = 0.0, pack: int = 0,
+        tlog: bool = True) -> tuple[float | None, str | None, float | None]:
     """Start the fleet, fly, stop every process. Returns (flight wall time, error or None,
     start-up wall time: from the call to the fleet's GO).
 
@@ -116,7 +117,8 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
     Vehicle i streams to, and takes commands on, its API port api_port_base + i - 1 (by
     default 14540 + i - 1 in realtime, none in lockstep; 0: none). With a spawner
     (bridge/spawner.py) the local nodes are forked warm from it instead of started cold.
-    pack K > 0 flies K vehicles per process (bridge/pack.py), on one host."""
+    pack K > 0 flies K vehicles per process (bridge/pack.py), on one host. tlog False: the
+    controllers write no tlog."""
     started = time.monotonic()
     fleet = Fleet(out, spawner=spawner)
     hosts = hosts or fleetfile.for_fleet(None, sc.vehicles, "127.0.0.1")
@@ -143,7 +145,7 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
     old = {s: signal.signal(s, _interrupt) for s in (signal.SIGINT, signal.SIGTERM)} if main_thread else {}
     wall, error, startup = None, None, None
     try:
-        w = fleet_start.Wiring(sc, out, realtime, gcs_endpoint, api_host, api_base, sign_key, tick_load_ms)
+        w = fleet_start.Wiring(sc, out, realtime, gcs_endpoint, api_host, api_base, sign_key, tick_load_ms, tlog)
         started_fleet = (fleet_start.start_packs(fleet, w, pack, hosts[0].address) if pack
                          else fleet_start.start_nodes(fleet, w, hosts, lane_plan))
         ctrls, t0 = started_fleet.ctrls, started_fleet.go_at
@@ -197,12 +199,14 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
         out: str | Path | None = None, plots: bool = True, quiet: bool = True, bind: str = "127.0.0.1",
         fleet_file: str | Path | None = None, use_lanes: bool = True, api_port_base: int | None = None,
         motor_failures=(), on_overrun: str = "warn", tick_load_ms: float = 0.0, spawner=None,
-        warm_start: bool = False, pack: int | None = 0) -> RunResult:
+        warm_start: bool = False, pack: int | None = 0, tlog: bool = True) -> RunResult:
     """Fly a scenario through the SIL and write its run folder; the launcher's whole job.
     With warm_start and no spawner given, a fork server of this run's own forks the local
     nodes (the command line's default). pack K > 0 flies K vehicles per process
     (bridge/pack.py); None: the command line's default, packs of AUTO_PACK for a realtime
-    fleet of more than AUTO_PACK_ABOVE vehicles on this host, else a process pair each."""
+    fleet of more than AUTO_PACK_ABOVE vehicles on this host, else a process pair each.
+    tlog False: no flight.tlog (nor the vehicles' own), for a little less CPU; the rest of
+    the run folder is the same to the byte."""
     if on_overrun not in ON_OVERRUN:
         raise scenario_mod.ScenarioError(f"--on-overrun must be {' or '.join(ON_OVERRUN)}, got {on_overrun!r}")
     if not (math.isfinite(tick_load_ms) and tick_load_ms >= 0):
@@ -256,14 +260,15 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
         wall, error, startup = fly(sc, out, realtime=realtime, gcs=gcs, hosts=hosts, quiet=quiet,
                                    sign_key=str(Path(sign_key).resolve()) if sign_key else None, use_lanes=use_lanes,
                                    api_port_base=api_port_base, spawner=spawner, watch=watch, on_overrun=on_overrun,
-                                   tick_load_ms=tick_load_ms, pack=pack)
+                                   tick_load_ms=tick_load_ms, pack=pack, tlog=tlog)
     finally:
         if own is not None:
             own.close()
     if startup is not None and own is not None:
         startup += own.started_s  # the fork server this run started is part of its start-up
     lines = runfolder.merge_trajectory(out, sc)
-    runfolder.merge_tlog(out, sc.vehicles)
+    if tlog:
+        runfolder.merge_tlog(out, sc.vehicles)
     m = runfolder.metrics(out, sc, wall_s=wall, realtime=realtime, gains=_gains(sc), lines=lines)
     m["error"] = error
     m["startup_s"] = startup  # wall time from the launch (its own fork server's start too) to GO; None: never
@@ -375,6 +380,7 @@ def main(argv: list[str] | None = None) -> int:
                    help="follower failsafe: leader data older than this (s) is lost; 0 disables (default 0.5)")
     p.add_argument("--out", default=None, help="run folder (default runs/<scenario>-<UTC time>/)")
     p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--no-tlog", action="store_true", help="write no MAVLink log (flight.tlog): a little less CPU")
     p.add_argument("--check", action="store_true", help="exit 1 when a threshold of the scenario's [expect] fails")
     p.add_argument("--sign-key", default=None,
                    help="sign MAVLink 2 on the inter-vehicle and GCS links: a 32-byte key file or a passphrase file")
@@ -397,7 +403,7 @@ def main(argv: list[str] | None = None) -> int:
                   link_reorder=a.link_reorder, leader_timeout_s=a.leader_timeout, sign_key=a.sign_key, out=a.out,
                   plots=not a.no_plots, quiet=False, bind=a.bind, fleet_file=a.fleet, use_lanes=not a.no_lanes,
                   api_port_base=a.api_port_base, motor_failures=a.motor_failure, on_overrun=a.on_overrun,
-                  tick_load_ms=a.tick_load_ms, warm_start=not a.cold_start, pack=a.pack)
+                  tick_load_ms=a.tick_load_ms, warm_start=not a.cold_start, pack=a.pack, tlog=not a.no_tlog)
     except (scenario_mod.ScenarioError, netio.EndpointError, SigningError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

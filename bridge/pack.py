@@ -93,6 +93,7 @@ def _arguments(argv):
     p.add_argument("--gcs", default="none", help="udpout:HOST:PORT of a ground station, or none")
     p.add_argument("--sign-key", default=None, help="MAVLink 2 signing key file")
     p.add_argument("--tick-load-ms", type=float, default=0.0, help="CPU burnt after each vehicle's tick, ms")
+    p.add_argument("--no-tlog", action="store_true", help="write no vehicle<N>.tlog")
     return p.parse_args(argv)
 
 
@@ -255,7 +256,7 @@ def main(argv: list[str] | None = None) -> int:
                                     gcs_addr=gcs_addr, api_sock=api_sock,
                                     api_addr=tuple(peers["api"]) if peers.get("api") else None, out_dir=out,
                                     lockstep=not a.realtime, epoch_us=int(go["epoch_us"]), status=status,
-                                    sign_key=key)
+                                    sign_key=key, tlog=not a.no_tlog)
         runtime.start_flight()
         if a.realtime:
             _fine_timers()

@@ -168,6 +168,16 @@ class GroundStationLink:
                     out.append(packet)
         return out
 
+    def observe(self, s: SimState, t: float | None = None) -> None:
+        """What telemetry() keeps of period s (the newest state, the time, home), without making
+        the messages: for a node whose telemetry nobody receives. Its notices are dropped."""
+        self.last = s
+        self.now = s.t if t is None else t
+        if self.home is None:
+            self.home = s
+        if self.step.guidance.notices:
+            self.step.guidance.notices = []
+
     def _notices(self, s: SimState) -> list[bytes]:
         out = []
         notices, self.step.guidance.notices = self.step.guidance.notices, []

@@ -20,8 +20,12 @@ MAX_DATAGRAMS_PER_POLL = 64  # a flood waits in the kernel (and overflows there)
 
 
 class GcsPort:
-    def __init__(self, endpoints, link: GroundStationLink, faults: Counter, log_packets, verifier=None):
+    def __init__(self, endpoints, link: GroundStationLink, faults: Counter, log_packets, verifier=None,
+                 recording: bool = True):
+        """`recording`: what goes out is logged (log_packets writes a tlog); with no endpoint and
+        no recording, nobody would read telemetry, and none is made."""
         self.endpoints = [(sock, tuple(addr)) for sock, addr in endpoints if sock is not None and addr is not None]
+        self.unheard = not self.endpoints and not recording
         self.link = link
         self.faults = faults
         self._log = log_packets  # (t, packet or packets) -> None: the node's tlog
@@ -57,6 +61,9 @@ class GcsPort:
         (MAVLink packets back to back, as every MAVLink UDP reader takes them): a system call
         per endpoint and frame instead of one per message, which a fleet of 60 on two CPUs
         needs (the 4-5 messages due together, every 9th frame, came as a burst)."""
+        if self.unheard:
+            self.link.observe(s, t)
+            return
         packets = self.link.telemetry(k, s, t)
         if packets:
             self._log(t, packets)
@@ -65,6 +72,8 @@ class GcsPort:
                 self._send(sock, datagram, addr, len(packets))
 
     def statustext(self, t: float, severity: int, text: str) -> None:
+        if self.unheard:
+            return
         packets = self.link.text(severity, text)
         self._log(t, packets)
         for sock, addr in self.endpoints:

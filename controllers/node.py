@@ -46,7 +46,10 @@ def link_id(sender: int, receiver: int) -> int:
 class ControllerNode:
     def __init__(self, vehicle: int, sc: scenario_mod.Scenario, *, xp_sock, mav_sock, sim_addr,
                  followers=(), gcs_sock=None, gcs_addr=None, api_sock=None, api_addr=None, out_dir: Path | None = None,
-                 lockstep: bool = True, epoch_us: int = 0, status=None, model=None, sign_key: bytes | None = None):
+                 lockstep: bool = True, epoch_us: int = 0, status=None, model=None, sign_key: bytes | None = None,
+                 tlog: bool = True):
+        """`tlog` False: no vehicle<N>.tlog, and no telemetry made when no ground station or
+        API port would receive it either (a sweep's flight, whose run folder is not kept)."""
         self.step = VehicleStep(vehicle, sc, model)
         self.i, self.sc, self.model = vehicle, sc, self.step.model
         self.rate = sc.control_rate_hz
@@ -65,11 +68,11 @@ class ControllerNode:
         self._rows = self._tlog = None
         if out_dir is not None:
             self._rows = open(Path(out_dir) / f"vehicle{vehicle}.rows", "wb", buffering=0)
-            self._tlog = TlogWriter(Path(out_dir) / f"vehicle{vehicle}.tlog")
+            self._tlog = TlogWriter(Path(out_dir) / f"vehicle{vehicle}.tlog") if tlog else None
         link = GroundStationLink(self.mav, self.step, sc.tangent_frame(), self.rate,
                                  mav_type=vehicle_type(len(self.model.rotors)))
         self.gcs = GcsPort([(gcs_sock, gcs_addr), (api_sock, api_addr)], link, self.faults, self.log_packets,
-                           self.verifier)
+                           self.verifier, recording=self._tlog is not None)
         # Both ends of the vehicle links: the topology says who hears whom (`followers` are
         # the addresses of the vehicles that hear this one).
         self.out = VehicleOut(mav_sock, self.mav, followers, self.faults, self.log_packets)

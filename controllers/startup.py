@@ -37,6 +37,7 @@ def _arguments(argv):
     p.add_argument("--followers", default="", help="comma-separated follower HOST:PORT (leader)")
     p.add_argument("--announce", action="store_true", help="print READY, then read GO {json} on stdin")
     p.add_argument("--sign-key", default=None, help="MAVLink 2 signing: a 32-byte key file, or a passphrase file")
+    p.add_argument("--no-tlog", action="store_true", help="write no vehicle<N>.tlog")
     return p.parse_args(argv)
 
 
@@ -96,7 +97,7 @@ def main(argv: list[str] | None = None) -> int:
                               gcs_addr=tuple(peers["gcs"]) if peers["gcs"] else None, api_sock=api_sock,
                               api_addr=tuple(peers["api"]) if peers["api"] else None,
                               out_dir=Path(a.out) if a.out else None, lockstep=not a.realtime,
-                              epoch_us=int(peers["epoch_us"]), status=status, sign_key=key)
+                              epoch_us=int(peers["epoch_us"]), status=status, sign_key=key, tlog=not a.no_tlog)
         runtime.start_flight()
         if a.realtime:
             loops.fly_realtime(node)

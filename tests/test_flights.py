@@ -91,6 +91,22 @@ def test_same_seed_gives_the_same_trajectory_bytes(tmp_path):
     assert (tmp_path / "a" / "trajectory.csv").read_bytes() == (tmp_path / "b" / "trajectory.csv").read_bytes()
 
 
+def test_a_flight_without_its_tlog_is_the_same_flight(tmp_path):
+    """tlog=False (a sweep's flight in its pack, whose run folder is not kept): no tlog is
+    written, and nothing else changes: the same trajectory bytes, the same metrics."""
+    a = launch.run(duration_s=4.0, seed=7, out=tmp_path / "a", plots=False)
+    b = launch.run(duration_s=4.0, seed=7, out=tmp_path / "b", plots=False, tlog=False, pack=3)
+    assert a.returncode == b.returncode == 0, (a.error, b.error)
+    assert (tmp_path / "a" / "flight.tlog").stat().st_size > 0 and not list((tmp_path / "b").glob("*.tlog"))
+    assert (tmp_path / "a" / "trajectory.csv").read_bytes() == (tmp_path / "b" / "trajectory.csv").read_bytes()
+    for key, value in a.metrics.items():
+        if key not in ("wall_s", "realtime_factor", "startup_s", "pack", "links"):
+            assert b.metrics[key] == value, key
+    assert [(x["link"], x["sent"], x["lost"]) for x in a.metrics["links"]] == \
+        [(x["link"], x["sent"], x["lost"]) for x in b.metrics["links"]]
+    _no_children()
+
+
 def test_paper_law_shows_the_ramp_lag_in_sil(tmp_path):
     res = launch.run(law="paper", out=tmp_path / "run", plots=False)
     g = res.metrics["gains"]
