@@ -100,9 +100,11 @@ def fly_point(task: dict) -> dict:
     try:
         spawner = _spawner() if task.get("warm", True) else None
         c0 += spawner.cpu_s() if spawner else 0.0
-        # without --keep only metrics.json stays, and no metric comes from the tlog: none is made
+        # without --keep only metrics.json stays: no tlog (no metric comes from it) and no
+        # trajectory.csv (its metrics come from the same values in memory) are made
+        keep = bool(task.get("keep"))
         res = launch.run(scenario=scenario, out=out, plots=False, quiet=True, spawner=spawner,
-                         pack=_pack_size(scenario), tlog=bool(task.get("keep")))
+                         pack=_pack_size(scenario), tlog=keep, trajectory=keep)
         metrics, error = res.metrics, res.error
         if error is None and res.returncode:
             error = f"the flight exited {res.returncode}"

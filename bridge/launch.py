@@ -199,14 +199,17 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
         out: str | Path | None = None, plots: bool = True, quiet: bool = True, bind: str = "127.0.0.1",
         fleet_file: str | Path | None = None, use_lanes: bool = True, api_port_base: int | None = None,
         motor_failures=(), on_overrun: str = "warn", tick_load_ms: float = 0.0, spawner=None,
-        warm_start: bool = False, pack: int | None = 0, tlog: bool = True) -> RunResult:
+        warm_start: bool = False, pack: int | None = 0, tlog: bool = True, trajectory: bool = True) -> RunResult:
     """Fly a scenario through the SIL and write its run folder; the launcher's whole job.
     With warm_start and no spawner given, a fork server of this run's own forks the local
     nodes (the command line's default). pack K > 0 flies K vehicles per process
     (bridge/pack.py); None: the command line's default, packs of AUTO_PACK for a realtime
     fleet of more than AUTO_PACK_ABOVE vehicles on this host, else a process pair each.
     tlog False: no flight.tlog (nor the vehicles' own), for a little less CPU; the rest of
-    the run folder is the same to the byte."""
+    the run folder is the same to the byte. trajectory False: no trajectory.csv (nor plots),
+    and the same metrics.json: for a flight whose run folder is not kept (a sweep's)."""
+    if plots and not trajectory:
+        raise ValueError("plots are drawn from trajectory.csv: trajectory=False needs plots=False")
     if on_overrun not in ON_OVERRUN:
         raise scenario_mod.ScenarioError(f"--on-overrun must be {' or '.join(ON_OVERRUN)}, got {on_overrun!r}")
     if not (math.isfinite(tick_load_ms) and tick_load_ms >= 0):
@@ -266,7 +269,7 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
             own.close()
     if startup is not None and own is not None:
         startup += own.started_s  # the fork server this run started is part of its start-up
-    lines = runfolder.merge_trajectory(out, sc)
+    lines = runfolder.merge_trajectory(out, sc, write=trajectory)
     if tlog:
         runfolder.merge_tlog(out, sc.vehicles)
     m = runfolder.metrics(out, sc, wall_s=wall, realtime=realtime, gains=_gains(sc), lines=lines)

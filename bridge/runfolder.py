@@ -17,9 +17,13 @@ from analysis import metrics as fom
 from bridge import tlog, trajectory
 
 
-def merge_trajectory(run: Path, sc) -> list[str]:
+def merge_trajectory(run: Path, sc, write: bool = True) -> list[str] | dict[str, np.ndarray]:
     """vehicle<i>.rows -> trajectory.csv, rows ordered by (time, vehicle); complete records
-    only. Returns the lines written after the header (metrics() reads them from memory)."""
+    only. Returns the lines written after the header (metrics() reads them from memory).
+
+    write False: no trajectory.csv (a flight whose run folder is not kept, a sweep's); returns
+    the columns metrics() reads, each value exactly as the file would give it back:
+    round(x, 6) is float("%.6f" % x), both correctly rounded to six decimals."""
     rows = []
     rotors = {i: len(aircraft_model.load(sc.airframe(i)).rotors) for i in range(1, sc.vehicles + 1)}
     width = aircraft_model.most_rotors(sc.airframes)
@@ -27,13 +31,23 @@ def merge_trajectory(run: Path, sc) -> list[str]:
         path = run / f"vehicle{i}.rows"
         if path.exists():
             rows += [(r[0], i, r) for r in trajectory.read_rows(path, rotors[i])]
-    rows.sort(key=lambda r: (r[0], r[1]))
+    rows.sort()  # by (time, vehicle): no two rows share both
     formation = sc.formation_model
-    lines = [trajectory.format_row(trajectory.derive(r[2], formation, width)) for r in rows]
+    derived = [trajectory.derive(r[2], formation, width) for r in rows]
+    if not write:
+        names = trajectory.columns(width)
+        cols = [names.index(c) for c in METRIC_COLUMNS]
+        data = np.array([[round(d[k], 6) for k in cols] for d in derived], dtype=float).reshape(-1, len(cols))
+        return {c: data[:, n] for n, c in enumerate(METRIC_COLUMNS)}
+    lines = [trajectory.format_row(d) for d in derived]
     with open(run / "trajectory.csv", "w") as fh:
         fh.write(trajectory.header(width))
         fh.writelines(lines)
     return lines
+
+
+# the trajectory columns metrics() reads
+METRIC_COLUMNS = ("t_s", "vehicle", "x_east_m", "y_north_m", "z_up_m", "tilt_deg", "f_cmd_n", "slot_error_m")
 
 
 def merge_tlog(run: Path, vehicles: int) -> int:
@@ -104,11 +118,14 @@ def _reports(run: Path, vehicles: int) -> tuple[list, list]:
 
 
 def metrics(run: Path, sc, *, wall_s: float | None, realtime: bool, gains: dict,
-            lines: list[str] | None = None) -> dict:
-    """metrics.json's figures; `lines`: trajectory.csv's rows as merge_trajectory wrote them
-    (the same values as reading the file back, without reading it)."""
+            lines: list[str] | dict | None = None) -> dict:
+    """metrics.json's figures; `lines`: what merge_trajectory returned, trajectory.csv's rows
+    as it wrote them or the columns it did not write (the same values as reading the file
+    back, without reading it)."""
     if lines is None:
         traj = trajectory.read(run / "trajectory.csv")
+    elif isinstance(lines, dict):
+        traj = lines
     else:
         traj = trajectory.read_lines(lines, aircraft_model.most_rotors(sc.airframes))
     t, ia = trajectory.formation_error(traj)

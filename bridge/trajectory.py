@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from bridge import frames
-from controllers.cascade import tilt_deg  # the same formulas the flight used
+from controllers.cascade import tilt_deg_from_up_z  # the same formula the flight used
 
 _BEFORE = (
     "t_s", "vehicle",
@@ -79,7 +79,9 @@ def derive(raw: tuple, formation, rotors: int | None = None) -> tuple:
     t, vehicle = raw[0], int(raw[1])
     r, v, euler, w = raw[2:5], raw[5:8], raw[8:11], raw[11:14]
     roll, pitch, heading = euler_deg_from_ned(*euler)
-    tilt = tilt_deg(frames.attitude_ned_to_enu(frames.euler_ned_to_matrix(*euler)))
+    # the attitude matrix's R[2][2] is cos(phi) cos(theta), computed as euler_ned_to_matrix
+    # does (and moved to ENU without arithmetic): the same bits, without the matrix
+    tilt = tilt_deg_from_up_z(math.cos(euler[0]) * math.cos(euler[1]))
     p, q, rr = frames.flu_to_frd(w)
     err = math.dist(formation.desired(vehicle, t), r)
     pad = (None,) * ((rotors or n) - n)
@@ -137,7 +139,17 @@ def _floats(body: list[list[str]], width: int) -> np.ndarray:
 def read_lines(lines: list[str], rotors: int) -> dict[str, np.ndarray]:
     """Columns of trajectory rows held in memory (format_row lines of columns(rotors), no header)."""
     names = columns(rotors)
-    data = _floats([ln.rstrip("\n").split(",") for ln in lines], len(names))
+    data = None
+    text = "".join(lines)
+    if lines and ",," not in text and ",\n" not in text:
+        # numpy's own parser, the whole text in one go: the same correctly rounded doubles
+        # as float() of each cell, in half the time. Rows with an empty cell (a rotor the
+        # vehicle lacks) take the cell-by-cell path.
+        flat = np.fromstring(text.replace("\n", ","), dtype=float, sep=",")
+        if flat.size == len(lines) * len(names):
+            data = flat.reshape(len(lines), len(names))
+    if data is None:
+        data = _floats([ln.rstrip("\n").split(",") for ln in lines], len(names))
     return {name: data[:, k] for k, name in enumerate(names)}
 
 

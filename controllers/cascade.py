@@ -84,4 +84,9 @@ class VehicleController:
 
 def tilt_deg(R: Mat3) -> float:
     """Inclination of the body Z axis from the vertical (the paper's phi, Eq. 20), deg."""
-    return math.degrees(math.acos(max(-1.0, min(1.0, R[2][2]))))
+    return tilt_deg_from_up_z(R[2][2])
+
+
+def tilt_deg_from_up_z(up_z: float) -> float:
+    """The tilt (deg) of a body whose Z axis has vertical component up_z (R[2][2], ENU)."""
+    return math.degrees(math.acos(max(-1.0, min(1.0, up_z))))

@@ -1,6 +1,7 @@
 """Regression flights through the real launcher: processes, UDP and MAVLink on loopback, lockstep."""
 
 import json
+import math
 import os
 import signal
 import subprocess
@@ -91,13 +92,16 @@ def test_same_seed_gives_the_same_trajectory_bytes(tmp_path):
     assert (tmp_path / "a" / "trajectory.csv").read_bytes() == (tmp_path / "b" / "trajectory.csv").read_bytes()
 
 
-def test_a_flight_without_its_tlog_is_the_same_flight(tmp_path):
-    """tlog=False (a sweep's flight in its pack, whose run folder is not kept): no tlog is
-    written, and nothing else changes: the same trajectory bytes, the same metrics."""
+def test_a_flight_without_its_tlog_and_trajectory_is_the_same_flight(tmp_path):
+    """A sweep's flight, whose run folder is not kept, in its pack: no tlog and no
+    trajectory.csv are written, and nothing else changes: the same metrics, and the rows the
+    same trajectory.csv bytes once merged."""
     a = launch.run(duration_s=4.0, seed=7, out=tmp_path / "a", plots=False)
-    b = launch.run(duration_s=4.0, seed=7, out=tmp_path / "b", plots=False, tlog=False, pack=3)
+    b = launch.run(duration_s=4.0, seed=7, out=tmp_path / "b", plots=False, tlog=False, trajectory=False, pack=3)
     assert a.returncode == b.returncode == 0, (a.error, b.error)
     assert (tmp_path / "a" / "flight.tlog").stat().st_size > 0 and not list((tmp_path / "b").glob("*.tlog"))
+    assert not (tmp_path / "b" / "trajectory.csv").exists()
+    runfolder.merge_trajectory(tmp_path / "b", scenario_mod.load(tmp_path / "b" / "scenario.toml"))
     assert (tmp_path / "a" / "trajectory.csv").read_bytes() == (tmp_path / "b" / "trajectory.csv").read_bytes()
     for key, value in a.metrics.items():
         if key not in ("wall_s", "realtime_factor", "startup_s", "pack", "links"):
@@ -105,6 +109,15 @@ def test_a_flight_without_its_tlog_is_the_same_flight(tmp_path):
     assert [(x["link"], x["sent"], x["lost"]) for x in a.metrics["links"]] == \
         [(x["link"], x["sent"], x["lost"]) for x in b.metrics["links"]]
     _no_children()
+
+
+def test_rounding_to_six_decimals_is_what_the_csv_gives_back():
+    """merge_trajectory(write=False) rounds with round(x, 6) where the file holds "%.6f" % x."""
+    rng = np.random.default_rng(3)
+    values = [*(rng.standard_normal(20000) * 10.0 ** rng.integers(-9, 6, 20000)),
+              0.0, -0.0, 5e-7, -5e-7, 1.5e-6, 2.5e-6, 0.1234565, 123.4567885, 1e300, -1e-300]
+    for x in map(float, values):
+        assert round(x, 6) == float("%.6f" % x) and math.copysign(1, round(x, 6)) == math.copysign(1, float("%.6f" % x)), x
 
 
 def test_paper_law_shows_the_ramp_lag_in_sil(tmp_path):
