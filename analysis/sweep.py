@@ -44,6 +44,12 @@ SUMMARY_METRICS = ("steady_error_m", "settle_time_s", "max_tilt_deg", "min_separ
 TIMING = ("loop_wall_s", "realtime_factor", "startup_s", "pack")
 
 
+# A worker's own CPU counts in its flights' (and takes it from them): Dask's statistical
+# profiler (a sample every 10 ms) and its 20 ms event-loop watchdog cost an idle worker about
+# 40 ms of CPU a second; without them, about 9. Neither is needed to fly.
+QUIET_WORKERS = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s"}
+
+
 class SweepStopped(Exception):
     """Ctrl-C."""
 
@@ -267,6 +273,7 @@ def _fly(sw, todo, out: Path, jsonl: Path, rows: list[dict], *, placement, sched
     """Fly `todo`, appending each finished flight's row to `rows` and to results.jsonl."""
     import logging
 
+    import dask
     from distributed import Client, LocalCluster, as_completed
 
     cluster = None
@@ -275,8 +282,9 @@ def _fly(sw, todo, out: Path, jsonl: Path, rows: list[dict], *, placement, sched
         client = Client(scheduler, timeout="30s")
     else:
         n, per_worker, cpus = placement
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None, silence_logs=logging.ERROR)
+        with dask.config.set(QUIET_WORKERS):  # the workers take the configuration they start with
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                   dashboard_address=None, silence_logs=logging.ERROR)
         client = Client(cluster)
     futures = []
     try:
