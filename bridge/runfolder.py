@@ -33,21 +33,16 @@ def merge_trajectory(run: Path, sc, write: bool = True) -> list[str] | dict[str,
             rows += [(r[0], i, r) for r in trajectory.read_rows(path, rotors[i])]
     rows.sort()  # by (time, vehicle): no two rows share both
     formation = sc.formation_model
-    derived = [trajectory.derive(r[2], formation, width) for r in rows]
     if not write:
-        names = trajectory.columns(width)
-        cols = [names.index(c) for c in METRIC_COLUMNS]
-        data = np.array([[round(d[k], 6) for k in cols] for d in derived], dtype=float).reshape(-1, len(cols))
-        return {c: data[:, n] for n, c in enumerate(METRIC_COLUMNS)}
-    lines = [trajectory.format_row(d) for d in derived]
+        columns = trajectory.METRIC_COLUMNS
+        data = np.array([[round(x, 6) for x in trajectory.derive_metric_columns(r[2], formation)] for r in rows],
+                        dtype=float).reshape(-1, len(columns))
+        return {c: data[:, n] for n, c in enumerate(columns)}
+    lines = [trajectory.format_row(trajectory.derive(r[2], formation, width)) for r in rows]
     with open(run / "trajectory.csv", "w") as fh:
         fh.write(trajectory.header(width))
         fh.writelines(lines)
     return lines
-
-
-# the trajectory columns metrics() reads
-METRIC_COLUMNS = ("t_s", "vehicle", "x_east_m", "y_north_m", "z_up_m", "tilt_deg", "f_cmd_n", "slot_error_m")
 
 
 def merge_tlog(run: Path, vehicles: int) -> int:

@@ -79,14 +79,27 @@ def derive(raw: tuple, formation, rotors: int | None = None) -> tuple:
     t, vehicle = raw[0], int(raw[1])
     r, v, euler, w = raw[2:5], raw[5:8], raw[8:11], raw[11:14]
     roll, pitch, heading = euler_deg_from_ned(*euler)
+    p, q, rr = frames.flu_to_frd(w)
+    pad = (None,) * ((rotors or n) - n)
+    return (t, vehicle, *r, *v, roll, pitch, heading, _tilt(euler), p, q, rr, *raw[14:14 + n], *pad, raw[14 + n],
+            *raw[15 + n:18 + n], math.dist(formation.desired(vehicle, t), r))
+
+
+# the columns metrics read (bridge/runfolder.py), in this order
+METRIC_COLUMNS = ("t_s", "vehicle", "x_east_m", "y_north_m", "z_up_m", "tilt_deg", "f_cmd_n", "slot_error_m")
+
+
+def derive_metric_columns(raw: tuple, formation) -> tuple:
+    """derive()'s METRIC_COLUMNS alone, computed as derive computes them."""
+    t, vehicle = raw[0], int(raw[1])
+    r = raw[2:5]
+    return (t, vehicle, *r, _tilt(raw[8:11]), raw[len(raw) - 4], math.dist(formation.desired(vehicle, t), r))
+
+
+def _tilt(euler_ned) -> float:
     # the attitude matrix's R[2][2] is cos(phi) cos(theta), computed as euler_ned_to_matrix
     # does (and moved to ENU without arithmetic): the same bits, without the matrix
-    tilt = tilt_deg_from_up_z(math.cos(euler[0]) * math.cos(euler[1]))
-    p, q, rr = frames.flu_to_frd(w)
-    err = math.dist(formation.desired(vehicle, t), r)
-    pad = (None,) * ((rotors or n) - n)
-    return (t, vehicle, *r, *v, roll, pitch, heading, tilt, p, q, rr, *raw[14:14 + n], *pad, raw[14 + n],
-            *raw[15 + n:18 + n], err)
+    return tilt_deg_from_up_z(math.cos(euler_ned[0]) * math.cos(euler_ned[1]))
 
 
 @functools.lru_cache(maxsize=None)

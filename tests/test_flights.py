@@ -101,8 +101,14 @@ def test_a_flight_without_its_tlog_and_trajectory_is_the_same_flight(tmp_path):
     assert a.returncode == b.returncode == 0, (a.error, b.error)
     assert (tmp_path / "a" / "flight.tlog").stat().st_size > 0 and not list((tmp_path / "b").glob("*.tlog"))
     assert not (tmp_path / "b" / "trajectory.csv").exists()
-    runfolder.merge_trajectory(tmp_path / "b", scenario_mod.load(tmp_path / "b" / "scenario.toml"))
+    sc = scenario_mod.load(tmp_path / "b" / "scenario.toml")
+    runfolder.merge_trajectory(tmp_path / "b", sc)
     assert (tmp_path / "a" / "trajectory.csv").read_bytes() == (tmp_path / "b" / "trajectory.csv").read_bytes()
+    names = trajectory.columns(X8_ROTORS)
+    picks = [names.index(c) for c in trajectory.METRIC_COLUMNS]
+    for raw in trajectory.read_rows(tmp_path / "b" / "vehicle2.rows", X8_ROTORS):
+        full = trajectory.derive(raw, sc.formation_model, X8_ROTORS)
+        assert trajectory.derive_metric_columns(raw, sc.formation_model) == tuple(full[k] for k in picks)
     for key, value in a.metrics.items():
         if key not in ("wall_s", "realtime_factor", "startup_s", "pack", "links"):
             assert b.metrics[key] == value, key
