@@ -54,8 +54,14 @@ _TIMESPEC = struct.Struct("@qq")
 TIMESTAMP_CMSG_SPACE = socket.CMSG_SPACE(_TIMESPEC.size)
 
 
-def kernel_rx_time(ancdata) -> float:
-    """The kernel's receive time (Unix s) from recvmsg's ancillary data; now if absent.
+def now_us() -> int:
+    """Unix time in whole microseconds: the stamp of a link's sends and receipts in the nodes'
+    reports (integers, which JSON writes and reads several times faster than floats)."""
+    return time.time_ns() // 1000
+
+
+def kernel_rx_time_us(ancdata) -> int:
+    """The kernel's receive time (Unix time, whole us) from recvmsg's ancillary data; now if absent.
 
     A datagram that waited in the buffer while its reader was busy keeps the time it
     arrived, so link latency is the network's, not the reader's.
@@ -63,8 +69,8 @@ def kernel_rx_time(ancdata) -> float:
     for level, kind, data in ancdata:
         if level == socket.SOL_SOCKET and kind == _SO_TIMESTAMPNS and len(data) >= _TIMESPEC.size:
             sec, nsec = _TIMESPEC.unpack_from(data)
-            return sec + nsec * 1e-9
-    return time.time()
+            return sec * 1_000_000 + nsec // 1000
+    return now_us()
 
 
 def udp_socket(host: str = "127.0.0.1", port: int = 0, kernel_timestamps: bool = False) -> socket.socket:

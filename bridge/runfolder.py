@@ -56,11 +56,12 @@ def _load(path: Path) -> dict | None:
         return None
 
 
-def _latency_ms(send: dict, recv: dict) -> float | None:
-    common = set(send) & set(recv)
+def _latency_ms(send_us: dict, recv_us: dict) -> float | None:
+    """The largest receipt-minus-send of the frames both ends stamped (whole us), in ms."""
+    common = set(send_us) & set(recv_us)
     if not common:
         return None
-    return 1e3 * max(recv[k] - send[k] for k in common)
+    return 1e-3 * max(recv_us[k] - send_us[k] for k in common)
 
 
 def links(run: Path, sc, realtime: bool = False, reports: tuple[list, list] | None = None) -> list[dict]:
@@ -87,15 +88,15 @@ def links(run: Path, sc, realtime: bool = False, reports: tuple[list, list] | No
                 "link": f"{'leader' if a == 1 else f'vehicle{a}'}->vehicle{b}", "kind": "mavlink LOCAL_POSITION_NED",
                 "sent": sent, "received": rec, "lost": None if lost is None else lost - tail, "in_flight_at_end": tail,
                 "injected_loss": rx.get("injected_loss", 0) if rx else 0, "delivered": rx.get("delivered") if rx else None,
-                "max_latency_ms": _latency_ms(tx["send_times"], rx["recv_times"]) if tx and rx else None,
+                "max_latency_ms": _latency_ms(tx["send_us"], rx["recv_us"]) if tx and rx else None,
             })
     for i in range(1, vehicles + 1):
         c, s = ctrl.get(i), sims.get(i)
         c_link = c["links"]["sim"] if c else None
         s_link = next(iter(s["links"].values()), None) if s and s["links"] else None
         for name, a, b, sa, rb in (
-            (f"controller{i}->sim{i}", c_link, s_link, "send_times", "recv_times"),
-            (f"sim{i}->controller{i}", s_link, c_link, "send_times", "recv_times"),
+            (f"controller{i}->sim{i}", c_link, s_link, "send_us", "recv_us"),
+            (f"sim{i}->controller{i}", s_link, c_link, "send_us", "recv_us"),
         ):
             sent = a["sent"] if a else None
             rec = b["received"] if b else None
@@ -163,9 +164,9 @@ def metrics(run: Path, sc, *, wall_s: float | None, realtime: bool, gains: dict,
 
 def _in_flight_at_end(tx: dict, rx: dict) -> int:
     """Samples (by frame) sent after the last frame the receiver got."""
-    got = [int(k) for k in rx.get("recv_times", {})]
+    got = [int(k) for k in rx.get("recv_us", {})]
     last = max(got, default=-1)
-    return sum(1 for k in tx.get("send_times", {}) if int(k) > last)
+    return sum(1 for k in tx.get("send_us", {}) if int(k) > last)
 
 
 def crashes(reports: list, sims: list) -> list[dict]:

@@ -29,7 +29,7 @@ class SimLink:
         self.link_faults = link_faults if link_faults is not None and link_faults.spec.active else None
         self._rcvtimeo: float | None = None
         self.faults = faults if faults is not None else Counter()
-        self.stats = {"sent": 0, "received": 0, "retries": 0, "send_times": {}, "recv_times": {}}
+        self.stats = {"sent": 0, "received": 0, "retries": 0, "send_us": {}, "recv_us": {}}
         self.timing = {"wait": 0.0, "decode": 0.0, "send": 0.0}
         self._last_frame: bytes | None = None
         self.serve = None  # () -> None: lets a sim in this same process take what was sent (a pack)
@@ -71,7 +71,7 @@ class SimLink:
 
     def received(self, k: int) -> None:
         self.stats["received"] += 1
-        self.stats["recv_times"][k] = time.time()
+        self.stats["recv_us"][k] = netio.now_us()
 
     def state_for(self, k: int) -> xplane.SimState:
         """Lockstep: the sim's state at frame k, asking again (never stepping twice) on silence.
@@ -103,7 +103,7 @@ class SimLink:
         t0 = time.perf_counter()
         packet = xplane.encode_throttles(throttles, k / self.rate)
         self._last_frame = packet
-        self.stats["send_times"][k] = time.time()
+        self.stats["send_us"][k] = netio.now_us()
         netio.send(self.sock, packet, self.sim, self.faults)
         self.stats["sent"] += 1
         self.timing["send"] += time.perf_counter() - t0

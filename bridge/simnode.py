@@ -79,7 +79,7 @@ class SimNode:
     def _link(self, addr) -> dict:
         link = self.links.get(addr)
         if link is None:
-            link = self.links[addr] = {"received": 0, "sent": 0, "recv_times": {}, "send_times": {}}
+            link = self.links[addr] = {"received": 0, "sent": 0, "recv_us": {}, "send_us": {}}
         return link
 
     def _refresh(self) -> None:
@@ -148,9 +148,9 @@ class SimNode:
         """A throttle frame taken from addr: counted, and its first arrival timed."""
         self.counts["throttle_frames"] += 1
         link = self._link(addr)
-        if k is not None and k not in link["recv_times"]:
+        if k is not None and k not in link["recv_us"]:
             link["received"] += 1
-            link["recv_times"][k] = time.time()
+            link["recv_us"][k] = netio.now_us()
 
     def _on_data_accepted(self, t, thr, addr) -> None:
         k = xplane.frame_index(t, self.rate) if t is not None else None
@@ -179,7 +179,7 @@ class SimNode:
         if addr not in self.subscribers:
             self.subscribers.append(addr)
             link["sent"] += 1
-            link["send_times"][self.k] = time.time()
+            link["send_us"][self.k] = netio.now_us()
         self._send(self._state_packet, addr)  # the current state at once: lockstep's frame 0
 
     def _on_rref(self, buf, addr) -> None:
@@ -249,7 +249,7 @@ class SimNode:
             if not repeat:
                 link = self._link(addr)
                 link["sent"] += 1
-                link["send_times"][self.k] = time.time()
+                link["send_us"][self.k] = netio.now_us()
             self._send(self._state_packet, addr)
         if repeat:
             return

@@ -41,7 +41,7 @@ class VehicleOut:
         self.faults = faults
         self._log = log_packets  # (t, packet) -> None: the node's tlog
         self._unsent: list[tuple[int, bytes]] = []  # (frame, LOCAL_POSITION_NED) not yet sent
-        self.stats = {"sent": 0, "peers": len(self.followers), "send_times": {}}
+        self.stats = {"sent": 0, "peers": len(self.followers), "send_us": {}}
 
     def position(self, k: int, s) -> None:
         """Frame k's LOCAL_POSITION_NED of state s: logged now, sent with the next publish()."""
@@ -51,9 +51,9 @@ class VehicleOut:
 
     def publish(self) -> None:
         """Send what is queued to every follower, in one datagram."""
-        now = time.time()  # before the first send, so no latency reads negative
+        now = netio.now_us()  # before the first send, so no latency reads negative
         for k, _ in self._unsent:
-            self.stats["send_times"][k] = now
+            self.stats["send_us"][k] = now
         datagram = b"".join(packet for _, packet in self._unsent)  # MAVLink packets back to back
         for addr in self.followers:
             netio.send(self.sock, datagram, addr, self.faults)
@@ -87,7 +87,7 @@ class VehicleIn:
         self._tie = itertools.count()
         self._buf: dict[int, dict[int, mavlink_io.LeaderSample]] = {j: {} for j in self.hears}
         self._rcvtimeo: float | None = None
-        self.stats = {j: {"received": 0, "delivered": 0, "recv_times": {}} for j in self.hears}
+        self.stats = {j: {"received": 0, "delivered": 0, "recv_us": {}} for j in self.hears}
         # the paper's case, one vehicle heard and followed on a clean link: its frame k at frame k
         self._only = self.hears[0] if len(self.hears) == 1 and follows == self.hears[0] \
             and not self._faulty[self.hears[0]] else None
@@ -111,7 +111,7 @@ class VehicleIn:
             buf, ancdata, _, addr = self.sock.recvmsg(self.bufsize, netio.TIMESTAMP_CMSG_SPACE, flags)
         except (BlockingIOError, socket.timeout):
             return False
-        self.on_datagram(buf, netio.kernel_rx_time(ancdata))
+        self.on_datagram(buf, netio.kernel_rx_time_us(ancdata))
         return True
 
     def drain(self, timeout: float | None) -> None:
@@ -120,8 +120,9 @@ class VehicleIn:
             while self.recv(0.0):
                 pass
 
-    def on_datagram(self, buf: bytes, rx_time: float) -> None:
-        """One datagram as it physically arrived (before the fault layer); never raises."""
+    def on_datagram(self, buf: bytes, rx_us: int) -> None:
+        """One datagram as it physically arrived (Unix time rx_us, whole us), before the fault
+        layer; never raises."""
         if self.verifier is None:
             samples = mavlink_io.fast_local_positions(buf)
             if samples is not None:
@@ -129,7 +130,7 @@ class VehicleIn:
                     if sample.system_id not in self._buf:
                         self.faults["not_a_heard_vehicle"] += 1
                     else:
-                        self._on_sample(sample, rx_time)
+                        self._on_sample(sample, rx_us)
                 return
         for msg in mavlink_io.valid_messages(self.parser, buf, self.verifier, self.faults):
             if msg.get_type() != "LOCAL_POSITION_NED":
@@ -137,17 +138,17 @@ class VehicleIn:
             elif msg.get_srcSystem() not in self._buf:
                 self.faults["not_a_heard_vehicle"] += 1
             else:
-                self._on_sample(mavlink_io.decode_local_position(msg), rx_time)
+                self._on_sample(mavlink_io.decode_local_position(msg), rx_us)
 
-    def _on_sample(self, sample: mavlink_io.LeaderSample, rx_time: float) -> None:
+    def _on_sample(self, sample: mavlink_io.LeaderSample, rx_us: int) -> None:
         j = sample.system_id
         frame = mavlink_io.frame_of(sample.time_boot_ms, self.rate)
         stats = self.stats[j]
-        if frame in stats["recv_times"]:
+        if frame in stats["recv_us"]:
             self.faults["vehicle_duplicate_datagram"] += 1
             return
         stats["received"] += 1
-        stats["recv_times"][frame] = rx_time
+        stats["recv_us"][frame] = rx_us
         if self.lockstep:
             self._buf[j][frame] = sample
         elif sample.t_s > self.own_t + MAX_LEAD_S:
@@ -220,7 +221,7 @@ class VehicleIn:
         layer dropped, which nothing waited for, and a mesh's last), so that what each link
         counts as received does not depend on how fast the machine ran."""
         for j in self.hears:
-            seen = self.stats[j]["recv_times"]
+            seen = self.stats[j]["recv_us"]
             for f in range(last + 1):
                 if f in seen:
                     continue

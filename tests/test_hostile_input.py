@@ -188,7 +188,7 @@ def test_key_file_forms(tmp_path):
 @given(st.binary(max_size=400))
 def test_the_leader_link_handler_never_raises(buf):
     node = _bare_node()
-    node.inp.on_datagram(buf, 0.0)
+    node.inp.on_datagram(buf, 0)
 
 
 _NODE = None
