@@ -65,10 +65,14 @@ def pack_raw(t, vehicle, r, v, euler_ned, w_flu, throttles, f_cmd, r_d) -> bytes
 
 
 def read_rows(path: str | Path, rotors: int) -> list[tuple]:
-    """The complete records of a node's raw log (its vehicle has `rotors` rotors)."""
+    """The complete records of a node's raw log (its vehicle has `rotors` rotors), up to the
+    zeros a killed node's log ends in (bridge/rowlog.py: no record has vehicle 0)."""
     raw = raw_struct(rotors)
     data = Path(path).read_bytes()
-    return [raw.unpack_from(data, k * raw.size) for k in range(len(data) // raw.size)]
+    rows = [raw.unpack_from(data, k * raw.size) for k in range(len(data) // raw.size)]
+    if rows and rows[-1][1] == 0.0:
+        rows = rows[:next(k for k, r in enumerate(rows) if r[1] == 0.0)]
+    return rows
 
 
 def derive(raw: tuple, formation, rotors: int | None = None) -> tuple:
