@@ -58,10 +58,10 @@ def _load(path: Path) -> dict | None:
 
 def _latency_ms(send_us: dict, recv_us: dict) -> float | None:
     """The largest receipt-minus-send of the frames both ends stamped (whole us), in ms."""
-    common = set(send_us) & set(recv_us)
+    common = send_us.keys() & recv_us.keys()
     if not common:
         return None
-    return 1e-3 * max(recv_us[k] - send_us[k] for k in common)
+    return 1e-3 * max([recv_us[k] - send_us[k] for k in common])
 
 
 def links(run: Path, sc, realtime: bool = False, reports: tuple[list, list] | None = None) -> list[dict]:

@@ -69,7 +69,7 @@ def read_rows(path: str | Path, rotors: int) -> list[tuple]:
     zeros a killed node's log ends in (bridge/rowlog.py: no record has vehicle 0)."""
     raw = raw_struct(rotors)
     data = Path(path).read_bytes()
-    rows = [raw.unpack_from(data, k * raw.size) for k in range(len(data) // raw.size)]
+    rows = list(raw.iter_unpack(memoryview(data)[:len(data) - len(data) % raw.size]))
     if rows and rows[-1][1] == 0.0:
         rows = rows[:next(k for k, r in enumerate(rows) if r[1] == 0.0)]
     return rows
