@@ -65,14 +65,10 @@ def pack_raw(t, vehicle, r, v, euler_ned, w_flu, throttles, f_cmd, r_d) -> bytes
 
 
 def read_rows(path: str | Path, rotors: int) -> list[tuple]:
-    """The complete records of a node's raw log (its vehicle has `rotors` rotors), up to the
-    zeros a killed node's log ends in (bridge/rowlog.py: no record has vehicle 0)."""
+    """The complete records of a node's raw log (its vehicle has `rotors` rotors)."""
     raw = raw_struct(rotors)
     data = Path(path).read_bytes()
-    rows = list(raw.iter_unpack(memoryview(data)[:len(data) - len(data) % raw.size]))
-    if rows and rows[-1][1] == 0.0:
-        rows = rows[:next(k for k, r in enumerate(rows) if r[1] == 0.0)]
-    return rows
+    return list(raw.iter_unpack(memoryview(data)[:len(data) - len(data) % raw.size]))
 
 
 def derive(raw: tuple, formation, rotors: int | None = None) -> tuple:

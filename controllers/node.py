@@ -10,8 +10,8 @@ from it. Telemetry goes to a ground station (controllers/gcs_port.py) and to the
 
 The pieces: the flight loops are controllers/loops.py, start-up (command line, the
 launcher's READY/GO handshake, signals, the report file) is controllers/startup.py. Rows
-(vehicle<N>.rows, binary, through a shared memory map: bridge/rowlog.py) and tlog records
-are written as they are made, so an interrupted flight leaves them complete up to that moment.
+(vehicle<N>.rows, binary) and tlog records are written as they are made, so an interrupted
+flight leaves them complete up to that moment.
 """
 
 from __future__ import annotations
@@ -24,7 +24,6 @@ from pathlib import Path
 
 from bridge import lanes, scenario as scenario_mod, trajectory, xplane
 from bridge.faults import LinkFaults
-from bridge.rowlog import RowLog
 from bridge.simlink import SimLink
 from bridge.tlog import TlogWriter
 from controllers import mavlink_io
@@ -68,7 +67,7 @@ class ControllerNode:
                                link_faults=LinkFaults(sc.sim_link, sc.seed, 300 + vehicle, period))
         self._rows = self._tlog = None
         if out_dir is not None:
-            self._rows = RowLog(Path(out_dir) / f"vehicle{vehicle}.rows")
+            self._rows = open(Path(out_dir) / f"vehicle{vehicle}.rows", "wb", buffering=0)
             self._tlog = TlogWriter(Path(out_dir) / f"vehicle{vehicle}.tlog") if tlog else None
         link = GroundStationLink(self.mav, self.step, sc.tangent_frame(), self.rate,
                                  mav_type=vehicle_type(len(self.model.rotors)))
