@@ -213,8 +213,9 @@ def run(sweep_file, out: str | Path, *, workers: int | None = None, scheduler: s
         keep: bool = False, quiet: bool = False, cpus_per_worker: int | None = None) -> dict:
     """Fly a sweep (a sweep file, or a sweep_spec.Sweep) into DIR, resuming what is there; the summary.
 
-    On the local cluster, `workers` (default: one per usable CPU) share out the usable CPUs,
-    or get `cpus_per_worker` each (workers x cpus_per_worker must not exceed them)."""
+    On the local cluster, `workers` share out the usable CPUs, or get `cpus_per_worker` each
+    (workers x cpus_per_worker must not exceed them); by default, as many workers as the
+    usable CPUs hold (one per CPU, or per cpus_per_worker)."""
     sw = sweep_file if isinstance(sweep_file, sweep_spec.Sweep) else sweep_spec.load(sweep_file)
     placement = _placement(workers, cpus_per_worker, scheduler)
     points = sw.check()  # every point's scenario, before anything flies
@@ -260,11 +261,12 @@ def _placement(workers: int | None, cpus_per_worker: int | None, scheduler: str 
                                         "the cluster's own workers fly (dask worker --nthreads, taskset)")
         return None
     cpus = sorted(os.sched_getaffinity(0))
-    n = workers or len(cpus)
+    n = workers or max(1, len(cpus) // (cpus_per_worker or 1))  # as many workers as the CPUs hold
     if cpus_per_worker is None:
         return n, max(1, len(cpus) // n), cpus
     if n * cpus_per_worker > len(cpus):
-        raise sweep_spec.SweepError(f"{n} workers x {cpus_per_worker} CPUs each need {n * cpus_per_worker} CPUs; "
+        raise sweep_spec.SweepError(f"{n} worker{'s' if n != 1 else ''} x {cpus_per_worker} CPUs each need "
+                                    f"{n * cpus_per_worker} CPUs; "
                                     f"this process may use {len(cpus)} (CPUs {', '.join(map(str, cpus))})")
     return n, cpus_per_worker, cpus
 
@@ -394,7 +396,8 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m analysis.sweep", description="Fly a sweep of SIL flights on Dask.")
     p.add_argument("sweep", help="sweep file (TOML)")
     p.add_argument("--out", required=True, help="folder for results.csv, summary.json, plots/ and flights/")
-    p.add_argument("--workers", type=int, default=None, help="local workers (default: one per usable CPU)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="local workers (default: one per usable CPU, or per --cpus-per-worker CPUs)")
     p.add_argument("--cpus-per-worker", type=int, default=None,
                    help="CPUs pinned to each local worker (default: the usable CPUs shared out among the workers)")
     p.add_argument("--scheduler", default=None, help="an existing Dask scheduler, tcp://HOST:8786")

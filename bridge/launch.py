@@ -205,9 +205,9 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
     nodes (the command line's default). pack K > 0 flies K vehicles per process
     (bridge/pack.py); None: the command line's default, packs of AUTO_PACK for a realtime
     fleet of more than AUTO_PACK_ABOVE vehicles on this host, else a process pair each.
-    tlog False: no flight.tlog (nor the vehicles' own), for a little less CPU; the rest of
-    the run folder is the same to the byte. trajectory False: no trajectory.csv (nor plots),
-    and the same metrics.json: for a flight whose run folder is not kept (a sweep's)."""
+    tlog False: no flight.tlog (nor the vehicles' own), for a little less CPU; the same
+    flight, trajectory and metrics. trajectory False: no trajectory.csv (nor plots), and the
+    same metrics: for a flight whose run folder is not kept (a sweep's)."""
     if plots and not trajectory:
         raise ValueError("plots are drawn from trajectory.csv: trajectory=False needs plots=False")
     if on_overrun not in ON_OVERRUN:

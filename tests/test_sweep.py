@@ -144,6 +144,9 @@ def test_workers_and_cpus_that_cannot_be_placed_are_refused_before_anything_flie
     n = len(os.sched_getaffinity(0))
     with pytest.raises(sweep_spec.SweepError, match=f"need {2 * n} CPUs; this process may use {n}"):
         sweep.run(spec, tmp_path / "a", workers=2, cpus_per_worker=n, quiet=True)
+    with pytest.raises(sweep_spec.SweepError, match=f"1 worker x {n + 1} CPUs each need {n + 1} CPUs"):
+        sweep.run(spec, tmp_path / "a", cpus_per_worker=n + 1, quiet=True)  # not even one worker fits
+    assert sweep._placement(None, n, None) == (1, n, sorted(os.sched_getaffinity(0)))  # as many as fit
     with pytest.raises(sweep_spec.SweepError, match="for the local cluster"):
         sweep.run(spec, tmp_path / "b", workers=2, scheduler="tcp://127.0.0.1:1", quiet=True)
     assert sweep.main([str(spec), "--out", str(tmp_path / "c"), "--cpus-per-worker", "0"]) == 2
