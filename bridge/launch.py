@@ -160,6 +160,8 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
                 raise Overrun(watch.stop_text())
         wall = time.monotonic() - t0
         fleet.pump(0.0)
+        # one that failed as the loop ended (a pack, whose exit is the fleet's) is named with its reason
+        fleet.check_alive(may_finish=tuple(ctrls))
         for c in ctrls:
             if not c.done:
                 raise NodeFailed(f"{c.name} exited without finishing its flight")
