@@ -271,10 +271,10 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
             own.close()
     if startup is not None and own is not None:
         startup += own.started_s  # the fork server this run started is part of its start-up
-    lines = runfolder.merge_trajectory(out, sc, write=trajectory)
+    traj = runfolder.merge_trajectory(out, sc, write=trajectory)
     if tlog:
         runfolder.merge_tlog(out, sc.vehicles)
-    m = runfolder.metrics(out, sc, wall_s=wall, realtime=realtime, gains=_gains(sc), lines=lines)
+    m = runfolder.metrics(out, sc, wall_s=wall, realtime=realtime, gains=_gains(sc), traj=traj)
     m["error"] = error
     m["startup_s"] = startup  # wall time from the launch (its own fork server's start too) to GO; None: never
     m["pack"] = pack  # vehicles per process; 0: a process pair per vehicle

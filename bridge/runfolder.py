@@ -17,13 +17,13 @@ from analysis import metrics as fom
 from bridge import tlog, trajectory
 
 
-def merge_trajectory(run: Path, sc, write: bool = True) -> list[str] | dict[str, np.ndarray]:
+def merge_trajectory(run: Path, sc, write: bool = True) -> dict[str, np.ndarray]:
     """vehicle<i>.rows -> trajectory.csv, rows ordered by (time, vehicle); complete records
-    only. Returns the lines written after the header (metrics() reads them from memory).
+    only; write False: no trajectory.csv (a flight whose run folder is not kept, a sweep's).
 
-    write False: no trajectory.csv (a flight whose run folder is not kept, a sweep's); returns
-    the columns metrics() reads, each value exactly as the file would give it back:
-    round(x, 6) is float("%.6f" % x), both correctly rounded to six decimals."""
+    Returns the columns metrics() reads (trajectory.METRIC_COLUMNS), each value exactly as
+    the file gives it back, without reading it: round(x, 6) is float("%.6f" % x), both
+    correctly rounded to six decimals."""
     rows = []
     rotors = {i: len(aircraft_model.load(sc.airframe(i)).rotors) for i in range(1, sc.vehicles + 1)}
     width = aircraft_model.most_rotors(sc.airframes)
@@ -33,16 +33,18 @@ def merge_trajectory(run: Path, sc, write: bool = True) -> list[str] | dict[str,
             rows += [(r[0], i, r) for r in trajectory.read_rows(path, rotors[i])]
     rows.sort()  # by (time, vehicle): no two rows share both
     formation = sc.formation_model
-    if not write:
-        columns = trajectory.METRIC_COLUMNS
-        data = np.array([[round(x, 6) for x in trajectory.derive_metric_columns(r[2], formation)] for r in rows],
-                        dtype=float).reshape(-1, len(columns))
-        return {c: data[:, n] for n, c in enumerate(columns)}
-    lines = [trajectory.format_row(trajectory.derive(r[2], formation, width)) for r in rows]
-    with open(run / "trajectory.csv", "w") as fh:
-        fh.write(trajectory.header(width))
-        fh.writelines(lines)
-    return lines
+    columns = trajectory.METRIC_COLUMNS
+    if write:
+        derived = [trajectory.derive(r[2], formation, width) for r in rows]
+        with open(run / "trajectory.csv", "w") as fh:
+            fh.write(trajectory.header(width))
+            fh.writelines([trajectory.format_row(d) for d in derived])
+        picks = [trajectory.columns(width).index(c) for c in columns]
+        values = [[round(d[k], 6) for k in picks] for d in derived]
+    else:
+        values = [[round(x, 6) for x in trajectory.derive_metric_columns(r[2], formation)] for r in rows]
+    data = np.array(values, dtype=float).reshape(-1, len(columns))
+    return {c: data[:, n] for n, c in enumerate(columns)}
 
 
 def merge_tlog(run: Path, vehicles: int) -> int:
@@ -114,16 +116,11 @@ def _reports(run: Path, vehicles: int) -> tuple[list, list]:
 
 
 def metrics(run: Path, sc, *, wall_s: float | None, realtime: bool, gains: dict,
-            lines: list[str] | dict | None = None) -> dict:
-    """metrics.json's figures; `lines`: what merge_trajectory returned, trajectory.csv's rows
-    as it wrote them or the columns it did not write (the same values as reading the file
-    back, without reading it)."""
-    if lines is None:
+            traj: dict[str, np.ndarray] | None = None) -> dict:
+    """metrics.json's figures; `traj`: the columns merge_trajectory returned (the values of
+    the run folder's trajectory.csv, which is read when it is not given)."""
+    if traj is None:
         traj = trajectory.read(run / "trajectory.csv")
-    elif isinstance(lines, dict):
-        traj = lines
-    else:
-        traj = trajectory.read_lines(lines, aircraft_model.most_rotors(sc.airframes))
     t, ia = trajectory.formation_error(traj)
     m = fom.summary(t, ia, sc.settle_band_m, sc.steady_window_s)
     flown = float(t[-1]) if len(t) else 0.0
