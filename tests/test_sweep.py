@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -58,6 +59,18 @@ def test_a_bad_sweep_file_is_named_before_anything_flies(tmp_path, text, words):
 def test_an_unknown_scenario_is_named(tmp_path):
     with pytest.raises(sweep_spec.SweepError, match="neither a file nor one of"):
         sweep_spec.load(_spec(tmp_path, 'scenario = "nowhere"\n'))
+
+
+def test_the_wind_study_sweep_file_is_the_studys_own_sweep():
+    """runs/sweeps/wind_study.toml, the guide's first command, flies the points that
+    analysis.wind_study flies, under the same fingerprint (so either resumes the other)."""
+    from analysis import wind_study
+
+    path = Path(__file__).resolve().parents[1] / "runs" / "sweeps" / "wind_study.toml"
+    from_file, study = sweep_spec.load(path), sweep_spec.from_dict(wind_study.sweep_table(), "wind study")
+    assert from_file.points() == study.points() and len(study.points()) == 9
+    assert from_file.fingerprint == study.fingerprint
+    assert [p.key for p in from_file.check()] == [p.key for p in study.points()]
 
 
 SMALL = """scenario = "paper_triangle"
