@@ -359,7 +359,8 @@ def _mean(xs):
 
 
 def plot(folder: Path, fields: list[str], rows: list[dict]) -> None:
-    """Each summary metric against each numeric varied field, one series per law."""
+    """Each summary metric against each numeric varied field that takes two values or more,
+    one series per law."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -374,6 +375,8 @@ def plot(folder: Path, fields: list[str], rows: list[dict]) -> None:
         xs = [dict(r["values"])[f] for r in ok]
         if not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in xs):
             continue  # a field of names (a law, an airframe) is a series, not an axis
+        if len(set(xs)) < 2:
+            continue  # a field held at one value is not an axis either
         for m in SUMMARY_METRICS:
             if not any(isinstance(r["metrics"].get(m), (int, float)) for r in ok):
                 continue

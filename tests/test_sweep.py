@@ -73,6 +73,17 @@ def test_the_wind_study_sweep_file_is_the_studys_own_sweep():
     assert [p.key for p in from_file.check()] == [p.key for p in study.points()]
 
 
+def test_plots_have_an_axis_for_each_numeric_field_that_varies(tmp_path):
+    def row(speed, law):
+        return {"error": "", "values": [["wind.speed_m_s", speed], ["wind.from_deg", 0.0], ["law", law]],
+                "metrics": {"law": law, "steady_error_m": 0.01 * speed, "max_tilt_deg": 5.0 + speed}}
+
+    sweep.plot(tmp_path, ["wind.speed_m_s", "wind.from_deg", "law"],
+               [row(v, law) for v in (0.0, 2.0, 4.0) for law in ("tracking", "paper")])
+    names = sorted(p.name for p in tmp_path.glob("*.png"))
+    assert names == ["max_tilt_deg_vs_wind_speed_m_s.png", "steady_error_m_vs_wind_speed_m_s.png"]
+
+
 SMALL = """scenario = "paper_triangle"
 repeats = 2
 seed = 3
@@ -96,7 +107,8 @@ def test_a_sweep_flies_real_flights_resumes_and_refuses_a_changed_file(tmp_path)
     assert all(r["error"] == "" and float(r["cpu_s"]) > 0 for r in rows)
     flights = sorted((out / "flights").iterdir())
     assert len(flights) == 4 and all([p.name for p in f.iterdir()] == ["metrics.json"] for f in flights)
-    assert (out / "summary.json").exists() and list((out / "plots").glob("*.png"))
+    assert (out / "summary.json").exists()
+    assert not list(out.glob("plots/*_vs_duration_s.png"))  # held at one value: not an axis
     # a row is a standalone launch of the same scenario and seed: the same metrics
     row = next(r for r in rows if r["law"] == "paper" and r["seed"] == "4")
     alone = launch.run(law="paper", duration_s=4.0, seed=4, out=tmp_path / "alone", plots=False).metrics
