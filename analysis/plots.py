@@ -14,11 +14,31 @@ from bridge import trajectory  # noqa: E402
 
 AXES = (("x_east_m", "xd_east_m", "x (east), m"), ("y_north_m", "yd_north_m", "y (north), m"),
         ("z_up_m", "zd_up_m", "z (up), m"))
+RESPONSE_COLUMNS = 6  # vehicles Fig. 6 shows at most: a column each (100 columns took 48 s and 3.8 MB)
+LEGEND_VEHICLES = 10  # vehicles named one by one in a legend; a larger fleet's followers share one colour
+
+
+def shown_vehicles(traj: dict, limit: int = RESPONSE_COLUMNS) -> list[int]:
+    """The vehicles a per-vehicle figure shows, in order: all of them up to `limit`; beyond,
+    the leader and the limit - 1 followers furthest from their slots at the end."""
+    vehicles = [int(v) for v in np.unique(traj["vehicle"])]
+    if len(vehicles) <= limit:
+        return vehicles
+    last = traj["t_s"] == traj["t_s"].max()
+    final = {int(v): e for v, e in zip(traj["vehicle"][last], traj["slot_error_m"][last])}
+    followers = sorted((v for v in vehicles[1:] if v in final), key=lambda v: -final[v])[:limit - 1]
+    return sorted([vehicles[0], *followers])
 
 
 def time_response(traj: dict, path: Path, reference: dict | None = None, title: str = "") -> None:
-    """Fig. 6: commands solid red, SIL dashed black, reference (if given) dashed blue."""
-    vehicles = np.unique(traj["vehicle"]).astype(int)
+    """Fig. 6: commands solid red, SIL dashed black, reference (if given) dashed blue; a
+    column per vehicle, for the vehicles shown_vehicles() picks (the title says which)."""
+    everyone = np.unique(traj["vehicle"]).astype(int)
+    vehicles = shown_vehicles(traj)
+    if len(vehicles) < len(everyone):
+        picked = (f"vehicles {', '.join(map(str, vehicles))} of {len(everyone)}: the leader and the "
+                  f"{len(vehicles) - 1} followers furthest from their slots at the end")
+        title = f"{title}\n{picked}" if title else picked
     fig, axs = plt.subplots(3, len(vehicles), figsize=(3.6 * len(vehicles), 7.5), sharex=True, squeeze=False)
     for col, v in enumerate(vehicles):
         sel = traj["vehicle"] == v
@@ -58,10 +78,13 @@ def xy(traj: dict, path: Path, formation=None, shapes_every_s: float | None = No
             pts = np.column_stack([traj["x_east_m"][at], traj["y_north_m"][at]])
             for p in pts[1:]:  # the shape as flown: each vehicle joined to the leader
                 ax.plot([pts[0][0], p[0]], [pts[0][1], p[1]], color="0.3", lw=0.6, alpha=0.6)
-    for v in np.unique(traj["vehicle"]).astype(int):
+    vehicles = np.unique(traj["vehicle"]).astype(int)
+    for v in vehicles:
         sel = traj["vehicle"] == v
-        ax.plot(traj["x_east_m"][sel], traj["y_north_m"][sel], lw=1.5, label=f"vehicle {v}")
-        ax.plot(traj["x_east_m"][sel][-1], traj["y_north_m"][sel][-1], "o", color=ax.lines[-1].get_color())
+        style = _vehicle_style(v, vehicles, lw=1.5)
+        ax.plot(traj["x_east_m"][sel], traj["y_north_m"][sel], **style)
+        ax.plot(traj["x_east_m"][sel][-1], traj["y_north_m"][sel][-1], "o", color=ax.lines[-1].get_color(),
+                ms=6 if len(vehicles) <= LEGEND_VEHICLES else 3)
     ax.set_xlabel("x (east), m")
     ax.set_ylabel("y (north), m")
     ax.set_aspect("equal", adjustable="datalim")
@@ -70,6 +93,18 @@ def xy(traj: dict, path: Path, formation=None, shapes_every_s: float | None = No
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def _vehicle_style(v: int, vehicles, lw: float) -> dict:
+    """A vehicle's line: its own colour and legend entry in a small fleet; in a larger one the
+    leader black and every follower one colour, under a single legend entry."""
+    if len(vehicles) <= LEGEND_VEHICLES:
+        return {"lw": lw, "label": f"vehicle {v}"}
+    if v == vehicles[0]:
+        return {"lw": lw, "color": "k", "label": f"vehicle {v} (leader)", "zorder": 3}
+    first = v == vehicles[1]
+    return {"lw": lw * 0.6, "color": "tab:blue", "alpha": 0.5,
+            "label": f"vehicles {vehicles[1]}-{vehicles[-1]}" if first else None}
 
 
 def formation_error(curves: dict[str, tuple[np.ndarray, np.ndarray]], path: Path, band_m: float | None = None) -> None:
@@ -95,9 +130,10 @@ def slot_errors(traj: dict, path: Path, events=(), band_m: float | None = None) 
     fig, ax = plt.subplots(figsize=(8, 4.2))
     t, ia = trajectory.formation_error(traj)
     ax.plot(t, ia, color="k", lw=1.4, label="$I_a$")
-    for v in np.unique(traj["vehicle"]).astype(int):
+    vehicles = np.unique(traj["vehicle"]).astype(int)
+    for v in vehicles:
         sel = traj["vehicle"] == v
-        ax.plot(traj["t_s"][sel], traj["slot_error_m"][sel], lw=0.9, label=f"vehicle {v}")
+        ax.plot(traj["t_s"][sel], traj["slot_error_m"][sel], **_vehicle_style(v, vehicles, lw=0.9))
     for e in events:
         ax.axvline(e["t_s"], color="tab:red", ls="--", lw=0.9)
         ax.text(e["t_s"], 1.0, f" {e['event']}", color="tab:red", fontsize=7, va="top",

@@ -1,0 +1,40 @@
+"""A run folder's figures for a small fleet and a large one: every vehicle named in a small
+fleet; a large one drawn without overflowing its legends (a warning is an error here), and
+Fig. 6 for the leader and the followers furthest from their slots."""
+
+import numpy as np
+from PIL import Image
+
+from analysis import plots
+
+
+def _trajectory(vehicles: int, frames: int = 30) -> dict:
+    """A synthetic trajectory.csv: vehicle v flies east at 1 m/s, v m north of the leader, and
+    ends (v % 7) cm from its slot."""
+    t = np.repeat(np.arange(frames) / 10.0, vehicles)
+    v = np.tile(np.arange(1, vehicles + 1, dtype=float), frames)
+    err = np.where(v == 1, 0.0, 0.01 * (v % 7)) * (1.0 + t)
+    x, y, z = t * 1.0, v - 1.0, np.full_like(t, 2.0)
+    return {"t_s": t, "vehicle": v, "x_east_m": x, "y_north_m": y, "z_up_m": z, "xd_east_m": x, "yd_north_m": y,
+            "zd_up_m": z, "slot_error_m": err}
+
+
+def test_a_small_fleet_shows_every_vehicle():
+    assert plots.shown_vehicles(_trajectory(3)) == [1, 2, 3]
+    assert plots.shown_vehicles(_trajectory(6)) == [1, 2, 3, 4, 5, 6]
+
+
+def test_a_large_fleet_shows_the_leader_and_the_followers_furthest_from_their_slots():
+    # v % 7 == 6 for 6, 13, 20, 27, 34: the five largest final errors of 40 followers
+    assert plots.shown_vehicles(_trajectory(40)) == [1, 6, 13, 20, 27, 34]
+
+
+def test_the_figures_of_a_large_fleet_fit(tmp_path):
+    traj = _trajectory(100)
+    plots.time_response(traj, tmp_path / "time_response.png")
+    plots.xy(traj, tmp_path / "xy.png")
+    plots.slot_errors(traj, tmp_path / "formation_error.png", band_m=0.05)
+    with Image.open(tmp_path / "time_response.png") as im:
+        assert im.width < 3000  # six columns, not a hundred
+    for name in ("xy.png", "formation_error.png"):
+        assert (tmp_path / name).stat().st_size > 10_000
