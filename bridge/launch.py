@@ -304,6 +304,9 @@ def _json_default(o):
     raise TypeError(type(o))
 
 
+SUMMARY_VEHICLES = 12  # rows of the summary's per-vehicle table at most
+
+
 def summary(res: RunResult) -> str:
     m = res.metrics
     lines = [f"run folder: {res.out}"]
@@ -338,8 +341,15 @@ def summary(res: RunResult) -> str:
         lines.append(f"  CRASH: vehicle {c['vehicle']} at t = {c['t_s']:.2f} s: {c['why']}")
     if len(crashes) > 10:
         lines.append(f"  ... and {len(crashes) - 10} more crashes (metrics.json: crashes)")
+    per_vehicle = m.get("per_vehicle", [])
+    shown = per_vehicle
+    if len(per_vehicle) > SUMMARY_VEHICLES:  # the leader and the followers furthest from their slots
+        worst = sorted(per_vehicle[1:], key=lambda v: -v["final_slot_error_m"])[:SUMMARY_VEHICLES - 1]
+        shown = [per_vehicle[0], *sorted(worst, key=lambda v: v["vehicle"])]
+        lines.append(f"  the leader and the {len(shown) - 1} of {len(per_vehicle) - 1} followers furthest from their "
+                     "slots (metrics.json: per_vehicle has every vehicle)")
     lines.append("  vehicle  final slot error  max tilt  thrust range")
-    for v in m.get("per_vehicle", []):
+    for v in shown:
         lines.append(f"  {v['vehicle']:>7}  {v['final_slot_error_m']:>13.4f} m  {v['max_tilt_deg']:>6.1f} deg"
                      f"  {v['thrust_min_n']:.1f}..{v['thrust_max_n']:.1f} N")
     for name, text, ok in res.checks:
