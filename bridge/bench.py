@@ -455,11 +455,11 @@ def _cpu(v: dict) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m bridge.bench", description="Benchmark the SIL.")
-    p.add_argument("--json", default=None)
-    p.add_argument("--runs", type=int, default=5)
-    p.add_argument("--sizes", default="1,3,10,30")
-    p.add_argument("--rt-sizes", default="3,10,20")
-    p.add_argument("--rt-duration", type=float, default=10.0)
+    p.add_argument("--json", default=None, help="also write every figure to this JSON file")
+    p.add_argument("--runs", type=int, default=5, help="runs of each small figure, whose median is reported")
+    p.add_argument("--sizes", default="1,3,10,30", help="lockstep fleet sizes (the last also without lanes)")
+    p.add_argument("--rt-sizes", default="3,10,20", help="realtime fleet sizes, process pairs (empty: none)")
+    p.add_argument("--rt-duration", type=float, default=10.0, help="flight time of the realtime and large fleets, s")
     p.add_argument("--sweep-flights", type=int, default=24, help="flights of the sweep figures (0: none)")
     p.add_argument("--scale-sizes", default="40,60,100", help="realtime fleets at scale, one run each")
     p.add_argument("--startup-sizes", default="3,30,100", help="fleets whose start-up is timed, warm and cold")
