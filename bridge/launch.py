@@ -304,6 +304,16 @@ def _json_default(o):
     raise TypeError(type(o))
 
 
+def _steady_note(m: dict) -> str:
+    """A warning when the steady error's window (the flight's last steady_window_s) starts
+    before the formation settled: the figure is then the approach's, not the formation's."""
+    window, settle, flown = m.get("steady_window_s"), m.get("settle_time_s"), m["flown_s"]
+    if window is None or settle is None or flown - window >= settle:
+        return ""
+    return (f"\n  (the steady error's window, the last {window:g} s, starts before the formation settled: "
+            f"fly longer than {settle + window:.1f} s for the formation's own figure)")
+
+
 SUMMARY_VEHICLES = 12  # rows of the summary's per-vehicle table at most
 
 
@@ -321,7 +331,8 @@ def summary(res: RunResult) -> str:
         f"  {m['vehicles']} vehicles, law {m['law']}, {m['mode']}"
         + (f" in packs of {m['pack']}" if m.get("pack") else "") + f", flew {m['flown_s']:.2f} of {m['duration_s']} s "
         f"({rtf} real time)",
-        f"  steady error {m['steady_error_m']:.4f} m   settle time {settle} (band {m['settle_band_m']} m)",
+        f"  steady error {m['steady_error_m']:.4f} m   settle time {settle} (band {m['settle_band_m']} m)"
+        + _steady_note(m),
         f"  max tilt {m['max_tilt_deg']:.1f} deg   thrust {m['thrust_min_n']:.1f}..{m['thrust_max_n']:.1f} N   "
         f"link loss {m['link_loss_total']}"
         + (f" ({m['link_in_flight_at_end_total']} unread as receivers stopped)"
