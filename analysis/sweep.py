@@ -218,6 +218,9 @@ def run(sweep_file, out: str | Path, *, workers: int | None = None, scheduler: s
     usable CPUs hold (one per CPU, or per cpus_per_worker)."""
     sw = sweep_file if isinstance(sweep_file, sweep_spec.Sweep) else sweep_spec.load(sweep_file)
     placement = _placement(workers, cpus_per_worker, scheduler)
+    note = _shared_cpus_note(placement)
+    if note:
+        print(note, file=sys.stderr)
     points = sw.check()  # every point's scenario, before anything flies
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -269,6 +272,18 @@ def _placement(workers: int | None, cpus_per_worker: int | None, scheduler: str 
                                     f"{n * cpus_per_worker} CPUs; "
                                     f"this process may use {len(cpus)} (CPUs {', '.join(map(str, cpus))})")
     return n, cpus_per_worker, cpus
+
+
+def _shared_cpus_note(placement) -> str | None:
+    """What to tell a user who asked for more local workers than there are CPUs: their
+    flights then take turns on shared CPUs (a flight costs the same CPU, and more wall time)."""
+    if placement is None:
+        return None
+    n, _, cpus = placement
+    if n <= len(cpus):
+        return None
+    return (f"note: {n} workers on {len(cpus)} CPU{'s' if len(cpus) != 1 else ''}: some workers share a CPU and "
+            "the flights on a shared CPU take turns")
 
 
 def _fly(sw, todo, out: Path, jsonl: Path, rows: list[dict], *, placement, scheduler, keep, progress) -> None:

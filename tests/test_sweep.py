@@ -177,6 +177,11 @@ def test_workers_and_cpus_that_cannot_be_placed_are_refused_before_anything_flie
     assert sweep.main([str(spec), "--out", str(tmp_path / "c"), "--cpus-per-worker", "0"]) == 2
     assert "--cpus-per-worker must be 1 or more, got 0" in capsys.readouterr().err
     assert not any((tmp_path / d).exists() for d in "abc")
+    # more workers than CPUs may be asked for, and the sweep says what it means
+    over = sweep._placement(n + 1, None, None)
+    assert over[:2] == (n + 1, 1) and f"{n + 1} workers on {n} CPU" in sweep._shared_cpus_note(over)
+    assert sweep._shared_cpus_note(sweep._placement(None, None, None)) is None
+    assert sweep._shared_cpus_note(None) is None  # a cluster's own workers
 
 
 @pytest.mark.flight
