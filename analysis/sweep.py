@@ -222,8 +222,12 @@ def run(sweep_file, out: str | Path, *, workers: int | None = None, scheduler: s
     if note:
         print(note, file=sys.stderr)
     points = sw.check()  # every point's scenario, before anything flies
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    from bridge import runfolder
+
+    try:
+        out = runfolder.make(out)
+    except runfolder.RunFolderError as exc:
+        raise sweep_spec.SweepError(str(exc)) from None
     meta = out / "sweep.json"
     if meta.exists():
         old = json.loads(meta.read_text())

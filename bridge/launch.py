@@ -249,8 +249,7 @@ def run(*, vehicles: int | None = None, scenario: str | Path | None = None, dura
     hosts = fleetfile.for_fleet(fleetfile.load(fleet_file) if fleet_file else None, sc.vehicles, bind)
     if sign_key is not None:
         load_key(sign_key)  # a bad key file is named before anything starts
-    out = Path(out) if out else default_out(sc)
-    out.mkdir(parents=True, exist_ok=True)
+    out = runfolder.make(Path(out) if out else default_out(sc))
     with open(out / "scenario.toml", "wb") as fh:
         tomli_w.dump(sc.to_dict(), fh)
     watch = (overrun.OverrunWatch(sc.vehicles, sc.control_rate_hz, runfolder.REALTIME_MISSED_PCT_MAX,
@@ -430,7 +429,7 @@ def main(argv: list[str] | None = None) -> int:
                   plots=not a.no_plots, quiet=False, bind=a.bind, fleet_file=a.fleet, use_lanes=not a.no_lanes,
                   api_port_base=a.api_port_base, motor_failures=a.motor_failure, on_overrun=a.on_overrun,
                   tick_load_ms=a.tick_load_ms, warm_start=not a.cold_start, pack=a.pack, tlog=not a.no_tlog)
-    except (scenario_mod.ScenarioError, netio.EndpointError, SigningError) as exc:
+    except (scenario_mod.ScenarioError, netio.EndpointError, SigningError, runfolder.RunFolderError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     print(summary(res))

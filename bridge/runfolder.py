@@ -17,6 +17,23 @@ from analysis import metrics as fom
 from bridge import tlog, trajectory
 
 
+class RunFolderError(ValueError):
+    """A run folder cannot be made where it was asked for; the message names it and why."""
+
+
+def make(folder: Path, option: str = "--out") -> Path:
+    """`folder` made (with its parents) if it is not there; RunFolderError if a file is in the
+    way or the system refuses, naming `option` (the command-line option that gave it)."""
+    folder = Path(folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise RunFolderError(f"{option} {folder}: a file of that name is in the way; give a folder") from None
+    except OSError as exc:
+        raise RunFolderError(f"{option} {folder}: cannot make the folder ({exc.strerror})") from None
+    return folder
+
+
 def merge_trajectory(run: Path, sc, write: bool = True) -> dict[str, np.ndarray]:
     """vehicle<i>.rows -> trajectory.csv, rows ordered by (time, vehicle); complete records
     only; write False: no trajectory.csv (a flight whose run folder is not kept, a sweep's).

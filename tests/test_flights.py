@@ -220,6 +220,16 @@ def test_bad_options_are_named_before_anything_starts(args, field, tmp_path):
     assert not (tmp_path / "run").exists()
 
 
+def test_an_out_folder_that_cannot_be_made_is_named_with_why(tmp_path, capsys):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder\n")
+    assert launch.main(["--out", str(blocker), "--duration", "1"]) == 2
+    assert f"--out {blocker}: a file of that name is in the way" in capsys.readouterr().err
+    assert launch.main(["--out", str(blocker / "run"), "--duration", "1"]) == 2
+    assert f"--out {blocker / 'run'}: cannot make the folder (Not a directory)" in capsys.readouterr().err
+    assert blocker.read_text() == "not a folder\n"
+
+
 def test_unknown_scenario_key_is_rejected(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text('name = "x"\n[formation]\nspeed_m_s = 0.5\nsped = 1\n')

@@ -177,6 +177,9 @@ def test_workers_and_cpus_that_cannot_be_placed_are_refused_before_anything_flie
     assert sweep.main([str(spec), "--out", str(tmp_path / "c"), "--cpus-per-worker", "0"]) == 2
     assert "--cpus-per-worker must be 1 or more, got 0" in capsys.readouterr().err
     assert not any((tmp_path / d).exists() for d in "abc")
+    (tmp_path / "a-file").write_text("")
+    with pytest.raises(sweep_spec.SweepError, match="a file of that name is in the way"):
+        sweep.run(spec, tmp_path / "a-file", quiet=True)
     # more workers than CPUs may be asked for, and the sweep says what it means
     over = sweep._placement(n + 1, None, None)
     assert over[:2] == (n + 1, 1) and f"{n + 1} workers on {n} CPU" in sweep._shared_cpus_note(over)
