@@ -22,14 +22,13 @@ import tomli_w
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from bridge import launch, scenario as scenario_mod  # noqa: E402
+from bridge import launch, runfolder, scenario as scenario_mod  # noqa: E402
 
 DEFAULT = scenario_mod.SCENARIO_DIR / "chain_six.toml"
 
 
 def run(out: str | Path, scenario: str | Path = DEFAULT) -> dict:
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = runfolder.make(out)
     result: dict = {"scenario": str(scenario), "topologies": {}}
     for kind in ("chain", "star"):
         sc = scenario_mod.with_overrides(scenario_mod.load(scenario), topology=kind)
@@ -73,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
     a = p.parse_args(argv)
     try:
         r = run(a.out, a.scenario)
-    except scenario_mod.ScenarioError as exc:
+    except (scenario_mod.ScenarioError, runfolder.RunFolderError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     print(f"{'vehicle':>8} {'chain steady':>14} {'star steady':>12} {'chain peak':>11} {'star peak':>10}")

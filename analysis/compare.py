@@ -21,7 +21,7 @@ import numpy as np
 
 from aircraft import model as aircraft_model
 from analysis import plots, reference
-from bridge import launch, scenario as scenario_mod, trajectory
+from bridge import launch, runfolder, scenario as scenario_mod, trajectory
 from controllers import registry
 
 BOUND_M = 0.05
@@ -46,8 +46,7 @@ def run(out: str | Path, scenario: str | Path | None = None, law: str = "trackin
         wind_speed: float | None = None, sil_run: str | Path | None = None) -> dict:
     """Compare a SIL flight with the reference; sil_run: an existing run folder to use
     (its scenario.toml decides the flight), else the SIL flies the scenario into OUT/sil."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = runfolder.make(out)
     if sil_run is None:
         sil_run = out / "sil"
         res = launch.run(scenario=scenario, law=law, vehicles=vehicles, wind_speed=wind_speed, out=sil_run,
@@ -102,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
     a = p.parse_args(argv)
     try:
         r = run(a.out, a.scenario, a.law, a.vehicles)
-    except scenario_mod.ScenarioError as exc:
+    except (scenario_mod.ScenarioError, runfolder.RunFolderError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     for v, d in r["max_deviation_m"].items():

@@ -212,8 +212,7 @@ def run(out: str | Path, law: str | None = "tracking", vehicles: int | None = 3,
     sc = scenario_mod.load(scenario or scenario_mod.DEFAULT_SCENARIO)
     sc = scenario_mod.with_overrides(sc, duration_s=duration_s, law=law, vehicles=vehicles, vehicle=vehicle,
                                      motor_failures=scenario_mod.motor_failure_options(motor_failures))
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = runfolder.make(out)
     rows: list[str] = []
     m = fly(sc, rows=rows, drag=drag)
     (out / "trajectory.csv").write_text(trajectory.header(aircraft_model.most_rotors(sc.airframes)) + "".join(rows))
@@ -254,7 +253,7 @@ def main(argv: list[str] | None = None) -> int:
     a = p.parse_args(argv)
     try:
         m = run(a.out, a.law, a.vehicles, a.scenario, a.duration, a.drag, a.vehicle, a.motor_failure)
-    except scenario_mod.ScenarioError as exc:
+    except (scenario_mod.ScenarioError, runfolder.RunFolderError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except LawFailure as exc:

@@ -73,3 +73,13 @@ def test_wind_study_names_bad_options(tmp_path, capsys):
     assert wind_study.main(["--speeds", "a,b", "--out", str(tmp_path)]) == 2
     assert "--speeds" in capsys.readouterr().err
     assert wind_study.main(["--laws", "pid", "--out", str(tmp_path)]) == 2
+
+
+@pytest.mark.parametrize("module", ["compare", "chain_study", "reference", "wind_study"])
+def test_a_study_whose_out_folder_cannot_be_made_says_why(module, tmp_path, capsys):
+    import importlib
+
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    assert importlib.import_module(f"analysis.{module}").main(["--out", str(blocker)]) == 2
+    assert f"--out {blocker}: a file of that name is in the way" in capsys.readouterr().err
