@@ -75,3 +75,14 @@ def slot_errors(traj: dict[str, np.ndarray], window_s: float) -> list[dict]:
         out.append({"vehicle": int(v), "final_slot_error_m": float(err[-1]),
                     "steady_slot_error_m": float(err[late].max()), "peak_slot_error_m": float(err.max())})
     return out
+
+
+def furthest_from_slots(final_errors: dict[int, float], limit: int) -> list[int]:
+    """The vehicles a figure or a table shows of a fleet, in order: all of them up to `limit`;
+    beyond, the leader (the first) and the limit - 1 followers with the largest final slot
+    error (m; ties in vehicle order)."""
+    vehicles = sorted(final_errors)
+    if len(vehicles) <= limit:
+        return vehicles
+    followers = sorted(vehicles[1:], key=lambda v: -final_errors[v])[:limit - 1]
+    return sorted([vehicles[0], *followers])

@@ -10,6 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from analysis import metrics  # noqa: E402
 from bridge import trajectory  # noqa: E402
 
 AXES = (("x_east_m", "xd_east_m", "x (east), m"), ("y_north_m", "yd_north_m", "y (north), m"),
@@ -21,13 +22,8 @@ LEGEND_VEHICLES = 10  # vehicles named one by one in a legend; a larger fleet's 
 def shown_vehicles(traj: dict, limit: int = RESPONSE_COLUMNS) -> list[int]:
     """The vehicles a per-vehicle figure shows, in order: all of them up to `limit`; beyond,
     the leader and the limit - 1 followers furthest from their slots at the end."""
-    vehicles = [int(v) for v in np.unique(traj["vehicle"])]
-    if len(vehicles) <= limit:
-        return vehicles
-    last = traj["t_s"] == traj["t_s"].max()
-    final = {int(v): e for v, e in zip(traj["vehicle"][last], traj["slot_error_m"][last])}
-    followers = sorted((v for v in vehicles[1:] if v in final), key=lambda v: -final[v])[:limit - 1]
-    return sorted([vehicles[0], *followers])
+    final = {int(v): float(traj["slot_error_m"][traj["vehicle"] == v][-1]) for v in np.unique(traj["vehicle"])}
+    return metrics.furthest_from_slots(final, limit)
 
 
 def time_response(traj: dict, path: Path, reference: dict | None = None, title: str = "") -> None:

@@ -37,6 +37,7 @@ import time
 from pathlib import Path
 
 from analysis import sweep_spec
+from bridge import runfolder
 
 SUMMARY_METRICS = ("steady_error_m", "settle_time_s", "max_tilt_deg", "min_separation_m", "link_loss_total")
 # metrics of how a flight ran, not of what it flew (they differ from run to run, or from a
@@ -222,8 +223,6 @@ def run(sweep_file, out: str | Path, *, workers: int | None = None, scheduler: s
     if note:
         print(note, file=sys.stderr)
     points = sw.check()  # every point's scenario, before anything flies
-    from bridge import runfolder
-
     try:
         out = runfolder.make(out)
     except runfolder.RunFolderError as exc:

@@ -26,6 +26,7 @@ from bridge import fleet_start, fleetfile, lanes, netio, overrun, runfolder, sce
 from bridge.fleet import Fleet, NodeFailed
 from bridge.spawner import Spawner, SpawnerError
 from aircraft import model as aircraft_model
+from analysis import metrics as fom
 from controllers import registry
 from controllers.law import Airframe
 from controllers.signing import SigningError, load_key
@@ -352,10 +353,9 @@ def summary(res: RunResult) -> str:
     if len(crashes) > 10:
         lines.append(f"  ... and {len(crashes) - 10} more crashes (metrics.json: crashes)")
     per_vehicle = m.get("per_vehicle", [])
-    shown = per_vehicle
-    if len(per_vehicle) > SUMMARY_VEHICLES:  # the leader and the followers furthest from their slots
-        worst = sorted(per_vehicle[1:], key=lambda v: -v["final_slot_error_m"])[:SUMMARY_VEHICLES - 1]
-        shown = [per_vehicle[0], *sorted(worst, key=lambda v: v["vehicle"])]
+    keep = set(fom.furthest_from_slots({v["vehicle"]: v["final_slot_error_m"] for v in per_vehicle}, SUMMARY_VEHICLES))
+    shown = [v for v in per_vehicle if v["vehicle"] in keep]
+    if len(shown) < len(per_vehicle):
         lines.append(f"  the leader and the {len(shown) - 1} of {len(per_vehicle) - 1} followers furthest from their "
                      "slots (metrics.json: per_vehicle has every vehicle)")
     lines.append("  vehicle  final slot error  max tilt  thrust range")
