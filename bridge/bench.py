@@ -303,6 +303,13 @@ def fdm_after_idle(o, gaps_ms=(1.0, 11.1), n: int = 200) -> dict:
     return out
 
 
+def host_speed(runs: int = 3) -> float:
+    """The floor's real-time factor now (median of `runs`): this host's own speed at this
+    moment. A shared VM's moves by 2x within an hour, so the bench takes it before each of
+    its long sections, and a figure is best read against the floor measured beside it."""
+    return _median([floor_once(3) for _ in range(runs)])
+
+
 def run(runs: int = 5, sizes=(1, 3, 10, 30), rt_sizes=(3, 10, 20), rt_duration_s: float = 10.0,
         log=lambda m: print(m, file=sys.stderr, flush=True), sweep_flights: int = 24,
         scale_sizes=(40, 60, 100), startup_sizes=(3, 30, 100), lockstep_big: int = 100,
@@ -319,6 +326,7 @@ def run(runs: int = 5, sizes=(1, 3, 10, 30), rt_sizes=(3, 10, 20), rt_duration_s
     log("the floor: one process, no sockets ...")
     out["floor_rtf_3"] = _median([floor_once(3) for _ in range(runs)])
     out["sil_over_floor"] = out["floor_rtf_3"] / out["rtf_3"]
+    out["host_speed"] = {"start": out["floor_rtf_3"]}  # floor_rtf_3 before each long section, and at the end
     best = min(sil3, key=lambda r: abs(r["rtf"] - out["rtf_3"]))["nodes"]
     out["period_breakdown_3"] = {"per_vehicle_in_flight": best, "alone_us": pieces()}
     out["rtf_by_n"], out["cpu_us_by_n"] = {}, {}
@@ -347,6 +355,7 @@ def run(runs: int = 5, sizes=(1, 3, 10, 30), rt_sizes=(3, 10, 20), rt_duration_s
                                                                           "commands_sent", "commands_handled")}
     out["realtime_flood_3"]["worst_missed_share"] = max(r["missed_share"] for r in rs)
     # Fleets at scale: one run each (a 100-vehicle realtime flight takes most of a minute).
+    out["host_speed"]["fleets_at_scale"] = host_speed()
     out["startup_by_n"] = {}
     for n in startup_sizes:
         log(f"start-up, {n} vehicles, warm and cold ...")
@@ -369,6 +378,7 @@ def run(runs: int = 5, sizes=(1, 3, 10, 30), rt_sizes=(3, 10, 20), rt_duration_s
             log(f"{n} vehicles, realtime {rt_duration_s:g} s, in packs of {k} ...")
             out["realtime_at_scale_packed"][str(n)] = at_scale_once(n, rt_duration_s, realtime=True, pack=k)
     if sweep_flights:
+        out["host_speed"]["sweeps"] = host_speed()
         out["sweep_by_workers"] = {}
         for w in (2, 1):
             log(f"a sweep of {sweep_flights} flights on {w} Dask worker(s) ...")
@@ -380,6 +390,7 @@ def run(runs: int = 5, sizes=(1, 3, 10, 30), rt_sizes=(3, 10, 20), rt_duration_s
         out["sweep_cpu_per_flight_s"] = two["cpu_per_flight_s"]
         out["sweep_speedup_2_over_1"] = two["flights_per_s"] / one["flights_per_s"]
         out["sweep_speedup_2_over_1_same_cpus"] = two["flights_per_s"] / one_cpu["flights_per_s"]
+    out["host_speed"]["end"] = host_speed()
     return out
 
 
@@ -391,6 +402,10 @@ def table(r: dict) -> str:
              f"| the whole command, start-up included | {r['command_s_3']:.2f} s |",
              f"| floor_rtf_3: same FDMs and laws, one process, no sockets | {r['floor_rtf_3']:.1f}x |",
              f"| SIL time / floor time | {r['sil_over_floor']:.2f} |"]
+    if r.get("host_speed"):
+        when = " / ".join(k.replace("_", " ") for k in r["host_speed"])
+        lines.append(f"| this host's speed through the run (floor_rtf_3 at {when}) | "
+                     + " / ".join(f"{v:.1f}x" for v in r["host_speed"].values()) + " |")
     for n, v in r["rtf_by_n"].items():
         cpu = r.get("cpu_us_by_n", {}).get(n)
         per = f" (CPU per vehicle-period: controller {cpu['controller']:.0f} us, sim {cpu['sim']:.0f} us)" if cpu else ""

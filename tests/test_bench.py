@@ -40,7 +40,10 @@ def test_bench_reports_every_figure():
     assert packed["pack"] == 2 and 0.0 <= packed["missed_pct"] <= 100.0 and packed["cpu_us_per_vehicle_period"] > 0
     per_cpu = -(-2 // len(lanes.usable_cpus()))  # the large lockstep fleet: a pack per CPU
     assert r["lockstep_big_packed"]["pack"] == per_cpu and r["lockstep_big_packed"]["rtf"] > 0
+    assert list(r["host_speed"]) == ["start", "fleets_at_scale", "sweeps", "end"]
+    assert r["host_speed"]["start"] == r["floor_rtf_3"] and all(v > 0 for v in r["host_speed"].values())
     text = bench.table(r)
+    assert "this host's speed through the run (floor_rtf_3 at start / fleets at scale / sweeps / end)" in text
     assert "rtf_3" in text and "floor" in text and "without lanes" in text and "commands at the leader" in text
     assert "start-up, 2 vehicles" in text and "lockstep, 2 vehicles, warm-started" in text
     assert "realtime 90 Hz, 2 vehicles: missed" in text
