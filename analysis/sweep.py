@@ -358,6 +358,11 @@ def summarize(fields: list[str], rows: list[dict]) -> dict:
     ok = [r for r in rows if not r["error"]]
     out: dict = {"flights": len(rows), "failed": len(rows) - len(ok), "fields": fields, "metrics": {}, "by_field": {},
                  "cpu_per_flight_s": _mean([r["cpu_s"] for r in rows]), "wall_per_flight_s": _mean([r["wall_s"] for r in rows])}
+    errors: dict = {}
+    for r in rows:
+        if r["error"]:
+            errors[r["error"]] = errors.get(r["error"], 0) + 1
+    out["errors"] = dict(sorted(errors.items(), key=lambda e: -e[1]))  # each failure's message: how many flights
     for m in SUMMARY_METRICS:
         vals = [r["metrics"].get(m) for r in ok if isinstance(r["metrics"].get(m), (int, float))]
         if vals:
@@ -433,8 +438,22 @@ def main(argv: list[str] | None = None) -> int:
     except SweepStopped:
         print("\nstopped: the finished flights are in results.csv; run again to go on", file=sys.stderr)
         return 130
-    print(f"{s['flights']} flights, {s['failed']} failed -> {Path(a.out) / 'results.csv'}")
+    print(closing_lines(s, Path(a.out)))
     return 1 if s["failed"] else 0
+
+
+def closing_lines(s: dict, out: Path, errors_shown: int = 3) -> str:
+    """What a finished sweep prints: flights, failures and cost, and why the most common
+    failures failed (every row's error is in results.csv)."""
+    cost = (f", {s['cpu_per_flight_s']:.2f} s of CPU and {s['wall_per_flight_s']:.1f} s a flight"
+            if s.get("cpu_per_flight_s") is not None and s.get("wall_per_flight_s") is not None else "")
+    lines = [f"{s['flights']} flights, {s['failed']} failed{cost} -> {out / 'results.csv'}"]
+    errors = list(s.get("errors", {}).items())
+    for text, n in errors[:errors_shown]:
+        lines.append(f"  {n} failed: {text}")
+    if len(errors) > errors_shown:
+        lines.append(f"  ... and {len(errors) - errors_shown} other errors (results.csv: error)")
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

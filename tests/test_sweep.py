@@ -157,11 +157,26 @@ def test_a_failing_flight_is_a_row_with_its_error_not_the_end_of_the_sweep(tmp_p
         rows = {r["law"]: r for r in csv.DictReader(fh)}
     assert rows["tracking"]["error"] == ""
     assert "diverged" in rows["breaking:Breaks"]["error"] and "vehicle" in rows["breaking:Breaks"]["error"]
+    assert s["errors"] == {rows["breaking:Breaks"]["error"]: 1}
+    text = sweep.closing_lines(s, tmp_path / "out")
+    assert text.startswith("2 flights, 1 failed, ") and f"  1 failed: {rows['breaking:Breaks']['error']}" in text
     # one worker on one CPU: its flights were pinned there, and the triangle flew as one pack
     first = sorted(os.sched_getaffinity(0))[0]
     jsonl = [json.loads(line) for line in (tmp_path / "out" / "results.jsonl").read_text().splitlines()]
     assert [r["cpus"] for r in jsonl] == [[first], [first]]
     assert rows["tracking"]["pack"] == "3"
+
+
+def test_the_closing_lines_name_the_most_common_failures():
+    s = {"flights": 10, "failed": 6, "cpu_per_flight_s": 1.04, "wall_per_flight_s": 1.5,
+         "errors": {"law 'x' failed": 3, "node died": 1, "timeout": 1, "another": 1}}
+    text = sweep.closing_lines(s, Path("out"))
+    assert text.splitlines() == [
+        f"10 flights, 6 failed, 1.04 s of CPU and 1.5 s a flight -> {Path('out') / 'results.csv'}",
+        "  3 failed: law 'x' failed", "  1 failed: node died", "  1 failed: timeout",
+        "  ... and 1 other errors (results.csv: error)"]
+    assert sweep.closing_lines({"flights": 0, "failed": 0, "cpu_per_flight_s": None, "wall_per_flight_s": None,
+                                "errors": {}}, Path("out")) == f"0 flights, 0 failed -> {Path('out') / 'results.csv'}"
 
 
 def test_workers_and_cpus_that_cannot_be_placed_are_refused_before_anything_flies(tmp_path, capsys):
