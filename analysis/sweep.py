@@ -34,6 +34,7 @@ import resource
 import shutil
 import sys
 import time
+from collections import Counter
 from pathlib import Path
 
 from analysis import sweep_spec
@@ -358,11 +359,8 @@ def summarize(fields: list[str], rows: list[dict]) -> dict:
     ok = [r for r in rows if not r["error"]]
     out: dict = {"flights": len(rows), "failed": len(rows) - len(ok), "fields": fields, "metrics": {}, "by_field": {},
                  "cpu_per_flight_s": _mean([r["cpu_s"] for r in rows]), "wall_per_flight_s": _mean([r["wall_s"] for r in rows])}
-    errors: dict = {}
-    for r in rows:
-        if r["error"]:
-            errors[r["error"]] = errors.get(r["error"], 0) + 1
-    out["errors"] = dict(sorted(errors.items(), key=lambda e: -e[1]))  # each failure's message: how many flights
+    # each failure's message: how many flights it ended, the most common first
+    out["errors"] = dict(Counter(r["error"] for r in rows if r["error"]).most_common())
     for m in SUMMARY_METRICS:
         vals = [r["metrics"].get(m) for r in ok if isinstance(r["metrics"].get(m), (int, float))]
         if vals:

@@ -324,7 +324,7 @@ def run(runs: int = 5, sizes=(1, 3, 10, 30), rt_sizes=(3, 10, 20), rt_duration_s
     log("the whole command, start-up included ...")
     out["command_s_3"] = _median([command_once(3) for _ in range(runs)])
     log("the floor: one process, no sockets ...")
-    out["floor_rtf_3"] = _median([floor_once(3) for _ in range(runs)])
+    out["floor_rtf_3"] = host_speed(runs)
     out["sil_over_floor"] = out["floor_rtf_3"] / out["rtf_3"]
     out["host_speed"] = {"start": out["floor_rtf_3"]}  # floor_rtf_3 before each long section, and at the end
     best = min(sil3, key=lambda r: abs(r["rtf"] - out["rtf_3"]))["nodes"]
