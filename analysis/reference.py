@@ -39,17 +39,17 @@ MAX_STEP_S = 0.002
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     """(N, 4) scalar-first unit quaternions -> (N, 3, 3) rotation matrices (body into world)."""
     w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1),
-    ], axis=-2)
+    R = np.empty((q.shape[0], 3, 3))
+    R[:, 0, 0], R[:, 0, 1], R[:, 0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
+    R[:, 1, 0], R[:, 1, 1], R[:, 1, 2] = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
+    R[:, 2, 0], R[:, 2, 1], R[:, 2, 2] = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+    return R
 
 
 @dataclass
 class RigidBodies:
     """N rigid bodies with state rows [r(3), v(3), q(4), w(3)] in ENU / FLU; mass (kg),
-    inertia (kg m^2, body X, Y, Z) and drag area (m^2) per body, one row each."""
+    inertia (kg m^2, body X, Y, Z) and drag area (m^2) per body, one row each; fixed once made."""
 
     mass: np.ndarray  # (N,)
     inertia: np.ndarray  # (N, 3)
@@ -58,21 +58,37 @@ class RigidBodies:
     air_density: float = 1.225
     wind_enu: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
+    def __post_init__(self) -> None:
+        self.has_drag = bool(np.any(self.drag_area))  # decided once: deriv runs 24 times a period
+
     def deriv(self, x: np.ndarray, wrench: np.ndarray) -> np.ndarray:
-        v, q, w = x[:, 3:6], x[:, 6:10], x[:, 10:13]
-        f, tau = wrench[:, 0], wrench[:, 1:4]
-        R = quat_to_matrix(q)
-        acc = (f / self.mass)[:, None] * R[:, :, 2]
-        acc[:, 2] -= self.g
-        if np.any(self.drag_area):
-            rel = v - self.wind_enu
+        # Component by component on (N,) columns: numpy's cross and stack cost more than the
+        # arithmetic on a few bodies, and these are the same operations in the same order.
+        qw, qx, qy, qz = x[:, 6], x[:, 7], x[:, 8], x[:, 9]
+        wx, wy, wz = x[:, 10], x[:, 11], x[:, 12]
+        d = np.empty_like(x)
+        d[:, 0:3] = x[:, 3:6]
+        fm = wrench[:, 0] / self.mass  # along the body's z axis, R e3
+        d[:, 3] = fm * (2 * (qx * qz + qw * qy))
+        d[:, 4] = fm * (2 * (qy * qz - qw * qx))
+        d[:, 5] = fm * (1 - 2 * (qx * qx + qy * qy))
+        d[:, 5] -= self.g
+        if self.has_drag:
+            rel = x[:, 3:6] - self.wind_enu
             k = 0.5 * self.air_density * self.drag_area / self.mass
-            acc -= k[:, None] * np.linalg.norm(rel, axis=1)[:, None] * rel
-        qw, qv = q[:, :1], q[:, 1:]
-        qdot = 0.5 * np.concatenate([-np.sum(qv * w, axis=1, keepdims=True), qw * w + np.cross(qv, w)], axis=1)
-        iw = w * self.inertia
-        wdot = (tau - np.cross(w, iw)) / self.inertia
-        return np.concatenate([v, acc, qdot, wdot], axis=1)
+            d[:, 3:6] -= k[:, None] * np.linalg.norm(rel, axis=1)[:, None] * rel
+        # q' = 1/2 q (x) [0, w]
+        d[:, 6] = 0.5 * -np.add.reduce(x[:, 7:10] * x[:, 10:13], axis=1)
+        d[:, 7] = 0.5 * (qw * wx + (qy * wz - qz * wy))
+        d[:, 8] = 0.5 * (qw * wy + (qz * wx - qx * wz))
+        d[:, 9] = 0.5 * (qw * wz + (qx * wy - qy * wx))
+        # I w' = tau - w x (I w), I diagonal
+        ix, iy, iz = self.inertia[:, 0], self.inertia[:, 1], self.inertia[:, 2]
+        hx, hy, hz = wx * ix, wy * iy, wz * iz
+        d[:, 10] = (wrench[:, 1] - (wy * hz - wz * hy)) / ix
+        d[:, 11] = (wrench[:, 2] - (wz * hx - wx * hz)) / iy
+        d[:, 12] = (wrench[:, 3] - (wx * hy - wy * hx)) / iz
+        return d
 
     def rk4(self, x: np.ndarray, wrench: np.ndarray, h: float) -> np.ndarray:
         k1 = self.deriv(x, wrench)
@@ -80,7 +96,8 @@ class RigidBodies:
         k3 = self.deriv(x + 0.5 * h * k2, wrench)
         k4 = self.deriv(x + h * k3, wrench)
         x = x + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-        x[:, 6:10] /= np.linalg.norm(x[:, 6:10], axis=1, keepdims=True)
+        q = x[:, 6:10]
+        q /= np.sqrt(np.add.reduce(q * q, axis=1, keepdims=True))  # np.linalg.norm's own sum, without its checks
         return x
 
 

@@ -20,6 +20,33 @@ def _parse(rows):
     return trajectory.read_lines(rows, len(aircraft_model.load().rotors))
 
 
+def test_the_rigid_body_derivative_is_the_papers_equations():
+    """Eqs. 1-6 with known values: a rolled body's thrust, Euler's equations, the
+    quaternion's rate, and drag against the air (ENU, FLU, SI)."""
+    mass, inertia = np.array([2.0, 2.0]), np.array([[1.0, 2.0, 3.0], [1.0, 2.0, 3.0]])
+    bodies = reference.RigidBodies(mass, inertia, 9.8, drag_area=np.array([0.0, 0.1]), wind_enu=np.array([0.0, 0.0, 0.0]))
+    x = np.zeros((2, 13))
+    half = np.radians(30.0) / 2
+    x[0, 6:10] = [np.cos(half), np.sin(half), 0.0, 0.0]  # rolled 30 deg about the body's X
+    x[1, 6] = 1.0
+    x[1, 3:6] = [2.0, 0.0, 0.0]  # 2 m/s east in still air
+    x[1, 10:13] = [1.0, 2.0, 3.0]
+    wrench = np.array([[20.0, 0.0, 0.0, 0.0], [19.6, 0.0, 0.0, 0.0]])
+    d = bodies.deriv(x, wrench)
+    # r'' = f/m R e3 - g e3: the rolled thrust pushes south (-Y) and holds less than g
+    assert d[0, 3:6] == pytest.approx([0.0, -10.0 * np.sin(np.radians(30.0)), 10.0 * np.cos(np.radians(30.0)) - 9.8])
+    assert d[1, 0:3] == pytest.approx([2.0, 0.0, 0.0])
+    # level, f = m g: only drag, 1/2 rho A |v| v / m against the motion
+    assert d[1, 3:6] == pytest.approx([-0.5 * 1.225 * 0.1 * 2.0 * 2.0 / 2.0, 0.0, 0.0])
+    # q' = 1/2 q (x) [0, w] at the identity
+    assert d[1, 6:10] == pytest.approx([0.0, 0.5, 1.0, 1.5])
+    # I w' = -w x (I w): I w = (1, 4, 9), w x I w = (6, -6, 2)
+    assert d[1, 10:13] == pytest.approx([-6.0, 3.0, -2.0 / 3.0])
+    # and a 90 deg yaw turns the body's X (forward) onto north
+    q = np.array([[np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)]])
+    assert reference.quat_to_matrix(q)[0] @ np.array([1.0, 0.0, 0.0]) == pytest.approx([0.0, 1.0, 0.0])
+
+
 def test_altitude_step_has_specified_overshoot_and_peak_time():
     # A 0.5 m altitude step, unsaturated: f = m (g + k1 0.5) = 27.6 N < f_max = 40 N.
     sc = scenario_mod.from_dict({
