@@ -56,6 +56,11 @@ class SweepStopped(Exception):
     """Ctrl-C."""
 
 
+class ClusterLost(RuntimeError):
+    """The cluster can no longer fly the sweep (its scheduler went, or a flight was lost
+    with it): the finished rows stay, and the same command resumes."""
+
+
 # --- on a worker -----------------------------------------------------------------------------
 def _cpu_s() -> float:
     own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -122,7 +127,7 @@ def fly_point(task: dict) -> dict:
     try:
         cpu = _cpu_s() + (spawner.cpu_s() if spawner else 0.0) - c0  # every process of the flight
     except Exception:  # the server went with the flight: its CPU is not known
-        cpu = math.nan
+        cpu = None
     if not task.get("keep"):
         for p in out.iterdir():
             if p.name != "metrics.json":
@@ -184,8 +189,12 @@ def write_csv(path: Path, fields: list[str], rows: list[dict]) -> None:
             values = dict(r["values"])
             w.writerow([values.get(f, "") for f in fields] + [r["seed"]]
                        + ["" if r["metrics"].get(k) is None else r["metrics"][k] for k in metric_cols]
-                       + [f"{r['wall_s']:.3f}", f"{r['cpu_s']:.3f}", r.get("worker", ""), r["error"]])
+                       + [_seconds(r["wall_s"]), _seconds(r["cpu_s"]), r.get("worker", ""), r["error"]])
     tmp.replace(path)
+
+
+def _seconds(x) -> str:
+    return "" if x is None or not math.isfinite(x) else f"{x:.3f}"
 
 
 class Progress:
@@ -295,7 +304,7 @@ def _fly(sw, todo, out: Path, jsonl: Path, rows: list[dict], *, placement, sched
     import logging
 
     import dask
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import Client, KilledWorker, LocalCluster, as_completed
 
     cluster = None
     per_worker, cpus = None, None
@@ -307,16 +316,29 @@ def _fly(sw, todo, out: Path, jsonl: Path, rows: list[dict], *, placement, sched
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                                    dashboard_address=None, silence_logs=logging.ERROR)
         client = Client(cluster)
-    futures = []
+    futures, lost = [], False
     try:
         tasks = [{"key": p.key, "values": [list(v) for v in p.values], "seed": p.seed,
                   "scenario": sw.scenario_dict(p), "out": str(out / "flights" / p.key), "keep": keep,
                   "cpus_per_worker": per_worker, "cpus": cpus} for p in todo]
-        futures = [client.submit(fly_point, t, key=f"flight-{t['key']}", pure=False) for t in tasks]
+        # one submission for all: the scheduler then sees them as one group and queues them, each
+        # worker holding only what it flies (a worker that dies loses no more than that)
+        futures = client.map(fly_point, tasks, key=[f"flight-{t['key']}" for t in tasks], pure=False)
+        task_of = {f.key: t for f, t in zip(futures, tasks)}
         with open(jsonl, "a") as fh:
             last_csv = time.monotonic()
             for fut in as_completed(futures):
-                row = fut.result()
+                try:
+                    row = fut.result()
+                except KilledWorker as exc:  # a worker that died is replaced, and its flight flown again: a
+                    # flight that every worker flying it died under is a row with its error, as a bad point
+                    row = lost_row(task_of[fut.key], exc)
+                except Exception as exc:  # the scheduler has gone, say: no flight can be trusted to end
+                    lost = True
+                    why = (str(exc).splitlines() or [""])[0]
+                    raise ClusterLost(f"the cluster lost flight {task_of[fut.key]['key']} ({type(exc).__name__}: {why}); "
+                                      f"the {len(rows)} finished flights are in results.csv, and the same command "
+                                      "goes on from there") from None
                 fh.write(json.dumps(row) + "\n")
                 fh.flush()
                 rows.append(row)
@@ -330,10 +352,22 @@ def _fly(sw, todo, out: Path, jsonl: Path, rows: list[dict], *, placement, sched
         client.run(_stop_flights)  # each worker stops the fleets it is flying: no process is left
         raise SweepStopped() from None
     finally:
+        if lost:  # closing cuts the client's reconnection short, which it would log as an error
+            logging.getLogger("distributed.client").setLevel(logging.CRITICAL)
         client.close()
         if cluster is not None:
             cluster.close()
             _stop_resource_tracker()
+
+
+def lost_row(task: dict, exc) -> dict:
+    """The row of a flight whose workers all died while flying it (Dask's KilledWorker)."""
+    tries = getattr(exc, "allowed_failures", None)
+    last = getattr(getattr(exc, "last_worker", None), "address", "")
+    why = (f"every worker that flew it died ({tries + 1} tr{'y' if tries == 0 else 'ies'}, the last {last})"
+           if tries is not None else str(exc))
+    return {"key": task["key"], "values": task["values"], "seed": task["seed"], "wall_s": None,
+            "cpu_s": None, "error": f"KilledWorker: {why}", "worker": last, "cpus": [], "metrics": {}}
 
 
 def _stop_resource_tracker() -> None:
@@ -375,7 +409,7 @@ def summarize(fields: list[str], rows: list[dict]) -> dict:
 
 
 def _mean(xs):
-    xs = [x for x in xs if x is not None]
+    xs = [x for x in xs if x is not None and math.isfinite(x)]  # a lost flight's time is not known
     return sum(xs) / len(xs) if xs else None
 
 
@@ -436,6 +470,9 @@ def main(argv: list[str] | None = None) -> int:
     except SweepStopped:
         print("\nstopped: the finished flights are in results.csv; run again to go on", file=sys.stderr)
         return 130
+    except ClusterLost as exc:
+        print(f"\nerror: {exc}", file=sys.stderr)
+        return 1
     print(closing_lines(s, Path(a.out)))
     return 1 if s["failed"] else 0
 

@@ -167,6 +167,136 @@ def test_a_failing_flight_is_a_row_with_its_error_not_the_end_of_the_sweep(tmp_p
     assert rows["tracking"]["pack"] == "3"
 
 
+WORKER_KILLING_LAW = '''
+import os
+import signal
+
+from controllers.law import PositionLaw, ThrustCommand
+
+
+def _dask_worker():
+    """The nearest ancestor of this process that is a Dask worker (a multiprocessing spawn)."""
+    pid = os.getppid()
+    while pid > 1:
+        with open(f"/proc/{pid}/cmdline", "rb") as fh:
+            if b"multiprocessing.spawn" in fh.read():
+                return pid
+        with open(f"/proc/{pid}/stat") as fh:
+            pid = int(fh.read().rsplit(")", 1)[1].split()[1])
+    return None
+
+
+class KillsItsWorker(PositionLaw):
+    """Hovers, and at 1 s kills the Dask worker flying it: a node that dies under a flight."""
+
+    def update(self, inp):
+        if inp.t > 1.0:
+            worker = _dask_worker()
+            if worker is not None:
+                os.kill(worker, signal.SIGKILL)
+        return ThrustCommand(self.airframe.mass_kg * self.airframe.g_m_s2, (0.0, 0.0, 1.0))
+'''
+
+
+@pytest.mark.flight
+def test_a_flight_whose_worker_dies_is_a_row_and_the_sweep_goes_on(tmp_path, monkeypatch):
+    import dask
+
+    (tmp_path / "laws").mkdir()
+    (tmp_path / "laws" / "killer.py").write_text(WORKER_KILLING_LAW)
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(tmp_path / "laws"), os.environ.get("PYTHONPATH", "")]))
+    sys.path.insert(0, str(tmp_path / "laws"))
+    spec = _spec(tmp_path, 'scenario = "paper_triangle"\n[grid]\nlaw = ["killer:KillsItsWorker", "tracking", "paper"]\n'
+                           'duration_s = [3.0]\n')
+    # Dask flies a dead worker's flight again on another, 3 times by default; here none. And one
+    # flight on the worker at a time (the scheduler queues the rest: they are more than twice
+    # its threads), so that only the flight that killed it is lost
+    try:
+        with dask.config.set({"distributed.scheduler.allowed-failures": 0, "distributed.scheduler.worker-saturation": 1.0}):
+            s = sweep.run(spec, tmp_path / "out", workers=1, cpus_per_worker=1, quiet=True)
+    finally:
+        sys.path.remove(str(tmp_path / "laws"))
+    assert s["flights"] == 3 and s["failed"] == 1
+    with open(tmp_path / "out" / "results.csv") as fh:
+        rows = {r["law"]: r for r in csv.DictReader(fh)}
+    assert rows["killer:KillsItsWorker"]["error"].startswith("KilledWorker: every worker that flew it died (1 try")
+    assert rows["killer:KillsItsWorker"]["cpu_s"] == ""
+    for law in ("tracking", "paper"):  # flown, one of them at least by the worker that replaced the dead one
+        assert rows[law]["error"] == "" and float(rows[law]["steady_error_m"]) >= 0.0
+    assert s["cpu_per_flight_s"] > 0.0  # the lost flight's unknown CPU is left out, not a NaN
+    assert not children_of(os.getpid())  # the dead worker's fork server and nodes went with it
+
+
+def _cluster(tmp_path, name):
+    """A `dask scheduler` and a `dask worker` on loopback, as a user starts them: (address, procs)."""
+    sched_file = tmp_path / f"{name}.json"
+    procs = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", "0",
+                               "--no-dashboard", "--scheduler-file", str(sched_file)],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)]
+    give_up = time.monotonic() + 120  # a bound for a hung start, not a timing
+    address = None
+    while address is None:
+        assert procs[0].poll() is None and time.monotonic() < give_up, "the scheduler did not start"
+        try:
+            address = json.loads(sched_file.read_text())["address"]
+        except (OSError, ValueError, KeyError):
+            time.sleep(0.05)
+    procs.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
+                                   "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                  start_new_session=True))
+    return address, procs
+
+
+def _stop(procs):
+    for p in procs:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGTERM)
+    for p in procs:
+        try:
+            p.wait(30)
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+
+
+@pytest.mark.flight
+def test_a_lost_scheduler_ends_the_sweep_with_its_rows_kept_and_another_cluster_resumes_it(tmp_path):
+    spec = _spec(tmp_path, 'scenario = "paper_triangle"\nrepeats = 10\n[grid]\nduration_s = [2.0]\n')
+    out = tmp_path / "out"
+    address, procs = _cluster(tmp_path, "first")
+    try:
+        p = subprocess.Popen([sys.executable, "-m", "analysis.sweep", str(spec), "--out", str(out), "--scheduler", address],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+        procs.append(p)
+        # one worker flies the ten flights one after another: after the first, nine are left
+        give_up = time.monotonic() + 180
+        while p.poll() is None and time.monotonic() < give_up and not (
+                (out / "results.jsonl").exists() and (out / "results.jsonl").read_text()):
+            time.sleep(0.05)
+        assert p.poll() is None, p.communicate()
+        procs[0].kill()  # the scheduler's host goes down
+        _, err = p.communicate(timeout=120)
+    finally:
+        _stop(procs)
+    assert p.returncode == 1, err
+    assert "error: the cluster lost flight" in err and "the same command goes on from there" in err
+    assert "Traceback" not in err
+    finished = (out / "results.jsonl").read_text().count("\n")
+    with open(out / "results.csv") as fh:
+        assert 1 <= len(list(csv.DictReader(fh))) == finished < 10
+    address, procs = _cluster(tmp_path, "second")
+    try:
+        res = subprocess.run([sys.executable, "-m", "analysis.sweep", str(spec), "--out", str(out), "--scheduler", address],
+                             capture_output=True, text=True, timeout=300)
+    finally:
+        _stop(procs)
+    assert res.returncode == 0, res.stderr
+    with open(out / "results.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 10 and len({r["seed"] for r in rows}) == 10 and all(r["error"] == "" for r in rows)
+    assert not children_of(os.getpid())
+
+
 def test_the_closing_lines_name_the_most_common_failures():
     s = {"flights": 10, "failed": 6, "cpu_per_flight_s": 1.04, "wall_per_flight_s": 1.5,
          "errors": {"law 'x' failed": 3, "node died": 1, "timeout": 1, "another": 1}}
