@@ -70,6 +70,20 @@ def spawn():
                 f.close()
 
 
+def stop_sessions(procs, grace_s: float = 20.0) -> None:
+    """Stop processes started with start_new_session=True, each with its whole group:
+    SIGTERM, then SIGKILL for any still there after grace_s."""
+    for p in procs:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGTERM)
+    for p in procs:
+        try:
+            p.wait(grace_s)
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+
+
 def children_of(pid: int) -> list[int]:
     """Every live descendant of pid (from /proc)."""
     kids = {}

@@ -7,14 +7,13 @@ and removes them after; the leader's LOCAL_POSITION_NED crosses real interfaces.
 import csv
 import os
 import shutil
-import signal
 import subprocess
 import sys
 
 import pytest
 
 from bridge import fleetfile, launch, scenario as scenario_mod
-from tests.conftest import children_of
+from tests.conftest import children_of, stop_sessions
 
 pytestmark = pytest.mark.flight
 SUBNET = "10.231.7"
@@ -100,15 +99,7 @@ def test_a_sweep_on_a_scheduler_and_a_worker_in_two_other_hosts(hosts, tmp_path)
                              timeout=300)
         assert res.returncode == 0, res.stdout + res.stderr
     finally:
-        for p in procs:
-            if p.poll() is None:
-                os.killpg(p.pid, signal.SIGTERM)
-        for p in procs:
-            try:
-                p.wait(20)
-            except subprocess.TimeoutExpired:
-                os.killpg(p.pid, signal.SIGKILL)
-                p.wait()
+        stop_sessions(procs)
     with open(tmp_path / "out" / "results.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert len(rows) == 2 and all(r["error"] == "" for r in rows)

@@ -1,6 +1,7 @@
 """Sweeps: the sweep file checked before anything flies, and real SIL flights on a Dask LocalCluster
 (on loopback): rows, resume, a refused change, a failed flight as a row, and Ctrl-C."""
 
+import contextlib
 import csv
 import json
 import os
@@ -14,7 +15,22 @@ import pytest
 
 from analysis import sweep, sweep_spec
 from bridge import launch
-from tests.conftest import children_of
+from tests.conftest import children_of, stop_sessions
+
+
+@contextlib.contextmanager
+def _law_module(tmp_path, monkeypatch, name, text):
+    """A law module `name` outside the project, found by this process (which checks the law
+    before anything flies) and by the flights' (through PYTHONPATH)."""
+    folder = tmp_path / "laws"
+    folder.mkdir(exist_ok=True)
+    (folder / f"{name}.py").write_text(text)
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(folder), os.environ.get("PYTHONPATH", "")]))
+    sys.path.insert(0, str(folder))
+    try:
+        yield
+    finally:
+        sys.path.remove(str(folder))
 
 
 def _spec(tmp_path, text, name="s.toml"):
@@ -142,16 +158,10 @@ class Breaks(PositionLaw):
 
 @pytest.mark.flight
 def test_a_failing_flight_is_a_row_with_its_error_not_the_end_of_the_sweep(tmp_path, monkeypatch):
-    (tmp_path / "laws").mkdir()
-    (tmp_path / "laws" / "breaking.py").write_text(FAILING_LAW)
-    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(tmp_path / "laws"), os.environ.get("PYTHONPATH", "")]))
-    sys.path.insert(0, str(tmp_path / "laws"))  # this process checks the law before anything flies
-    try:
+    with _law_module(tmp_path, monkeypatch, "breaking", FAILING_LAW):
         spec = _spec(tmp_path, 'scenario = "paper_triangle"\n[grid]\nlaw = ["tracking", "breaking:Breaks"]\n'
                                'duration_s = [3.0]\n')
         s = sweep.run(spec, tmp_path / "out", workers=1, cpus_per_worker=1, quiet=True)
-    finally:
-        sys.path.remove(str(tmp_path / "laws"))
     assert s["flights"] == 2 and s["failed"] == 1
     with open(tmp_path / "out" / "results.csv") as fh:
         rows = {r["law"]: r for r in csv.DictReader(fh)}
@@ -202,20 +212,14 @@ class KillsItsWorker(PositionLaw):
 def test_a_flight_whose_worker_dies_is_a_row_and_the_sweep_goes_on(tmp_path, monkeypatch):
     import dask
 
-    (tmp_path / "laws").mkdir()
-    (tmp_path / "laws" / "killer.py").write_text(WORKER_KILLING_LAW)
-    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(tmp_path / "laws"), os.environ.get("PYTHONPATH", "")]))
-    sys.path.insert(0, str(tmp_path / "laws"))
     spec = _spec(tmp_path, 'scenario = "paper_triangle"\n[grid]\nlaw = ["killer:KillsItsWorker", "tracking", "paper"]\n'
                            'duration_s = [3.0]\n')
     # Dask flies a dead worker's flight again on another, 3 times by default; here none. And one
     # flight on the worker at a time (the scheduler queues the rest: they are more than twice
     # its threads), so that only the flight that killed it is lost
-    try:
-        with dask.config.set({"distributed.scheduler.allowed-failures": 0, "distributed.scheduler.worker-saturation": 1.0}):
-            s = sweep.run(spec, tmp_path / "out", workers=1, cpus_per_worker=1, quiet=True)
-    finally:
-        sys.path.remove(str(tmp_path / "laws"))
+    with (_law_module(tmp_path, monkeypatch, "killer", WORKER_KILLING_LAW),
+          dask.config.set({"distributed.scheduler.allowed-failures": 0, "distributed.scheduler.worker-saturation": 1.0})):
+        s = sweep.run(spec, tmp_path / "out", workers=1, cpus_per_worker=1, quiet=True)
     assert s["flights"] == 3 and s["failed"] == 1
     with open(tmp_path / "out" / "results.csv") as fh:
         rows = {r["law"]: r for r in csv.DictReader(fh)}
@@ -247,18 +251,6 @@ def _cluster(tmp_path, name):
     return address, procs
 
 
-def _stop(procs):
-    for p in procs:
-        if p.poll() is None:
-            os.killpg(p.pid, signal.SIGTERM)
-    for p in procs:
-        try:
-            p.wait(30)
-        except subprocess.TimeoutExpired:
-            os.killpg(p.pid, signal.SIGKILL)
-            p.wait()
-
-
 @pytest.mark.flight
 def test_a_lost_scheduler_ends_the_sweep_with_its_rows_kept_and_another_cluster_resumes_it(tmp_path):
     spec = _spec(tmp_path, 'scenario = "paper_triangle"\nrepeats = 10\n[grid]\nduration_s = [2.0]\n')
@@ -277,7 +269,7 @@ def test_a_lost_scheduler_ends_the_sweep_with_its_rows_kept_and_another_cluster_
         procs[0].kill()  # the scheduler's host goes down
         _, err = p.communicate(timeout=120)
     finally:
-        _stop(procs)
+        stop_sessions(procs, 30.0)
     assert p.returncode == 1, err
     assert "error: the cluster lost flight" in err and "the same command goes on from there" in err
     assert "Traceback" not in err
@@ -289,7 +281,7 @@ def test_a_lost_scheduler_ends_the_sweep_with_its_rows_kept_and_another_cluster_
         res = subprocess.run([sys.executable, "-m", "analysis.sweep", str(spec), "--out", str(out), "--scheduler", address],
                              capture_output=True, text=True, timeout=300)
     finally:
-        _stop(procs)
+        stop_sessions(procs, 30.0)
     assert res.returncode == 0, res.stderr
     with open(out / "results.csv") as fh:
         rows = list(csv.DictReader(fh))
