@@ -46,6 +46,9 @@ SUMMARY_METRICS = ("steady_error_m", "settle_time_s", "max_tilt_deg", "min_separ
 TIMING = ("loop_wall_s", "realtime_factor", "startup_s", "pack")
 
 
+CSV_EVERY_S = 1.0  # results.csv is rewritten as flights finish, at most this often,
+CSV_SHARE = 0.02  # and taking at most this share of the sweep's time (the rest is in results.jsonl at once)
+
 # A worker's own CPU counts in its flights' (and takes it from them): Dask's statistical
 # profiler (a sample every 10 ms) and its 20 ms event-loop watchdog cost an idle worker about
 # 40 ms of CPU a second; without them, about 9. Neither is needed to fly.
@@ -326,7 +329,7 @@ def _fly(sw, todo, out: Path, jsonl: Path, rows: list[dict], *, placement, sched
         futures = client.map(fly_point, tasks, key=[f"flight-{t['key']}" for t in tasks], pure=False)
         task_of = {f.key: t for f, t in zip(futures, tasks)}
         with open(jsonl, "a") as fh:
-            last_csv = time.monotonic()
+            last_csv, csv_every = time.monotonic(), CSV_EVERY_S
             for fut in as_completed(futures):
                 try:
                     row = fut.result()
@@ -344,9 +347,13 @@ def _fly(sw, todo, out: Path, jsonl: Path, rows: list[dict], *, placement, sched
                 rows.append(row)
                 if progress:
                     progress.update(failed=bool(row["error"]))
-                if time.monotonic() - last_csv > 1.0:
+                if time.monotonic() - last_csv > csv_every:
+                    t0 = time.monotonic()
                     write_csv(out / "results.csv", sw.fields, rows)
                     last_csv = time.monotonic()
+                    # the whole file each time: a large sweep's rewrite (0.13 s at 5,000 rows here)
+                    # is kept to a small share of this machine's CPU, which flies the flights
+                    csv_every = max(CSV_EVERY_S, (last_csv - t0) / CSV_SHARE)
     except KeyboardInterrupt:
         client.cancel(futures)
         client.run(_stop_flights)  # each worker stops the fleets it is flying: no process is left
