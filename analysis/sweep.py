@@ -35,6 +35,7 @@ import shutil
 import sys
 import time
 from collections import Counter
+from concurrent.futures import CancelledError
 from pathlib import Path
 
 from analysis import sweep_spec
@@ -336,12 +337,14 @@ def _fly(sw, todo, out: Path, jsonl: Path, rows: list[dict], *, placement, sched
                 except KilledWorker as exc:  # a worker that died is replaced, and its flight flown again: a
                     # flight that every worker flying it died under is a row with its error, as a bad point
                     row = lost_row(task_of[fut.key], exc)
-                except Exception as exc:  # the scheduler has gone, say: no flight can be trusted to end
+                except (CancelledError, OSError) as exc:  # the scheduler, or the way to it, has gone
                     lost = True
                     why = (str(exc).splitlines() or [""])[0]
                     raise ClusterLost(f"the cluster lost flight {task_of[fut.key]['key']} ({type(exc).__name__}: {why}); "
                                       f"the {len(rows)} finished flights are in results.csv, and the same command "
                                       "goes on from there") from None
+                except Exception as exc:  # fly_point does not raise: a task that could not run at all
+                    row = lost_row(task_of[fut.key], exc)
                 fh.write(json.dumps(row) + "\n")
                 fh.flush()
                 rows.append(row)
@@ -367,14 +370,15 @@ def _fly(sw, todo, out: Path, jsonl: Path, rows: list[dict], *, placement, sched
             _stop_resource_tracker()
 
 
-def lost_row(task: dict, exc) -> dict:
-    """The row of a flight whose workers all died while flying it (Dask's KilledWorker)."""
+def lost_row(task: dict, exc: Exception) -> dict:
+    """The row of a flight the cluster could not fly: its workers all died while flying it
+    (Dask's KilledWorker), or its task could not run at all."""
     tries = getattr(exc, "allowed_failures", None)
     last = getattr(getattr(exc, "last_worker", None), "address", "")
     why = (f"every worker that flew it died ({tries + 1} tr{'y' if tries == 0 else 'ies'}, the last {last})"
            if tries is not None else str(exc))
     return {"key": task["key"], "values": task["values"], "seed": task["seed"], "wall_s": None,
-            "cpu_s": None, "error": f"KilledWorker: {why}", "worker": last, "cpus": [], "metrics": {}}
+            "cpu_s": None, "error": f"{type(exc).__name__}: {why}", "worker": last, "cpus": [], "metrics": {}}
 
 
 def _stop_resource_tracker() -> None:

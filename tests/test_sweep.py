@@ -289,6 +289,20 @@ def test_a_lost_scheduler_ends_the_sweep_with_its_rows_kept_and_another_cluster_
     assert not children_of(os.getpid())
 
 
+def test_a_flight_the_cluster_could_not_fly_is_a_row_that_says_why():
+    from types import SimpleNamespace
+
+    from distributed import KilledWorker
+
+    task = {"key": "k1", "values": [["law", "paper"]], "seed": 3}
+    row = sweep.lost_row(task, KilledWorker("flight-k1", SimpleNamespace(address="tcp://10.0.0.2:4000"), 3))
+    assert row["error"] == "KilledWorker: every worker that flew it died (4 tries, the last tcp://10.0.0.2:4000)"
+    assert (row["key"], row["values"], row["seed"], row["worker"]) == ("k1", [["law", "paper"]], 3, "tcp://10.0.0.2:4000")
+    assert row["wall_s"] is None and row["cpu_s"] is None and row["metrics"] == {}
+    assert sweep.lost_row(task, TypeError("cannot pickle 'socket' object"))["error"] == \
+        "TypeError: cannot pickle 'socket' object"
+
+
 def test_the_closing_lines_name_the_most_common_failures():
     s = {"flights": 10, "failed": 6, "cpu_per_flight_s": 1.04, "wall_per_flight_s": 1.5,
          "errors": {"law 'x' failed": 3, "node died": 1, "timeout": 1, "another": 1}}
