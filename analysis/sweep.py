@@ -61,8 +61,8 @@ class SweepStopped(Exception):
 
 
 class ClusterLost(RuntimeError):
-    """The cluster can no longer fly the sweep (its scheduler went, or a flight was lost
-    with it): the finished rows stay, and the same command resumes."""
+    """The cluster can no longer fly the sweep: its scheduler, or the link to it, has gone.
+    The finished rows stay, and the same command resumes."""
 
 
 # --- on a worker -----------------------------------------------------------------------------

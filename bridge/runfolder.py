@@ -21,16 +21,16 @@ class RunFolderError(ValueError):
     """A run folder cannot be made where it was asked for; the message names it and why."""
 
 
-def make(folder: Path, option: str = "--out") -> Path:
+def make(folder: Path) -> Path:
     """`folder` made (with its parents) if it is not there; RunFolderError if a file is in the
-    way or the system refuses, naming `option` (the command-line option that gave it)."""
+    way or the system refuses, naming it as every command gives it: --out."""
     folder = Path(folder)
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except FileExistsError:
-        raise RunFolderError(f"{option} {folder}: a file of that name is in the way; give a folder") from None
+        raise RunFolderError(f"--out {folder}: a file of that name is in the way; give a folder") from None
     except OSError as exc:
-        raise RunFolderError(f"{option} {folder}: cannot make the folder ({exc.strerror})") from None
+        raise RunFolderError(f"--out {folder}: cannot make the folder ({exc.strerror})") from None
     return folder
 
 

@@ -70,6 +70,21 @@ def spawn():
                 f.close()
 
 
+# A flight's metrics.json as launch.summary reads it: a 3-vehicle lockstep triangle (tests
+# of the summary override what they are about).
+SUMMARY_METRICS = {"flown_s": 20.0, "duration_s": 20.0, "settle_time_s": 2.5, "realtime_factor": None, "links": [],
+                   "vehicles": 3, "law": "tracking", "mode": "lockstep", "steady_error_m": 0.0057,
+                   "settle_band_m": 0.05, "max_tilt_deg": 29.4, "thrust_min_n": 20.6, "thrust_max_n": 24.1,
+                   "link_loss_total": 0, "control_rate_hz": 90.0, "crashes": []}
+
+
+def summary_of(metrics: dict) -> str:
+    """launch.summary's text for a flight whose metrics are SUMMARY_METRICS updated by `metrics`."""
+    from bridge import launch
+
+    return launch.summary(launch.RunResult(out="run", metrics=dict(SUMMARY_METRICS, **metrics), checks=[], returncode=0))
+
+
 def stop_sessions(procs, grace_s: float = 20.0) -> None:
     """Stop processes started with start_new_session=True, each with its whole group:
     SIGTERM, then SIGKILL for any still there after grace_s."""

@@ -6,6 +6,7 @@ import pytest
 from analysis import metrics
 from controllers import paths
 from controllers.formation import Formation, FormationSpec
+from tests.conftest import summary_of
 
 PAPER = Formation(paths.Line((0.0, 0.0, 2.0)), FormationSpec(), 6)
 
@@ -42,15 +43,9 @@ def test_settle_time_and_steady_error():
 
 
 def test_the_summary_says_when_the_steady_window_starts_before_the_formation_settled():
-    from bridge import launch
-
-    m = {"flown_s": 6.0, "duration_s": 6.0, "settle_time_s": 2.54, "realtime_factor": None, "links": [],
-         "vehicles": 3, "law": "tracking", "mode": "lockstep", "steady_error_m": 1.0063, "settle_band_m": 0.05,
-         "steady_window_s": 5.0, "max_tilt_deg": 29.4, "thrust_min_n": 20.6, "thrust_max_n": 24.1,
-         "link_loss_total": 0, "control_rate_hz": 90.0, "crashes": []}
-    text = launch.summary(launch.RunResult(out="run", metrics=m, checks=[], returncode=0))
-    assert "starts before the formation settled: fly longer than 7.5 s" in text
+    m = {"flown_s": 6.0, "duration_s": 6.0, "settle_time_s": 2.54, "steady_error_m": 1.0063, "steady_window_s": 5.0}
+    assert "starts before the formation settled: fly longer than 7.5 s" in summary_of(m)
     m.update(flown_s=20.0, duration_s=20.0, steady_error_m=0.0057)
-    assert "starts before" not in launch.summary(launch.RunResult(out="run", metrics=m, checks=[], returncode=0))
+    assert "starts before" not in summary_of(m)
     m.update(settle_time_s=None)  # never settled: the settle time says so already
-    assert "starts before" not in launch.summary(launch.RunResult(out="run", metrics=m, checks=[], returncode=0))
+    assert "starts before" not in summary_of(m)

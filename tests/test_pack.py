@@ -14,7 +14,7 @@ import pytest
 from pymavlink import mavutil
 
 from bridge import fleet_start, launch, runfolder, scenario as scenario_mod
-from tests.conftest import free_udp_port, until_message
+from tests.conftest import free_udp_port, summary_of, until_message
 
 M = mavutil.mavlink
 CHAIN = scenario_mod.SCENARIO_DIR / "chain_six.toml"
@@ -50,37 +50,31 @@ def test_the_command_line_packs_a_large_realtime_fleet_and_says_so(tmp_path):
 
 def test_the_summary_says_a_fleet_flew_in_packs_and_what_else_to_try():
     sim = {"ticks": 900, "missed_deadlines": 20, "tick_lateness_ms": {"p50": 0.1, "p99": 44.0, "max": 300.0}}
-    m = {"flown_s": 10.0, "duration_s": 10.0, "settle_time_s": None, "realtime_factor": 0.9, "links": [],
-         "vehicles": 100, "law": "tracking", "mode": "realtime", "steady_error_m": 1.0, "settle_band_m": 0.05,
-         "max_tilt_deg": 20.0, "thrust_min_n": 0.0, "thrust_max_n": 40.0, "link_loss_total": 0,
-         "control_rate_hz": 90.0, "realtime": runfolder.realtime_health([sim]), "crashes": [], "pack": 10}
-    text = launch.summary(launch.RunResult(out="run", metrics=m, checks=[], returncode=0))
+    m = {"flown_s": 10.0, "duration_s": 10.0, "settle_time_s": None, "realtime_factor": 0.9, "vehicles": 100,
+         "mode": "realtime", "steady_error_m": 1.0, "realtime": runfolder.realtime_health([sim]), "pack": 10}
+    text = summary_of(m)
     assert "100 vehicles, law tracking, realtime in packs of 10, flew 10.00" in text
     assert "WARNING: this host could not hold 90 Hz for 100 vehicles" in text and "Try lockstep" in text
     assert "--pack K" not in text  # it is packed already
     m["pack"] = 0
-    text = launch.summary(launch.RunResult(out="run", metrics=m, checks=[], returncode=0))
+    text = summary_of(m)
     assert "realtime, flew" in text and "Try packs (--pack K" in text
 
 
 def test_the_summary_of_a_large_fleet_lists_the_leader_and_the_followers_furthest_from_their_slots():
     per = [{"vehicle": i, "final_slot_error_m": 0.001 * (i % 17), "max_tilt_deg": 5.0, "thrust_min_n": 20.0,
             "thrust_max_n": 24.0} for i in range(1, 101)]
-    m = {"flown_s": 10.0, "duration_s": 10.0, "settle_time_s": 2.0, "realtime_factor": None, "links": [],
-         "vehicles": 100, "law": "tracking", "mode": "lockstep", "steady_error_m": 0.01, "settle_band_m": 0.05,
-         "max_tilt_deg": 5.0, "thrust_min_n": 20.0, "thrust_max_n": 24.0, "link_loss_total": 0,
-         "control_rate_hz": 90.0, "crashes": [], "per_vehicle": per}
+
     def table(text):
         lines = text.splitlines()
         start = lines.index("  vehicle  final slot error  max tilt  thrust range") + 1
         return [int(line.split()[0]) for line in lines[start:] if line.split()[0].isdigit()]
 
-    text = launch.summary(launch.RunResult(out="run", metrics=m, checks=[], returncode=0))
+    text = summary_of({"vehicles": 100, "per_vehicle": per})
     # i % 17 is 16 for 16, 33, 50, 67, 84 and 15 for 15, 32, 49, 66, 83, 100: the eleven largest
     assert table(text) == [1, 15, 16, 32, 33, 49, 50, 66, 67, 83, 84, 100]
     assert "the leader and the 11 of 99 followers furthest from their slots" in text
-    m["per_vehicle"] = per[:3]
-    text = launch.summary(launch.RunResult(out="run", metrics=m, checks=[], returncode=0))
+    text = summary_of({"per_vehicle": per[:3]})
     assert table(text) == [1, 2, 3] and "followers furthest" not in text
 
 

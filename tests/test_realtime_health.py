@@ -12,6 +12,7 @@ import pytest
 from bridge import launch, overrun, runfolder
 from bridge import scenario as scenario_mod
 from bridge.scenario import Expect
+from tests.conftest import summary_of
 
 
 def _sim(ticks, missed, p99, worst):
@@ -31,14 +32,13 @@ def test_a_host_that_keeps_up_is_ok_and_one_that_does_not_is_named():
 
 
 def test_the_summary_says_when_the_host_fell_behind():
-    m = {"flown_s": 10.0, "duration_s": 10.0, "settle_time_s": None, "realtime_factor": 0.9, "links": [],
-         "vehicles": 60, "law": "tracking", "mode": "realtime", "steady_error_m": 1.0, "settle_band_m": 0.05,
-         "max_tilt_deg": 179.5, "thrust_min_n": 0.0, "thrust_max_n": 40.0, "link_loss_total": 0,
-         "control_rate_hz": 90.0, "realtime": runfolder.realtime_health([_sim(900, 20, 44.0, 300.0)]), "crashes": []}
-    text = launch.summary(launch.RunResult(out="run", metrics=m, checks=[], returncode=0))
+    m = {"flown_s": 10.0, "duration_s": 10.0, "settle_time_s": None, "realtime_factor": 0.9, "vehicles": 60,
+         "mode": "realtime", "steady_error_m": 1.0, "max_tilt_deg": 179.5,
+         "realtime": runfolder.realtime_health([_sim(900, 20, 44.0, 300.0)])}
+    text = summary_of(m)
     assert "WARNING: this host could not hold 90 Hz for 60 vehicles: p99 lateness 44.0 ms" in text
     m["realtime"] = runfolder.realtime_health([_sim(900, 0, 1.0, 2.0)])
-    assert "WARNING" not in launch.summary(launch.RunResult(out="run", metrics=m, checks=[], returncode=0))
+    assert "WARNING" not in summary_of(m)
 
 
 @pytest.mark.flight
