@@ -57,10 +57,14 @@ def merge_trajectory(run: Path, sc, write: bool = True) -> dict[str, np.ndarray]
             fh.write(trajectory.header(width))
             fh.writelines([trajectory.format_row(d) for d in derived])
         picks = [trajectory.columns(width).index(c) for c in columns]
-        values = [[round(d[k], 6) for k in picks] for d in derived]
+        values = [[d[k] for k in picks] for d in derived]
     else:
-        values = [[round(x, 6) for x in trajectory.derive_metric_columns(r[2], formation)] for r in rows]
-    data = np.array(values, dtype=float).reshape(-1, len(columns))
+        values, t, leader = [], None, None
+        for r in rows:
+            if r[0] != t:  # the vehicles' rows of one period share the leader's point
+                t, leader = r[0], formation.leader(r[0])
+            values.append(trajectory.derive_metric_columns(r[2], formation, leader))
+    data = trajectory.round_as_written(values).reshape(-1, len(columns))
     return {c: data[:, n] for n, c in enumerate(columns)}
 
 

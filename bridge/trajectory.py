@@ -89,11 +89,38 @@ def derive(raw: tuple, formation, rotors: int | None = None) -> tuple:
 METRIC_COLUMNS = ("t_s", "vehicle", "x_east_m", "y_north_m", "z_up_m", "tilt_deg", "f_cmd_n", "slot_error_m")
 
 
-def derive_metric_columns(raw: tuple, formation) -> tuple:
-    """derive()'s METRIC_COLUMNS alone, computed as derive computes them."""
+def derive_metric_columns(raw: tuple, formation, leader=None) -> tuple:
+    """derive()'s METRIC_COLUMNS alone, computed as derive computes them. `leader`: the
+    formation's leader point at the row's time (formation.leader(t)), when the caller
+    already has it (every vehicle's row of one period shares it)."""
     t, vehicle = raw[0], int(raw[1])
     r = raw[2:5]
-    return (t, vehicle, *r, _tilt(raw[8:11]), raw[len(raw) - 4], math.dist(formation.desired(vehicle, t), r))
+    return (t, vehicle, *r, _tilt(raw[8:11]), raw[len(raw) - 4], math.dist(formation.desired(vehicle, t, leader), r))
+
+
+# |x| below this: x * 1e6 is below 2**52, where a double still has a fraction to round
+_ROUNDS_EXACTLY_BELOW = 2.0 ** 52 / 1e6
+
+
+def round_as_written(values) -> np.ndarray:
+    """round(x, 6) of every element (what trajectory.csv's "%.6f" % x reads back as), the
+    same bits, for an array of doubles; a few hundred times faster than round() one by one.
+
+    x * 1e6 is within half an ulp of the exact product, so where it is more than two ulps
+    from a half-integer, rint() picks the integer N that round() does, and N / 1e6 (both
+    exact, one correctly rounded division) is the double nearest N * 10**-6, as round()
+    gives. The elements too near a tie, too large, or not finite take round() itself."""
+    a = np.array(values, dtype=float)
+    p = a * 1e6
+    n = np.rint(p)
+    out = n / 1e6
+    with np.errstate(invalid="ignore"):  # inf - inf for the elements that take round() anyway
+        sure = (np.abs(a) < _ROUNDS_EXACTLY_BELOW) & (np.abs(np.abs(p - n) - 0.5) > 2.0 * np.spacing(np.abs(p)))
+    unsure = np.flatnonzero(~sure)
+    if unsure.size:
+        flat_in, flat_out = a.reshape(-1), out.reshape(-1)
+        flat_out[unsure] = [round(float(x), 6) for x in flat_in[unsure]]
+    return out
 
 
 def _tilt(euler_ned) -> float:

@@ -98,9 +98,11 @@ class Formation:
         return ((x, y, s[2]), (-w * y + dx, w * x + dy, ds[2]),
                 (-dw * y - w * w * x - 2 * w * dy + ddx, dw * x - w * w * y + 2 * w * dx + ddy, dds[2]))
 
-    def desired(self, i: int, t: float) -> Vec3:
-        """Where vehicle i should be at t: r_rd(t) + rho_d^i (the term of Eq. 32), m ENU."""
-        p = self.leader(t)
+    def desired(self, i: int, t: float, p: PathPoint | None = None) -> Vec3:
+        """Where vehicle i should be at t: r_rd(t) + rho_d^i (the term of Eq. 32), m ENU.
+        p: the leader's point at t (leader(t)), when the caller has it already."""
+        if p is None:
+            p = self.leader(t)
         o = self.offset(i, p, t)[0] if self.leader_frame or self._reshapes else self.slots[i - 1]
         return (p.r[0] + o[0], p.r[1] + o[1], p.r[2] + o[2])
 

@@ -126,6 +126,27 @@ def test_rounding_to_six_decimals_is_what_the_csv_gives_back():
         assert round(x, 6) == float("%.6f" % x) and math.copysign(1, round(x, 6)) == math.copysign(1, float("%.6f" % x)), x
 
 
+
+def test_rounding_a_whole_column_gives_round_s_own_bits():
+    """trajectory.round_as_written(a) is round(x, 6) of each element, to the bit (the sign of
+    zero included): random magnitudes, values at a tie of the sixth decimal and one or two
+    ulps either side, the very large, the not finite."""
+    rng = np.random.default_rng(11)
+    k = rng.integers(-10**9, 10**9, 20000)
+    ties = (k + 0.5) / 1e6
+    values = np.concatenate([
+        rng.standard_normal(50000) * 10.0 ** rng.integers(-9, 10, 50000),
+        ties, np.nextafter(ties, np.inf), np.nextafter(ties, -np.inf),
+        np.nextafter(np.nextafter(ties, np.inf), np.inf), np.nextafter(np.nextafter(ties, -np.inf), -np.inf),
+        [0.0, -0.0, 5e-7, -5e-7, -1e-7, 1.5e-6, 2.5e-6, 0.1234565, 123.4567885, 2.0 ** 52 / 1e6,
+         4.6e9, -9e15, 1e300, -1e-300, np.inf, -np.inf]])
+    got = trajectory.round_as_written(values)
+    want = np.array([round(float(x), 6) for x in values])
+    assert got.shape == values.shape
+    assert np.array_equal(got.view(np.int64), want.view(np.int64))
+    assert np.isnan(trajectory.round_as_written([1.0, np.nan])[1])
+    assert trajectory.round_as_written(np.zeros((0, 8))).shape == (0, 8)
+
 def test_paper_law_shows_the_ramp_lag_in_sil(tmp_path):
     res = launch.run(law="paper", out=tmp_path / "run", plots=False)
     g = res.metrics["gains"]
