@@ -14,7 +14,9 @@ DIR gets, as flights finish:
 - results.csv: one row per flight: the varied fields (named as in the sweep file), seed,
   every scalar of the flight's metrics.json, wall_s, cpu_s (the flight's processes), the
   worker that flew it, and error (empty when there is none); results.jsonl holds the same
-  rows as they come, each with the CPUs its flight was pinned to (`cpus`);
+  rows as they come, each with the CPUs its flight was pinned to (`cpus`), the fork server
+  it was forked from (`fork_server`: pid, and its how-manieth flight), and on a worker's
+  first flight the CPU its fork server took to start (`warm_up_cpu_s`);
 - flights/<key>/metrics.json for every flight (the whole run folder with --keep);
 - summary.json and plots/<metric>_vs_<field>.png (each metric against each varied field,
   one series per law) at the end.
@@ -30,15 +32,13 @@ import csv
 import json
 import math
 import os
-import resource
-import shutil
 import sys
 import time
 from collections import Counter
 from concurrent.futures import CancelledError
 from pathlib import Path
 
-from analysis import sweep_spec
+from analysis import sweep_spec, sweep_worker
 from bridge import runfolder
 
 SUMMARY_METRICS = ("steady_error_m", "settle_time_s", "max_tilt_deg", "min_separation_m", "link_loss_total")
@@ -63,109 +63,6 @@ class SweepStopped(Exception):
 class ClusterLost(RuntimeError):
     """The cluster can no longer fly the sweep: its scheduler, or the link to it, has gone.
     The finished rows stay, and the same command resumes."""
-
-
-# --- on a worker -----------------------------------------------------------------------------
-def _cpu_s() -> float:
-    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
-    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
-
-
-def _pin(cpus_per_worker: int | None, cpus: list[int] | None) -> None:
-    """Pin this worker thread, and so the flight's processes and lanes, to the worker's own
-    CPUs (worker k of a LocalCluster gets CPUs k * n .. k * n + n - 1 of `cpus`, the CPUs the
-    sweep was started with)."""
-    if not cpus_per_worker or not cpus:
-        return
-    from distributed import get_worker
-
-    try:
-        index = int(get_worker().name)
-    except (ValueError, TypeError):
-        return
-    os.sched_setaffinity(0, [cpus[(index * cpus_per_worker + k) % len(cpus)] for k in range(cpus_per_worker)])
-
-
-_WARM = None  # this worker process's fork server (bridge/spawner.py), kept for all its flights
-
-
-def _spawner():
-    global _WARM
-    from bridge.spawner import Spawner
-
-    if _WARM is None or not _WARM.alive():
-        _WARM = Spawner()
-    return _WARM
-
-
-def fly_point(task: dict) -> dict:
-    """One flight on a worker: its row (never raises: a failure is the row's error)."""
-    from bridge import launch
-    import tomli_w
-
-    _pin(task.get("cpus_per_worker"), task.get("cpus"))
-    pinned = sorted(os.sched_getaffinity(0))
-    out = Path(task["out"])
-    if out.exists():
-        shutil.rmtree(out)  # a flight cut short before: flown again from the start
-    out.mkdir(parents=True)
-    scenario = out / "point.toml"
-    with open(scenario, "wb") as fh:
-        tomli_w.dump(task["scenario"], fh)
-    t0, c0 = time.monotonic(), _cpu_s()
-    metrics, error, spawner = {}, None, None
-    try:
-        spawner = _spawner() if task.get("warm", True) else None
-        c0 += spawner.cpu_s() if spawner else 0.0
-        # without --keep only metrics.json stays: no tlog (no metric comes from it) and no
-        # trajectory.csv (its metrics come from the same values in memory) are made
-        keep = bool(task.get("keep"))
-        res = launch.run(scenario=scenario, out=out, plots=False, quiet=True, spawner=spawner,
-                         pack=_pack_size(scenario), tlog=keep, trajectory=keep)
-        metrics, error = res.metrics, res.error
-        if error is None and res.returncode:
-            error = f"the flight exited {res.returncode}"
-    except Exception as exc:  # a bad point or a dead node: the row says so, the sweep goes on
-        error = f"{type(exc).__name__}: {exc}"
-    wall = time.monotonic() - t0
-    try:
-        cpu = _cpu_s() + (spawner.cpu_s() if spawner else 0.0) - c0  # every process of the flight
-    except Exception:  # the server went with the flight: its CPU is not known
-        cpu = None
-    if not task.get("keep"):
-        for p in out.iterdir():
-            if p.name != "metrics.json":
-                shutil.rmtree(p) if p.is_dir() else p.unlink()
-    row = {"key": task["key"], "values": task["values"], "seed": task["seed"], "wall_s": wall, "cpu_s": cpu,
-           "error": error or "", "worker": _worker_address(), "cpus": pinned}
-    row["metrics"] = {k: v for k, v in metrics.items() if _scalar(v) and k not in ("wall_s", "error", "seed")}
-    if isinstance(metrics.get("wall_s"), (int, float)):
-        row["metrics"]["loop_wall_s"] = metrics["wall_s"]  # the flight loop alone; the row's wall_s is the whole flight
-    return row
-
-
-def _pack_size(scenario: Path) -> int:
-    """The flight's vehicles in one pack per CPU this worker may use (bridge/pack.py): the same
-    flight to the byte, for less CPU than a process pair per vehicle (the 3-vehicle triangle
-    in one pack: about 170 against 215 us a vehicle-period). A mesh cannot be packed in
-    lockstep: 0, unpacked."""
-    from bridge import lanes, scenario as scenario_mod
-
-    sc = scenario_mod.load(scenario)
-    return 0 if sc.topology == "mesh" else -(-sc.vehicles // max(1, len(lanes.usable_cpus())))
-
-
-def _worker_address() -> str:
-    from distributed import get_worker
-
-    try:
-        return get_worker().address
-    except ValueError:  # not on a worker (called directly)
-        return ""
-
-
-def _scalar(v) -> bool:
-    return v is None or isinstance(v, (bool, int, float, str))
 
 
 # --- the sweep -------------------------------------------------------------------------------
@@ -327,7 +224,7 @@ def _fly(sw, todo, out: Path, jsonl: Path, rows: list[dict], *, placement, sched
                   "cpus_per_worker": per_worker, "cpus": cpus} for p in todo]
         # one submission for all: the scheduler then sees them as one group and queues them, each
         # worker holding only what it flies (a worker that dies loses no more than that)
-        futures = client.map(fly_point, tasks, key=[f"flight-{t['key']}" for t in tasks], pure=False)
+        futures = client.map(sweep_worker.fly_point, tasks, key=[f"flight-{t['key']}" for t in tasks], pure=False)
         task_of = {f.key: t for f, t in zip(futures, tasks)}
         with open(jsonl, "a") as fh:
             last_csv, csv_every = time.monotonic(), CSV_EVERY_S
@@ -359,7 +256,7 @@ def _fly(sw, todo, out: Path, jsonl: Path, rows: list[dict], *, placement, sched
                     csv_every = max(CSV_EVERY_S, (last_csv - t0) / CSV_SHARE)
     except KeyboardInterrupt:
         client.cancel(futures)
-        client.run(_stop_flights)  # each worker stops the fleets it is flying: no process is left
+        client.run(sweep_worker.stop_flights)  # each worker stops the fleets it is flying: no process is left
         raise SweepStopped() from None
     finally:
         if lost:  # closing cuts the client's reconnection short, which it would log as an error
@@ -394,16 +291,12 @@ def _stop_resource_tracker() -> None:
             pass
 
 
-def _stop_flights() -> int:
-    from bridge import fleet
-
-    return fleet.stop_all()
-
-
 def summarize(fields: list[str], rows: list[dict]) -> dict:
     ok = [r for r in rows if not r["error"]]
     out: dict = {"flights": len(rows), "failed": len(rows) - len(ok), "fields": fields, "metrics": {}, "by_field": {},
-                 "cpu_per_flight_s": _mean([r["cpu_s"] for r in rows]), "wall_per_flight_s": _mean([r["wall_s"] for r in rows])}
+                 "cpu_per_flight_s": _mean([r["cpu_s"] for r in rows]), "wall_per_flight_s": _mean([r["wall_s"] for r in rows]),
+                 # the workers' fork servers' start (once a worker, in no flight's cpu_s)
+                 "warm_up_cpu_s": sum(r.get("warm_up_cpu_s") or 0.0 for r in rows)}
     # each failure's message: how many flights it ended, the most common first
     out["errors"] = dict(Counter(r["error"] for r in rows if r["error"]).most_common())
     for m in SUMMARY_METRICS:

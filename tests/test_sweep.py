@@ -231,6 +231,20 @@ def test_a_flight_whose_worker_dies_is_a_row_and_the_sweep_goes_on(tmp_path, mon
     assert not children_of(os.getpid())  # the dead worker's fork server and nodes went with it
 
 
+def _one_fork_server_a_worker(jsonl: Path) -> None:
+    """Each worker forked all its flights from one fork server, started once: Dask keeps
+    analysis.sweep_worker, and its server, from one task to the next (a function of the
+    command's own __main__ would come with fresh globals, and a new server, every flight)."""
+    by_worker: dict = {}
+    for line in jsonl.read_text().splitlines():
+        row = json.loads(line)
+        by_worker.setdefault(row["worker"], []).append(row)
+    for worker, rows in by_worker.items():
+        assert len({r["fork_server"]["pid"] for r in rows}) == 1, worker
+        assert sorted(r["fork_server"]["flight"] for r in rows) == list(range(1, len(rows) + 1)), worker
+        assert [r["fork_server"]["flight"] for r in rows if "warm_up_cpu_s" in r] == [1], worker
+
+
 def _cluster(tmp_path, name):
     """A `dask scheduler` and a `dask worker` on loopback, as a user starts them: (address, procs)."""
     sched_file = tmp_path / f"{name}.json"
@@ -286,6 +300,7 @@ def test_a_lost_scheduler_ends_the_sweep_with_its_rows_kept_and_another_cluster_
     with open(out / "results.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert len(rows) == 10 and len({r["seed"] for r in rows}) == 10 and all(r["error"] == "" for r in rows)
+    _one_fork_server_a_worker(out / "results.jsonl")  # the first cluster's worker, and the second's
     assert not children_of(os.getpid())
 
 
@@ -364,6 +379,7 @@ def test_ctrl_c_stops_the_sweep_leaves_no_process_and_keeps_the_finished_rows(tm
     with open(out / "results.csv") as fh:
         assert 2 <= len(list(csv.DictReader(fh))) == finished < 30
     assert not children_of(os.getpid())  # the workers and every flight's nodes are gone
+    _one_fork_server_a_worker(out / "results.jsonl")
     # and it resumes from there
     s = sweep.run(spec, out, workers=2, quiet=True)
     assert s["flights"] == 30 and s["failed"] == 0
