@@ -17,8 +17,10 @@ Each figure is the median of --runs runs (at least 5 for the published table):
   flight (realtime_flood_3);
 - a sweep of the 3-vehicle triangle (20 s flights, one per seed) on a Dask LocalCluster with
   2 workers and with 1: flights per second, and CPU per flight (every process of the flight)
-  (sweep_flights_per_s, sweep_cpu_per_flight_s, sweep_by_workers); a lone worker is given
-  every CPU, so it is flown again on one CPU ("1x1cpu"), as each of the two workers has:
+  (sweep_flights_per_s, sweep_cpu_per_flight_s, sweep_by_workers), and that CPU over the
+  floor's time for the same flight at the host's speed then (sweep_cpu_per_flight_over_floor);
+  a lone worker is given every CPU, so it is flown again on one CPU ("1x1cpu"), as each of
+  the two workers has:
   the ratio of the two at the same CPUs a worker is how the throughput scales with workers
   (sweep_speedup_2_over_1, sweep_speedup_2_over_1_same_cpus);
 - fleets at scale, one run each, warm-started from a fork server as the command line does:
@@ -388,6 +390,10 @@ def run(runs: int = 5, sizes=(1, 3, 10, 30), rt_sizes=(3, 10, 20), rt_duration_s
         two, one, one_cpu = (out["sweep_by_workers"][k] for k in ("2", "1", "1x1cpu"))
         out["sweep_flights_per_s"] = two["flights_per_s"]
         out["sweep_cpu_per_flight_s"] = two["cpu_per_flight_s"]
+        # over the same flight's physics and laws alone (the floor: one process, whose wall
+        # time is its CPU time) at the host's speed just before: a ratio the host moves less
+        floor_s = scenario_mod.load().duration_s / out["host_speed"]["sweeps"]
+        out["sweep_cpu_per_flight_over_floor"] = two["cpu_per_flight_s"] / floor_s
         out["sweep_speedup_2_over_1"] = two["flights_per_s"] / one["flights_per_s"]
         out["sweep_speedup_2_over_1_same_cpus"] = two["flights_per_s"] / one_cpu["flights_per_s"]
     out["host_speed"]["end"] = host_speed()
@@ -439,6 +445,9 @@ def table(r: dict) -> str:
         on = f" on {v['cpus_per_worker']} CPU" if v.get("cpus_per_worker") else ""
         lines.append(f"| sweep of {v['flights']} triangles, {v['workers']} Dask worker(s){on} | "
                      f"{v['flights_per_s']:.2f} flights/s, CPU {v['cpu_per_flight_s']:.2f} s per flight |")
+    if "sweep_cpu_per_flight_over_floor" in r:
+        lines.append(f"| sweep, 2 workers: CPU a flight / the floor's time for the same flight | "
+                     f"{r['sweep_cpu_per_flight_over_floor']:.2f} |")
     if "sweep_speedup_2_over_1" in r:
         lines.append(f"| sweep throughput, 2 workers / 1 (a lone worker on every CPU) | {r['sweep_speedup_2_over_1']:.2f} |")
     if "sweep_speedup_2_over_1_same_cpus" in r:

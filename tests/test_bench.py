@@ -30,6 +30,8 @@ def test_bench_reports_every_figure():
     assert isinstance(flood["commands_sent"], int) and isinstance(flood["commands_handled"], int)
     assert r["sweep_flights_per_s"] > 0 and r["sweep_cpu_per_flight_s"] > 0 and set(r["sweep_by_workers"]) == {"1", "2", "1x1cpu"}
     assert r["sweep_speedup_2_over_1"] > 0 and r["sweep_speedup_2_over_1_same_cpus"] > 0
+    floor_s = 20.0 / r["host_speed"]["sweeps"]  # the paper triangle's 20 s, at the floor's speed
+    assert r["sweep_cpu_per_flight_over_floor"] == pytest.approx(r["sweep_cpu_per_flight_s"] / floor_s)
     up = r["startup_by_n"]["2"]
     assert up["warm_s"] > 0 and up["cold_s"] > 0
     assert r["lockstep_big"]["vehicles"] == 2 and r["lockstep_big"]["rtf"] > 0
@@ -46,6 +48,7 @@ def test_bench_reports_every_figure():
     assert "this host's speed through the run (floor_rtf_3 at start / fleets at scale / sweeps / end)" in text
     assert "rtf_3" in text and "floor" in text and "without lanes" in text and "commands at the leader" in text
     assert "start-up, 2 vehicles" in text and "lockstep, 2 vehicles, warm-started" in text
+    assert "sweep, 2 workers: CPU a flight / the floor's time for the same flight" in text
     assert "realtime 90 Hz, 2 vehicles: missed" in text
     assert "realtime 90 Hz, 2 vehicles, in packs of 2 (`--pack 2`): missed" in text
     assert f"lockstep, 2 vehicles, warm-started, in packs of {per_cpu}" in text
