@@ -320,22 +320,27 @@ def _mean(xs):
 def plot(folder: Path, fields: list[str], rows: list[dict]) -> None:
     """Each summary metric against each numeric varied field that takes two values or more,
     one series per law."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     ok = [r for r in rows if not r["error"]]
     if not ok:
         return
     folder.mkdir(parents=True, exist_ok=True)
-    laws = sorted({r["metrics"].get("law", "?") for r in ok})
+    axes = []
     for f in fields:
         xs = [dict(r["values"])[f] for r in ok]
         if not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in xs):
             continue  # a field of names (a law, an airframe) is a series, not an axis
         if len(set(xs)) < 2:
             continue  # a field held at one value is not an axis either
+        axes.append(f)
+    if not axes:
+        return  # nothing to draw: no matplotlib (0.6 s of a sweep's wall time here)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    laws = sorted({r["metrics"].get("law", "?") for r in ok})
+    for f in axes:
         for m in SUMMARY_METRICS:
             if not any(isinstance(r["metrics"].get(m), (int, float)) for r in ok):
                 continue
