@@ -53,13 +53,6 @@ def _spawner():
     return _Warm.spawner, None
 
 
-def close_spawner() -> None:
-    """Stop this process's fork server (a process that flies no more sweeps)."""
-    if _Warm.spawner is not None:
-        _Warm.spawner.close()
-        _Warm.spawner = None
-
-
 def fly_point(task: dict) -> dict:
     """One flight on a worker: its row (never raises: a failure is the row's error).
 
