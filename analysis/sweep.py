@@ -275,7 +275,8 @@ def lost_row(task: dict, exc: Exception) -> dict:
     why = (f"every worker that flew it died ({tries + 1} tr{'y' if tries == 0 else 'ies'}, the last {last})"
            if tries is not None else str(exc))
     return {"key": task["key"], "values": task["values"], "seed": task["seed"], "wall_s": None,
-            "cpu_s": None, "error": f"{type(exc).__name__}: {why}", "worker": last, "cpus": [], "metrics": {}}
+            "cpu_s": None, "error": f"{type(exc).__name__}: {why}", "worker": last, "cpus": [], "fork_server": None,
+            "metrics": {}}
 
 
 def _stop_resource_tracker() -> None:

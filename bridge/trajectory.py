@@ -104,7 +104,7 @@ _ROUNDS_EXACTLY_BELOW = 2.0 ** 52 / 1e6
 
 def round_as_written(values) -> np.ndarray:
     """round(x, 6) of every element (what trajectory.csv's "%.6f" % x reads back as), the
-    same bits, for an array of doubles; a few hundred times faster than round() one by one.
+    same bits, for an array of doubles; about 20 times faster than round() one by one.
 
     x * 1e6 is within half an ulp of the exact product, so where it is more than two ulps
     from a half-integer, rint() picks the integer N that round() does, and N / 1e6 (both

@@ -126,7 +126,6 @@ def test_rounding_to_six_decimals_is_what_the_csv_gives_back():
         assert round(x, 6) == float("%.6f" % x) and math.copysign(1, round(x, 6)) == math.copysign(1, float("%.6f" % x)), x
 
 
-
 def test_rounding_a_whole_column_gives_round_s_own_bits():
     """trajectory.round_as_written(a) is round(x, 6) of each element, to the bit (the sign of
     zero included): random magnitudes, values at a tie of the sixth decimal and one or two
@@ -146,6 +145,7 @@ def test_rounding_a_whole_column_gives_round_s_own_bits():
     assert np.array_equal(got.view(np.int64), want.view(np.int64))
     assert np.isnan(trajectory.round_as_written([1.0, np.nan])[1])
     assert trajectory.round_as_written(np.zeros((0, 8))).shape == (0, 8)
+
 
 def test_paper_law_shows_the_ramp_lag_in_sil(tmp_path):
     res = launch.run(law="paper", out=tmp_path / "run", plots=False)
