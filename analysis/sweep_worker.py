@@ -78,7 +78,7 @@ def fly_point(task: dict) -> dict:
             spawner, warm_up = _spawner()
             _Warm.flights += 1
             server = {"pid": spawner.proc.pid, "flight": _Warm.flights}
-            c0 += spawner.cpu_s()
+            c0 += spawner.cpu_s() if warm_up is None else warm_up  # a just-started server has just said
         # without --keep only metrics.json stays: no tlog (no metric comes from it) and no
         # trajectory.csv (its metrics come from the same values in memory) are made
         keep = bool(task.get("keep"))

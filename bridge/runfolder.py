@@ -51,19 +51,20 @@ def merge_trajectory(run: Path, sc, write: bool = True) -> dict[str, np.ndarray]
     rows.sort()  # by (time, vehicle): no two rows share both
     formation = sc.formation_model
     columns = trajectory.METRIC_COLUMNS
+    leaders, t, leader = [], None, None
+    for r in rows:
+        if r[0] != t:  # the vehicles' rows of one period share the leader's point
+            t, leader = r[0], formation.leader(r[0])
+        leaders.append(leader)
     if write:
-        derived = [trajectory.derive(r[2], formation, width) for r in rows]
+        derived = [trajectory.derive(r[2], formation, width, p) for r, p in zip(rows, leaders)]
         with open(run / "trajectory.csv", "w") as fh:
             fh.write(trajectory.header(width))
             fh.writelines([trajectory.format_row(d) for d in derived])
         picks = [trajectory.columns(width).index(c) for c in columns]
         values = [[d[k] for k in picks] for d in derived]
     else:
-        values, t, leader = [], None, None
-        for r in rows:
-            if r[0] != t:  # the vehicles' rows of one period share the leader's point
-                t, leader = r[0], formation.leader(r[0])
-            values.append(trajectory.derive_metric_columns(r[2], formation, leader))
+        values = [trajectory.derive_metric_columns(r[2], formation, p) for r, p in zip(rows, leaders)]
     data = trajectory.round_as_written(values).reshape(-1, len(columns))
     return {c: data[:, n] for n, c in enumerate(columns)}
 

@@ -71,10 +71,11 @@ def read_rows(path: str | Path, rotors: int) -> list[tuple]:
     return list(raw.iter_unpack(memoryview(data)[:len(data) - len(data) % raw.size]))
 
 
-def derive(raw: tuple, formation, rotors: int | None = None) -> tuple:
+def derive(raw: tuple, formation, rotors: int | None = None, leader=None) -> tuple:
     """A trajectory.csv row (columns(rotors)) from a raw record and the scenario's formation
     (controllers/formation.py: its desired(i, t) gives the slot error); throttle columns
-    past the vehicle's own rotors are None (empty)."""
+    past the vehicle's own rotors are None (empty). `leader`: formation.leader(t) at the
+    row's time, when the caller already has it (every vehicle's row of a period shares it)."""
     n = len(raw) - 18  # the vehicle's rotors
     t, vehicle = raw[0], int(raw[1])
     r, v, euler, w = raw[2:5], raw[5:8], raw[8:11], raw[11:14]
@@ -82,7 +83,7 @@ def derive(raw: tuple, formation, rotors: int | None = None) -> tuple:
     p, q, rr = frames.flu_to_frd(w)
     pad = (None,) * ((rotors or n) - n)
     return (t, vehicle, *r, *v, roll, pitch, heading, _tilt(euler), p, q, rr, *raw[14:14 + n], *pad, raw[14 + n],
-            *raw[15 + n:18 + n], math.dist(formation.desired(vehicle, t), r))
+            *raw[15 + n:18 + n], math.dist(formation.desired(vehicle, t, leader), r))
 
 
 # the columns metrics read (bridge/runfolder.py), in this order
@@ -90,9 +91,7 @@ METRIC_COLUMNS = ("t_s", "vehicle", "x_east_m", "y_north_m", "z_up_m", "tilt_deg
 
 
 def derive_metric_columns(raw: tuple, formation, leader=None) -> tuple:
-    """derive()'s METRIC_COLUMNS alone, computed as derive computes them. `leader`: the
-    formation's leader point at the row's time (formation.leader(t)), when the caller
-    already has it (every vehicle's row of one period shares it)."""
+    """derive()'s METRIC_COLUMNS alone, computed as derive computes them (`leader` as there)."""
     t, vehicle = raw[0], int(raw[1])
     r = raw[2:5]
     return (t, vehicle, *r, _tilt(raw[8:11]), raw[len(raw) - 4], math.dist(formation.desired(vehicle, t, leader), r))
