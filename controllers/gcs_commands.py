@@ -5,8 +5,10 @@ Each returns the MAV_RESULT of what was done, and the reason when it was not:
 - DO_REPOSITION (lat, lon in deg or degE7, alt in m above the ground, yaw in deg from
   north; NaN keeps the current value; param1 a speed in m/s, -1 keeps it): goto. A follower
   leaves the formation; the leader's followers keep theirs;
-- DO_CHANGE_SPEED (param2 m/s; -1 no change, -2 the scenario's cruise speed): the leader's
-  path speed in formation, otherwise the goto and mission speed;
+- DO_CHANGE_SPEED (param1 0 airspeed or 1 ground speed, both the horizontal speed; param2
+  m/s, -1 no change, -2 the default): the leader's path speed in formation (the default:
+  the scenario's path speed), otherwise the goto and mission speed (the default:
+  [guidance] cruise_m_s);
 - NAV_LOITER_UNLIM, DO_PAUSE_CONTINUE (param1 0): hold; DO_PAUSE_CONTINUE 1: the mission;
 - NAV_LAND (where the vehicle is): land; then it disarms on the ground;
 - MISSION_START (param1 the first item): the mission;
@@ -58,7 +60,8 @@ class Steering:
         """(MAV_RESULT, reason or None) of a COMMAND_LONG / COMMAND_INT in STEERING."""
         try:
             cmd = self._record(t, msg)
-            self.step.command(t, cmd)
+            if cmd is not None:  # None: a command that asks for no change
+                self.step.command(t, cmd)
         except Refused as exc:
             return exc.result, str(exc)
         except (guidance.CommandRefused, ParamRefused) as exc:
@@ -92,10 +95,13 @@ class Steering:
         if c == M.MAV_CMD_DO_REPOSITION:
             return self._reposition(msg)
         if c == M.MAV_CMD_DO_CHANGE_SPEED:
-            _finite(p[1:2])
-            if p[1] == -1:
-                return guidance.SetSpeed(self.step.guidance.cruise)
-            return guidance.SetSpeed(self.step.guidance.cfg.cruise_m_s if p[1] == -2 else p[1])
+            _finite(p[:2])
+            if p[0] not in (0.0, 1.0):
+                raise Refused(M.MAV_RESULT_DENIED, f"DO_CHANGE_SPEED param1 (speed type) {p[0]:g}: only 0 "
+                                                   "(airspeed) and 1 (ground speed) set the horizontal speed")
+            if p[1] == -1:  # MAVLink's "no change": nothing to do, and so done
+                return None
+            return guidance.SetSpeed(None if p[1] == -2 else p[1])
         if c == M.MAV_CMD_NAV_LOITER_UNLIM or (c == M.MAV_CMD_DO_PAUSE_CONTINUE and p[0] == 0):
             return guidance.SetMode("hold")
         if c == M.MAV_CMD_DO_PAUSE_CONTINUE:

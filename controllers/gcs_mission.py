@@ -8,7 +8,8 @@ mission type MISSION is kept (fences and rally points: MAV_MISSION_UNSUPPORTED).
 
 Items flown: NAV_WAYPOINT (param1 hold time s, param2 acceptance radius m (0: 0.5 m),
 param4 yaw deg from north, NaN keeps it) in a global frame (deg, m above the ground); and
-DO_CHANGE_SPEED (param2 m/s), which sets the speed from the next waypoint on. Anything else
+DO_CHANGE_SPEED (param2 m/s; -1 no change, -2 the default `cruise_m_s`), which sets the
+speed from the next waypoint on. Anything else
 is refused with MAV_MISSION_UNSUPPORTED, before the mission is replaced, and the vehicle's
 mission stays as it was. MISSION_CURRENT and MISSION_ITEM_REACHED count in the items' own
 sequence numbers.
@@ -103,8 +104,13 @@ class MissionServer:
         flown, seqs, speed = [], [], None
         for seq, frame, cmd, p1, p2, p3, p4, x, y, z in raw:
             if cmd == M.MAV_CMD_DO_CHANGE_SPEED:
+                if p2 == -1:  # MAVLink's "no change"
+                    continue
+                if p2 == -2:  # MAVLink's "the default": [guidance] cruise_m_s
+                    p2 = self.step.guidance.cfg.cruise_m_s
                 if not (math.isfinite(p2) and p2 > 0):
-                    self.status = f"mission item {seq}: DO_CHANGE_SPEED needs a speed > 0 m/s, got {p2}"
+                    self.status = (f"mission item {seq}: DO_CHANGE_SPEED needs a speed > 0 m/s "
+                                   f"(or -1 no change, -2 the default), got {p2}")
                     return M.MAV_MISSION_INVALID_PARAM2
                 speed = p2
                 continue

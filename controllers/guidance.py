@@ -76,7 +76,10 @@ class Goto:
 
 @dataclass(frozen=True)
 class SetSpeed:
-    speed_m_s: float
+    """A new cruise speed (m/s); None: back to the default (MAVLink's -2), which is
+    `cruise_m_s` for goto and missions and the scenario's path speed in formation."""
+
+    speed_m_s: float | None
 
 
 @dataclass(frozen=True)
@@ -169,8 +172,9 @@ class Guidance:
             self._enter(t, "goto")
             return f"goto {math.dist(self._from(t).r, cmd.r):.1f} m at {self.cruise:g} m/s"
         if isinstance(cmd, SetSpeed):
-            check_speed(cmd.speed_m_s)
-            self.cruise = cmd.speed_m_s
+            speed = self.cfg.cruise_m_s if cmd.speed_m_s is None else cmd.speed_m_s
+            check_speed(speed)
+            self.cruise = speed
             if self.mode in ("goto", "mission") and self._traj is not None and t < self._traj.end_s:
                 self._traj = self._move(t, self._traj.p1, self._traj.yaw)  # the same target, re-timed
             return f"cruise speed {self.cruise:g} m/s"

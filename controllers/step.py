@@ -49,6 +49,7 @@ class VehicleStep:
             raise ValueError(f"vehicle numbers start at 1, got {vehicle}")
         self.i = vehicle
         self.formation = sc.formation_model  # shared until this vehicle changes its own (copied then)
+        self._scenario_path = sc.formation_model.path  # its speed is the default a change of speed returns to
         self.spec = sc.formation
         self.rate = sc.control_rate_hz
         self.law_name = sc.law
@@ -83,7 +84,8 @@ class VehicleStep:
             value = self.params.set(t, cmd.name, cmd.value)
             return f"{cmd.name} = {value:g}"
         if isinstance(cmd, guidance.SetSpeed) and self.guidance.mode == "formation":
-            return self._respeed(t, cmd.speed_m_s)
+            speed = paths.nominal_speed(self._scenario_path) if cmd.speed_m_s is None else cmd.speed_m_s
+            return self._respeed(t, speed)
         done = self.guidance.apply(t, cmd)
         if not isinstance(cmd, guidance.Setpoint):
             self.record({"t_s": round(t, 6), "event": "command", "command": type(cmd).__name__, "by": by,

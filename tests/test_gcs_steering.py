@@ -13,7 +13,7 @@ from aircraft import model as aircraft_model
 from pymavlink import mavutil
 
 from bridge.xplane import SimState
-from controllers import guidance, mavlink_io
+from controllers import guidance, mavlink_io, paths
 from controllers.mavlink_io import mavlink2 as M
 from tests.test_gcs import make_link
 
@@ -145,6 +145,41 @@ def test_change_speed_land_and_arming():
     assert leader.step.guidance.mode == "hold"
 
 
+def test_change_speed_means_what_mavlink_says_in_formation():
+    """param2: a speed in m/s; -1 no change; -2 the default, the scenario's path speed (0.5 m/s)."""
+    leader = _flying(1)
+
+    def path_speed():
+        return paths.nominal_speed(leader.step.formation.path)
+
+    assert _ack(_long(leader, M.MAV_CMD_DO_CHANGE_SPEED, 1, -1, -1)).result == M.MAV_RESULT_ACCEPTED
+    assert path_speed() == pytest.approx(0.5)  # no change
+    assert _ack(_long(leader, M.MAV_CMD_DO_CHANGE_SPEED, 1, 1.5, -1)).result == M.MAV_RESULT_ACCEPTED
+    assert path_speed() == pytest.approx(1.5)
+    assert _ack(_long(leader, M.MAV_CMD_DO_CHANGE_SPEED, 1, -1, -1)).result == M.MAV_RESULT_ACCEPTED
+    assert path_speed() == pytest.approx(1.5)  # still no change
+    assert _ack(_long(leader, M.MAV_CMD_DO_CHANGE_SPEED, 0, -2, -1)).result == M.MAV_RESULT_ACCEPTED
+    assert path_speed() == pytest.approx(0.5)  # back to the scenario's
+    for kind in (2, 3):  # climb and descent speeds are not the horizontal speed
+        replies = _long(leader, M.MAV_CMD_DO_CHANGE_SPEED, kind, 1.0, -1)
+        assert _ack(replies).result == M.MAV_RESULT_DENIED and "speed type" in _texts(replies)
+    assert path_speed() == pytest.approx(0.5)
+
+
+def test_change_speed_means_what_mavlink_says_in_goto():
+    """Out of formation the speed is the cruise speed; -2 is [guidance] cruise_m_s (2 m/s)."""
+    link = _flying(1)
+    g = link.step.guidance
+    assert _ack(_long(link, M.MAV_CMD_DO_REPOSITION, -1, 1, 0, math.nan, math.nan, math.nan, 4.0)).result == 0
+    assert _ack(_long(link, M.MAV_CMD_DO_CHANGE_SPEED, 1, 3.0, -1)).result == M.MAV_RESULT_ACCEPTED
+    assert g.cruise == 3.0
+    assert _ack(_long(link, M.MAV_CMD_DO_CHANGE_SPEED, 1, -1, -1)).result == M.MAV_RESULT_ACCEPTED
+    assert g.cruise == 3.0
+    assert _ack(_long(link, M.MAV_CMD_DO_CHANGE_SPEED, 1, -2, -1)).result == M.MAV_RESULT_ACCEPTED
+    assert g.cruise == g.cfg.cruise_m_s == 2.0
+    assert paths.nominal_speed(link.step.formation.path) == pytest.approx(0.5)  # the path was not touched
+
+
 def test_a_follower_commanded_directly_leaves_the_formation_and_a_mode_change_brings_it_back():
     link = _flying(2)
     step = link.step
@@ -168,6 +203,19 @@ def _wp(n_m, e_m, alt=2.0, command=M.MAV_CMD_NAV_WAYPOINT, p2=0.5):
     lat = int(round((-23.2102 + n_m * DEG_PER_M) * 1e7))
     lon = int(round((-45.8757 + e_m * DEG_PER_M / math.cos(math.radians(23.2102))) * 1e7))
     return (M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, command, 0, 1, 0.0, p2, 0.0, math.nan, lat, lon, alt, 0)
+
+
+def test_a_mission_change_speed_item_takes_minus_one_and_minus_two_as_mavlink_defines_them():
+    link = _flying()
+
+    def speed_item(p2):
+        return (M.MAV_FRAME_MISSION, M.MAV_CMD_DO_CHANGE_SPEED, 0, 1, 1, p2, -1, 0, 0, 0, 0, 0)
+
+    items = [_wp(5, 0), speed_item(3.0), _wp(5, 5), speed_item(-1), _wp(0, 5), speed_item(-2), _wp(0, 0)]
+    (ack,) = _upload(link, items)
+    assert ack.type == M.MAV_MISSION_ACCEPTED
+    speeds = [item.speed_m_s for item in link.step.guidance.mission]
+    assert speeds == [None, 3.0, None, 2.0]  # an item's speed is a change from it on: -1 none, -2 cruise_m_s
 
 
 def test_mission_upload_download_clear_and_refusals():
