@@ -81,6 +81,7 @@ class Node:
     done: bool = False
     buf: bytes = b""
     status: dict = field(default_factory=dict)
+    stalls: dict = field(default_factory=dict)  # vehicle -> (its STALL report, the launcher's monotonic time of its start)
 
     def describe_exit(self) -> str:
         rc = self.proc.returncode
@@ -179,6 +180,11 @@ class Fleet:
                     _, ticks, missed, late, *vehicle = line.split()  # a pack names the vehicle
                     if on_ticks:
                         on_ticks(node, int(ticks), int(missed), float(late), int(vehicle[0]) if vehicle else None)
+                elif line.startswith("STALL "):  # a vehicle's own period stopped returning (controllers/stall.py)
+                    report = json.loads(line[6:])
+                    node.stalls[report["vehicle"]] = (report, time.monotonic() - report["for_s"])
+                elif line.startswith("UNSTALL "):
+                    node.stalls.pop(json.loads(line[8:])["vehicle"], None)
                 elif line == "DONE":
                     node.done = True
 
@@ -190,6 +196,26 @@ class Fleet:
                 late = ", ".join(n.name for n in nodes if not n.ready)
                 raise NodeFailed(f"{late} did not become ready in {READY_TIMEOUT_S:.0f} s")
             self.pump(0.05)
+
+    def stalled(self, pump: bool = True) -> tuple[str, float] | None:
+        """(words, seconds) for the vehicle whose own period stopped returning first, if any:
+        when a lockstep fleet fails, that vehicle is the cause, not the ones that waited for it."""
+        if pump:
+            self.pump(0.0)
+        stalls = [s for n in self.nodes for s in n.stalls.values()]
+        if not stalls:
+            return None
+        report, since = min(stalls, key=lambda s: s[1])
+        for_s = time.monotonic() - since
+        return (f"vehicle {report['vehicle']}'s {report['what']} has not returned for {for_s:.0f} s "
+                f"at t = {report['t_s']:.3f} s; the fleet stopped waiting for it"), for_s
+
+    def check_stalls(self, limit_s: float) -> None:
+        """NodeFailed naming a vehicle whose own period has run for limit_s (a pack's vehicles
+        wait for no one, so only this ends a pack whose law never returns)."""
+        stalled = self.stalled(pump=False)
+        if stalled is not None and stalled[1] >= limit_s:
+            raise NodeFailed(stalled[0])
 
     def check_alive(self, may_finish: tuple[Node, ...] = ()) -> None:
         """Raise NodeFailed naming the first node that died; those in may_finish may exit 0."""

@@ -24,6 +24,7 @@ import tomli_w
 
 from bridge import fleet_start, fleetfile, lanes, netio, overrun, runfolder, scenario as scenario_mod
 from bridge.fleet import Fleet, NodeFailed
+from bridge.simlink import GIVE_UP_S
 from bridge.spawner import Spawner, SpawnerError
 from aircraft import model as aircraft_model
 from analysis import metrics as fom
@@ -157,6 +158,7 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
         while not all(c.proc.poll() is not None for c in ctrls):
             fleet.pump(0.1, progress.update if progress else None, ticks)
             fleet.check_alive(may_finish=tuple(ctrls))
+            fleet.check_stalls(GIVE_UP_S)
             if on_overrun == "stop" and watch is not None and watch.sustained:
                 raise Overrun(watch.stop_text())
         wall = time.monotonic() - t0
@@ -167,7 +169,8 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
             if not c.done:
                 raise NodeFailed(f"{c.name} exited without finishing its flight")
     except NodeFailed as exc:
-        error = str(exc)
+        stalled = fleet.stalled()  # a stalled vehicle is the cause, not those that waited for it
+        error = stalled[0] if stalled else str(exc)
     except Interrupted:
         error = "interrupted (Ctrl-C)"
     except Overrun as exc:

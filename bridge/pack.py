@@ -44,6 +44,7 @@ from bridge.simlink import GIVE_UP_S, LinkTimeout
 from bridge.simnode import SimNode
 from controllers import loops, mavlink_io
 from controllers.cascade import LawFailure
+from controllers.stall import StallWatch
 from controllers.node import ControllerNode
 from controllers.signing import SigningError, load_key
 
@@ -242,6 +243,7 @@ def main(argv: list[str] | None = None) -> int:
 
     runtime.stop_on_signals()
     interrupted, error, rc = False, None, 0
+    watch = None
     cpu0 = time.process_time()
     try:
         for n, m in enumerate(members):
@@ -258,6 +260,7 @@ def main(argv: list[str] | None = None) -> int:
                                     lockstep=not a.realtime, epoch_us=int(go["epoch_us"]), status=status,
                                     sign_key=key, tlog=not a.no_tlog)
         runtime.start_flight()
+        watch = StallWatch([m.ctrl for m in members]).start()
         if a.realtime:
             _fine_timers()
             fly_realtime(members, sc.control_rate_hz, sc.duration_s, phase_s=float(go.get("phase_s", 0.0)),
@@ -274,6 +277,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{tag} error: {exc}", file=sys.stderr, flush=True)
     finally:
         runtime.ignore_signals()
+        if watch is not None:
+            watch.stop()
         runtime.end_flight()
         _write_reports(members, out, interrupted, error, time.process_time() - cpu0)
         for s in socks:

@@ -7,8 +7,12 @@ import os
 import signal
 
 
-class Stop(Exception):
-    """SIGTERM or SIGINT: the node finishes its flight cleanly and writes its reports."""
+class Stop(BaseException):
+    """SIGTERM or SIGINT: the node finishes its flight cleanly and writes its reports.
+
+    A BaseException, as KeyboardInterrupt is, so that a law's own `except Exception` (or the
+    cascade's, which turns a law's errors into a LawFailure) does not take it for the law's
+    error when the signal lands inside the law."""
 
 
 def _raise_stop(signum, frame):

@@ -84,6 +84,8 @@ class ControllerNode:
         self.answered_t = -1.0  # realtime: the sim time of the newest state answered, s
         self.cpu0: float | None = None  # process CPU time when the flight started
         self.lane: lanes.Member | None = None
+        self.busy_since: float | None = None  # perf_counter at the start of the period being controlled
+        self.busy_t = 0.0  # that period's flight time, s
         # where the time goes (s, summed): the leader link, the control law, logging, waiting in the lane
         self.timing = {"leader_link": 0.0, "control": 0.0, "log": 0.0, "lane_wait": 0.0}
 
@@ -99,7 +101,9 @@ class ControllerNode:
         t0 = time.perf_counter()
         t = s.t if not self.lockstep else k / self.rate
         self.inp.own_t = t
+        self.busy_t, self.busy_since = t, t0  # a StallWatch names a period that does not return
         res = self.step.update(t, VehicleState(t, s.r, s.v, s.R, s.w))
+        self.busy_since = None
         if res.event:
             self._announce(t, res.event)
         self.timing["control"] += time.perf_counter() - t0

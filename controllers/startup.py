@@ -3,7 +3,8 @@
 Started by the launcher (`--announce`) a node prints `READY host mavlink-port xplane-port`,
 reads one `GO {json}` line on stdin with its peers (its sim node; for the leader, the
 followers; the ground station; the lockstep epoch; its lane), prints `STATUS {json}` lines
-while it flies and `DONE` at the end. Exit codes: 0 flown, 2 bad arguments, 3 the flight
+while it flies (and `STALL {json}` when its own period stops returning:
+controllers/stall.py) and `DONE` at the end. Exit codes: 0 flown, 2 bad arguments, 3 the flight
 failed (a silent peer, a lane error, or a law that failed: the message names it).
 """
 
@@ -20,6 +21,7 @@ from bridge.simlink import GIVE_UP_S, LinkTimeout
 from controllers import loops
 from controllers.cascade import LawFailure
 from controllers.node import ControllerNode
+from controllers.stall import StallWatch
 from controllers.signing import SigningError, load_key
 
 
@@ -89,7 +91,7 @@ def main(argv: list[str] | None = None) -> int:
         print("STATUS " + json.dumps(d), flush=True)
 
     runtime.stop_on_signals()
-    node = None
+    node = watch = None
     interrupted, error, rc = False, None, 0
     try:
         node = ControllerNode(a.vehicle, sc, xp_sock=xp_sock, mav_sock=mav_sock, sim_addr=tuple(peers["sim"]),
@@ -99,6 +101,7 @@ def main(argv: list[str] | None = None) -> int:
                               out_dir=Path(a.out) if a.out else None, lockstep=not a.realtime,
                               epoch_us=int(peers["epoch_us"]), status=status, sign_key=key, tlog=not a.no_tlog)
         runtime.start_flight()
+        watch = StallWatch([node]).start()
         if a.realtime:
             loops.fly_realtime(node)
         else:
@@ -110,6 +113,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{tag} error: {exc}", file=sys.stderr, flush=True)
     finally:
         runtime.ignore_signals()
+        if watch is not None:
+            watch.stop()
         runtime.end_flight()
         if node is not None:
             node.close()

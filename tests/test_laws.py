@@ -219,6 +219,39 @@ def test_a_failing_law_stops_the_flight_cleanly_naming_law_and_vehicle(cls, vehi
     assert what in report["error"] and report["frames"] == 90
 
 
+HANGING = '''
+import time
+from controllers.position import TrackingLaw
+
+class Hang(TrackingLaw):
+    """Vehicle 2's law stops answering for 30 s at t = 2 s."""
+
+    def update(self, inp):
+        if inp.vehicle == 2 and inp.t >= 2.0 and not getattr(self, "hung", False):
+            self.hung = True
+            time.sleep(30.0)
+        return super().update(inp)
+'''
+
+
+@pytest.mark.flight
+@pytest.mark.parametrize("pack", [0, 3], ids=["process pairs", "one pack"])
+def test_a_law_that_hangs_is_named_and_not_the_vehicles_that_waited_for_it(pack, tmp_path, monkeypatch):
+    """In lockstep the leader waits for vehicle 2 and vehicle 3 for the leader; the one to
+    blame is vehicle 2's law (in a pack nobody waits, and the launcher ends it the same way)."""
+    (tmp_path / "hang.py").write_text(HANGING)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("PYTHONPATH", str(tmp_path))
+    res = launch.run(law="hang:Hang", out=tmp_path / "run", plots=False, pack=pack)
+    assert res.returncode == 1
+    assert res.error.startswith("vehicle 2's law 'hang:Hang' has not returned for ")
+    assert "at t = 2.000 s" in res.error
+    assert "vehicle 3" not in res.error and "controller" not in res.error and "leader" not in res.error
+    assert json.loads((tmp_path / "run" / "metrics.json").read_text())["error"] == res.error
+    assert "raised" not in (json.loads((tmp_path / "run" / "vehicle2.json").read_text())["error"] or "")
+    assert not children_of(os.getpid())
+
+
 def test_the_reference_model_names_a_failing_law(tmp_path, monkeypatch, capsys):
     (tmp_path / "failing_laws.py").write_text(FAILING)
     monkeypatch.syspath_prepend(str(tmp_path))
@@ -268,3 +301,24 @@ def test_acceleration_laws_are_saturated_by_the_airframe_limits():
     out = c.step(VehicleState(0.0, (0.0, 0.0, 2.0), (0.0, 0.0, 0.0), level, (0.0, 0.0, 0.0)), Reference((0.0, 0.0, 2.0)))
     assert out.f == X8.limits.f_max_n
     assert np.degrees(np.arccos(out.v_des[2])) == pytest.approx(30.0)
+
+
+def test_the_stall_watch_reports_a_period_that_runs_long_and_its_end():
+    from types import SimpleNamespace
+
+    from controllers.stall import StallWatch
+
+    law = registry.build("tracking", {}, Airframe.from_model(aircraft_model.load()))
+    node = SimpleNamespace(i=2, busy_since=10.0, busy_t=2.0,
+                           step=SimpleNamespace(law_name="tracking", cascade=SimpleNamespace(law=law)))
+    lines = []
+    watch = StallWatch([node], emit=lines.append, report_after_s=2.0)
+    watch.check(now=11.0)
+    assert lines == []  # 1 s is not a stall
+    watch.check(now=12.5)
+    watch.check(now=13.0)  # reported once
+    assert [json.loads(x[6:]) for x in lines] == [{"vehicle": 2, "what": "per-vehicle step", "t_s": 2.0,
+                                                   "for_s": 2.5}]
+    node.busy_since = None
+    watch.check(now=14.0)
+    assert lines[-1] == 'UNSTALL {"vehicle": 2}'
