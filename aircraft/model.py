@@ -58,6 +58,14 @@ class VehicleModel:
     arm_length_m: float  # the largest distance of a rotor from the CG in the body's XY plane
     world: World
     spec: dict
+    prop_radius_m: float = 0.0  # a propeller's radius (the XML's rotor/prop-radius-m)
+
+    @property
+    def size_m(self) -> float:
+        """The radius of the disc the vehicle fills seen from above (m): its longest arm plus a
+        propeller's radius. Two vehicles whose centres come closer than the sum of their
+        sizes touch."""
+        return self.arm_length_m + self.prop_radius_m
 
     @property
     def hover_throttle(self) -> float:
@@ -129,7 +137,7 @@ def load(name: str = DEFAULT_VEHICLE) -> VehicleModel:
     mass = _num(mb.find("emptywt"), "mass_balance/emptywt")
     inertia = tuple(_num(mb.find(k), f"mass_balance/{k}") for k in ("ixx", "iyy", "izz"))
     props = _declared_properties(root)
-    for key in ("rotor/kf-N", "rotor/ktau-Nm"):
+    for key in ("rotor/kf-N", "rotor/ktau-Nm", "rotor/prop-radius-m"):
         if key not in props:
             raise ModelError(f"{xml_path}: property {key} is not declared")
 
@@ -174,6 +182,7 @@ def load(name: str = DEFAULT_VEHICLE) -> VehicleModel:
         arm_length_m=arm,
         world=load_world(),
         spec=spec,
+        prop_radius_m=props["rotor/prop-radius-m"],
     )
 
 

@@ -34,24 +34,28 @@ def summary(t: np.ndarray, ia: np.ndarray, band_m: float, window_s: float) -> di
     }
 
 
-def min_separation(traj: dict[str, np.ndarray]) -> dict:
-    """The closest any two vehicles came (m, 3-D), which two and when, from trajectory
-    columns; None values for a fleet of one."""
+def _positions(traj: dict[str, np.ndarray]):
+    """(vehicles, times in us, positions (N, T, 3) m ENU) at the times every vehicle has a row."""
     vehicles = np.unique(traj["vehicle"]).astype(int)
-    none = {"min_separation_m": None, "min_separation_pair": None, "min_separation_t_s": None}
-    if len(vehicles) < 2:
-        return none
     keys = np.round(traj["t_s"] * 1e6).astype(np.int64)
     pos, common = {}, None
     for v in vehicles:
         sel = traj["vehicle"] == v
         pos[v] = dict(zip(keys[sel].tolist(), np.column_stack([traj["x_east_m"][sel], traj["y_north_m"][sel],
-                                                               traj["z_up_m"][sel]])))
+                                                               traj["z_up_m"][sel]]), strict=True))
         common = set(pos[v]) if common is None else common & set(pos[v])
     times = np.array(sorted(common or ()), dtype=np.int64)
-    if len(times) == 0:
-        return none
-    stack = np.stack([np.array([pos[v][k] for k in times.tolist()]) for v in vehicles])  # (N, T, 3)
+    if len(vehicles) < 2 or len(times) == 0:
+        return vehicles, times, None
+    return vehicles, times, np.stack([np.array([pos[v][k] for k in times.tolist()]) for v in vehicles])
+
+
+def min_separation(traj: dict[str, np.ndarray]) -> dict:
+    """The closest any two vehicles came (m, 3-D), which two and when, from trajectory
+    columns; None values for a fleet of one."""
+    vehicles, times, stack = _positions(traj)
+    if stack is None:
+        return {"min_separation_m": None, "min_separation_pair": None, "min_separation_t_s": None}
     best = (np.inf, None, None)
     for a in range(len(vehicles)):
         d = np.linalg.norm(stack[a + 1:] - stack[a], axis=2)  # (N - a - 1, T)
@@ -61,6 +65,28 @@ def min_separation(traj: dict[str, np.ndarray]) -> dict:
         if d[j, k] < best[0]:
             best = (float(d[j, k]), [int(vehicles[a]), int(vehicles[a + 1 + j])], float(times[k] / 1e6))
     return {"min_separation_m": best[0], "min_separation_pair": best[1], "min_separation_t_s": best[2]}
+
+
+def collisions(traj: dict[str, np.ndarray], size_m: dict[int, float]) -> list[dict]:
+    """A crash event for each pair of vehicles whose centres came closer than the sum of their
+    sizes (`size_m`: vehicle -> its radius seen from above, m; aircraft/model.py size_m), at the
+    first time they did: vehicle-vehicle contact is a crash."""
+    vehicles, times, stack = _positions(traj)
+    if stack is None:
+        return []
+    out = []
+    for a in range(len(vehicles)):
+        for b in range(a + 1, len(vehicles)):
+            va, vb = int(vehicles[a]), int(vehicles[b])
+            need = size_m[va] + size_m[vb]
+            d = np.linalg.norm(stack[b] - stack[a], axis=1)
+            hit = np.flatnonzero(d < need)
+            if len(hit):
+                k = int(hit[0])
+                out.append({"t_s": float(times[k] / 1e6), "event": "crash", "vehicle": va, "with": vb,
+                            "why": f"touched vehicle {vb}: centres {d[k]:.2f} m apart, closer than the "
+                                   f"{need:.2f} m of their sizes"})
+    return sorted(out, key=lambda c: c["t_s"])
 
 
 def slot_errors(traj: dict[str, np.ndarray], window_s: float) -> list[dict]:

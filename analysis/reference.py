@@ -243,7 +243,7 @@ def run(out: str | Path, law: str | None = "tracking", vehicles: int | None = 3,
     heard = [{"events": [e for e in events if e["vehicle"] == i]} for i in range(1, sc.vehicles + 1)]
     m["motor_failures"] = [runfolder.after_failure(f, traj, sc.settle_band_m)
                            for f in runfolder.motor_failures(injected, heard)]
-    m["crashes"] = [e for e in m["events"] if e["event"] == "crash"]
+    m["crashes"] = [e for e in m["events"] if e["event"] == "crash"] + runfolder.collisions(traj, sc)
     m["checks"] = [{"name": n, "text": txt, "ok": ok} for n, txt, ok in runfolder.check(dict(m, flown_s=sc.duration_s,
                                                                                          link_loss_total=0), sc.expect)]
     m["ramp_lag_m"] = {str(k): v for k, v in ramp_lag(traj, sc).items()}

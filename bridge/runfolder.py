@@ -165,7 +165,7 @@ def metrics(run: Path, sc, *, wall_s: float | None, realtime: bool, gains: dict,
         "sim_faults": {f"sim{i + 1}": s["faults"] for i, s in enumerate(sims) if s},
         "complete": all(r is not None and not r.get("interrupted") and not r.get("error") for r in reports),
         "events": fleet_events([e for r in reports if r for e in r.get("events", [])], sc),
-        "crashes": crashes(reports, sims),
+        "crashes": crashes(reports, sims) + collisions(traj, sc),
         "motor_failures": [after_failure(f, traj, sc.settle_band_m) for f in motor_failures(sims, reports)],
         "leader_timeout_s": sc.leader_timeout_s, "topology": sc.topology,
     })
@@ -199,6 +199,11 @@ def crashes(reports: list, sims: list) -> list[dict]:
             out.append({"t_s": t, "event": "crash", "vehicle": i,
                         "why": "its FDM diverged (the state left any physical range)"})
     return out
+
+
+def collisions(traj: dict[str, np.ndarray], sc) -> list[dict]:
+    """A crash for each two vehicles that touched (analysis/metrics.py collisions)."""
+    return fom.collisions(traj, {v: aircraft_model.load(sc.airframe(v)).size_m for v in range(1, sc.vehicles + 1)})
 
 
 def motor_failures(sims: list, reports: list) -> list[dict]:

@@ -522,13 +522,23 @@ def _formation(sc: "Scenario", source: str) -> Formation:
         except (paths.PathError, shapes.ShapeError) as exc:
             raise ScenarioError(f"{where}: {str(exc).replace('[leader] ', '')}") from None
     sep = sc.expect.min_separation_m
-    if sep is not None and sc.vehicles > 1:
-        for n, slots in enumerate(every_slots):
+    sizes = [aircraft_model.load(sc.airframe(v)).size_m for v in range(1, sc.vehicles + 1)]
+    for n, slots in enumerate(every_slots):
+        where = "[formation]" if n == 0 else f"the formation of events (change {n})"
+        if sep is not None:
             d, i, j = shapes.closest_pair(slots)
             if d < sep:
-                where = "[formation]" if n == 0 else f"the formation of events (change {n})"
                 raise ScenarioError(f"{source}: {where}: the slots of vehicles {i} and {j} are {d:.2f} m apart, "
                                     f"closer than [expect] min_separation_m = {sep} m")
+            continue
+        touching = shapes.touching_pair(slots, sizes)
+        if touching is not None:  # without a stated separation, the airframes' own size is the least
+            d, i, j = touching
+            raise ScenarioError(
+                f"{source}: {where}: the slots of vehicles {i} and {j} are {d:.2f} m apart, closer than the "
+                f"{sizes[i - 1] + sizes[j - 1]:.2f} m their airframes need ({sc.airframe(i)} {sizes[i - 1]:.3f} m + "
+                f"{sc.airframe(j)} {sizes[j - 1]:.3f} m: arm plus propeller radius); space them out, or state "
+                "[expect] min_separation_m to fly them")
     return f
 
 

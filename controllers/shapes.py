@@ -71,3 +71,14 @@ def closest_pair(points) -> tuple[float, int, int]:
             if d < best[0]:
                 best = (d, i + 1, j + 1)
     return best
+
+
+def touching_pair(points, sizes) -> tuple[float, int, int] | None:
+    """(distance m, i, j), 1-based, of the first two points closer than the sum of their
+    sizes (m: each vehicle's radius seen from above), or None when no two are."""
+    for i in range(len(points)):
+        for j in range(i + 1, len(points)):
+            d = math.dist(points[i], points[j])
+            if d < sizes[i] + sizes[j]:
+                return d, i + 1, j + 1
+    return None

@@ -2,6 +2,8 @@
 changes, separation; every validation case, and the reference model on every scenario."""
 
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -316,3 +318,52 @@ def test_a_fixed_yaw_is_a_compass_heading():
     north = paths.Line(START, yaw="fixed", yaw_deg=0.0).sample(3.0)
     assert north.yaw == pytest.approx(math.pi / 2) and north.yaw_rate == 0.0  # ENU yaw of north
     assert paths.Circle(START, [0, 10, 2], 10.0, 1.0, yaw="fixed", yaw_deg=90.0).sample(7.0).yaw == pytest.approx(0.0)
+
+
+# --- two vehicles are never closer than their airframes --------------------------------------
+
+CLOSE_X8S = {"vehicles": 3, "formation": {"shape": "custom", "slots_m": [[-3.0, 0.0, 0.0], [-3.0, 0.3, 0.0]]}}
+
+
+def test_slots_closer_than_the_airframes_are_refused_by_default_naming_the_pair(tmp_path):
+    """Two X8s (0.427 m each: a 0.30 m arm plus a 0.127 m propeller) need 0.85 m between
+    their centres; the launcher refuses 0.3 m before anything starts (exit 2)."""
+    with pytest.raises(scenario_mod.ScenarioError) as e:
+        _scenario(**CLOSE_X8S)
+    assert ("[formation]: the slots of vehicles 2 and 3 are 0.30 m apart, closer than the 0.85 m their airframes "
+            "need (gyro200_x8 0.427 m + gyro200_x8 0.427 m") in str(e.value)
+    bad = tmp_path / "close.toml"
+    bad.write_text('vehicles = 3\n[formation]\nshape = "custom"\nslots_m = [[-3.0, 0.0, 0.0], [-3.0, 0.3, 0.0]]\n')
+    res = subprocess.run([sys.executable, "-m", "bridge.launch", "--scenario", str(bad), "--out", str(tmp_path / "run")],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2 and "vehicles 2 and 3 are 0.30 m apart" in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1 and not (tmp_path / "run").exists()
+    # a reshape into touching slots is refused the same way
+    with pytest.raises(scenario_mod.ScenarioError, match=r"the formation of events \(change 1\): the slots of "
+                                                         r"vehicles 2 and 3 are 0.30 m apart"):
+        _scenario(events=[{"at_s": 2.0, "formation": {"shape": "custom", "slots_m": CLOSE_X8S["formation"]["slots_m"]}}],
+                  vehicles=3)
+
+
+def test_two_vehicles_that_touch_in_flight_are_a_crash(tmp_path):
+    """A stated min_separation_m lets the slots be flown; the flight reports the contact."""
+    sc = dict(CLOSE_X8S, duration_s=4.0, expect={"min_separation_m": 0.1})
+    path = tmp_path / "touching.toml"
+    import tomli_w
+    path.write_bytes(tomli_w.dumps(sc).encode())
+    m = reference.run(tmp_path / "ref", law=None, vehicles=None, scenario=path)
+    contact = [c for c in m["crashes"] if c.get("with")]
+    assert [(c["vehicle"], c["with"]) for c in contact] == [(2, 3)]
+    assert "touched vehicle 3" in contact[0]["why"] and "0.85 m of their sizes" in contact[0]["why"]
+    assert not next(c for c in m["checks"] if c["name"] == "crashes")["ok"]
+
+
+def test_collisions_are_found_from_the_trajectory_at_the_first_contact():
+    from analysis import metrics
+
+    t = np.repeat(np.arange(4) * 0.5, 2)
+    traj = {"t_s": t, "vehicle": np.tile([1, 2], 4), "x_east_m": np.array([0, 2.0, 0, 1.2, 0, 0.8, 0, 0.5]),
+            "y_north_m": np.zeros(8), "z_up_m": np.full(8, 2.0)}
+    (c,) = metrics.collisions(traj, {1: 0.427, 2: 0.384})
+    assert (c["t_s"], c["vehicle"], c["with"], c["event"]) == (1.0, 1, 2, "crash")  # 0.8 m < 0.811 m
+    assert metrics.collisions(traj, {1: 0.2, 2: 0.2}) == []

@@ -181,6 +181,10 @@
     <!-- Table 1: rotor thrust and reaction-torque coefficients (Eqs. 13-14). -->
     <property value="28.0269"> rotor/kf-N </property>
     <property value="0.3869"> rotor/ktau-Nm </property>
+    <!-- Propeller radius: 10-inch propellers (0.254 m across), as the motor lag above
+         assumes. With the 0.30 m arm it makes the vehicle 0.427 m in radius, which is what
+         separates two of them (aircraft/model.py size_m). -->
+    <property value="0.127"> rotor/prop-radius-m </property>
     <!-- Unit scale of JSBSim's external reactions: 1 N = 0.2248089431 lbf,
          1 N m = 0.7375621493 lbf ft. -->
     <property value="0.2248089431"> rotor/lbf-per-N </property>

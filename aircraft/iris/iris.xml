@@ -160,6 +160,9 @@
     <!-- kf = motorConstant * maxRotVelocity^2, ktau = momentConstant * kf (header). -->
     <property value="7.0664"> rotor/kf-N </property>
     <property value="0.423984"> rotor/ktau-Nm </property>
+    <!-- Propeller radius: PX4's model gives each rotor a 0.128 m collision radius
+         (iris.sdf.jinja, rotor_N_collision). -->
+    <property value="0.128"> rotor/prop-radius-m </property>
     <property value="0.2248089431"> rotor/lbf-per-N </property>
     <property value="0.7375621493"> rotor/lbfft-per-Nm </property>
     <force name="rotor1" frame="BODY">
