@@ -83,7 +83,7 @@ def fly_point(task: dict) -> dict:
         # trajectory.csv (its metrics come from the same values in memory) are made
         keep = bool(task.get("keep"))
         res = launch.run(scenario=scenario, out=out, plots=False, quiet=True, spawner=spawner,
-                         pack=_pack_size(scenario), tlog=keep, trajectory=keep)
+                         pack=_pack_size(scenario, bool(task.get("cpus_per_worker"))), tlog=keep, trajectory=keep)
         metrics, error = res.metrics, res.error
         if error is None and res.returncode:
             error = f"the flight exited {res.returncode}"
@@ -108,15 +108,19 @@ def fly_point(task: dict) -> dict:
     return row
 
 
-def _pack_size(scenario: Path) -> int:
-    """The flight's vehicles in one pack per CPU this worker may use (bridge/pack.py): the same
-    flight to the byte, for less CPU than a process pair per vehicle (the 3-vehicle triangle
-    in one pack: about 170 against 215 us a vehicle-period). A mesh cannot be packed in
-    lockstep: 0, unpacked."""
+def _pack_size(scenario: Path, pinned: bool) -> int:
+    """The flight's vehicles per pack (bridge/pack.py): the same flight to the byte, for less
+    CPU than a process pair per vehicle (the 3-vehicle triangle in one pack: about 170 against
+    215 us a vehicle-period). On the sweep's own LocalCluster (`pinned`) a flight flies in one
+    pack per CPU its worker was given. A worker of a cluster of one's own is one of a worker
+    process per CPU, one thread each (docs/sweeps.md), so its flight is one pack. A mesh
+    cannot be packed in lockstep: 0, unpacked."""
     from bridge import lanes, scenario as scenario_mod
 
     sc = scenario_mod.load(scenario)
-    return 0 if sc.topology == "mesh" else -(-sc.vehicles // max(1, len(lanes.usable_cpus())))
+    if sc.topology == "mesh":
+        return 0
+    return -(-sc.vehicles // max(1, len(lanes.usable_cpus()))) if pinned else sc.vehicles
 
 
 def _worker_address() -> str:

@@ -231,6 +231,38 @@ def test_a_flight_whose_worker_dies_is_a_row_and_the_sweep_goes_on(tmp_path, mon
     assert not children_of(os.getpid())  # the dead worker's fork server and nodes went with it
 
 
+ONCE_KILLING_LAW = WORKER_KILLING_LAW + '''
+
+class KillsItsFirstWorker(KillsItsWorker):
+    """Kills the worker flying it the first time only (a marker file says it did), then tracks."""
+
+    MARKER = os.environ["KILL_MARKER"]
+
+    def update(self, inp):
+        if inp.vehicle == 1 and inp.t > 1.0 and not os.path.exists(self.MARKER):
+            open(self.MARKER, "w").close()
+            return super().update(inp)
+        return ThrustCommand(self.airframe.mass_kg * self.airframe.g_m_s2, (0.0, 0.0, 1.0))
+'''
+
+
+@pytest.mark.flight
+def test_a_dead_workers_flight_is_flown_again_on_another_with_daskss_defaults(tmp_path, monkeypatch):
+    """With Dask's own allowed-failures (3), the flight whose worker died flies again on the
+    worker that replaced it, and its row is a flight, not an error."""
+    marker = tmp_path / "killed-once"
+    monkeypatch.setenv("KILL_MARKER", str(marker))
+    spec = _spec(tmp_path, 'scenario = "paper_triangle"\n[grid]\nlaw = ["killer:KillsItsFirstWorker"]\n'
+                           'duration_s = [3.0]\n')
+    with _law_module(tmp_path, monkeypatch, "killer", ONCE_KILLING_LAW):
+        s = sweep.run(spec, tmp_path / "out", workers=1, cpus_per_worker=1, quiet=True)
+    assert marker.exists()  # a worker did die under it
+    assert s["flights"] == 1 and s["failed"] == 0
+    (row,) = [json.loads(x) for x in (tmp_path / "out" / "results.jsonl").read_text().splitlines()]
+    assert row["error"] == "" and row["metrics"]["flown_s"] == pytest.approx(3.0)
+    assert not children_of(os.getpid())
+
+
 def _one_fork_server_a_worker(jsonl: Path) -> None:
     """Each worker forked all its flights from one fork server, started once: Dask keeps
     analysis.sweep_worker, and its server, from one task to the next (a function of the
@@ -383,3 +415,27 @@ def test_ctrl_c_stops_the_sweep_leaves_no_process_and_keeps_the_finished_rows(tm
     # and it resumes from there
     s = sweep.run(spec, out, workers=2, quiet=True)
     assert s["flights"] == 30 and s["failed"] == 0
+
+
+@pytest.mark.flight
+def test_the_guides_slurm_recipe_flies_a_sweep_through_dask_jobqueues_local_backend(tmp_path):
+    """docs/sweeps.md's SLURMCluster block, as it stands there, with dask-jobqueue's local job
+    backend in SLURM's place (its job scripts run as local processes), on loopback."""
+    guide = (Path(__file__).resolve().parents[1] / "docs" / "sweeps.md").read_text()
+    block = guide.split("On a batch cluster", 1)[1].split("```python\n", 1)[1].split("```", 1)[0]
+    assert "SLURMCluster(cores=2, processes=2" in block and "scheduler=cluster.scheduler_address" in block
+    spec = _spec(tmp_path, 'scenario = "paper_triangle"\nrepeats = 3\n[grid]\nduration_s = [2.0]\n')
+    code = (block.replace("from dask_jobqueue import SLURMCluster",
+                          "from dask_jobqueue.local import LocalCluster as SLURMCluster")
+            .replace("SLURMCluster(cores=", "SLURMCluster(interface='lo', scheduler_options={'dashboard_address': "
+                                            "'127.0.0.1:0'}, cores=")
+            .replace('"runs/sweeps/wind_study.toml"', repr(str(spec))).replace('"out/"', repr(str(tmp_path / "out"))))
+    code += "\nprint('SUMMARY', summary['flights'], summary['failed'])\n"
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600,
+                         cwd=Path(__file__).resolve().parents[1], start_new_session=True)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert "SUMMARY 3 0" in res.stdout
+    rows = [json.loads(x) for x in (tmp_path / "out" / "results.jsonl").read_text().splitlines()]
+    assert len(rows) == 3 and all(r["error"] == "" for r in rows)
+    assert all(r["worker"].startswith("tcp://127.0.0.1:") for r in rows)
+    assert not children_of(os.getpid())
