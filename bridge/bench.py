@@ -305,6 +305,25 @@ def fdm_after_idle(o, gaps_ms=(1.0, 11.1), n: int = 200) -> dict:
     return out
 
 
+def machine() -> dict:
+    """What ran the bench: cores, CPU model, Python, the OS, and the day (UTC)."""
+    model = platform.processor()
+    try:
+        with open("/proc/cpuinfo") as fh:
+            model = next((ln.split(":", 1)[1].strip() for ln in fh if ln.startswith("model name")), model)
+    except OSError:
+        pass
+    return {"cpus": len(lanes.usable_cpus()), "cpu_model": model, "python": platform.python_version(),
+            "platform": platform.platform(), "date": time.strftime("%Y-%m-%d", time.gmtime())}
+
+
+def machine_line(m: dict) -> str:
+    """The machine of a bench run in one line (older runs lack the CPU model and the day)."""
+    parts = [f"{m['cpus']} cores"] + [m[k] for k in ("cpu_model",) if m.get(k)]
+    parts += [f"Python {m['python']}", m["platform"]] + [m[k] for k in ("date",) if m.get(k)]
+    return ", ".join(parts)
+
+
 def host_speed(runs: int = 3) -> float:
     """The floor's real-time factor now (median of `runs`): this host's own speed at this
     moment. A shared VM's moves by 2x within an hour, so the bench takes it before each of
@@ -316,9 +335,7 @@ def run(runs: int = 5, sizes=(1, 3, 10, 30), rt_sizes=(3, 10, 20), rt_duration_s
         log=lambda m: print(m, file=sys.stderr, flush=True), sweep_flights: int = 24,
         scale_sizes=(40, 60, 100), startup_sizes=(3, 30, 100), lockstep_big: int = 100,
         scale_pack: int = 10) -> dict:
-    out: dict = {"machine": {"cpus": len(lanes.usable_cpus()), "python": platform.python_version(),
-                             "platform": platform.platform(), "processor": platform.processor()},
-                 "runs": runs}
+    out: dict = {"machine": machine(), "runs": runs}
     log("3 vehicles, lockstep, through the launcher ...")
     sil3 = [sil_once(3) for _ in range(runs)]
     out["rtf_3"] = _median([r["rtf"] for r in sil3])
@@ -401,7 +418,7 @@ def run(runs: int = 5, sizes=(1, 3, 10, 30), rt_sizes=(3, 10, 20), rt_duration_s
 
 
 def table(r: dict) -> str:
-    lines = [f"machine: {r['machine']['cpus']} cores, Python {r['machine']['python']}, {r['machine']['platform']}",
+    lines = [f"machine: {machine_line(r['machine'])}", "",
              f"medians of {r['runs']} runs", "",
              "| figure | value |", "| --- | --- |",
              f"| rtf_3: 3 vehicles, 20 s lockstep, flight loop | {r['rtf_3']:.1f}x real time ({r['loop_s_3']:.3f} s) |",
