@@ -37,6 +37,18 @@ from bridge import scenario as scenario_mod
 
 KEYS = {"scenario", "repeats", "seed", "grid", "random"}
 DISTRIBUTIONS = ("uniform", "normal", "choice")
+# A sweep file's fields (type, default, meaning): docs/sweeps.md's reference is rendered from
+# these (python -m analysis.docref) and a test holds them to from_dict.
+FIELD_DOCS: dict[str, tuple[str, str, str]] = {
+    "scenario": ("string", "required", "a scenario of runs/scenarios/ by name, or a path (relative to the sweep file)"),
+    "repeats": ("integer >= 1", "1", "flights per point, with seeds seed, seed + 1, ..."),
+    "seed": ("integer >= 0", "0", "the master seed: the first flight seed, and the random fields' streams"),
+    "grid": ("table of field = [values]", "none", "every combination of the listed values of dotted scenario "
+                                                  "fields (`wind.speed_m_s`, `law`, ...); not `seed`"),
+    "random": ("table", "none", "`samples = N` draws of each field: `{ uniform = [low, high] }`, "
+                                "`{ normal = [mu, sigma] }` or `{ choice = [...] }`"),
+    "random.samples": ("integer >= 1", "required with [random]", "how many draws"),
+}
 
 
 class SweepError(ValueError):

@@ -370,7 +370,8 @@ def summary(res: RunResult) -> str:
     return "\n".join(lines)
 
 
-def main(argv: list[str] | None = None) -> int:
+def parser() -> argparse.ArgumentParser:
+    """The command line (docs/reference.md's option table is rendered from it)."""
     p = argparse.ArgumentParser(prog="python -m bridge.launch", description=__doc__.splitlines()[0])
     p.add_argument("--vehicles", type=int, default=None, help="fleet size (default: the scenario's, 3)")
     p.add_argument("--scenario", default=None, help="scenario TOML (default runs/scenarios/paper_triangle.toml)")
@@ -407,7 +408,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--leader-timeout", type=float, default=None,
                    help="follower failsafe: leader data older than this (s) is lost; 0 disables (default 0.5)")
     p.add_argument("--out", default=None, help="run folder (default runs/<scenario>-<UTC time>/)")
-    p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--no-plots", action="store_true", help="draw no figures into the run folder")
     p.add_argument("--no-tlog", action="store_true", help="write no MAVLink log (flight.tlog): a little less CPU")
     p.add_argument("--check", action="store_true", help="exit 1 when a threshold of the scenario's [expect] fails")
     p.add_argument("--sign-key", default=None,
@@ -422,7 +423,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-lanes", action="store_true",
                    help="lockstep: let the kernel interleave the nodes period by period instead of giving "
                         "each vehicle its CPU for a batch of periods (slower; the same flight)")
-    a = p.parse_args(argv)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    a = parser().parse_args(argv)
     try:
         res = run(vehicles=a.vehicles, scenario=a.scenario, duration_s=a.duration, law=a.law, vehicle=a.vehicle,
                   wind_speed=a.wind,

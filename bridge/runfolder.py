@@ -137,6 +137,63 @@ def _reports(run: Path, vehicles: int) -> tuple[list, list]:
             [_load(run / f"sim{i}.json") for i in range(1, vehicles + 1)])
 
 
+# metrics.json's keys (unit, meaning): docs/reference.md's table is rendered from these
+# (python -m analysis.docref), and a test holds them to what a flight writes.
+METRIC_DOCS: dict[str, tuple[str, str]] = {
+    "steady_error_m": ("m", "I_a (Eq. 32: the sum of every vehicle's distance from its slot), its largest value over "
+                            "the last `steady_window_s`"),
+    "settle_time_s": ("s", "when I_a last entered `settle_band_m` for good; null: never"),
+    "settle_band_m": ("m", "the scenario's"),
+    "steady_window_s": ("s", "the scenario's"),
+    "vehicles": ("", "the fleet's size"),
+    "airframes": ("", "each vehicle's airframe, in order"),
+    "duration_s": ("s", "the scenario's flight length"),
+    "flown_s": ("s", "the simulated time the flight reached (less than duration_s when it failed)"),
+    "law": ("", "the law's name or `module:Class`"),
+    "law_params": ("", "the [law] table's own keys"),
+    "gains": ("", "k1..k4, ki of the paper's laws (Eqs. 24-28); null for a law without them"),
+    "mode": ("", "\"lockstep\" or \"realtime\""),
+    "seed": ("", "the scenario's seed"),
+    "control_rate_hz": ("Hz", "the controllers' rate"),
+    "wind": ("m/s, deg", "`speed_m_s`, `from_deg`, `turbulence` as flown"),
+    "max_tilt_deg": ("deg", "the largest tilt of any vehicle"),
+    "thrust_min_n": ("N", "the smallest thrust command of any vehicle"),
+    "thrust_max_n": ("N", "the largest thrust command of any vehicle"),
+    "wall_s": ("s", "wall time of the flight loop, GO to the last controller's end"),
+    "realtime_factor": ("", "flown_s / wall_s"),
+    "startup_s": ("s", "wall time from the launch to GO (a fork server's start included); null: never"),
+    "pack": ("", "vehicles per process; 0: a process pair per vehicle"),
+    "error": ("", "why the flight failed, in one line; null when it did not"),
+    "complete": ("", "true when every controller flew to the end"),
+    "links": ("", "one entry per vehicle link and per sim link: `link`, `kind`, `sent`, `received`, `lost` "
+                  "(sent but never received: the network's loss), `injected_loss` (received, then dropped by "
+                  "the scenario's [links] faults), `delivered`, `max_latency_ms`, `in_flight_at_end`"),
+    "link_loss_total": ("", "the vehicle links' `lost`, summed (the network's loss, not the injected faults)"),
+    "link_in_flight_at_end_total": ("", "realtime: samples a receiver never got because it had stopped first"),
+    "faults": ("", "each controller's counts of what its transports refused or repaired"),
+    "sim_faults": ("", "each sim node's counts of the same"),
+    "events": ("", "what happened, in time order: the scenario's [[events]] (with the period that took them), "
+                   "commands and their results, parameters, modes, leader lost and regained, motor failures "
+                   "detected, crashes"),
+    "crashes": ("", "every crash: `t_s`, `vehicle`, `why`; a contact between two vehicles names the other as `with`"),
+    "motor_failures": ("", "each injected motor failure: `vehicle`, `rotor`, `t_s`, `detected_s`, `after_s`, "
+                           "`reallocated`, and the vehicle's flight after it (`max_slot_error_after_m`, "
+                           "`max_tilt_after_deg`, `min_height_after_m`, `back_in_band_s`)"),
+    "leader_timeout_s": ("s", "the scenario's [links] leader_timeout_s"),
+    "topology": ("", "the scenario's [topology] kind"),
+    "min_separation_m": ("m", "the closest two vehicles came (3-D, between centres); null for one vehicle"),
+    "min_separation_pair": ("", "which two"),
+    "min_separation_t_s": ("s", "when"),
+    "per_vehicle": ("m, deg, N", "one entry per vehicle: `vehicle`, `final_slot_error_m`, `steady_slot_error_m`, "
+                                 "`peak_slot_error_m`, `max_tilt_deg`, `thrust_min_n`, `thrust_max_n`"),
+    "tick_lateness_ms": ("ms", "realtime only: each sim node's tick lateness (p50, p99, max)"),
+    "realtime": ("%, ms", "realtime only: `missed_pct`, `p99_lateness_ms`, `max_lateness_ms`, `ok` against `limits`, "
+                          "`ticks`, `sustained_overrun` (when and which node fell behind for good; null: never) and "
+                          "`on_overrun`"),
+}
+REALTIME_ONLY = ("tick_lateness_ms", "realtime")
+
+
 def metrics(run: Path, sc, *, wall_s: float | None, realtime: bool, gains: dict,
             traj: dict[str, np.ndarray] | None = None) -> dict:
     """metrics.json's figures; `traj`: the columns merge_trajectory returned (the values of

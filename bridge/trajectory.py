@@ -34,6 +34,34 @@ _AFTER = (
 )
 
 
+# What each column holds (unit, then meaning): docs/reference.md's table is rendered from
+# this (python -m analysis.docref), and a test holds it to columns(). "T{n}" stands for T1..Tn.
+COLUMN_DOCS: dict[str, tuple[str, str]] = {
+    "t_s": ("s", "the flight's simulated time of the control period"),
+    "vehicle": ("", "the vehicle's number (1 leads)"),
+    "x_east_m": ("m", "position east of the scenario's origin (ENU, the paper's S_R)"),
+    "y_north_m": ("m", "position north of the origin"),
+    "z_up_m": ("m", "height above the ground"),
+    "vx_east_m_s": ("m/s", "velocity east"),
+    "vy_north_m_s": ("m/s", "velocity north"),
+    "vz_up_m_s": ("m/s", "velocity up"),
+    "roll_deg": ("deg", "roll, right wing down positive (aviation Euler angles)"),
+    "pitch_deg": ("deg", "pitch, nose up positive"),
+    "heading_deg": ("deg", "heading, clockwise from north"),
+    "tilt_deg": ("deg", "the paper's tilt phi (Eq. 20): the angle between body up and world up"),
+    "p_rad_s": ("rad/s", "roll rate, forward-right-down body frame (as JSBSim, X-Plane and MAVLink give it)"),
+    "q_rad_s": ("rad/s", "pitch rate, FRD body frame"),
+    "r_rad_s": ("rad/s", "yaw rate, FRD body frame"),
+    "T{n}": ("", "rotor n's throttle command in [0, 1], one column per rotor of the fleet's largest airframe; empty "
+                 "for a vehicle with fewer rotors"),
+    "f_cmd_n": ("N", "the law's total thrust command"),
+    "xd_east_m": ("m", "the command r_d given to the law: east"),
+    "yd_north_m": ("m", "r_d north"),
+    "zd_up_m": ("m", "r_d up"),
+    "slot_error_m": ("m", "the distance from the vehicle's slot on the scenario's formation (Eq. 32's term)"),
+}
+
+
 def columns(rotors: int) -> tuple[str, ...]:
     """The columns of a trajectory.csv whose vehicles have at most `rotors` rotors: one
     throttle column T1..Tn per rotor (a vehicle with fewer rotors leaves the rest empty)."""

@@ -37,6 +37,7 @@ from controllers import gcs_modes, guidance, mavlink_io
 from controllers.gcs_commands import STEERING, Steering
 from controllers.gcs_mission import MissionServer
 from controllers.mavlink_io import mavlink2
+from controllers.gcs_protocol import MESSAGES_IN
 from controllers.params import ParamRefused
 from controllers.step import SetParam
 
@@ -203,6 +204,8 @@ class GroundStationLink:
         if getattr(msg, "target_component", 0) not in (0, self.mav.srcComponent):
             return []
         self.requests += 1
+        if kind not in MESSAGES_IN:  # the one list of what a vehicle takes (controllers/gcs_protocol.py)
+            return []
         if kind.startswith("PARAM_"):
             return self._param_message(kind, msg)
         if kind.startswith("MISSION_"):

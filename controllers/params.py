@@ -22,6 +22,31 @@ from controllers.guidance import MAX_SPEED_M_S
 RESHAPE_S = 2.0  # how long a slot takes to move to a new spacing, s
 
 
+# Each parameter's unit and meaning: docs/ground-station.md's table is rendered from these and
+# the ranges VehicleParams gives (python -m analysis.docref); a test holds the names to it.
+PARAM_DOCS: dict[str, tuple[str, str]] = {
+    "FORM_VEHICLE": ("", "the vehicle's number (1 leads)"),
+    "FORM_LAW": ("", "the law's index among the project's own laws (controllers/registry.py); -1 for any other"),
+    "POS_K1": ("1/s^2", "the altitude law's position gain (Eq. 25); laws with the paper's gains"),
+    "POS_K2": ("1/s", "the altitude law's velocity gain (Eq. 25)"),
+    "POS_K3": ("1/s^2", "the horizontal law's position gain (Eq. 27)"),
+    "POS_K4": ("1/s", "the horizontal law's velocity gain (Eq. 27)"),
+    "POS_KI": ("1/s^3", "the integral gain (the `integral` law)"),
+    "LIM_F_MIN_N": ("N", "the least total thrust the law commands"),
+    "LIM_F_MAX_N": ("N", "the most total thrust the law commands"),
+    "LIM_PHI_MAX_DEG": ("deg", "the law's tilt limit (writable for laws that keep `limits`)"),
+    "ATT_WN": ("rad/s", "the attitude loop's natural frequency (roll and pitch)"),
+    "ATT_ZETA": ("", "the attitude loop's damping"),
+    "ATT_YAW_WN": ("rad/s", "the yaw loop's natural frequency"),
+    "CTRL_RATE_HZ": ("Hz", "the control rate"),
+    "AIRFRAME_ROTORS": ("", "the airframe's rotor count"),
+    "FORM_ETA_M": ("m", "this vehicle's longitudinal spacing: its slot moves over 2 s (set it on every vehicle to "
+                        "change the fleet's shape)"),
+    "FORM_GAMMA_M": ("m", "this vehicle's lateral spacing, likewise"),
+    "GUID_CRUISE_M_S": ("m/s", "goto and mission speed"),
+}
+
+
 class ParamRefused(ValueError):
     """A parameter that was not changed; str() is the reason."""
 
