@@ -32,3 +32,22 @@ def test_every_module_a_guide_runs_is_there(guide):
 
 def test_the_guides_are_found():
     assert len(GUIDES) > 5 and (ROOT / "README.md") in GUIDES  # a test over no files would assert nothing
+
+
+HISTORY = re.compile(r"\bsessions? \d+|\bcalm(er)? hours?|\bslow(er)? hours?|\bthis (2-core )?VM\b|"
+                     r"before this (issue|change|session)|\bwork period|\bby hand in\b", re.I)
+
+
+@pytest.mark.parametrize("guide", GUIDES, ids=lambda p: p.name)
+def test_no_guide_tells_how_the_project_was_built_or_how_the_host_felt(guide):
+    found = [ln for ln in guide.read_text().splitlines() if HISTORY.search(ln)]
+    assert not found, f"{guide.name}: {found[:3]} (history goes in git log and CHANGELOG.md)"
+
+
+@pytest.mark.flight
+def test_the_papers_tables_are_what_the_code_gives_now():
+    """docs/results.md and the tables docs/paper.md copies from it, against a fresh
+    `python -m analysis.report` (`--check`): lockstep flights, so the same on any host."""
+    from analysis import report
+
+    assert report.check(ROOT / "docs") == []
