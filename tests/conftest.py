@@ -168,3 +168,33 @@ def node_pids(launcher_pid: int, module: str, vehicle: int | None = None) -> lis
         if warm or cold:
             out.append(pid)
     return out
+
+
+def _near(text: str):
+    """A quoted figure as (value, tolerance): what rounds to it at the digits it is quoted to."""
+    digits = len(text.split(".")[1]) if "." in text else 0
+    return float(text), 0.5 * 10 ** -digits + 1e-12
+
+
+def documented_scenario_figures() -> dict[str, dict]:
+    """docs/scenarios.md's table of shipped scenarios: {name: {"sil": (steady, settle), "model":
+    (steady, settle)}}, each figure a (value, tolerance) or ("<", bound)."""
+    from pathlib import Path
+    import re
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "scenarios.md").read_text()
+    table = text.split("## The scenarios in `runs/scenarios/`", 1)[1]
+    out = {}
+    for name, sil, model in re.findall(r"^\| `(\w+)` \| ([^|]+) \| ([^|]+) \|", table, re.M):
+        def parse(cell):
+            steady, settle = re.match(r"\s*(<?\s*[\d.]+) m / ([\d.]+) s", cell).groups()
+            return (("<", float(steady[1:])) if steady.startswith("<") else _near(steady)), _near(settle)
+        out[name] = {"sil": parse(sil), "model": parse(model)}
+    return out
+
+
+def assert_near_documented(figure, value, what: str) -> None:
+    if figure[0] == "<":
+        assert value < figure[1], f"{what}: {value} is not < {figure[1]} as documented"
+    else:
+        assert abs(value - figure[0]) <= figure[1], f"{what}: {value} is not the documented {figure[0]}"

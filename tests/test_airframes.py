@@ -2,8 +2,10 @@
 
 import json
 import math
+import re
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -75,22 +77,33 @@ def test_a_wrong_airframe_on_the_command_line_is_exit_2(tmp_path):
     assert res.returncode == 2 and "gyro200_x8, iris" in res.stderr
 
 
-def _paper_checks(m):
+def _paper_checks(m, row: tuple[str, str] | None = None):
+    """The paper's checks, and the figures docs/airframes.md quotes for (fleet, model)."""
     assert m["steady_error_m"] < 0.02, m["steady_error_m"]
     assert m["settle_time_s"] is not None and m["settle_time_s"] < 5.0
     assert m["max_tilt_deg"] <= 30.0
+    if row is not None:
+        from tests.conftest import assert_near_documented, _near
+
+        guide = (Path(__file__).resolve().parents[1] / "docs" / "airframes.md").read_text()
+        cells = re.search(rf"^\| {re.escape(row[0])} \| {row[1]} \| ([\d.]+) s \| (<?\s*[\d.]+) m \| ([\d.]+) deg \|$",
+                          guide, re.M).groups()
+        steady = ("<", float(cells[1][1:])) if cells[1].startswith("<") else _near(cells[1])
+        assert_near_documented(_near(cells[0]), m["settle_time_s"], f"{row} settle time")
+        assert_near_documented(steady, m["steady_error_m"], f"{row} steady error")
+        assert_near_documented(_near(cells[2]), m["max_tilt_deg"], f"{row} max tilt")
 
 
 @pytest.mark.flight
 def test_the_iris_flies_the_paper_triangle_alone(tmp_path):
     res = launch.run(vehicle="iris", out=tmp_path / "run", plots=False)
     assert res.returncode == 0, res.error
-    _paper_checks(res.metrics)
+    _paper_checks(res.metrics, ("3 Iris", "SIL"))
     assert res.metrics["airframes"] == ["iris"] * 3
     traj = trajectory.read(tmp_path / "run" / "trajectory.csv")
     assert [c for c in traj if c.startswith("T") and c[1:].isdigit()] == ["T1", "T2", "T3", "T4"]
     assert np.all(np.abs(traj["f_cmd_n"] - IRIS.mass_kg * IRIS.world.g0_m_s2) < 3.0)
-    _paper_checks(reference.run(tmp_path / "ref", vehicle="iris"))
+    _paper_checks(reference.run(tmp_path / "ref", vehicle="iris"), ("3 Iris", "analytical"))
     assert not children_of(__import__("os").getpid())
 
 
@@ -100,13 +113,13 @@ def test_a_mixed_fleet_of_x8_and_iris(tmp_path):
     mixed.write_text('name = "mixed"\nvehicle = ["gyro200_x8", "iris", "iris"]\n')
     res = launch.run(scenario=mixed, out=tmp_path / "run", plots=False)
     assert res.returncode == 0, res.error
-    _paper_checks(res.metrics)
+    _paper_checks(res.metrics, ("X8 leading 2 Iris", "SIL"))
     traj = trajectory.read(tmp_path / "run" / "trajectory.csv")
     x8, iris = traj["vehicle"] == 1, traj["vehicle"] == 2
     assert np.all(np.isfinite(traj["T8"][x8])) and np.all(np.isnan(traj["T5"][iris]))  # a quad has no 5th rotor
     hb = json.loads((tmp_path / "run" / "vehicle2.json").read_text())
     assert hb["airframe"] == "iris"
-    _paper_checks(reference.run(tmp_path / "ref", scenario=mixed))
+    _paper_checks(reference.run(tmp_path / "ref", scenario=mixed), ("X8 leading 2 Iris", "analytical"))
 
 
 @pytest.mark.flight
@@ -118,3 +131,10 @@ def test_sysid_identifies_the_iris_within_2_percent(tmp_path):
     for key in ("kf", "ktau", "I1", "I2", "I3"):
         assert abs(out[key]["rel_error"]) < 0.02, (key, out[key])
     assert out["motor_tau_s"]["estimate"] == pytest.approx(IRIS.motor_tau_s, rel=0.10)
+    # docs/airframes.md's table of this identification, to the digits it quotes
+    guide = (Path(__file__).resolve().parents[1] / "docs" / "airframes.md").read_text()
+    for key in ("kf", "ktau", "I1", "I2", "I3"):
+        identified = re.search(rf"^\| {key} \([^)]*\) \| [\d.]+ \| ([\d.]+) \|", guide, re.M).group(1)
+        assert abs(out[key]["estimate"] - float(identified)) <= 0.00005 + 1e-12, (key, out[key])
+    lag = re.search(r"Motor lag found: ([\d.]+) ms", guide).group(1)
+    assert abs(1e3 * out["motor_tau_s"]["estimate"] - float(lag)) <= 0.05 + 1e-9

@@ -11,6 +11,7 @@ from hypothesis import given, settings, strategies as st
 
 from analysis import reference
 from bridge import scenario as scenario_mod, trajectory
+from tests.conftest import assert_near_documented, documented_scenario_figures
 from controllers import paths, shapes
 from controllers.formation import Formation, FormationSpec
 
@@ -157,6 +158,11 @@ def test_the_reference_model_meets_every_scenarios_expectations(path, tmp_path):
     m = reference.run(tmp_path / "ref", law=None, vehicles=None, scenario=path)
     failed = [c["text"] for c in m["checks"] if not c["ok"]]
     assert m["checks"] and not failed, failed
+    documented = documented_scenario_figures().get(path.stem)
+    if documented:  # docs/scenarios.md's table quotes this flight's figures
+        steady, settle = documented["model"]
+        assert_near_documented(steady, m["steady_error_m"], f"{path.stem} model steady error")
+        assert_near_documented(settle, m["settle_time_s"], f"{path.stem} model settle time")
 
 
 def _offsets(traj, follower):
@@ -240,6 +246,16 @@ def test_along_a_chain_the_error_grows_and_every_link_is_a_real_stream(tmp_path)
     star = [v["steady_slot_error_m"] for v in r["topologies"]["star"]["per_vehicle"]]
     assert all(b > a for a, b in zip(chain[1:], chain[2:]))  # each link passes its vehicle's lag on
     assert chain[-1] > 2.5 * star[-1] and max(star[1:]) - min(star[1:]) < 1e-4
+    # docs/scenarios.md's table of the study, to the digits it quotes (mm)
+    import re
+    from pathlib import Path
+
+    guide = (Path(__file__).resolve().parents[1] / "docs" / "scenarios.md").read_text()
+    for name, measured in (("chain", chain), ("star", star)):
+        row = re.search(rf"^\| {name}, steady slot error \|(.*)\|$", guide, re.M).group(1)
+        quoted = [float(x) for x in re.findall(r"([\d.]+) mm", row)]
+        assert len(quoted) == len(measured) and all(abs(q - 1e3 * m) <= 0.005 for q, m in zip(quoted, measured)), (
+            name, quoted, [round(1e3 * m, 3) for m in measured])
     import json
 
     links = {x["link"]: x for x in json.loads((tmp_path / "chain" / "metrics.json").read_text())["links"]}

@@ -160,6 +160,14 @@ def test_formation_converges_under_5_percent_loss_and_20_ms_delay(tmp_path):
     res = launch.run(link_loss=0.05, link_delay_ms=20.0, out=tmp_path / "a", plots=False)
     assert res.returncode == 0
     assert res.metrics["steady_error_m"] < 0.02 and res.metrics["settle_time_s"] < 5.0
+    # docs/robustness.md's figures: "settles in 2.57 s to 0.0057 m, as on a clean link"
+    import re
+    from pathlib import Path
+
+    guide = (Path(__file__).resolve().parents[1] / "docs" / "robustness.md").read_text()
+    settle, steady = re.search(r"the triangle settles in ([\d.]+) s to ([\d.]+) m", guide).groups()
+    assert abs(res.metrics["settle_time_s"] - float(settle)) <= 0.005
+    assert abs(res.metrics["steady_error_m"] - float(steady)) <= 0.00005
     injected = [link["injected_loss"] for link in res.metrics["links"] if link["link"].startswith("leader")]
     assert all(60 < n < 120 for n in injected)  # about 5 % of 1801 on each leader link
     again = launch.run(link_loss=0.05, link_delay_ms=20.0, out=tmp_path / "b", plots=False)

@@ -14,7 +14,7 @@ import pytest
 
 from aircraft import model as aircraft_model
 from bridge import lanes, launch, runfolder, scenario as scenario_mod, trajectory
-from tests.conftest import children_of
+from tests.conftest import assert_near_documented, children_of, documented_scenario_figures
 
 X8_ROTORS = len(aircraft_model.load().rotors)  # the default airframe's rotor records
 
@@ -35,6 +35,17 @@ def test_scenario_meets_its_expectations(path, tmp_path):
     failed = [f"{name}: {text}" for name, text, ok in res.checks if not ok]
     assert not failed, failed
     assert all(link["lost"] == 0 for link in res.metrics["links"])
+    documented = documented_scenario_figures().get(path.stem)
+    if documented:  # docs/scenarios.md's table quotes this flight's figures
+        steady, settle = documented["sil"]
+        assert_near_documented(steady, res.metrics["steady_error_m"], f"{path.stem} SIL steady error")
+        assert_near_documented(settle, res.metrics["settle_time_s"], f"{path.stem} SIL settle time")
+    if path.stem == "diamond_circle":  # the README quotes it too
+        import re
+
+        quoted = re.search(r"steady error ([\d.]+) m in the SIL", (Path(__file__).resolve().parents[1] / "README.md")
+                           .read_text()).group(1)
+        assert abs(res.metrics["steady_error_m"] - float(quoted)) <= 0.0005
     _no_children()
 
 

@@ -147,6 +147,10 @@ def test_the_readme_law_flies_from_outside_the_repository(tmp_path):
     assert res.returncode == 0, res.stdout + res.stderr
     m = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert m["law"] == spec and m["steady_error_m"] < 0.02 and m["max_tilt_deg"] <= 30.0
+    # the README's own figures ("It settles in 2.6 s to 0.009 m"), to the digits it quotes
+    settle, steady = re.search(r"It settles in ([\d.]+) s to ([\d.]+) m", (ROOT / "README.md").read_text()).groups()
+    assert m["settle_time_s"] == pytest.approx(float(settle), abs=0.05)
+    assert m["steady_error_m"] == pytest.approx(float(steady), abs=0.0005)
     ref = subprocess.run([sys.executable, "-m", "analysis.reference", "--law", spec, "--out", str(tmp_path / "ref")],
                          capture_output=True, text=True, timeout=180, env=env, cwd=tmp_path)
     assert ref.returncode == 0, ref.stderr

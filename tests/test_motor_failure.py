@@ -100,7 +100,7 @@ def test_scenario_and_option_errors_name_what_was_wrong():
 
 def _launch(tmp_path, *args):
     out = tmp_path / "run"
-    res = subprocess.run([sys.executable, "-m", "bridge.launch", "--duration", "10", "--no-plots", "--check",
+    res = subprocess.run([sys.executable, "-m", "bridge.launch", "--duration", "14", "--no-plots", "--check",
                           "--out", str(out), *args], capture_output=True, text=True, timeout=240)
     return res, out, json.loads((out / "metrics.json").read_text())
 
@@ -113,31 +113,34 @@ def _texts(tlog):
 
 @pytest.mark.flight
 def test_the_octocopter_flies_on_seven_rotors_in_the_sil(tmp_path):
-    res, out, m = _launch(tmp_path, "--motor-failure", "2:3@6")
+    """The README's and docs/robustness.md's figures: found in 44 ms, the slot kept within
+    0.014 m, tilt 1.4 deg (a lockstep flight: the same on any host)."""
+    res, out, m = _launch(tmp_path, "--motor-failure", "2:3@8")
     assert res.returncode == 0, res.stdout + res.stderr
     [f] = m["motor_failures"]
-    assert (f["vehicle"], f["rotor"], f["t_s"], f["injected"], f["reallocated"]) == (2, 3, 6.0, True, True)
-    assert 0.0 < f["after_s"] < 0.1
-    # the bound measured for the README is 0.014 m; a margin for other hosts' float paths
-    assert f["max_slot_error_after_m"] < 0.05 and f["max_tilt_after_deg"] < 5.0 and f["min_height_after_m"] > 1.5
+    assert (f["vehicle"], f["rotor"], f["t_s"], f["injected"], f["reallocated"]) == (2, 3, 8.0, True, True)
+    assert 0.040 <= f["after_s"] <= 0.050  # 44 ms: the period it stops in, then three to confirm
+    assert f["max_slot_error_after_m"] <= 0.0145 and f["max_tilt_after_deg"] <= 1.45 and f["min_height_after_m"] > 1.9
+    assert f["back_in_band_s"] == 0.0  # it never left the settle band
     assert m["crashes"] == []
-    assert "MOTOR FAILURE: vehicle 2 rotor 3 failed at 6.00 s, detected" in res.stdout
+    assert "MOTOR FAILURE: vehicle 2 rotor 3 failed at 8.00 s, detected" in res.stdout
     assert "[pass] motor failures" in res.stdout
     assert any("V2 motor 3 failed at" in t and "flying on 7 rotors" in t for t in _texts(out / "vehicle2.tlog"))
     sim = json.loads((out / "sim2.json").read_text())
     assert sim["motor_failures"] == [{"t_s": 6.0, "event": "motor_failure", "rotor": 3}]
-    again = launch.run(duration_s=10.0, out=tmp_path / "again", plots=False, motor_failures=["2:3@6"])
+    again = launch.run(duration_s=14.0, out=tmp_path / "again", plots=False, motor_failures=["2:3@8"])
     assert (tmp_path / "again" / "trajectory.csv").read_bytes() == (out / "trajectory.csv").read_bytes()
     assert again.metrics["motor_failures"] == m["motor_failures"]
 
 
 @pytest.mark.flight
 def test_the_quad_cannot_and_is_reported_as_a_crash(tmp_path):
-    res, out, m = _launch(tmp_path, "--vehicle", "iris", "--motor-failure", "2:3@6")
+    """The README's figures: found as fast (44 ms), and a crash 0.58 s after the failure."""
+    res, out, m = _launch(tmp_path, "--vehicle", "iris", "--motor-failure", "2:3@8")
     assert res.returncode == 1, res.stdout + res.stderr  # flown to the end, the check failed
     [f] = m["motor_failures"]
-    assert (f["vehicle"], f["rotor"], f["reallocated"]) == (2, 3, False) and f["after_s"] < 0.1
-    assert [c["vehicle"] for c in m["crashes"]] == [2] and m["crashes"][0]["t_s"] > 6.0
+    assert (f["vehicle"], f["rotor"], f["reallocated"]) == (2, 3, False) and 0.040 <= f["after_s"] <= 0.050
+    assert [c["vehicle"] for c in m["crashes"]] == [2] and 0.55 <= m["crashes"][0]["t_s"] - 8.0 <= 0.61
     assert "could not re-allocate" in res.stdout and "CRASH: vehicle 2 at t =" in res.stdout
     assert "[FAIL] crashes: 1 (<= 0)" in res.stdout
     assert any("V2 motor 3 FAILED" in t and "cannot fly on" in t for t in _texts(out / "vehicle2.tlog"))
