@@ -32,7 +32,9 @@ def _fmt_m(v: float) -> str:
     return "< 0.0001 m" if v < 1e-4 else f"{v:.4f} m"
 
 
-def run(docs: str | Path = "docs", work: str | Path | None = None) -> str:
+def run(docs: str | Path = "docs", work: str | Path | None = None, figures: bool = True) -> str:
+    """Fly the report into `work`, write results.md (and, with figures, the figures) to `docs`;
+    results.md's text."""
     docs = Path(docs)
     docs.mkdir(parents=True, exist_ok=True)
     stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
@@ -59,7 +61,7 @@ def run(docs: str | Path = "docs", work: str | Path | None = None) -> str:
         ref = reference.run(work / f"reference-{law}", law=law)
         md.append(f"| `{law}` | analytical | {_fmt_settle(ref['settle_time_s'])} | {_fmt_m(ref['steady_error_m'])} "
                   f"| {ref['max_tilt_deg']:.1f} deg | - |")
-        sil = launch.run(law=law, out=work / f"sil-{law}", plots=law == "tracking")
+        sil = launch.run(law=law, out=work / f"sil-{law}", plots=figures and law == "tracking")
         m = sil.metrics
         md.append(f"| `{law}` | SIL | {_fmt_settle(m['settle_time_s'])} | {_fmt_m(m['steady_error_m'])} "
                   f"| {m['max_tilt_deg']:.1f} deg | {m['link_loss_total']} |")
@@ -69,12 +71,14 @@ def run(docs: str | Path = "docs", work: str | Path | None = None) -> str:
                         f"{lag['3']:.4f} m; predicted k4 lambda / k3 = {ref['ramp_lag_predicted_m']:.4f} m for "
                         "the leader, twice that for the followers, which follow the lagging leader.")
     md += ["", lag_note]
-    for name, target in (("time_response.png", "fig6_time_response.png"), ("xy.png", "fig7_xy.png"),
-                         ("formation_error.png", "formation_error.png")):
-        shutil.copy(work / "sil-tracking" / name, docs / target)
+    if figures:
+        for name, target in (("time_response.png", "fig6_time_response.png"), ("xy.png", "fig7_xy.png"),
+                             ("formation_error.png", "formation_error.png")):
+            shutil.copy(work / "sil-tracking" / name, docs / target)
 
     cmp = compare.run(work / "compare", sil_run=work / "sil-tracking")  # the flight flown above
-    shutil.copy(work / "compare" / "time_response.png", docs / "fig6_sil_vs_reference.png")
+    if figures:
+        shutil.copy(work / "compare" / "time_response.png", docs / "fig6_sil_vs_reference.png")
     (docs / "comparison.json").write_text(json.dumps(cmp, indent=2) + "\n")
     md += ["", "## SIL against the analytical model (`python -m analysis.compare`)", "",
            "| vehicle | largest difference | of which drag | SIL vs model with drag (motor lag) |",
@@ -85,7 +89,8 @@ def run(docs: str | Path = "docs", work: str | Path | None = None) -> str:
     md += ["", f"Bound {compare.BOUND_M} m: {'kept' if cmp['within_bound'] else 'EXCEEDED'}.", ""]
 
     ws = wind_study.run(work / "wind", speeds=(0.0, 2.0, 4.0))
-    shutil.copy(work / "wind" / "fig8.png", docs / "fig8_wind.png")
+    if figures:
+        shutil.copy(work / "wind" / "fig8.png", docs / "fig8_wind.png")
     (docs / "wind_study.json").write_text(json.dumps(ws, indent=2) + "\n")
     speeds = list(next(iter(ws["laws"].values())))
     md += ["## Wind from the north (`python -m analysis.wind_study --speeds 0,2,4`)", "",
@@ -96,8 +101,9 @@ def run(docs: str | Path = "docs", work: str | Path | None = None) -> str:
                                             for v in speeds) + " |")
     md.append("")
 
-    gif = animate.render(work / "sil-tracking", fps=8.0, fmt="gif")
-    shutil.copy(gif, docs / "formation.gif")
+    if figures:
+        gif = animate.render(work / "sil-tracking", fps=8.0, fmt="gif")
+        shutil.copy(gif, docs / "formation.gif")
     text = "\n".join(md) + "\n"
     (docs / "results.md").write_text(text)
     return text
@@ -112,7 +118,7 @@ def check(docs: str | Path = "docs") -> list[str]:
     and in docs/paper.md's tables copied from it, is not what the code gives now."""
     docs = Path(docs)
     with tempfile.TemporaryDirectory() as tmp:
-        fresh = _body(run(Path(tmp) / "docs", Path(tmp) / "work"))
+        fresh = _body(run(Path(tmp) / "docs", Path(tmp) / "work", figures=False))
     problems = []
     old = _body((docs / "results.md").read_text())
     for n, (a, b) in enumerate(zip(old, fresh), start=1):

@@ -127,7 +127,7 @@ def test_the_octocopter_flies_on_seven_rotors_in_the_sil(tmp_path):
     assert "[pass] motor failures" in res.stdout
     assert any("V2 motor 3 failed at" in t and "flying on 7 rotors" in t for t in _texts(out / "vehicle2.tlog"))
     sim = json.loads((out / "sim2.json").read_text())
-    assert sim["motor_failures"] == [{"t_s": 6.0, "event": "motor_failure", "rotor": 3}]
+    assert sim["motor_failures"] == [{"t_s": 8.0, "event": "motor_failure", "rotor": 3}]
     again = launch.run(duration_s=14.0, out=tmp_path / "again", plots=False, motor_failures=["2:3@8"])
     assert (tmp_path / "again" / "trajectory.csv").read_bytes() == (out / "trajectory.csv").read_bytes()
     assert again.metrics["motor_failures"] == m["motor_failures"]

@@ -211,6 +211,7 @@ class KillsItsWorker(PositionLaw):
 @pytest.mark.flight
 def test_a_flight_whose_worker_dies_is_a_row_and_the_sweep_goes_on(tmp_path, monkeypatch):
     import dask
+    import distributed  # noqa: F401  its defaults join dask's config now, not inside the set below (undone with it)
 
     spec = _spec(tmp_path, 'scenario = "paper_triangle"\n[grid]\nlaw = ["killer:KillsItsWorker", "tracking", "paper"]\n'
                            'duration_s = [3.0]\n')
@@ -252,9 +253,9 @@ def test_a_dead_workers_flight_is_flown_again_on_another_with_daskss_defaults(tm
     worker that replaced it, and its row is a flight, not an error."""
     marker = tmp_path / "killed-once"
     monkeypatch.setenv("KILL_MARKER", str(marker))
-    spec = _spec(tmp_path, 'scenario = "paper_triangle"\n[grid]\nlaw = ["killer:KillsItsFirstWorker"]\n'
+    spec = _spec(tmp_path, 'scenario = "paper_triangle"\n[grid]\nlaw = ["killer_once:KillsItsFirstWorker"]\n'
                            'duration_s = [3.0]\n')
-    with _law_module(tmp_path, monkeypatch, "killer", ONCE_KILLING_LAW):
+    with _law_module(tmp_path, monkeypatch, "killer_once", ONCE_KILLING_LAW):  # not "killer": imported already
         s = sweep.run(spec, tmp_path / "out", workers=1, cpus_per_worker=1, quiet=True)
     assert marker.exists()  # a worker did die under it
     assert s["flights"] == 1 and s["failed"] == 0
