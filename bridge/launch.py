@@ -32,7 +32,7 @@ from controllers import registry
 from controllers.law import Airframe
 from controllers.signing import SigningError, load_key
 
-RUNS_DIR = scenario_mod.SCENARIO_DIR.parent
+RUNS_DIR = Path("runs")  # run folders go to ./runs/ of wherever the command runs
 DEFAULT_REALTIME_GCS = "udpout:127.0.0.1:14550"
 DEFAULT_API_PORT_BASE = 14540  # vehicle i's API port is base + i - 1, as in PX4 SITL
 ON_OVERRUN = ("warn", "stop")  # what a realtime flight does when the host falls behind for good
@@ -374,7 +374,9 @@ def parser() -> argparse.ArgumentParser:
     """The command line (docs/reference.md's option table is rendered from it)."""
     p = argparse.ArgumentParser(prog="python -m bridge.launch", description=__doc__.splitlines()[0])
     p.add_argument("--vehicles", type=int, default=None, help="fleet size (default: the scenario's, 3)")
-    p.add_argument("--scenario", default=None, help="scenario TOML (default runs/scenarios/paper_triangle.toml)")
+    p.add_argument("--scenario", default=None,
+                   help=f"a scenario TOML, or a shipped one by name: {', '.join(scenario_mod.shipped())} "
+                        "(default paper_triangle)")
     p.add_argument("--duration", type=float, default=None, help="flight time, s")
     p.add_argument("--law", default=None, metavar="LAW",
                    help=f"position law: {', '.join(registry.names())}, or module:Class (default: the scenario's)")

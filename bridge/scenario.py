@@ -623,8 +623,29 @@ def read_toml(path: str | Path, what: str = "scenario file") -> dict:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
 
 
+def shipped() -> list[str]:
+    """The names of the scenarios that come with the project (runs/scenarios/NAME.toml)."""
+    return sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
+
+
+def find(name_or_path: str | Path) -> Path:
+    """A scenario file: a path, or the name of a shipped scenario (`diamond_circle`); a
+    ScenarioError naming both when it is neither."""
+    p = Path(name_or_path)
+    if p.is_file():
+        return p
+    if len(p.parts) == 1:
+        named = SCENARIO_DIR / (p.name if p.suffix == ".toml" else f"{p.name}.toml")
+        if named.is_file():
+            return named
+    raise ScenarioError(f"scenario file {p} does not exist, nor is it a shipped scenario "
+                        f"({', '.join(shipped())})")
+
+
 def load(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
-    return from_dict(read_toml(path), source=str(path))
+    """A scenario by path or shipped name, validated."""
+    found = find(path)
+    return from_dict(read_toml(found), source=str(found))
 
 
 def motor_failure_option(text: str) -> tuple[int, int, float]:
