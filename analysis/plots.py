@@ -155,3 +155,39 @@ def run_folder(run: Path, traj: dict | None = None, band_m: float | None = None,
     time_response(traj, run / "time_response.png")
     xy(traj, run / "xy.png", formation)
     slot_errors(traj, run / "formation_error.png", events, band_m)
+
+
+def redraw(run: Path) -> list[Path]:
+    """Draw a finished run folder's figures again, from its trajectory.csv and scenario.toml;
+    the figures written."""
+    from bridge import runfolder, scenario as scenario_mod
+
+    run = Path(run)
+    for name in ("trajectory.csv", "scenario.toml"):
+        if not (run / name).is_file():
+            raise scenario_mod.ScenarioError(f"{run} is not a run folder: it has no {name}")
+    sc = scenario_mod.load(run / "scenario.toml")
+    run_folder(run, band_m=sc.settle_band_m, formation=sc.formation_model, events=runfolder.scenario_events(sc))
+    return [run / n for n in ("time_response.png", "xy.png", "formation_error.png")]
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+    import sys
+
+    from bridge import scenario as scenario_mod
+
+    p = argparse.ArgumentParser(prog="python -m analysis.plots", description="Redraw a run folder's figures.")
+    p.add_argument("run", help="a run folder (trajectory.csv and scenario.toml)")
+    a = p.parse_args(argv)
+    try:
+        for path in redraw(Path(a.run)):
+            print(path)
+    except scenario_mod.ScenarioError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -3,6 +3,7 @@ fleet; a large one drawn without overflowing its legends (a warning is an error 
 Fig. 6 for the leader and the followers furthest from their slots."""
 
 import numpy as np
+import pytest
 from PIL import Image
 
 from analysis import plots
@@ -38,3 +39,22 @@ def test_the_figures_of_a_large_fleet_fit(tmp_path):
         assert im.width < 3000  # six columns, not a hundred
     for name in ("xy.png", "formation_error.png"):
         assert (tmp_path / name).stat().st_size > 10_000
+
+
+@pytest.mark.flight
+def test_a_finished_run_folder_is_redrawn_from_the_command_line(tmp_path):
+    import subprocess
+    import sys
+
+    from bridge import launch
+
+    res = launch.run(duration_s=2.0, out=tmp_path / "run", plots=False, tlog=False)
+    assert res.returncode == 0 and not list((tmp_path / "run").glob("*.png"))
+    done = subprocess.run([sys.executable, "-m", "analysis.plots", str(tmp_path / "run")], capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    for name in ("time_response.png", "xy.png", "formation_error.png"):
+        assert (tmp_path / "run" / name).stat().st_size > 1000 and name in done.stdout
+    bad = subprocess.run([sys.executable, "-m", "analysis.plots", str(tmp_path)], capture_output=True, text=True,
+                         timeout=300)
+    assert bad.returncode == 2 and "is not a run folder: it has no trajectory.csv" in bad.stderr
