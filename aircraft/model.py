@@ -58,7 +58,7 @@ class VehicleModel:
     arm_length_m: float  # the largest distance of a rotor from the CG in the body's XY plane
     world: World
     spec: dict
-    prop_radius_m: float = 0.0  # a propeller's radius (the XML's rotor/prop-radius-m)
+    prop_radius_m: float  # a propeller's radius (the XML's rotor/prop-radius-m)
 
     @property
     def size_m(self) -> float:

@@ -53,7 +53,7 @@ def scenario_keys() -> str:
         for k in sk.KEYS:
             if k.table != table:
                 continue
-            if isinstance(k.default, sk._Marker):
+            if isinstance(k.default, sk.Marker):
                 default = f"*{k.default}*"
             elif k.type in ("table", "array of tables") or (isinstance(k.default, str) and k.table == "events.formation"):
                 default = str(k.default)

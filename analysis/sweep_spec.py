@@ -228,7 +228,10 @@ def from_dict(d: dict, source: str = "sweep", here: Path = Path(".")) -> Sweep:
 
 
 def _scenario_path(name: str, here: Path) -> Path | None:
-    for p in (Path(name), here / name, scenario_mod.SCENARIO_DIR / f"{name}.toml", scenario_mod.SCENARIO_DIR / name):
-        if p.is_file():
-            return p
-    return None
+    """A path, one relative to the sweep file, or a shipped scenario's name (scenario.find)."""
+    if (here / name).is_file() and not Path(name).is_file():
+        return here / name
+    try:
+        return scenario_mod.find(name)
+    except scenario_mod.ScenarioError:
+        return None

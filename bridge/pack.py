@@ -234,8 +234,9 @@ def main(argv: list[str] | None = None) -> int:
     go = json.loads(line[3:])
     out = Path(a.out)
 
-    def status(d):
-        print("STATUS " + json.dumps(d), flush=True)
+    def status(d):  # one write of the whole line, as the StallWatch thread's lines are
+        sys.stdout.write("STATUS " + json.dumps(d) + "\n")
+        sys.stdout.flush()
 
     def report_ticks(lines):
         sys.stdout.write("".join(f"TICKS {x}\n" for x in lines))

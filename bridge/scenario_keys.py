@@ -13,12 +13,12 @@ from __future__ import annotations
 from typing import NamedTuple
 
 
-class _Marker(str):
-    pass
+class Marker(str):
+    """REQUIRED or NOT_SET: a default that is not a value."""
 
 
-REQUIRED = _Marker("required")
-NOT_SET = _Marker("not set")
+REQUIRED = Marker("required")
+NOT_SET = Marker("not set")
 
 
 class Key(NamedTuple):

@@ -13,8 +13,8 @@ stdout as
 (`what` is "law '<name>'" when the main thread is inside the law's `update`, else "per-vehicle
 step"), and `UNSTALL {"vehicle": 2}` when it returns. The launcher (bridge/fleet.py) keeps the
 newest report of each node and, when the flight fails, names the stalled vehicle instead
-of the ones that timed out waiting for it. The flight loop pays two attribute stores a
-period (`ControllerNode.busy_since`); the watch reads them and the main thread's stack.
+of the ones that timed out waiting for it. The flight loop pays three attribute stores a
+period (`ControllerNode.busy_t`, `busy_since`); the watch reads them and the main thread's stack.
 """
 
 from __future__ import annotations
@@ -57,6 +57,8 @@ class StallWatch:
 
     @staticmethod
     def _print(line: str) -> None:
+        # one write of the whole line: print() writes the text and the newline apart, and
+        # another thread's line could land between them (the node's own lines are written whole too)
         sys.stdout.write(line + "\n")
         sys.stdout.flush()
 
@@ -65,7 +67,10 @@ class StallWatch:
         return self
 
     def stop(self) -> None:
+        """Stop the thread and wait for it, so no line of it follows the node's own last ones."""
         self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout=2.0)
 
     def check(self, now: float | None = None) -> None:
         """One look at every node (the thread calls it every poll_s)."""

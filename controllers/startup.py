@@ -87,8 +87,9 @@ def main(argv: list[str] | None = None) -> int:
     gcs_sock = netio.udp_socket(a.bind, 0) if peers["gcs"] else None
     api_sock = netio.udp_socket(a.bind, 0) if peers["api"] else None
 
-    def status(d):
-        print("STATUS " + json.dumps(d), flush=True)
+    def status(d):  # one write of the whole line, as the StallWatch thread's lines are
+        sys.stdout.write("STATUS " + json.dumps(d) + "\n")
+        sys.stdout.flush()
 
     runtime.stop_on_signals()
     node = watch = None
