@@ -1,15 +1,22 @@
 """The Python view of a vehicle, read from its JSBSim XML: the single source of truth.
 
 Nothing here is typed by hand: mass, inertia, rotor geometry, kf, ktau, motor lag and
-drag area come from `aircraft/<name>/<name>.xml`, the planet from
-`aircraft/paper_world.xml`, the control specification from `aircraft/<name>/control.toml`.
+drag area come from `<folder>/<name>/<name>.xml`, the planet from
+`aircraft/paper_world.xml`, the control specification from `<folder>/<name>/control.toml`.
 All values SI; rotor positions in the paper's body frame (FLU: forward, left, up).
+
+Airframes are found on a search path, as JSBSim's aircraft path: the folders of the
+environment variable FORMATION_SIL_AIRCRAFT_PATH (separated by os.pathsep, ':' on Linux)
+first, in order, then the shipped aircraft/. The first folder holding `<name>/<name>.xml`
+and `<name>/control.toml` wins. The launcher's `--aircraft-path` puts its folders in
+front, in the environment, so that every process it starts finds the same airframes.
 """
 
 from __future__ import annotations
 
 import functools
 import math
+import os
 import tomllib
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
@@ -17,7 +24,8 @@ from pathlib import Path
 
 from bridge.units import xml_to_si
 
-AIRCRAFT_ROOT = Path(__file__).resolve().parent
+AIRCRAFT_ROOT = Path(__file__).resolve().parent  # the shipped airframes
+PATH_VARIABLE = "FORMATION_SIL_AIRCRAFT_PATH"
 DEFAULT_VEHICLE = "gyro200_x8"
 WORLD_FILE = AIRCRAFT_ROOT / "paper_world.xml"
 
@@ -114,21 +122,63 @@ def load_world(path: Path = WORLD_FILE) -> World:
     return World(radius_m=a, gm_m3_s2=_num(root.find("GM"), f"{path}: GM"))
 
 
+def search_path() -> tuple[Path, ...]:
+    """The folders airframes are looked for in, in order: FORMATION_SIL_AIRCRAFT_PATH's, then aircraft/."""
+    extra = [Path(p).expanduser() for p in os.environ.get(PATH_VARIABLE, "").split(os.pathsep) if p.strip()]
+    return (*extra, AIRCRAFT_ROOT)
+
+
+def use_path(folders) -> None:
+    """Put folders (paths, or one os.pathsep-separated string) in front of the search path,
+    for this process and every process it starts (through the environment). A folder that
+    does not exist is a ModelError naming it."""
+    if isinstance(folders, (str, Path)):
+        folders = [p for p in str(folders).split(os.pathsep) if p.strip()]
+    new = []
+    for f in folders:
+        p = Path(f).expanduser().resolve()
+        if not p.is_dir():
+            raise ModelError(f"aircraft path {str(f)!r} is not a folder")
+        new.append(str(p))
+    old = [p for p in os.environ.get(PATH_VARIABLE, "").split(os.pathsep) if p.strip()]
+    os.environ[PATH_VARIABLE] = os.pathsep.join(new + [p for p in old if p not in new])
+
+
+def _is_airframe(folder: Path) -> bool:
+    return (folder / f"{folder.name}.xml").is_file() and (folder / "control.toml").is_file()
+
+
 def airframes() -> tuple[str, ...]:
-    """The airframes there are: every folder aircraft/<name>/ holding <name>.xml and control.toml."""
-    return tuple(sorted(p.name for p in AIRCRAFT_ROOT.iterdir()
-                        if (p / f"{p.name}.xml").is_file() and (p / "control.toml").is_file()))
+    """The airframes there are: every <name>/ holding <name>.xml and control.toml in a folder of the search path."""
+    names: set[str] = set()
+    for root in search_path():
+        if root.is_dir():
+            names.update(p.name for p in root.iterdir() if _is_airframe(p))
+    return tuple(sorted(names))
+
+
+def find(name: str) -> Path:
+    """The folder of airframe `name`: the first on the search path; ModelError if none has it."""
+    if isinstance(name, str) and name and "/" not in name and name not in (".", ".."):
+        for root in search_path():
+            if _is_airframe(root / name):
+                return root / name
+    where = ", ".join(str(p) for p in search_path())
+    raise ModelError(f"no airframe {name!r} (the airframes are {', '.join(airframes())}; looked in {where})")
+
+
+def load(name: str = DEFAULT_VEHICLE) -> VehicleModel:
+    """Read <name>/<name>.xml and control.toml, found on the search path, into a
+    VehicleModel (SI, FLU).
+
+    The files are read once per process and folder; the model is immutable (its spec is
+    not to be changed: copy it with dataclasses.replace)."""
+    return _load(find(name))
 
 
 @functools.lru_cache(maxsize=None)
-def load(name: str = DEFAULT_VEHICLE) -> VehicleModel:
-    """Read aircraft/<name>/<name>.xml and control.toml into a VehicleModel (SI, FLU).
-
-    The files are read once per process; the model is immutable (its spec is not to be
-    changed: copy it with dataclasses.replace)."""
-    if name not in airframes():
-        raise ModelError(f"no airframe {name!r} (the airframes are {', '.join(airframes())})")
-    folder = AIRCRAFT_ROOT / name
+def _load(folder: Path) -> VehicleModel:
+    name = folder.name
     xml_path = folder / f"{name}.xml"
     root = ET.parse(xml_path).getroot()
     mb = root.find("mass_balance")

@@ -135,6 +135,7 @@ def fly(sc: scenario_mod.Scenario, drag: bool = False, rows: list | None = None)
     formation = sc.formation_model
     # what each vehicle hears, decided once: (vehicle, followed?) pairs
     hearing = [[(j, j == sc.followed(i)) for j in sc.hears(i)] for i in range(1, n + 1)]
+    cuts = bool(sc.links_cut)
     x = _initial_state(sc, n)
     # motor failures: (period from which the rotor gives nothing, vehicle index, rotor index)
     failures = [(round(at * sc.control_rate_hz), i, rotor - 1)
@@ -157,8 +158,9 @@ def fly(sc: scenario_mod.Scenario, drag: bool = False, rows: list | None = None)
             # other (a mesh) one period late.
             for j, followed in hearing[i]:
                 if followed:
-                    steps[i].hear(Heard(j, t, states[j - 1].r, states[j - 1].v))
-                elif before is not None:
+                    if not cuts or not sc.link_cut(j, i + 1, t):
+                        steps[i].hear(Heard(j, t, states[j - 1].r, states[j - 1].v))
+                elif before is not None and (not cuts or not sc.link_cut(j, i + 1, t - period)):
                     steps[i].hear(Heard(j, t - period, before[j - 1].r, before[j - 1].v))
             res = steps[i].update(t, s)
             out = res.output

@@ -59,7 +59,7 @@ class Multirotor:
         self.dt = 1.0 / fdm_rate_hz
         self.tangent = frames.LocalTangentFrame(math.radians(origin_lat_deg), math.radians(origin_lon_deg),
                                                 self.model.world.radius_m)
-        root = str(aircraft_model.AIRCRAFT_ROOT)
+        root = str(self.model.xml_path.parent.parent)  # the folder on the aircraft path that holds it
         f = jsbsim.FGFDMExec(root_dir=root)
         f.set_debug_level(0)
         if not f.load_planet(str(aircraft_model.WORLD_FILE), False):

@@ -382,6 +382,9 @@ def parser() -> argparse.ArgumentParser:
                    help=f"position law: {', '.join(registry.names())}, or module:Class (default: the scenario's)")
     p.add_argument("--vehicle", default=None, metavar="AIRFRAME",
                    help=f"airframe of the whole fleet: {', '.join(aircraft_model.airframes())} (default: the scenario's)")
+    p.add_argument("--aircraft-path", default=None, metavar="DIR[:DIR...]",
+                   help="folders searched for airframes (<name>/<name>.xml and control.toml) before the shipped "
+                        f"aircraft/, in front of ${aircraft_model.PATH_VARIABLE}'s")
     p.add_argument("--wind", type=float, default=None, help="wind speed, m/s")
     p.add_argument("--wind-from", type=float, default=None, help="direction the wind blows from, deg clockwise from north")
     p.add_argument("--turbulence", choices=("none", "light", "moderate", "severe"), default=None,
@@ -431,6 +434,8 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     a = parser().parse_args(argv)
     try:
+        if a.aircraft_path:
+            aircraft_model.use_path(a.aircraft_path)  # in the environment: every node started finds them too
         res = run(vehicles=a.vehicles, scenario=a.scenario, duration_s=a.duration, law=a.law, vehicle=a.vehicle,
                   wind_speed=a.wind,
                   wind_from_deg=a.wind_from, turbulence=a.turbulence, realtime=a.realtime, gcs=a.gcs, seed=a.seed,
@@ -439,7 +444,8 @@ def main(argv: list[str] | None = None) -> int:
                   plots=not a.no_plots, quiet=False, bind=a.bind, fleet_file=a.fleet, use_lanes=not a.no_lanes,
                   api_port_base=a.api_port_base, motor_failures=a.motor_failure, on_overrun=a.on_overrun,
                   tick_load_ms=a.tick_load_ms, warm_start=not a.cold_start, pack=a.pack, tlog=not a.no_tlog)
-    except (scenario_mod.ScenarioError, netio.EndpointError, SigningError, runfolder.RunFolderError) as exc:
+    except (scenario_mod.ScenarioError, netio.EndpointError, SigningError, runfolder.RunFolderError,
+            aircraft_model.ModelError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     print(summary(res))

@@ -9,7 +9,7 @@ from __future__ import annotations
 import functools
 import math
 import tomllib
-from dataclasses import dataclass, field, fields, asdict
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 
 from aircraft import model as aircraft_model
@@ -137,6 +137,7 @@ class Scenario:
     leader_link: LinkFaultSpec = field(default_factory=LinkFaultSpec)  # leader -> follower MAVLink links
     sim_link: LinkFaultSpec = field(default_factory=LinkFaultSpec)  # controller <-> sim X-Plane links
     leader_timeout_s: float = 0.5  # follower failsafe: leader data older than this is lost; 0 disables
+    links_cut: tuple[tuple[int, int, float, float], ...] = ()  # (from, to, start s, end s): that link carries nothing
     events: tuple["Event", ...] = ()  # timed changes, in time order
     topology: str = "star"  # who hears whom: star | chain | mesh | follows
     follows: tuple[int, ...] = ()  # topology "follows": the vehicle each of vehicles 2..N follows
@@ -181,6 +182,18 @@ class Scenario:
         f = self.followed(vehicle)
         return () if f is None else (f,)
 
+    def link_faults(self, sender: int, receiver: int) -> LinkFaultSpec:
+        """The faults on the vehicle link from sender to receiver: [links.leader]'s, with
+        the windows of [links] cut for that link added to its outages."""
+        cut = tuple((t0, t1) for a, b, t0, t1 in self.links_cut if (a, b) == (sender, receiver))
+        if not cut:
+            return self.leader_link
+        return replace(self.leader_link, outages_s=self.leader_link.outages_s + cut)
+
+    def link_cut(self, sender: int, receiver: int, t: float) -> bool:
+        """True when [links] cut stops the link from sender to receiver at time t (s)."""
+        return any((a, b) == (sender, receiver) and t0 <= t < t1 for a, b, t0, t1 in self.links_cut)
+
     def heard_by(self, vehicle: int) -> tuple[int, ...]:
         """The vehicles that receive vehicle i's samples."""
         return tuple(j for j in range(1, self.vehicles + 1) if vehicle in self.hears(j))
@@ -224,9 +237,7 @@ class Scenario:
         d["leader"] = {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.leader}
         if "waypoints_m" in d["leader"]:
             d["leader"]["waypoints_m"] = [list(p) for p in d["leader"]["waypoints_m"]]
-        d["formation"] = {k: v for k, v in asdict(self.formation).items() if k != "slots_m"}
-        if self.formation.slots_m:
-            d["formation"]["slots_m"] = [list(p) for p in self.formation.slots_m]
+        d["formation"] = self.formation.table()
         d["initial"] = {"positions_m": [list(p) for p in self.initial_positions_m], "spacing_m": self.initial_spacing_m}
         del d["initial_positions_m"], d["initial_spacing_m"]
         d["world"] = {"origin_lat_deg": d.pop("origin_lat_deg"), "origin_lon_deg": d.pop("origin_lon_deg")}
@@ -239,6 +250,9 @@ class Scenario:
 
         sim = {k: v for k, v in link(self.sim_link).items() if k in ("loss", "duplicate")}
         d["links"] = {"leader_timeout_s": d.pop("leader_timeout_s"), "leader": link(self.leader_link), "sim": sim}
+        cut = d.pop("links_cut")
+        if cut:
+            d["links"]["cut"] = [[a, b] if (t0, t1) == (0.0, math.inf) else [a, b, t0, t1] for a, b, t0, t1 in cut]
         d["topology"] = {"kind": d.pop("topology")}
         follows = d.pop("follows")
         if follows:
@@ -290,7 +304,7 @@ def from_dict(d: dict, source: str = "scenario") -> Scenario:
     leader = dict(Scenario.leader)
     if "formation" in d:
         t = dict(_check_keys(f"{source}: [formation]", d["formation"],
-                             {f.name for f in fields(FormationSpec)} | {"speed_m_s", "altitude_m"}))
+                             FORMATION_KEYS | {"speed_m_s", "altitude_m"} | _shape_keys(source, d["formation"])))
         for legacy in ("speed_m_s", "altitude_m"):  # the line's, from before [leader] existed
             if legacy in t:
                 if legacy in d.get("leader", {}):
@@ -361,7 +375,9 @@ def from_dict(d: dict, source: str = "scenario") -> Scenario:
                     else _number(f"{source}: [expect] {k}", v, positive=True))
         kw["expect"] = Expect(**e)
     if "links" in d:
-        t = _check_keys(f"{source}: [links]", d["links"], {"leader_timeout_s", "leader", "sim"})
+        t = _check_keys(f"{source}: [links]", d["links"], {"leader_timeout_s", "leader", "sim", "cut"})
+        if "cut" in t:
+            kw["links_cut"] = _cuts(f"{source}: [links] cut", t["cut"])
         if "leader_timeout_s" in t:
             kw["leader_timeout_s"] = _number(f"{source}: [links] leader_timeout_s", t["leader_timeout_s"], minimum=0.0)
         for name, allowed in (("leader", {"loss", "delay_ms", "duplicate", "reorder", "outages_s"}),
@@ -387,15 +403,33 @@ def from_dict(d: dict, source: str = "scenario") -> Scenario:
     return sc
 
 
+FORMATION_KEYS = {"shape", "eta_m", "gamma_m", "frame", "slots_m"}  # every shape's; a plug-in adds its own
+
+
+def _shape_keys(where: str, t) -> set[str]:
+    """The keys the table's shape takes beyond FORMATION_KEYS (a plug-in shape's own)."""
+    if not isinstance(t, dict) or not isinstance(t.get("shape", "v"), str):
+        return set()
+    try:
+        return shapes.own_keys(t.get("shape", "v"))
+    except shapes.ShapeError as exc:
+        raise ScenarioError(f"{where} [formation] {exc}") from None
+
+
 def _formation_spec(where: str, t: dict) -> FormationSpec:
-    kw = {}
+    kw: dict = {}
     for key in ("eta_m", "gamma_m"):
         if key in t:
             kw[key] = _number(f"{where} {key}", t[key], minimum=0.0)
     if "shape" in t:
-        if t["shape"] not in shapes.SHAPES:
-            raise ScenarioError(f"{where} shape must be one of {', '.join(shapes.SHAPES)}, got {t['shape']!r}")
+        try:
+            shapes.resolve(t["shape"])
+        except shapes.ShapeError as exc:
+            raise ScenarioError(f"{where} {exc}") from None
         kw["shape"] = t["shape"]
+    own = sorted(set(t) - FORMATION_KEYS)
+    if own:
+        kw["params"] = tuple((k, _tupled(t[k])) for k in own)
     if "frame" in t:
         if t["frame"] not in ("leader", "world"):
             raise ScenarioError(f"{where} frame must be \"leader\" or \"world\", got {t['frame']!r}")
@@ -411,8 +445,32 @@ def _formation_spec(where: str, t: dict) -> FormationSpec:
     return spec
 
 
+def _cuts(where: str, value) -> tuple[tuple[int, int, float, float], ...]:
+    """[[from, to], ...] or [[from, to, start_s, end_s], ...]: vehicle links that carry nothing."""
+    if not isinstance(value, list):
+        raise ScenarioError(f"{where} must be a list of [from, to] or [from, to, start_s, end_s], got {value!r}")
+    out = []
+    for n, c in enumerate(value):
+        if not isinstance(c, list) or len(c) not in (2, 4):
+            raise ScenarioError(f"{where}[{n}] must be [from, to] or [from, to, start_s, end_s], got {c!r}")
+        a, b = (_integer(f"{where}[{n}] vehicle", x, minimum=1) for x in c[:2])
+        if a == b:
+            raise ScenarioError(f"{where}[{n}] is a link from vehicle {a} to itself")
+        t0, t1 = (0.0, math.inf) if len(c) == 2 else (_number(f"{where}[{n}] start_s", c[2], minimum=0.0),
+                                                       _number(f"{where}[{n}] end_s", c[3], minimum=0.0))
+        if not t0 < t1:
+            raise ScenarioError(f"{where}[{n}] needs start_s < end_s, got {t0:g} and {t1:g}")
+        out.append((a, b, t0, t1))
+    return tuple(out)
+
+
 def _check_topology(source: str, sc: "Scenario") -> None:
-    """`follows` names a vehicle of the fleet for each follower, and leads back to vehicle 1."""
+    """`follows` names a vehicle of the fleet for each follower, and leads back to vehicle 1;
+    every link [links] cut names is one the topology has."""
+    for n, (a, b, _, _) in enumerate(sc.links_cut):
+        if a not in sc.hears(b) or max(a, b) > sc.vehicles:
+            raise ScenarioError(f"{source}: [links] cut[{n}]: vehicle {b} does not hear vehicle {a} in this "
+                                f"{sc.topology} of {sc.vehicles}, so there is no link to cut")
     if sc.topology != "follows":
         return
     n = sc.vehicles
@@ -460,7 +518,8 @@ def _events(source: str, value) -> tuple[Event, ...]:
                     raise ScenarioError(f"{where} {key} must be a table, got {t[key]!r}")
                 kw[key] = tuple((k, _tupled(v)) for k, v in t[key].items())
         if "formation" in kw:
-            _check_keys(f"{where} formation", dict(kw["formation"]), {"shape", "eta_m", "gamma_m", "slots_m"})
+            _check_keys(f"{where} formation", dict(kw["formation"]),
+                        {"shape", "eta_m", "gamma_m", "slots_m"} | _shape_keys(f"{where} formation", dict(kw["formation"])))
         if "motor_failure" in t:
             mf = _check_keys(f"{where} motor_failure", t["motor_failure"], {"vehicle", "rotor"})
             if set(mf) != {"vehicle", "rotor"}:
@@ -493,10 +552,9 @@ def _formation(sc: "Scenario", source: str) -> Formation:
     models = [aircraft_model.load(n) for n in sorted(set(sc.airframes))]
     accel = min(paths.turn_allowance(m.world.g0_m_s2, Limits.from_spec(m.spec).phi_max_rad) for m in models)
     try:
-        slots = shapes.slots(sc.formation.shape, sc.vehicles, sc.formation.eta_m, sc.formation.gamma_m,
-                             sc.formation.slots_m)
+        slots = sc.formation.slots(sc.vehicles)
         reach = max(math.hypot(s[0], s[1]) for s in slots) if sc.formation.frame == "leader" else 0.0
-        path = paths.from_table(dict(sc.leader), sc.initial_position(1), accel, reach)
+        path = paths.from_table(dict(sc.leader), sc.initial_position(1), accel, reach, sc.duration_s)
         f = Formation(path, sc.formation, sc.vehicles)
     except (paths.PathError, shapes.ShapeError) as exc:
         raise ScenarioError(f"{source}: {exc}") from None
@@ -505,7 +563,8 @@ def _formation(sc: "Scenario", source: str) -> Formation:
         where = f"{source}: events[{n}]"
         try:
             if ev.path is not None:
-                new = paths.from_table(dict(ev.path), f.path.sample(ev.at_s).r, accel, reach)
+                new = paths.from_table(dict(ev.path), f.path.sample(ev.at_s).r, accel, reach,
+                                       max(0.0, sc.duration_s - ev.at_s))
                 f.path = paths.Blend(f.path, paths.Shifted(new, ev.at_s), ev.at_s, ev.transition_s)
             if ev.speed_m_s is not None:
                 now = paths.nominal_speed(f.path)
@@ -516,8 +575,11 @@ def _formation(sc: "Scenario", source: str) -> Formation:
                 if hasattr(f.path.path, "check_turns") and ev.speed_m_s > now:
                     _check_faster(f.path, ev, accel)
             if ev.formation is not None:
-                base = {k: _listed(v) for k, v in asdict(sc.formation).items() if v != ()}
-                spec = _formation_spec(f"{where} formation", {**base, **{k: _listed(v) for k, v in ev.formation}})
+                change = {k: _listed(v) for k, v in ev.formation}
+                base = sc.formation.table()
+                if change.get("shape", sc.formation.shape) != sc.formation.shape:  # a new shape: its own keys only
+                    base = {k: v for k, v in base.items() if k in FORMATION_KEYS}
+                spec = _formation_spec(f"{where} formation", {**base, **change})
                 every_slots.append(f.reshape(ev.at_s, ev.transition_s, spec))
         except (paths.PathError, shapes.ShapeError) as exc:
             raise ScenarioError(f"{where}: {str(exc).replace('[leader] ', '')}") from None

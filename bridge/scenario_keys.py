@@ -65,7 +65,7 @@ KEYS: tuple[Key, ...] = (
     Key("law", "name", "string", "", REQUIRED, "a registered name or `module:Class`",
         "the law; the table's other keys are the law's own parameters (docs/laws.md)"),
     # --- [leader], every path -----------------------------------------------------------
-    Key("leader", "path", "string", "", "line", "line, waypoints, circle, figure8", "the kind of path; the keys below are its own"),
+    Key("leader", "path", "string", "", "line", "line, waypoints, circle, figure8, or module:Class", "the kind of path; the keys below are its own"),
     Key("leader", "yaw", "string", "", "path", "path, fixed", "face the direction of travel, or hold `yaw_deg`"),
     Key("leader", "yaw_deg", "number", "deg", NOT_SET, "any (needed with yaw = \"fixed\")",
         "compass heading, clockwise from north"),
@@ -84,7 +84,7 @@ KEYS: tuple[Key, ...] = (
     Key("leader.figure8", "size_m", "number", "m", REQUIRED, P, "east-west length of a lemniscate of Gerono"),
     Key("leader.figure8", "period_s", "number", "s", REQUIRED, P, "one lap"),
     # --- [formation] --------------------------------------------------------------------
-    Key("formation", "shape", "string", "", "v", "v, line, column, diamond, ring, grid, custom", "the slots' pattern"),
+    Key("formation", "shape", "string", "", "v", "v, line, column, diamond, ring, grid, custom, or module:Class", "the slots' pattern; a plug-in shape adds its own keys"),
     Key("formation", "frame", "string", "", "world", "world, leader", "slots fixed in the world, or turning with the leader"),
     Key("formation", "eta_m", "number", "m", 2.6, NN, "longitudinal spacing"),
     Key("formation", "gamma_m", "number", "m", 1.5, NN, "lateral spacing"),
@@ -115,6 +115,9 @@ KEYS: tuple[Key, ...] = (
     # --- [links] ------------------------------------------------------------------------
     Key("links", "leader_timeout_s", "number", "s", 0.5, NN,
         "a follower holds its slot when the vehicle it follows is silent this long; 0 disables"),
+    Key("links", "cut", "list of [from, to] or [from, to, start_s, end_s]", "s", NOT_SET,
+        "links the topology has; start_s < end_s",
+        "vehicle links that carry nothing (for the whole flight, or from start_s to end_s)"),
     Key("links", "leader", "table", "", "clean", "see [links.leader]", "faults on every vehicle link (LOCAL_POSITION_NED)"),
     Key("links", "sim", "table", "", "clean", "see [links.sim]", "faults on every controller-sim link (X-Plane UDP)"),
     Key("links.leader", "loss", "number", "", 0.0, "[0, 1]", "probability a sample is lost"),

@@ -16,7 +16,8 @@ from controllers import registry
 from controllers.allocation import Mixer
 from controllers.attitude import AttitudeController
 from controllers.gains import attitude_gains
-from controllers.law import Acceleration, Airframe, LawInput, PositionLaw, Reference, ThrustCommand, VehicleState, thrust_for
+from controllers.law import (EMPTY_SLOTS, Acceleration, Airframe, LawInput, PositionLaw, Reference, ThrustCommand,
+                             VehicleState, thrust_for)
 
 __all__ = ["VehicleController", "VehicleState", "Reference", "Output", "LawFailure", "tilt_deg"]
 
@@ -54,11 +55,12 @@ class VehicleController:
         """The law's gains, for the laws that have them (the paper's three do)."""
         return getattr(self.law, "gains", None)
 
-    def step(self, s: VehicleState, ref: Reference, heard: tuple = ()) -> Output:
+    def step(self, s: VehicleState, ref: Reference, heard: tuple = (), slots: Mapping = EMPTY_SLOTS) -> Output:
         """Throttles for the reference; a law that raises or returns anything but a finite
-        thrust command is a LawFailure naming the law, the vehicle and the time."""
+        thrust command is a LawFailure naming the law, the vehicle and the time. slots: the
+        formation's Reference for each vehicle (LawInput.slots)."""
         try:
-            out = self.law.update(LawInput(s.t, self.dt, s, ref, heard, self.vehicle))
+            out = self.law.update(LawInput(s.t, self.dt, s, ref, heard, self.vehicle, slots))
         except Exception as exc:
             raise self._failure(s.t, f"raised {type(exc).__name__}: {exc}") from exc
         try:

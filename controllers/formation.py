@@ -16,6 +16,7 @@ from __future__ import annotations
 import copy
 import math
 from dataclasses import dataclass, field
+from typing import Iterator, Mapping
 
 from bridge.frames import Vec3
 from controllers import shapes
@@ -30,6 +31,23 @@ class FormationSpec:
     gamma_m: float = 1.5  # lateral spacing
     frame: str = "world"  # "leader": slots turn with the leader's heading; "world": they do not
     slots_m: tuple[Vec3, ...] = field(default=())  # shape = "custom": vehicles 2..N
+    params: tuple[tuple[str, object], ...] = ()  # a plug-in shape's own keys and values
+
+    def slots(self, vehicles: int) -> tuple[Vec3, ...]:
+        """Every vehicle's slot, 1..N (controllers/shapes.py); ShapeError if the shape cannot place them."""
+        return shapes.slots(self.shape, vehicles, self.eta_m, self.gamma_m, self.slots_m, dict(self.params))
+
+    def table(self) -> dict:
+        """The [formation] table this spec was read from, defaults written out."""
+        d = {"shape": self.shape, "eta_m": self.eta_m, "gamma_m": self.gamma_m, "frame": self.frame}
+        if self.slots_m:
+            d["slots_m"] = [list(p) for p in self.slots_m]
+        d.update((k, _lists(v)) for k, v in self.params)
+        return d
+
+
+def _lists(v):
+    return [_lists(x) for x in v] if isinstance(v, (tuple, list)) else v
 
 
 def extrapolate(r: Vec3, v: Vec3, age_s: float) -> Vec3:
@@ -47,7 +65,7 @@ class Formation:
 
     def __init__(self, path, spec: FormationSpec, vehicles: int):
         self.path, self.spec, self.vehicles = path, spec, vehicles
-        self.slots = shapes.slots(spec.shape, vehicles, spec.eta_m, spec.gamma_m, spec.slots_m)
+        self.slots = spec.slots(vehicles)
         self.leader_frame = spec.frame == "leader"
         self._reshapes: list[tuple[float, float, tuple]] = []  # (from t, over s, the new slots)
 
@@ -59,7 +77,7 @@ class Formation:
 
     def reshape(self, t0: float, transition_s: float, spec: FormationSpec) -> tuple:
         """From t0 the slots move to spec's over transition_s; returns the new slots."""
-        new = shapes.slots(spec.shape, self.vehicles, spec.eta_m, spec.gamma_m, spec.slots_m)
+        new = spec.slots(self.vehicles)
         self._reshapes.append((t0, transition_s, new))
         return new
 
@@ -127,3 +145,37 @@ class Formation:
         a_f = p.a if followed == 1 else tuple(p.a[k] + ddof[k] for k in range(3))
         a = tuple(a_f[k] + ddo[k] - ddof[k] for k in range(3))
         return Reference(r, v, a, p.yaw)  # type: ignore[arg-type]
+
+
+class Slots(Mapping):
+    """Every vehicle's Reference at t (vehicle number -> Reference): its slot on the
+    formation's reference, the leader's path point plus the slot's offset (m, m/s, m/s^2
+    ENU; the path's heading). Computed when asked, so a law that never looks costs nothing."""
+
+    __slots__ = ("_formation", "_t", "_p", "_cache")
+
+    def __init__(self, formation: Formation, t: float):
+        self._formation, self._t = formation, t
+        self._p: PathPoint | None = None
+        self._cache: dict[int, Reference] = {}
+
+    def __getitem__(self, vehicle: int) -> Reference:
+        got = self._cache.get(vehicle)
+        if got is not None:
+            return got
+        if not isinstance(vehicle, int) or not 1 <= vehicle <= self._formation.vehicles:
+            raise KeyError(vehicle)
+        if self._p is None:
+            self._p = self._formation.leader(self._t)
+        p = self._p
+        o, do, ddo = self._formation.offset(vehicle, p, self._t)
+        got = Reference(tuple(p.r[k] + o[k] for k in range(3)), tuple(p.v[k] + do[k] for k in range(3)),  # type: ignore[arg-type]
+                        tuple(p.a[k] + ddo[k] for k in range(3)), p.yaw)  # type: ignore[arg-type]
+        self._cache[vehicle] = got
+        return got
+
+    def __iter__(self) -> Iterator[int]:
+        return iter(range(1, self._formation.vehicles + 1))
+
+    def __len__(self) -> int:
+        return self._formation.vehicles

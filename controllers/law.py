@@ -30,7 +30,16 @@ starts (to validate) and again in each vehicle's controller:
 - `airframe`: an `Airframe` (mass, gravity, inertia, rotor count, limits, the airframe's
   control specification). A law may derive its gains from it.
 
-`update(inp)` is called once per control period with a `LawInput` and returns either
+`update(inp)` is called once per control period with a `LawInput`: the time, the period,
+the vehicle's own state, its reference `ref`, the newest sample of every vehicle it hears
+(`heard`, `Heard` records: the star's followers hear the leader, a mesh hears everyone),
+its own number, and `slots`: a mapping from every vehicle number of the fleet to that
+vehicle's `Reference` now, its slot on the formation's reference (the leader's path point
+plus the slot's offset, turned with the path's heading in the leader's frame, with the
+offset's rates). `slots[inp.vehicle]` is where the formation wants this vehicle, and
+`slots[j].r - slots[inp.vehicle].r` the offset a consensus law keeps to vehicle j. `ref`
+is what the project's failsafes and commands made of the reference (held while the leader
+is lost, a goto, a mission); `slots` is the formation's alone. It returns either
 - `ThrustCommand(f, v)`: collective thrust f (N) along the unit thrust direction v (ENU), or
 - `Acceleration(a)`: the acceleration a (m/s^2, ENU, gravity not included) the vehicle
   should have. The project turns it into a thrust command with `thrust_for` (the paper's
@@ -48,11 +57,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Mapping, NamedTuple
 
 from bridge.frames import Mat3, Vec3
 
 ZERO: Vec3 = (0.0, 0.0, 0.0)
+EMPTY_SLOTS: Mapping = MappingProxyType({})
 
 
 class VehicleState(NamedTuple):
@@ -96,6 +107,7 @@ class LawInput(NamedTuple):
     ref: Reference  # what it should do now
     heard: tuple[Heard, ...]  # the newest sample of every vehicle it hears (the star: the leader)
     vehicle: int  # its own number (1 leads)
+    slots: Mapping[int, Reference] = EMPTY_SLOTS  # vehicle number -> where the formation wants it now
 
 
 class ThrustCommand(NamedTuple):

@@ -77,7 +77,7 @@ class ControllerNode:
         # the addresses of the vehicles that hear this one).
         self.out = VehicleOut(mav_sock, self.mav, followers, self.faults, self.log_packets)
         self.inp = VehicleIn(mav_sock, vehicle, self.rate, self.faults,
-                             {j: LinkFaults(sc.leader_link, sc.seed, link_id(j, vehicle), period) for j in sc.hears(vehicle)},
+                             {j: LinkFaults(sc.link_faults(j, vehicle), sc.seed, link_id(j, vehicle), period) for j in sc.hears(vehicle)},
                              self.step.hear, lockstep=lockstep, follows=sc.followed(vehicle), verifier=self.verifier)
         mav_sock.settimeout(None)  # blocking; timeouts are the kernel's (netio.set_recv_timeout)
         self.frames = 0

@@ -30,6 +30,7 @@ from typing import NamedTuple
 from bridge import checks
 from bridge.frames import Vec3, compass_unit, yaw_enu_from_heading_deg
 from controllers.law import ZERO
+from controllers.plugins import Registry, keywords
 
 TURN_SHARE = 0.5  # of the acceleration a tilt limit allows (g tan phi_max) a path may use to turn
 
@@ -370,41 +371,107 @@ class Waypoints(_Headed):
         return None  # each corner's length is chosen from the allowance and checked in _build
 
 
-def from_table(table: dict, start: Vec3, turn_accel: float, reach_m: float = 0.0) -> object:
-    """The path of a scenario's [leader] table (`path` = line | waypoints | circle | figure8;
+def _check_path_class(cls, what: str) -> type:
+    if not callable(getattr(cls, "sample", None)):
+        raise PathError(f"{what} is not a path: {cls.__name__} has no sample(t) method")
+    return cls
+
+
+PATHS = Registry("path", "formation_sil.paths",
+                 {"line": Line, "waypoints": Waypoints, "circle": Circle, "figure8": Figure8},
+                 PathError, _check_path_class)
+GIVEN = ("turn_accel_m_s2", "reach_m")  # keywords the project fills in, not the table
+
+
+def accepted_keys(cls: type) -> set[str]:
+    """The [leader] keys a path class takes (its constructor's keywords after `start`)."""
+    named, _, _ = keywords(cls, skip=1)
+    return named - set(GIVEN)
+
+
+def from_table(table: dict, start: Vec3, turn_accel: float, reach_m: float = 0.0,
+               duration_s: float | None = None) -> object:
+    """The path of a scenario's [leader] table (`path` = a registered name or module:Class;
     the rest of the keys are that path's), turning within turn_accel (m/s^2) for a slot
-    reach_m from the path in the leader's frame. Raises PathError naming the field."""
+    reach_m from the path in the leader's frame. A path that is not the project's own is
+    also sampled over duration_s (s) and refused where it is not finite or turns harder
+    than that. Raises PathError naming the field."""
     kw = dict(table)
     kind = kw.pop("path", "line")
-    classes = {"line": Line, "waypoints": Waypoints, "circle": Circle, "figure8": Figure8}
-    if kind not in classes:
-        raise PathError(f"[leader] path must be one of {', '.join(classes)}, got {kind!r}")
-    cls = classes[kind]
-    allowed = set(cls.__init__.__code__.co_varnames[2:cls.__init__.__code__.co_argcount]) - {"turn_accel_m_s2",
-                                                                                              "reach_m"}
-    unknown = sorted(set(kw) - allowed)
+    try:
+        cls = PATHS.resolve(kind)
+    except PathError as exc:
+        if isinstance(kind, str) and ":" not in kind and kind not in PATHS.names():
+            raise PathError(f"[leader] path must be one of {', '.join(PATHS.names())}, or module:Class; "
+                            f"got {kind!r}") from None
+        raise PathError(f"[leader] path: {exc}") from None
+    allowed = accepted_keys(cls)
+    named, required, var_kw = keywords(cls, skip=1)
+    unknown = sorted(set(kw) - allowed) if not var_kw else []
     if unknown:
         raise PathError(f"[leader] unknown key {unknown[0]!r} for path = \"{kind}\" (accepted: "
                         f"{', '.join(sorted(allowed | {'path'}))})")
-    if kind == "waypoints":
-        kw["turn_accel_m_s2"], kw["reach_m"] = turn_accel, reach_m
+    missing = sorted(required - set(kw) - set(GIVEN))
+    if missing:
+        raise PathError(f"[leader] path = \"{kind}\" needs {', '.join(repr(m) for m in missing)}")
+    for key, value in (("turn_accel_m_s2", turn_accel), ("reach_m", reach_m)):
+        if key in named:
+            kw[key] = value
     try:
         path = cls(start, **kw)
-    except TypeError as exc:  # a required field is missing
-        missing = str(exc).split("argument", 1)[-1].strip(": ")
-        raise PathError(f"[leader] path = \"{kind}\" needs {missing}") from None
-    path.check_turns(turn_accel)
+    except PathError:
+        raise
+    except (TypeError, ValueError) as exc:
+        raise PathError(f"[leader] path = \"{kind}\": {exc}") from None
+    except Exception as exc:
+        raise PathError(f"[leader] path = \"{kind}\" failed to build: {type(exc).__name__}: {exc}") from None
+    if hasattr(path, "check_turns"):
+        path.check_turns(turn_accel)
+    if not PATHS.is_builtin(kind):
+        check_sampled(path, kind, turn_accel, reach_m, duration_s if duration_s is not None else 60.0)
     return path
 
 
+SAMPLE_S = 0.05  # s between the samples a plug-in path is checked at
+
+
+def check_sampled(path, kind: str, turn_accel: float, reach_m: float, duration_s: float) -> None:
+    """Refuse a path whose samples over [0, duration_s] are not PathPoints of finite numbers,
+    or that needs more horizontal acceleration (m/s^2) than turn_accel at a slot reach_m (m)
+    from it in the leader's frame."""
+    n = max(1, int(math.ceil(duration_s / SAMPLE_S)))
+    worst, when = 0.0, 0.0
+    for k in range(n + 1):
+        t = k * SAMPLE_S
+        try:
+            p = PathPoint(*path.sample(t))
+            nums = (*p.r, *p.v, *p.a, p.yaw, p.yaw_rate, p.yaw_acc)
+            ok = len(p.r) == len(p.v) == len(p.a) == 3 and all(math.isfinite(float(x)) for x in nums)
+        except Exception as exc:
+            raise PathError(f"[leader] path = \"{kind}\": sample({t:g}) failed: {type(exc).__name__}: {exc}") from None
+        if not ok:
+            raise PathError(f"[leader] path = \"{kind}\": sample({t:g}) is not a PathPoint of finite numbers "
+                            f"(r, v, a: 3 each, m, m/s, m/s^2 ENU; yaw rad, yaw_rate rad/s, yaw_acc rad/s^2): {p!r}")
+        need = math.hypot(p.a[0], p.a[1]) + reach_m * math.hypot(p.yaw_rate * p.yaw_rate, p.yaw_acc)
+        if need > worst:
+            worst, when = need, t
+    if worst > turn_accel * 1.0001:
+        raise PathError(f"[leader] path = \"{kind}\" needs {worst:.2f} m/s^2 of horizontal acceleration at "
+                        f"t = {when:g} s, more than the airframe's {turn_accel:.2f} m/s^2: fly it slower or wider")
+
+
 def nominal_speed(path) -> float:
-    """A path's speed (m/s); a figure-8's mean speed over a lap."""
+    """A path's speed (m/s): its `nominal_speed` or `speed`; else its mean horizontal speed
+    over its first minute."""
     if hasattr(path, "nominal_speed"):
         return path.nominal_speed
     if isinstance(path, Figure8):
         n = 720
         return sum(math.hypot(*path._raw(path.period * k / n)[1][:2]) for k in range(n)) / n
-    return path.speed
+    if hasattr(path, "speed"):
+        return path.speed
+    n = 1200
+    return sum(math.hypot(*path.sample(60.0 * k / n).v[:2]) for k in range(n)) / n
 
 
 class Shifted:

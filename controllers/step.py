@@ -159,7 +159,7 @@ class VehicleStep:
         heard = (self.tracker.latest,) if self.tracker is not None and self.tracker.latest is not None else ()
         if self._others:
             heard = tuple(sorted(heard + tuple(self._others.values()), key=lambda h: h.vehicle))
-        return StepResult(self.cascade.step(s, ref, heard), ref, event)
+        return StepResult(self.cascade.step(s, ref, heard, formation.Slots(self.formation, t)), ref, event)
 
     def _run_scheduled(self, t: float) -> None:
         """The scenario's commands that fall due by t; a refused one is recorded with its reason."""

@@ -138,3 +138,100 @@ def test_sysid_identifies_the_iris_within_2_percent(tmp_path):
         assert abs(out[key]["estimate"] - float(identified)) <= 0.00005 + 1e-12, (key, out[key])
     lag = re.search(r"Motor lag found: ([\d.]+) ms", guide).group(1)
     assert abs(1e3 * out["motor_tau_s"]["estimate"] - float(lag)) <= 0.05 + 1e-9
+
+
+# --- an airframe from a folder of one's own ------------------------------------------------------
+
+HEXA_ARM_M = 0.30
+
+
+def write_hexacopter(root: Path, name: str = "hexa") -> Path:
+    """A six-rotor airframe in root/name/, made from the Iris's XML: 2.0 kg, I = 0.040 /
+    0.040 / 0.075 kg m^2, rotors 0.30 m out at 30 + 60 k deg with alternating spins,
+    kf 6.0 N, ktau 0.36 N m, the Iris's 18.75 ms motor lag."""
+    folder = root / name
+    folder.mkdir(parents=True)
+    xml = IRIS.xml_path.read_text()
+    xml = xml.replace('<fdm_config name="iris"', f'<fdm_config name="{name}"')
+    for axis, value in (("ixx", 0.040), ("iyy", 0.040), ("izz", 0.075)):
+        xml = re.sub(rf'<{axis} unit="SLUG\*FT2"> [\d.]+ </{axis}>', f'<{axis} unit="KG*M2"> {value} </{axis}>', xml)
+    xml = re.sub(r'<emptywt unit="KG"> [\d.]+ </emptywt>', '<emptywt unit="KG"> 2.0 </emptywt>', xml)
+    fcs = "".join(f"    <property> fcs/rotor{n}/cmd-norm </property>\n" for n in range(1, 7))
+    lags = "".join(f"""      <lag_filter name="fcs/rotor{n}/pos-norm">
+        <input>fcs/rotor{n}/cmd-norm</input>
+        <c1> 53.3333 </c1>
+        <clipto> <min> 0.0 </min> <max> 1.0 </max> </clipto>
+      </lag_filter>
+""" for n in range(1, 7))
+    xml = re.sub(r'<flight_control name="rotors">.*</flight_control>',
+                 f'<flight_control name="rotors">\n{fcs}    <channel name="motor lag">\n{lags}    </channel>\n'
+                 '  </flight_control>', xml, flags=re.S)
+    rotors = []
+    for n in range(1, 7):
+        ang = math.radians(30.0 + 60.0 * (n - 1))
+        x, y = HEXA_ARM_M * math.cos(ang), HEXA_ARM_M * math.sin(ang)  # FLU
+        spin_z = -1 if n % 2 else 1  # JSBSim body Z down: -1 is a reaction about +Z up
+        rotors.append(f"""    <force name="rotor{n}" frame="BODY">
+      <function> <product> <property>fcs/rotor{n}/pos-norm</property> <property>rotor/kf-N</property>
+        <property>rotor/lbf-per-N</property> </product> </function>
+      <location unit="M"> <x> {-x:.6f} </x> <y> {-y:.6f} </y> <z> 0.023 </z> </location>
+      <direction> <x> 0 </x> <y> 0 </y> <z> -1 </z> </direction>
+    </force>
+    <moment name="rotor{n}-reaction" frame="BODY">
+      <function> <product> <property>fcs/rotor{n}/pos-norm</property> <property>rotor/ktau-Nm</property>
+        <property>rotor/lbfft-per-Nm</property> </product> </function>
+      <direction> <x> 0 </x> <y> 0 </y> <z> {spin_z} </z> </direction>
+    </moment>
+""")
+    xml = re.sub(r"<external_reactions>.*</external_reactions>", """<external_reactions>
+    <property value="6.0"> rotor/kf-N </property>
+    <property value="0.36"> rotor/ktau-Nm </property>
+    <property value="0.12"> rotor/prop-radius-m </property>
+    <property value="0.2248089431"> rotor/lbf-per-N </property>
+    <property value="0.7375621493"> rotor/lbfft-per-Nm </property>
+""" + "".join(rotors) + "  </external_reactions>", xml, flags=re.S)
+    (folder / f"{name}.xml").write_text(xml)
+    spec = (IRIS.xml_path.parent / "control.toml").read_text()
+    spec = re.sub(r"f_max_n = [\d.]+", "f_max_n = 30.6", spec)  # 85 % of six rotors' 36 N
+    (folder / "control.toml").write_text(spec)
+    return folder
+
+
+def test_an_airframe_from_a_folder_of_ones_own_is_found_first(tmp_path, monkeypatch):
+    write_hexacopter(tmp_path)
+    assert "hexa" not in aircraft_model.airframes()
+    monkeypatch.setenv(aircraft_model.PATH_VARIABLE, str(tmp_path))
+    assert "hexa" in aircraft_model.airframes()
+    hexa = aircraft_model.load("hexa")
+    assert len(hexa.rotors) == 6 and hexa.mass_kg == 2.0 and hexa.xml_path.parent.parent == tmp_path
+    assert hexa.inertia_kgm2 == (0.040, 0.040, 0.075) and hexa.arm_length_m == pytest.approx(HEXA_ARM_M, abs=1e-5)
+    assert [r.spin for r in hexa.rotors] == [1, -1, 1, -1, 1, -1]
+    # a folder of one's own stands in for a shipped airframe of the same name
+    shadow = tmp_path / "shadow"
+    write_hexacopter(shadow, "iris")
+    monkeypatch.setenv(aircraft_model.PATH_VARIABLE, f"{shadow}:{tmp_path}")
+    assert len(aircraft_model.load("iris").rotors) == 6
+    monkeypatch.delenv(aircraft_model.PATH_VARIABLE)
+    assert len(aircraft_model.load("iris").rotors) == 4
+    with pytest.raises(aircraft_model.ModelError, match="no airframe 'hexa'.*looked in"):
+        aircraft_model.load("hexa")
+
+
+@pytest.mark.flight
+def test_a_hexacopter_from_a_temporary_folder_flies_and_is_identified_within_2_percent(tmp_path, monkeypatch):
+    write_hexacopter(tmp_path / "frames")
+    res = subprocess.run([sys.executable, "-m", "bridge.launch", "--vehicle", "hexa", "--aircraft-path",
+                          str(tmp_path / "frames"), "--out", str(tmp_path / "run"), "--no-plots", "--check"],
+                         capture_output=True, text=True, timeout=240, cwd=tmp_path)
+    assert res.returncode == 0, res.stdout + res.stderr
+    m = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert m["airframes"] == ["hexa"] * 3 and m["steady_error_m"] < 0.02
+    traj = trajectory.read(tmp_path / "run" / "trajectory.csv")
+    assert "T6" in traj and "T7" not in traj  # six throttle columns
+    monkeypatch.setenv(aircraft_model.PATH_VARIABLE, str(tmp_path / "frames"))
+    hexa = aircraft_model.load("hexa")
+    est = sysid.estimate(sysid.fly(seed=1, vehicle="hexa"), hexa)
+    for key, value in sysid.declared(hexa).items():
+        assert est[key] == pytest.approx(value, rel=0.02), (key, est[key], value)
+    with pytest.raises(aircraft_model.ModelError, match="is not a folder"):
+        aircraft_model.use_path(str(tmp_path / "nowhere"))

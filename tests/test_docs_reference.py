@@ -89,7 +89,7 @@ def _resolved_default(table: str, key: str):
     if table == "topology" and key == "follows":
         return sk.NOT_SET if "follows" not in d["topology"] else d["topology"]["follows"]
     if table == "links":
-        return d["links"][key]
+        return d["links"].get(key, sk.NOT_SET)
     if table.startswith("links."):
         return d["links"][table.split(".")[1]][key]
     if table == "guidance":

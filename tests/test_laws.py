@@ -70,7 +70,7 @@ def test_register_law_in_process_and_build_with_params():
         assert law.params == {"k": 3.0} and isinstance(law.params["k"], float)
         assert "half_for_test" in registry.names()
     finally:
-        registry._registered.pop("half_for_test")
+        registry.LAWS.unregister("half_for_test")
     with pytest.raises(ValueError, match="name"):
         registry.register_law("a:b", Half)
 
@@ -279,7 +279,7 @@ def test_a_law_hears_the_leader_and_gets_its_reference(monkeypatch):
         sc = scenario_mod.from_dict({"law": "spy_for_test", "duration_s": 0.5})
         reference.fly(sc)
     finally:
-        registry._registered.pop("spy_for_test")
+        registry.LAWS.unregister("spy_for_test")
     assert all(isinstance(i, LawInput) and i.dt == pytest.approx(1 / 90) for i in seen)
     leader = [i for i in seen if i.vehicle == 1]
     follower = [i for i in seen if i.vehicle == 2]
