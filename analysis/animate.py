@@ -21,7 +21,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib import animation  # noqa: E402
 
-from bridge import scenario as scenario_mod, trajectory  # noqa: E402
+from sil import scenario as scenario_mod
+from bridge import trajectory  # noqa: E402
 
 
 def render(run: str | Path, fps: float = 10.0, fmt: str = "gif", trail_s: float = 4.0) -> Path:

@@ -22,7 +22,7 @@ import tomli_w
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from bridge import launch, runfolder, scenario as scenario_mod  # noqa: E402
+from sil import launch, runfolder, scenario as scenario_mod  # noqa: E402
 
 DEFAULT = scenario_mod.SCENARIO_DIR / "chain_six.toml"
 
@@ -76,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     print(f"{'vehicle':>8} {'chain steady':>14} {'star steady':>12} {'chain peak':>11} {'star peak':>10}")
-    for c, s in zip(r["topologies"]["chain"]["per_vehicle"], r["topologies"]["star"]["per_vehicle"]):
+    for c, s in zip(r["topologies"]["chain"]["per_vehicle"], r["topologies"]["star"]["per_vehicle"], strict=True):
         print(f"{c['vehicle']:>8} {1e3 * c['steady_slot_error_m']:>11.2f} mm {1e3 * s['steady_slot_error_m']:>9.2f} mm "
               f"{c['peak_slot_error_m']:>9.3f} m {s['peak_slot_error_m']:>8.3f} m")
     return 0

@@ -20,8 +20,10 @@ from pathlib import Path
 import numpy as np
 
 from aircraft import model as aircraft_model
-from analysis import plots, reference
-from bridge import launch, runfolder, scenario as scenario_mod, trajectory
+from sil import plots
+from analysis import reference
+from sil import launch, runfolder, scenario as scenario_mod
+from bridge import trajectory
 from controllers import registry
 
 BOUND_M = 0.05
@@ -32,8 +34,8 @@ def deviation(sil: dict, ref: dict) -> dict[int, tuple[float, float]]:
     out = {}
     for v in np.unique(sil["vehicle"]).astype(int):
         a, b = sil["vehicle"] == v, ref["vehicle"] == v
-        ka = dict(zip(np.round(sil["t_s"][a] * 1e6).astype(np.int64).tolist(), np.flatnonzero(a)))
-        kb = dict(zip(np.round(ref["t_s"][b] * 1e6).astype(np.int64).tolist(), np.flatnonzero(b)))
+        ka = dict(zip(np.round(sil["t_s"][a] * 1e6).astype(np.int64).tolist(), np.flatnonzero(a), strict=True))
+        kb = dict(zip(np.round(ref["t_s"][b] * 1e6).astype(np.int64).tolist(), np.flatnonzero(b), strict=True))
         common = sorted(set(ka) & set(kb))
         ia, ib = [ka[k] for k in common], [kb[k] for k in common]
         d = np.sqrt(sum((sil[c][ia] - ref[c][ib]) ** 2 for c in ("x_east_m", "y_north_m", "z_up_m")))

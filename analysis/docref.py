@@ -5,10 +5,10 @@
 
 A generated block sits between `<!-- BEGIN generated: NAME ... -->` and
 `<!-- END generated: NAME -->` in its guide. The lists it is made from are the ones the code
-uses: scenario keys (bridge/scenario_keys.py, held to the validator by tests), the
+uses: scenario keys (controllers/scenario_keys.py, held to the validator by tests), the
 launcher's argparse, trajectory.csv's columns and metrics.json's keys (held to their
 writers), sweep-file fields, ground-station parameters (with the ranges VehicleParams
-enforces), the MAVLink a vehicle takes and sends (controllers/gcs_protocol.py), and the
+enforces), the MAVLink a vehicle takes and sends (nodes/gcs_protocol.py), and the
 benchmark's figures (docs/bench.json, a `python -m bridge.bench --json` run).
 """
 
@@ -44,7 +44,7 @@ def _toml(value) -> str:
 
 
 def scenario_keys() -> str:
-    from bridge import scenario_keys as sk
+    from controllers import scenario_keys as sk
 
     out: list[str] = []
     for table in sk.tables():
@@ -65,7 +65,7 @@ def scenario_keys() -> str:
 
 
 def launch_options() -> str:
-    from bridge import launch
+    from sil import launch
 
     rows = []
     for action in launch.parser()._actions:
@@ -87,7 +87,7 @@ def trajectory_columns() -> str:
 
 
 def metrics_keys() -> str:
-    from bridge import runfolder
+    from sil import runfolder
 
     return "\n".join(_table(("key", "unit", "meaning"),
                             ((f"`{k}`", u, m) for k, (u, m) in runfolder.METRIC_DOCS.items())))
@@ -107,7 +107,7 @@ def _range(p) -> str:
 
 
 def gcs_parameters() -> str:
-    from bridge import scenario as scenario_mod
+    from sil import scenario as scenario_mod
     from controllers.params import PARAM_DOCS
     from controllers.step import VehicleStep
 
@@ -118,8 +118,8 @@ def gcs_parameters() -> str:
 
 
 def mavlink_commands() -> str:
-    from controllers.gcs_protocol import COMMANDS
-    from controllers.mavlink_io import mavlink2 as M
+    from nodes.gcs_protocol import COMMANDS
+    from bridge.mavlink_io import mavlink2 as M
 
     names = {v: k for k, v in vars(M).items() if k.startswith("MAV_CMD_") and isinstance(v, int)}
     return "\n".join(_table(("command", "parameters", "what the vehicle does"),
@@ -127,7 +127,7 @@ def mavlink_commands() -> str:
 
 
 def mavlink_messages() -> str:
-    from controllers.gcs_protocol import MESSAGES_IN, REPLIES, STREAMED
+    from nodes.gcs_protocol import MESSAGES_IN, REPLIES, STREAMED
 
     out = ["Taken from a ground station (any other message is ignored):", ""]
     out += _table(("message", "what the vehicle does"), ((f"`{k}`", v) for k, v in MESSAGES_IN.items()))
@@ -139,7 +139,7 @@ def mavlink_messages() -> str:
 
 
 def bench_figures() -> str:
-    from bridge import bench
+    from analysis import bench
 
     r = json.loads((DOCS / "bench.json").read_text())
     return ("Measured by `python -m bridge.bench --json docs/bench.json` (the full bench); regenerate this "

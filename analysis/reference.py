@@ -25,12 +25,14 @@ from pathlib import Path
 import numpy as np
 
 from aircraft import model as aircraft_model
-from analysis import metrics
-from bridge import frames, runfolder, scenario as scenario_mod, trajectory
+from sil import metrics
+from bridge import frames, trajectory
+from sil import runfolder, scenario as scenario_mod
 from controllers import registry
 from controllers.allocation import gamma_matrix
 from controllers.cascade import LawFailure, tilt_deg
-from controllers.law import Heard, VehicleState
+from controllers.law import VehicleState
+from controllers.fleet_loop import FleetLoop
 from controllers.step import VehicleStep
 
 MAX_STEP_S = 0.002
@@ -113,7 +115,8 @@ def fly(sc: scenario_mod.Scenario, drag: bool = False, rows: list | None = None)
     """Fly the scenario in the analytical model; returns metrics and fills `rows` (CSV lines).
 
     Each vehicle is the scenario's own airframe, controlled by the same per-vehicle step as
-    in the SIL (controllers/step.py); it hears the leader's exact state of the same period."""
+    in the SIL (controllers/step.py), and hears what the SIL's links would deliver
+    (controllers/fleet_loop.py): the vehicle it follows at the same period, exact."""
     n = sc.vehicles
     models = [aircraft_model.load(sc.airframe(i)) for i in range(1, n + 1)]
     width = aircraft_model.most_rotors(sc.airframes)
@@ -133,14 +136,11 @@ def fly(sc: scenario_mod.Scenario, drag: bool = False, rows: list | None = None)
     group_mats = [(np.array(idx), gamma_matrix(models[idx[0]]).T * models[idx[0]].kf_n, len(models[idx[0]].rotors))
                   for idx in groups.values()]
     formation = sc.formation_model
-    # what each vehicle hears, decided once: (vehicle, followed?) pairs
-    hearing = [[(j, j == sc.followed(i)) for j in sc.hears(i)] for i in range(1, n + 1)]
-    cuts = bool(sc.links_cut)
+    loop = FleetLoop(sc, steps)
     x = _initial_state(sc, n)
     # motor failures: (period from which the rotor gives nothing, vehicle index, rotor index)
     failures = [(round(at * sc.control_rate_hz), i, rotor - 1)
                 for i in range(n) for at, rotor in sc.motor_failures_for(i + 1)]
-    before = None  # the states of the period before
     ts, ia = [], []
     tilt_max, f_min, f_max = 0.0, math.inf, -math.inf
     for k in range(sc.periods + 1):
@@ -151,29 +151,18 @@ def fly(sc: scenario_mod.Scenario, drag: bool = False, rows: list | None = None)
         states = [VehicleState(t, tuple(x[i, 0:3].tolist()), tuple(x[i, 3:6].tolist()),
                                tuple(tuple(float(c) for c in row) for row in R[i]), tuple(x[i, 10:13].tolist()))
                   for i in range(n)]
-        for i in range(n):
+        for i, res in enumerate(loop.update(t, states)):  # hears as the SIL does (controllers/fleet_loop.py)
             s = states[i]
-            Ri = s.R
-            # What vehicle i hears, as in the SIL: the vehicle it follows at this period, any
-            # other (a mesh) one period late.
-            for j, followed in hearing[i]:
-                if followed:
-                    if not cuts or not sc.link_cut(j, i + 1, t):
-                        steps[i].hear(Heard(j, t, states[j - 1].r, states[j - 1].v))
-                elif before is not None and (not cuts or not sc.link_cut(j, i + 1, t - period)):
-                    steps[i].hear(Heard(j, t - period, before[j - 1].r, before[j - 1].v))
-            res = steps[i].update(t, s)
             out = res.output
             throttles[i, :len(out.throttles)] = out.throttles
             err = math.dist(formation.desired(i + 1, t), s.r)
             total_err += err
-            tilt_max = max(tilt_max, tilt_deg(Ri))
+            tilt_max = max(tilt_max, tilt_deg(s.R))
             f_min, f_max = min(f_min, out.f), max(f_max, out.f)
             if rows is not None:
                 rows.append(_row(t, i + 1, s, out, res.ref.r, formation, width))
         ts.append(t)
         ia.append(total_err)
-        before = states
         if k == sc.periods:
             break
         for k_fail, i, j in failures:
@@ -214,7 +203,7 @@ def ramp_lag(traj: dict, sc: scenario_mod.Scenario, window_s: float = 5.0) -> di
     for v in np.unique(traj["vehicle"]).astype(int):
         sel = (traj["vehicle"] == v) & (traj["t_s"] >= t_end - window_s + 1e-9)
         along = []
-        for t, x, y, z in zip(traj["t_s"][sel], traj["x_east_m"][sel], traj["y_north_m"][sel], traj["z_up_m"][sel]):
+        for t, x, y, z in zip(traj["t_s"][sel], traj["x_east_m"][sel], traj["y_north_m"][sel], traj["z_up_m"][sel], strict=True):
             d, p = f.desired(int(v), float(t)), f.leader(float(t))
             speed = math.hypot(p.v[0], p.v[1], p.v[2])
             along.append(0.0 if speed == 0 else ((d[0] - x) * p.v[0] + (d[1] - y) * p.v[1] + (d[2] - z) * p.v[2]) / speed)

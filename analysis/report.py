@@ -20,7 +20,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from analysis import animate, compare, reference, sysid, wind_study
-from bridge import launch
+from sil import launch
 from controllers.registry import PROJECT_LAWS as LAWS
 
 
@@ -121,7 +121,7 @@ def check(docs: str | Path = "docs") -> list[str]:
         fresh = _body(run(Path(tmp) / "docs", Path(tmp) / "work", figures=False))
     problems = []
     old = _body((docs / "results.md").read_text())
-    for n, (a, b) in enumerate(zip(old, fresh), start=1):
+    for n, (a, b) in enumerate(zip(old, fresh, strict=False), start=1):  # unequal lengths are found after
         if a != b:
             problems.append(f"{docs / 'results.md'}: line {n} is {a!r}, the code gives {b!r}")
             break

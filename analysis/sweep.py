@@ -7,7 +7,7 @@ Every point is a lockstep flight through the launcher's own flight code (process
 MAVLink), run on a Dask worker: by default a LocalCluster on this machine, one worker per
 usable CPU, each worker's flights pinned to its own CPUs (the usable CPUs shared out, or
 --cpus-per-worker each), each flight's vehicles in a pack per CPU of its worker
-(bridge/pack.py: the same flight to the byte); with --scheduler, the workers of an existing
+(sil/pack.py: the same flight to the byte); with --scheduler, the workers of an existing
 cluster (`dask scheduler`, `dask worker`, or dask-jobqueue's). The sweep file is analysis/sweep_spec.py's.
 
 DIR gets, as flights finish:
@@ -39,7 +39,7 @@ from concurrent.futures import CancelledError
 from pathlib import Path
 
 from analysis import sweep_spec, sweep_worker
-from bridge import runfolder
+from sil import runfolder
 
 SUMMARY_METRICS = ("steady_error_m", "settle_time_s", "max_tilt_deg", "min_separation_m", "link_loss_total")
 # metrics of how a flight ran, not of what it flew (they differ from run to run, or from a
@@ -225,7 +225,7 @@ def _fly(sw, todo, out: Path, jsonl: Path, rows: list[dict], *, placement, sched
         # one submission for all: the scheduler then sees them as one group and queues them, each
         # worker holding only what it flies (a worker that dies loses no more than that)
         futures = client.map(sweep_worker.fly_point, tasks, key=[f"flight-{t['key']}" for t in tasks], pure=False)
-        task_of = {f.key: t for f, t in zip(futures, tasks)}
+        task_of = {f.key: t for f, t in zip(futures, tasks, strict=True)}
         with open(jsonl, "a") as fh:
             last_csv, csv_every = time.monotonic(), CSV_EVERY_S
             for fut in as_completed(futures):

@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bridge import scenario as scenario_mod
+from sil import scenario as scenario_mod
 
 KEYS = {"scenario", "repeats", "seed", "grid", "random"}
 DISTRIBUTIONS = ("uniform", "normal", "choice")
@@ -137,21 +137,7 @@ class Sweep:
 
 def apply(d: dict, name: str, value) -> None:
     """Set a dotted field of a resolved scenario dict; SweepError if there is no such field."""
-    if name == "law":
-        d["law"] = {"name": value} if isinstance(value, str) else value
-        return
-    parts = name.split(".")
-    table = d
-    for k, part in enumerate(parts[:-1]):
-        if part not in table or not isinstance(table[part], dict):
-            raise SweepError(f"[grid]/[random] {name!r}: the scenario has no table {'.'.join(parts[:k + 1])!r}")
-        table = table[part]
-    leaf = parts[-1]
-    if leaf not in table and not (parts[:-1] and parts[0] in ("expect", "guidance")):
-        raise SweepError(f"[grid]/[random] {name!r}: the scenario has no field {leaf!r}"
-                         + (f" in {'.'.join(parts[:-1])!r}" if parts[:-1] else "")
-                         + f" (it has: {', '.join(sorted(table))})")
-    table[leaf] = value
+    scenario_mod.set_field(d, name, value, where="[grid]/[random] ", error=SweepError)
 
 
 def load(path: str | Path) -> Sweep:

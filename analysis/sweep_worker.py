@@ -36,7 +36,7 @@ def _pin(cpus_per_worker: int | None, cpus: list[int] | None) -> None:
 
 
 class _Warm:
-    """This worker process's fork server (bridge/spawner.py), kept for all its flights, and
+    """This worker process's fork server (sil/spawner.py), kept for all its flights, and
     how many it has forked."""
 
     spawner = None
@@ -45,7 +45,7 @@ class _Warm:
 
 def _spawner():
     """(the fork server, the CPU it took to start in s, or None when it was already up)."""
-    from bridge.spawner import Spawner
+    from sil.spawner import Spawner
 
     if _Warm.spawner is None or not _Warm.spawner.alive():
         _Warm.spawner, _Warm.flights = Spawner(), 0
@@ -59,7 +59,7 @@ def fly_point(task: dict) -> dict:
     The row's cpu_s is every process of the flight: this worker's own CPU while it flew (the
     launcher's work), and its nodes'. The fork server's own start, once a worker, is not a
     flight's: the first flight's row gives it as warm_up_cpu_s."""
-    from bridge import launch
+    from sil import launch
     import tomli_w
 
     _pin(task.get("cpus_per_worker"), task.get("cpus"))
@@ -109,13 +109,14 @@ def fly_point(task: dict) -> dict:
 
 
 def _pack_size(scenario: Path, pinned: bool) -> int:
-    """The flight's vehicles per pack (bridge/pack.py): the same flight to the byte, for less
+    """The flight's vehicles per pack (sil/pack.py): the same flight to the byte, for less
     CPU than a process pair per vehicle (the 3-vehicle triangle in one pack: about 170 against
     215 us a vehicle-period). On the sweep's own LocalCluster (`pinned`) a flight flies in one
     pack per CPU its worker was given. A worker of a cluster of one's own is one of a worker
     process per CPU, one thread each (docs/sweeps.md), so its flight is one pack. A mesh
     cannot be packed in lockstep: 0, unpacked."""
-    from bridge import lanes, scenario as scenario_mod
+    from bridge import lanes
+    from sil import scenario as scenario_mod
 
     sc = scenario_mod.load(scenario)
     if sc.topology == "mesh":
@@ -138,6 +139,6 @@ def _scalar(v) -> bool:
 
 def stop_flights() -> int:
     """Ctrl-C on the client: every fleet this worker is flying is stopped."""
-    from bridge import fleet
+    from sil import fleet
 
     return fleet.stop_all()

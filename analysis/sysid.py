@@ -42,8 +42,8 @@ import numpy as np
 
 from aircraft import model as aircraft_model
 from bridge import netio
-from bridge.fleet import Fleet
-from bridge.simlink import SimLink
+from sil.fleet import Fleet
+from nodes.simlink import SimLink
 from controllers.attitude import desired_attitude
 from controllers.cascade import VehicleController
 from controllers.law import LawInput, Reference, VehicleState
@@ -98,7 +98,7 @@ def priors(model: aircraft_model.VehicleModel) -> aircraft_model.VehicleModel:
     """The model the hover loop flies on: kf, ktau and inertia off by PRIOR_FACTORS."""
     return dataclasses.replace(
         model, kf_n=model.kf_n * PRIOR_FACTORS["kf"], ktau_nm=model.ktau_nm * PRIOR_FACTORS["ktau"],
-        inertia_kgm2=tuple(i * f for i, f in zip(model.inertia_kgm2, PRIOR_FACTORS["inertia"])))
+        inertia_kgm2=tuple(i * f for i, f in zip(model.inertia_kgm2, PRIOR_FACTORS["inertia"], strict=True)))
 
 
 def fly_experiments(link: SimLink, seed: int = 1, vehicle: str = aircraft_model.DEFAULT_VEHICLE) -> dict[str, np.ndarray]:
@@ -121,7 +121,7 @@ def fly_experiments(link: SimLink, seed: int = 1, vehicle: str = aircraft_model.
     rows, phase_of = [], []
     link.subscribe()
     k = 0
-    for p_index, (name, exc) in enumerate(phases):
+    for p_index, (_name, exc) in enumerate(phases):
         for _ in range(n_phase):
             s = link.state_for(k)
             R = s.R
@@ -217,8 +217,8 @@ def estimate(data: dict, model: aircraft_model.VehicleModel | None = None) -> di
 
     tau, delay = 0.03, 0.0
     for _ in range(6):  # coordinate descent along a shallow diagonal valley
-        tau = _golden(lambda x: cost(x, delay), 0.002, 0.15)
-        delay = _golden(lambda x: cost(tau, x), -0.45 * period, 0.45 * period)
+        tau = _golden(lambda x, d=delay: cost(x, d), 0.002, 0.15)  # bound now: each search holds the other fixed
+        delay = _golden(lambda x, t=tau: cost(t, x), -0.45 * period, 0.45 * period)
     ub, kf, _ = regressors(tau, delay)
     # Euler's equations, linear in (I1, I2, I3, ktau), solved together:
     #   I1 dw1 + (I3 - I2) w2 w3 = kf u1,  I2 dw2 + (I1 - I3) w3 w1 = kf u2,
@@ -256,7 +256,7 @@ def fly(seed: int = 1, vehicle: str = aircraft_model.DEFAULT_VEHICLE) -> dict[st
         fleet = Fleet(Path(logs))
         sock = None
         try:
-            sim = fleet.start("sim 1", "bridge.simnode", ["--port", "0", "--announce", "--lockstep", "--initial=0,0,2",
+            sim = fleet.start("sim 1", "nodes.simnode", ["--port", "0", "--announce", "--lockstep", "--initial=0,0,2",
                                                           "--airframe", vehicle], same_layout=True, batch=True)
             fleet.wait_ready([sim])
             sock = netio.udp_socket("127.0.0.1", 0)

@@ -23,7 +23,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from analysis import sweep, sweep_spec  # noqa: E402
-from bridge import scenario as scenario_mod, trajectory  # noqa: E402
+from sil import scenario as scenario_mod
+from bridge import trajectory  # noqa: E402
 from controllers import registry  # noqa: E402
 from controllers.registry import PROJECT_LAWS as LAWS  # noqa: E402
 
@@ -72,7 +73,7 @@ def run(out: str | Path, speeds=(0.0, 2.0, 4.0), laws=LAWS, from_deg: float = 0.
 
 def _figure(curves, laws, speeds, path: Path, band: float, turbulence) -> None:
     fig, axs = plt.subplots(1, len(laws), figsize=(4.6 * len(laws), 3.8), sharey=True, squeeze=False)
-    for ax, law in zip(axs[0], laws):
+    for ax, law in zip(axs[0], laws, strict=True):
         for v in speeds:
             t, ia = curves[(law, v)]
             ax.plot(t, ia, lw=1.2, label=f"wind {v:g} m/s")

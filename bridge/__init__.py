@@ -1,1 +1,3 @@
-"""The SIL bridge: JSBSim sim nodes behind an X-Plane-style UDP link, and the launcher."""
+"""The edges: units, frames, wire formats (X-Plane DATA, MAVLink packing, trajectory.csv,
+flight.tlog), TOML files, sockets and the OS plumbing of processes. `python -m
+bridge.launch` and `python -m bridge.bench` are thin entries into the application."""

@@ -142,3 +142,8 @@ class LocalTangentFrame:
         x = tuple(self._o[k] + enu[0] * self._e[k] + enu[1] * self._n[k] + enu[2] * self._u[k] for k in range(3))
         rr = math.sqrt(x[0] ** 2 + x[1] ** 2 + x[2] ** 2)
         return (math.asin(x[2] / rr), math.atan2(x[1], x[0]), rr - self.radius)
+
+
+def tilt_deg_from_up_z(up_z: float) -> float:
+    """The tilt (deg) of a body whose Z axis has vertical component up_z (R[2][2], ENU)."""
+    return math.degrees(math.acos(max(-1.0, min(1.0, up_z))))

@@ -4,7 +4,7 @@ Each realtime sim node reports every REPORT_EVERY ticks (half a second at 90 Hz)
 far, how many of them missed their slot (started a whole period late) and the worst lateness
 of the window (ms). From these the launcher knows, while the vehicles fly:
 
-- `behind`: the fleet is past the limits a whole flight is judged by (bridge/runfolder.py:
+- `behind`: the fleet is past the limits a whole flight is judged by (sil/runfolder.py:
   0.1 % of ticks missed, or 5 ms of lateness): the progress line says so;
 - `sustained`: one sim node missed more than SUSTAINED_MISSED_PCT of its ticks in each of
   SUSTAINED_WINDOWS reports in a row (one second): the flight no longer shows what the laws

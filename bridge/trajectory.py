@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from bridge import frames
-from controllers.cascade import tilt_deg_from_up_z  # the same formula the flight used
+from bridge.frames import tilt_deg_from_up_z  # the same formula the flight used
 
 _BEFORE = (
     "t_s", "vehicle",
@@ -114,7 +114,7 @@ def derive(raw: tuple, formation, rotors: int | None = None, leader=None) -> tup
             *raw[15 + n:18 + n], math.dist(formation.desired(vehicle, t, leader), r))
 
 
-# the columns metrics read (bridge/runfolder.py), in this order
+# the columns metrics read (sil/runfolder.py), in this order
 METRIC_COLUMNS = ("t_s", "vehicle", "x_east_m", "y_north_m", "z_up_m", "tilt_deg", "f_cmd_n", "slot_error_m")
 
 
@@ -172,7 +172,7 @@ def format_row(values: tuple) -> str:
     try:
         return _line_format(len(values)) % values  # one format for the whole line: the merge's hot path
     except TypeError:  # a None: a rotor this vehicle lacks
-        return ",".join("" if v is None else f % v for f, v in zip(_formats(len(values)), values)) + "\n"
+        return ",".join("" if v is None else f % v for f, v in zip(_formats(len(values)), values, strict=True)) + "\n"
 
 
 def rotors_of(names) -> int:
@@ -233,7 +233,7 @@ def formation_error(traj: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray
     ia = np.zeros(len(times))
     for v in vehicles:
         sel = traj["vehicle"] == v
-        lookup = dict(zip(keys[sel].tolist(), traj["slot_error_m"][sel].tolist()))
+        lookup = dict(zip(keys[sel].tolist(), traj["slot_error_m"][sel].tolist(), strict=True))
         ia += np.array([lookup[k] for k in times.tolist()])
     return times / 1e6, ia
 

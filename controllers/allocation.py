@@ -80,7 +80,7 @@ class Mixer:
     def wrench_of(self, throttles) -> tuple[float, float, float, float]:
         """[f N, tau1, tau2, tau3 N m] that these throttles give with every rotor working."""
         w0 = w1 = w2 = w3 = 0.0
-        for (a, b, c, d), t in zip(self._cols, throttles):
+        for (a, b, c, d), t in zip(self._cols, throttles, strict=True):
             w0 += a * t
             w1 += b * t
             w2 += c * t

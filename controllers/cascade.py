@@ -11,7 +11,7 @@ import math
 from typing import Mapping, NamedTuple
 
 from aircraft.model import VehicleModel
-from bridge.frames import Mat3, Vec3
+from bridge.frames import Mat3, Vec3, tilt_deg_from_up_z
 from controllers import registry
 from controllers.allocation import Mixer
 from controllers.attitude import AttitudeController
@@ -87,8 +87,3 @@ class VehicleController:
 def tilt_deg(R: Mat3) -> float:
     """Inclination of the body Z axis from the vertical (the paper's phi, Eq. 20), deg."""
     return tilt_deg_from_up_z(R[2][2])
-
-
-def tilt_deg_from_up_z(up_z: float) -> float:
-    """The tilt (deg) of a body whose Z axis has vertical component up_z (R[2][2], ENU)."""
-    return math.degrees(math.acos(max(-1.0, min(1.0, up_z))))

@@ -98,8 +98,8 @@ def attitude_gains(spec: dict, inertia_kgm2: tuple[float, float, float]) -> Atti
     yw = SecondOrder(att["yaw_natural_frequency_rad_s"], att["yaw_damping"])
     loops = (rp, rp, yw)
     return AttitudeGains(
-        kr=tuple(i * lp.kp for i, lp in zip(inertia_kgm2, loops)),  # type: ignore[arg-type]
-        kw=tuple(i * lp.kd for i, lp in zip(inertia_kgm2, loops)),  # type: ignore[arg-type]
+        kr=tuple(i * lp.kp for i, lp in zip(inertia_kgm2, loops, strict=True)),  # type: ignore[arg-type]
+        kw=tuple(i * lp.kd for i, lp in zip(inertia_kgm2, loops, strict=True)),  # type: ignore[arg-type]
         roll_pitch=rp,
         yaw=yw,
     )

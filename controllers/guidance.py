@@ -1,6 +1,6 @@
 """What a vehicle has been told to do: its mode, and the reference each mode gives. Pure code.
 
-Modes (the HEARTBEAT mapping is controllers/gcs_modes.py's):
+Modes (the HEARTBEAT mapping is nodes/gcs_modes.py's):
 - formation: the scenario's own. The leader flies its path, a follower its slot. Coming
   back from another mode, the reference blends into the formation's along a smootherstep
   over at least `rejoin_s`, longer when the slot is far (peak speed about `cruise_m_s`).
@@ -14,7 +14,7 @@ Modes (the HEARTBEAT mapping is controllers/gcs_modes.py's):
 - land: comes to rest above where it is and descends at `land_speed_m_s`. Once on the ground
   (below `landed_below_m`, slower than 0.2 m/s, for 1 s) it disarms: zero throttle.
 
-Commands (the records below) come from a ground station (controllers/gcs_commands.py) or
+Commands (the records below) come from a ground station (nodes/gcs_commands.py) or
 from a scenario's [[events]], both through VehicleStep.command(). `apply(t, command)`
 returns what it did in a few words, or raises CommandRefused with the reason: a ground
 station answers DENIED and sends the reason as a STATUSTEXT. Positions are ENU metres in

@@ -341,7 +341,7 @@ class Waypoints(_Headed):
         elif s >= self.total:  # the last point reached: the path stops there
             _, a0, d, length = self.pieces[-1]
             return tuple(a0[k] + d[k] * length for k in range(3)), ZERO, ZERO, None, 0.0, 0.0
-        for piece, length in zip(self.pieces, self.lengths):
+        for piece, length in zip(self.pieces, self.lengths, strict=True):
             if s <= length or piece is self.pieces[-1]:
                 break
             s -= length

@@ -144,7 +144,7 @@ def _lag_weights(tau_s: float, fdm_rate_hz: float, substeps: int):
     for _ in range(substeps):
         # JSBSim computes the forces of a step before its flight controls: a step's thrust is
         # the lag's output of the step before.
-        total = [a + b for a, b in zip(total, y)]
-        y = tuple(ca * (i + p) + cb * w for i, p, w in zip((0.0, 1.0, 0.0), prev_in, y))
+        total = [a + b for a, b in zip(total, y, strict=True)]
+        y = tuple(ca * (i + p) + cb * w for i, p, w in zip((0.0, 1.0, 0.0), prev_in, y, strict=True))
         prev_in = (0.0, 1.0, 0.0)
     return y, tuple(x / substeps for x in total)

@@ -62,7 +62,7 @@ def run(out: str | Path, sil: bool = True, duration_s: float = 20.0) -> dict:
     The fleet's nodes import this module by name, so the folder holding `examples/` (the
     repository) must be the working directory or on PYTHONPATH."""
     if sil:
-        from bridge import launch
+        from sil import launch
 
         res = launch.run(law=SPEC, duration_s=duration_s, out=Path(out), plots=False)
         if res.returncode:

@@ -80,7 +80,7 @@ SUMMARY_METRICS = {"flown_s": 20.0, "duration_s": 20.0, "settle_time_s": 2.5, "r
 
 def summary_of(metrics: dict) -> str:
     """launch.summary's text for a flight whose metrics are SUMMARY_METRICS updated by `metrics`."""
-    from bridge import launch
+    from sil import launch
 
     return launch.summary(launch.RunResult(out="run", metrics=dict(SUMMARY_METRICS, **metrics), checks=[], returncode=0))
 
@@ -145,9 +145,9 @@ def udp_ports_of(pids: list[int]) -> dict[int, list[int]]:
 
 
 def node_pids(launcher_pid: int, module: str, vehicle: int | None = None) -> list[int]:
-    """pids of the launcher's nodes of `module` (bridge.simnode / controllers.node), started
-    cold (by their command line) or forked warm by bridge/spawner.py (by their name)."""
-    from bridge.spawner import process_name
+    """pids of the launcher's nodes of `module` (nodes.simnode / nodes.node), started
+    cold (by their command line) or forked warm by sil/spawner.py (by their name)."""
+    from sil.spawner import process_name
 
     out = []
     short = module.rsplit(".", 1)[-1]
@@ -163,7 +163,7 @@ def node_pids(launcher_pid: int, module: str, vehicle: int | None = None) -> lis
             warm = comm.startswith(short) and comm[len(short):].isdigit()
         else:
             warm = comm == process_name(module, ["--vehicle", str(vehicle)])
-        cold = module.encode() in cmd and b"bridge.spawner" not in cmd and (
+        cold = module.encode() in cmd and b"sil.spawner" not in cmd and (
             vehicle is None or (b"--vehicle" in cmd and cmd[cmd.index(b"--vehicle") + 1] == str(vehicle).encode()))
         if warm or cold:
             out.append(pid)

@@ -12,9 +12,10 @@ import pytest
 
 from aircraft import model as aircraft_model
 from analysis import reference, sysid
-from bridge import launch, scenario as scenario_mod, trajectory, xplane
-from bridge.fdm import Multirotor
-from bridge.simnode import SimNode
+from sil import launch, scenario as scenario_mod
+from bridge import trajectory, xplane
+from nodes.fdm import Multirotor
+from nodes.simnode import SimNode
 from tests.conftest import children_of
 
 IRIS = aircraft_model.load("iris")

@@ -3,7 +3,8 @@ timing in tests)."""
 
 import pytest
 
-from bridge import bench, lanes
+from analysis import bench
+from bridge import lanes
 
 pytestmark = pytest.mark.flight
 

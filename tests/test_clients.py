@@ -3,12 +3,11 @@
 import json
 import os
 import signal
-import sys
 import time
 
 import pytest
 
-from bridge import launch
+from sil import launch
 from tests.conftest import children_of, free_udp_port
 
 pytestmark = pytest.mark.flight
@@ -18,7 +17,7 @@ def test_pyxpudpserver_subscribes_writes_throttles_and_the_vehicle_climbs(spawn)
     from pyxpudpserver import pyXPUDPServer as xp
 
     sim_port, client_port = free_udp_port(), free_udp_port()
-    node = spawn("-m", "bridge.simnode", "--port", str(sim_port))
+    node = spawn("-m", "nodes.simnode", "--port", str(sim_port))
     time.sleep(1.0)
     assert node.poll() is None
     xp.initialiseUDP(("127.0.0.1", client_port), ("127.0.0.1", sim_port), "sil")

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from analysis import reference
-from bridge import launch, scenario as scenario_mod, trajectory
+from sil import launch, scenario as scenario_mod
+from bridge import trajectory
 
 pytestmark = pytest.mark.flight
 STEERED = scenario_mod.SCENARIO_DIR / "steered_triangle.toml"
@@ -33,14 +34,18 @@ def test_the_sil_flies_the_commands_as_the_analytical_model_does(tmp_path):
     ref = reference.run(tmp_path / "ref", law=None, vehicles=None, scenario=STEERED)
     s = sil.metrics
     # the same modes at the same times, vehicle by vehicle
-    modes = lambda m: [(e["vehicle"], e["mode"], e["t_s"]) for e in _events(m, "mode")]
+    def modes(m):
+        return [(e["vehicle"], e["mode"], e["t_s"]) for e in _events(m, "mode")]
+
     assert modes(s) == modes(ref)
     assert [(1, "goto"), (1, "mission"), (3, "goto"), (3, "formation"), (1, "hold"), (1, "formation")] == \
         [(v, mode) for v, mode, _ in modes(s)]
     # each waypoint reached once, in order, within a few periods of the model's (drag and lag)
-    reached = lambda m: [(e["seq"], e["t_s"]) for e in _events(m, "mission_item_reached")]
+    def reached(m):
+        return [(e["seq"], e["t_s"]) for e in _events(m, "mission_item_reached")]
+
     assert [q for q, _ in reached(s)] == [q for q, _ in reached(ref)] == [0, 1, 2]
-    assert all(abs(ts - tr) < 0.5 for (_, ts), (_, tr) in zip(reached(s), reached(ref)))
+    assert all(abs(ts - tr) < 0.5 for (_, ts), (_, tr) in zip(reached(s), reached(ref), strict=True))
     assert [(e["vehicle"], e["name"], e["value"]) for e in _events(s, "param")] == [(1, "POS_K1", 5.0), (2, "POS_K1", 5.0),
                                                                                   (3, "POS_K1", 5.0)]
     assert s["steady_error_m"] < 0.05 and ref["steady_error_m"] < 0.05  # back in the formation at the end

@@ -10,10 +10,10 @@ import sys
 import pytest
 
 from analysis import reference
-from bridge import launch
+from sil import launch
 from bridge.tlog import _records
 from controllers.crash import CrashWatch
-from controllers.mavlink_io import parser
+from bridge.mavlink_io import parser
 
 LAWS = '''
 from controllers.law import PositionLaw, ThrustCommand

@@ -11,9 +11,12 @@ from pathlib import Path
 import pytest
 
 from analysis import docref, sweep_spec
-from bridge import launch, runfolder, scenario as scenario_mod, scenario_keys as sk, trajectory
-from controllers import gcs, gcs_protocol, paths
-from controllers.mavlink_io import mavlink2 as M
+from sil import launch, runfolder, scenario as scenario_mod
+from controllers import scenario_keys as sk
+from bridge import trajectory
+from nodes import gcs, gcs_protocol
+from controllers import paths
+from bridge.mavlink_io import mavlink2 as M
 from controllers.params import PARAM_DOCS
 from controllers.step import VehicleStep
 from tests.test_gcs_steering import _ack, _flying, _long, _texts

@@ -23,7 +23,7 @@ def test_the_repulsion_law_keeps_vehicle_2_off_the_leader_and_settles(sil, tmp_p
     m = repulsion_law.run(tmp_path / "run", sil=sil)
     assert m["steady_error_m"] < 0.02 and m["settle_time_s"] < 5.0 and m["max_tilt_deg"] <= 30.0
     from analysis import reference
-    from bridge import launch
+    from sil import launch
 
     if sil:
         base = launch.run(law="tracking", out=tmp_path / "tracking", plots=False)

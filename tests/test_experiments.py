@@ -1,6 +1,7 @@
 """Experiments as data: leader paths, shapes in the leader's or the world frame, timed
 changes, separation; every validation case, and the reference model on every scenario."""
 
+import itertools
 import math
 import subprocess
 import sys
@@ -10,7 +11,8 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from analysis import reference
-from bridge import scenario as scenario_mod, trajectory
+from sil import scenario as scenario_mod
+from bridge import trajectory
 from tests.conftest import assert_near_documented, documented_scenario_figures
 from controllers import paths, shapes
 from controllers.formation import Formation, FormationSpec
@@ -20,7 +22,7 @@ START = (0.0, 0.0, 2.0)
 
 
 def _fd(f, t, h=1e-4):
-    return tuple((a - b) / (2 * h) for a, b in zip(f(t + h), f(t - h)))
+    return tuple((a - b) / (2 * h) for a, b in zip(f(t + h), f(t - h), strict=True))
 
 
 PATHS = [
@@ -87,8 +89,8 @@ def test_leader_frame_slots_turn_and_their_rates_are_derivatives():
     for t in (3.0, 11.0, 20.0):
         for i in (2, 3, 4):
             o, do, ddo = f.offset(i, f.leader(t), t)
-            assert do == pytest.approx(_fd(lambda x: f.offset(i, f.leader(x), x)[0], t), abs=1e-4)
-            assert ddo == pytest.approx(_fd(lambda x: f.offset(i, f.leader(x), x)[1], t), abs=1e-3)
+            assert do == pytest.approx(_fd(lambda x, i=i: f.offset(i, f.leader(x), x)[0], t), abs=1e-4)
+            assert ddo == pytest.approx(_fd(lambda x, i=i: f.offset(i, f.leader(x), x)[1], t), abs=1e-3)
 
 
 def test_a_reshape_moves_every_slot_smoothly_to_its_new_place():
@@ -175,7 +177,7 @@ def _offsets(traj, follower):
 def test_on_the_circle_the_followers_offset_turns_with_the_leader(tmp_path):
     """Half a lap of the 10 m circle at 1 m/s takes pi * 10 s: every follower's offset from
     the leader turns by pi with it, in the SIL (the leader's frame) and not in the world frame."""
-    from bridge import launch
+    from sil import launch
 
     path = scenario_mod.SCENARIO_DIR / "diamond_circle.toml"
     res = launch.run(scenario=path, out=tmp_path / "run", plots=False)
@@ -198,7 +200,7 @@ def test_on_the_circle_the_followers_offset_turns_with_the_leader(tmp_path):
 
 @pytest.mark.flight
 def test_events_are_applied_at_the_same_period_and_recorded(tmp_path):
-    from bridge import launch
+    from sil import launch
 
     path = scenario_mod.SCENARIO_DIR / "square_reconfigure.toml"
     res = launch.run(scenario=path, duration_s=32.0, out=tmp_path / "run", plots=False)
@@ -244,7 +246,7 @@ def test_along_a_chain_the_error_grows_and_every_link_is_a_real_stream(tmp_path)
     r = chain_study.run(tmp_path)
     chain = [v["steady_slot_error_m"] for v in r["topologies"]["chain"]["per_vehicle"]]
     star = [v["steady_slot_error_m"] for v in r["topologies"]["star"]["per_vehicle"]]
-    assert all(b > a for a, b in zip(chain[1:], chain[2:]))  # each link passes its vehicle's lag on
+    assert all(b > a for a, b in itertools.pairwise(chain[1:]))  # each link passes its vehicle's lag on
     assert chain[-1] > 2.5 * star[-1] and max(star[1:]) - min(star[1:]) < 1e-4
     # docs/scenarios.md's table of the study, to the digits it quotes (mm)
     import re
@@ -254,7 +256,7 @@ def test_along_a_chain_the_error_grows_and_every_link_is_a_real_stream(tmp_path)
     for name, measured in (("chain", chain), ("star", star)):
         row = re.search(rf"^\| {name}, steady slot error \|(.*)\|$", guide, re.M).group(1)
         quoted = [float(x) for x in re.findall(r"([\d.]+) mm", row)]
-        assert len(quoted) == len(measured) and all(abs(q - 1e3 * m) <= 0.005 for q, m in zip(quoted, measured)), (
+        assert len(quoted) == len(measured) and all(abs(q - 1e3 * m) <= 0.005 for q, m in zip(quoted, measured, strict=True)), (
             name, quoted, [round(1e3 * m, 3) for m in measured])
     import json
 
@@ -269,7 +271,7 @@ def test_along_a_chain_the_error_grows_and_every_link_is_a_real_stream(tmp_path)
 def test_every_topology_flies_the_same_with_and_without_lanes(tmp_path):
     """Lockstep stays deterministic for every topology: lanes (where they apply) change the
     order of work only, leader-link faults on every link included."""
-    from bridge import launch
+    from sil import launch
 
     for n, topology in enumerate(({"kind": "chain"}, {"follows": [1, 1, 2]}, {"kind": "mesh"})):
         path = tmp_path / f"t{n}.toml"
@@ -375,7 +377,7 @@ def test_two_vehicles_that_touch_in_flight_are_a_crash(tmp_path):
 
 
 def test_collisions_are_found_from_the_trajectory_at_the_first_contact():
-    from analysis import metrics
+    from sil import metrics
 
     t = np.repeat(np.arange(4) * 0.5, 2)
     traj = {"t_s": t, "vehicle": np.tile([1, 2], 4), "x_east_m": np.array([0, 2.0, 0, 1.2, 0, 0.8, 0, 0.5]),

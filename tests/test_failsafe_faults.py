@@ -1,16 +1,16 @@
 """Link faults and what a follower does about them: pure logic first, then real flights."""
 
 import json
-import math
 
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from bridge import launch, scenario as scenario_mod, trajectory
+from sil import launch, scenario as scenario_mod
+from bridge import trajectory
 from bridge.faults import LinkFaults, LinkFaultSpec
 from controllers.leader_link import LeaderTracker
-from controllers.mavlink_io import LeaderSample
+from bridge.mavlink_io import LeaderSample
 
 
 def _sample(t):

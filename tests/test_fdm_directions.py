@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from bridge.fdm import Multirotor
+from nodes.fdm import Multirotor
 from controllers.cascade import Reference, VehicleController, VehicleState
 
 ORIGIN = dict(origin_lat_deg=-23.2, origin_lon_deg=-45.9)

@@ -5,7 +5,7 @@ import os
 
 import pytest
 
-from bridge.fleet import Fleet
+from sil.fleet import Fleet
 
 ADDR_NO_RANDOMIZE = 0x0040000
 
@@ -39,6 +39,6 @@ def test_which_binds_count_as_loopback():
 @pytest.mark.flight
 def test_a_bind_by_name_flies(tmp_path):
     """`--bind localhost` is a name, not an address: it must not trip the layout choice."""
-    from bridge import launch
+    from sil import launch
     res = launch.run(duration_s=0.5, bind="localhost", out=tmp_path / "run", plots=False)
     assert res.returncode == 0 and res.metrics["flown_s"] > 0.4

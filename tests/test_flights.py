@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from aircraft import model as aircraft_model
-from bridge import lanes, launch, runfolder, scenario as scenario_mod, trajectory
+from bridge import lanes, trajectory
+from sil import launch, runfolder, scenario as scenario_mod
 from tests.conftest import assert_near_documented, children_of, documented_scenario_figures
 
 X8_ROTORS = len(aircraft_model.load().rotors)  # the default airframe's rotor records

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from analysis import metrics
+from sil import metrics
 from controllers import paths
 from controllers.formation import Formation, FormationSpec
 from tests.conftest import summary_of

@@ -1,15 +1,16 @@
 """What a ground station asks on connect, answered by the controller's GCS link (no sockets)."""
 
+import itertools
 import math
 
 import pytest
 
 from bridge.xplane import SimState
-from controllers import mavlink_io
+from bridge import mavlink_io
 from aircraft import model as aircraft_model
-from bridge import scenario as scenario_mod
-from controllers.gcs import GroundStationLink, vehicle_type
-from controllers.mavlink_io import mavlink2
+from sil import scenario as scenario_mod
+from nodes.gcs import GroundStationLink, vehicle_type
+from bridge.mavlink_io import mavlink2
 from controllers.step import VehicleStep
 
 
@@ -209,7 +210,7 @@ def test_a_pymavlink_ground_station_requests_messages_and_rates_over_udp(tmp_pat
                 stamps.append(m.time_boot_ms)
                 if len(stamps) == 4:
                     break
-        gaps = [b - a for a, b in zip(stamps[1:], stamps[2:])]  # the first may straddle the change
+        gaps = [b - a for a, b in itertools.pairwise(stamps[1:])]  # the first may straddle the change
         assert gaps == [500, 500]
     finally:
         proc.terminate()

@@ -11,9 +11,10 @@ import sys
 
 import pytest
 
-from bridge import launch
-from controllers import mavlink_io, signing
-from controllers.mavlink_io import mavlink2 as M
+from sil import launch
+from bridge import mavlink_io
+from nodes import signing
+from bridge.mavlink_io import mavlink2 as M
 from tests.conftest import free_udp_port
 
 pytestmark = pytest.mark.flight
@@ -69,7 +70,7 @@ def test_a_flood_of_10000_commands_leaves_a_lockstep_flight_as_it_was(tmp_path):
     g, rng = M.MAVLink(None, srcSystem=255, srcComponent=190), random.Random(1)
     try:
         _, node = sock.recvfrom(4096)  # vehicle 1's first telemetry: the flight is under way
-        for n in range(10_000):
+        for _ in range(10_000):
             sock.sendto(_flood(g, rng).pack(g), node)
         assert p.wait(120) == 0
     finally:

@@ -13,8 +13,9 @@ from aircraft import model as aircraft_model
 from pymavlink import mavutil
 
 from bridge.xplane import SimState
-from controllers import guidance, mavlink_io, paths
-from controllers.mavlink_io import mavlink2 as M
+from controllers import guidance, paths
+from bridge import mavlink_io
+from bridge.mavlink_io import mavlink2 as M
 from tests.test_gcs import make_link
 
 DEG_PER_M = 180.0 / (aircraft_model.load("gyro200_x8").world.radius_m * math.pi)  # the simulated planet

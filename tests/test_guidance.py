@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from bridge import scenario as scenario_mod
+from sil import scenario as scenario_mod
 from controllers import guidance as G
 from controllers.law import ZERO, Reference
 from controllers.moves import Move

@@ -14,11 +14,13 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from aircraft import model as aircraft_model
-from bridge import launch, netio, scenario as scenario_mod, trajectory, xplane
+from sil import launch, scenario as scenario_mod
+from bridge import netio, trajectory
 from bridge.tlog import _records
-from controllers import mavlink_io, signing
-from controllers.mavlink_io import mavlink2
-from controllers.node import ControllerNode
+from bridge import mavlink_io
+from nodes import signing
+from bridge.mavlink_io import mavlink2
+from nodes.controller import ControllerNode
 from tests.conftest import children_of, node_pids, udp_ports_of
 
 X8_ROTORS = len(aircraft_model.load().rotors)  # the default airframe's rotor records
@@ -79,7 +81,7 @@ def _storm(launcher: subprocess.Popen, budget: int = 6000, seconds: float = 20.0
     sent, end = 0, time.monotonic() + seconds
     # The nodes are up (they write rows) and keep their ports: look them up once, so the
     # storm is dense however fast the flight runs.
-    pids = node_pids(launcher.pid, "bridge.simnode") + node_pids(launcher.pid, "controllers.node")
+    pids = node_pids(launcher.pid, "nodes.simnode") + node_pids(launcher.pid, "nodes.node")
     ports = [p for ps in udp_ports_of(pids).values() for p in ps]
     try:
         while sent < budget and time.monotonic() < end and launcher.poll() is None:
@@ -128,7 +130,7 @@ def test_signed_links_reject_unsigned_forged_and_replayed_messages(tmp_path):
         for _ in range(200):
             if p.poll() is not None:
                 break
-            ports = [ps for pid, ps in udp_ports_of(node_pids(p.pid, "controllers.node")).items()]
+            ports = [ps for pid, ps in udp_ports_of(node_pids(p.pid, "nodes.node")).items()]
             replays = _leader_packets(tmp_path / "attacked" / "vehicle1.tlog")[:50]
             for port in (x for ps in ports for x in ps):
                 frame = random.randrange(10**5)
@@ -222,8 +224,8 @@ def test_tlog_reader_stops_cleanly_on_any_bytes(tmp_path_factory, buf):
 
 
 @pytest.mark.parametrize("module,vehicle,name", [
-    ("bridge.simnode", 1, "sim 1"), ("bridge.simnode", 3, "sim 3"),
-    ("controllers.node", 1, "controller 1"), ("controllers.node", 2, "controller 2"),
+    ("nodes.simnode", 1, "sim 1"), ("nodes.simnode", 3, "sim 3"),
+    ("nodes.node", 1, "controller 1"), ("nodes.node", 2, "controller 2"),
 ])
 def test_killing_any_node_stops_the_fleet_and_loses_nothing(module, vehicle, name, tmp_path):
     """The launcher notices the death and stops the rest of the fleet by itself (a 600 s
@@ -250,7 +252,7 @@ def test_killing_any_node_stops_the_fleet_and_loses_nothing(module, vehicle, nam
 
 
 def test_a_malformed_lane_in_the_go_line_is_named(spawn):
-    p = spawn("-m", "controllers.node", "--vehicle", "2", "--announce", stdin=subprocess.PIPE, text=True)
+    p = spawn("-m", "nodes.node", "--vehicle", "2", "--announce", stdin=subprocess.PIPE, text=True)
     assert p.stdout.readline().startswith("READY ")
     p.stdin.write('GO {"sim": ["127.0.0.1", 9], "lane": {"turn": [3]}}\n')
     p.stdin.flush()

@@ -15,7 +15,8 @@ import pytest
 
 from aircraft import model as aircraft_model
 from analysis import reference
-from bridge import launch, scenario as scenario_mod, trajectory
+from sil import launch, scenario as scenario_mod
+from bridge import trajectory
 from controllers import registry
 from controllers.law import Airframe, LawInput, LawParamError, PositionLaw, Reference, VehicleState, check_params
 from tests.conftest import children_of
@@ -310,7 +311,7 @@ def test_acceleration_laws_are_saturated_by_the_airframe_limits():
 def test_the_stall_watch_reports_a_period_that_runs_long_and_its_end():
     from types import SimpleNamespace
 
-    from controllers.stall import StallWatch
+    from nodes.stall import StallWatch
 
     law = registry.build("tracking", {}, Airframe.from_model(aircraft_model.load()))
     node = SimpleNamespace(i=2, busy_since=10.0, busy_t=2.0,

@@ -2,7 +2,7 @@
 
 from hypothesis import given, settings, strategies as st
 
-from controllers import mavlink_io
+from bridge import mavlink_io
 
 
 @settings(max_examples=100, deadline=None)

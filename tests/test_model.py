@@ -7,7 +7,7 @@ import pytest
 
 from aircraft import model as aircraft_model
 from bridge import units
-from bridge.fdm import Multirotor
+from nodes.fdm import Multirotor
 
 TABLE1 = {"kf": 28.0269, "ktau": 0.3869, "I1": 0.0628, "I2": 0.0762, "I3": 0.1014}
 
@@ -33,7 +33,7 @@ def test_python_view_is_table1(vehicle):
 def test_jsbsim_loads_what_python_reads(vehicle, fdm):
     p = fdm.property
     assert p("inertia/mass-slugs") * units.KG_PER_SLUG == pytest.approx(vehicle.mass_kg, rel=1e-6)
-    for axis, value in zip(("ixx", "iyy", "izz"), vehicle.inertia_kgm2):
+    for axis, value in zip(("ixx", "iyy", "izz"), vehicle.inertia_kgm2, strict=True):
         assert p(f"inertia/{axis}-slugs_ft2") * units.KGM2_PER_SLUGFT2 == pytest.approx(value, rel=1e-6)
     assert p("rotor/kf-N") == vehicle.kf_n
     assert p("rotor/ktau-Nm") == vehicle.ktau_nm
@@ -45,13 +45,13 @@ def test_jsbsim_loads_what_python_reads(vehicle, fdm):
 
 
 def test_rotor_geometry_is_gamma_of_eq10(vehicle):
-    l = vehicle.arm_length_m
-    s = math.sqrt(2) / 2 * l
+    arm = vehicle.arm_length_m
+    s = math.sqrt(2) / 2 * arm
     xs = [r.position_m[0] for r in vehicle.rotors]
     ys = [r.position_m[1] for r in vehicle.rotors]
     # Eq. 10 row 2 is y_j (torque about X_B), row 3 is -x_j (torque about Y_B), with l in every arm.
-    assert ys == pytest.approx([0, -s, -l, -s, 0, s, l, s], abs=1e-9)
-    assert [-x for x in xs] == pytest.approx([-l, -s, 0, s, l, s, 0, -s], abs=1e-9)
+    assert ys == pytest.approx([0, -s, -arm, -s, 0, s, arm, s], abs=1e-9)
+    assert [-x for x in xs] == pytest.approx([-arm, -s, 0, s, arm, s, 0, -s], abs=1e-9)
     assert [r.spin for r in vehicle.rotors] == [1, -1, 1, -1, 1, -1, 1, -1]
 
 

@@ -11,12 +11,12 @@ import pytest
 
 from aircraft import model as aircraft_model
 from analysis import reference
-from bridge import launch
-from bridge import scenario as scenario_mod
-from bridge.fdm import Multirotor
+from sil import launch
+from sil import scenario as scenario_mod
+from nodes.fdm import Multirotor
 from bridge.tlog import _records
 from controllers.allocation import AllocationError, Mixer, gamma_matrix
-from controllers.mavlink_io import parser
+from bridge.mavlink_io import parser
 
 X8 = aircraft_model.load("gyro200_x8")
 IRIS = aircraft_model.load("iris")

@@ -12,7 +12,7 @@ import sys
 
 import pytest
 
-from bridge import fleetfile, launch, scenario as scenario_mod
+from sil import fleetfile, launch, scenario as scenario_mod
 from tests.conftest import children_of, stop_sessions
 
 pytestmark = pytest.mark.flight

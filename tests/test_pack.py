@@ -13,7 +13,7 @@ import sys
 import pytest
 from pymavlink import mavutil
 
-from bridge import fleet_start, launch, runfolder, scenario as scenario_mod
+from sil import fleet_start, launch, runfolder, scenario as scenario_mod
 from tests.conftest import free_udp_port, summary_of, until_message
 
 M = mavutil.mavlink

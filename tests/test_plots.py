@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from analysis import plots
+from sil import plots
 
 
 def _trajectory(vehicles: int, frames: int = 30) -> dict:
@@ -46,7 +46,7 @@ def test_a_finished_run_folder_is_redrawn_from_the_command_line(tmp_path):
     import subprocess
     import sys
 
-    from bridge import launch
+    from sil import launch
 
     res = launch.run(duration_s=2.0, out=tmp_path / "run", plots=False, tlog=False)
     assert res.returncode == 0 and not list((tmp_path / "run").glob("*.png"))

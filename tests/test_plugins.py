@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bridge import scenario as scenario_mod
+from sil import scenario as scenario_mod
 from bridge import trajectory
 from controllers import paths, shapes
 from controllers.paths import PathPoint
@@ -215,7 +215,7 @@ def test_installed_packages_declare_paths_and_shapes_by_entry_point(tmp_path):
     (dist / "entry_points.txt").write_text("[formation_sil.paths]\nstill = mylab_geo:Still\n\n"
                                            "[formation_sil.shapes]\nabreast = mylab_geo:Abreast\n")
     code = textwrap.dedent("""
-        from bridge import scenario
+        from sil import scenario
         from controllers import paths, shapes
         sc = scenario.from_dict({"leader": {"path": "still", "altitude_m": 4.0},
                                  "formation": {"shape": "abreast", "gamma_m": 2.0}})
@@ -253,7 +253,7 @@ def test_law_input_slots_are_every_vehicles_reference_the_rotation_included():
         assert slots[i].r == pytest.approx(f.desired(i, t))
         # the velocity is the derivative of the slot's position (the rotation's rate included)
         h = 1e-5
-        dr = [(a - b) / (2 * h) for a, b in zip(f.desired(i, t + h), f.desired(i, t - h))]
+        dr = [(a - b) / (2 * h) for a, b in zip(f.desired(i, t + h), f.desired(i, t - h), strict=True)]
         assert slots[i].v == pytest.approx(dr, abs=1e-5)
     with pytest.raises(KeyError):
         slots[5]

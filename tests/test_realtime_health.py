@@ -9,9 +9,10 @@ import sys
 
 import pytest
 
-from bridge import launch, overrun, runfolder
-from bridge import scenario as scenario_mod
-from bridge.scenario import Expect
+from sil import launch, runfolder
+from bridge import overrun
+from sil import scenario as scenario_mod
+from sil.scenario import Expect
 from tests.conftest import summary_of
 
 

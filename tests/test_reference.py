@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 
 from aircraft import model as aircraft_model
-from analysis import metrics, reference
-from bridge import scenario as scenario_mod, trajectory
+from sil import metrics
+from analysis import reference
+from sil import scenario as scenario_mod
+from bridge import trajectory
 
 
 def _fly(sc, **kw):

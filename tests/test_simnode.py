@@ -1,14 +1,13 @@
 """The sim node's frame discipline and its X-Plane services, driven in-process over loopback."""
 
-import math
 import struct
 
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 from bridge import xplane
-from bridge.fdm import Multirotor
-from bridge.simnode import SimNode
+from nodes.fdm import Multirotor
+from nodes.simnode import SimNode
 
 
 @pytest.fixture
@@ -146,18 +145,22 @@ def test_the_lockstep_fast_path_does_what_handle_does(udp_pair):
             if not (use_fast and n._lockstep_frame(f, client.getsockname())):
                 n.handle(f, client.getsockname())
             n.state_bytes = client.recvfrom(4096)[0]
-        strip = lambda b: b[:9] + b[13:]  # record 1's first value is the real time
+        def strip(b):  # record 1's first value is the real time
+            return b[:9] + b[13:]
+
         assert strip(fast.state_bytes) == strip(slow.state_bytes)
     assert fast.k == slow.k == 7
     assert fast.counts == slow.counts and fast.faults == slow.faults
-    link = lambda n: {k: (v if not isinstance(v, dict) else sorted(v)) for k, v in n.links[client.getsockname()].items()}
+    def link(n):
+        return {k: (v if not isinstance(v, dict) else sorted(v)) for k, v in n.links[client.getsockname()].items()}
+
     assert link(fast) == link(slow)
     assert fast._lockstep_frame(frames[-1], ("127.0.0.1", 9)) is False  # a stranger: handle() counts it
 
 
 def test_a_diverged_fdm_holds_the_vehicle_at_rest_and_the_fleet_flies_on(node, monkeypatch):
-    from bridge import runfolder
-    from bridge.fdm import FdmDiverged
+    from sil import runfolder
+    from nodes.fdm import FdmDiverged
 
     n, client, _ = node
     _send(n, client, b"DSEL\x00" + struct.pack("<6i", 1, 16, 17, 20, 21, 26))

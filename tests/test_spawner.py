@@ -9,8 +9,8 @@ import time
 
 import pytest
 
-from bridge import launch
-from bridge.spawner import Spawner
+from sil import launch
+from sil.spawner import Spawner
 from tests.conftest import children_of
 
 
@@ -92,7 +92,7 @@ def test_the_server_stops_its_nodes_when_its_owner_dies(tmp_path):
     code = textwrap.dedent(f"""
         import os, sys, time
         sys.path.insert(0, {str(tmp_path)!r})
-        from bridge.spawner import Spawner
+        from sil.spawner import Spawner
         s = Spawner(warm=())
         log = open(os.devnull, "wb")
         p = s.spawn("probe", [], env=dict(os.environ, PYTHONPATH={str(tmp_path)!r}), stderr_fd=log.fileno())

@@ -5,7 +5,7 @@ import json
 import pytest
 
 from analysis import animate, compare, wind_study
-from bridge import launch
+from sil import launch
 
 pytestmark = pytest.mark.flight
 
@@ -50,9 +50,9 @@ def test_integral_law_holds_formation_in_4_m_s_wind_5_times_better(wind):
 
 
 def test_turbulence_is_seeded(tmp_path):
-    a = launch.run(duration_s=3.0, wind_speed=4.0, turbulence="light", seed=3, out=tmp_path / "a", plots=False)
-    b = launch.run(duration_s=3.0, wind_speed=4.0, turbulence="light", seed=3, out=tmp_path / "b", plots=False)
-    c = launch.run(duration_s=3.0, wind_speed=4.0, turbulence="light", seed=4, out=tmp_path / "c", plots=False)
+    a, b, c = (launch.run(duration_s=3.0, wind_speed=4.0, turbulence="light", seed=seed, out=tmp_path / x, plots=False)
+               for seed, x in ((3, "a"), (3, "b"), (4, "c")))
+    assert a.returncode == b.returncode == c.returncode == 0
     ta, tb, tc = ((tmp_path / x / "trajectory.csv").read_bytes() for x in "abc")
     assert ta == tb and ta != tc
     assert a.metrics["wind"]["turbulence"] == "light"

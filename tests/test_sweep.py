@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from analysis import sweep, sweep_spec
-from bridge import launch
+from sil import launch
 from tests.conftest import children_of, stop_sessions
 
 

@@ -88,7 +88,7 @@ def test_compass_headings_as_enu_unit_vectors():
 
 def test_degrees_and_dege7_conversions_with_known_values():
     from bridge.frames import LocalTangentFrame
-    from controllers import mavlink_io
+    from bridge import mavlink_io
 
     radius = 6378137.0
     f = LocalTangentFrame(math.radians(-23.2102), math.radians(-45.8757), radius)

@@ -134,7 +134,9 @@ def test_bad_rref_and_dref_lengths():
 def test_datarefs_in_xplane_units():
     s = xplane.SimState(3.0, (1.0, 2.0, 3.0), (0.0, 0.0, 1.0), (0.0, 0.0, math.radians(90)), (0.0, 0.0, 0.1),
                         (math.radians(-23.2), math.radians(-45.9), 3.0), (0.1,) * 8)
-    val = lambda n: xplane.dataref_value(n, s, t=3.0, throttles_cmd=(0.2,) * 8)
+    def val(n):
+        return xplane.dataref_value(n, s, t=3.0, throttles_cmd=(0.2,) * 8)
+
     assert val("sim/flightmodel/position/local_y") == 3.0  # up
     assert val("sim/flightmodel/position/local_z") == -2.0  # south
     assert val("sim/flightmodel/position/elevation") == 3.0

@@ -20,9 +20,10 @@ from __future__ import annotations
 import math
 
 from bridge import frames
-from controllers import guidance, mavlink_io
-from controllers.gcs_commands import GLOBAL_FRAMES
-from controllers.mavlink_io import mavlink2 as M
+from controllers import guidance
+from bridge import mavlink_io
+from nodes.gcs_commands import GLOBAL_FRAMES
+from bridge.mavlink_io import mavlink2 as M
 from controllers.params import ParamRefused
 
 DEFAULT_ACCEPT_M = 0.5
@@ -102,7 +103,7 @@ class MissionServer:
     def _replace(self, t: float, raw: list) -> int:
         """Turn the uploaded items into the vehicle's mission; the MAV_MISSION_RESULT."""
         flown, seqs, speed = [], [], None
-        for seq, frame, cmd, p1, p2, p3, p4, x, y, z in raw:
+        for seq, frame, cmd, p1, p2, _p3, p4, x, y, z in raw:
             if cmd == M.MAV_CMD_DO_CHANGE_SPEED:
                 if p2 == -1:  # MAVLink's "no change"
                     continue

@@ -1,15 +1,15 @@
 """The controller node: one vehicle's laws in the loop, as the paper's Simulink.
 
-    python -m controllers.node --vehicle 2 --sim 127.0.0.1:49001 --scenario RUN/scenario.toml --out RUN
+    python -m nodes.node --vehicle 2 --sim 127.0.0.1:49001 --scenario RUN/scenario.toml --out RUN
 
 It subscribes to its sim node's state (X-Plane DSEL), runs the per-vehicle step
 (controllers/step.py) at the control rate and sends the airframe's throttles back as DATA
 record 25. It is MAVLink system `vehicle`: the leader (1) sends LOCAL_POSITION_NED to every
-follower each control period (controllers/vehicle_links.py); a follower computes Eq. 30
-from it. Telemetry goes to a ground station (controllers/gcs_port.py) and to the node's tlog.
+follower each control period (nodes/vehicle_links.py); a follower computes Eq. 30
+from it. Telemetry goes to a ground station (nodes/gcs_port.py) and to the node's tlog.
 
-The pieces: the flight loops are controllers/loops.py, start-up (command line, the
-launcher's READY/GO handshake, signals, the report file) is controllers/startup.py. Rows
+The pieces: the flight loops are nodes/loops.py, start-up (command line, the
+launcher's READY/GO handshake, signals, the report file) is nodes/node.py. Rows
 (vehicle<N>.rows, binary) and tlog records are written as they are made, so an interrupted
 flight leaves them complete up to that moment.
 """
@@ -22,17 +22,18 @@ import time
 from collections import Counter
 from pathlib import Path
 
-from bridge import lanes, scenario as scenario_mod, trajectory, xplane
+from bridge import lanes, trajectory, xplane
+from controllers import scenario as scenario_mod
 from bridge.faults import LinkFaults
-from bridge.simlink import SimLink
+from nodes.simlink import SimLink
 from bridge.tlog import TlogWriter
-from controllers import mavlink_io
-from controllers.gcs import GroundStationLink, vehicle_type
-from controllers.gcs_port import GcsPort
+from bridge import mavlink_io
+from nodes.gcs import GroundStationLink, vehicle_type
+from nodes.gcs_port import GcsPort
 from controllers.law import VehicleState
-from controllers.signing import Verifier, sign_outgoing
+from nodes.signing import Verifier, sign_outgoing
 from controllers.step import VehicleStep
-from controllers.vehicle_links import VehicleIn, VehicleOut
+from nodes.vehicle_links import VehicleIn, VehicleOut
 
 STATUS_EVERY = 45  # control frames between STATUS lines
 
@@ -155,9 +156,3 @@ class ControllerNode:
             self._rows.close()
         if self._tlog is not None:
             self._tlog.close()
-
-
-if __name__ == "__main__":
-    from controllers.startup import main
-
-    sys.exit(main())

@@ -38,15 +38,18 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from bridge import lanes, netio, runtime, scenario as scenario_mod, simnode
-from bridge.fdm import FdmError
-from bridge.simlink import GIVE_UP_S, LinkTimeout
-from bridge.simnode import SimNode
-from controllers import loops, mavlink_io
+from bridge import lanes, netio, runtime
+from sil import scenario as scenario_mod
+from nodes import simnode
+from nodes.fdm import FdmError
+from nodes.simlink import GIVE_UP_S, LinkTimeout
+from nodes.simnode import SimNode
+from nodes import loops
+from bridge import mavlink_io
 from controllers.cascade import LawFailure
-from controllers.stall import StallWatch
-from controllers.node import ControllerNode
-from controllers.signing import SigningError, load_key
+from nodes.stall import StallWatch
+from nodes.controller import ControllerNode
+from nodes.signing import SigningError, load_key
 
 
 _PR_SET_TIMERSLACK = 29  # <linux/prctl.h>
@@ -85,7 +88,7 @@ def parse_range(text: str) -> list[int]:
 
 
 def _arguments(argv):
-    p = argparse.ArgumentParser(prog="python -m bridge.pack", description="Several vehicles in one process.")
+    p = argparse.ArgumentParser(prog="python -m sil.pack", description="Several vehicles in one process.")
     p.add_argument("--vehicles", required=True, help="the pack's vehicles, A-B")
     p.add_argument("--scenario", required=True, help="scenario TOML (the run folder's)")
     p.add_argument("--out", required=True, help="the run folder: rows, tlogs and reports of each vehicle")

@@ -4,7 +4,7 @@ Started by the launcher (`--announce`) a node prints `READY host mavlink-port xp
 reads one `GO {json}` line on stdin with its peers (its sim node; for the leader, the
 followers; the ground station; the lockstep epoch; its lane), prints `STATUS {json}` lines
 while it flies (and `STALL {json}` when its own period stops returning:
-controllers/stall.py) and `DONE` at the end. Exit codes: 0 flown, 2 bad arguments, 3 the flight
+nodes/stall.py) and `DONE` at the end. Exit codes: 0 flown, 2 bad arguments, 3 the flight
 failed (a silent peer, a lane error, or a law that failed: the message names it).
 """
 
@@ -16,20 +16,25 @@ import sys
 import time
 from pathlib import Path
 
-from bridge import lanes, netio, runtime, scenario as scenario_mod
-from bridge.simlink import GIVE_UP_S, LinkTimeout
-from controllers import loops
+import runs
+from bridge import lanes, netio, runtime, tomlfile
+from controllers import scenario as scenario_mod
+from nodes.simlink import GIVE_UP_S, LinkTimeout
+from nodes import loops
 from controllers.cascade import LawFailure
-from controllers.node import ControllerNode
-from controllers.stall import StallWatch
-from controllers.signing import SigningError, load_key
+from nodes.controller import ControllerNode
+from nodes.stall import StallWatch
+from nodes.signing import SigningError, load_key
+
+DEFAULT_SCENARIO = Path(runs.__file__).resolve().parent / "scenarios" / "paper_triangle.toml"
 
 
 def _arguments(argv):
-    p = argparse.ArgumentParser(prog="python -m controllers.node", description="One vehicle's controller node.")
+    p = argparse.ArgumentParser(prog="python -m nodes.node", description="One vehicle's controller node.")
     p.add_argument("--vehicle", type=int, required=True, help="vehicle number = MAVLink system id (1 leads)")
     p.add_argument("--sim", default=None, help="the sim node, HOST:PORT (the launcher sends it in GO)")
-    p.add_argument("--scenario", default=str(scenario_mod.DEFAULT_SCENARIO), help="scenario TOML")
+    p.add_argument("--scenario", default=str(DEFAULT_SCENARIO),
+                   help="scenario TOML: the run folder's, resolved by the launcher (default: the paper's triangle)")
     p.add_argument("--out", default=None, help="folder for vehicle<N>.rows / .tlog / .json")
     p.add_argument("--bind", default="127.0.0.1", help="address to bind (default loopback only)")
     p.add_argument("--realtime", action="store_true", help="follow the sim's clock instead of lockstep")
@@ -66,7 +71,8 @@ def main(argv: list[str] | None = None) -> int:
     a = _arguments(argv)
     tag = f"[ctrl{a.vehicle}]"
     try:
-        sc = scenario_mod.load(a.scenario)
+        sc = scenario_mod.from_dict(tomlfile.read(a.scenario, "scenario file", scenario_mod.ScenarioError),
+                                    source=a.scenario)
         if a.sim is None and not a.announce:
             raise netio.EndpointError("--sim HOST:PORT is needed when no launcher sends it")
         gcs_addr = netio.parse_gcs(a.gcs)
@@ -127,3 +133,7 @@ def main(argv: list[str] | None = None) -> int:
     if rc == 0 and not interrupted:
         print("DONE", flush=True)
     return rc
+
+
+if __name__ == "__main__":
+    sys.exit(main())

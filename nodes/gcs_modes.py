@@ -19,7 +19,7 @@ mode with MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, param2 = main, param3 = sub, as PX4
 
 from __future__ import annotations
 
-from controllers.mavlink_io import mavlink2 as M
+from bridge.mavlink_io import mavlink2 as M
 
 AUTO, POSCTL, OFFBOARD = 4, 3, 6  # PX4_CUSTOM_MAIN_MODE_*
 LOITER, MISSION, LAND, FOLLOW_TARGET = 3, 4, 6, 8  # PX4_CUSTOM_SUB_MODE_AUTO_*

@@ -1,6 +1,6 @@
 """The controller node's ground-station sockets: requests in, replies and telemetry out.
 
-What to send and how to answer is controllers/gcs.py's (pure); this is the sockets' side:
+What to send and how to answer is nodes/gcs.py's (pure); this is the sockets' side:
 polling without blocking the control loop, sending, and logging what goes out to the tlog.
 A node has up to two endpoints, each a socket of its own: the ground-station stream that
 every vehicle sends to (14550), and the vehicle's API port (14540 + i - 1, as PX4 SITL's).
@@ -13,8 +13,8 @@ import socket
 from collections import Counter
 
 from bridge import netio
-from controllers import mavlink_io
-from controllers.gcs import GroundStationLink
+from bridge import mavlink_io
+from nodes.gcs import GroundStationLink
 
 MAX_DATAGRAMS_PER_POLL = 64  # a flood waits in the kernel (and overflows there), not in the control loop
 

@@ -118,7 +118,7 @@ def stop_all() -> int:
 class Fleet:
     def __init__(self, log_dir: Path, prefix: list[str] | None = None, spawner=None):
         self.log_dir = log_dir
-        self.spawner = spawner  # a bridge.spawner.Spawner: local nodes are forked warm from it
+        self.spawner = spawner  # a sil.spawner.Spawner: local nodes are forked warm from it
         self.nodes: list[Node] = []
         self.sel = selectors.DefaultSelector()
         self.prefix = prefix or []
@@ -180,7 +180,7 @@ class Fleet:
                     _, ticks, missed, late, *vehicle = line.split()  # a pack names the vehicle
                     if on_ticks:
                         on_ticks(node, int(ticks), int(missed), float(late), int(vehicle[0]) if vehicle else None)
-                elif line.startswith("STALL "):  # a vehicle's own period stopped returning (controllers/stall.py)
+                elif line.startswith("STALL "):  # a vehicle's own period stopped returning (nodes/stall.py)
                     report = json.loads(line[6:])
                     node.stalls[report["vehicle"]] = (report, time.monotonic() - report["for_s"])
                 elif line.startswith("UNSTALL "):

@@ -1,6 +1,6 @@
 """The MAVLink a vehicle speaks with a ground station: what it takes, what it does, what it sends.
 
-These tables are the single list. The ground-station link (controllers/gcs.py) answers the
+These tables are the single list. The ground-station link (nodes/gcs.py) answers the
 messages of MESSAGES_IN and ignores every other; docs/ground-station.md's reference is
 rendered from them (python -m analysis.docref); tests/test_docs_reference.py sends every
 MAV_CMD of the dialect and holds COMMANDS to what is answered UNSUPPORTED and what is not.
@@ -10,7 +10,7 @@ p5, p6, p7).
 
 from __future__ import annotations
 
-from controllers.mavlink_io import mavlink2 as M
+from bridge.mavlink_io import mavlink2 as M
 
 MESSAGES_IN: dict[str, str] = {
     "COMMAND_LONG": "a command (below); exactly one COMMAND_ACK to the sender, and a refusal's reason as STATUSTEXT",
@@ -59,7 +59,7 @@ COMMANDS: dict[int, tuple[str, str]] = {
                                                        "MISSION_INT, SET_POSITION_TARGET_LOCAL_NED / GLOBAL_INT"),
 }
 
-# message -> (default rate, what it carries); the node's rates are controllers/gcs.py's
+# message -> (default rate, what it carries); the node's rates are nodes/gcs.py's
 STREAMED: dict[str, tuple[str, str]] = {
     "HEARTBEAT": ("1 Hz, and at once on a change of mode", "MAV_TYPE by rotor count, MAV_AUTOPILOT_PX4, armed, "
                                                            "the mode as PX4's custom_mode"),

@@ -1,7 +1,7 @@
 """Every key a scenario file may hold: its table, type, unit, default, what it accepts, and
 what it means. docs/scenarios.md's reference is rendered from this list
 (`python -m analysis.docref`), and tests/test_docs_reference.py holds it to the validator
-(bridge/scenario.py): the keys each table accepts, and the defaults it resolves.
+(controllers/scenario.py): the keys each table accepts, and the defaults it resolves.
 
 A row's `default` is the value a resolved scenario holds when the key is left out;
 REQUIRED marks a key that must be given, NOT_SET one whose absence means "none"

@@ -18,7 +18,7 @@ import time
 from collections import Counter
 from pathlib import Path
 
-from controllers.mavlink_io import mavlink2
+from bridge.mavlink_io import mavlink2
 
 EPOCH_2015 = 1420070400  # MAVLink signing timestamps count 10 us units from 2015-01-01
 NEW_STREAM_MAX_AGE = 60 * 100_000  # a new stream may start at most a minute behind (10 us units)

@@ -2,7 +2,7 @@
 
 In lockstep every node waits for others: a law that never returns on vehicle 2 leaves the
 leader waiting for vehicle 2's batch reports and vehicle 3 waiting for the leader, and the
-first to give up (after `bridge.simlink.GIVE_UP_S`) is a vehicle that was only waiting.
+first to give up (after `nodes.simlink.GIVE_UP_S`) is a vehicle that was only waiting.
 So each controller process runs a `StallWatch`: a daemon thread that looks, twice a
 second, at the vehicles the process flies. A vehicle whose control period (the per-vehicle
 step, `ControllerNode.control`) has been running for `REPORT_AFTER_S` is reported on
@@ -11,7 +11,7 @@ stdout as
     STALL {"vehicle": 2, "what": "law 'hang:Hang'", "t_s": 2.0, "for_s": 2.0}
 
 (`what` is "law '<name>'" when the main thread is inside the law's `update`, else "per-vehicle
-step"), and `UNSTALL {"vehicle": 2}` when it returns. The launcher (bridge/fleet.py) keeps the
+step"), and `UNSTALL {"vehicle": 2}` when it returns. The launcher (sil/fleet.py) keeps the
 newest report of each node and, when the flight fails, names the stalled vehicle instead
 of the ones that timed out waiting for it. The flight loop pays three attribute stores a
 period (`ControllerNode.busy_t`, `busy_since`); the watch reads them and the main thread's stack.

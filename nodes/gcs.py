@@ -1,6 +1,6 @@
 """The ground-station side of a controller node: telemetry out, a GCS's questions and commands answered.
 
-Streams HEARTBEAT (the mode, PX4's encoding: controllers/gcs_modes.py), SYS_STATUS (the
+Streams HEARTBEAT (the mode, PX4's encoding: nodes/gcs_modes.py), SYS_STATUS (the
 sensors the SIL stands in for: present, enabled, healthy), HOME_POSITION (where the vehicle
 started), EXTENDED_SYS_STATE (in the air, landing, or on the ground below 0.3 m) and, while
 there is a mission, MISSION_CURRENT at 1 Hz; ATTITUDE, LOCAL_POSITION_NED,
@@ -11,11 +11,11 @@ sends MISSION_ITEM_REACHED.
 Answers what QGroundControl, MAVProxy or MAVSDK ask and command:
 - parameters (controllers/params.py): PARAM_REQUEST_LIST / _READ, and PARAM_SET, range-
   checked: a refused value is answered with the unchanged value and a STATUSTEXT saying why;
-- the mission protocol (controllers/gcs_mission.py);
+- the mission protocol (nodes/gcs_mission.py);
 - offboard setpoints: SET_POSITION_TARGET_LOCAL_NED (frame LOCAL_NED) and
   SET_POSITION_TARGET_GLOBAL_INT, position and/or velocity (type_mask), yaw;
 - commands (COMMAND_LONG or COMMAND_INT), each with exactly one COMMAND_ACK to the sender
-  whose result is what was done: the steering commands (controllers/gcs_commands.py);
+  whose result is what was done: the steering commands (nodes/gcs_commands.py);
   REQUEST_MESSAGE (a streamed message, AUTOPILOT_VERSION or MISSION_CURRENT; TEMPORARILY_REJECTED
   before the first state); SET_MESSAGE_INTERVAL (param2 us; 0 the default, -1 off) and
   GET_MESSAGE_INTERVAL for a streamed message; REQUEST_AUTOPILOT_CAPABILITIES
@@ -33,11 +33,13 @@ import math
 
 from bridge import frames
 from bridge.xplane import SimState
-from controllers import gcs_modes, guidance, mavlink_io
-from controllers.gcs_commands import STEERING, Steering
-from controllers.gcs_mission import MissionServer
-from controllers.mavlink_io import mavlink2
-from controllers.gcs_protocol import MESSAGES_IN
+from nodes import gcs_modes
+from controllers import guidance
+from bridge import mavlink_io
+from nodes.gcs_commands import STEERING, Steering
+from nodes.gcs_mission import MissionServer
+from bridge.mavlink_io import mavlink2
+from nodes.gcs_protocol import MESSAGES_IN
 from controllers.params import ParamRefused
 from controllers.step import SetParam
 
@@ -204,7 +206,7 @@ class GroundStationLink:
         if getattr(msg, "target_component", 0) not in (0, self.mav.srcComponent):
             return []
         self.requests += 1
-        if kind not in MESSAGES_IN:  # the one list of what a vehicle takes (controllers/gcs_protocol.py)
+        if kind not in MESSAGES_IN:  # the one list of what a vehicle takes (nodes/gcs_protocol.py)
             return []
         if kind.startswith("PARAM_"):
             return self._param_message(kind, msg)

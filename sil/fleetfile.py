@@ -18,7 +18,7 @@ import ipaddress
 from dataclasses import dataclass
 from pathlib import Path
 
-from bridge.scenario import ScenarioError, read_toml
+from sil.scenario import ScenarioError, read_toml
 
 
 @dataclass(frozen=True)

@@ -23,8 +23,8 @@ from collections import Counter
 
 from bridge import netio
 from bridge.faults import LinkFaults
-from bridge.simlink import GIVE_UP_S, RETRY_S, LinkTimeout
-from controllers import mavlink_io
+from nodes.simlink import GIVE_UP_S, RETRY_S, LinkTimeout
+from bridge import mavlink_io
 from controllers.law import Heard
 
 MAX_LEAD_S = 1.0  # realtime: a leader sample this far ahead of our own clock is not believed

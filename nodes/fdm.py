@@ -108,7 +108,7 @@ class Multirotor:
         for _ in range(_LAG_SETTLE_MAX):
             if not f.run_ic():
                 raise FdmError("JSBSim run_ic() failed")
-            if all(abs(p.get_double_value() - c.get_double_value()) < 1e-12 for p, c in zip(self._pos, self._cmd)):
+            if all(abs(p.get_double_value() - c.get_double_value()) < 1e-12 for p, c in zip(self._pos, self._cmd, strict=True)):
                 break
         else:
             raise FdmError("the motor-lag filters did not settle at the initial throttle")
@@ -116,7 +116,7 @@ class Multirotor:
 
     def set_throttles(self, throttles) -> None:
         """Rotor throttle commands T_j, each clipped to [0, 1]; a failed rotor's is 0."""
-        for node, t in zip(self._cmd, throttles):
+        for node, t in zip(self._cmd, throttles, strict=False):  # X-Plane's record has 8 slots; the rotors take theirs
             node.set_double_value(0.0 if t < 0.0 else 1.0 if t > 1.0 else float(t))
         for j in self.failed:
             self._cmd[j - 1].set_double_value(0.0)
@@ -132,7 +132,7 @@ class Multirotor:
     def set_wind(self, wind_enu: Vec3) -> None:
         """Constant wind: the air's velocity (where it goes), m/s, ENU."""
         n, e, d = frames.enu_to_ned(wind_enu)
-        for node, value in zip(self._wind, (n, e, d)):
+        for node, value in zip(self._wind, (n, e, d), strict=True):
             node.set_double_value(units.m_to_ft(value))
 
     def set_turbulence(self, level: str, seed: int) -> None:

@@ -1,19 +1,22 @@
-"""Scenario files (TOML): what to fly, validated before anything starts.
+"""The typed scenario: what to fly, as plain frozen data, and its validation (pure code).
 
-Every error names the field and what it accepts; unknown keys are rejected. A resolved
-scenario (every default written out) is what a run folder's scenario.toml holds.
+`from_dict(d)` takes a scenario's tables (the TOML's shape, parsed) and returns a
+`Scenario`, or raises ScenarioError naming the first bad field and what it accepts;
+unknown keys are rejected. `Scenario.to_dict()` is the resolved scenario (every default
+written out), what a run folder's scenario.toml holds. Files are read elsewhere
+(sil/scenario.py for scenario files and shipped names; a node reads its run folder's
+scenario.toml with bridge.tomlfile).
 """
 
 from __future__ import annotations
 
 import functools
 import math
-import tomllib
 from dataclasses import asdict, dataclass, field, fields, replace
-from pathlib import Path
 
 from aircraft import model as aircraft_model
-from bridge import checks, frames, scenario_commands
+from bridge import checks, frames
+from controllers import scenario_commands
 from bridge.faults import LinkFaultSpec
 from controllers import registry
 from controllers import paths, shapes
@@ -21,8 +24,10 @@ from controllers.formation import Formation, FormationSpec
 from controllers.guidance import Settings as GuidanceSettings
 from controllers.law import Airframe, Limits
 
-SCENARIO_DIR = Path(__file__).resolve().parent.parent / "runs" / "scenarios"
-DEFAULT_SCENARIO = SCENARIO_DIR / "paper_triangle.toml"
+
+
+__all__ = ["ScenarioError", "Wind", "Expect", "Event", "Scenario", "from_dict", "with_overrides", "set_field",
+           "motor_failure_option", "motor_failure_options", "FORMATION_KEYS"]
 
 
 class ScenarioError(ValueError):
@@ -65,7 +70,7 @@ class Expect:
 class Event:
     """A timed change ([[events]]): at at_s (s) the leader's path, its speed (m/s) or the
     formation's shape changes, each over transition_s (s); or a command, a mission or
-    parameters go to some vehicles (bridge/scenario_commands.py)."""
+    parameters go to some vehicles (controllers/scenario_commands.py)."""
 
     at_s: float
     transition_s: float = 2.0
@@ -673,43 +678,6 @@ def _link_spec(where: str, table, allowed: set[str]) -> LinkFaultSpec:
     return LinkFaultSpec(**kw)
 
 
-def read_toml(path: str | Path, what: str = "scenario file") -> dict:
-    """A TOML file as a dict; a missing or malformed file is a ScenarioError naming it."""
-    path = Path(path)
-    try:
-        with open(path, "rb") as fh:
-            return tomllib.load(fh)
-    except FileNotFoundError:
-        raise ScenarioError(f"{what} {path} does not exist") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
-
-
-def shipped() -> list[str]:
-    """The names of the scenarios that come with the project (runs/scenarios/NAME.toml)."""
-    return sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
-
-
-def find(name_or_path: str | Path) -> Path:
-    """A scenario file: a path, or the name of a shipped scenario (`diamond_circle`); a
-    ScenarioError naming both when it is neither."""
-    p = Path(name_or_path)
-    if p.is_file():
-        return p
-    if len(p.parts) == 1:
-        named = SCENARIO_DIR / (p.name if p.suffix == ".toml" else f"{p.name}.toml")
-        if named.is_file():
-            return named
-    raise ScenarioError(f"scenario file {p} does not exist, nor is it a shipped scenario "
-                        f"({', '.join(shipped())})")
-
-
-def load(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
-    """A scenario by path or shipped name, validated."""
-    found = find(path)
-    return from_dict(read_toml(found), source=str(found))
-
-
 def motor_failure_option(text: str) -> tuple[int, int, float]:
     """The launcher's --motor-failure V:R@T as (vehicle V, rotor R, T s)."""
     v, colon, rest = text.partition(":")
@@ -726,6 +694,27 @@ def motor_failure_option(text: str) -> tuple[int, int, float]:
 def motor_failure_options(items) -> list[tuple[int, int, float]] | None:
     """Options' motor failures, each "V:R@T" or (V, R, T), as (V, R, T); None for none."""
     return [motor_failure_option(x) if isinstance(x, str) else tuple(x) for x in items] or None
+
+
+def set_field(d: dict, name: str, value, where: str = "", error: type[Exception] = ScenarioError) -> None:
+    """Set a dotted field ("wind.speed_m_s", "vehicles", "links.leader.loss") of a resolved
+    scenario dict (Scenario.to_dict()) to value; `error` naming the field when the scenario
+    has no such field. `law` takes a name (its parameters dropped) or a [law] table."""
+    if name == "law":
+        d["law"] = {"name": value} if isinstance(value, str) else value
+        return
+    parts = name.split(".")
+    table = d
+    for k, part in enumerate(parts[:-1]):
+        if part not in table or not isinstance(table[part], dict):
+            raise error(f"{where}{name!r}: the scenario has no table {'.'.join(parts[:k + 1])!r}")
+        table = table[part]
+    leaf = parts[-1]
+    if leaf not in table and not (parts[:-1] and parts[0] in ("expect", "guidance")):
+        raise error(f"{where}{name!r}: the scenario has no field {leaf!r}"
+                    + (f" in {'.'.join(parts[:-1])!r}" if parts[:-1] else "")
+                    + f" (it has: {', '.join(sorted(table))})")
+    table[leaf] = value
 
 
 def with_overrides(sc: Scenario, **changes) -> Scenario:

@@ -1,7 +1,7 @@
 """Commands that steer a vehicle, from MAVLink to the per-vehicle step's records.
 
 Each returns the MAV_RESULT of what was done, and the reason when it was not:
-- DO_SET_MODE (PX4's numbers, controllers/gcs_modes.py) and SET_MODE: the mode;
+- DO_SET_MODE (PX4's numbers, nodes/gcs_modes.py) and SET_MODE: the mode;
 - DO_REPOSITION (lat, lon in deg or degE7, alt in m above the ground, yaw in deg from
   north; NaN keeps the current value; param1 a speed in m/s, -1 keeps it): goto. A follower
   leaves the formation; the leader's followers keep theirs;
@@ -22,8 +22,10 @@ from __future__ import annotations
 import math
 
 from bridge import frames
-from controllers import gcs_modes, guidance, mavlink_io
-from controllers.mavlink_io import mavlink2 as M
+from nodes import gcs_modes
+from controllers import guidance
+from bridge import mavlink_io
+from bridge.mavlink_io import mavlink2 as M
 from controllers.params import ParamRefused
 
 GLOBAL_FRAMES = (M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_INT,

@@ -1,6 +1,6 @@
 """The sim node: one JSBSim multirotor behind X-Plane's UDP, as the paper's X-Plane.
 
-    python -m bridge.simnode [--port 49000]        # one vehicle, realtime, for any X-Plane client
+    python -m nodes.simnode [--port 49000]        # one vehicle, realtime, for any X-Plane client
 
 It takes throttles as DATA record 25 or as DREF of sim/flightmodel/engine/ENGN_thro_use[n],
 streams its state as DATA (records 1, 16, 17, 20, 21, 26) to every client that sent a DSEL
@@ -15,6 +15,7 @@ latest throttle wins.
 
 from __future__ import annotations
 
+import itertools
 import argparse
 import json
 import math
@@ -28,7 +29,7 @@ from pathlib import Path
 from aircraft import model as aircraft_model
 from bridge import netio, overrun, runtime, xplane
 from bridge.faults import LinkFaultSpec, LinkFaults
-from bridge.fdm import FdmDiverged, FdmError, Multirotor
+from nodes.fdm import FdmDiverged, FdmError, Multirotor
 
 
 class SimNode:
@@ -373,7 +374,7 @@ class SimNode:
     def report(self) -> dict:
         lat = sorted(self.tick_lateness)
         period = 1.0 / self.rate
-        intervals = sorted(b - a for a, b in zip(self.tick_starts, self.tick_starts[1:]))
+        intervals = sorted(b - a for a, b in itertools.pairwise(self.tick_starts))
         return {
             "timing_s": self.timing,
             "cpu_s": None if self._cpu0 is None else time.process_time() - self._cpu0,
@@ -383,7 +384,7 @@ class SimNode:
             # a tick missed its deadline when it started a whole period late (its slot was lost)
             "missed_deadlines": sum(1 for x in lat if x >= period), "ticks": len(lat),
             "missed_at_ticks": [k for k, x in enumerate(self.tick_lateness) if x >= period][:50],
-            "tick_intervals_us": [round(1e6 * (b - a)) for a, b in zip(self.tick_starts, self.tick_starts[1:])],
+            "tick_intervals_us": [round(1e6 * (b - a)) for a, b in itertools.pairwise(self.tick_starts)],
             "frames": self.k, "t_s": self.k / self.rate, "motor_failures": self.failures_done,
             "diverged_at_s": self.diverged_at_s,
             "counts": dict(self.counts), "faults": dict(self.faults),
@@ -425,8 +426,8 @@ def _motor_failure(text: str, airframe: str) -> tuple[float, int]:
 
 def scenario_args(sc, vehicle: int, *, bind: str, realtime: bool, tick_load_ms: float = 0.0,
                   report: Path | None = None) -> list[str]:
-    """The command line of vehicle's sim node in scenario sc (bridge.scenario.Scenario): the
-    one mapping from a scenario to a sim node, used by the launcher and by packs (bridge/pack.py)."""
+    """The command line of vehicle's sim node in scenario sc (sil.scenario.Scenario): the
+    one mapping from a scenario to a sim node, used by the launcher and by packs (sil/pack.py)."""
     wind = ",".join(repr(c) for c in sc.wind.velocity_enu())
     args = ["--port", "0", "--bind", bind, "--vehicle", str(vehicle),
             # "=" so that a leading minus sign is not read as an option
@@ -445,7 +446,7 @@ def scenario_args(sc, vehicle: int, *, bind: str, realtime: bool, tick_load_ms: 
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m bridge.simnode", description="A JSBSim multirotor behind X-Plane's UDP.")
+    p = argparse.ArgumentParser(prog="python -m nodes.simnode", description="A JSBSim multirotor behind X-Plane's UDP.")
     p.add_argument("--port", type=int, default=49000, help="UDP port (X-Plane's 49000; 0 picks a free one)")
     p.add_argument("--bind", default="127.0.0.1", help="address to bind (default loopback only)")
     p.add_argument("--lockstep", action="store_true", help="advance only on throttle frames (the launcher's mode)")

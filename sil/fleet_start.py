@@ -4,7 +4,7 @@ GO line that wires each to its peers once all have said READY.
 Two shapes of fleet:
 - `start_nodes`: the paper's, a sim node and a controller node per vehicle (2N processes),
   in lanes when the launcher gives a lane plan (bridge/lanes.py);
-- `start_packs`: `--pack K`, K vehicles per process (bridge/pack.py).
+- `start_packs`: `--pack K`, K vehicles per process (sil/pack.py).
 Both return the processes whose exit ends the flight, once the GO lines are sent.
 """
 
@@ -16,15 +16,16 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from bridge import netio, simnode
-from bridge.fleet import Fleet, Node
+from bridge import netio
+from nodes import simnode
+from sil.fleet import Fleet, Node
 
 
 @dataclass(frozen=True)
 class Wiring:
     """What every process of a flight is told."""
 
-    sc: object  # bridge.scenario.Scenario
+    sc: object  # sil.scenario.Scenario
     out: Path  # the run folder
     realtime: bool
     gcs_endpoint: str  # "udpout:HOST:PORT" or "none"
@@ -50,7 +51,7 @@ class Started:
 
 
 def start_nodes(fleet: Fleet, w: Wiring, hosts, lane_plan=None) -> Started:
-    """A sim node and a controller node per vehicle, on hosts (bridge/fleetfile.py)."""
+    """A sim node and a controller node per vehicle, on hosts (sil/fleetfile.py)."""
     sc, out = w.sc, w.out
     sims, ctrls, vehicle_of = [], [], {}
     for i, host in enumerate(hosts, start=1):
@@ -59,7 +60,7 @@ def start_nodes(fleet: Fleet, w: Wiring, hosts, lane_plan=None) -> Started:
         args = ["--announce", "--await-go"] + simnode.scenario_args(
             sc, i, bind=bind, realtime=w.realtime, tick_load_ms=w.tick_load_ms, report=out / f"sim{i}.json")
         cpu = lane_plan.cpu_of(i) if lane_plan else None
-        sims.append(fleet.start(f"sim {i}", "bridge.simnode", args, wrapper, same_layout=local,
+        sims.append(fleet.start(f"sim {i}", "nodes.simnode", args, wrapper, same_layout=local,
                                 batch=not w.realtime, cpu=cpu))
         vehicle_of[id(sims[-1])] = i
         args = ["--vehicle", str(i), "--scenario", str(out / "scenario.toml"), "--out", str(out), "--bind", bind,
@@ -70,7 +71,7 @@ def start_nodes(fleet: Fleet, w: Wiring, hosts, lane_plan=None) -> Started:
             args += ["--sign-key", str(w.sign_key)]
         if not w.tlog:
             args.append("--no-tlog")
-        ctrls.append(fleet.start(f"controller {i}", "controllers.node", args, wrapper, same_layout=local,
+        ctrls.append(fleet.start(f"controller {i}", "nodes.node", args, wrapper, same_layout=local,
                                  batch=not w.realtime, cpu=cpu,
                                  pass_fds=lane_plan.fds_of(i) if lane_plan else ()))
     if lane_plan:
@@ -80,10 +81,10 @@ def start_nodes(fleet: Fleet, w: Wiring, hosts, lane_plan=None) -> Started:
     epoch_us = int(time.time() * 1e6)
     mav = {i: list(c.ready) for i, c in enumerate(ctrls, start=1)}
     go_at = time.monotonic()
-    for sim, c in zip(sims, ctrls):
+    for sim, c in zip(sims, ctrls, strict=True):
         fleet.send_line(sim, "GO " + json.dumps({"owner": [c.ready[0], c.ports[1]]}))
     gcs_addr = w.gcs_addr
-    for i, (sim, c) in enumerate(zip(sims, ctrls), start=1):
+    for i, (sim, c) in enumerate(zip(sims, ctrls, strict=True), start=1):
         go = {"sim": list(sim.ready), "followers": [mav[j] for j in sc.heard_by(i)],
               "gcs": list(gcs_addr) if gcs_addr else None, "epoch_us": epoch_us, "api": w.api(i),
               "lane": lane_go[i - 1] if lane_plan else None}
@@ -99,11 +100,11 @@ def pack_groups(vehicles: int, pack: int) -> list[list[int]]:
 
 
 def start_packs(fleet: Fleet, w: Wiring, pack: int, bind: str) -> Started:
-    """Vehicles in packs of `pack` (bridge/pack.py), all on `bind`. Pack p of P starts its
+    """Vehicles in packs of `pack` (sil/pack.py), all on `bind`. Pack p of P starts its
     clock p/P of a period after the first, so packs that share a CPU take turns."""
     sc, out = w.sc, w.out
     groups = pack_groups(sc.vehicles, pack)
-    # lockstep: the other packs report their batches to the leader's (bridge/pack.py)
+    # lockstep: the other packs report their batches to the leader's (sil/pack.py)
     reports = os.pipe() if not w.realtime and len(groups) > 1 else None
     nodes = []
     for p, g in enumerate(groups):
@@ -116,20 +117,20 @@ def start_packs(fleet: Fleet, w: Wiring, pack: int, bind: str) -> Started:
         if not w.tlog:
             args.append("--no-tlog")
         fds = () if reports is None else (reports[0] if p == 0 else reports[1],)
-        nodes.append(fleet.start(f"pack {g[0]}-{g[-1]}", "bridge.pack", args, same_layout=True,
+        nodes.append(fleet.start(f"pack {g[0]}-{g[-1]}", "sil.pack", args, same_layout=True,
                                  batch=not w.realtime, pass_fds=fds))
     if reports is not None:
         for fd in reports:  # every pack has its own copy: a pack that dies shows as an end of file
             os.close(fd)
     fleet.wait_ready(nodes)
     mav = {}
-    for node, g in zip(nodes, groups):
+    for node, g in zip(nodes, groups, strict=True):
         for n, v in enumerate(g):
             mav[v] = [node.ready[0], node.ports[3 * n + 1]]
     epoch_us = int(time.time() * 1e6)
     go_at = time.monotonic()
     period = 1.0 / sc.control_rate_hz
-    for p, (node, g) in enumerate(zip(nodes, groups)):
+    for p, (node, g) in enumerate(zip(nodes, groups, strict=True)):
         go = {"epoch_us": epoch_us, "phase_s": p * period / len(groups),
               "vehicles": {str(v): {"followers": [mav[j] for j in sc.heard_by(v)], "api": w.api(v)} for v in g}}
         if reports is not None:

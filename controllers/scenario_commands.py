@@ -1,6 +1,6 @@
 """The commands a scenario's [[events]] carry, as the per-vehicle step's records.
 
-The same records a ground station's commands become (controllers/gcs_commands.py), handled
+The same records a ground station's commands become (nodes/gcs_commands.py), handled
 by the same code (VehicleStep.command), so command handling flies deterministically in
 lockstep. Keys of an event, besides at_s:
 - command = "goto" | "hold" | "land" | "formation" | "speed" | "mission_start"

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from aircraft import model as aircraft_model
-from analysis import metrics as fom
+from sil import metrics as fom
 from bridge import tlog, trajectory
 
 
@@ -57,14 +57,14 @@ def merge_trajectory(run: Path, sc, write: bool = True) -> dict[str, np.ndarray]
             t, leader = r[0], formation.leader(r[0])
         leaders.append(leader)
     if write:
-        derived = [trajectory.derive(r[2], formation, width, p) for r, p in zip(rows, leaders)]
+        derived = [trajectory.derive(r[2], formation, width, p) for r, p in zip(rows, leaders, strict=True)]
         with open(run / "trajectory.csv", "w") as fh:
             fh.write(trajectory.header(width))
             fh.writelines([trajectory.format_row(d) for d in derived])
         picks = [trajectory.columns(width).index(c) for c in columns]
         values = [[d[k] for k in picks] for d in derived]
     else:
-        values = [trajectory.derive_metric_columns(r[2], formation, p) for r, p in zip(rows, leaders)]
+        values = [trajectory.derive_metric_columns(r[2], formation, p) for r, p in zip(rows, leaders, strict=True)]
     data = trajectory.round_as_written(values).reshape(-1, len(columns))
     return {c: data[:, n] for n, c in enumerate(columns)}
 
@@ -259,7 +259,7 @@ def crashes(reports: list, sims: list) -> list[dict]:
 
 
 def collisions(traj: dict[str, np.ndarray], sc) -> list[dict]:
-    """A crash for each two vehicles that touched (analysis/metrics.py collisions)."""
+    """A crash for each two vehicles that touched (sil/metrics.py collisions)."""
     return fom.collisions(traj, {v: aircraft_model.load(sc.airframe(v)).size_m for v in range(1, sc.vehicles + 1)})
 
 
@@ -268,7 +268,7 @@ def motor_failures(sims: list, reports: list) -> list[dict]:
     (detected_s, after_s, reallocated), or detected_s None when it was never judged failed;
     and detections of rotors that did not fail (injected False), which should never be."""
     out = []
-    for i, (sim, rep) in enumerate(zip(sims, reports), start=1):
+    for i, (sim, rep) in enumerate(zip(sims, reports, strict=True), start=1):
         found = [e for e in (rep or {}).get("events", []) if e["event"] == "motor_failure_detected"]
         for f in (sim or {}).get("motor_failures", []):
             d = next((e for e in found if e["rotor"] == f["rotor"]), None)

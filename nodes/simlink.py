@@ -75,7 +75,7 @@ class SimLink:
 
     def state_for(self, k: int) -> xplane.SimState:
         """Lockstep: the sim's state at frame k, asking again (never stepping twice) on silence.
-        With `serve` set (a pack's sim, flown in this same loop: bridge/pack.py) an answer not
+        With `serve` set (a pack's sim, flown in this same loop: sil/pack.py) an answer not
         already queued will not come by waiting: the frame is sent again at once and the sim
         served."""
         deadline = time.monotonic() + GIVE_UP_S

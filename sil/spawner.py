@@ -32,7 +32,7 @@ import sys
 import time
 import warnings
 
-WARM = ("numpy", "jsbsim", "pymavlink.dialects.v20.common", "bridge.simnode", "controllers.node", "bridge.pack", "bridge.launch")
+WARM = ("numpy", "jsbsim", "pymavlink.dialects.v20.common", "nodes.simnode", "nodes.node", "sil.pack", "bridge.launch")
 _MAX_FDS = 64
 _HIGH_FD = 512  # received descriptors are parked above this before they take their numbers
 
@@ -47,7 +47,7 @@ class Spawner:
         ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
         # The server ends, and stops its nodes, when this end of the socket closes: when this
         # process ends, however it ends, and whichever thread started it.
-        self.proc = subprocess.Popen([sys.executable, "-m", "bridge.spawner", str(theirs.fileno()), *warm],
+        self.proc = subprocess.Popen([sys.executable, "-m", "sil.spawner", str(theirs.fileno()), *warm],
                                      pass_fds=(theirs.fileno(),), stdin=subprocess.DEVNULL, start_new_session=True)
         theirs.close()
         self.sock = ours
@@ -230,7 +230,7 @@ def _child(req: dict, fds: list[int], server_fds: list[int]) -> None:
     """In the forked node: become `python -m module args`, then exit with its code."""
     code = 1
     try:
-        from bridge.fleet import _die_with_parent
+        from sil.fleet import _die_with_parent
 
         _die_with_parent()  # as a cold node dies with its launcher, this one dies with the server
         warnings.filterwarnings("ignore", ".*found in sys.modules after import of package", RuntimeWarning)
@@ -246,7 +246,7 @@ def _child(req: dict, fds: list[int], server_fds: list[int]) -> None:
         for src, dst in ((stdin_fd, 0), (stdout_fd, 1), (stderr_fd, 2)):
             os.dup2(src, dst)
             os.close(src)
-        for src, dst in zip(passed, req["fd_numbers"]):
+        for src, dst in zip(passed, req["fd_numbers"], strict=True):
             os.dup2(src, dst)  # the number the launcher named in the node's GO line
             os.close(src)
         sys.stdin = io.TextIOWrapper(io.FileIO(0, "r", closefd=False))

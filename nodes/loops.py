@@ -12,8 +12,8 @@ from __future__ import annotations
 import time
 
 from bridge import lanes, xplane
-from bridge.simlink import GIVE_UP_S, LinkTimeout
-from controllers import mavlink_io
+from nodes.simlink import GIVE_UP_S, LinkTimeout
+from bridge import mavlink_io
 
 END_GRACE_S = 0.1  # realtime: how long a vehicle listens for the last samples of those it hears
 GCS_POLL_EVERY = 9  # lockstep: frames between ground-station polls
@@ -55,7 +55,7 @@ def fly_lockstep(node, lane: lanes.Member | None = None) -> None:
 
 def lockstep_period(node, k: int, last: int, publish: bool) -> None:
     """Frame k: the leader's position goes out at once when `publish`, else with its batch
-    (a lane's, or a pack's: bridge/pack.py)."""
+    (a lane's, or a pack's: sil/pack.py)."""
     s = node.simlink.state_for(k)
     if node.inp.hears:
         t0 = time.perf_counter()

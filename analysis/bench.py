@@ -1,0 +1,528 @@
+"""The benchmark: how fast the SIL flies, against the same work in one process.
+
+    python -m bridge.bench --json FILE [--runs 5] [--sizes 1,3,10,30] [--rt-sizes 3,10,20]
+                           [--scale-sizes 40,60,100] [--startup-sizes 3,30,100] [--lockstep-big 100]
+
+Each figure is the median of --runs runs (at least 5 for the published table):
+- the paper's 3-vehicle 20 s flight in lockstep through the real launcher (processes, UDP,
+  MAVLink): flight-loop wall time and real-time factor (rtf_3), and the whole command's
+  wall time including start-up;
+- the floor: the same FDMs and controllers stepped in one process with no sockets, at the
+  same rates (floor_rtf_3), and the ratio of SIL time to floor time;
+- lockstep scaling for N vehicles (rtf_by_n), with the nodes' CPU per vehicle-period (cpu_us_by_n),
+  and the largest N again without lanes (the kernel interleaving the nodes period by period);
+- realtime at 90 Hz for N vehicles: tick interval p50, p99 and max, and the share of missed
+  deadlines (a tick that starts a whole period late) (realtime_by_n); and the 3 vehicles
+  again while a ground station throws 10,000 commands at the leader's API port over the
+  flight (realtime_flood_3);
+- a sweep of the 3-vehicle triangle (20 s flights, one per seed) on a Dask LocalCluster with
+  2 workers and with 1: flights per second, and CPU per flight (every process of the flight)
+  (sweep_flights_per_s, sweep_cpu_per_flight_s, sweep_by_workers), and that CPU over the
+  floor's time for the same flight at the host's speed then (sweep_cpu_per_flight_over_floor);
+  a lone worker is given every CPU, so it is flown again on one CPU ("1x1cpu"), as each of
+  the two workers has:
+  the ratio of the two at the same CPUs a worker is how the throughput scales with workers
+  (sweep_speedup_2_over_1, sweep_speedup_2_over_1_same_cpus);
+- fleets at scale, one run each, warm-started from a fork server as the command line does:
+  start-up (launch to GO) by fleet size, warm and cold (startup_by_n); lockstep at 100
+  vehicles (lockstep_big), and again in a pack per CPU (lockstep_big_packed); realtime at
+  40, 60 and 100 vehicles: missed ticks, p99 lateness, crashes and leader samples lost
+  (realtime_at_scale), and again in packs of 10 (realtime_at_scale_packed); the CPU per
+  vehicle-period of each;
+- where the time goes in one control period: each node's own section timers (wall time,
+  so it includes time spent preempted) and CPU time, and the same pieces measured alone.
+Timing is measured here only; tests check behaviour.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import json
+import platform
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import timeit
+from pathlib import Path
+
+from bridge import lanes, runtime
+from sil import launch, scenario as scenario_mod
+
+
+def _median(xs):
+    return statistics.median(xs) if xs else None
+
+
+def sil_once(n: int, duration_s: float = 20.0, use_lanes: bool = True) -> dict:
+    with tempfile.TemporaryDirectory(prefix="silbench-") as tmp:
+        res = launch.run(vehicles=n, duration_s=duration_s, out=Path(tmp) / "run", plots=False, use_lanes=use_lanes)
+        if res.returncode:
+            raise RuntimeError(f"benchmark flight failed: {res.error}")
+        loop = res.metrics["wall_s"]
+        out = {"loop_s": loop, "rtf": duration_s / loop, "nodes": _node_timing(Path(tmp) / "run")}
+    return out
+
+
+def _node_timing(run: Path) -> dict:
+    """Each node's section timers and CPU time, per vehicle-period (us), from a run folder."""
+    sc = scenario_mod.load(run / "scenario.toml")
+    n, periods = sc.vehicles, sc.periods + 1  # frames 0 .. periods
+    ctrl, sim = {}, {}
+    cpu_c = cpu_s = 0.0
+    for i in range(1, n + 1):
+        c = json.loads((run / f"vehicle{i}.json").read_text())
+        s = json.loads((run / f"sim{i}.json").read_text())
+        for k, v in c["timing_s"].items():
+            ctrl[k] = ctrl.get(k, 0.0) + v
+        for k, v in s["timing_s"].items():
+            sim[k] = sim.get(k, 0.0) + v
+        cpu_c += c["cpu_s"] or 0.0
+        cpu_s += s["cpu_s"] or 0.0
+    per = 1e6 / (periods * n)
+    return {"controller_us": {k: v * per for k, v in ctrl.items()}, "sim_us": {k: v * per for k, v in sim.items()},
+            "controller_cpu_us": cpu_c * per, "sim_cpu_us": cpu_s * per}
+
+
+def command_once(n: int = 3) -> float:
+    with tempfile.TemporaryDirectory(prefix="silbench-") as tmp:
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "bridge.launch", "--vehicles", str(n), "--no-plots", "--out",
+                        str(Path(tmp) / "run")], check=True, capture_output=True, timeout=600)
+        return time.perf_counter() - t0
+
+
+def floor_once(n: int, duration_s: float = 20.0) -> float:
+    """Real-time factor of the same FDMs and per-vehicle steps in one process, no sockets:
+    the fleet loop the analytical reference model flies (controllers/fleet_loop.py), on JSBSim."""
+    from controllers.fleet_loop import FleetLoop
+    from controllers.law import VehicleState
+    from controllers.step import VehicleStep
+    from nodes.fdm import Multirotor
+
+    sc = scenario_mod.with_overrides(scenario_mod.load(), vehicles=n, duration_s=duration_s)
+    fdms = [Multirotor(sc.initial_position(i + 1), origin_lat_deg=sc.origin_lat_deg, origin_lon_deg=sc.origin_lon_deg,
+                       fdm_rate_hz=sc.fdm_rate_hz, vehicle=sc.airframe(i + 1)) for i in range(n)]
+    loop = FleetLoop(sc, [VehicleStep(i + 1, sc, f.model) for i, f in enumerate(fdms)])
+    runtime.start_flight()  # as the nodes do
+    try:
+        t0 = time.perf_counter()
+        for k in range(sc.periods + 1):
+            t = k / sc.control_rate_hz
+            states = [VehicleState(t, s.r, s.v, s.R, s.w) for s in (f.state() for f in fdms)]
+            results = loop.update(t, states)
+            if k < sc.periods:
+                for f, res in zip(fdms, results, strict=True):
+                    f.set_throttles(res.output.throttles)
+                    f.step(sc.substeps)
+        return duration_s / (time.perf_counter() - t0)
+    finally:
+        gc.unfreeze()  # this process goes on to launch fleets
+
+
+def _flood(sock, count: int, duration_s: float, done: threading.Event, sent: list) -> None:
+    """Wait for the leader's first telemetry on its API port, then send `count` commands
+    over `duration_s`: requests answered, and gotos refused (farther than max_goto_m)."""
+    from bridge.mavlink_io import mavlink2 as M
+
+    g = M.MAVLink(None, srcSystem=255, srcComponent=190)
+    packets = [g.command_long_encode(1, 1, M.MAV_CMD_REQUEST_MESSAGE, 0, M.MAVLINK_MSG_ID_ATTITUDE, 0, 0, 0, 0, 0,
+                                     0).pack(g),
+               g.command_int_encode(1, 1, M.MAV_FRAME_GLOBAL, M.MAV_CMD_DO_REPOSITION, 0, 0, -1, 1, 0, float("nan"),
+                                    int(20e7), int(-45e7), 2.0).pack(g)]
+    try:
+        _, node = sock.recvfrom(4096)
+    except OSError:
+        return
+    t0 = time.monotonic()
+    for k in range(count):
+        if done.is_set():
+            break
+        sock.sendto(packets[k % 2], node)
+        sent[0] += 1
+        lag = t0 + (k + 1) * duration_s / count - time.monotonic()
+        if lag > 0 and k % 10 == 9:
+            time.sleep(lag)
+
+
+def realtime_once(n: int, duration_s: float, flood: int = 0) -> dict:
+    with tempfile.TemporaryDirectory(prefix="silbench-") as tmp:
+        run = Path(tmp) / "run"
+        api, thread, done, sent = 0, None, threading.Event(), [0]
+        if flood:
+            sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            sock.bind(("127.0.0.1", 0))
+            sock.settimeout(30.0)
+            api = sock.getsockname()[1]
+            thread = threading.Thread(target=_flood, args=(sock, flood, duration_s * 0.9, done, sent), daemon=True)
+            thread.start()
+        try:
+            res = launch.run(vehicles=n, duration_s=duration_s, realtime=True, gcs="none", out=run, plots=False,
+                             api_port_base=api)
+        finally:
+            done.set()
+            if thread:
+                thread.join(5)
+                sock.close()
+        if res.returncode:
+            raise RuntimeError(f"benchmark flight failed: {res.error}")
+        intervals, ticks, missed = [], 0, 0
+        for i in range(1, n + 1):
+            s = json.loads((run / f"sim{i}.json").read_text())
+            intervals += s["tick_intervals_us"]
+            ticks += s["ticks"]
+            missed += s["missed_deadlines"]
+        answered = json.loads((run / "vehicle1.json").read_text())["gcs_requests"]
+    intervals.sort()
+    def pick(q: float) -> float:  # the q-quantile of the intervals, ms
+        return intervals[min(len(intervals) - 1, int(q * (len(intervals) - 1)))] / 1e3
+
+    out = {"p50_ms": pick(0.5), "p99_ms": pick(0.99), "max_ms": intervals[-1] / 1e3,
+           "missed_share": missed / ticks if ticks else None, "ticks": ticks}
+    if flood:
+        out["commands_sent"] = sent[0]
+        out["commands_handled"] = answered
+    return out
+
+
+def startup_once(n: int, warm: bool) -> dict:
+    """Seconds from the launch to the fleet's GO for n vehicles: forked warm from a fork server
+    of the run's own (its start counted in) as the command line does, or each node cold."""
+    with tempfile.TemporaryDirectory(prefix="silbench-") as tmp:
+        res = launch.run(vehicles=n, duration_s=0.5, out=Path(tmp) / "run", plots=False, warm_start=warm)
+        if res.returncode:
+            raise RuntimeError(f"benchmark flight failed: {res.error}")
+        return {"ready_s": res.metrics["startup_s"]}
+
+
+def at_scale_once(n: int, duration_s: float, realtime: bool, pack: int = 0) -> dict:
+    """n vehicles, warm-started as the command line does, in packs of `pack` (0: a process
+    pair each): lockstep (real-time factor, CPU per vehicle-period) or realtime at 90 Hz
+    (the realtime health of metrics.json, crashes, leader samples lost)."""
+    with tempfile.TemporaryDirectory(prefix="silbench-") as tmp:
+        res = launch.run(vehicles=n, duration_s=duration_s, realtime=realtime, gcs="none", api_port_base=0,
+                         out=Path(tmp) / "run", plots=False, warm_start=True, pack=pack)
+        m = res.metrics
+        if res.returncode:
+            raise RuntimeError(f"benchmark flight failed: {res.error}")
+        out = {"startup_s": m["startup_s"], "loop_s": m["wall_s"], "rtf": m["realtime_factor"], "pack": pack,
+               "cpu_us_per_vehicle_period": _cpu_per_vehicle_period(Path(tmp) / "run", n)}
+        if realtime:
+            rt = m["realtime"]
+            out.update(missed_pct=rt["missed_pct"], p99_lateness_ms=rt["p99_lateness_ms"],
+                       max_lateness_ms=rt["max_lateness_ms"], ok=rt["ok"], crashes=len(m["crashes"]),
+                       leader_samples_lost=m["link_loss_total"],
+                       # sent before the receiver stopped flying but never read: a late, overloaded fleet
+                       leader_samples_unread_at_end=m["link_in_flight_at_end_total"])
+        return out
+
+
+def _cpu_per_vehicle_period(run: Path, n: int) -> float | None:
+    """Every node's CPU time (a pack's shared among its nodes) over vehicles x periods, us."""
+    total, periods = 0.0, 0
+    for i in range(1, n + 1):
+        sim, ctrl = (json.loads((run / f"{f}{i}.json").read_text()) for f in ("sim", "vehicle"))
+        if sim.get("cpu_s") is None or ctrl.get("cpu_s") is None:
+            return None
+        total += sim["cpu_s"] + ctrl["cpu_s"]
+        periods += max(1, ctrl["frames"])
+    return 1e6 * total / periods
+
+
+def sweep_once(flights: int, workers: int, cpus_per_worker: int | None = None) -> dict:
+    """A sweep of `flights` triangles (one seed each) on `workers` local workers (each with
+    `cpus_per_worker` CPUs, or the CPUs shared out), start-up included."""
+    from analysis import sweep
+
+    with tempfile.TemporaryDirectory(prefix="silbench-") as tmp:
+        spec = Path(tmp) / "sweep.toml"
+        spec.write_text(f'scenario = "paper_triangle"\nrepeats = {flights}\n')
+        t0 = time.monotonic()
+        s = sweep.run(spec, Path(tmp) / "out", workers=workers, cpus_per_worker=cpus_per_worker, quiet=True)
+        wall = time.monotonic() - t0
+    if s["failed"]:
+        raise RuntimeError(f"{s['failed']} benchmark sweep flights failed")
+    return {"flights": flights, "workers": workers, "cpus_per_worker": cpus_per_worker, "wall_s": wall,
+            "flights_per_s": flights / wall,
+            "cpu_per_flight_s": s["cpu_per_flight_s"], "wall_per_flight_s": s["wall_per_flight_s"]}
+
+
+def pieces() -> dict:
+    """The parts of one vehicle's control period, each timed alone (us)."""
+    from bridge import trajectory, xplane
+    from nodes.fdm import Multirotor
+    from bridge import mavlink_io
+    from controllers.cascade import VehicleController
+    from controllers.law import Reference, VehicleState
+
+    o = Multirotor((0.0, 0.0, 2.0), origin_lat_deg=-23.2, origin_lon_deg=-45.9)
+    flat = o.flat_state()
+    pkt = xplane.encode_state_flat(flat[0], 0.0, *flat[1:])
+    s = xplane.decode_state(pkt)
+    c = VehicleController(o.model)
+    n_rotors = len(o.model.rotors)
+    mav, rx = mavlink_io.encoder(1), mavlink_io.parser()
+    lpn = mavlink_io.encode_local_position(mav, 1.0, s.r, s.v)
+    frame = xplane.encode_throttles((0.1,) * n_rotors, 1 / 90)
+    raw = (1.0, 1, s.r, s.v, s.euler_ned, s.w, s.throttles, 20.9, (1.0, 2.0, 3.0))
+    env = dict(o=o, xplane=xplane, pkt=pkt, s=s, c=c, VehicleState=VehicleState, Reference=Reference, flat=flat,
+               n_rotors=n_rotors,
+               mavlink_io=mavlink_io, mav=mav, rx=rx, lpn=lpn, frame=frame, trajectory=trajectory, raw=raw)
+
+    def us(stmt, n=5000):
+        return min(timeit.repeat(stmt, number=n, repeat=3, globals=env)) / n * 1e6
+
+    return {
+        "fdm_step_4x360Hz": us("o.step(4)", 2000),
+        "fdm_state_read": us("o.flat_state()"),
+        "control_law": us("c.step(VehicleState(0.0, s.r, s.v, s.R, s.w), Reference((0.0, 0.0, 2.0)))"),
+        "xplane_encode_state": us("xplane.encode_state_flat(flat[0], 0.0, *flat[1:])"),
+        "xplane_decode_state": us("xplane.decode_state(pkt)"),
+        "xplane_encode_throttles": us("xplane.encode_throttles((0.1,) * n_rotors, 1 / 90)"),
+        "xplane_decode_throttles": us("xplane.decode_throttles(frame)"),
+        "mavlink_encode_lpn": us("mavlink_io.encode_local_position(mav, 1.0, s.r, s.v)"),
+        "mavlink_decode_lpn": us("mavlink_io.fast_local_position(lpn)"),
+        "row_pack": us("trajectory.pack_raw(*raw)"),
+        **fdm_after_idle(o),
+    }
+
+
+def fdm_after_idle(o, gaps_ms=(1.0, 11.1), n: int = 200) -> dict:
+    """The FDM's period (four 360 Hz steps, us) when it follows an idle gap: what a realtime
+    vehicle pays each tick, against back to back in `pieces`. On a shared VM the caches decay
+    while the CPU idles (the host runs other work on it), and the step costs more the longer
+    the gap: this is the host's, not the code's."""
+    out = {}
+    for gap in gaps_ms:
+        total = 0.0
+        for _ in range(n):
+            time.sleep(gap / 1e3)
+            t0 = time.perf_counter()
+            o.step(4)
+            total += time.perf_counter() - t0
+        out[f"fdm_step_4x360Hz_after_{gap:g}ms_idle"] = total / n * 1e6
+    return out
+
+
+def machine() -> dict:
+    """What ran the bench: cores, CPU model, Python, the OS, and the day (UTC)."""
+    model = platform.processor()
+    try:
+        with open("/proc/cpuinfo") as fh:
+            model = next((ln.split(":", 1)[1].strip() for ln in fh if ln.startswith("model name")), model)
+    except OSError:
+        pass
+    return {"cpus": len(lanes.usable_cpus()), "cpu_model": model, "python": platform.python_version(),
+            "platform": platform.platform(), "date": time.strftime("%Y-%m-%d", time.gmtime())}
+
+
+def machine_line(m: dict) -> str:
+    """The machine of a bench run in one line (older runs lack the CPU model and the day)."""
+    parts = [f"{m['cpus']} cores"] + [m[k] for k in ("cpu_model",) if m.get(k)]
+    parts += [f"Python {m['python']}", m["platform"]] + [m[k] for k in ("date",) if m.get(k)]
+    return ", ".join(parts)
+
+
+def host_speed(runs: int = 3) -> float:
+    """The floor's real-time factor now (median of `runs`): this host's own speed at this
+    moment. A shared VM's moves by 2x within an hour, so the bench takes it before each of
+    its long sections, and a figure is best read against the floor measured beside it."""
+    return _median([floor_once(3) for _ in range(runs)])
+
+
+def run(runs: int = 5, sizes=(1, 3, 10, 30), rt_sizes=(3, 10, 20), rt_duration_s: float = 10.0,
+        log=lambda m: print(m, file=sys.stderr, flush=True), sweep_flights: int = 24,
+        scale_sizes=(40, 60, 100), startup_sizes=(3, 30, 100), lockstep_big: int = 100,
+        scale_pack: int = 10) -> dict:
+    out: dict = {"machine": machine(), "runs": runs}
+    log("3 vehicles, lockstep, through the launcher ...")
+    sil3 = [sil_once(3) for _ in range(runs)]
+    out["rtf_3"] = _median([r["rtf"] for r in sil3])
+    out["loop_s_3"] = _median([r["loop_s"] for r in sil3])
+    log("the whole command, start-up included ...")
+    out["command_s_3"] = _median([command_once(3) for _ in range(runs)])
+    log("the floor: one process, no sockets ...")
+    out["floor_rtf_3"] = host_speed(runs)
+    out["sil_over_floor"] = out["floor_rtf_3"] / out["rtf_3"]
+    out["host_speed"] = {"start": out["floor_rtf_3"]}  # floor_rtf_3 before each long section, and at the end
+    best = min(sil3, key=lambda r: abs(r["rtf"] - out["rtf_3"]))["nodes"]
+    out["period_breakdown_3"] = {"per_vehicle_in_flight": best, "alone_us": pieces()}
+    out["rtf_by_n"], out["cpu_us_by_n"] = {}, {}
+    for n in sizes:
+        log(f"{n} vehicles, lockstep ...")
+        rs = sil3 if n == 3 else [sil_once(n) for _ in range(runs)]
+        out["rtf_by_n"][str(n)] = _median([r["rtf"] for r in rs])
+        mid = min(rs, key=lambda r: abs(r["rtf"] - out["rtf_by_n"][str(n)]))["nodes"]
+        out["cpu_us_by_n"][str(n)] = {"controller": mid["controller_cpu_us"], "sim": mid["sim_cpu_us"]}
+    out["without_lanes"] = {}
+    for n in sizes[-1:]:
+        log(f"{n} vehicles, lockstep, without lanes ...")
+        rs = [sil_once(n, use_lanes=False) for _ in range(runs)]
+        rtf = _median([r["rtf"] for r in rs])
+        mid = min(rs, key=lambda r: abs(r["rtf"] - rtf))["nodes"]
+        out["without_lanes"][str(n)] = {"rtf": rtf, "controller": mid["controller_cpu_us"], "sim": mid["sim_cpu_us"]}
+    out["realtime_by_n"] = {}
+    for n in rt_sizes:
+        log(f"{n} vehicles, realtime {rt_duration_s:g} s ...")
+        rs = [realtime_once(n, rt_duration_s) for _ in range(runs)]
+        out["realtime_by_n"][str(n)] = {k: _median([r[k] for r in rs]) for k in ("p50_ms", "p99_ms", "max_ms", "missed_share")}
+        out["realtime_by_n"][str(n)]["worst_missed_share"] = max(r["missed_share"] for r in rs)
+    log(f"3 vehicles, realtime {rt_duration_s:g} s, 10,000 commands at the leader ...")
+    rs = [realtime_once(3, rt_duration_s, flood=10_000) for _ in range(runs)]
+    out["realtime_flood_3"] = {k: _median([r[k] for r in rs]) for k in ("p50_ms", "p99_ms", "max_ms", "missed_share",
+                                                                          "commands_sent", "commands_handled")}
+    out["realtime_flood_3"]["worst_missed_share"] = max(r["missed_share"] for r in rs)
+    # Fleets at scale: one run each (a 100-vehicle realtime flight takes most of a minute).
+    out["host_speed"]["fleets_at_scale"] = host_speed()
+    out["startup_by_n"] = {}
+    for n in startup_sizes:
+        log(f"start-up, {n} vehicles, warm and cold ...")
+        warm, cold = startup_once(n, True), startup_once(n, False)
+        out["startup_by_n"][str(n)] = {"warm_s": warm["ready_s"], "cold_s": cold["ready_s"]}
+    if lockstep_big:
+        log(f"{lockstep_big} vehicles, lockstep {rt_duration_s:g} s ...")
+        out["lockstep_big"] = dict(at_scale_once(lockstep_big, rt_duration_s, realtime=False), vehicles=lockstep_big)
+        if scale_pack:
+            k = -(-lockstep_big // len(lanes.usable_cpus()))  # a pack per CPU: the fewest processes
+            log(f"{lockstep_big} vehicles, lockstep {rt_duration_s:g} s, in packs of {k} ...")
+            out["lockstep_big_packed"] = dict(at_scale_once(lockstep_big, rt_duration_s, realtime=False, pack=k),
+                                              vehicles=lockstep_big)
+    out["realtime_at_scale"], out["realtime_at_scale_packed"] = {}, {}
+    for n in scale_sizes:
+        log(f"{n} vehicles, realtime {rt_duration_s:g} s, warm-started ...")
+        out["realtime_at_scale"][str(n)] = at_scale_once(n, rt_duration_s, realtime=True)
+        if scale_pack:
+            k = min(n, scale_pack)
+            log(f"{n} vehicles, realtime {rt_duration_s:g} s, in packs of {k} ...")
+            out["realtime_at_scale_packed"][str(n)] = at_scale_once(n, rt_duration_s, realtime=True, pack=k)
+    if sweep_flights:
+        out["host_speed"]["sweeps"] = host_speed()
+        out["sweep_by_workers"] = {}
+        for w in (2, 1):
+            log(f"a sweep of {sweep_flights} flights on {w} Dask worker(s) ...")
+            out["sweep_by_workers"][str(w)] = sweep_once(sweep_flights, w)
+        log(f"a sweep of {sweep_flights} flights on 1 Dask worker with 1 CPU ...")
+        out["sweep_by_workers"]["1x1cpu"] = sweep_once(sweep_flights, 1, cpus_per_worker=1)
+        two, one, one_cpu = (out["sweep_by_workers"][k] for k in ("2", "1", "1x1cpu"))
+        out["sweep_flights_per_s"] = two["flights_per_s"]
+        out["sweep_cpu_per_flight_s"] = two["cpu_per_flight_s"]
+        # over the same flight's physics and laws alone (the floor: one process, whose wall
+        # time is its CPU time) at the host's speed just before: a ratio the host moves less
+        floor_s = scenario_mod.load().duration_s / out["host_speed"]["sweeps"]
+        out["sweep_cpu_per_flight_over_floor"] = two["cpu_per_flight_s"] / floor_s
+        out["sweep_speedup_2_over_1"] = two["flights_per_s"] / one["flights_per_s"]
+        out["sweep_speedup_2_over_1_same_cpus"] = two["flights_per_s"] / one_cpu["flights_per_s"]
+    out["host_speed"]["end"] = host_speed()
+    return out
+
+
+def table(r: dict) -> str:
+    lines = [f"machine: {machine_line(r['machine'])}", "",
+             f"medians of {r['runs']} runs", "",
+             "| figure | value |", "| --- | --- |",
+             f"| rtf_3: 3 vehicles, 20 s lockstep, flight loop | {r['rtf_3']:.1f}x real time ({r['loop_s_3']:.3f} s) |",
+             f"| the whole command, start-up included | {r['command_s_3']:.2f} s |",
+             f"| floor_rtf_3: same FDMs and laws, one process, no sockets | {r['floor_rtf_3']:.1f}x |",
+             f"| SIL time / floor time | {r['sil_over_floor']:.2f} |"]
+    if r.get("host_speed"):
+        when = " / ".join(k.replace("_", " ") for k in r["host_speed"])
+        lines.append(f"| this host's speed through the run (floor_rtf_3 at {when}) | "
+                     + " / ".join(f"{v:.1f}x" for v in r["host_speed"].values()) + " |")
+    for n, v in r["rtf_by_n"].items():
+        cpu = r.get("cpu_us_by_n", {}).get(n)
+        per = f" (CPU per vehicle-period: controller {cpu['controller']:.0f} us, sim {cpu['sim']:.0f} us)" if cpu else ""
+        lines.append(f"| lockstep, {n} vehicles | {v:.1f}x real time{per} |")
+    for n, v in r.get("without_lanes", {}).items():
+        lines.append(f"| lockstep, {n} vehicles, without lanes (`--no-lanes`) | {v['rtf']:.1f}x real time (CPU per "
+                     f"vehicle-period: controller {v['controller']:.0f} us, sim {v['sim']:.0f} us) |")
+    for n, v in r["realtime_by_n"].items():
+        lines.append(f"| realtime 90 Hz, {n} vehicles: tick p50 / p99 / max | {v['p50_ms']:.2f} / {v['p99_ms']:.2f} / "
+                     f"{v['max_ms']:.2f} ms, missed {100 * v['missed_share']:.3f} % (worst run {100 * v['worst_missed_share']:.3f} %) |")
+    if "realtime_flood_3" in r:
+        v = r["realtime_flood_3"]
+        lines.append(f"| realtime 90 Hz, 3 vehicles, {v['commands_sent']:.0f} commands at the leader: tick p50 / p99 / max | "
+                     f"{v['p50_ms']:.2f} / {v['p99_ms']:.2f} / {v['max_ms']:.2f} ms, missed {100 * v['missed_share']:.3f} % "
+                     f"(worst run {100 * v['worst_missed_share']:.3f} %) |")
+    for n, v in r.get("startup_by_n", {}).items():
+        lines.append(f"| start-up, {n} vehicles: launch to GO | {v['warm_s']:.2f} s warm (its fork server's start "
+                     f"included), {v['cold_s']:.2f} s cold (`--cold-start`) |")
+    for key in ("lockstep_big", "lockstep_big_packed"):
+        if key in r:
+            v = r[key]
+            lines.append(f"| lockstep, {v['vehicles']} vehicles, warm-started{_packed(v)} | {v['rtf']:.2f}x real time "
+                         f"(start-up {v['startup_s']:.2f} s{_cpu(v)}) |")
+    for key in ("realtime_at_scale", "realtime_at_scale_packed"):
+        for n, v in r.get(key, {}).items():
+            lines.append(f"| realtime 90 Hz, {n} vehicles{_packed(v)}: missed / p99 lateness / crashes / leader "
+                         f"samples lost (unread at the end) | {v['missed_pct']:.2f} % / {v['p99_lateness_ms']:.1f} ms / "
+                         f"{v['crashes']} / {v['leader_samples_lost']} ({v.get('leader_samples_unread_at_end', '-')}) "
+                         f"({'holds' if v['ok'] else 'does not hold'}{_cpu(v)}) |")
+    for v in r.get("sweep_by_workers", {}).values():
+        on = f" on {v['cpus_per_worker']} CPU" if v.get("cpus_per_worker") else ""
+        lines.append(f"| sweep of {v['flights']} triangles, {v['workers']} Dask worker(s){on} | "
+                     f"{v['flights_per_s']:.2f} flights/s, CPU {v['cpu_per_flight_s']:.2f} s per flight |")
+    if "sweep_cpu_per_flight_over_floor" in r:
+        lines.append(f"| sweep, 2 workers: CPU a flight / the floor's time for the same flight | "
+                     f"{r['sweep_cpu_per_flight_over_floor']:.2f} |")
+    if "sweep_speedup_2_over_1" in r:
+        lines.append(f"| sweep throughput, 2 workers / 1 (a lone worker on every CPU) | {r['sweep_speedup_2_over_1']:.2f} |")
+    if "sweep_speedup_2_over_1_same_cpus" in r:
+        lines.append(f"| sweep throughput, 2 workers / 1, one CPU a worker | {r['sweep_speedup_2_over_1_same_cpus']:.2f} |")
+    b = r["period_breakdown_3"]
+    nodes = b["per_vehicle_in_flight"]
+    lines += ["", "One control period, per vehicle, 3-vehicle lockstep flight (us; node timers are wall time):", "",
+              "| controller node | us | sim node | us |", "| --- | --- | --- | --- |"]
+    c_items = list(nodes["controller_us"].items()) + [("CPU", nodes["controller_cpu_us"])]
+    s_items = list(nodes["sim_us"].items()) + [("CPU", nodes["sim_cpu_us"])]
+    for i in range(max(len(c_items), len(s_items))):
+        a = c_items[i] if i < len(c_items) else ("", None)
+        s = s_items[i] if i < len(s_items) else ("", None)
+        fa = f"{a[1]:.1f}" if a[1] is not None else ""
+        fs = f"{s[1]:.1f}" if s[1] is not None else ""
+        lines.append(f"| {a[0]} | {fa} | {s[0]} | {fs} |")
+    lines += ["", "The same pieces alone (us): " + ", ".join(f"{k} {v:.1f}" for k, v in b["alone_us"].items())]
+    return "\n".join(lines)
+
+
+def _packed(v: dict) -> str:
+    return f", in packs of {v['pack']} (`--pack {v['pack']}`)" if v.get("pack") else ""
+
+
+def _cpu(v: dict) -> str:
+    cpu = v.get("cpu_us_per_vehicle_period")
+    return f"; CPU {cpu:.0f} us per vehicle-period" if cpu else ""
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m bridge.bench", description="Benchmark the SIL.")
+    p.add_argument("--json", default=None, help="also write every figure to this JSON file")
+    p.add_argument("--runs", type=int, default=5, help="runs of each small figure, whose median is reported")
+    p.add_argument("--sizes", default="1,3,10,30", help="lockstep fleet sizes (the last also without lanes)")
+    p.add_argument("--rt-sizes", default="3,10,20", help="realtime fleet sizes, process pairs (empty: none)")
+    p.add_argument("--rt-duration", type=float, default=10.0, help="flight time of the realtime and large fleets, s")
+    p.add_argument("--sweep-flights", type=int, default=24, help="flights of the sweep figures (0: none)")
+    p.add_argument("--scale-sizes", default="40,60,100", help="realtime fleets at scale, one run each")
+    p.add_argument("--startup-sizes", default="3,30,100", help="fleets whose start-up is timed, warm and cold")
+    p.add_argument("--lockstep-big", type=int, default=100, help="the large lockstep fleet (0: none)")
+    p.add_argument("--scale-pack", type=int, default=10,
+                   help="the realtime fleets at scale again in packs of this many vehicles (--pack; 0: not), and "
+                        "the large lockstep fleet in a pack per CPU")
+    a = p.parse_args(argv)
+    sizes = [int(x) for x in a.sizes.split(",") if x]
+    rt = [int(x) for x in a.rt_sizes.split(",") if x]
+    r = run(a.runs, sizes, rt, a.rt_duration, sweep_flights=a.sweep_flights,
+            scale_sizes=[int(x) for x in a.scale_sizes.split(",") if x],
+            startup_sizes=[int(x) for x in a.startup_sizes.split(",") if x], lockstep_big=a.lockstep_big,
+            scale_pack=a.scale_pack)
+    print(table(r))
+    if a.json:
+        Path(a.json).write_text(json.dumps(r, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

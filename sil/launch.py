@@ -1,0 +1,462 @@
+"""Fly a fleet through the SIL: 2N processes (a sim node and a controller node per vehicle).
+
+    python -m bridge.launch --vehicles 3                   # the paper's triangle, lockstep
+    python -m bridge.launch --realtime                     # paced at 90 Hz, watch in QGroundControl
+
+Writes a run folder (default runs/<scenario>-<UTC time>/) with scenario.toml,
+trajectory.csv, metrics.json, flight.tlog and the paper's figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import signal
+import sys
+import threading
+import time
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+
+import tomli_w
+
+from sil import fleet_start, fleetfile, runfolder, scenario as scenario_mod
+from bridge import lanes, netio, overrun
+from sil.fleet import Fleet, NodeFailed
+from nodes.simlink import GIVE_UP_S
+from sil.spawner import Spawner, SpawnerError
+from aircraft import model as aircraft_model
+from sil import metrics as fom
+from controllers import registry
+from controllers.law import Airframe
+from nodes.signing import SigningError, load_key
+
+RUNS_DIR = Path("runs")  # run folders go to ./runs/ of wherever the command runs
+DEFAULT_REALTIME_GCS = "udpout:127.0.0.1:14550"
+DEFAULT_API_PORT_BASE = 14540  # vehicle i's API port is base + i - 1, as in PX4 SITL
+ON_OVERRUN = ("warn", "stop")  # what a realtime flight does when the host falls behind for good
+# The command line's default in realtime: a fleet larger than this flies in packs of AUTO_PACK
+# (measured on 2 cores: 20 vehicles hold 90 Hz as process pairs, 40 do not; in packs of 10, 40 hold
+# and 60 are at the edge: docs/performance.md)
+AUTO_PACK_ABOVE = 30
+AUTO_PACK = 10
+
+
+class Interrupted(Exception):
+    pass
+
+
+class Overrun(Exception):
+    """--on-overrun stop: the host fell behind for good (bridge/overrun.py)."""
+
+
+@dataclass
+class RunResult:
+    out: Path
+    metrics: dict
+    checks: list
+    returncode: int
+    error: str | None = None
+
+
+def _interrupt(signum, frame):
+    raise Interrupted()
+
+
+class _Progress:
+    def __init__(self, sc, stream=sys.stderr, watch: overrun.OverrunWatch | None = None):
+        self.sc, self.stream, self.watch = sc, stream, watch
+        self.tty = stream.isatty()
+        self.t0 = time.monotonic()
+        self.errors: dict[int, float] = {}
+        self.t = 0.0
+        self._last_print = 0.0
+        self._warned = False
+
+    def ticks(self) -> None:
+        """A sim node's tick report arrived: the first time the fleet is behind, say so at once."""
+        if self.watch.behind and not self._warned:
+            self._warned = True
+            print(("\n" if self.tty else "") + "WARNING: " + self.watch.text(), file=self.stream, flush=True)
+
+    def update(self, node) -> None:
+        st = node.status
+        self.errors[st["vehicle"]] = st["slot_error_m"]
+        self.t = max(self.t, st["t"]) if st["vehicle"] == 1 else self.t
+        now = time.monotonic()
+        wall = now - self.t0
+        rtf = self.t / wall if wall > 0 else 0.0
+        line = (f"t = {self.t:6.2f} / {self.sc.duration_s:.1f} s   {rtf:6.1f}x real time   "
+                f"I_a ~ {sum(self.errors.values()):.3f} m")
+        if self.watch is not None and self.watch.behind:
+            line += "   BEHIND: " + self.watch.text()
+        if self.tty:
+            print("\r" + line, end="", file=self.stream, flush=True)
+        elif now - self._last_print > 5.0:
+            print(line, file=self.stream, flush=True)
+            self._last_print = now
+
+    def done(self) -> None:
+        if self.tty:
+            print(file=self.stream)
+
+
+def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: str | None = None,
+        hosts: list[fleetfile.Host] | None = None, quiet: bool = False,
+        sign_key: str | None = None, use_lanes: bool = True,
+        api_port_base: int | None = None, spawner=None, watch: overrun.OverrunWatch | None = None,
+        on_overrun: str = "warn", tick_load_ms: float = 0.0, pack: int = 0,
+        tlog: bool = True) -> tuple[float | None, str | None, float | None]:
+    """Start the fleet, fly, stop every process. Returns (flight wall time, error or None,
+    start-up wall time: from the call to the fleet's GO).
+
+    In realtime the sim nodes' tick reports feed `watch` while the vehicles fly; with
+    on_overrun "stop" the flight ends at its first sustained overrun (bridge/overrun.py).
+    tick_load_ms of CPU burnt per sim tick rehearses a slower host.
+
+    A lockstep fleet on loopback flies in lanes (bridge/lanes.py) unless use_lanes is False.
+    Vehicle i streams to, and takes commands on, its API port api_port_base + i - 1 (by
+    default 14540 + i - 1 in realtime, none in lockstep; 0: none). With a spawner
+    (sil/spawner.py) the local nodes are forked warm from it instead of started cold.
+    pack K > 0 flies K vehicles per process (sil/pack.py), on one host. tlog False: the
+    controllers write no tlog."""
+    started = time.monotonic()
+    fleet = Fleet(out, spawner=spawner)
+    hosts = hosts or fleetfile.for_fleet(None, sc.vehicles, "127.0.0.1")
+    local_fleet = all(netio.is_loopback(h.address) and not h.command for h in hosts)
+    # Lanes need every vehicle's inputs upstream of it (a mesh hears both ways): see bridge/lanes.py.
+    lane_plan = (lanes.Lanes(sc.vehicles) if use_lanes and local_fleet and not realtime and sc.topology != "mesh"
+                 and not pack else None)
+
+    progress = _Progress(sc, watch=watch) if not quiet else None
+    vehicle_of: dict[int, int] = {}  # id(sim node) -> vehicle
+
+    def ticks(node, n: int, missed: int, late_ms: float, vehicle: int | None = None) -> None:
+        if watch is not None:
+            watch.report(vehicle or vehicle_of[id(node)], n, missed, late_ms)
+            if progress:
+                progress.ticks()
+    gcs_endpoint = gcs if gcs is not None else (DEFAULT_REALTIME_GCS if realtime else "none")
+    gcs_addr = netio.parse_gcs(gcs_endpoint)
+    api_base = api_port_base if api_port_base is not None else (DEFAULT_API_PORT_BASE if realtime else 0)
+    api_host = gcs_addr[0] if gcs_addr else "127.0.0.1"
+    # Ctrl-C stops the fleet in order. Only the main thread may set handlers: a flight flown
+    # from another thread (a sweep's Dask worker) is stopped through fleet.stop_all().
+    main_thread = threading.current_thread() is threading.main_thread()
+    old = {s: signal.signal(s, _interrupt) for s in (signal.SIGINT, signal.SIGTERM)} if main_thread else {}
+    wall, error, startup = None, None, None
+    try:
+        w = fleet_start.Wiring(sc, out, realtime, gcs_endpoint, api_host, api_base, sign_key, tick_load_ms, tlog)
+        started_fleet = (fleet_start.start_packs(fleet, w, pack, hosts[0].address) if pack
+                         else fleet_start.start_nodes(fleet, w, hosts, lane_plan))
+        ctrls, t0 = started_fleet.ctrls, started_fleet.go_at
+        vehicle_of.update(started_fleet.vehicle_of)
+        startup = t0 - started
+        if progress:
+            progress.t0 = t0
+        while not all(c.proc.poll() is not None for c in ctrls):
+            fleet.pump(0.1, progress.update if progress else None, ticks)
+            fleet.check_alive(may_finish=tuple(ctrls))
+            fleet.check_stalls(GIVE_UP_S)
+            if on_overrun == "stop" and watch is not None and watch.sustained:
+                raise Overrun(watch.stop_text())
+        wall = time.monotonic() - t0
+        fleet.pump(0.0)
+        # one that failed as the loop ended (a pack, whose exit is the fleet's) is named with its reason
+        fleet.check_alive(may_finish=tuple(ctrls))
+        for c in ctrls:
+            if not c.done:
+                raise NodeFailed(f"{c.name} exited without finishing its flight")
+    except NodeFailed as exc:
+        stalled = fleet.stalled()  # a stalled vehicle is the cause, not those that waited for it
+        error = stalled[0] if stalled else str(exc)
+    except Interrupted:
+        error = "interrupted (Ctrl-C)"
+    except Overrun as exc:
+        error = str(exc)
+    finally:
+        fleet.stop()
+        if lane_plan:
+            lane_plan.close()
+        for s, h in old.items():
+            signal.signal(s, h)
+        if progress:
+            progress.done()
+    return wall, error, startup
+
+
+def default_pack(vehicles: int, realtime: bool, fleet_file: bool) -> int:
+    """Vehicles per process when the command line does not say: packs of AUTO_PACK for a
+    realtime fleet of more than AUTO_PACK_ABOVE on this host, else 0 (a process pair each)."""
+    return AUTO_PACK if realtime and vehicles > AUTO_PACK_ABOVE and not fleet_file else 0
+
+
+def default_out(sc: scenario_mod.Scenario) -> Path:
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%S.%fZ")
+    return RUNS_DIR / f"{sc.name}-{stamp}"
+
+
+def run(*, vehicles: int | None = None, scenario: str | Path | scenario_mod.Scenario | None = None, duration_s: float | None = None,
+        law: str | None = None, vehicle: str | None = None, wind_speed: float | None = None, wind_from_deg: float | None = None,
+        turbulence: str | None = None, realtime: bool = False, gcs: str | None = None, seed: int | None = None,
+        link_loss: float | None = None, link_delay_ms: float | None = None, link_duplicate: float | None = None,
+        link_reorder: float | None = None, leader_timeout_s: float | None = None, sign_key: str | Path | None = None,
+        out: str | Path | None = None, plots: bool = True, quiet: bool = True, bind: str = "127.0.0.1",
+        fleet_file: str | Path | None = None, use_lanes: bool = True, api_port_base: int | None = None,
+        motor_failures=(), on_overrun: str = "warn", tick_load_ms: float = 0.0, spawner=None,
+        warm_start: bool = False, pack: int | None = 0, tlog: bool = True, trajectory: bool = True) -> RunResult:
+    """Fly a scenario (a path, a shipped name or a typed Scenario) through the SIL and write
+    its run folder; the launcher's whole job.
+    With warm_start and no spawner given, a fork server of this run's own forks the local
+    nodes (the command line's default). pack K > 0 flies K vehicles per process
+    (sil/pack.py); None: the command line's default, packs of AUTO_PACK for a realtime
+    fleet of more than AUTO_PACK_ABOVE vehicles on this host, else a process pair each.
+    tlog False: no flight.tlog (nor the vehicles' own), for a little less CPU; the same
+    flight, trajectory and metrics. trajectory False: no trajectory.csv (nor plots), and the
+    same metrics: for a flight whose run folder is not kept (a sweep's)."""
+    if plots and not trajectory:
+        raise ValueError("plots are drawn from trajectory.csv: trajectory=False needs plots=False")
+    if on_overrun not in ON_OVERRUN:
+        raise scenario_mod.ScenarioError(f"--on-overrun must be {' or '.join(ON_OVERRUN)}, got {on_overrun!r}")
+    if not (math.isfinite(tick_load_ms) and tick_load_ms >= 0):
+        raise scenario_mod.ScenarioError(f"--tick-load-ms must be a time >= 0 ms, got {tick_load_ms}")
+    if not realtime and (tick_load_ms or on_overrun != "warn"):
+        raise scenario_mod.ScenarioError("--tick-load-ms and --on-overrun are for realtime flights (--realtime): "
+                                         "a lockstep flight waits for every node and cannot fall behind")
+    if pack is not None and (not isinstance(pack, int) or pack < 0):
+        raise scenario_mod.ScenarioError(f"--pack must be a number of vehicles per process >= 1 (0: a process pair "
+                                         f"per vehicle), got {pack!r}")
+    if pack and fleet_file:
+        raise scenario_mod.ScenarioError("--pack puts vehicles in processes on this host: it cannot be combined "
+                                         "with --fleet")
+    sc = (scenario if isinstance(scenario, scenario_mod.Scenario)
+          else scenario_mod.load(scenario or scenario_mod.DEFAULT_SCENARIO))
+    sc = scenario_mod.with_overrides(sc, vehicles=vehicles, duration_s=duration_s, law=law, vehicle=vehicle,
+                                     wind_speed_m_s=wind_speed, wind_from_deg=wind_from_deg, turbulence=turbulence,
+                                     seed=seed, link_loss=link_loss, link_delay_ms=link_delay_ms,
+                                     link_duplicate=link_duplicate, link_reorder=link_reorder,
+                                     leader_timeout_s=leader_timeout_s,
+                                     motor_failures=scenario_mod.motor_failure_options(motor_failures))
+    if pack is None:
+        pack = default_pack(sc.vehicles, realtime, fleet_file is not None)
+        if pack and not quiet:
+            print(f"note: {sc.vehicles} vehicles in realtime fly in packs of {pack} (sil/pack.py); "
+                  "--pack 0 for a process pair each", file=sys.stderr)
+    if pack and not realtime and sc.topology == "mesh":
+        raise scenario_mod.ScenarioError("--pack in lockstep needs every vehicle to hear only vehicles before it; "
+                                         "a mesh hears both ways: fly it unpacked or in realtime")
+    if sc.vehicles > 250:
+        raise scenario_mod.ScenarioError("vehicles must be at most 250 (MAVLink system ids)")
+    netio.parse_gcs(gcs or "none")
+    if api_port_base is not None and api_port_base != 0 and not 1024 <= api_port_base <= 65535 - sc.vehicles + 1:
+        raise netio.EndpointError(f"--api-port-base must be 0 (none) or a port in [1024, {65536 - sc.vehicles}] "
+                                  f"for {sc.vehicles} vehicles, got {api_port_base}")
+    hosts = fleetfile.for_fleet(fleetfile.load(fleet_file) if fleet_file else None, sc.vehicles, bind)
+    if sign_key is not None:
+        load_key(sign_key)  # a bad key file is named before anything starts
+    out = runfolder.make(Path(out) if out else default_out(sc))
+    with open(out / "scenario.toml", "wb") as fh:
+        tomli_w.dump(sc.to_dict(), fh)
+    watch = (overrun.OverrunWatch(sc.vehicles, sc.control_rate_hz, runfolder.REALTIME_MISSED_PCT_MAX,
+                                  runfolder.REALTIME_P99_MS_MAX) if realtime else None)
+    own = None
+    if warm_start and spawner is None and not any(h.command for h in hosts):
+        try:
+            spawner = own = Spawner()  # one warm interpreter forks every node: 100 vehicles start in seconds
+        except SpawnerError as exc:
+            print(f"note: {exc}; starting the nodes cold", file=sys.stderr)
+    try:
+        wall, error, startup = fly(sc, out, realtime=realtime, gcs=gcs, hosts=hosts, quiet=quiet,
+                                   sign_key=str(Path(sign_key).resolve()) if sign_key else None, use_lanes=use_lanes,
+                                   api_port_base=api_port_base, spawner=spawner, watch=watch, on_overrun=on_overrun,
+                                   tick_load_ms=tick_load_ms, pack=pack, tlog=tlog)
+    finally:
+        if own is not None:
+            own.close()
+    if startup is not None and own is not None:
+        startup += own.started_s  # the fork server this run started is part of its start-up
+    traj = runfolder.merge_trajectory(out, sc, write=trajectory)
+    if tlog:
+        runfolder.merge_tlog(out, sc.vehicles)
+    m = runfolder.metrics(out, sc, wall_s=wall, realtime=realtime, gains=_gains(sc), traj=traj)
+    m["error"] = error
+    m["startup_s"] = startup  # wall time from the launch (its own fork server's start too) to GO; None: never
+    m["pack"] = pack  # vehicles per process; 0: a process pair per vehicle
+    if watch is not None and m.get("realtime") is not None:
+        # when the fleet first fell behind for good, as the launcher saw it while flying
+        m["realtime"].update(sustained_overrun=watch.first_sustained, on_overrun=on_overrun)
+    (out / "metrics.json").write_text(json.dumps(m, indent=2, sort_keys=True, default=_json_default) + "\n")
+    if plots and m["flown_s"] > 0:
+        from sil import plots as plots_mod
+        plots_mod.run_folder(out, band_m=sc.settle_band_m, formation=sc.formation_model,
+                             events=runfolder.scenario_events(sc))
+    checks = runfolder.check(m, sc.expect)
+    rc = 1 if error else 0
+    return RunResult(out, m, checks, rc, error)
+
+
+def _gains(sc: scenario_mod.Scenario) -> dict | None:
+    """The leader's law gains, for laws that have the paper's (None for others)."""
+    law = registry.build(sc.law, sc.law_params_dict, Airframe.from_model(aircraft_model.load(sc.airframe(1))))
+    gains = getattr(law, "gains", None)
+    return gains.as_dict() if hasattr(gains, "as_dict") else None
+
+
+def _json_default(o):
+    if isinstance(o, float) and not math.isfinite(o):
+        return None
+    raise TypeError(type(o))
+
+
+def _steady_note(m: dict) -> str:
+    """A warning when the steady error's window (the flight's last steady_window_s) starts
+    before the formation settled: the figure is then the approach's, not the formation's."""
+    window, settle, flown = m.get("steady_window_s"), m.get("settle_time_s"), m["flown_s"]
+    if window is None or settle is None or flown - window >= settle:
+        return ""
+    return (f"\n  (the steady error's window, the last {window:g} s, starts before the formation settled: "
+            f"fly longer than {settle + window:.1f} s for the formation's own figure)")
+
+
+SUMMARY_VEHICLES = 12  # rows of the summary's per-vehicle table at most
+
+
+def summary(res: RunResult) -> str:
+    m = res.metrics
+    lines = [f"run folder: {res.out}"]
+    if res.error:
+        lines.append(f"FLIGHT FAILED: {res.error}")
+    if not m["flown_s"]:
+        return "\n".join(lines + ["  nothing was flown"])
+    settle = "never" if m["settle_time_s"] is None else f"{m['settle_time_s']:.2f} s"
+    rtf = "-" if not m["realtime_factor"] else f"{m['realtime_factor']:.1f}x"
+    lines += [
+        f"  {m['vehicles']} vehicles, law {m['law']}, {m['mode']}"
+        + (f" in packs of {m['pack']}" if m.get("pack") else "") + f", flew {m['flown_s']:.2f} of {m['duration_s']} s "
+        f"({rtf} real time)",
+        f"  steady error {m['steady_error_m']:.4f} m   settle time {settle} (band {m['settle_band_m']} m)"
+        + _steady_note(m),
+        f"  max tilt {m['max_tilt_deg']:.1f} deg   thrust {m['thrust_min_n']:.1f}..{m['thrust_max_n']:.1f} N   "
+        f"link loss {m['link_loss_total']}"
+        + (f" ({m['link_in_flight_at_end_total']} unread as receivers stopped)"
+           if m.get("link_in_flight_at_end_total") else ""),
+    ]
+    rt = m.get("realtime")
+    if rt is not None and not rt["ok"] and rt["missed_pct"] is not None:
+        lines.append(f"  WARNING: this host could not hold {m['control_rate_hz']:g} Hz for {m['vehicles']} vehicles: p99 lateness "
+                     f"{rt['p99_lateness_ms']:.1f} ms, {rt['missed_pct']:.2f} % of ticks missed (max "
+                     f"{rt['max_lateness_ms']:.0f} ms late); the flight is not what the laws would do on time. "
+                     + ("Try lockstep (no --realtime), or fewer vehicles" if m.get("pack") else
+                        "Try packs (--pack K: docs/performance.md), lockstep (no --realtime), or fewer vehicles"))
+    for f in m.get("motor_failures", []):
+        lines.append(f"  MOTOR FAILURE: {runfolder.motor_text(f)}")
+    crashes = m.get("crashes", [])
+    for c in crashes[:10]:
+        lines.append(f"  CRASH: vehicle {c['vehicle']} at t = {c['t_s']:.2f} s: {c['why']}")
+    if len(crashes) > 10:
+        lines.append(f"  ... and {len(crashes) - 10} more crashes (metrics.json: crashes)")
+    per_vehicle = m.get("per_vehicle", [])
+    keep = set(fom.furthest_from_slots({v["vehicle"]: v["final_slot_error_m"] for v in per_vehicle}, SUMMARY_VEHICLES))
+    shown = [v for v in per_vehicle if v["vehicle"] in keep]
+    if len(shown) < len(per_vehicle):
+        lines.append(f"  the leader and the {len(shown) - 1} of {len(per_vehicle) - 1} followers furthest from their "
+                     "slots (metrics.json: per_vehicle has every vehicle)")
+    lines.append("  vehicle  final slot error  max tilt  thrust range")
+    for v in shown:
+        lines.append(f"  {v['vehicle']:>7}  {v['final_slot_error_m']:>13.4f} m  {v['max_tilt_deg']:>6.1f} deg"
+                     f"  {v['thrust_min_n']:.1f}..{v['thrust_max_n']:.1f} N")
+    for name, text, ok in res.checks:
+        lines.append(f"  [{'pass' if ok else 'FAIL'}] {name}: {text}")
+    return "\n".join(lines)
+
+
+def parser() -> argparse.ArgumentParser:
+    """The command line (docs/reference.md's option table is rendered from it)."""
+    p = argparse.ArgumentParser(prog="python -m bridge.launch", description=__doc__.splitlines()[0])
+    p.add_argument("--vehicles", type=int, default=None, help="fleet size (default: the scenario's, 3)")
+    p.add_argument("--scenario", default=None,
+                   help=f"a scenario TOML, or a shipped one by name: {', '.join(scenario_mod.shipped())} "
+                        "(default paper_triangle)")
+    p.add_argument("--duration", type=float, default=None, help="flight time, s")
+    p.add_argument("--law", default=None, metavar="LAW",
+                   help=f"position law: {', '.join(registry.names())}, or module:Class (default: the scenario's)")
+    p.add_argument("--vehicle", default=None, metavar="AIRFRAME",
+                   help=f"airframe of the whole fleet: {', '.join(aircraft_model.airframes())} (default: the scenario's)")
+    p.add_argument("--aircraft-path", default=None, metavar="DIR[:DIR...]",
+                   help="folders searched for airframes (<name>/<name>.xml and control.toml) before the shipped "
+                        f"aircraft/, in front of ${aircraft_model.PATH_VARIABLE}'s")
+    p.add_argument("--wind", type=float, default=None, help="wind speed, m/s")
+    p.add_argument("--wind-from", type=float, default=None, help="direction the wind blows from, deg clockwise from north")
+    p.add_argument("--turbulence", choices=("none", "light", "moderate", "severe"), default=None,
+                   help="JSBSim's Tustin turbulence (MIL-F-8785C), seeded by --seed")
+    p.add_argument("--realtime", action="store_true", help="pace to the wall clock at the control rate")
+    p.add_argument("--on-overrun", choices=ON_OVERRUN, default="warn",
+                   help="realtime: when the host falls behind for good (a sim node missing over 10 %% of its "
+                        "ticks for 1 s), warn (default) or stop the flight there, cleanly")
+    p.add_argument("--tick-load-ms", type=float, default=0.0, metavar="MS",
+                   help="realtime: burn MS of CPU in each sim node after each tick, to rehearse a slower host")
+    p.add_argument("--pack", type=int, default=None, metavar="K",
+                   help="fly K vehicles per process, each still behind its own X-Plane socket and "
+                        "MAVLink system id (sil/pack.py; fewer processes, for large fleets); 0: a process "
+                        "pair per vehicle, as in the paper. Default: packs of "
+                        f"{AUTO_PACK} for a realtime fleet of more than {AUTO_PACK_ABOVE}, else 0")
+    p.add_argument("--gcs", default=None, help="ground station endpoint udpout:HOST:PORT, or none "
+                   f"(default: {DEFAULT_REALTIME_GCS} in realtime, none in lockstep)")
+    p.add_argument("--api-port-base", type=int, default=None, metavar="N",
+                   help="vehicle i's own MAVLink port (MAVSDK, pymavlink scripts) is N + i - 1; 0: none "
+                        f"(default: {DEFAULT_API_PORT_BASE} in realtime, none in lockstep)")
+    p.add_argument("--seed", type=int, default=None, help="seeds turbulence and link faults")
+    p.add_argument("--link-loss", type=float, default=None, help="leader links: probability a datagram is lost")
+    p.add_argument("--link-delay-ms", type=float, default=None, help="leader links: added latency, ms")
+    p.add_argument("--link-dup", type=float, default=None, help="leader links: probability a datagram arrives twice")
+    p.add_argument("--link-reorder", type=float, default=None, help="leader links: probability it is overtaken")
+    p.add_argument("--leader-timeout", type=float, default=None,
+                   help="follower failsafe: leader data older than this (s) is lost; 0 disables (default 0.5)")
+    p.add_argument("--out", default=None, help="run folder (default runs/<scenario>-<UTC time>/)")
+    p.add_argument("--no-plots", action="store_true", help="draw no figures into the run folder")
+    p.add_argument("--no-tlog", action="store_true", help="write no MAVLink log (flight.tlog): a little less CPU")
+    p.add_argument("--check", action="store_true", help="exit 1 when a threshold of the scenario's [expect] fails")
+    p.add_argument("--sign-key", default=None,
+                   help="sign MAVLink 2 on the inter-vehicle and GCS links: a 32-byte key file or a passphrase file")
+    p.add_argument("--bind", default="127.0.0.1", help="address the nodes bind (default loopback only)")
+    p.add_argument("--motor-failure", action="append", default=[], metavar="V:R@T",
+                   help="vehicle V's rotor R gives no thrust from T s on (as [[events]] motor_failure); may be repeated")
+    p.add_argument("--fleet", default=None, help="fleet file: a host (address, command) per vehicle")
+    p.add_argument("--cold-start", action="store_true",
+                   help="start each node as a fresh interpreter instead of forking it warm from a fork server "
+                        "(sil/spawner.py; slower to start, the same flight)")
+    p.add_argument("--no-lanes", action="store_true",
+                   help="lockstep: let the kernel interleave the nodes period by period instead of giving "
+                        "each vehicle its CPU for a batch of periods (slower; the same flight)")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    a = parser().parse_args(argv)
+    try:
+        if a.aircraft_path:
+            aircraft_model.use_path(a.aircraft_path)  # in the environment: every node started finds them too
+        res = run(vehicles=a.vehicles, scenario=a.scenario, duration_s=a.duration, law=a.law, vehicle=a.vehicle,
+                  wind_speed=a.wind,
+                  wind_from_deg=a.wind_from, turbulence=a.turbulence, realtime=a.realtime, gcs=a.gcs, seed=a.seed,
+                  link_loss=a.link_loss, link_delay_ms=a.link_delay_ms, link_duplicate=a.link_dup,
+                  link_reorder=a.link_reorder, leader_timeout_s=a.leader_timeout, sign_key=a.sign_key, out=a.out,
+                  plots=not a.no_plots, quiet=False, bind=a.bind, fleet_file=a.fleet, use_lanes=not a.no_lanes,
+                  api_port_base=a.api_port_base, motor_failures=a.motor_failure, on_overrun=a.on_overrun,
+                  tick_load_ms=a.tick_load_ms, warm_start=not a.cold_start, pack=a.pack, tlog=not a.no_tlog)
+    except (scenario_mod.ScenarioError, netio.EndpointError, SigningError, runfolder.RunFolderError,
+            aircraft_model.ModelError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(summary(res))
+    if res.returncode:
+        return res.returncode
+    if a.check and not all(ok for _, _, ok in res.checks):
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
