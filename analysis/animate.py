@@ -21,8 +21,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib import animation  # noqa: E402
 
-from sil import scenario as scenario_mod
 from bridge import trajectory  # noqa: E402
+from sil import scenario as scenario_mod
 
 
 def render(run: str | Path, fps: float = 10.0, fmt: str = "gif", trail_s: float = 4.0) -> Path:
@@ -73,11 +73,11 @@ def render(run: str | Path, fps: float = 10.0, fmt: str = "gif", trail_s: float 
             d = per[v]
             kk = min(k, len(d["t_s"]) - 1)
             lo = max(0, kk - trail_n)
-            trails[v].set_data(d["x_east_m"][lo:kk + 1], d["y_north_m"][lo:kk + 1])
+            trails[v].set_data(d["x_east_m"][lo : kk + 1], d["y_north_m"][lo : kk + 1])
             dots[v].set_data([d["x_east_m"][kk]], [d["y_north_m"][kk]])
             slot = sc.formation_model.desired(int(v), float(t))
             rings[v].set_data([slot[0]], [slot[1]])
-            zlines[v].set_data(d["t_s"][:kk + 1], d["z_up_m"][:kk + 1])
+            zlines[v].set_data(d["t_s"][: kk + 1], d["z_up_m"][: kk + 1])
         title.set_text(f"t = {t:5.2f} s   (rings: desired slots)")
         return []
 
@@ -98,8 +98,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m analysis.animate", description="Animate a run folder.")
     p.add_argument("run", help="a run folder (with trajectory.csv)")
     p.add_argument("--fps", type=float, default=10.0)
-    p.add_argument("--format", choices=("gif", "mp4"), default=None,
-                   help="default: mp4 where ffmpeg exists, else gif")
+    p.add_argument("--format", choices=("gif", "mp4"), default=None, help="default: mp4 where ffmpeg exists, else gif")
     a = p.parse_args(argv)
     fmt = a.format or ("mp4" if shutil.which("ffmpeg") else "gif")
     try:

@@ -51,7 +51,8 @@ import timeit
 from pathlib import Path
 
 from bridge import lanes, runtime
-from sil import launch, scenario as scenario_mod
+from sil import launch
+from sil import scenario as scenario_mod
 
 
 def _median(xs):
@@ -84,15 +85,32 @@ def _node_timing(run: Path) -> dict:
         cpu_c += c["cpu_s"] or 0.0
         cpu_s += s["cpu_s"] or 0.0
     per = 1e6 / (periods * n)
-    return {"controller_us": {k: v * per for k, v in ctrl.items()}, "sim_us": {k: v * per for k, v in sim.items()},
-            "controller_cpu_us": cpu_c * per, "sim_cpu_us": cpu_s * per}
+    return {
+        "controller_us": {k: v * per for k, v in ctrl.items()},
+        "sim_us": {k: v * per for k, v in sim.items()},
+        "controller_cpu_us": cpu_c * per,
+        "sim_cpu_us": cpu_s * per,
+    }
 
 
 def command_once(n: int = 3) -> float:
     with tempfile.TemporaryDirectory(prefix="silbench-") as tmp:
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "bridge.launch", "--vehicles", str(n), "--no-plots", "--out",
-                        str(Path(tmp) / "run")], check=True, capture_output=True, timeout=600)
+        subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "bridge.launch",
+                "--vehicles",
+                str(n),
+                "--no-plots",
+                "--out",
+                str(Path(tmp) / "run"),
+            ],
+            check=True,
+            capture_output=True,
+            timeout=600,
+        )
         return time.perf_counter() - t0
 
 
@@ -105,8 +123,16 @@ def floor_once(n: int, duration_s: float = 20.0) -> float:
     from nodes.fdm import Multirotor
 
     sc = scenario_mod.with_overrides(scenario_mod.load(), vehicles=n, duration_s=duration_s)
-    fdms = [Multirotor(sc.initial_position(i + 1), origin_lat_deg=sc.origin_lat_deg, origin_lon_deg=sc.origin_lon_deg,
-                       fdm_rate_hz=sc.fdm_rate_hz, vehicle=sc.airframe(i + 1)) for i in range(n)]
+    fdms = [
+        Multirotor(
+            sc.initial_position(i + 1),
+            origin_lat_deg=sc.origin_lat_deg,
+            origin_lon_deg=sc.origin_lon_deg,
+            fdm_rate_hz=sc.fdm_rate_hz,
+            vehicle=sc.airframe(i + 1),
+        )
+        for i in range(n)
+    ]
     loop = FleetLoop(sc, [VehicleStep(i + 1, sc, f.model) for i, f in enumerate(fdms)])
     runtime.start_flight()  # as the nodes do
     try:
@@ -130,10 +156,12 @@ def _flood(sock, count: int, duration_s: float, done: threading.Event, sent: lis
     from bridge.mavlink_io import mavlink2 as M
 
     g = M.MAVLink(None, srcSystem=255, srcComponent=190)
-    packets = [g.command_long_encode(1, 1, M.MAV_CMD_REQUEST_MESSAGE, 0, M.MAVLINK_MSG_ID_ATTITUDE, 0, 0, 0, 0, 0,
-                                     0).pack(g),
-               g.command_int_encode(1, 1, M.MAV_FRAME_GLOBAL, M.MAV_CMD_DO_REPOSITION, 0, 0, -1, 1, 0, float("nan"),
-                                    int(20e7), int(-45e7), 2.0).pack(g)]
+    packets = [
+        g.command_long_encode(1, 1, M.MAV_CMD_REQUEST_MESSAGE, 0, M.MAVLINK_MSG_ID_ATTITUDE, 0, 0, 0, 0, 0, 0).pack(g),
+        g.command_int_encode(
+            1, 1, M.MAV_FRAME_GLOBAL, M.MAV_CMD_DO_REPOSITION, 0, 0, -1, 1, 0, float("nan"), int(20e7), int(-45e7), 2.0
+        ).pack(g),
+    ]
     try:
         _, node = sock.recvfrom(4096)
     except OSError:
@@ -161,8 +189,9 @@ def realtime_once(n: int, duration_s: float, flood: int = 0) -> dict:
             thread = threading.Thread(target=_flood, args=(sock, flood, duration_s * 0.9, done, sent), daemon=True)
             thread.start()
         try:
-            res = launch.run(vehicles=n, duration_s=duration_s, realtime=True, gcs="none", out=run, plots=False,
-                             api_port_base=api)
+            res = launch.run(
+                vehicles=n, duration_s=duration_s, realtime=True, gcs="none", out=run, plots=False, api_port_base=api
+            )
         finally:
             done.set()
             if thread:
@@ -178,11 +207,17 @@ def realtime_once(n: int, duration_s: float, flood: int = 0) -> dict:
             missed += s["missed_deadlines"]
         answered = json.loads((run / "vehicle1.json").read_text())["gcs_requests"]
     intervals.sort()
+
     def pick(q: float) -> float:  # the q-quantile of the intervals, ms
         return intervals[min(len(intervals) - 1, int(q * (len(intervals) - 1)))] / 1e3
 
-    out = {"p50_ms": pick(0.5), "p99_ms": pick(0.99), "max_ms": intervals[-1] / 1e3,
-           "missed_share": missed / ticks if ticks else None, "ticks": ticks}
+    out = {
+        "p50_ms": pick(0.5),
+        "p99_ms": pick(0.99),
+        "max_ms": intervals[-1] / 1e3,
+        "missed_share": missed / ticks if ticks else None,
+        "ticks": ticks,
+    }
     if flood:
         out["commands_sent"] = sent[0]
         out["commands_handled"] = answered
@@ -204,20 +239,39 @@ def at_scale_once(n: int, duration_s: float, realtime: bool, pack: int = 0) -> d
     pair each): lockstep (real-time factor, CPU per vehicle-period) or realtime at 90 Hz
     (the realtime health of metrics.json, crashes, leader samples lost)."""
     with tempfile.TemporaryDirectory(prefix="silbench-") as tmp:
-        res = launch.run(vehicles=n, duration_s=duration_s, realtime=realtime, gcs="none", api_port_base=0,
-                         out=Path(tmp) / "run", plots=False, warm_start=True, pack=pack)
+        res = launch.run(
+            vehicles=n,
+            duration_s=duration_s,
+            realtime=realtime,
+            gcs="none",
+            api_port_base=0,
+            out=Path(tmp) / "run",
+            plots=False,
+            warm_start=True,
+            pack=pack,
+        )
         m = res.metrics
         if res.returncode:
             raise RuntimeError(f"benchmark flight failed: {res.error}")
-        out = {"startup_s": m["startup_s"], "loop_s": m["wall_s"], "rtf": m["realtime_factor"], "pack": pack,
-               "cpu_us_per_vehicle_period": _cpu_per_vehicle_period(Path(tmp) / "run", n)}
+        out = {
+            "startup_s": m["startup_s"],
+            "loop_s": m["wall_s"],
+            "rtf": m["realtime_factor"],
+            "pack": pack,
+            "cpu_us_per_vehicle_period": _cpu_per_vehicle_period(Path(tmp) / "run", n),
+        }
         if realtime:
             rt = m["realtime"]
-            out.update(missed_pct=rt["missed_pct"], p99_lateness_ms=rt["p99_lateness_ms"],
-                       max_lateness_ms=rt["max_lateness_ms"], ok=rt["ok"], crashes=len(m["crashes"]),
-                       leader_samples_lost=m["link_loss_total"],
-                       # sent before the receiver stopped flying but never read: a late, overloaded fleet
-                       leader_samples_unread_at_end=m["link_in_flight_at_end_total"])
+            out.update(
+                missed_pct=rt["missed_pct"],
+                p99_lateness_ms=rt["p99_lateness_ms"],
+                max_lateness_ms=rt["max_lateness_ms"],
+                ok=rt["ok"],
+                crashes=len(m["crashes"]),
+                leader_samples_lost=m["link_loss_total"],
+                # sent before the receiver stopped flying but never read: a late, overloaded fleet
+                leader_samples_unread_at_end=m["link_in_flight_at_end_total"],
+            )
         return out
 
 
@@ -246,18 +300,23 @@ def sweep_once(flights: int, workers: int, cpus_per_worker: int | None = None) -
         wall = time.monotonic() - t0
     if s["failed"]:
         raise RuntimeError(f"{s['failed']} benchmark sweep flights failed")
-    return {"flights": flights, "workers": workers, "cpus_per_worker": cpus_per_worker, "wall_s": wall,
-            "flights_per_s": flights / wall,
-            "cpu_per_flight_s": s["cpu_per_flight_s"], "wall_per_flight_s": s["wall_per_flight_s"]}
+    return {
+        "flights": flights,
+        "workers": workers,
+        "cpus_per_worker": cpus_per_worker,
+        "wall_s": wall,
+        "flights_per_s": flights / wall,
+        "cpu_per_flight_s": s["cpu_per_flight_s"],
+        "wall_per_flight_s": s["wall_per_flight_s"],
+    }
 
 
 def pieces() -> dict:
     """The parts of one vehicle's control period, each timed alone (us)."""
-    from bridge import trajectory, xplane
-    from nodes.fdm import Multirotor
-    from bridge import mavlink_io
+    from bridge import mavlink_io, trajectory, xplane
     from controllers.cascade import VehicleController
     from controllers.law import Reference, VehicleState
+    from nodes.fdm import Multirotor
 
     o = Multirotor((0.0, 0.0, 2.0), origin_lat_deg=-23.2, origin_lon_deg=-45.9)
     flat = o.flat_state()
@@ -269,9 +328,24 @@ def pieces() -> dict:
     lpn = mavlink_io.encode_local_position(mav, 1.0, s.r, s.v)
     frame = xplane.encode_throttles((0.1,) * n_rotors, 1 / 90)
     raw = (1.0, 1, s.r, s.v, s.euler_ned, s.w, s.throttles, 20.9, (1.0, 2.0, 3.0))
-    env = dict(o=o, xplane=xplane, pkt=pkt, s=s, c=c, VehicleState=VehicleState, Reference=Reference, flat=flat,
-               n_rotors=n_rotors,
-               mavlink_io=mavlink_io, mav=mav, rx=rx, lpn=lpn, frame=frame, trajectory=trajectory, raw=raw)
+    env = dict(
+        o=o,
+        xplane=xplane,
+        pkt=pkt,
+        s=s,
+        c=c,
+        VehicleState=VehicleState,
+        Reference=Reference,
+        flat=flat,
+        n_rotors=n_rotors,
+        mavlink_io=mavlink_io,
+        mav=mav,
+        rx=rx,
+        lpn=lpn,
+        frame=frame,
+        trajectory=trajectory,
+        raw=raw,
+    )
 
     def us(stmt, n=5000):
         return min(timeit.repeat(stmt, number=n, repeat=3, globals=env)) / n * 1e6
@@ -316,8 +390,13 @@ def machine() -> dict:
             model = next((ln.split(":", 1)[1].strip() for ln in fh if ln.startswith("model name")), model)
     except OSError:
         pass
-    return {"cpus": len(lanes.usable_cpus()), "cpu_model": model, "python": platform.python_version(),
-            "platform": platform.platform(), "date": time.strftime("%Y-%m-%d", time.gmtime())}
+    return {
+        "cpus": len(lanes.usable_cpus()),
+        "cpu_model": model,
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "date": time.strftime("%Y-%m-%d", time.gmtime()),
+    }
 
 
 def machine_line(m: dict) -> str:
@@ -334,10 +413,18 @@ def host_speed(runs: int = 3) -> float:
     return _median([floor_once(3) for _ in range(runs)])
 
 
-def run(runs: int = 5, sizes=(1, 3, 10, 30), rt_sizes=(3, 10, 20), rt_duration_s: float = 10.0,
-        log=lambda m: print(m, file=sys.stderr, flush=True), sweep_flights: int = 24,
-        scale_sizes=(40, 60, 100), startup_sizes=(3, 30, 100), lockstep_big: int = 100,
-        scale_pack: int = 10) -> dict:
+def run(
+    runs: int = 5,
+    sizes=(1, 3, 10, 30),
+    rt_sizes=(3, 10, 20),
+    rt_duration_s: float = 10.0,
+    log=lambda m: print(m, file=sys.stderr, flush=True),
+    sweep_flights: int = 24,
+    scale_sizes=(40, 60, 100),
+    startup_sizes=(3, 30, 100),
+    lockstep_big: int = 100,
+    scale_pack: int = 10,
+) -> dict:
     out: dict = {"machine": machine(), "runs": runs}
     log("3 vehicles, lockstep, through the launcher ...")
     sil3 = [sil_once(3) for _ in range(runs)]
@@ -369,12 +456,16 @@ def run(runs: int = 5, sizes=(1, 3, 10, 30), rt_sizes=(3, 10, 20), rt_duration_s
     for n in rt_sizes:
         log(f"{n} vehicles, realtime {rt_duration_s:g} s ...")
         rs = [realtime_once(n, rt_duration_s) for _ in range(runs)]
-        out["realtime_by_n"][str(n)] = {k: _median([r[k] for r in rs]) for k in ("p50_ms", "p99_ms", "max_ms", "missed_share")}
+        out["realtime_by_n"][str(n)] = {
+            k: _median([r[k] for r in rs]) for k in ("p50_ms", "p99_ms", "max_ms", "missed_share")
+        }
         out["realtime_by_n"][str(n)]["worst_missed_share"] = max(r["missed_share"] for r in rs)
     log(f"3 vehicles, realtime {rt_duration_s:g} s, 10,000 commands at the leader ...")
     rs = [realtime_once(3, rt_duration_s, flood=10_000) for _ in range(runs)]
-    out["realtime_flood_3"] = {k: _median([r[k] for r in rs]) for k in ("p50_ms", "p99_ms", "max_ms", "missed_share",
-                                                                          "commands_sent", "commands_handled")}
+    out["realtime_flood_3"] = {
+        k: _median([r[k] for r in rs])
+        for k in ("p50_ms", "p99_ms", "max_ms", "missed_share", "commands_sent", "commands_handled")
+    }
     out["realtime_flood_3"]["worst_missed_share"] = max(r["missed_share"] for r in rs)
     # Fleets at scale: one run each (a 100-vehicle realtime flight takes most of a minute).
     out["host_speed"]["fleets_at_scale"] = host_speed()
@@ -389,8 +480,9 @@ def run(runs: int = 5, sizes=(1, 3, 10, 30), rt_sizes=(3, 10, 20), rt_duration_s
         if scale_pack:
             k = -(-lockstep_big // len(lanes.usable_cpus()))  # a pack per CPU: the fewest processes
             log(f"{lockstep_big} vehicles, lockstep {rt_duration_s:g} s, in packs of {k} ...")
-            out["lockstep_big_packed"] = dict(at_scale_once(lockstep_big, rt_duration_s, realtime=False, pack=k),
-                                              vehicles=lockstep_big)
+            out["lockstep_big_packed"] = dict(
+                at_scale_once(lockstep_big, rt_duration_s, realtime=False, pack=k), vehicles=lockstep_big
+            )
     out["realtime_at_scale"], out["realtime_at_scale_packed"] = {}, {}
     for n in scale_sizes:
         log(f"{n} vehicles, realtime {rt_duration_s:g} s, warm-started ...")
@@ -421,61 +513,96 @@ def run(runs: int = 5, sizes=(1, 3, 10, 30), rt_sizes=(3, 10, 20), rt_duration_s
 
 
 def table(r: dict) -> str:
-    lines = [f"machine: {machine_line(r['machine'])}", "",
-             f"medians of {r['runs']} runs", "",
-             "| figure | value |", "| --- | --- |",
-             f"| rtf_3: 3 vehicles, 20 s lockstep, flight loop | {r['rtf_3']:.1f}x real time ({r['loop_s_3']:.3f} s) |",
-             f"| the whole command, start-up included | {r['command_s_3']:.2f} s |",
-             f"| floor_rtf_3: same FDMs and laws, one process, no sockets | {r['floor_rtf_3']:.1f}x |",
-             f"| SIL time / floor time | {r['sil_over_floor']:.2f} |"]
+    lines = [
+        f"machine: {machine_line(r['machine'])}",
+        "",
+        f"medians of {r['runs']} runs",
+        "",
+        "| figure | value |",
+        "| --- | --- |",
+        f"| rtf_3: 3 vehicles, 20 s lockstep, flight loop | {r['rtf_3']:.1f}x real time ({r['loop_s_3']:.3f} s) |",
+        f"| the whole command, start-up included | {r['command_s_3']:.2f} s |",
+        f"| floor_rtf_3: same FDMs and laws, one process, no sockets | {r['floor_rtf_3']:.1f}x |",
+        f"| SIL time / floor time | {r['sil_over_floor']:.2f} |",
+    ]
     if r.get("host_speed"):
         when = " / ".join(k.replace("_", " ") for k in r["host_speed"])
-        lines.append(f"| this host's speed through the run (floor_rtf_3 at {when}) | "
-                     + " / ".join(f"{v:.1f}x" for v in r["host_speed"].values()) + " |")
+        lines.append(
+            f"| this host's speed through the run (floor_rtf_3 at {when}) | "
+            + " / ".join(f"{v:.1f}x" for v in r["host_speed"].values())
+            + " |"
+        )
     for n, v in r["rtf_by_n"].items():
         cpu = r.get("cpu_us_by_n", {}).get(n)
-        per = f" (CPU per vehicle-period: controller {cpu['controller']:.0f} us, sim {cpu['sim']:.0f} us)" if cpu else ""
+        per = (
+            f" (CPU per vehicle-period: controller {cpu['controller']:.0f} us, sim {cpu['sim']:.0f} us)" if cpu else ""
+        )
         lines.append(f"| lockstep, {n} vehicles | {v:.1f}x real time{per} |")
     for n, v in r.get("without_lanes", {}).items():
-        lines.append(f"| lockstep, {n} vehicles, without lanes (`--no-lanes`) | {v['rtf']:.1f}x real time (CPU per "
-                     f"vehicle-period: controller {v['controller']:.0f} us, sim {v['sim']:.0f} us) |")
+        lines.append(
+            f"| lockstep, {n} vehicles, without lanes (`--no-lanes`) | {v['rtf']:.1f}x real time (CPU per "
+            f"vehicle-period: controller {v['controller']:.0f} us, sim {v['sim']:.0f} us) |"
+        )
     for n, v in r["realtime_by_n"].items():
-        lines.append(f"| realtime 90 Hz, {n} vehicles: tick p50 / p99 / max | {v['p50_ms']:.2f} / {v['p99_ms']:.2f} / "
-                     f"{v['max_ms']:.2f} ms, missed {100 * v['missed_share']:.3f} % (worst run {100 * v['worst_missed_share']:.3f} %) |")
+        lines.append(
+            f"| realtime 90 Hz, {n} vehicles: tick p50 / p99 / max | {v['p50_ms']:.2f} / {v['p99_ms']:.2f} / "
+            f"{v['max_ms']:.2f} ms, missed {100 * v['missed_share']:.3f} % (worst run {100 * v['worst_missed_share']:.3f} %) |"
+        )
     if "realtime_flood_3" in r:
         v = r["realtime_flood_3"]
-        lines.append(f"| realtime 90 Hz, 3 vehicles, {v['commands_sent']:.0f} commands at the leader: tick p50 / p99 / max | "
-                     f"{v['p50_ms']:.2f} / {v['p99_ms']:.2f} / {v['max_ms']:.2f} ms, missed {100 * v['missed_share']:.3f} % "
-                     f"(worst run {100 * v['worst_missed_share']:.3f} %) |")
+        lines.append(
+            f"| realtime 90 Hz, 3 vehicles, {v['commands_sent']:.0f} commands at the leader: tick p50 / p99 / max | "
+            f"{v['p50_ms']:.2f} / {v['p99_ms']:.2f} / {v['max_ms']:.2f} ms, missed {100 * v['missed_share']:.3f} % "
+            f"(worst run {100 * v['worst_missed_share']:.3f} %) |"
+        )
     for n, v in r.get("startup_by_n", {}).items():
-        lines.append(f"| start-up, {n} vehicles: launch to GO | {v['warm_s']:.2f} s warm (its fork server's start "
-                     f"included), {v['cold_s']:.2f} s cold (`--cold-start`) |")
+        lines.append(
+            f"| start-up, {n} vehicles: launch to GO | {v['warm_s']:.2f} s warm (its fork server's start "
+            f"included), {v['cold_s']:.2f} s cold (`--cold-start`) |"
+        )
     for key in ("lockstep_big", "lockstep_big_packed"):
         if key in r:
             v = r[key]
-            lines.append(f"| lockstep, {v['vehicles']} vehicles, warm-started{_packed(v)} | {v['rtf']:.2f}x real time "
-                         f"(start-up {v['startup_s']:.2f} s{_cpu(v)}) |")
+            lines.append(
+                f"| lockstep, {v['vehicles']} vehicles, warm-started{_packed(v)} | {v['rtf']:.2f}x real time "
+                f"(start-up {v['startup_s']:.2f} s{_cpu(v)}) |"
+            )
     for key in ("realtime_at_scale", "realtime_at_scale_packed"):
         for n, v in r.get(key, {}).items():
-            lines.append(f"| realtime 90 Hz, {n} vehicles{_packed(v)}: missed / p99 lateness / crashes / leader "
-                         f"samples lost (unread at the end) | {v['missed_pct']:.2f} % / {v['p99_lateness_ms']:.1f} ms / "
-                         f"{v['crashes']} / {v['leader_samples_lost']} ({v.get('leader_samples_unread_at_end', '-')}) "
-                         f"({'holds' if v['ok'] else 'does not hold'}{_cpu(v)}) |")
+            lines.append(
+                f"| realtime 90 Hz, {n} vehicles{_packed(v)}: missed / p99 lateness / crashes / leader "
+                f"samples lost (unread at the end) | {v['missed_pct']:.2f} % / {v['p99_lateness_ms']:.1f} ms / "
+                f"{v['crashes']} / {v['leader_samples_lost']} ({v.get('leader_samples_unread_at_end', '-')}) "
+                f"({'holds' if v['ok'] else 'does not hold'}{_cpu(v)}) |"
+            )
     for v in r.get("sweep_by_workers", {}).values():
         on = f" on {v['cpus_per_worker']} CPU" if v.get("cpus_per_worker") else ""
-        lines.append(f"| sweep of {v['flights']} triangles, {v['workers']} Dask worker(s){on} | "
-                     f"{v['flights_per_s']:.2f} flights/s, CPU {v['cpu_per_flight_s']:.2f} s per flight |")
+        lines.append(
+            f"| sweep of {v['flights']} triangles, {v['workers']} Dask worker(s){on} | "
+            f"{v['flights_per_s']:.2f} flights/s, CPU {v['cpu_per_flight_s']:.2f} s per flight |"
+        )
     if "sweep_cpu_per_flight_over_floor" in r:
-        lines.append(f"| sweep, 2 workers: CPU a flight / the floor's time for the same flight | "
-                     f"{r['sweep_cpu_per_flight_over_floor']:.2f} |")
+        lines.append(
+            f"| sweep, 2 workers: CPU a flight / the floor's time for the same flight | "
+            f"{r['sweep_cpu_per_flight_over_floor']:.2f} |"
+        )
     if "sweep_speedup_2_over_1" in r:
-        lines.append(f"| sweep throughput, 2 workers / 1 (a lone worker on every CPU) | {r['sweep_speedup_2_over_1']:.2f} |")
+        lines.append(
+            f"| sweep throughput, 2 workers / 1 (a lone worker on every CPU) | {r['sweep_speedup_2_over_1']:.2f} |"
+        )
     if "sweep_speedup_2_over_1_same_cpus" in r:
-        lines.append(f"| sweep throughput, 2 workers / 1, one CPU a worker | {r['sweep_speedup_2_over_1_same_cpus']:.2f} |")
+        lines.append(
+            f"| sweep throughput, 2 workers / 1, one CPU a worker | {r['sweep_speedup_2_over_1_same_cpus']:.2f} |"
+        )
     b = r["period_breakdown_3"]
     nodes = b["per_vehicle_in_flight"]
-    lines += ["", "One control period, per vehicle, 3-vehicle lockstep flight (us; node timers are wall time):", "",
-              "| controller node | us | sim node | us |", "| --- | --- | --- | --- |"]
+    lines += [
+        "",
+        "One control period, per vehicle, 3-vehicle lockstep flight (us; node timers are wall time):",
+        "",
+        "| controller node | us | sim node | us |",
+        "| --- | --- | --- | --- |",
+    ]
     c_items = list(nodes["controller_us"].items()) + [("CPU", nodes["controller_cpu_us"])]
     s_items = list(nodes["sim_us"].items()) + [("CPU", nodes["sim_cpu_us"])]
     for i in range(max(len(c_items), len(s_items))):
@@ -508,16 +635,27 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--scale-sizes", default="40,60,100", help="realtime fleets at scale, one run each")
     p.add_argument("--startup-sizes", default="3,30,100", help="fleets whose start-up is timed, warm and cold")
     p.add_argument("--lockstep-big", type=int, default=100, help="the large lockstep fleet (0: none)")
-    p.add_argument("--scale-pack", type=int, default=10,
-                   help="the realtime fleets at scale again in packs of this many vehicles (--pack; 0: not), and "
-                        "the large lockstep fleet in a pack per CPU")
+    p.add_argument(
+        "--scale-pack",
+        type=int,
+        default=10,
+        help="the realtime fleets at scale again in packs of this many vehicles (--pack; 0: not), and "
+        "the large lockstep fleet in a pack per CPU",
+    )
     a = p.parse_args(argv)
     sizes = [int(x) for x in a.sizes.split(",") if x]
     rt = [int(x) for x in a.rt_sizes.split(",") if x]
-    r = run(a.runs, sizes, rt, a.rt_duration, sweep_flights=a.sweep_flights,
-            scale_sizes=[int(x) for x in a.scale_sizes.split(",") if x],
-            startup_sizes=[int(x) for x in a.startup_sizes.split(",") if x], lockstep_big=a.lockstep_big,
-            scale_pack=a.scale_pack)
+    r = run(
+        a.runs,
+        sizes,
+        rt,
+        a.rt_duration,
+        sweep_flights=a.sweep_flights,
+        scale_sizes=[int(x) for x in a.scale_sizes.split(",") if x],
+        startup_sizes=[int(x) for x in a.startup_sizes.split(",") if x],
+        lockstep_big=a.lockstep_big,
+        scale_pack=a.scale_pack,
+    )
     print(table(r))
     if a.json:
         Path(a.json).write_text(json.dumps(r, indent=2) + "\n")

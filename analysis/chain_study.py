@@ -22,7 +22,8 @@ import tomli_w
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from sil import launch, runfolder, scenario as scenario_mod  # noqa: E402
+from sil import launch, runfolder  # noqa: E402
+from sil import scenario as scenario_mod
 
 DEFAULT = scenario_mod.SCENARIO_DIR / "chain_six.toml"
 
@@ -38,8 +39,11 @@ def run(out: str | Path, scenario: str | Path = DEFAULT) -> dict:
         if res.returncode:
             raise RuntimeError(f"the {kind} flight failed: {res.error}")
         m = res.metrics
-        result["topologies"][kind] = {"steady_error_m": m["steady_error_m"], "settle_time_s": m["settle_time_s"],
-                                      "per_vehicle": m["per_vehicle"]}
+        result["topologies"][kind] = {
+            "steady_error_m": m["steady_error_m"],
+            "settle_time_s": m["settle_time_s"],
+            "per_vehicle": m["per_vehicle"],
+        }
     _figure(result, out / "chain_vs_star.png")
     (out / "chain_study.json").write_text(json.dumps(result, indent=2) + "\n")
     return result
@@ -77,8 +81,10 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     print(f"{'vehicle':>8} {'chain steady':>14} {'star steady':>12} {'chain peak':>11} {'star peak':>10}")
     for c, s in zip(r["topologies"]["chain"]["per_vehicle"], r["topologies"]["star"]["per_vehicle"], strict=True):
-        print(f"{c['vehicle']:>8} {1e3 * c['steady_slot_error_m']:>11.2f} mm {1e3 * s['steady_slot_error_m']:>9.2f} mm "
-              f"{c['peak_slot_error_m']:>9.3f} m {s['peak_slot_error_m']:>8.3f} m")
+        print(
+            f"{c['vehicle']:>8} {1e3 * c['steady_slot_error_m']:>11.2f} mm {1e3 * s['steady_slot_error_m']:>9.2f} mm "
+            f"{c['peak_slot_error_m']:>9.3f} m {s['peak_slot_error_m']:>8.3f} m"
+        )
     return 0
 
 

@@ -20,11 +20,11 @@ from pathlib import Path
 import numpy as np
 
 from aircraft import model as aircraft_model
-from sil import plots
 from analysis import reference
-from sil import launch, runfolder, scenario as scenario_mod
 from bridge import trajectory
 from controllers import registry
+from sil import launch, plots, runfolder
+from sil import scenario as scenario_mod
 
 BOUND_M = 0.05
 
@@ -44,15 +44,20 @@ def deviation(sil: dict, ref: dict) -> dict[int, tuple[float, float]]:
     return out
 
 
-def run(out: str | Path, scenario: str | Path | None = None, law: str = "tracking", vehicles: int | None = None,
-        wind_speed: float | None = None, sil_run: str | Path | None = None) -> dict:
+def run(
+    out: str | Path,
+    scenario: str | Path | None = None,
+    law: str = "tracking",
+    vehicles: int | None = None,
+    wind_speed: float | None = None,
+    sil_run: str | Path | None = None,
+) -> dict:
     """Compare a SIL flight with the reference; sil_run: an existing run folder to use
     (its scenario.toml decides the flight), else the SIL flies the scenario into OUT/sil."""
     out = runfolder.make(out)
     if sil_run is None:
         sil_run = out / "sil"
-        res = launch.run(scenario=scenario, law=law, vehicles=vehicles, wind_speed=wind_speed, out=sil_run,
-                         plots=False)
+        res = launch.run(scenario=scenario, law=law, vehicles=vehicles, wind_speed=wind_speed, out=sil_run, plots=False)
         if res.returncode:
             raise RuntimeError(f"the SIL flight failed: {res.error}")
     sil_run = Path(sil_run)
@@ -73,10 +78,17 @@ def run(out: str | Path, scenario: str | Path | None = None, law: str = "trackin
     ref_drag = trajectory.read_lines(drag_rows, width)
     dev_drag = deviation(sil, ref_drag)
     dev_drag_only = deviation(ref_drag, ref)
-    plots.time_response(sil, out / "time_response.png", reference=ref,
-                        title=f"Fig. 6: SIL (black) against the analytical model (blue), law {law}")
+    plots.time_response(
+        sil,
+        out / "time_response.png",
+        reference=ref,
+        title=f"Fig. 6: SIL (black) against the analytical model (blue), law {law}",
+    )
     result = {
-        "law": law, "vehicles": sc.vehicles, "wind_m_s": sc.wind.speed_m_s, "bound_m": BOUND_M,
+        "law": law,
+        "vehicles": sc.vehicles,
+        "wind_m_s": sc.wind.speed_m_s,
+        "bound_m": BOUND_M,
         "max_deviation_m": {str(v): d for v, (d, _) in dev.items()},
         "max_deviation_at_s": {str(v): t for v, (_, t) in dev.items()},
         "within_bound": all(d < BOUND_M for d, _ in dev.values()),
@@ -84,7 +96,7 @@ def run(out: str | Path, scenario: str | Path | None = None, law: str = "trackin
             "drag_m": {str(v): d for v, (d, _) in dev_drag_only.items()},
             "sil_vs_reference_with_drag_m": {str(v): d for v, (d, _) in dev_drag.items()},
             "note": "drag_m: the analytical model with and without the vehicle's drag; what remains against "
-                    "the model with drag is the 20 ms motor lag and discretisation",
+            "the model with drag is the 20 ms motor lag and discretisation",
         },
         "sil": {k: sil_metrics[k] for k in ("steady_error_m", "settle_time_s", "max_tilt_deg")},
         "reference": {k: ref_metrics[k] for k in ("steady_error_m", "settle_time_s", "max_tilt_deg")},
@@ -97,8 +109,12 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m analysis.compare", description="SIL against the analytical model.")
     p.add_argument("--out", required=True)
     p.add_argument("--scenario", default=None)
-    p.add_argument("--law", default="tracking", metavar="LAW",
-                   help=f"position law: {', '.join(registry.names())}, or module:Class (default tracking)")
+    p.add_argument(
+        "--law",
+        default="tracking",
+        metavar="LAW",
+        help=f"position law: {', '.join(registry.names())}, or module:Class (default tracking)",
+    )
     p.add_argument("--vehicles", type=int, default=None)
     a = p.parse_args(argv)
     try:
@@ -110,8 +126,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"vehicle {v}: largest SIL-reference difference {d:.4f} m at t = {r['max_deviation_at_s'][v]:.2f} s")
     att = r["attribution"]
     for v in r["max_deviation_m"]:
-        print(f"  of which drag {att['drag_m'][v]:.4f} m; against the model with drag "
-              f"{att['sil_vs_reference_with_drag_m'][v]:.4f} m (motor lag)")
+        print(
+            f"  of which drag {att['drag_m'][v]:.4f} m; against the model with drag "
+            f"{att['sil_vs_reference_with_drag_m'][v]:.4f} m (motor lag)"
+        )
     print(f"bound {BOUND_M} m: {'kept' if r['within_bound'] else 'EXCEEDED'} -> {a.out}")
     return 0
 

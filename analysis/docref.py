@@ -55,7 +55,9 @@ def scenario_keys() -> str:
                 continue
             if isinstance(k.default, sk.Marker):
                 default = f"*{k.default}*"
-            elif k.type in ("table", "array of tables") or (isinstance(k.default, str) and k.table == "events.formation"):
+            elif k.type in ("table", "array of tables") or (
+                isinstance(k.default, str) and k.table == "events.formation"
+            ):
                 default = str(k.default)
             else:
                 default = f"`{_toml(k.default)}`"
@@ -82,22 +84,28 @@ def launch_options() -> str:
 def trajectory_columns() -> str:
     from bridge import trajectory
 
-    return "\n".join(_table(("column", "unit", "meaning"),
-                            ((f"`{k}`", u, m) for k, (u, m) in trajectory.COLUMN_DOCS.items())))
+    return "\n".join(
+        _table(("column", "unit", "meaning"), ((f"`{k}`", u, m) for k, (u, m) in trajectory.COLUMN_DOCS.items()))
+    )
 
 
 def metrics_keys() -> str:
     from sil import runfolder
 
-    return "\n".join(_table(("key", "unit", "meaning"),
-                            ((f"`{k}`", u, m) for k, (u, m) in runfolder.METRIC_DOCS.items())))
+    return "\n".join(
+        _table(("key", "unit", "meaning"), ((f"`{k}`", u, m) for k, (u, m) in runfolder.METRIC_DOCS.items()))
+    )
 
 
 def sweep_fields() -> str:
     from analysis import sweep_spec
 
-    return "\n".join(_table(("field", "type", "default", "meaning"),
-                            ((f"`{k}`", t, d, m) for k, (t, d, m) in sweep_spec.FIELD_DOCS.items())))
+    return "\n".join(
+        _table(
+            ("field", "type", "default", "meaning"),
+            ((f"`{k}`", t, d, m) for k, (t, d, m) in sweep_spec.FIELD_DOCS.items()),
+        )
+    )
 
 
 def _range(p) -> str:
@@ -107,23 +115,31 @@ def _range(p) -> str:
 
 
 def gcs_parameters() -> str:
-    from sil import scenario as scenario_mod
     from controllers.params import PARAM_DOCS
     from controllers.step import VehicleStep
+    from sil import scenario as scenario_mod
 
     step = VehicleStep(1, scenario_mod.from_dict({"law": "integral"}))  # the law with every gain
     table = step.params.table
-    return "\n".join(_table(("parameter", "unit", "range", "meaning"),
-                            ((f"`{n}`", u, _range(table[n]), m) for n, (u, m) in PARAM_DOCS.items())))
+    return "\n".join(
+        _table(
+            ("parameter", "unit", "range", "meaning"),
+            ((f"`{n}`", u, _range(table[n]), m) for n, (u, m) in PARAM_DOCS.items()),
+        )
+    )
 
 
 def mavlink_commands() -> str:
-    from nodes.gcs_protocol import COMMANDS
     from bridge.mavlink_io import mavlink2 as M
+    from nodes.gcs_protocol import COMMANDS
 
     names = {v: k for k, v in vars(M).items() if k.startswith("MAV_CMD_") and isinstance(v, int)}
-    return "\n".join(_table(("command", "parameters", "what the vehicle does"),
-                            ((f"{names[c].removeprefix('MAV_CMD_')} ({c})", p, e) for c, (p, e) in COMMANDS.items())))
+    return "\n".join(
+        _table(
+            ("command", "parameters", "what the vehicle does"),
+            ((f"{names[c].removeprefix('MAV_CMD_')} ({c})", p, e) for c, (p, e) in COMMANDS.items()),
+        )
+    )
 
 
 def mavlink_messages() -> str:
@@ -142,8 +158,10 @@ def bench_figures() -> str:
     from analysis import bench
 
     r = json.loads((DOCS / "bench.json").read_text())
-    return ("Measured by `python -m bridge.bench --json docs/bench.json` (the full bench); regenerate this "
-            "table with `python -m analysis.docref`.\n\n" + bench.table(r))
+    return (
+        "Measured by `python -m bridge.bench --json docs/bench.json` (the full bench); regenerate this "
+        "table with `python -m analysis.docref`.\n\n" + bench.table(r)
+    )
 
 
 BLOCKS = {  # name -> (guide, renderer)
@@ -160,8 +178,14 @@ BLOCKS = {  # name -> (guide, renderer)
 
 
 def _pattern(name: str) -> re.Pattern:
-    return re.compile(r"(<!-- BEGIN generated: " + re.escape(name) + r"\b[^>]*-->\n)(.*?)(<!-- END generated: "
-                      + re.escape(name) + r" -->)", re.S)
+    return re.compile(
+        r"(<!-- BEGIN generated: "
+        + re.escape(name)
+        + r"\b[^>]*-->\n)(.*?)(<!-- END generated: "
+        + re.escape(name)
+        + r" -->)",
+        re.S,
+    )
 
 
 def update(docs: Path = DOCS, check: bool = False) -> list[str]:
@@ -177,7 +201,7 @@ def update(docs: Path = DOCS, check: bool = False) -> list[str]:
         body = render().rstrip("\n") + "\n"
         if m.group(2) != body:
             stale.append(name)
-            text = text[:m.start(2)] + body + text[m.end(2):]
+            text = text[: m.start(2)] + body + text[m.end(2) :]
         texts[path] = text
     if not check:
         for path, text in texts.items():

@@ -25,15 +25,15 @@ from pathlib import Path
 import numpy as np
 
 from aircraft import model as aircraft_model
-from sil import metrics
 from bridge import frames, trajectory
-from sil import runfolder, scenario as scenario_mod
 from controllers import registry
 from controllers.allocation import gamma_matrix
 from controllers.cascade import LawFailure, tilt_deg
-from controllers.law import VehicleState
 from controllers.fleet_loop import FleetLoop
+from controllers.law import VehicleState
 from controllers.step import VehicleStep
+from sil import metrics, runfolder
+from sil import scenario as scenario_mod
 
 MAX_STEP_S = 0.002
 
@@ -123,24 +123,30 @@ def fly(sc: scenario_mod.Scenario, drag: bool = False, rows: list | None = None)
     period = 1.0 / sc.control_rate_hz
     sub = math.ceil(period / MAX_STEP_S - 1e-9)
     h = period / sub
-    bodies = RigidBodies(np.array([m.mass_kg for m in models]), np.array([m.inertia_kgm2 for m in models]),
-                         models[0].world.g0_m_s2,
-                         drag_area=np.array([m.drag_area_m2 for m in models]) if drag else 0.0,
-                         wind_enu=np.array(sc.wind.velocity_enu()))
+    bodies = RigidBodies(
+        np.array([m.mass_kg for m in models]),
+        np.array([m.inertia_kgm2 for m in models]),
+        models[0].world.g0_m_s2,
+        drag_area=np.array([m.drag_area_m2 for m in models]) if drag else 0.0,
+        wind_enu=np.array(sc.wind.velocity_enu()),
+    )
     steps = [VehicleStep(i + 1, sc, models[i], motor_tau_s=0.0) for i in range(n)]  # this model has no motor lag
     # Vehicles of one airframe share one throttles -> wrench product (numpy does the same
     # arithmetic for a fleet of one airframe as for one vehicle at a time).
     groups = {}
     for i, m in enumerate(models):
         groups.setdefault(m.name, []).append(i)
-    group_mats = [(np.array(idx), gamma_matrix(models[idx[0]]).T * models[idx[0]].kf_n, len(models[idx[0]].rotors))
-                  for idx in groups.values()]
+    group_mats = [
+        (np.array(idx), gamma_matrix(models[idx[0]]).T * models[idx[0]].kf_n, len(models[idx[0]].rotors))
+        for idx in groups.values()
+    ]
     formation = sc.formation_model
     loop = FleetLoop(sc, steps)
     x = _initial_state(sc, n)
     # motor failures: (period from which the rotor gives nothing, vehicle index, rotor index)
-    failures = [(round(at * sc.control_rate_hz), i, rotor - 1)
-                for i in range(n) for at, rotor in sc.motor_failures_for(i + 1)]
+    failures = [
+        (round(at * sc.control_rate_hz), i, rotor - 1) for i in range(n) for at, rotor in sc.motor_failures_for(i + 1)
+    ]
     ts, ia = [], []
     tilt_max, f_min, f_max = 0.0, math.inf, -math.inf
     for k in range(sc.periods + 1):
@@ -148,13 +154,20 @@ def fly(sc: scenario_mod.Scenario, drag: bool = False, rows: list | None = None)
         R = quat_to_matrix(x[:, 6:10])
         throttles = np.zeros((n, width))
         total_err = 0.0
-        states = [VehicleState(t, tuple(x[i, 0:3].tolist()), tuple(x[i, 3:6].tolist()),
-                               tuple(tuple(float(c) for c in row) for row in R[i]), tuple(x[i, 10:13].tolist()))
-                  for i in range(n)]
+        states = [
+            VehicleState(
+                t,
+                tuple(x[i, 0:3].tolist()),
+                tuple(x[i, 3:6].tolist()),
+                tuple(tuple(float(c) for c in row) for row in R[i]),
+                tuple(x[i, 10:13].tolist()),
+            )
+            for i in range(n)
+        ]
         for i, res in enumerate(loop.update(t, states)):  # hears as the SIL does (controllers/fleet_loop.py)
             s = states[i]
             out = res.output
-            throttles[i, :len(out.throttles)] = out.throttles
+            throttles[i, : len(out.throttles)] = out.throttles
             err = math.dist(formation.desired(i + 1, t), s.r)
             total_err += err
             tilt_max = max(tilt_max, tilt_deg(s.R))
@@ -176,22 +189,32 @@ def fly(sc: scenario_mod.Scenario, drag: bool = False, rows: list | None = None)
     t_arr, ia_arr = np.array(ts), np.array(ia)
     m = metrics.summary(t_arr, ia_arr, sc.settle_band_m, sc.steady_window_s)
     gains = steps[0].cascade.gains
-    m.update({
-        "law": sc.law, "vehicles": n, "airframes": list(sc.airframes), "duration_s": sc.duration_s,
-        "gains": gains.as_dict() if gains is not None else None,
-        "max_tilt_deg": tilt_max, "thrust_min_n": f_min, "thrust_max_n": f_max,
-        "rk4_step_s": h, "control_rate_hz": sc.control_rate_hz, "model": "analytical (paper Eqs. 1-9)",
-        "drag": drag,
-        "vehicle_events": [dict(e, vehicle=st.i) for st in steps for e in st.events],
-    })
+    m.update(
+        {
+            "law": sc.law,
+            "vehicles": n,
+            "airframes": list(sc.airframes),
+            "duration_s": sc.duration_s,
+            "gains": gains.as_dict() if gains is not None else None,
+            "max_tilt_deg": tilt_max,
+            "thrust_min_n": f_min,
+            "thrust_max_n": f_max,
+            "rk4_step_s": h,
+            "control_rate_hz": sc.control_rate_hz,
+            "model": "analytical (paper Eqs. 1-9)",
+            "drag": drag,
+            "vehicle_events": [dict(e, vehicle=st.i) for st in steps for e in st.events],
+        }
+    )
     return m
 
 
 def _row(t, vehicle, s: VehicleState, out, r_d, formation, width: int) -> str:
     """A trajectory.csv line, derived the same way as the SIL's rows."""
     euler = frames.matrix_ned_to_euler(frames.attitude_enu_to_ned(s.R))
-    return trajectory.format_row(trajectory.derive((t, vehicle, *s.r, *s.v, *euler, *s.w, *out.throttles, out.f, *r_d),
-                                                   formation, width))
+    return trajectory.format_row(
+        trajectory.derive((t, vehicle, *s.r, *s.v, *euler, *s.w, *out.throttles, out.f, *r_d), formation, width)
+    )
 
 
 def ramp_lag(traj: dict, sc: scenario_mod.Scenario, window_s: float = 5.0) -> dict[int, float]:
@@ -203,23 +226,40 @@ def ramp_lag(traj: dict, sc: scenario_mod.Scenario, window_s: float = 5.0) -> di
     for v in np.unique(traj["vehicle"]).astype(int):
         sel = (traj["vehicle"] == v) & (traj["t_s"] >= t_end - window_s + 1e-9)
         along = []
-        for t, x, y, z in zip(traj["t_s"][sel], traj["x_east_m"][sel], traj["y_north_m"][sel], traj["z_up_m"][sel], strict=True):
+        for t, x, y, z in zip(
+            traj["t_s"][sel], traj["x_east_m"][sel], traj["y_north_m"][sel], traj["z_up_m"][sel], strict=True
+        ):
             d, p = f.desired(int(v), float(t)), f.leader(float(t))
             speed = math.hypot(p.v[0], p.v[1], p.v[2])
-            along.append(0.0 if speed == 0 else ((d[0] - x) * p.v[0] + (d[1] - y) * p.v[1] + (d[2] - z) * p.v[2]) / speed)
+            along.append(
+                0.0 if speed == 0 else ((d[0] - x) * p.v[0] + (d[1] - y) * p.v[1] + (d[2] - z) * p.v[2]) / speed
+            )
         lags[int(v)] = float(np.mean(along))
     return lags
 
 
-def run(out: str | Path, law: str | None = "tracking", vehicles: int | None = 3, scenario: str | Path | None = None,
-        duration_s: float | None = None, drag: bool = False, vehicle: str | None = None,
-        motor_failures=()) -> dict:
+def run(
+    out: str | Path,
+    law: str | None = "tracking",
+    vehicles: int | None = 3,
+    scenario: str | Path | None = None,
+    duration_s: float | None = None,
+    drag: bool = False,
+    vehicle: str | None = None,
+    motor_failures=(),
+) -> dict:
     """Fly the reference, write out/metrics.json and out/trajectory.csv; return the metrics.
     law, vehicles and vehicle (the fleet's airframe) override the scenario's when given;
     motor_failures ("V:R@T" or (V, R, T)) add to its events."""
     sc = scenario_mod.load(scenario or scenario_mod.DEFAULT_SCENARIO)
-    sc = scenario_mod.with_overrides(sc, duration_s=duration_s, law=law, vehicles=vehicles, vehicle=vehicle,
-                                     motor_failures=scenario_mod.motor_failure_options(motor_failures))
+    sc = scenario_mod.with_overrides(
+        sc,
+        duration_s=duration_s,
+        law=law,
+        vehicles=vehicles,
+        vehicle=vehicle,
+        motor_failures=scenario_mod.motor_failure_options(motor_failures),
+    )
     out = runfolder.make(out)
     rows: list[str] = []
     m = fly(sc, rows=rows, drag=drag)
@@ -229,14 +269,19 @@ def run(out: str | Path, law: str | None = "tracking", vehicles: int | None = 3,
     m["per_vehicle"] = metrics.slot_errors(traj, sc.steady_window_s)
     events = m.pop("vehicle_events")
     m["events"] = runfolder.fleet_events(events, sc)
-    injected = [{"motor_failures": [{"t_s": at, "rotor": r} for at, r in sc.motor_failures_for(i)]}
-                for i in range(1, sc.vehicles + 1)]
+    injected = [
+        {"motor_failures": [{"t_s": at, "rotor": r} for at, r in sc.motor_failures_for(i)]}
+        for i in range(1, sc.vehicles + 1)
+    ]
     heard = [{"events": [e for e in events if e["vehicle"] == i]} for i in range(1, sc.vehicles + 1)]
-    m["motor_failures"] = [runfolder.after_failure(f, traj, sc.settle_band_m)
-                           for f in runfolder.motor_failures(injected, heard)]
+    m["motor_failures"] = [
+        runfolder.after_failure(f, traj, sc.settle_band_m) for f in runfolder.motor_failures(injected, heard)
+    ]
     m["crashes"] = [e for e in m["events"] if e["event"] == "crash"] + runfolder.collisions(traj, sc)
-    m["checks"] = [{"name": n, "text": txt, "ok": ok} for n, txt, ok in runfolder.check(dict(m, flown_s=sc.duration_s,
-                                                                                         link_loss_total=0), sc.expect)]
+    m["checks"] = [
+        {"name": n, "text": txt, "ok": ok}
+        for n, txt, ok in runfolder.check(dict(m, flown_s=sc.duration_s, link_loss_total=0), sc.expect)
+    ]
     m["ramp_lag_m"] = {str(k): v for k, v in ramp_lag(traj, sc).items()}
     g = m["gains"]
     speed = math.hypot(*sc.formation_model.leader(0.0).v)
@@ -247,16 +292,29 @@ def run(out: str | Path, law: str | None = "tracking", vehicles: int | None = 3,
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m analysis.reference", description=__doc__.splitlines()[0])
-    p.add_argument("--law", default=None, metavar="LAW",
-                   help=f"position law: {', '.join(registry.names())}, or module:Class (default: the scenario's)")
+    p.add_argument(
+        "--law",
+        default=None,
+        metavar="LAW",
+        help=f"position law: {', '.join(registry.names())}, or module:Class (default: the scenario's)",
+    )
     p.add_argument("--vehicles", type=int, default=None, help="fleet size (default: the scenario's)")
-    p.add_argument("--vehicle", default=None, metavar="AIRFRAME",
-                   help=f"airframe of the whole fleet: {', '.join(aircraft_model.airframes())} (default: the scenario's)")
+    p.add_argument(
+        "--vehicle",
+        default=None,
+        metavar="AIRFRAME",
+        help=f"airframe of the whole fleet: {', '.join(aircraft_model.airframes())} (default: the scenario's)",
+    )
     p.add_argument("--scenario", default=None, help="scenario TOML (default: the paper's triangle)")
     p.add_argument("--duration", type=float, default=None, help="flight time, s")
     p.add_argument("--drag", action="store_true", help="add the vehicle's isotropic drag (and the scenario's wind)")
-    p.add_argument("--motor-failure", action="append", default=[], metavar="V:R@T",
-                   help="vehicle V's rotor R gives no thrust from T s on (at once: this model has no motor lag)")
+    p.add_argument(
+        "--motor-failure",
+        action="append",
+        default=[],
+        metavar="V:R@T",
+        help="vehicle V's rotor R gives no thrust from T s on (at once: this model has no motor lag)",
+    )
     p.add_argument("--out", required=True, help="output folder")
     a = p.parse_args(argv)
     try:
@@ -268,9 +326,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 1
     settle = "never" if m["settle_time_s"] is None else f"{m['settle_time_s']:.2f} s"
-    print(f"law={m['law']} vehicles={m['vehicles']} steady_error={m['steady_error_m']:.4f} m "
-          f"settle_time={settle} max_tilt={m['max_tilt_deg']:.1f} deg "
-          f"thrust=[{m['thrust_min_n']:.1f}, {m['thrust_max_n']:.1f}] N -> {a.out}")
+    print(
+        f"law={m['law']} vehicles={m['vehicles']} steady_error={m['steady_error_m']:.4f} m "
+        f"settle_time={settle} max_tilt={m['max_tilt_deg']:.1f} deg "
+        f"thrust=[{m['thrust_min_n']:.1f}, {m['thrust_max_n']:.1f}] N -> {a.out}"
+    )
     return 0
 
 

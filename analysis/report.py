@@ -20,8 +20,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from analysis import animate, compare, reference, sysid, wind_study
-from sil import launch
 from controllers.registry import PROJECT_LAWS as LAWS
+from sil import launch
 
 
 def _fmt_settle(v) -> str:
@@ -45,47 +45,75 @@ def run(docs: str | Path = "docs", work: str | Path | None = None, figures: bool
     est = sysid.run()
     tab = sysid.table(est)
     (docs / "sysid.json").write_text(json.dumps(tab, indent=2) + "\n")
-    md += ["## Table 1 identified through the SIL (`python -m analysis.sysid`)", "",
-           "| parameter | Table 1 | identified | error |", "| --- | --- | --- | --- |"]
-    md += [f"| {k} ({r['unit']}) | {r['table1']:.4f} | {r['estimate']:.4f} | {100 * r['rel_error']:+.2f} % |"
-           for k, r in tab.items()]
-    md += ["", f"Motor lag found in the data: time constant {1e3 * est['motor_tau_s']:.1f} ms "
-           f"(the model's is 20 ms), delay {1e3 * est['motor_delay_s']:.1f} ms.", ""]
+    md += [
+        "## Table 1 identified through the SIL (`python -m analysis.sysid`)",
+        "",
+        "| parameter | Table 1 | identified | error |",
+        "| --- | --- | --- | --- |",
+    ]
+    md += [
+        f"| {k} ({r['unit']}) | {r['table1']:.4f} | {r['estimate']:.4f} | {100 * r['rel_error']:+.2f} % |"
+        for k, r in tab.items()
+    ]
+    md += [
+        "",
+        f"Motor lag found in the data: time constant {1e3 * est['motor_tau_s']:.1f} ms "
+        f"(the model's is 20 ms), delay {1e3 * est['motor_delay_s']:.1f} ms.",
+        "",
+    ]
 
-    md += ["## The paper's triangle, 20 s", "",
-           "| law | model | settle time (I_a < 0.05 m) | steady error (max I_a, last 5 s) | max tilt | link loss |",
-           "| --- | --- | --- | --- | --- | --- |",
-           "| (the paper) | X-Plane SIL and MATLAB | < 5 s | < 0.02 m | <= 30 deg | none |"]
+    md += [
+        "## The paper's triangle, 20 s",
+        "",
+        "| law | model | settle time (I_a < 0.05 m) | steady error (max I_a, last 5 s) | max tilt | link loss |",
+        "| --- | --- | --- | --- | --- | --- |",
+        "| (the paper) | X-Plane SIL and MATLAB | < 5 s | < 0.02 m | <= 30 deg | none |",
+    ]
     lag_note = ""
     for law in LAWS:
         ref = reference.run(work / f"reference-{law}", law=law)
-        md.append(f"| `{law}` | analytical | {_fmt_settle(ref['settle_time_s'])} | {_fmt_m(ref['steady_error_m'])} "
-                  f"| {ref['max_tilt_deg']:.1f} deg | - |")
+        md.append(
+            f"| `{law}` | analytical | {_fmt_settle(ref['settle_time_s'])} | {_fmt_m(ref['steady_error_m'])} "
+            f"| {ref['max_tilt_deg']:.1f} deg | - |"
+        )
         sil = launch.run(law=law, out=work / f"sil-{law}", plots=figures and law == "tracking")
         m = sil.metrics
-        md.append(f"| `{law}` | SIL | {_fmt_settle(m['settle_time_s'])} | {_fmt_m(m['steady_error_m'])} "
-                  f"| {m['max_tilt_deg']:.1f} deg | {m['link_loss_total']} |")
+        md.append(
+            f"| `{law}` | SIL | {_fmt_settle(m['settle_time_s'])} | {_fmt_m(m['steady_error_m'])} "
+            f"| {m['max_tilt_deg']:.1f} deg | {m['link_loss_total']} |"
+        )
         if law == "paper":
             lag = ref["ramp_lag_m"]
-            lag_note = (f"`paper` law ramp lag behind the slot (analytical): {lag['1']:.4f} m, {lag['2']:.4f} m, "
-                        f"{lag['3']:.4f} m; predicted k4 lambda / k3 = {ref['ramp_lag_predicted_m']:.4f} m for "
-                        "the leader, twice that for the followers, which follow the lagging leader.")
+            lag_note = (
+                f"`paper` law ramp lag behind the slot (analytical): {lag['1']:.4f} m, {lag['2']:.4f} m, "
+                f"{lag['3']:.4f} m; predicted k4 lambda / k3 = {ref['ramp_lag_predicted_m']:.4f} m for "
+                "the leader, twice that for the followers, which follow the lagging leader."
+            )
     md += ["", lag_note]
     if figures:
-        for name, target in (("time_response.png", "fig6_time_response.png"), ("xy.png", "fig7_xy.png"),
-                             ("formation_error.png", "formation_error.png")):
+        for name, target in (
+            ("time_response.png", "fig6_time_response.png"),
+            ("xy.png", "fig7_xy.png"),
+            ("formation_error.png", "formation_error.png"),
+        ):
             shutil.copy(work / "sil-tracking" / name, docs / target)
 
     cmp = compare.run(work / "compare", sil_run=work / "sil-tracking")  # the flight flown above
     if figures:
         shutil.copy(work / "compare" / "time_response.png", docs / "fig6_sil_vs_reference.png")
     (docs / "comparison.json").write_text(json.dumps(cmp, indent=2) + "\n")
-    md += ["", "## SIL against the analytical model (`python -m analysis.compare`)", "",
-           "| vehicle | largest difference | of which drag | SIL vs model with drag (motor lag) |",
-           "| --- | --- | --- | --- |"]
+    md += [
+        "",
+        "## SIL against the analytical model (`python -m analysis.compare`)",
+        "",
+        "| vehicle | largest difference | of which drag | SIL vs model with drag (motor lag) |",
+        "| --- | --- | --- | --- |",
+    ]
     att = cmp["attribution"]
-    md += [f"| {v} | {d:.4f} m | {att['drag_m'][v]:.4f} m | {att['sil_vs_reference_with_drag_m'][v]:.4f} m |"
-           for v, d in cmp["max_deviation_m"].items()]
+    md += [
+        f"| {v} | {d:.4f} m | {att['drag_m'][v]:.4f} m | {att['sil_vs_reference_with_drag_m'][v]:.4f} m |"
+        for v, d in cmp["max_deviation_m"].items()
+    ]
     md += ["", f"Bound {compare.BOUND_M} m: {'kept' if cmp['within_bound'] else 'EXCEEDED'}.", ""]
 
     ws = wind_study.run(work / "wind", speeds=(0.0, 2.0, 4.0))
@@ -93,12 +121,20 @@ def run(docs: str | Path = "docs", work: str | Path | None = None, figures: bool
         shutil.copy(work / "wind" / "fig8.png", docs / "fig8_wind.png")
     (docs / "wind_study.json").write_text(json.dumps(ws, indent=2) + "\n")
     speeds = list(next(iter(ws["laws"].values())))
-    md += ["## Wind from the north (`python -m analysis.wind_study --speeds 0,2,4`)", "",
-           "| law | " + " | ".join(f"{v} m/s: steady error / settle" for v in speeds) + " |",
-           "| --- |" + " --- |" * len(speeds)]
+    md += [
+        "## Wind from the north (`python -m analysis.wind_study --speeds 0,2,4`)",
+        "",
+        "| law | " + " | ".join(f"{v} m/s: steady error / settle" for v in speeds) + " |",
+        "| --- |" + " --- |" * len(speeds),
+    ]
     for law, rows in ws["laws"].items():
-        md.append(f"| `{law}` | " + " | ".join(f"{_fmt_m(rows[v]['steady_error_m'])} / {_fmt_settle(rows[v]['settle_time_s'])}"
-                                            for v in speeds) + " |")
+        md.append(
+            f"| `{law}` | "
+            + " | ".join(
+                f"{_fmt_m(rows[v]['steady_error_m'])} / {_fmt_settle(rows[v]['settle_time_s'])}" for v in speeds
+            )
+            + " |"
+        )
     md.append("")
 
     if figures:
@@ -138,9 +174,12 @@ def check(docs: str | Path = "docs") -> list[str]:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m analysis.report", description="Regenerate the paper's results.")
     p.add_argument("--docs", default="docs", help="where the figures and results.md go")
-    p.add_argument("--check", action="store_true",
-                   help="change nothing: fly the report afresh and exit 1 if docs/results.md or docs/paper.md's "
-                        "tables are not what the code gives")
+    p.add_argument(
+        "--check",
+        action="store_true",
+        help="change nothing: fly the report afresh and exit 1 if docs/results.md or docs/paper.md's "
+        "tables are not what the code gives",
+    )
     a = p.parse_args(argv)
     if a.check:
         problems = check(a.docs)

@@ -88,9 +88,12 @@ def write_csv(path: Path, fields: list[str], rows: list[dict]) -> None:
         w.writerow(cols)
         for r in rows:
             values = dict(r["values"])
-            w.writerow([values.get(f, "") for f in fields] + [r["seed"]]
-                       + ["" if r["metrics"].get(k) is None else r["metrics"][k] for k in metric_cols]
-                       + [_seconds(r["wall_s"]), _seconds(r["cpu_s"]), r.get("worker", ""), r["error"]])
+            w.writerow(
+                [values.get(f, "") for f in fields]
+                + [r["seed"]]
+                + ["" if r["metrics"].get(k) is None else r["metrics"][k] for k in metric_cols]
+                + [_seconds(r["wall_s"]), _seconds(r["cpu_s"]), r.get("worker", ""), r["error"]]
+            )
     tmp.replace(path)
 
 
@@ -121,8 +124,16 @@ class Progress:
             print(file=self.stream)
 
 
-def run(sweep_file, out: str | Path, *, workers: int | None = None, scheduler: str | None = None,
-        keep: bool = False, quiet: bool = False, cpus_per_worker: int | None = None) -> dict:
+def run(
+    sweep_file,
+    out: str | Path,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    keep: bool = False,
+    quiet: bool = False,
+    cpus_per_worker: int | None = None,
+) -> dict:
     """Fly a sweep (a sweep file, or a sweep_spec.Sweep) into DIR, resuming what is there; the summary.
 
     On the local cluster, `workers` share out the usable CPUs, or get `cpus_per_worker` each
@@ -142,12 +153,19 @@ def run(sweep_file, out: str | Path, *, workers: int | None = None, scheduler: s
     if meta.exists():
         old = json.loads(meta.read_text())
         if old.get("fingerprint") != sw.fingerprint:
-            raise sweep_spec.SweepError(f"{out} holds another sweep (made from {old.get('sweep_file')}); the sweep "
-                                        "file or its scenario has changed since. Use a new --out, or delete it")
+            raise sweep_spec.SweepError(
+                f"{out} holds another sweep (made from {old.get('sweep_file')}); the sweep "
+                "file or its scenario has changed since. Use a new --out, or delete it"
+            )
     else:
         source = "a sweep table" if isinstance(sweep_file, sweep_spec.Sweep) else str(Path(sweep_file).resolve())
-        meta.write_text(json.dumps({"fingerprint": sw.fingerprint, "sweep_file": source,
-                                    "fields": sw.fields, "points": len(points)}, indent=2) + "\n")
+        meta.write_text(
+            json.dumps(
+                {"fingerprint": sw.fingerprint, "sweep_file": source, "fields": sw.fields, "points": len(points)},
+                indent=2,
+            )
+            + "\n"
+        )
     jsonl = out / "results.jsonl"
     rows = _rows(jsonl)
     done = {r["key"] for r in rows}
@@ -174,17 +192,21 @@ def _placement(workers: int | None, cpus_per_worker: int | None, scheduler: str 
         raise sweep_spec.SweepError(f"--cpus-per-worker must be 1 or more, got {cpus_per_worker}")
     if scheduler:
         if workers is not None or cpus_per_worker is not None:
-            raise sweep_spec.SweepError("--workers and --cpus-per-worker are for the local cluster; with --scheduler "
-                                        "the cluster's own workers fly (dask worker --nthreads, taskset)")
+            raise sweep_spec.SweepError(
+                "--workers and --cpus-per-worker are for the local cluster; with --scheduler "
+                "the cluster's own workers fly (dask worker --nthreads, taskset)"
+            )
         return None
     cpus = sorted(os.sched_getaffinity(0))
     n = workers or max(1, len(cpus) // (cpus_per_worker or 1))  # as many workers as the CPUs hold
     if cpus_per_worker is None:
         return n, max(1, len(cpus) // n), cpus
     if n * cpus_per_worker > len(cpus):
-        raise sweep_spec.SweepError(f"{n} worker{'s' if n != 1 else ''} x {cpus_per_worker} CPUs each need "
-                                    f"{n * cpus_per_worker} CPUs; "
-                                    f"this process may use {len(cpus)} (CPUs {', '.join(map(str, cpus))})")
+        raise sweep_spec.SweepError(
+            f"{n} worker{'s' if n != 1 else ''} x {cpus_per_worker} CPUs each need "
+            f"{n * cpus_per_worker} CPUs; "
+            f"this process may use {len(cpus)} (CPUs {', '.join(map(str, cpus))})"
+        )
     return n, cpus_per_worker, cpus
 
 
@@ -196,8 +218,10 @@ def _shared_cpus_note(placement) -> str | None:
     n, _, cpus = placement
     if n <= len(cpus):
         return None
-    return (f"note: {n} workers on {len(cpus)} CPU{'s' if len(cpus) != 1 else ''}: some workers share a CPU and "
-            "the flights on a shared CPU take turns")
+    return (
+        f"note: {n} workers on {len(cpus)} CPU{'s' if len(cpus) != 1 else ''}: some workers share a CPU and "
+        "the flights on a shared CPU take turns"
+    )
 
 
 def _fly(sw, todo, out: Path, jsonl: Path, rows: list[dict], *, placement, scheduler, keep, progress) -> None:
@@ -214,14 +238,30 @@ def _fly(sw, todo, out: Path, jsonl: Path, rows: list[dict], *, placement, sched
     else:
         n, per_worker, cpus = placement
         with dask.config.set(QUIET_WORKERS):  # the workers take the configuration they start with
-            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                   dashboard_address=None, silence_logs=logging.ERROR)
+            cluster = LocalCluster(
+                n_workers=n,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address=None,
+                silence_logs=logging.ERROR,
+            )
         client = Client(cluster)
     futures, lost = [], False
     try:
-        tasks = [{"key": p.key, "values": [list(v) for v in p.values], "seed": p.seed,
-                  "scenario": sw.scenario_dict(p), "out": str(out / "flights" / p.key), "keep": keep,
-                  "cpus_per_worker": per_worker, "cpus": cpus} for p in todo]
+        tasks = [
+            {
+                "key": p.key,
+                "values": [list(v) for v in p.values],
+                "seed": p.seed,
+                "scenario": sw.scenario_dict(p),
+                "out": str(out / "flights" / p.key),
+                "keep": keep,
+                "cpus_per_worker": per_worker,
+                "cpus": cpus,
+            }
+            for p in todo
+        ]
         # one submission for all: the scheduler then sees them as one group and queues them, each
         # worker holding only what it flies (a worker that dies loses no more than that)
         futures = client.map(sweep_worker.fly_point, tasks, key=[f"flight-{t['key']}" for t in tasks], pure=False)
@@ -237,9 +277,11 @@ def _fly(sw, todo, out: Path, jsonl: Path, rows: list[dict], *, placement, sched
                 except (CancelledError, OSError) as exc:  # the scheduler, or the way to it, has gone
                     lost = True
                     why = (str(exc).splitlines() or [""])[0]
-                    raise ClusterLost(f"the cluster lost flight {task_of[fut.key]['key']} ({type(exc).__name__}: {why}); "
-                                      f"the {len(rows)} finished flights are in results.csv, and the same command "
-                                      "goes on from there") from None
+                    raise ClusterLost(
+                        f"the cluster lost flight {task_of[fut.key]['key']} ({type(exc).__name__}: {why}); "
+                        f"the {len(rows)} finished flights are in results.csv, and the same command "
+                        "goes on from there"
+                    ) from None
                 except Exception as exc:  # fly_point does not raise: a task that could not run at all
                     row = lost_row(task_of[fut.key], exc)
                 fh.write(json.dumps(row) + "\n")
@@ -272,11 +314,23 @@ def lost_row(task: dict, exc: Exception) -> dict:
     (Dask's KilledWorker), or its task could not run at all."""
     tries = getattr(exc, "allowed_failures", None)
     last = getattr(getattr(exc, "last_worker", None), "address", "")
-    why = (f"every worker that flew it died ({tries + 1} tr{'y' if tries == 0 else 'ies'}, the last {last})"
-           if tries is not None else str(exc))
-    return {"key": task["key"], "values": task["values"], "seed": task["seed"], "wall_s": None,
-            "cpu_s": None, "error": f"{type(exc).__name__}: {why}", "worker": last, "cpus": [], "fork_server": None,
-            "metrics": {}}
+    why = (
+        f"every worker that flew it died ({tries + 1} tr{'y' if tries == 0 else 'ies'}, the last {last})"
+        if tries is not None
+        else str(exc)
+    )
+    return {
+        "key": task["key"],
+        "values": task["values"],
+        "seed": task["seed"],
+        "wall_s": None,
+        "cpu_s": None,
+        "error": f"{type(exc).__name__}: {why}",
+        "worker": last,
+        "cpus": [],
+        "fork_server": None,
+        "metrics": {},
+    }
 
 
 def _stop_resource_tracker() -> None:
@@ -294,10 +348,17 @@ def _stop_resource_tracker() -> None:
 
 def summarize(fields: list[str], rows: list[dict]) -> dict:
     ok = [r for r in rows if not r["error"]]
-    out: dict = {"flights": len(rows), "failed": len(rows) - len(ok), "fields": fields, "metrics": {}, "by_field": {},
-                 "cpu_per_flight_s": _mean([r["cpu_s"] for r in rows]), "wall_per_flight_s": _mean([r["wall_s"] for r in rows]),
-                 # the workers' fork servers' start (once a worker, in no flight's cpu_s)
-                 "warm_up_cpu_s": sum(r.get("warm_up_cpu_s") or 0.0 for r in rows)}
+    out: dict = {
+        "flights": len(rows),
+        "failed": len(rows) - len(ok),
+        "fields": fields,
+        "metrics": {},
+        "by_field": {},
+        "cpu_per_flight_s": _mean([r["cpu_s"] for r in rows]),
+        "wall_per_flight_s": _mean([r["wall_s"] for r in rows]),
+        # the workers' fork servers' start (once a worker, in no flight's cpu_s)
+        "warm_up_cpu_s": sum(r.get("warm_up_cpu_s") or 0.0 for r in rows),
+    }
     # each failure's message: how many flights it ended, the most common first
     out["errors"] = dict(Counter(r["error"] for r in rows if r["error"]).most_common())
     for m in SUMMARY_METRICS:
@@ -308,8 +369,13 @@ def summarize(fields: list[str], rows: list[dict]) -> dict:
         groups: dict = {}
         for r in ok:
             groups.setdefault(json.dumps(dict(r["values"])[f]), []).append(r)
-        out["by_field"][f] = {k: {m: _mean([g["metrics"].get(m) for g in grp if isinstance(g["metrics"].get(m), (int, float))])
-                                  for m in SUMMARY_METRICS} for k, grp in groups.items()}
+        out["by_field"][f] = {
+            k: {
+                m: _mean([g["metrics"].get(m) for g in grp if isinstance(g["metrics"].get(m), (int, float))])
+                for m in SUMMARY_METRICS
+            }
+            for k, grp in groups.items()
+        }
     return out
 
 
@@ -347,8 +413,11 @@ def plot(folder: Path, fields: list[str], rows: list[dict]) -> None:
                 continue
             fig, ax = plt.subplots(figsize=(5.5, 3.8))
             for law in laws:
-                pts = sorted((dict(r["values"])[f], r["metrics"][m]) for r in ok
-                             if r["metrics"].get("law", "?") == law and isinstance(r["metrics"].get(m), (int, float)))
+                pts = sorted(
+                    (dict(r["values"])[f], r["metrics"][m])
+                    for r in ok
+                    if r["metrics"].get("law", "?") == law and isinstance(r["metrics"].get(m), (int, float))
+                )
                 if pts:
                     ax.plot([p[0] for p in pts], [p[1] for p in pts], "o", ms=4, alpha=0.7, label=law)
             ax.set_xlabel(f)
@@ -364,16 +433,25 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m analysis.sweep", description="Fly a sweep of SIL flights on Dask.")
     p.add_argument("sweep", help="sweep file (TOML)")
     p.add_argument("--out", required=True, help="folder for results.csv, summary.json, plots/ and flights/")
-    p.add_argument("--workers", type=int, default=None,
-                   help="local workers (default: one per usable CPU, or per --cpus-per-worker CPUs)")
-    p.add_argument("--cpus-per-worker", type=int, default=None,
-                   help="CPUs pinned to each local worker (default: the usable CPUs shared out among the workers)")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="local workers (default: one per usable CPU, or per --cpus-per-worker CPUs)",
+    )
+    p.add_argument(
+        "--cpus-per-worker",
+        type=int,
+        default=None,
+        help="CPUs pinned to each local worker (default: the usable CPUs shared out among the workers)",
+    )
     p.add_argument("--scheduler", default=None, help="an existing Dask scheduler, tcp://HOST:8786")
     p.add_argument("--keep", action="store_true", help="keep each flight's whole run folder")
     a = p.parse_args(argv)
     try:
-        s = run(a.sweep, a.out, workers=a.workers, scheduler=a.scheduler, keep=a.keep,
-                cpus_per_worker=a.cpus_per_worker)
+        s = run(
+            a.sweep, a.out, workers=a.workers, scheduler=a.scheduler, keep=a.keep, cpus_per_worker=a.cpus_per_worker
+        )
     except sweep_spec.SweepError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -390,8 +468,11 @@ def main(argv: list[str] | None = None) -> int:
 def closing_lines(s: dict, out: Path, errors_shown: int = 3) -> str:
     """What a finished sweep prints: flights, failures and cost, and why the most common
     failures failed (every row's error is in results.csv)."""
-    cost = (f", {s['cpu_per_flight_s']:.2f} s of CPU and {s['wall_per_flight_s']:.1f} s a flight"
-            if s.get("cpu_per_flight_s") is not None and s.get("wall_per_flight_s") is not None else "")
+    cost = (
+        f", {s['cpu_per_flight_s']:.2f} s of CPU and {s['wall_per_flight_s']:.1f} s a flight"
+        if s.get("cpu_per_flight_s") is not None and s.get("wall_per_flight_s") is not None
+        else ""
+    )
     lines = [f"{s['flights']} flights, {s['failed']} failed{cost} -> {out / 'results.csv'}"]
     errors = list(s.get("errors", {}).items())
     for text, n in errors[:errors_shown]:

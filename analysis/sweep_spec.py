@@ -43,10 +43,17 @@ FIELD_DOCS: dict[str, tuple[str, str, str]] = {
     "scenario": ("string", "required", "a scenario of runs/scenarios/ by name, or a path (relative to the sweep file)"),
     "repeats": ("integer >= 1", "1", "flights per point, with seeds seed, seed + 1, ..."),
     "seed": ("integer >= 0", "0", "the master seed: the first flight seed, and the random fields' streams"),
-    "grid": ("table of field = [values]", "none", "every combination of the listed values of dotted scenario "
-                                                  "fields (`wind.speed_m_s`, `law`, ...); not `seed`"),
-    "random": ("table", "none", "`samples = N` draws of each field: `{ uniform = [low, high] }`, "
-                                "`{ normal = [mu, sigma] }` or `{ choice = [...] }`"),
+    "grid": (
+        "table of field = [values]",
+        "none",
+        "every combination of the listed values of dotted scenario fields (`wind.speed_m_s`, `law`, ...); not `seed`",
+    ),
+    "random": (
+        "table",
+        "none",
+        "`samples = N` draws of each field: `{ uniform = [low, high] }`, "
+        "`{ normal = [mu, sigma] }` or `{ choice = [...] }`",
+    ),
     "random.samples": ("integer >= 1", "required with [random]", "how many draws"),
 }
 
@@ -85,7 +92,7 @@ class Sweep:
         out = {}
         for name, dist in self.random.items():
             rng = np.random.default_rng([self.seed, zlib.crc32(name.encode())])
-            (kind, args), = dist.items()
+            ((kind, args),) = dist.items()
             if kind == "uniform":
                 vals = rng.uniform(args[0], args[1], self.samples)
             elif kind == "normal":
@@ -130,8 +137,9 @@ class Sweep:
                 scenario_mod.from_dict(self.scenario_dict(p), "sweep")
             except scenario_mod.ScenarioError as exc:
                 where = ", ".join(f"{n} = {v!r}" for n, v in p.values) or "the scenario itself"
-                raise SweepError(f"the point {where} is not a scenario the SIL flies: "
-                                 f"{str(exc).removeprefix('sweep: ')}") from None
+                raise SweepError(
+                    f"the point {where} is not a scenario the SIL flies: {str(exc).removeprefix('sweep: ')}"
+                ) from None
         return pts
 
 
@@ -157,8 +165,10 @@ def from_dict(d: dict, source: str = "sweep", here: Path = Path(".")) -> Sweep:
         raise SweepError(f"{source}: scenario must name a scenario of runs/scenarios/ or a path")
     scen = _scenario_path(d["scenario"], here)
     if scen is None:
-        raise SweepError(f"{source}: scenario {d['scenario']!r} is neither a file nor one of "
-                         f"{', '.join(sorted(p.stem for p in scenario_mod.SCENARIO_DIR.glob('*.toml')))}")
+        raise SweepError(
+            f"{source}: scenario {d['scenario']!r} is neither a file nor one of "
+            f"{', '.join(sorted(p.stem for p in scenario_mod.SCENARIO_DIR.glob('*.toml')))}"
+        )
     sw = Sweep(scen)
     for key in ("repeats", "seed"):
         if key in d:
@@ -187,14 +197,17 @@ def from_dict(d: dict, source: str = "sweep", here: Path = Path(".")) -> Sweep:
             if name in sw.grid:
                 raise SweepError(f"{source}: {name!r} is both in [grid] and in [random]")
             if not isinstance(dist, dict) or len(dist) != 1 or next(iter(dist)) not in DISTRIBUTIONS:
-                raise SweepError(f"{source}: [random] {name!r} must be one of {{ uniform = [low, high] }}, "
-                                 f"{{ normal = [mu, sigma] }}, {{ choice = [...] }}; got {dist!r}")
-            (kind, args), = dist.items()
+                raise SweepError(
+                    f"{source}: [random] {name!r} must be one of {{ uniform = [low, high] }}, "
+                    f"{{ normal = [mu, sigma] }}, {{ choice = [...] }}; got {dist!r}"
+                )
+            ((kind, args),) = dist.items()
             if not isinstance(args, list) or not args:
                 raise SweepError(f"{source}: [random] {name!r} {kind} needs a list, got {args!r}")
             if kind in ("uniform", "normal"):
-                if len(args) != 2 or not all(isinstance(a, (int, float)) and not isinstance(a, bool)
-                                             and math.isfinite(a) for a in args):
+                if len(args) != 2 or not all(
+                    isinstance(a, (int, float)) and not isinstance(a, bool) and math.isfinite(a) for a in args
+                ):
                     raise SweepError(f"{source}: [random] {name!r} {kind} = [two finite numbers], got {args!r}")
                 if kind == "uniform" and not args[0] < args[1]:
                     raise SweepError(f"{source}: [random] {name!r} uniform = [low, high] with low < high, got {args!r}")
@@ -207,9 +220,18 @@ def from_dict(d: dict, source: str = "sweep", here: Path = Path(".")) -> Sweep:
         raise SweepError(f"{source}: scenario: {exc}") from None
     for name in sw.fields:
         apply(copy.deepcopy(sw._base), name, 0)  # the field exists (its values are checked per point)
-    sw.text = json.dumps({"scenario": str(scen.resolve()), "scenario_text": scen.read_text(), "repeats": sw.repeats,
-                          "seed": sw.seed, "grid": sw.grid, "random": sw.random, "samples": sw.samples},
-                         sort_keys=True)
+    sw.text = json.dumps(
+        {
+            "scenario": str(scen.resolve()),
+            "scenario_text": scen.read_text(),
+            "repeats": sw.repeats,
+            "seed": sw.seed,
+            "grid": sw.grid,
+            "random": sw.random,
+            "samples": sw.samples,
+        },
+        sort_keys=True,
+    )
     return sw
 
 

@@ -59,8 +59,9 @@ def fly_point(task: dict) -> dict:
     The row's cpu_s is every process of the flight: this worker's own CPU while it flew (the
     launcher's work), and its nodes'. The fork server's own start, once a worker, is not a
     flight's: the first flight's row gives it as warm_up_cpu_s."""
-    from sil import launch
     import tomli_w
+
+    from sil import launch
 
     _pin(task.get("cpus_per_worker"), task.get("cpus"))
     pinned = sorted(os.sched_getaffinity(0))
@@ -82,8 +83,16 @@ def fly_point(task: dict) -> dict:
         # without --keep only metrics.json stays: no tlog (no metric comes from it) and no
         # trajectory.csv (its metrics come from the same values in memory) are made
         keep = bool(task.get("keep"))
-        res = launch.run(scenario=scenario, out=out, plots=False, quiet=True, spawner=spawner,
-                         pack=_pack_size(scenario, bool(task.get("cpus_per_worker"))), tlog=keep, trajectory=keep)
+        res = launch.run(
+            scenario=scenario,
+            out=out,
+            plots=False,
+            quiet=True,
+            spawner=spawner,
+            pack=_pack_size(scenario, bool(task.get("cpus_per_worker"))),
+            tlog=keep,
+            trajectory=keep,
+        )
         metrics, error = res.metrics, res.error
         if error is None and res.returncode:
             error = f"the flight exited {res.returncode}"
@@ -98,8 +107,17 @@ def fly_point(task: dict) -> dict:
         for p in out.iterdir():
             if p.name != "metrics.json":
                 shutil.rmtree(p) if p.is_dir() else p.unlink()
-    row = {"key": task["key"], "values": task["values"], "seed": task["seed"], "wall_s": wall, "cpu_s": cpu,
-           "error": error or "", "worker": _worker_address(), "cpus": pinned, "fork_server": server}
+    row = {
+        "key": task["key"],
+        "values": task["values"],
+        "seed": task["seed"],
+        "wall_s": wall,
+        "cpu_s": cpu,
+        "error": error or "",
+        "worker": _worker_address(),
+        "cpus": pinned,
+        "fork_server": server,
+    }
     if warm_up is not None:
         row["warm_up_cpu_s"] = warm_up
     row["metrics"] = {k: v for k, v in metrics.items() if _scalar(v) and k not in ("wall_s", "error", "seed")}

@@ -42,11 +42,11 @@ import numpy as np
 
 from aircraft import model as aircraft_model
 from bridge import netio
-from sil.fleet import Fleet
-from nodes.simlink import SimLink
 from controllers.attitude import desired_attitude
 from controllers.cascade import VehicleController
 from controllers.law import LawInput, Reference, VehicleState
+from nodes.simlink import SimLink
+from sil.fleet import Fleet
 
 HOVER = Reference((0.0, 0.0, 2.0))  # where the identification flights hover, m ENU
 
@@ -97,11 +97,16 @@ def declared(model: aircraft_model.VehicleModel) -> dict[str, float]:
 def priors(model: aircraft_model.VehicleModel) -> aircraft_model.VehicleModel:
     """The model the hover loop flies on: kf, ktau and inertia off by PRIOR_FACTORS."""
     return dataclasses.replace(
-        model, kf_n=model.kf_n * PRIOR_FACTORS["kf"], ktau_nm=model.ktau_nm * PRIOR_FACTORS["ktau"],
-        inertia_kgm2=tuple(i * f for i, f in zip(model.inertia_kgm2, PRIOR_FACTORS["inertia"], strict=True)))
+        model,
+        kf_n=model.kf_n * PRIOR_FACTORS["kf"],
+        ktau_nm=model.ktau_nm * PRIOR_FACTORS["ktau"],
+        inertia_kgm2=tuple(i * f for i, f in zip(model.inertia_kgm2, PRIOR_FACTORS["inertia"], strict=True)),
+    )
 
 
-def fly_experiments(link: SimLink, seed: int = 1, vehicle: str = aircraft_model.DEFAULT_VEHICLE) -> dict[str, np.ndarray]:
+def fly_experiments(
+    link: SimLink, seed: int = 1, vehicle: str = aircraft_model.DEFAULT_VEHICLE
+) -> dict[str, np.ndarray]:
     """Fly phases A, B1, B2, B3 in lockstep; return per-frame data (states, commanded throttles)."""
     known = aircraft_model.load(vehicle)  # used for m, g and the rotor layout only
     n_rotors = len(known.rotors)
@@ -114,8 +119,14 @@ def fly_experiments(link: SimLink, seed: int = 1, vehicle: str = aircraft_model.
         ("A", {"rotor1": _Excitation(rng, 0.03)}),
         ("B1", {"roll": _Excitation(rng, math.radians(12))}),
         ("B2", {"pitch": _Excitation(rng, math.radians(12))}),
-        ("B3", {"yaw": _Excitation(rng, math.radians(yaw_deg), hold=(20, 60)),
-                "roll": _Excitation(rng, math.radians(6)), "pitch": _Excitation(rng, math.radians(6))}),
+        (
+            "B3",
+            {
+                "yaw": _Excitation(rng, math.radians(yaw_deg), hold=(20, 60)),
+                "roll": _Excitation(rng, math.radians(6)),
+                "pitch": _Excitation(rng, math.radians(6)),
+            },
+        ),
     ]
     n_phase = int(PHASE_S * RATE_HZ)
     rows, phase_of = [], []
@@ -140,8 +151,15 @@ def fly_experiments(link: SimLink, seed: int = 1, vehicle: str = aircraft_model.
             phase_of.append(p_index)
             k += 1
     data = np.array(rows)
-    return {"t": data[:, 0], "v": data[:, 1:4], "w": data[:, 4:7], "v3": data[:, 7], "u": data[:, 8:8 + n_rotors],
-            "phase": np.array(phase_of), "airframe": known.name}
+    return {
+        "t": data[:, 0],
+        "v": data[:, 1:4],
+        "w": data[:, 4:7],
+        "v3": data[:, 7],
+        "u": data[:, 8 : 8 + n_rotors],
+        "phase": np.array(phase_of),
+        "airframe": known.name,
+    }
 
 
 def _lagged_average(u: np.ndarray, tau: float, delay: float, period: float) -> np.ndarray:
@@ -224,14 +242,24 @@ def estimate(data: dict, model: aircraft_model.VehicleModel | None = None) -> di
     #   I1 dw1 + (I3 - I2) w2 w3 = kf u1,  I2 dw2 + (I1 - I3) w3 w1 = kf u2,
     #   I3 dw3 + (I2 - I1) w1 w2 - ktau u3 = 0
     zero = np.zeros(len(p23))
-    blocks = [(np.column_stack([dw[:, 0], -p23, p23, zero]), kf * ub[:, 1]),
-              (np.column_stack([p31, dw[:, 1], -p31, zero]), kf * ub[:, 2]),
-              (np.column_stack([-p12, p12, dw[:, 2], -ub[:, 3]]), zero)]
+    blocks = [
+        (np.column_stack([dw[:, 0], -p23, p23, zero]), kf * ub[:, 1]),
+        (np.column_stack([p31, dw[:, 1], -p31, zero]), kf * ub[:, 2]),
+        (np.column_stack([-p12, p12, dw[:, 2], -ub[:, 3]]), zero),
+    ]
     A = np.vstack([X / math.sqrt(np.mean(X**2)) for X, _ in blocks])
     b = np.concatenate([y / math.sqrt(np.mean(X**2)) for X, y in blocks])
     (i1, i2, i3, ktau), _ = _lstsq(A, b)
-    return {"kf": kf, "ktau": ktau, "I1": i1, "I2": i2, "I3": i3, "motor_tau_s": tau, "motor_delay_s": delay,
-            "samples": int(np.sum(use))}
+    return {
+        "kf": kf,
+        "ktau": ktau,
+        "I1": i1,
+        "I2": i2,
+        "I3": i3,
+        "motor_tau_s": tau,
+        "motor_delay_s": delay,
+        "samples": int(np.sum(use)),
+    }
 
 
 def _golden(f, a: float, b: float, tol: float = 1e-6) -> float:
@@ -256,8 +284,13 @@ def fly(seed: int = 1, vehicle: str = aircraft_model.DEFAULT_VEHICLE) -> dict[st
         fleet = Fleet(Path(logs))
         sock = None
         try:
-            sim = fleet.start("sim 1", "nodes.simnode", ["--port", "0", "--announce", "--lockstep", "--initial=0,0,2",
-                                                          "--airframe", vehicle], same_layout=True, batch=True)
+            sim = fleet.start(
+                "sim 1",
+                "nodes.simnode",
+                ["--port", "0", "--announce", "--lockstep", "--initial=0,0,2", "--airframe", vehicle],
+                same_layout=True,
+                batch=True,
+            )
             fleet.wait_ready([sim])
             sock = netio.udp_socket("127.0.0.1", 0)
             return fly_experiments(SimLink(sock, sim.ready, RATE_HZ, who="sysid"), seed, vehicle)
@@ -288,27 +321,42 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m analysis.sysid", description="Identify Table 1 through the SIL.")
     p.add_argument("--json", default=None, help="write the estimates here")
     p.add_argument("--seed", type=int, default=1, help="seed of the excitation signals")
-    p.add_argument("--vehicle", default=aircraft_model.DEFAULT_VEHICLE, metavar="AIRFRAME",
-                   help=f"the airframe to identify: {', '.join(aircraft_model.airframes())} (default %(default)s)")
+    p.add_argument(
+        "--vehicle",
+        default=aircraft_model.DEFAULT_VEHICLE,
+        metavar="AIRFRAME",
+        help=f"the airframe to identify: {', '.join(aircraft_model.airframes())} (default %(default)s)",
+    )
     a = p.parse_args(argv)
     if a.vehicle not in aircraft_model.airframes():
-        print(f"error: --vehicle: no airframe {a.vehicle!r} (the airframes are {', '.join(aircraft_model.airframes())})",
-              file=sys.stderr)
+        print(
+            f"error: --vehicle: no airframe {a.vehicle!r} (the airframes are {', '.join(aircraft_model.airframes())})",
+            file=sys.stderr,
+        )
         return 2
     est = run(a.seed, a.vehicle)
     tab = table(est, a.vehicle)
-    print(f"airframe {a.vehicle}" + (" (declared = the paper's Table 1)" if a.vehicle == aircraft_model.DEFAULT_VEHICLE
-                                     else ""))
+    print(
+        f"airframe {a.vehicle}"
+        + (" (declared = the paper's Table 1)" if a.vehicle == aircraft_model.DEFAULT_VEHICLE else "")
+    )
     print(f"{'':6} {'declared':>10} {'identified':>12} {'error':>8}")
     for k, row in tab.items():
-        print(f"{k:6} {row['declared']:>10.4f} {row['estimate']:>12.4f} {100 * row['rel_error']:>7.2f} %  {row['unit']}")
-    print(f"motor lag: time constant {1e3 * est['motor_tau_s']:.1f} ms, delay {1e3 * est['motor_delay_s']:.1f} ms "
-          f"({est['samples']} samples)")
+        print(
+            f"{k:6} {row['declared']:>10.4f} {row['estimate']:>12.4f} {100 * row['rel_error']:>7.2f} %  {row['unit']}"
+        )
+    print(
+        f"motor lag: time constant {1e3 * est['motor_tau_s']:.1f} ms, delay {1e3 * est['motor_delay_s']:.1f} ms "
+        f"({est['samples']} samples)"
+    )
     if a.json:
         model = aircraft_model.load(a.vehicle)
-        out = dict(tab, airframe=a.vehicle,
-                   motor_tau_s={"estimate": est["motor_tau_s"], "declared": model.motor_tau_s, "unit": "s"},
-                   motor_delay_s={"estimate": est["motor_delay_s"], "unit": "s"})
+        out = dict(
+            tab,
+            airframe=a.vehicle,
+            motor_tau_s={"estimate": est["motor_tau_s"], "declared": model.motor_tau_s, "unit": "s"},
+            motor_delay_s={"estimate": est["motor_delay_s"], "unit": "s"},
+        )
         Path(a.json).write_text(json.dumps(out, indent=2) + "\n")
     return 0
 

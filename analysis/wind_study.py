@@ -23,14 +23,21 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from analysis import sweep, sweep_spec  # noqa: E402
-from sil import scenario as scenario_mod
 from bridge import trajectory  # noqa: E402
 from controllers import registry  # noqa: E402
 from controllers.registry import PROJECT_LAWS as LAWS  # noqa: E402
+from sil import scenario as scenario_mod
 
 
-def sweep_table(speeds=(0.0, 2.0, 4.0), laws=LAWS, from_deg: float = 0.0, turbulence: str | None = None,
-                scenario: str | Path | None = None, duration_s: float | None = None, seed: int | None = None) -> dict:
+def sweep_table(
+    speeds=(0.0, 2.0, 4.0),
+    laws=LAWS,
+    from_deg: float = 0.0,
+    turbulence: str | None = None,
+    scenario: str | Path | None = None,
+    duration_s: float | None = None,
+    seed: int | None = None,
+) -> dict:
     """The study as a sweep file's table (runs/sweeps/wind_study.toml is the default one)."""
     scen = Path(scenario) if scenario else scenario_mod.DEFAULT_SCENARIO
     grid: dict = {"law": list(laws), "wind.speed_m_s": [float(v) for v in speeds], "wind.from_deg": [float(from_deg)]}
@@ -38,20 +45,32 @@ def sweep_table(speeds=(0.0, 2.0, 4.0), laws=LAWS, from_deg: float = 0.0, turbul
         grid["wind.turbulence"] = [turbulence]
     if duration_s is not None:
         grid["duration_s"] = [float(duration_s)]
-    return {"scenario": str(scen.resolve()), "seed": scenario_mod.load(scen).seed if seed is None else seed,
-            "grid": grid}
+    return {
+        "scenario": str(scen.resolve()),
+        "seed": scenario_mod.load(scen).seed if seed is None else seed,
+        "grid": grid,
+    }
 
 
-def run(out: str | Path, speeds=(0.0, 2.0, 4.0), laws=LAWS, from_deg: float = 0.0, turbulence: str | None = None,
-        scenario: str | Path | None = None, duration_s: float | None = None, seed: int | None = None,
-        workers: int | None = None) -> dict:
+def run(
+    out: str | Path,
+    speeds=(0.0, 2.0, 4.0),
+    laws=LAWS,
+    from_deg: float = 0.0,
+    turbulence: str | None = None,
+    scenario: str | Path | None = None,
+    duration_s: float | None = None,
+    seed: int | None = None,
+    workers: int | None = None,
+) -> dict:
     """Fly the study as a sweep (analysis/sweep.py) into out/ and draw Fig. 8 from its flights."""
     out = Path(out)
-    sw = sweep_spec.from_dict(sweep_table(speeds, laws, from_deg, turbulence, scenario, duration_s, seed),
-                              "wind study")
+    sw = sweep_spec.from_dict(sweep_table(speeds, laws, from_deg, turbulence, scenario, duration_s, seed), "wind study")
     sweep.run(sw, out, workers=workers, keep=True, quiet=True)
-    rows = {(dict(r["values"])["law"], dict(r["values"])["wind.speed_m_s"]): r
-            for r in (json.loads(line) for line in (out / "results.jsonl").read_text().splitlines())}
+    rows = {
+        (dict(r["values"])["law"], dict(r["values"])["wind.speed_m_s"]): r
+        for r in (json.loads(line) for line in (out / "results.jsonl").read_text().splitlines())
+    }
     results: dict = {"from_deg": from_deg, "turbulence": turbulence or "none", "laws": {}}
     curves: dict = {}
     for law in laws:
@@ -62,8 +81,12 @@ def run(out: str | Path, speeds=(0.0, 2.0, 4.0), laws=LAWS, from_deg: float = 0.
                 raise RuntimeError(f"the flight of {law} in {v:g} m/s failed: {r['error']}")
             m = r["metrics"]
             folder = out / "flights" / r["key"]
-            results["laws"][law][f"{v:g}"] = {"steady_error_m": m["steady_error_m"], "settle_time_s": m["settle_time_s"],
-                                              "max_tilt_deg": m["max_tilt_deg"], "run": f"flights/{r['key']}"}
+            results["laws"][law][f"{v:g}"] = {
+                "steady_error_m": m["steady_error_m"],
+                "settle_time_s": m["settle_time_s"],
+                "max_tilt_deg": m["max_tilt_deg"],
+                "run": f"flights/{r['key']}",
+            }
             curves[(law, v)] = trajectory.formation_error(trajectory.read(folder / "trajectory.csv"))
     results["settle_band_m"] = m["settle_band_m"]
     _figure(curves, laws, speeds, out / "fig8.png", m["settle_band_m"], turbulence)
@@ -126,8 +149,9 @@ def main(argv: list[str] | None = None) -> int:
         laws = [x for x in a.laws.split(",") if x]
         bad = [x for x in laws if not _is_law(x)]
         if bad:
-            raise scenario_mod.ScenarioError(f"--laws: {bad[0]!r} is not a law (the laws are "
-                                             f"{', '.join(registry.names())}, or module:Class)")
+            raise scenario_mod.ScenarioError(
+                f"--laws: {bad[0]!r} is not a law (the laws are {', '.join(registry.names())}, or module:Class)"
+            )
         r = run(a.out, speeds, laws, a.from_deg, a.turbulence, a.scenario, a.duration, a.seed)
     except (scenario_mod.ScenarioError, sweep_spec.SweepError) as exc:
         print(f"error: {exc}", file=sys.stderr)

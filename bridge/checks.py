@@ -5,8 +5,9 @@ from __future__ import annotations
 import math
 
 
-def number(where: str, value, *, minimum: float | None = None, positive: bool = False,
-           error: type[Exception] = ValueError) -> float:
+def number(
+    where: str, value, *, minimum: float | None = None, positive: bool = False, error: type[Exception] = ValueError
+) -> float:
     """value as a float, if it is a finite number (not a bool) within the bounds; else
     error("<where> must be ...") naming what it accepts and what it got."""
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):

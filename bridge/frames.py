@@ -98,6 +98,7 @@ def yaw_enu_from_heading_ned(heading: float) -> float:
 
 # --- geodesy on the simulated spherical planet -------------------------------------
 
+
 def _ecef(lat: float, lon: float, h: float, radius: float) -> Vec3:
     rr = radius + h
     return (rr * math.cos(lat) * math.cos(lon), rr * math.cos(lat) * math.sin(lon), rr * math.sin(lat))

@@ -84,8 +84,13 @@ class Lanes:
     def go(self, vehicle: int) -> dict:
         """The `lane` entry of vehicle's GO line."""
         r, w, report = self.fds_of(vehicle)
-        return {"turn": [r, w], "reports": report, "batch": self.batch, "vehicles": self.vehicles,
-                "lane_size": sum(1 for v in range(1, self.vehicles + 1) if self.lane_of(v) == self.lane_of(vehicle))}
+        return {
+            "turn": [r, w],
+            "reports": report,
+            "batch": self.batch,
+            "vehicles": self.vehicles,
+            "lane_size": sum(1 for v in range(1, self.vehicles + 1) if self.lane_of(v) == self.lane_of(vehicle)),
+        }
 
     def close(self) -> None:
         """Close the launcher's copies (once every controller has its own): a vehicle that
@@ -136,8 +141,9 @@ class BatchReports:
             ready, _, _ = select.select([self.fd], [], [], self.timeout_s)
             if not ready:
                 late = [v for v in followers if self.done.get(v, 0) < batches]
-                raise LaneError(f"{self.who}: vehicle(s) {late} did not fly batch {batches - 1} "
-                                f"in {self.timeout_s:.0f} s")
+                raise LaneError(
+                    f"{self.who}: vehicle(s) {late} did not fly batch {batches - 1} in {self.timeout_s:.0f} s"
+                )
             chunk = os.read(self.fd, 4096)
             if not chunk:
                 raise LaneError(f"{self.who}: every follower closed its batch reports")
@@ -163,6 +169,9 @@ class Member:
         a peer silent for give_up_s per vehicle of the lane is a LaneError."""
         wait_s = give_up_s * (go["lane_size"] + 1)  # a whole lane may fly its batches first
         who = f"vehicle {vehicle}"
-        return cls(Turn(*go["turn"], timeout_s=wait_s, who=who),
-                   BatchReports(go["reports"], timeout_s=wait_s, who=who), int(go["batch"]),
-                   list(range(2, go["vehicles"] + 1)) if vehicle == 1 else [])
+        return cls(
+            Turn(*go["turn"], timeout_s=wait_s, who=who),
+            BatchReports(go["reports"], timeout_s=wait_s, who=who),
+            int(go["batch"]),
+            list(range(2, go["vehicles"] + 1)) if vehicle == 1 else [],
+        )

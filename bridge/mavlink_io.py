@@ -85,8 +85,9 @@ def _pack_fast(mav: mavlink2.MAVLink, wire: _Wire, *fields) -> bytes | None:
         return None
     payload = wire.payload.pack(*fields).rstrip(b"\0") or b"\0"  # MAVLink 2 drops trailing zeros
     seq = mav.seq
-    head = _HEADER.pack(0xFD, len(payload), 0, 0, seq, mav.srcSystem, mav.srcComponent,
-                        wire.msg_id & 0xFFFF, wire.msg_id >> 16)
+    head = _HEADER.pack(
+        0xFD, len(payload), 0, 0, seq, mav.srcSystem, mav.srcComponent, wire.msg_id & 0xFFFF, wire.msg_id >> 16
+    )
     body = head + payload
     crc = _crc16(body[1:] + bytes((wire.crc_extra,)))
     mav.seq = (seq + 1) % 256
@@ -97,8 +98,9 @@ def encode_local_position(mav: mavlink2.MAVLink, t: float, r_enu: Vec3, v_enu: V
     n, e, d = frames.enu_to_ned(r_enu)
     vn, ve, vd = frames.enu_to_ned(v_enu)
     ms = time_boot_ms(t)
-    return (_pack_fast(mav, _LPN_WIRE, ms, n, e, d, vn, ve, vd)
-            or pack(mav, mav.local_position_ned_encode(ms, n, e, d, vn, ve, vd)))
+    return _pack_fast(mav, _LPN_WIRE, ms, n, e, d, vn, ve, vd) or pack(
+        mav, mav.local_position_ned_encode(ms, n, e, d, vn, ve, vd)
+    )
 
 
 def encode_attitude(mav: mavlink2.MAVLink, t: float, euler_ned: Vec3, w_flu: Vec3) -> bytes:
@@ -107,8 +109,9 @@ def encode_attitude(mav: mavlink2.MAVLink, t: float, euler_ned: Vec3, w_flu: Vec
     p, q, r = frames.flu_to_frd(w_flu)
     yaw = math.atan2(math.sin(heading), math.cos(heading))
     ms = time_boot_ms(t)
-    return (_pack_fast(mav, _ATTITUDE_WIRE, ms, roll, pitch, yaw, p, q, r)
-            or pack(mav, mav.attitude_encode(ms, roll, pitch, yaw, p, q, r)))
+    return _pack_fast(mav, _ATTITUDE_WIRE, ms, roll, pitch, yaw, p, q, r) or pack(
+        mav, mav.attitude_encode(ms, roll, pitch, yaw, p, q, r)
+    )
 
 
 def from_deg_e7(v: int) -> float:
@@ -125,9 +128,17 @@ def encode_global_position(mav: mavlink2.MAVLink, t: float, geodetic: Vec3, v_en
     """GLOBAL_POSITION_INT in its units: degE7, mm, cm/s NED, centidegrees."""
     lat, lon, h = geodetic
     vn, ve, vd = frames.enu_to_ned(v_enu)
-    fields = (time_boot_ms(t), int(round(math.degrees(lat) * 1e7)), int(round(math.degrees(lon) * 1e7)),
-              int(round(h * 1000)), int(round(h * 1000)), int(round(vn * 100)), int(round(ve * 100)),
-              int(round(vd * 100)), int(round(math.degrees(heading) * 100)) % 36000)
+    fields = (
+        time_boot_ms(t),
+        int(round(math.degrees(lat) * 1e7)),
+        int(round(math.degrees(lon) * 1e7)),
+        int(round(h * 1000)),
+        int(round(h * 1000)),
+        int(round(vn * 100)),
+        int(round(ve * 100)),
+        int(round(vd * 100)),
+        int(round(math.degrees(heading) * 100)) % 36000,
+    )
     return _pack_fast(mav, _GPI_WIRE, *fields) or pack(mav, mav.global_position_int_encode(*fields))
 
 
@@ -137,17 +148,42 @@ def encode_gps_raw(mav: mavlink2.MAVLink, t: float, geodetic: Vec3, v_enu: Vec3)
     speed = math.hypot(v_enu[0], v_enu[1])
     course = frames.heading_ned_from_yaw_enu(math.atan2(v_enu[1], v_enu[0]))  # rad, clockwise from north
     cog = int(round(math.degrees(course) * 100)) % 36000 if speed > 0.01 else 65535
-    return pack(mav, mav.gps_raw_int_encode(int(round(t * 1e6)), mavlink2.GPS_FIX_TYPE_3D_FIX,
-                                            int(round(math.degrees(lat) * 1e7)), int(round(math.degrees(lon) * 1e7)),
-                                            int(round(h * 1000)), 100, 100, int(round(speed * 100)), cog, 12))
+    return pack(
+        mav,
+        mav.gps_raw_int_encode(
+            int(round(t * 1e6)),
+            mavlink2.GPS_FIX_TYPE_3D_FIX,
+            int(round(math.degrees(lat) * 1e7)),
+            int(round(math.degrees(lon) * 1e7)),
+            int(round(h * 1000)),
+            100,
+            100,
+            int(round(speed * 100)),
+            cog,
+            12,
+        ),
+    )
 
 
 def encode_home(mav: mavlink2.MAVLink, geodetic: Vec3, r_enu: Vec3) -> bytes:
     """HOME_POSITION: where the vehicle started, degE7 and mm, and local NED (m)."""
     lat, lon, h = geodetic
     n, e, d = frames.enu_to_ned(r_enu)
-    return pack(mav, mav.home_position_encode(int(round(math.degrees(lat) * 1e7)), int(round(math.degrees(lon) * 1e7)),
-                                              int(round(h * 1000)), n, e, d, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0))
+    return pack(
+        mav,
+        mav.home_position_encode(
+            int(round(math.degrees(lat) * 1e7)),
+            int(round(math.degrees(lon) * 1e7)),
+            int(round(h * 1000)),
+            n,
+            e,
+            d,
+            [1.0, 0.0, 0.0, 0.0],
+            0.0,
+            0.0,
+            0.0,
+        ),
+    )
 
 
 class LeaderSample(NamedTuple):
@@ -163,8 +199,12 @@ class LeaderSample(NamedTuple):
 
 
 def decode_local_position(msg) -> LeaderSample:
-    return LeaderSample(msg.time_boot_ms, frames.ned_to_enu((msg.x, msg.y, msg.z)),
-                        frames.ned_to_enu((msg.vx, msg.vy, msg.vz)), msg.get_srcSystem())
+    return LeaderSample(
+        msg.time_boot_ms,
+        frames.ned_to_enu((msg.x, msg.y, msg.z)),
+        frames.ned_to_enu((msg.vx, msg.vy, msg.vz)),
+        msg.get_srcSystem(),
+    )
 
 
 def parse_datagram(p: mavlink2.MAVLink, buf: bytes) -> list:
@@ -219,9 +259,9 @@ def fast_local_position(buf: bytes) -> LeaderSample | None:
     plen = buf[1]
     if n != 12 + plen or plen > _LPN_LEN or (buf[7] | buf[8] << 8 | buf[9] << 16) != _LPN_WIRE.msg_id:
         return None
-    if _crc16(bytes(buf[1:10 + plen]) + _LPN_EXTRA_BYTE) != (buf[10 + plen] | buf[11 + plen] << 8):
+    if _crc16(bytes(buf[1 : 10 + plen]) + _LPN_EXTRA_BYTE) != (buf[10 + plen] | buf[11 + plen] << 8):
         return None
-    payload = buf[10:10 + plen] if plen == _LPN_LEN else bytes(buf[10:10 + plen]).ljust(_LPN_LEN, b"\0")
+    payload = buf[10 : 10 + plen] if plen == _LPN_LEN else bytes(buf[10 : 10 + plen]).ljust(_LPN_LEN, b"\0")
     ms, x, y, z, vx, vy, vz = _LPN_WIRE.payload.unpack(payload)
     return LeaderSample(ms, frames.ned_to_enu((x, y, z)), frames.ned_to_enu((vx, vy, vz)), buf[5])
 

@@ -35,7 +35,7 @@ def parse_gcs(text: str) -> tuple[str, int] | None:
         return None
     if not text.startswith("udpout:"):
         raise EndpointError(f"--gcs takes udpout:HOST:PORT or none, got {text!r}")
-    return parse_hostport(text[len("udpout:"):], "--gcs")
+    return parse_hostport(text[len("udpout:") :], "--gcs")
 
 
 def is_loopback(host: str) -> bool:

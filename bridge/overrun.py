@@ -48,8 +48,11 @@ class OverrunWatch:
         node.ticks, node.missed, node.late_ms = ticks, missed, late_ms
         node.run = node.run + 1 if share > SUSTAINED_MISSED_PCT else 0
         if node.run >= SUSTAINED_WINDOWS and self.first_sustained is None:
-            self.first_sustained = {"t_s": round(ticks / self.rate, 6), "vehicle": vehicle,
-                                    "window_missed_pct": round(share, 3)}
+            self.first_sustained = {
+                "t_s": round(ticks / self.rate, 6),
+                "vehicle": vehicle,
+                "window_missed_pct": round(share, 3),
+            }
 
     @property
     def missed_pct(self) -> float:
@@ -71,13 +74,17 @@ class OverrunWatch:
 
     def text(self) -> str:
         """What the launcher says while the fleet is behind."""
-        return (f"this host is not holding {self.rate:g} Hz for {self.vehicles} vehicles: "
-                f"{self.missed_pct:.2f} % of ticks missed, up to {self.late_ms:.0f} ms late")
+        return (
+            f"this host is not holding {self.rate:g} Hz for {self.vehicles} vehicles: "
+            f"{self.missed_pct:.2f} % of ticks missed, up to {self.late_ms:.0f} ms late"
+        )
 
     def stop_text(self) -> str:
         """Why `--on-overrun stop` ended the flight."""
         f = self.first_sustained
-        return (f"stopped at t = {f['t_s']:.2f} s (--on-overrun stop): this host cannot hold {self.rate:g} Hz for "
-                f"{self.vehicles} vehicles: vehicle {f['vehicle']}'s sim missed {f['window_missed_pct']:.0f} % of its "
-                f"ticks for {SUSTAINED_WINDOWS * REPORT_EVERY / self.rate:.1f} s; try packs (--pack K), lockstep "
-                "(no --realtime), or fewer vehicles")
+        return (
+            f"stopped at t = {f['t_s']:.2f} s (--on-overrun stop): this host cannot hold {self.rate:g} Hz for "
+            f"{self.vehicles} vehicles: vehicle {f['vehicle']}'s sim missed {f['window_missed_pct']:.0f} % of its "
+            f"ticks for {SUSTAINED_WINDOWS * REPORT_EVERY / self.rate:.1f} s; try packs (--pack K), lockstep "
+            "(no --realtime), or fewer vehicles"
+        )

@@ -47,7 +47,7 @@ def _records(path: Path):
             return
         if start + length > len(data):
             return
-        yield ts, data[start:start + length]
+        yield ts, data[start : start + length]
         off = start + length
 
 

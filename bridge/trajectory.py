@@ -21,15 +21,27 @@ from bridge import frames
 from bridge.frames import tilt_deg_from_up_z  # the same formula the flight used
 
 _BEFORE = (
-    "t_s", "vehicle",
-    "x_east_m", "y_north_m", "z_up_m",
-    "vx_east_m_s", "vy_north_m_s", "vz_up_m_s",
-    "roll_deg", "pitch_deg", "heading_deg", "tilt_deg",
-    "p_rad_s", "q_rad_s", "r_rad_s",
+    "t_s",
+    "vehicle",
+    "x_east_m",
+    "y_north_m",
+    "z_up_m",
+    "vx_east_m_s",
+    "vy_north_m_s",
+    "vz_up_m_s",
+    "roll_deg",
+    "pitch_deg",
+    "heading_deg",
+    "tilt_deg",
+    "p_rad_s",
+    "q_rad_s",
+    "r_rad_s",
 )
 _AFTER = (
     "f_cmd_n",
-    "xd_east_m", "yd_north_m", "zd_up_m",
+    "xd_east_m",
+    "yd_north_m",
+    "zd_up_m",
     "slot_error_m",
 )
 
@@ -52,8 +64,11 @@ COLUMN_DOCS: dict[str, tuple[str, str]] = {
     "p_rad_s": ("rad/s", "roll rate, forward-right-down body frame (as JSBSim, X-Plane and MAVLink give it)"),
     "q_rad_s": ("rad/s", "pitch rate, FRD body frame"),
     "r_rad_s": ("rad/s", "yaw rate, FRD body frame"),
-    "T{n}": ("", "rotor n's throttle command in [0, 1], one column per rotor of the fleet's largest airframe; empty "
-                 "for a vehicle with fewer rotors"),
+    "T{n}": (
+        "",
+        "rotor n's throttle command in [0, 1], one column per rotor of the fleet's largest airframe; empty "
+        "for a vehicle with fewer rotors",
+    ),
     "f_cmd_n": ("N", "the law's total thrust command"),
     "xd_east_m": ("m", "the command r_d given to the law: east"),
     "yd_north_m": ("m", "r_d north"),
@@ -77,9 +92,26 @@ def header(rotors: int) -> str:
 # and a cut-off log loses at most a partial record. The launcher derives trajectory.csv's
 # other columns (degrees, tilt, FRD rates, slot error) from it after the flight.
 def raw_fields(rotors: int) -> tuple[str, ...]:
-    return (("t_s", "vehicle", "x", "y", "z", "vx", "vy", "vz", "roll_rad", "pitch_rad", "heading_rad",
-             "wx_flu", "wy_flu", "wz_flu") + tuple(f"T{j}" for j in range(1, rotors + 1))
-            + ("f_cmd_n", "xd", "yd", "zd"))
+    return (
+        (
+            "t_s",
+            "vehicle",
+            "x",
+            "y",
+            "z",
+            "vx",
+            "vy",
+            "vz",
+            "roll_rad",
+            "pitch_rad",
+            "heading_rad",
+            "wx_flu",
+            "wy_flu",
+            "wz_flu",
+        )
+        + tuple(f"T{j}" for j in range(1, rotors + 1))
+        + ("f_cmd_n", "xd", "yd", "zd")
+    )
 
 
 @functools.lru_cache(maxsize=None)
@@ -96,7 +128,7 @@ def read_rows(path: str | Path, rotors: int) -> list[tuple]:
     """The complete records of a node's raw log (its vehicle has `rotors` rotors)."""
     raw = raw_struct(rotors)
     data = Path(path).read_bytes()
-    return list(raw.iter_unpack(memoryview(data)[:len(data) - len(data) % raw.size]))
+    return list(raw.iter_unpack(memoryview(data)[: len(data) - len(data) % raw.size]))
 
 
 def derive(raw: tuple, formation, rotors: int | None = None, leader=None) -> tuple:
@@ -110,8 +142,24 @@ def derive(raw: tuple, formation, rotors: int | None = None, leader=None) -> tup
     roll, pitch, heading = euler_deg_from_ned(*euler)
     p, q, rr = frames.flu_to_frd(w)
     pad = (None,) * ((rotors or n) - n)
-    return (t, vehicle, *r, *v, roll, pitch, heading, _tilt(euler), p, q, rr, *raw[14:14 + n], *pad, raw[14 + n],
-            *raw[15 + n:18 + n], math.dist(formation.desired(vehicle, t, leader), r))
+    return (
+        t,
+        vehicle,
+        *r,
+        *v,
+        roll,
+        pitch,
+        heading,
+        _tilt(euler),
+        p,
+        q,
+        rr,
+        *raw[14 : 14 + n],
+        *pad,
+        raw[14 + n],
+        *raw[15 + n : 18 + n],
+        math.dist(formation.desired(vehicle, t, leader), r),
+    )
 
 
 # the columns metrics read (sil/runfolder.py), in this order
@@ -126,7 +174,7 @@ def derive_metric_columns(raw: tuple, formation, leader=None) -> tuple:
 
 
 # |x| below this: x * 1e6 is below 2**52, where a double still has a fraction to round
-_ROUNDS_EXACTLY_BELOW = 2.0 ** 52 / 1e6
+_ROUNDS_EXACTLY_BELOW = 2.0**52 / 1e6
 
 
 def round_as_written(values) -> np.ndarray:

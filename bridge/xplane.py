@@ -76,6 +76,7 @@ def packet_kind(buf: bytes) -> str:
 
 # --- DATA ---------------------------------------------------------------------------
 
+
 def encode_data(records: dict[int, tuple[float, ...]]) -> bytes:
     """DATA packet from {index: 8 values}; shorter value tuples are padded with -999."""
     parts = [b"DATA\x00"]
@@ -101,6 +102,7 @@ def decode_data(buf: bytes) -> dict[int, tuple[float, ...]]:
 
 # --- the simulator's state ------------------------------------------------------------
 
+
 class SimState(NamedTuple):
     """A vehicle's state as decoded from the sim node's DATA packet (paper frames, SI).
 
@@ -120,8 +122,17 @@ class SimState(NamedTuple):
         return frames.attitude_ned_to_enu(frames.euler_ned_to_matrix(*self.euler_ned))
 
 
-def encode_state(t: float, real_time_s: float, r: Vec3, v: Vec3, euler_ned: Vec3, w_flu: Vec3,
-                 geodetic: Vec3, throttles: tuple[float, ...], ground_height_m: float = 0.0) -> bytes:
+def encode_state(
+    t: float,
+    real_time_s: float,
+    r: Vec3,
+    v: Vec3,
+    euler_ned: Vec3,
+    w_flu: Vec3,
+    geodetic: Vec3,
+    throttles: tuple[float, ...],
+    ground_height_m: float = 0.0,
+) -> bytes:
     """The sim node's state packet, in X-Plane's units and axes."""
     roll, pitch, heading = euler_ned
     p, q, rr = frames.flu_to_frd(w_flu)
@@ -130,15 +141,25 @@ def encode_state(t: float, real_time_s: float, r: Vec3, v: Vec3, euler_ned: Vec3
     lat, lon, h = geodetic
     alt_msl_ft = units.m_to_ft(h + ground_height_m)
     hd = math.degrees(heading) % 360.0
-    return encode_data({
-        REC_TIMES: (real_time_s, t, t, t, NO_VALUE, NO_VALUE, NO_VALUE, NO_VALUE),
-        REC_RATES: (q, p, rr, NO_VALUE, NO_VALUE, NO_VALUE, NO_VALUE, NO_VALUE),
-        REC_ATTITUDE: (math.degrees(pitch), math.degrees(roll), hd, hd, NO_VALUE, NO_VALUE, NO_VALUE, NO_VALUE),
-        REC_GEO: (math.degrees(lat), math.degrees(lon), alt_msl_ft, units.m_to_ft(h), 0.0, alt_msl_ft,
-                  NO_VALUE, NO_VALUE),
-        REC_LOCAL: (x, y, z, vx, vy, vz, NO_VALUE, NO_VALUE),
-        REC_THROTTLE_ACT: slots(throttles),
-    })
+    return encode_data(
+        {
+            REC_TIMES: (real_time_s, t, t, t, NO_VALUE, NO_VALUE, NO_VALUE, NO_VALUE),
+            REC_RATES: (q, p, rr, NO_VALUE, NO_VALUE, NO_VALUE, NO_VALUE, NO_VALUE),
+            REC_ATTITUDE: (math.degrees(pitch), math.degrees(roll), hd, hd, NO_VALUE, NO_VALUE, NO_VALUE, NO_VALUE),
+            REC_GEO: (
+                math.degrees(lat),
+                math.degrees(lon),
+                alt_msl_ft,
+                units.m_to_ft(h),
+                0.0,
+                alt_msl_ft,
+                NO_VALUE,
+                NO_VALUE,
+            ),
+            REC_LOCAL: (x, y, z, vx, vy, vz, NO_VALUE, NO_VALUE),
+            REC_THROTTLE_ACT: slots(throttles),
+        }
+    )
 
 
 _STATE_RECORDS = (REC_TIMES, REC_RATES, REC_ATTITUDE, REC_GEO, REC_LOCAL)
@@ -149,8 +170,17 @@ _STATE_PACK = struct.Struct("<" + "i8f" * len(STATE_LAYOUT))
 _D2R = units.RAD_PER_DEG
 
 
-def encode_state_flat(t: float, real_time_s: float, r: Vec3, v: Vec3, euler_ned: Vec3, w_flu: Vec3,
-                      geodetic: Vec3, throttles: tuple[float, ...], ground_height_m: float = 0.0) -> bytes:
+def encode_state_flat(
+    t: float,
+    real_time_s: float,
+    r: Vec3,
+    v: Vec3,
+    euler_ned: Vec3,
+    w_flu: Vec3,
+    geodetic: Vec3,
+    throttles: tuple[float, ...],
+    ground_height_m: float = 0.0,
+) -> bytes:
     """encode_state's packet, packed in one go (the sim node's hot path); the same bytes
     (a test holds them equal), with this module's own enu_to_xplane_local inlined."""
     roll, pitch, heading = euler_ned
@@ -159,12 +189,54 @@ def encode_state_flat(t: float, real_time_s: float, r: Vec3, v: Vec3, euler_ned:
     h_ft, msl_ft = units.m_to_ft(h), units.m_to_ft(h + ground_height_m)
     p, q, rr = frames.flu_to_frd(w_flu)
     return b"DATA\x00" + _STATE_PACK.pack(
-        REC_TIMES, real_time_s, t, t, t, _NV, _NV, _NV, _NV,
-        REC_RATES, q, p, rr, _NV, _NV, _NV, _NV, _NV,
-        REC_ATTITUDE, math.degrees(pitch), math.degrees(roll), hd, hd, _NV, _NV, _NV, _NV,
-        REC_GEO, math.degrees(lat), math.degrees(lon), msl_ft, h_ft, 0.0, msl_ft, _NV, _NV,
-        REC_LOCAL, r[0], r[2], -r[1], v[0], v[2], -v[1], _NV, _NV,
-        REC_THROTTLE_ACT, *(throttles if len(throttles) == THROTTLE_SLOTS else slots(throttles)))
+        REC_TIMES,
+        real_time_s,
+        t,
+        t,
+        t,
+        _NV,
+        _NV,
+        _NV,
+        _NV,
+        REC_RATES,
+        q,
+        p,
+        rr,
+        _NV,
+        _NV,
+        _NV,
+        _NV,
+        _NV,
+        REC_ATTITUDE,
+        math.degrees(pitch),
+        math.degrees(roll),
+        hd,
+        hd,
+        _NV,
+        _NV,
+        _NV,
+        _NV,
+        REC_GEO,
+        math.degrees(lat),
+        math.degrees(lon),
+        msl_ft,
+        h_ft,
+        0.0,
+        msl_ft,
+        _NV,
+        _NV,
+        REC_LOCAL,
+        r[0],
+        r[2],
+        -r[1],
+        v[0],
+        v[2],
+        -v[1],
+        _NV,
+        _NV,
+        REC_THROTTLE_ACT,
+        *(throttles if len(throttles) == THROTTLE_SLOTS else slots(throttles)),
+    )
 
 
 def decode_state(buf: bytes) -> SimState:
@@ -183,11 +255,14 @@ def decode_state(buf: bytes) -> SimState:
                 # The same as the general path below (a test holds them equal), with this
                 # module's own xplane_local_to_enu inlined; record 16 is Q, P, R.
                 return SimState(
-                    t=v[2], r=(lx, -lz, ly), v=(lvx, -lvz, lvy),
+                    t=v[2],
+                    r=(lx, -lz, ly),
+                    v=(lvx, -lvz, lvy),
                     euler_ned=(v[20] * _D2R, v[19] * _D2R, v[21] * _D2R),
                     w=frames.frd_to_flu((v[11], v[10], v[12])),
                     geodetic=(v[28] * _D2R, v[29] * _D2R, units.ft_to_m(v[31])),
-                    throttles=v[46:54])
+                    throttles=v[46:54],
+                )
             raise XPlaneDecodeError("non_finite", "state packet holds NaN or infinity")
     rec = decode_data(buf)
     missing = [i for i in _STATE_RECORDS if i not in rec]
@@ -212,6 +287,7 @@ def decode_state(buf: bytes) -> SimState:
 
 # --- throttle frames --------------------------------------------------------------------
 
+
 def slots(throttles) -> tuple[float, ...]:
     """A vehicle's throttles in a record's THROTTLE_SLOTS slots, the unused ones 0."""
     n = len(throttles)
@@ -226,8 +302,9 @@ def encode_throttles(throttles: tuple[float, ...], frame_time_s: float | None = 
     if len(throttles) != THROTTLE_SLOTS:
         throttles = slots(throttles)
     if frame_time_s is not None:  # the lockstep frame, packed in one go
-        return _FRAME_PACK.pack(b"DATA\x00", REC_TIMES, NO_VALUE, frame_time_s, _NV, _NV, _NV, _NV, _NV, _NV,
-                                REC_THROTTLE_CMD, *throttles)
+        return _FRAME_PACK.pack(
+            b"DATA\x00", REC_TIMES, NO_VALUE, frame_time_s, _NV, _NV, _NV, _NV, _NV, _NV, REC_THROTTLE_CMD, *throttles
+        )
     records: dict[int, tuple[float, ...]] = {}
     if frame_time_s is not None:
         records[REC_TIMES] = (NO_VALUE, frame_time_s)
@@ -273,8 +350,13 @@ def decode_lockstep_frame(buf: bytes) -> tuple[float, tuple[float, ...]] | None:
         return None
     v = _FRAME_STRUCT.unpack(buf)
     thr = v[10:18]
-    if v[0] != REC_TIMES or v[9] != REC_THROTTLE_CMD or not isfinite(sum(thr) + v[2]) or v[2] == NO_VALUE \
-            or NO_VALUE in thr:
+    if (
+        v[0] != REC_TIMES
+        or v[9] != REC_THROTTLE_CMD
+        or not isfinite(sum(thr) + v[2])
+        or v[2] == NO_VALUE
+        or NO_VALUE in thr
+    ):
         return None
     return v[2], thr
 
@@ -284,6 +366,7 @@ def frame_index(t: float, rate_hz: float) -> int:
 
 
 # --- DSEL (select data output) -------------------------------------------------------------
+
 
 def encode_dsel(records: tuple[int, ...] = STATE_LAYOUT) -> bytes:
     """Ask for DATA output of these records (default: the sim node's whole state)."""
@@ -298,6 +381,7 @@ def decode_dsel(buf: bytes) -> tuple[int, ...]:
 
 
 # --- RREF / DREF --------------------------------------------------------------------------
+
 
 def encode_rref_request(freq: int, index: int, name: str) -> bytes:
     raw = name.encode("ascii") + b"\x00"
@@ -376,20 +460,34 @@ def dataref_value(name: str, s: SimState | None, *, t: float, throttles_cmd: tup
         return t
     if s is None or not base.startswith(POS):
         return None
-    key = base[len(POS):]
+    key = base[len(POS) :]
     x, y, z = enu_to_xplane_local(s.r)
     vx, vy, vz = enu_to_xplane_local(s.v)
     roll, pitch, heading = s.euler_ned
     p, q, r = frames.flu_to_frd(s.w)
     table = {
-        "local_x": x, "local_y": y, "local_z": z,
-        "local_vx": vx, "local_vy": vy, "local_vz": vz,
-        "latitude": math.degrees(s.geodetic[0]), "longitude": math.degrees(s.geodetic[1]),
-        "elevation": s.geodetic[2], "y_agl": s.geodetic[2],
-        "theta": math.degrees(pitch), "phi": math.degrees(roll), "psi": math.degrees(heading) % 360.0,
-        "true_theta": math.degrees(pitch), "true_phi": math.degrees(roll), "true_psi": math.degrees(heading) % 360.0,
-        "P": math.degrees(p), "Q": math.degrees(q), "R": math.degrees(r),
-        "Prad": p, "Qrad": q, "Rrad": r,
+        "local_x": x,
+        "local_y": y,
+        "local_z": z,
+        "local_vx": vx,
+        "local_vy": vy,
+        "local_vz": vz,
+        "latitude": math.degrees(s.geodetic[0]),
+        "longitude": math.degrees(s.geodetic[1]),
+        "elevation": s.geodetic[2],
+        "y_agl": s.geodetic[2],
+        "theta": math.degrees(pitch),
+        "phi": math.degrees(roll),
+        "psi": math.degrees(heading) % 360.0,
+        "true_theta": math.degrees(pitch),
+        "true_phi": math.degrees(roll),
+        "true_psi": math.degrees(heading) % 360.0,
+        "P": math.degrees(p),
+        "Q": math.degrees(q),
+        "R": math.degrees(r),
+        "Prad": p,
+        "Qrad": q,
+        "Rrad": r,
         "groundspeed": math.hypot(s.v[0], s.v[1]),
         "vh_ind": s.v[2],
     }
@@ -401,8 +499,13 @@ def is_readable(name: str) -> bool:
     if base in THROTTLE_DATAREFS:
         return idx is None or 0 <= idx < THROTTLE_SLOTS
     return base in ("sim/time/total_running_time_sec", "sim/time/total_flight_time_sec") or (
-        base.startswith(POS) and base[len(POS):] in _READABLE)
+        base.startswith(POS) and base[len(POS) :] in _READABLE
+    )
 
 
-_READABLE = frozenset(("local_x local_y local_z local_vx local_vy local_vz latitude longitude elevation y_agl "
-                       "theta phi psi true_theta true_phi true_psi P Q R Prad Qrad Rrad groundspeed vh_ind").split())
+_READABLE = frozenset(
+    (
+        "local_x local_y local_z local_vx local_vy local_vz latitude longitude elevation y_agl "
+        "theta phi psi true_theta true_phi true_psi P Q R Prad Qrad Rrad groundspeed vh_ind"
+    ).split()
+)

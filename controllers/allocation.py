@@ -44,9 +44,11 @@ class Mixer:
                 raise ValueError(f"{model.name} has rotors 1 to {full.shape[1]}, not {j}")
             self.gamma[:, j - 1] = 0.0  # a failed rotor's column: it produces nothing
         if np.linalg.matrix_rank(self.gamma) < 4:
-            raise AllocationError(f"{model.name} without rotor(s) {', '.join(map(str, sorted(self.without)))} "
-                                  f"has {full.shape[1] - len(self.without)} rotors that cannot set thrust and "
-                                  "three torques independently")
+            raise AllocationError(
+                f"{model.name} without rotor(s) {', '.join(map(str, sorted(self.without)))} "
+                f"has {full.shape[1] - len(self.without)} rotors that cannot set thrust and "
+                "three torques independently"
+            )
         # The paper writes (G^T G)^-1 G^T, but G is 4 x n (8 for the X8): G^T G is singular. The
         # Moore-Penrose inverse of a full-row-rank G is G^T (G G^T)^-1, the least-norm
         # solution, which is what Eq. 12 means. A zeroed column gets a zero row: that rotor
@@ -86,6 +88,7 @@ class Mixer:
             w2 += c * t
             w3 += d * t
         return (w0, w1, w2, w3)
+
     def wrench(self, throttles, kf: float) -> tuple[float, float, float, float]:
         """[f, tau1, tau2, tau3] produced by the given throttles (inverse check)."""
         w = self.gamma @ (np.asarray(throttles, dtype=float) * kf)

@@ -69,6 +69,8 @@ class AttitudeController:
         kr, kw, i = self.gains.kr, self.gains.kw, self.inertia
         iw = (i[0] * w[0], i[1] * w[1], i[2] * w[2])
         gyro = _cross(w, iw)
-        return (-kr[0] * e[0] - kw[0] * w[0] + gyro[0],
-                -kr[1] * e[1] - kw[1] * w[1] + gyro[1],
-                -kr[2] * e[2] - kw[2] * w[2] + gyro[2])
+        return (
+            -kr[0] * e[0] - kw[0] * w[0] + gyro[0],
+            -kr[1] * e[1] - kw[1] * w[1] + gyro[1],
+            -kr[2] * e[2] - kw[2] * w[2] + gyro[2],
+        )

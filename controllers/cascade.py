@@ -16,8 +16,17 @@ from controllers import registry
 from controllers.allocation import Mixer
 from controllers.attitude import AttitudeController
 from controllers.gains import attitude_gains
-from controllers.law import (EMPTY_SLOTS, Acceleration, Airframe, LawInput, PositionLaw, Reference, ThrustCommand,
-                             VehicleState, thrust_for)
+from controllers.law import (
+    EMPTY_SLOTS,
+    Acceleration,
+    Airframe,
+    LawInput,
+    PositionLaw,
+    Reference,
+    ThrustCommand,
+    VehicleState,
+    thrust_for,
+)
 
 __all__ = ["VehicleController", "VehicleState", "Reference", "Output", "LawFailure", "tilt_deg"]
 
@@ -37,8 +46,14 @@ class VehicleController:
     """A position law (an instance, or a registry name with its parameters) over the
     attitude loop and the allocation of one airframe."""
 
-    def __init__(self, model: VehicleModel, law: PositionLaw | str = registry.DEFAULT_LAW,
-                 control_rate_hz: float = 90.0, law_params: Mapping | None = None, vehicle: int = 1):
+    def __init__(
+        self,
+        model: VehicleModel,
+        law: PositionLaw | str = registry.DEFAULT_LAW,
+        control_rate_hz: float = 90.0,
+        law_params: Mapping | None = None,
+        vehicle: int = 1,
+    ):
         if not control_rate_hz > 0:
             raise ValueError(f"control rate must be positive, got {control_rate_hz} Hz")
         self.model = model

@@ -18,8 +18,9 @@ GROUND_M = 0.3  # below this height above the ground a vehicle is on it (its CG 
 
 
 class CrashWatch:
-    def __init__(self, vehicle: int, tilt_deg: float = TILT_DEG, impact_m_s: float = IMPACT_M_S,
-                 ground_m: float = GROUND_M):
+    def __init__(
+        self, vehicle: int, tilt_deg: float = TILT_DEG, impact_m_s: float = IMPACT_M_S, ground_m: float = GROUND_M
+    ):
         self.i = vehicle
         self.cos_tilt = math.cos(math.radians(tilt_deg))
         self.impact, self.ground = impact_m_s, ground_m

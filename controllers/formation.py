@@ -113,8 +113,11 @@ class Formation:
         dx, dy = c * ds[0] - sn * ds[1], sn * ds[0] + c * ds[1]  # R(psi) s'
         ddx, ddy = c * dds[0] - sn * dds[1], sn * dds[0] + c * dds[1]  # R(psi) s''
         w, dw = p.yaw_rate, p.yaw_acc
-        return ((x, y, s[2]), (-w * y + dx, w * x + dy, ds[2]),
-                (-dw * y - w * w * x - 2 * w * dy + ddx, dw * x - w * w * y + 2 * w * dx + ddy, dds[2]))
+        return (
+            (x, y, s[2]),
+            (-w * y + dx, w * x + dy, ds[2]),
+            (-dw * y - w * w * x - 2 * w * dy + ddx, dw * x - w * w * y + 2 * w * dx + ddy, dds[2]),
+        )
 
     def desired(self, i: int, t: float, p: PathPoint | None = None) -> Vec3:
         """Where vehicle i should be at t: r_rd(t) + rho_d^i (the term of Eq. 32), m ENU.
@@ -124,8 +127,9 @@ class Formation:
         o = self.offset(i, p, t)[0] if self.leader_frame or self._reshapes else self.slots[i - 1]
         return (p.r[0] + o[0], p.r[1] + o[1], p.r[2] + o[2])
 
-    def reference(self, i: int, t: float, followed: int = 1, r_f: Vec3 | None = None,
-                  v_f: Vec3 | None = None) -> Reference:
+    def reference(
+        self, i: int, t: float, followed: int = 1, r_f: Vec3 | None = None, v_f: Vec3 | None = None
+    ) -> Reference:
         """Vehicle i's reference at t: the leader's path; a follower's is the position
         (and velocity) of the vehicle it follows plus the offset between their slots."""
         p = self.leader(t)
@@ -169,8 +173,12 @@ class Slots(Mapping):
             self._p = self._formation.leader(self._t)
         p = self._p
         o, do, ddo = self._formation.offset(vehicle, p, self._t)
-        got = Reference(tuple(p.r[k] + o[k] for k in range(3)), tuple(p.v[k] + do[k] for k in range(3)),  # type: ignore[arg-type]
-                        tuple(p.a[k] + ddo[k] for k in range(3)), p.yaw)  # type: ignore[arg-type]
+        got = Reference(
+            tuple(p.r[k] + o[k] for k in range(3)),
+            tuple(p.v[k] + do[k] for k in range(3)),  # type: ignore[arg-type]
+            tuple(p.a[k] + ddo[k] for k in range(3)),
+            p.yaw,
+        )  # type: ignore[arg-type]
         self._cache[vehicle] = got
         return got
 

@@ -85,7 +85,11 @@ def position_gains(spec: dict) -> PositionGains:
     # step response of the PD design is barely changed while a constant force is rejected.
     ki = integ.get("ki_ratio", 0.25) * loop.kp * loop.wn
     return PositionGains(
-        k1=loop.kp, k2=loop.kd, k3=loop.kp, k4=loop.kd, ki=ki,
+        k1=loop.kp,
+        k2=loop.kd,
+        k3=loop.kp,
+        k4=loop.kd,
+        ki=ki,
         integral_max_accel=integ.get("max_accel_m_s2", 1.5),
         integral_band_m=integ.get("band_m", 0.25),
     )

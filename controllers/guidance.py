@@ -198,22 +198,37 @@ class Guidance:
             self._rejoin = [t, None, self._traj or Still(self._from(t).r, self._from(t).yaw)]
         elif mode in ("hold", "goto"):  # goto without a target: stop where it is
             ref = self._from(t)
-            self._traj = Move(t, ref.r, ref.v, ref.a, stopping_point(ref.r, ref.v, self.cfg.accel_m_s2),
-                              self.cruise, self.cfg.accel_m_s2, ref.yaw) if self.armed else Still(ref.r, ref.yaw)
+            self._traj = (
+                Move(
+                    t,
+                    ref.r,
+                    ref.v,
+                    ref.a,
+                    stopping_point(ref.r, ref.v, self.cfg.accel_m_s2),
+                    self.cruise,
+                    self.cfg.accel_m_s2,
+                    ref.yaw,
+                )
+                if self.armed
+                else Still(ref.r, ref.yaw)
+            )
         elif mode == "mission":
             if not self.mission:
                 raise CommandRefused(f"V{self.i} has no mission: upload one first")
             self._next_item(t)
         elif mode == "offboard":
             if self._setpoint is None or t - self._setpoint_t > self.cfg.offboard_timeout_s:
-                raise CommandRefused(f"V{self.i} has had no offboard setpoint for {self.cfg.offboard_timeout_s:g} s: "
-                                     "stream setpoints first")
+                raise CommandRefused(
+                    f"V{self.i} has had no offboard setpoint for {self.cfg.offboard_timeout_s:g} s: "
+                    "stream setpoints first"
+                )
             self._offboard_r = self._from(t).r
         elif mode == "land":
             ref = self._from(t)
             x, y, _ = stopping_point(ref.r, ref.v, self.cfg.accel_m_s2)
-            self._traj = Move(t, ref.r, ref.v, ref.a, (x, y, -0.5), self.cfg.land_speed_m_s, self.cfg.accel_m_s2,
-                              ref.yaw)
+            self._traj = Move(
+                t, ref.r, ref.v, ref.a, (x, y, -0.5), self.cfg.land_speed_m_s, self.cfg.accel_m_s2, ref.yaw
+            )
             self._landed_since = None
         self._enter(t, mode)
         return f"mode {mode}"
@@ -248,8 +263,9 @@ class Guidance:
             self._check_target(f"mission item {n}", item.r)
             if item.speed_m_s is not None:
                 check_speed(item.speed_m_s)
-            if not (math.isfinite(item.hold_s) and item.hold_s >= 0 and math.isfinite(item.accept_m)
-                    and item.accept_m > 0):
+            if not (
+                math.isfinite(item.hold_s) and item.hold_s >= 0 and math.isfinite(item.accept_m) and item.accept_m > 0
+            ):
                 raise CommandRefused(f"mission item {n}: hold time and acceptance radius must be finite, >= 0 and > 0")
         self.mission, self.current, self.mission_phase = tuple(items), 0, "idle"
         return f"mission of {len(items)} items"
@@ -358,8 +374,11 @@ class Guidance:
         sp = self._setpoint
         last = self._from(t)
         if t - self._setpoint_t > self.cfg.offboard_timeout_s:
-            self.notices.append(Notice("text", f"V{self.i} offboard setpoints stopped "
-                                               f"{t - self._setpoint_t:.2f} s ago: holding", WARNING))
+            self.notices.append(
+                Notice(
+                    "text", f"V{self.i} offboard setpoints stopped {t - self._setpoint_t:.2f} s ago: holding", WARNING
+                )
+            )
             self.events.append({"t_s": round(t, 6), "event": "offboard_timeout"})
             self._set_mode(t, "hold")
             return None

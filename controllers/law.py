@@ -160,8 +160,15 @@ class Airframe:
     @classmethod
     def from_model(cls, model) -> "Airframe":
         """From an aircraft.model.VehicleModel (the airframe's XML and control.toml)."""
-        return cls(model.name, model.mass_kg, model.world.g0_m_s2, model.inertia_kgm2, len(model.rotors),
-                   Limits.from_spec(model.spec), model.spec)
+        return cls(
+            model.name,
+            model.mass_kg,
+            model.world.g0_m_s2,
+            model.inertia_kgm2,
+            len(model.rotors),
+            Limits.from_spec(model.spec),
+            model.spec,
+        )
 
 
 class LawParamError(ValueError):

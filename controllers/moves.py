@@ -23,14 +23,18 @@ class Move:
     """From (p0, v0, a0) at t0 to rest at p1; `sample(t)` gives the reference at t (s),
     at rest at p1 from `end_s` on. Yaw (rad, ENU) is held at `yaw`."""
 
-    def __init__(self, t0: float, p0: Vec3, v0: Vec3, a0: Vec3, p1: Vec3, speed_m_s: float, accel_m_s2: float,
-                 yaw: float = 0.0):
+    def __init__(
+        self, t0: float, p0: Vec3, v0: Vec3, a0: Vec3, p1: Vec3, speed_m_s: float, accel_m_s2: float, yaw: float = 0.0
+    ):
         if not (speed_m_s > 0 and accel_m_s2 > 0):
-            raise ValueError(f"a move needs a positive speed and acceleration, got {speed_m_s} m/s, "
-                             f"{accel_m_s2} m/s^2")
+            raise ValueError(f"a move needs a positive speed and acceleration, got {speed_m_s} m/s, {accel_m_s2} m/s^2")
         d = math.dist(p0, p1)
-        T = max(MIN_MOVE_S, 15.0 * d / (8.0 * speed_m_s), math.sqrt(_PEAK_ACCEL * d / accel_m_s2),
-                2.0 * math.sqrt(sum(x * x for x in v0)) / accel_m_s2)
+        T = max(
+            MIN_MOVE_S,
+            15.0 * d / (8.0 * speed_m_s),
+            math.sqrt(_PEAK_ACCEL * d / accel_m_s2),
+            2.0 * math.sqrt(sum(x * x for x in v0)) / accel_m_s2,
+        )
         self.t0, self.T, self.end_s = t0, T, t0 + T
         self.p1, self.yaw = tuple(p1), yaw
         self._c = [_quintic(p0[k], v0[k], a0[k], p1[k], T) for k in range(3)]
@@ -70,7 +74,7 @@ def _quintic(p0: float, v0: float, a0: float, p1: float, T: float) -> tuple[floa
     """Coefficients of x(u) = sum c_k u^k with x(0) = p0, x'(0) = v0, x''(0) = a0 and
     x(T) = p1, x'(T) = x''(T) = 0."""
     d = p1 - p0
-    c3 = (20 * d - 12 * v0 * T - 3 * a0 * T * T) / (2 * T ** 3)
-    c4 = (-30 * d + 16 * v0 * T + 3 * a0 * T * T) / (2 * T ** 4)
-    c5 = (12 * d - 6 * v0 * T - a0 * T * T) / (2 * T ** 5)
+    c3 = (20 * d - 12 * v0 * T - 3 * a0 * T * T) / (2 * T**3)
+    c4 = (-30 * d + 16 * v0 * T + 3 * a0 * T * T) / (2 * T**4)
+    c5 = (12 * d - 6 * v0 * T - a0 * T * T) / (2 * T**5)
     return (p0, v0, a0 / 2.0, c3, c4, c5)

@@ -40,8 +40,11 @@ PARAM_DOCS: dict[str, tuple[str, str]] = {
     "ATT_YAW_WN": ("rad/s", "the yaw loop's natural frequency"),
     "CTRL_RATE_HZ": ("Hz", "the control rate"),
     "AIRFRAME_ROTORS": ("", "the airframe's rotor count"),
-    "FORM_ETA_M": ("m", "this vehicle's longitudinal spacing: its slot moves over 2 s (set it on every vehicle to "
-                        "change the fleet's shape)"),
+    "FORM_ETA_M": (
+        "m",
+        "this vehicle's longitudinal spacing: its slot moves over 2 s (set it on every vehicle to "
+        "change the fleet's shape)",
+    ),
     "FORM_GAMMA_M": ("m", "this vehicle's lateral spacing, likewise"),
     "GUID_CRUISE_M_S": ("m/s", "goto and mission speed"),
 }
@@ -69,24 +72,34 @@ class VehicleParams:
             "FORM_LAW": Param(lambda: registry.builtin_index(step.law_name)),
         }
         if getattr(law, "gains", None) is not None:
-            for key, lo, hi in (("k1", 0.0, 100.0), ("k2", 0.0, 100.0), ("k3", 0.0, 100.0), ("k4", 0.0, 100.0),
-                                ("ki", 0.0, 100.0)):
-                t[f"POS_{key.upper()}"] = Param(lambda key=key: getattr(law.gains, key),
-                                                lambda v, key=key: self._gain(key, v), lo, hi)
+            for key, lo, hi in (
+                ("k1", 0.0, 100.0),
+                ("k2", 0.0, 100.0),
+                ("k3", 0.0, 100.0),
+                ("k4", 0.0, 100.0),
+                ("ki", 0.0, 100.0),
+            ):
+                t[f"POS_{key.upper()}"] = Param(
+                    lambda key=key: getattr(law.gains, key), lambda v, key=key: self._gain(key, v), lo, hi
+                )
         t["LIM_F_MIN_N"] = Param(lambda: lim.f_min_n)
         t["LIM_F_MAX_N"] = Param(lambda: lim.f_max_n)
         if getattr(law, "limits", None) is not None:
             t["LIM_PHI_MAX_DEG"] = Param(lambda: math.degrees(law.limits.phi_max_rad), self._tilt, 5.0, 60.0)
         else:
             t["LIM_PHI_MAX_DEG"] = Param(lambda: math.degrees(lim.phi_max_rad))
-        t.update({
-            "ATT_WN": Param(lambda: att["natural_frequency_rad_s"]), "ATT_ZETA": Param(lambda: att["damping"]),
-            "ATT_YAW_WN": Param(lambda: att["yaw_natural_frequency_rad_s"]),
-            "CTRL_RATE_HZ": Param(lambda: step.rate), "AIRFRAME_ROTORS": Param(lambda: len(model.rotors)),
-            "FORM_ETA_M": Param(lambda: step.spec.eta_m, lambda v: self._spacing("eta_m", v), 0.5, 50.0),
-            "FORM_GAMMA_M": Param(lambda: step.spec.gamma_m, lambda v: self._spacing("gamma_m", v), 0.5, 50.0),
-            "GUID_CRUISE_M_S": Param(lambda: step.guidance.cruise, self._cruise, 0.1, MAX_SPEED_M_S),
-        })
+        t.update(
+            {
+                "ATT_WN": Param(lambda: att["natural_frequency_rad_s"]),
+                "ATT_ZETA": Param(lambda: att["damping"]),
+                "ATT_YAW_WN": Param(lambda: att["yaw_natural_frequency_rad_s"]),
+                "CTRL_RATE_HZ": Param(lambda: step.rate),
+                "AIRFRAME_ROTORS": Param(lambda: len(model.rotors)),
+                "FORM_ETA_M": Param(lambda: step.spec.eta_m, lambda v: self._spacing("eta_m", v), 0.5, 50.0),
+                "FORM_GAMMA_M": Param(lambda: step.spec.gamma_m, lambda v: self._spacing("gamma_m", v), 0.5, 50.0),
+                "GUID_CRUISE_M_S": Param(lambda: step.guidance.cruise, self._cruise, 0.1, MAX_SPEED_M_S),
+            }
+        )
         self.table = t
         self.names = list(t)
         self._t = 0.0

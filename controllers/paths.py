@@ -77,10 +77,10 @@ class _Headed:
 
     def _init_yaw(self, yaw: str, yaw_deg: float | None, initial_rad: float) -> None:
         if yaw not in ("path", "fixed"):
-            raise PathError(f"[leader] yaw must be \"path\" or \"fixed\", got {yaw!r}")
+            raise PathError(f'[leader] yaw must be "path" or "fixed", got {yaw!r}')
         if yaw == "fixed":
             if yaw_deg is None:
-                raise PathError("[leader] yaw = \"fixed\" needs yaw_deg (compass heading, deg clockwise from north)")
+                raise PathError('[leader] yaw = "fixed" needs yaw_deg (compass heading, deg clockwise from north)')
             self._fixed: float | None = yaw_enu_from_heading_deg(_number("[leader] yaw_deg", yaw_deg))
         else:
             self._fixed = None
@@ -111,8 +111,15 @@ class Line(_Headed):
 
     kind = "line"
 
-    def __init__(self, start: Vec3, speed_m_s: float = 0.5, heading_deg: float = 90.0, altitude_m: float = 2.0,
-                 yaw: str = "path", yaw_deg: float | None = None):
+    def __init__(
+        self,
+        start: Vec3,
+        speed_m_s: float = 0.5,
+        heading_deg: float = 90.0,
+        altitude_m: float = 2.0,
+        yaw: str = "path",
+        yaw_deg: float | None = None,
+    ):
         self.speed = _number("[leader] speed_m_s", speed_m_s, minimum=0.0)
         self.heading_deg = _number("[leader] heading_deg", heading_deg)
         self.altitude = _number("[leader] altitude_m", altitude_m)
@@ -139,8 +146,16 @@ class Circle(_Headed):
 
     kind = "circle"
 
-    def __init__(self, start: Vec3, center_m, radius_m: float, speed_m_s: float = 0.5, clockwise: bool = False,
-                 yaw: str = "path", yaw_deg: float | None = None):
+    def __init__(
+        self,
+        start: Vec3,
+        center_m,
+        radius_m: float,
+        speed_m_s: float = 0.5,
+        clockwise: bool = False,
+        yaw: str = "path",
+        yaw_deg: float | None = None,
+    ):
         self.center = _point("[leader] center_m", center_m)
         self.radius = _number("[leader] radius_m", radius_m, positive=True)
         self.speed = _number("[leader] speed_m_s", speed_m_s, minimum=0.0)
@@ -156,16 +171,21 @@ class Circle(_Headed):
         th = self.theta0 + self.omega * t
         c, s = math.cos(th), math.sin(th)
         R, w = self.radius, self.omega
-        return ((self.center[0] + R * c, self.center[1] + R * s, self.center[2]),
-                (-R * w * s, R * w * c, 0.0), (-R * w * w * c, -R * w * w * s, 0.0))
+        return (
+            (self.center[0] + R * c, self.center[1] + R * s, self.center[2]),
+            (-R * w * s, R * w * c, 0.0),
+            (-R * w * w * c, -R * w * w * s, 0.0),
+        )
 
     def check_turns(self, accel: float) -> None:
-        need = self.speed ** 2 / self.radius
+        need = self.speed**2 / self.radius
         if need > accel:
-            raise PathError(f"[leader] radius_m {self.radius:g} m at speed_m_s {self.speed:g} m/s needs "
-                            f"{need:.2f} m/s^2 of turn, more than the airframe's {accel:.2f}: fly at most "
-                            f"{math.sqrt(accel * self.radius):.2f} m/s, or a radius of at least "
-                            f"{self.speed ** 2 / accel:.2f} m")
+            raise PathError(
+                f"[leader] radius_m {self.radius:g} m at speed_m_s {self.speed:g} m/s needs "
+                f"{need:.2f} m/s^2 of turn, more than the airframe's {accel:.2f}: fly at most "
+                f"{math.sqrt(accel * self.radius):.2f} m/s, or a radius of at least "
+                f"{self.speed**2 / accel:.2f} m"
+            )
 
 
 class Figure8(_Headed):
@@ -173,8 +193,9 @@ class Figure8(_Headed):
 
     kind = "figure8"
 
-    def __init__(self, start: Vec3, center_m, size_m: float, period_s: float, yaw: str = "path",
-                 yaw_deg: float | None = None):
+    def __init__(
+        self, start: Vec3, center_m, size_m: float, period_s: float, yaw: str = "path", yaw_deg: float | None = None
+    ):
         self.center = _point("[leader] center_m", center_m)
         self.amp = _number("[leader] size_m", size_m, positive=True) / 2.0
         self.period = _number("[leader] period_s", period_s, positive=True)
@@ -184,22 +205,31 @@ class Figure8(_Headed):
     def _raw(self, t: float):
         A, w = self.amp, self.omega
         s1, c1, s2, c2 = math.sin(w * t), math.cos(w * t), math.sin(2 * w * t), math.cos(2 * w * t)
-        return ((self.center[0] + A * s1, self.center[1] + 0.5 * A * s2, self.center[2]),
-                (A * w * c1, A * w * c2, 0.0), (-A * w * w * s1, -2.0 * A * w * w * s2, 0.0))
+        return (
+            (self.center[0] + A * s1, self.center[1] + 0.5 * A * s2, self.center[2]),
+            (A * w * c1, A * w * c2, 0.0),
+            (-A * w * w * s1, -2.0 * A * w * w * s2, 0.0),
+        )
 
     def check_turns(self, accel: float) -> None:
         need = max(math.hypot(*self._raw(self.period * k / 720.0)[2][:2]) for k in range(720))
         if need > accel:
             fit = self.period * math.sqrt(need / accel)
-            raise PathError(f"[leader] figure8 of size_m {2 * self.amp:g} m in period_s {self.period:g} s needs "
-                            f"{need:.2f} m/s^2, more than the airframe's {accel:.2f}: a period_s of at least "
-                            f"{fit:.1f} s would work")
+            raise PathError(
+                f"[leader] figure8 of size_m {2 * self.amp:g} m in period_s {self.period:g} s needs "
+                f"{need:.2f} m/s^2, more than the airframe's {accel:.2f}: a period_s of at least "
+                f"{fit:.1f} s would work"
+            )
 
 
 def smootherstep(u: float) -> tuple[float, float, float]:
     """6u^5 - 15u^4 + 10u^3 and its first two derivatives, u in [0, 1]: from 0 to 1 with
     zero first and second derivatives at both ends."""
-    return u * u * u * (10.0 + u * (6.0 * u - 15.0)), 30.0 * u * u * (1.0 - u) ** 2, 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u)
+    return (
+        u * u * u * (10.0 + u * (6.0 * u - 15.0)),
+        30.0 * u * u * (1.0 - u) ** 2,
+        60.0 * u * (1.0 - u) * (1.0 - 2.0 * u),
+    )
 
 
 SMOOTHER_MAX_D1, SMOOTHER_MAX_D2 = 1.875, 5.7735  # the largest |first| and |second| derivative
@@ -262,15 +292,26 @@ class Waypoints(_Headed):
 
     kind = "waypoints"
 
-    def __init__(self, start: Vec3, waypoints_m, speed_m_s: float = 0.5, loop: bool = False, yaw: str = "path",
-                 yaw_deg: float | None = None, turn_accel_m_s2: float = 1.0, reach_m: float = 0.0):
+    def __init__(
+        self,
+        start: Vec3,
+        waypoints_m,
+        speed_m_s: float = 0.5,
+        loop: bool = False,
+        yaw: str = "path",
+        yaw_deg: float | None = None,
+        turn_accel_m_s2: float = 1.0,
+        reach_m: float = 0.0,
+    ):
         if not isinstance(waypoints_m, (list, tuple)) or len(waypoints_m) < 2:
             raise PathError(f"[leader] waypoints_m needs at least 2 points [x, y, z] (m, ENU), got {waypoints_m!r}")
         pts = [_point(f"[leader] waypoints_m[{i}]", p) for i, p in enumerate(waypoints_m)]
         for i, p in enumerate(pts):
             if p[2] != pts[0][2]:  # corners are turns in the horizontal plane; a climbing leg would jump
-                raise PathError(f"[leader] waypoints_m[{i}] is at z = {p[2]:g} m, waypoints_m[0] at {pts[0][2]:g} m: "
-                                "the waypoints of a path share one altitude")
+                raise PathError(
+                    f"[leader] waypoints_m[{i}] is at z = {p[2]:g} m, waypoints_m[0] at {pts[0][2]:g} m: "
+                    "the waypoints of a path share one altitude"
+                )
         self.speed = _number("[leader] speed_m_s", speed_m_s, minimum=0.0)
         if not isinstance(loop, bool):
             raise PathError(f"[leader] loop must be true or false, got {loop!r}")
@@ -311,9 +352,11 @@ class Waypoints(_Headed):
                 fit = self.speed
                 while fit > 0.01 and c.length_for(fit, self.turn_accel, self.reach) * c.d_per_length > room:
                     fit *= 0.95
-                raise PathError(f"[leader] the corner at waypoints_m[{j % n}] needs {cut:.2f} m of each leg at "
-                                f"speed_m_s {self.speed:g} m/s but its legs leave {room:.2f} m: fly at most "
-                                f"{fit:.2f} m/s, or move the waypoints apart")
+                raise PathError(
+                    f"[leader] the corner at waypoints_m[{j % n}] needs {cut:.2f} m of each leg at "
+                    f"speed_m_s {self.speed:g} m/s but its legs leave {room:.2f} m: fly at most "
+                    f"{fit:.2f} m/s, or move the waypoints apart"
+                )
             corners[j] = (c, cut, L)
         pieces = []  # ("line", start, dir, length) / ("turn", start, corner, L, z)
         for j, (a, d, length) in enumerate(legs):
@@ -325,8 +368,15 @@ class Waypoints(_Headed):
             if nxt in corners:
                 c, cut, L = corners[nxt]
                 p = pts[(j + 1) % n]
-                pieces.append(("turn", (p[0] - d[0] / math.hypot(d[0], d[1]) * cut,
-                                        p[1] - d[1] / math.hypot(d[0], d[1]) * cut, p[2]), c, L, dn))
+                pieces.append(
+                    (
+                        "turn",
+                        (p[0] - d[0] / math.hypot(d[0], d[1]) * cut, p[1] - d[1] / math.hypot(d[0], d[1]) * cut, p[2]),
+                        c,
+                        L,
+                        dn,
+                    )
+                )
         self.pieces = pieces
         self.lengths = [p[3] for p in pieces]
         self.total = sum(self.lengths)
@@ -377,9 +427,13 @@ def _check_path_class(cls, what: str) -> type:
     return cls
 
 
-PATHS = Registry("path", "formation_sil.paths",
-                 {"line": Line, "waypoints": Waypoints, "circle": Circle, "figure8": Figure8},
-                 PathError, _check_path_class)
+PATHS = Registry(
+    "path",
+    "formation_sil.paths",
+    {"line": Line, "waypoints": Waypoints, "circle": Circle, "figure8": Figure8},
+    PathError,
+    _check_path_class,
+)
 GIVEN = ("turn_accel_m_s2", "reach_m")  # keywords the project fills in, not the table
 
 
@@ -389,8 +443,9 @@ def accepted_keys(cls: type) -> set[str]:
     return named - set(GIVEN)
 
 
-def from_table(table: dict, start: Vec3, turn_accel: float, reach_m: float = 0.0,
-               duration_s: float | None = None) -> object:
+def from_table(
+    table: dict, start: Vec3, turn_accel: float, reach_m: float = 0.0, duration_s: float | None = None
+) -> object:
     """The path of a scenario's [leader] table (`path` = a registered name or module:Class;
     the rest of the keys are that path's), turning within turn_accel (m/s^2) for a slot
     reach_m from the path in the leader's frame. A path that is not the project's own is
@@ -402,18 +457,21 @@ def from_table(table: dict, start: Vec3, turn_accel: float, reach_m: float = 0.0
         cls = PATHS.resolve(kind)
     except PathError as exc:
         if isinstance(kind, str) and ":" not in kind and kind not in PATHS.names():
-            raise PathError(f"[leader] path must be one of {', '.join(PATHS.names())}, or module:Class; "
-                            f"got {kind!r}") from None
+            raise PathError(
+                f"[leader] path must be one of {', '.join(PATHS.names())}, or module:Class; got {kind!r}"
+            ) from None
         raise PathError(f"[leader] path: {exc}") from None
     allowed = accepted_keys(cls)
     named, required, var_kw = keywords(cls, skip=1)
     unknown = sorted(set(kw) - allowed) if not var_kw else []
     if unknown:
-        raise PathError(f"[leader] unknown key {unknown[0]!r} for path = \"{kind}\" (accepted: "
-                        f"{', '.join(sorted(allowed | {'path'}))})")
+        raise PathError(
+            f'[leader] unknown key {unknown[0]!r} for path = "{kind}" (accepted: '
+            f"{', '.join(sorted(allowed | {'path'}))})"
+        )
     missing = sorted(required - set(kw) - set(GIVEN))
     if missing:
-        raise PathError(f"[leader] path = \"{kind}\" needs {', '.join(repr(m) for m in missing)}")
+        raise PathError(f'[leader] path = "{kind}" needs {", ".join(repr(m) for m in missing)}')
     for key, value in (("turn_accel_m_s2", turn_accel), ("reach_m", reach_m)):
         if key in named:
             kw[key] = value
@@ -422,9 +480,9 @@ def from_table(table: dict, start: Vec3, turn_accel: float, reach_m: float = 0.0
     except PathError:
         raise
     except (TypeError, ValueError) as exc:
-        raise PathError(f"[leader] path = \"{kind}\": {exc}") from None
+        raise PathError(f'[leader] path = "{kind}": {exc}') from None
     except Exception as exc:
-        raise PathError(f"[leader] path = \"{kind}\" failed to build: {type(exc).__name__}: {exc}") from None
+        raise PathError(f'[leader] path = "{kind}" failed to build: {type(exc).__name__}: {exc}') from None
     if hasattr(path, "check_turns"):
         path.check_turns(turn_accel)
     if not PATHS.is_builtin(kind):
@@ -448,16 +506,20 @@ def check_sampled(path, kind: str, turn_accel: float, reach_m: float, duration_s
             nums = (*p.r, *p.v, *p.a, p.yaw, p.yaw_rate, p.yaw_acc)
             ok = len(p.r) == len(p.v) == len(p.a) == 3 and all(math.isfinite(float(x)) for x in nums)
         except Exception as exc:
-            raise PathError(f"[leader] path = \"{kind}\": sample({t:g}) failed: {type(exc).__name__}: {exc}") from None
+            raise PathError(f'[leader] path = "{kind}": sample({t:g}) failed: {type(exc).__name__}: {exc}') from None
         if not ok:
-            raise PathError(f"[leader] path = \"{kind}\": sample({t:g}) is not a PathPoint of finite numbers "
-                            f"(r, v, a: 3 each, m, m/s, m/s^2 ENU; yaw rad, yaw_rate rad/s, yaw_acc rad/s^2): {p!r}")
+            raise PathError(
+                f'[leader] path = "{kind}": sample({t:g}) is not a PathPoint of finite numbers '
+                f"(r, v, a: 3 each, m, m/s, m/s^2 ENU; yaw rad, yaw_rate rad/s, yaw_acc rad/s^2): {p!r}"
+            )
         need = math.hypot(p.a[0], p.a[1]) + reach_m * math.hypot(p.yaw_rate * p.yaw_rate, p.yaw_acc)
         if need > worst:
             worst, when = need, t
     if worst > turn_accel * 1.0001:
-        raise PathError(f"[leader] path = \"{kind}\" needs {worst:.2f} m/s^2 of horizontal acceleration at "
-                        f"t = {when:g} s, more than the airframe's {turn_accel:.2f} m/s^2: fly it slower or wider")
+        raise PathError(
+            f'[leader] path = "{kind}" needs {worst:.2f} m/s^2 of horizontal acceleration at '
+            f"t = {when:g} s, more than the airframe's {turn_accel:.2f} m/s^2: fly it slower or wider"
+        )
 
 
 def nominal_speed(path) -> float:
@@ -537,5 +599,11 @@ class Blend:
         v = tuple(o.v[k] + w * dv[k] + w1 * dr[k] for k in range(3))
         a = tuple(o.a[k] + w * (n.a[k] - o.a[k]) + 2 * w1 * dv[k] + w2 * dr[k] for k in range(3))
         dy = (n.yaw - o.yaw + math.pi) % (2 * math.pi) - math.pi
-        return PathPoint(r, v, a, o.yaw + w * dy, o.yaw_rate + w * (n.yaw_rate - o.yaw_rate) + w1 * dy,
-                         o.yaw_acc + w * (n.yaw_acc - o.yaw_acc) + 2 * w1 * (n.yaw_rate - o.yaw_rate) + w2 * dy)
+        return PathPoint(
+            r,
+            v,
+            a,
+            o.yaw + w * dy,
+            o.yaw_rate + w * (n.yaw_rate - o.yaw_rate) + w1 * dy,
+            o.yaw_acc + w * (n.yaw_acc - o.yaw_acc) + 2 * w1 * (n.yaw_rate - o.yaw_rate) + w2 * dy,
+        )

@@ -28,8 +28,14 @@ class Registry:
     cls is not of the kind (what names it in the message), returns cls.
     """
 
-    def __init__(self, kind: str, group: str, builtin: dict[str, type], error: type[Exception],
-                 check: Callable[[object, str], type]):
+    def __init__(
+        self,
+        kind: str,
+        group: str,
+        builtin: dict[str, type],
+        error: type[Exception],
+        check: Callable[[object, str], type],
+    ):
         self.kind, self.group, self.error, self._check = kind, group, error, check
         self.builtin = dict(builtin)
         self._registered: dict[str, type] = {}
@@ -81,8 +87,9 @@ class Registry:
                 except self.error:
                     raise
                 except Exception as exc:
-                    raise self.error(f"the entry point {spec!r} ({eps[spec].value}) does not load: "
-                                     f"{type(exc).__name__}: {exc}") from None
+                    raise self.error(
+                        f"the entry point {spec!r} ({eps[spec].value}) does not load: {type(exc).__name__}: {exc}"
+                    ) from None
             raise self.error(f"no {kind} {spec!r}: the {kind}s are {', '.join(self.names())}, or give module:Class")
         module_name, _, attr = spec.partition(":")
         if not module_name or not attr:
@@ -94,8 +101,9 @@ class Registry:
                 raise self.error(f"no module {module_name!r} for the {kind} {spec!r} (is it on PYTHONPATH?)") from None
             raise self.error(f"the module {module_name!r} of the {kind} {spec!r} does not import: {exc}") from None
         except Exception as exc:
-            raise self.error(f"the module {module_name!r} of the {kind} {spec!r} does not import: "
-                             f"{type(exc).__name__}: {exc}") from None
+            raise self.error(
+                f"the module {module_name!r} of the {kind} {spec!r} does not import: {type(exc).__name__}: {exc}"
+            ) from None
         obj: object = module
         for part in attr.split("."):
             if not hasattr(obj, part):
@@ -111,5 +119,8 @@ def keywords(cls: type, skip: int = 0) -> tuple[set[str], set[str], bool]:
 
     params = list(inspect.signature(cls).parameters.values())[skip:]
     named = [p for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
-    return ({p.name for p in named}, {p.name for p in named if p.default is p.empty},
-            any(p.kind is p.VAR_KEYWORD for p in params))
+    return (
+        {p.name for p in named},
+        {p.name for p in named if p.default is p.empty},
+        any(p.kind is p.VAR_KEYWORD for p in params),
+    )

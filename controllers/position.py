@@ -23,8 +23,17 @@ All vectors ENU (m, m/s, m/s^2), thrust in N.
 from __future__ import annotations
 
 from controllers.gains import position_gains
-from controllers.law import (Airframe, LawInput, LawParamError, Limits, PositionLaw, ThrustCommand, ZERO,
-                             altitude_thrust, horizontal_direction)
+from controllers.law import (
+    ZERO,
+    Airframe,
+    LawInput,
+    LawParamError,
+    Limits,
+    PositionLaw,
+    ThrustCommand,
+    altitude_thrust,
+    horizontal_direction,
+)
 
 __all__ = ["PaperLaw", "TrackingLaw", "IntegralLaw", "Limits", "altitude_thrust", "horizontal_direction"]
 
@@ -41,8 +50,13 @@ class _Eq24to28(PositionLaw):
         if airframe is None:
             raise TypeError(f"{type(self).__name__} needs the airframe it flies")
         spec = {k: dict(v) if isinstance(v, dict) else v for k, v in airframe.spec.items()}
-        for key, table in (("overshoot", "position"), ("peak_time_s", "position"), ("ki_ratio", "integral"),
-                           ("max_accel_m_s2", "integral"), ("band_m", "integral")):
+        for key, table in (
+            ("overshoot", "position"),
+            ("peak_time_s", "position"),
+            ("ki_ratio", "integral"),
+            ("max_accel_m_s2", "integral"),
+            ("band_m", "integral"),
+        ):
             value = self.params.get(key)
             if value is not None:
                 if table == "integral" and not (value >= 0.0 if key == "ki_ratio" else value > 0.0):

@@ -32,8 +32,13 @@ def _check_class(cls, what: str) -> type:
     return cls
 
 
-LAWS = Registry("law", ENTRY_POINT_GROUP, {"paper": PaperLaw, "tracking": TrackingLaw, "integral": IntegralLaw},
-                LawError, _check_class)
+LAWS = Registry(
+    "law",
+    ENTRY_POINT_GROUP,
+    {"paper": PaperLaw, "tracking": TrackingLaw, "integral": IntegralLaw},
+    LawError,
+    _check_class,
+)
 PROJECT_LAWS = tuple(LAWS.builtin)  # the project's own laws, in the order of the paper's study
 register_law = LAWS.register
 names = LAWS.names

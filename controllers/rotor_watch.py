@@ -32,8 +32,9 @@ WARM_UP_PERIODS = 8  # after a reset, periods of states before judging: the lag 
 class RotorWatch:
     """Watches one vehicle's rotors: `check(state, mixer)` each period before the cascade runs."""
 
-    def __init__(self, model: VehicleModel, control_rate_hz: float, fdm_rate_hz: float = 360.0,
-                 motor_tau_s: float | None = None):
+    def __init__(
+        self, model: VehicleModel, control_rate_hz: float, fdm_rate_hz: float = 360.0, motor_tau_s: float | None = None
+    ):
         """`motor_tau_s`: the plant's motor lag (s), the model's by default; 0 for a plant without one."""
         self.model = model
         self.period = 1.0 / control_rate_hz
@@ -42,8 +43,11 @@ class RotorWatch:
         self.arm = model.arm_length_m
         # JSBSim's motor lag over one period, as weights of (output at the start, new input, old input)
         tau = model.motor_tau_s if motor_tau_s is None else motor_tau_s
-        self._lag_end, self._lag_mean = ((0.0, 1.0, 0.0),) * 2 if tau == 0 else _lag_weights(
-            tau, fdm_rate_hz, int(round(fdm_rate_hz / control_rate_hz)))
+        self._lag_end, self._lag_mean = (
+            ((0.0, 1.0, 0.0),) * 2
+            if tau == 0
+            else _lag_weights(tau, fdm_rate_hz, int(round(fdm_rate_hz / control_rate_hz)))
+        )
         L = self.arm
         # each rotor's [f, tau / L] per unit throttle (N), and its size
         cols = [(col[0], col[1] / L, col[2] / L, col[3] / L) for col in gamma_matrix(model).T * model.kf_n]
@@ -73,8 +77,15 @@ class RotorWatch:
             return None
         y0, before = lag
         (a, b, c), (am, bm, cm) = self._lag_end, self._lag_mean
-        self._lag = ((a * y0[0] + b * sent[0] + c * before[0], a * y0[1] + b * sent[1] + c * before[1],
-                      a * y0[2] + b * sent[2] + c * before[2], a * y0[3] + b * sent[3] + c * before[3]), sent)
+        self._lag = (
+            (
+                a * y0[0] + b * sent[0] + c * before[0],
+                a * y0[1] + b * sent[1] + c * before[1],
+                a * y0[2] + b * sent[2] + c * before[2],
+                a * y0[3] + b * sent[3] + c * before[3],
+            ),
+            sent,
+        )
         self._warm += 1
         dt = s.t - prev.t
         if s.r[2] < MIN_HEIGHT_M or self._warm < WARM_UP_PERIODS or not 0.5 * self.period < dt < 1.5 * self.period:
@@ -119,14 +130,21 @@ class RotorWatch:
         (p0, q0, r0), (p1, q1, r1) = a.w, b.w
         p, q, r = 0.5 * (p0 + p1), 0.5 * (q0 + q1), 0.5 * (r0 + r1)
         # Euler: tau = J dw/dt + w x (J w)
-        t1 = (I1 * (p1 - p0) / dt + (I3 - I2) * q * r)
-        t2 = (I2 * (q1 - q0) / dt + (I1 - I3) * r * p)
-        t3 = (I3 * (r1 - r0) / dt + (I2 - I1) * p * q)
+        t1 = I1 * (p1 - p0) / dt + (I3 - I2) * q * r
+        t2 = I2 * (q1 - q0) / dt + (I1 - I3) * r * p
+        t3 = I3 * (r1 - r0) / dt + (I2 - I1) * p * q
         (u0, v0, w0), (u1, v1, w1) = a.v, b.v
         Ra, Rb = a.R, b.R
         # thrust: m (dv/dt + g z) along the mean body z axis
-        f = 0.5 * self.m * (((u1 - u0) / dt) * (Ra[0][2] + Rb[0][2]) + ((v1 - v0) / dt) * (Ra[1][2] + Rb[1][2])
-                            + ((w1 - w0) / dt + self.g) * (Ra[2][2] + Rb[2][2]))
+        f = (
+            0.5
+            * self.m
+            * (
+                ((u1 - u0) / dt) * (Ra[0][2] + Rb[0][2])
+                + ((v1 - v0) / dt) * (Ra[1][2] + Rb[1][2])
+                + ((w1 - w0) / dt + self.g) * (Ra[2][2] + Rb[2][2])
+            )
+        )
         return (f, t1, t2, t3)
 
 

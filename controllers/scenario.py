@@ -16,18 +16,25 @@ from dataclasses import asdict, dataclass, field, fields, replace
 
 from aircraft import model as aircraft_model
 from bridge import checks, frames
-from controllers import scenario_commands
 from bridge.faults import LinkFaultSpec
-from controllers import registry
-from controllers import paths, shapes
+from controllers import paths, registry, scenario_commands, shapes
 from controllers.formation import Formation, FormationSpec
 from controllers.guidance import Settings as GuidanceSettings
 from controllers.law import Airframe, Limits
 
-
-
-__all__ = ["ScenarioError", "Wind", "Expect", "Event", "Scenario", "from_dict", "with_overrides", "set_field",
-           "motor_failure_option", "motor_failure_options", "FORMATION_KEYS"]
+__all__ = [
+    "ScenarioError",
+    "Wind",
+    "Expect",
+    "Event",
+    "Scenario",
+    "from_dict",
+    "with_overrides",
+    "set_field",
+    "motor_failure_option",
+    "motor_failure_options",
+    "FORMATION_KEYS",
+]
 
 
 class ScenarioError(ValueError):
@@ -84,8 +91,11 @@ class Event:
     motor_failure: tuple[int, int] | None = None  # (vehicle, rotor): that rotor gives no thrust from at_s
 
     def kinds(self) -> list[str]:
-        return [k for k in ("path", "speed_m_s", "formation", "command", "mission", "param", "motor_failure")
-                if getattr(self, k) is not None]
+        return [
+            k
+            for k in ("path", "speed_m_s", "formation", "command", "mission", "param", "motor_failure")
+            if getattr(self, k) is not None
+        ]
 
     def to_dict(self) -> dict:
         d = {"at_s": self.at_s, "transition_s": self.transition_s}
@@ -132,8 +142,12 @@ class Scenario:
     steady_window_s: float = 5.0
     origin_lat_deg: float = -23.2102  # ITA, Sao Jose dos Campos, where the paper was written
     origin_lon_deg: float = -45.8757
-    leader: tuple[tuple[str, object], ...] = (("path", "line"), ("speed_m_s", 0.5), ("heading_deg", 90.0),
-                                              ("altitude_m", 2.0))  # the [leader] table: its path
+    leader: tuple[tuple[str, object], ...] = (
+        ("path", "line"),
+        ("speed_m_s", 0.5),
+        ("heading_deg", 90.0),
+        ("altitude_m", 2.0),
+    )  # the [leader] table: its path
     formation: FormationSpec = field(default_factory=FormationSpec)
     initial_positions_m: tuple[tuple[float, float, float], ...] = ((0.0, 0.0, 2.0), (-2.0, 0.0, 2.0), (-4.0, 0.0, 2.0))
     initial_spacing_m: float = 2.0
@@ -166,8 +180,11 @@ class Scenario:
 
     def motor_failures_for(self, vehicle: int) -> tuple[tuple[float, int], ...]:
         """(at_s, rotor) of the motor failures of vehicle i, in time order (the sim node's faults)."""
-        return tuple((ev.at_s, ev.motor_failure[1]) for ev in self.events
-                     if ev.motor_failure is not None and ev.motor_failure[0] == vehicle)
+        return tuple(
+            (ev.at_s, ev.motor_failure[1])
+            for ev in self.events
+            if ev.motor_failure is not None and ev.motor_failure[0] == vehicle
+        )
 
     def followed(self, vehicle: int) -> int | None:
         """The vehicle whose position vehicle i's reference is built on (None for the leader)."""
@@ -271,9 +288,29 @@ class Scenario:
         return d
 
 
-_TOP = {"name", "description", "vehicles", "duration_s", "law", "vehicle", "seed", "control_rate_hz", "fdm_rate_hz",
-        "settle_band_m", "steady_window_s", "leader", "formation", "initial", "world", "wind", "expect", "links",
-        "events", "topology", "guidance"}
+_TOP = {
+    "name",
+    "description",
+    "vehicles",
+    "duration_s",
+    "law",
+    "vehicle",
+    "seed",
+    "control_rate_hz",
+    "fdm_rate_hz",
+    "settle_band_m",
+    "steady_window_s",
+    "leader",
+    "formation",
+    "initial",
+    "world",
+    "wind",
+    "expect",
+    "links",
+    "events",
+    "topology",
+    "guidance",
+}
 
 
 def _check_keys(where: str, table, allowed: set[str]) -> dict:
@@ -308,13 +345,19 @@ def from_dict(d: dict, source: str = "scenario") -> Scenario:
         kw["vehicle"] = _vehicle(source, d["vehicle"])
     leader = dict(Scenario.leader)
     if "formation" in d:
-        t = dict(_check_keys(f"{source}: [formation]", d["formation"],
-                             FORMATION_KEYS | {"speed_m_s", "altitude_m"} | _shape_keys(source, d["formation"])))
+        t = dict(
+            _check_keys(
+                f"{source}: [formation]",
+                d["formation"],
+                FORMATION_KEYS | {"speed_m_s", "altitude_m"} | _shape_keys(source, d["formation"]),
+            )
+        )
         for legacy in ("speed_m_s", "altitude_m"):  # the line's, from before [leader] existed
             if legacy in t:
                 if legacy in d.get("leader", {}):
-                    raise ScenarioError(f"{source}: [formation] {legacy} and [leader] {legacy} both given; "
-                                        "keep the [leader] one")
+                    raise ScenarioError(
+                        f"{source}: [formation] {legacy} and [leader] {legacy} both given; keep the [leader] one"
+                    )
                 leader[legacy] = t.pop(legacy)
         kw["formation"] = _formation_spec(f"{source}: [formation]", t)
     if "leader" in d:
@@ -329,15 +372,16 @@ def from_dict(d: dict, source: str = "scenario") -> Scenario:
         kw["events"] = _events(source, d["events"])
     if "guidance" in d:
         t = _check_keys(f"{source}: [guidance]", d["guidance"], {f.name for f in fields(GuidanceSettings)})
-        kw["guidance"] = GuidanceSettings(**{k: _number(f"{source}: [guidance] {k}", v, positive=True)
-                                             for k, v in t.items()})
+        kw["guidance"] = GuidanceSettings(
+            **{k: _number(f"{source}: [guidance] {k}", v, positive=True) for k, v in t.items()}
+        )
     if "topology" in d:
         t = _check_keys(f"{source}: [topology]", d["topology"], {"kind", "follows"})
         kind = t.get("kind", "follows" if "follows" in t else "star")
         if kind not in ("star", "chain", "mesh", "follows"):
             raise ScenarioError(f"{source}: [topology] kind must be star, chain, mesh or follows, got {kind!r}")
         if ("follows" in t) != (kind == "follows"):
-            raise ScenarioError(f"{source}: [topology] follows = [...] goes with kind = \"follows\" (or no kind)")
+            raise ScenarioError(f'{source}: [topology] follows = [...] goes with kind = "follows" (or no kind)')
         kw["topology"] = kind
         if "follows" in t:
             f = t["follows"]
@@ -347,8 +391,9 @@ def from_dict(d: dict, source: str = "scenario") -> Scenario:
     if "initial" in d:
         t = _check_keys(f"{source}: [initial]", d["initial"], {"positions_m", "spacing_m"})
         if "positions_m" in t:
-            kw["initial_positions_m"] = checks.points(f"{source}: [initial] positions_m", t["positions_m"],
-                                                      error=ScenarioError)
+            kw["initial_positions_m"] = checks.points(
+                f"{source}: [initial] positions_m", t["positions_m"], error=ScenarioError
+            )
         if "spacing_m" in t:
             kw["initial_spacing_m"] = _number(f"{source}: [initial] spacing_m", t["spacing_m"], minimum=0.0)
     if "world" in d:
@@ -376,8 +421,11 @@ def from_dict(d: dict, source: str = "scenario") -> Scenario:
         t = _check_keys(f"{source}: [expect]", d["expect"], {f.name for f in fields(Expect)})
         e = {}
         for k, v in t.items():
-            e[k] = (_integer(f"{source}: [expect] {k}", v, minimum=0) if k in ("link_loss_max", "crashes_max")
-                    else _number(f"{source}: [expect] {k}", v, positive=True))
+            e[k] = (
+                _integer(f"{source}: [expect] {k}", v, minimum=0)
+                if k in ("link_loss_max", "crashes_max")
+                else _number(f"{source}: [expect] {k}", v, positive=True)
+            )
         kw["expect"] = Expect(**e)
     if "links" in d:
         t = _check_keys(f"{source}: [links]", d["links"], {"leader_timeout_s", "leader", "sim", "cut"})
@@ -385,14 +433,18 @@ def from_dict(d: dict, source: str = "scenario") -> Scenario:
             kw["links_cut"] = _cuts(f"{source}: [links] cut", t["cut"])
         if "leader_timeout_s" in t:
             kw["leader_timeout_s"] = _number(f"{source}: [links] leader_timeout_s", t["leader_timeout_s"], minimum=0.0)
-        for name, allowed in (("leader", {"loss", "delay_ms", "duplicate", "reorder", "outages_s"}),
-                              ("sim", {"loss", "duplicate"})):
+        for name, allowed in (
+            ("leader", {"loss", "delay_ms", "duplicate", "reorder", "outages_s"}),
+            ("sim", {"loss", "duplicate"}),
+        ):
             if name in t:
                 kw[f"{name}_link"] = _link_spec(f"{source}: [links.{name}]", t[name], allowed)
     sc = Scenario(**kw)
     if not isinstance(sc.vehicle, str) and len(sc.vehicle) != sc.vehicles:
-        raise ScenarioError(f"{source}: vehicle lists {len(sc.vehicle)} airframes for {sc.vehicles} vehicles; "
-                            "give one airframe per vehicle, or one name for the whole fleet")
+        raise ScenarioError(
+            f"{source}: vehicle lists {len(sc.vehicle)} airframes for {sc.vehicles} vehicles; "
+            "give one airframe per vehicle, or one name for the whole fleet"
+        )
     _check_law(source, sc)
     _check_topology(source, sc)
     # Built (and so checked) once: formation_model is a cached_property, whose value lives in
@@ -404,7 +456,8 @@ def from_dict(d: dict, source: str = "scenario") -> Scenario:
     if abs(ratio - round(ratio)) > 1e-9 or sc.fdm_rate_hz < 360.0:
         raise ScenarioError(
             f"{source}: fdm_rate_hz must be an integer multiple of control_rate_hz and at least 360 "
-            f"(JSBSim's ground contacts diverge below), got {sc.fdm_rate_hz} Hz for {sc.control_rate_hz} Hz")
+            f"(JSBSim's ground contacts diverge below), got {sc.fdm_rate_hz} Hz for {sc.control_rate_hz} Hz"
+        )
     return sc
 
 
@@ -437,7 +490,7 @@ def _formation_spec(where: str, t: dict) -> FormationSpec:
         kw["params"] = tuple((k, _tupled(t[k])) for k in own)
     if "frame" in t:
         if t["frame"] not in ("leader", "world"):
-            raise ScenarioError(f"{where} frame must be \"leader\" or \"world\", got {t['frame']!r}")
+            raise ScenarioError(f'{where} frame must be "leader" or "world", got {t["frame"]!r}')
         kw["frame"] = t["frame"]
     if "slots_m" in t:
         slots = t["slots_m"]
@@ -446,7 +499,7 @@ def _formation_spec(where: str, t: dict) -> FormationSpec:
         kw["slots_m"] = tuple(tuple(_number(f"{where} slots_m[{i}]", c) for c in p) for i, p in enumerate(slots))
     spec = FormationSpec(**kw)
     if spec.shape == "custom" and not spec.slots_m:
-        raise ScenarioError(f"{where} shape = \"custom\" needs slots_m = [[forward, left, up], ...] for vehicles 2..N")
+        raise ScenarioError(f'{where} shape = "custom" needs slots_m = [[forward, left, up], ...] for vehicles 2..N')
     return spec
 
 
@@ -461,8 +514,14 @@ def _cuts(where: str, value) -> tuple[tuple[int, int, float, float], ...]:
         a, b = (_integer(f"{where}[{n}] vehicle", x, minimum=1) for x in c[:2])
         if a == b:
             raise ScenarioError(f"{where}[{n}] is a link from vehicle {a} to itself")
-        t0, t1 = (0.0, math.inf) if len(c) == 2 else (_number(f"{where}[{n}] start_s", c[2], minimum=0.0),
-                                                       _number(f"{where}[{n}] end_s", c[3], minimum=0.0))
+        t0, t1 = (
+            (0.0, math.inf)
+            if len(c) == 2
+            else (
+                _number(f"{where}[{n}] start_s", c[2], minimum=0.0),
+                _number(f"{where}[{n}] end_s", c[3], minimum=0.0),
+            )
+        )
         if not t0 < t1:
             raise ScenarioError(f"{where}[{n}] needs start_s < end_s, got {t0:g} and {t1:g}")
         out.append((a, b, t0, t1))
@@ -474,24 +533,30 @@ def _check_topology(source: str, sc: "Scenario") -> None:
     every link [links] cut names is one the topology has."""
     for n, (a, b, _, _) in enumerate(sc.links_cut):
         if a not in sc.hears(b) or max(a, b) > sc.vehicles:
-            raise ScenarioError(f"{source}: [links] cut[{n}]: vehicle {b} does not hear vehicle {a} in this "
-                                f"{sc.topology} of {sc.vehicles}, so there is no link to cut")
+            raise ScenarioError(
+                f"{source}: [links] cut[{n}]: vehicle {b} does not hear vehicle {a} in this "
+                f"{sc.topology} of {sc.vehicles}, so there is no link to cut"
+            )
     if sc.topology != "follows":
         return
     n = sc.vehicles
     if len(sc.follows) != n - 1:
-        raise ScenarioError(f"{source}: [topology] follows lists {len(sc.follows)} vehicles for the {n - 1} "
-                            f"followers (vehicles 2..{n}), one each")
+        raise ScenarioError(
+            f"{source}: [topology] follows lists {len(sc.follows)} vehicles for the {n - 1} "
+            f"followers (vehicles 2..{n}), one each"
+        )
     for i, f in enumerate(sc.follows, start=2):
         if not 1 <= f <= n or f == i:
-            raise ScenarioError(f"{source}: [topology] follows[{i - 2}]: vehicle {i} follows vehicle {f}, "
-                                f"which is {'itself' if f == i else f'outside the fleet of {n}'}")
+            raise ScenarioError(
+                f"{source}: [topology] follows[{i - 2}]: vehicle {i} follows vehicle {f}, "
+                f"which is {'itself' if f == i else f'outside the fleet of {n}'}"
+            )
     for i in range(2, n + 1):
         seen, j = [i], i
         while j != 1:
             j = sc.follows[j - 2]
             if j in seen:
-                loop = " -> ".join(str(x) for x in seen[seen.index(j):] + [j])
+                loop = " -> ".join(str(x) for x in seen[seen.index(j) :] + [j])
                 raise ScenarioError(f"{source}: [topology] follows has a cycle: {loop} never reaches the leader")
             seen.append(j)
 
@@ -502,14 +567,18 @@ def _events(source: str, value) -> tuple[Event, ...]:
     out, last = [], -1.0
     for n, e in enumerate(value):
         where = f"{source}: events[{n}]"
-        t = _check_keys(where, e, {"at_s", "transition_s", "path", "speed_m_s", "formation", "motor_failure"}
-                        | scenario_commands.KEYS)
+        t = _check_keys(
+            where,
+            e,
+            {"at_s", "transition_s", "path", "speed_m_s", "formation", "motor_failure"} | scenario_commands.KEYS,
+        )
         if "at_s" not in t:
             raise ScenarioError(f"{where} needs at_s (s)")
         at = _number(f"{where} at_s", t["at_s"], minimum=0.0)
         if at < last:
-            raise ScenarioError(f"{where} at_s = {at:g} s comes before events[{n - 1}] at {last:g} s: "
-                                "events must be in time order")
+            raise ScenarioError(
+                f"{where} at_s = {at:g} s comes before events[{n - 1}] at {last:g} s: events must be in time order"
+            )
         last = at
         kw: dict = {"at_s": at}
         if "transition_s" in t:
@@ -523,18 +592,24 @@ def _events(source: str, value) -> tuple[Event, ...]:
                     raise ScenarioError(f"{where} {key} must be a table, got {t[key]!r}")
                 kw[key] = tuple((k, _tupled(v)) for k, v in t[key].items())
         if "formation" in kw:
-            _check_keys(f"{where} formation", dict(kw["formation"]),
-                        {"shape", "eta_m", "gamma_m", "slots_m"} | _shape_keys(f"{where} formation", dict(kw["formation"])))
+            _check_keys(
+                f"{where} formation",
+                dict(kw["formation"]),
+                {"shape", "eta_m", "gamma_m", "slots_m"} | _shape_keys(f"{where} formation", dict(kw["formation"])),
+            )
         if "motor_failure" in t:
             mf = _check_keys(f"{where} motor_failure", t["motor_failure"], {"vehicle", "rotor"})
             if set(mf) != {"vehicle", "rotor"}:
                 raise ScenarioError(f"{where} motor_failure needs vehicle and rotor: {{ vehicle = N, rotor = R }}")
-            kw["motor_failure"] = (_integer(f"{where} motor_failure vehicle", mf["vehicle"], minimum=1),
-                                   _integer(f"{where} motor_failure rotor", mf["rotor"], minimum=1))
+            kw["motor_failure"] = (
+                _integer(f"{where} motor_failure vehicle", mf["vehicle"], minimum=1),
+                _integer(f"{where} motor_failure rotor", mf["rotor"], minimum=1),
+            )
         ev = Event(**kw)
         if not ev.kinds():
-            raise ScenarioError(f"{where} changes nothing: give path, speed_m_s, formation, command, mission, "
-                                "param or motor_failure")
+            raise ScenarioError(
+                f"{where} changes nothing: give path, speed_m_s, formation, command, mission, param or motor_failure"
+            )
         out.append(ev)
     return tuple(out)
 
@@ -545,11 +620,15 @@ def _check_motor_failures(source: str, sc: "Scenario") -> None:
             continue
         v, rotor = ev.motor_failure
         if v > sc.vehicles:
-            raise ScenarioError(f"{source}: events[{n}] motor_failure is for vehicle {v}, but the fleet has {sc.vehicles}")
+            raise ScenarioError(
+                f"{source}: events[{n}] motor_failure is for vehicle {v}, but the fleet has {sc.vehicles}"
+            )
         rotors = len(aircraft_model.load(sc.airframe(v)).rotors)
         if rotor > rotors:
-            raise ScenarioError(f"{source}: events[{n}] motor_failure rotor {rotor}: vehicle {v}'s "
-                                f"{sc.airframe(v)} has rotors 1 to {rotors}")
+            raise ScenarioError(
+                f"{source}: events[{n}] motor_failure rotor {rotor}: vehicle {v}'s "
+                f"{sc.airframe(v)} has rotors 1 to {rotors}"
+            )
 
 
 def _formation(sc: "Scenario", source: str) -> Formation:
@@ -568,14 +647,16 @@ def _formation(sc: "Scenario", source: str) -> Formation:
         where = f"{source}: events[{n}]"
         try:
             if ev.path is not None:
-                new = paths.from_table(dict(ev.path), f.path.sample(ev.at_s).r, accel, reach,
-                                       max(0.0, sc.duration_s - ev.at_s))
+                new = paths.from_table(
+                    dict(ev.path), f.path.sample(ev.at_s).r, accel, reach, max(0.0, sc.duration_s - ev.at_s)
+                )
                 f.path = paths.Blend(f.path, paths.Shifted(new, ev.at_s), ev.at_s, ev.transition_s)
             if ev.speed_m_s is not None:
                 now = paths.nominal_speed(f.path)
                 if now <= 0:
-                    raise paths.PathError("speed_m_s: the path is not moving, so it has no speed to change; "
-                                          "give a path instead")
+                    raise paths.PathError(
+                        "speed_m_s: the path is not moving, so it has no speed to change; give a path instead"
+                    )
                 f.path = paths.Respeeded(f.path, ev.at_s, ev.speed_m_s / now, ev.transition_s)
                 if hasattr(f.path.path, "check_turns") and ev.speed_m_s > now:
                     _check_faster(f.path, ev, accel)
@@ -595,8 +676,10 @@ def _formation(sc: "Scenario", source: str) -> Formation:
         if sep is not None:
             d, i, j = shapes.closest_pair(slots)
             if d < sep:
-                raise ScenarioError(f"{source}: {where}: the slots of vehicles {i} and {j} are {d:.2f} m apart, "
-                                    f"closer than [expect] min_separation_m = {sep} m")
+                raise ScenarioError(
+                    f"{source}: {where}: the slots of vehicles {i} and {j} are {d:.2f} m apart, "
+                    f"closer than [expect] min_separation_m = {sep} m"
+                )
             continue
         touching = shapes.touching_pair(slots, sizes)
         if touching is not None:  # without a stated separation, the airframes' own size is the least
@@ -605,7 +688,8 @@ def _formation(sc: "Scenario", source: str) -> Formation:
                 f"{source}: {where}: the slots of vehicles {i} and {j} are {d:.2f} m apart, closer than the "
                 f"{sizes[i - 1] + sizes[j - 1]:.2f} m their airframes need ({sc.airframe(i)} {sizes[i - 1]:.3f} m + "
                 f"{sc.airframe(j)} {sizes[j - 1]:.3f} m: arm plus propeller radius); space them out, or state "
-                "[expect] min_separation_m to fly them")
+                "[expect] min_separation_m to fly them"
+            )
     return f
 
 
@@ -613,8 +697,10 @@ def _check_faster(path, ev: Event, accel: float) -> None:
     """A speed-up must keep the path's turns within the allowance: sampled over a minute after it."""
     worst = max(math.hypot(*path.sample(ev.at_s + ev.transition_s + k * 0.25).a[:2]) for k in range(240))
     if worst > accel * 1.0001:
-        raise paths.PathError(f"speed_m_s {ev.speed_m_s:g} m/s turns at {worst:.2f} m/s^2, more than the "
-                              f"airframe's {accel:.2f} m/s^2: try {ev.speed_m_s * math.sqrt(accel / worst):.2f} m/s")
+        raise paths.PathError(
+            f"speed_m_s {ev.speed_m_s:g} m/s turns at {worst:.2f} m/s^2, more than the "
+            f"airframe's {accel:.2f} m/s^2: try {ev.speed_m_s * math.sqrt(accel / worst):.2f} m/s"
+        )
 
 
 def _law(source: str, value) -> tuple[str, tuple]:
@@ -622,8 +708,10 @@ def _law(source: str, value) -> tuple[str, tuple]:
     if isinstance(value, str):
         return value, ()
     if not isinstance(value, dict) or not isinstance(value.get("name"), str):
-        raise ScenarioError(f"{source}: law must be a name, module:Class, or a [law] table with name = \"...\" "
-                            f"and the law's own keys; got {value!r}")
+        raise ScenarioError(
+            f'{source}: law must be a name, module:Class, or a [law] table with name = "..." '
+            f"and the law's own keys; got {value!r}"
+        )
     params = {k: v for k, v in value.items() if k != "name"}
     return value["name"], tuple(sorted(params.items()))
 
@@ -707,13 +795,15 @@ def set_field(d: dict, name: str, value, where: str = "", error: type[Exception]
     table = d
     for k, part in enumerate(parts[:-1]):
         if part not in table or not isinstance(table[part], dict):
-            raise error(f"{where}{name!r}: the scenario has no table {'.'.join(parts[:k + 1])!r}")
+            raise error(f"{where}{name!r}: the scenario has no table {'.'.join(parts[: k + 1])!r}")
         table = table[part]
     leaf = parts[-1]
     if leaf not in table and not (parts[:-1] and parts[0] in ("expect", "guidance")):
-        raise error(f"{where}{name!r}: the scenario has no field {leaf!r}"
-                    + (f" in {'.'.join(parts[:-1])!r}" if parts[:-1] else "")
-                    + f" (it has: {', '.join(sorted(table))})")
+        raise error(
+            f"{where}{name!r}: the scenario has no field {leaf!r}"
+            + (f" in {'.'.join(parts[:-1])!r}" if parts[:-1] else "")
+            + f" (it has: {', '.join(sorted(table))})"
+        )
     table[leaf] = value
 
 
@@ -730,7 +820,7 @@ def with_overrides(sc: Scenario, **changes) -> Scenario:
         elif key == "turbulence":
             d["wind"]["turbulence"] = value
         elif key in ("link_loss", "link_delay_ms", "link_duplicate", "link_reorder"):
-            d["links"]["leader"][key[len("link_"):]] = value
+            d["links"]["leader"][key[len("link_") :]] = value
         elif key == "leader_timeout_s":
             d["links"]["leader_timeout_s"] = value
         elif key == "topology":

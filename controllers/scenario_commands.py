@@ -41,8 +41,10 @@ def parse(where: str, t: dict, vehicles_error) -> dict:
         if name == "goto":
             local, geo = "to_m" in args, [k for k in ("lat_deg", "lon_deg", "alt_m") if k in args]
             if local == bool(geo) or (geo and len(geo) != 3):
-                raise err(f"{where} command = \"goto\" needs to_m = [x, y, z] (m, ENU) or lat_deg, lon_deg "
-                          "and alt_m, one of the two")
+                raise err(
+                    f'{where} command = "goto" needs to_m = [x, y, z] (m, ENU) or lat_deg, lon_deg '
+                    "and alt_m, one of the two"
+                )
             if local:
                 p = args["to_m"]
                 if not isinstance(p, list) or len(p) != 3:
@@ -52,16 +54,17 @@ def parse(where: str, t: dict, vehicles_error) -> dict:
                 args[k] = number(k, args[k])
         elif name == "speed":
             if "speed_m_s" not in args:
-                raise err(f"{where} command = \"speed\" needs speed_m_s")
-        extra = sorted(set(args) - ({"speed_m_s"} | ({"to_m", "lat_deg", "lon_deg", "alt_m"} if name == "goto"
-                                                      else set())))
+                raise err(f'{where} command = "speed" needs speed_m_s')
+        extra = sorted(
+            set(args) - ({"speed_m_s"} | ({"to_m", "lat_deg", "lon_deg", "alt_m"} if name == "goto" else set()))
+        )
         if extra:
-            raise err(f"{where} command = \"{name}\" takes no {extra[0]}")
+            raise err(f'{where} command = "{name}" takes no {extra[0]}')
         if "speed_m_s" in args:
             args["speed_m_s"] = number("speed_m_s", args["speed_m_s"], positive=True)
         kw["command"] = (("name", name),) + tuple(sorted(args.items()))
     elif (COMMAND_KEYS - {"speed_m_s"}) & set(t):
-        raise err(f"{where} {sorted((COMMAND_KEYS - {'speed_m_s'}) & set(t))[0]} goes with command = \"goto\"")
+        raise err(f'{where} {sorted((COMMAND_KEYS - {"speed_m_s"}) & set(t))[0]} goes with command = "goto"')
     if "mission" in t:
         kw["mission"] = checks.points(f"{where} mission", t["mission"], error=err)
     if "param" in t:
@@ -72,8 +75,11 @@ def parse(where: str, t: dict, vehicles_error) -> dict:
     if "vehicle" in t:
         v = t["vehicle"]
         vs = [v] if isinstance(v, int) and not isinstance(v, bool) else v
-        if not isinstance(vs, list) or not vs or not all(isinstance(x, int) and not isinstance(x, bool) and x >= 1
-                                                         for x in vs):
+        if (
+            not isinstance(vs, list)
+            or not vs
+            or not all(isinstance(x, int) and not isinstance(x, bool) and x >= 1 for x in vs)
+        ):
             raise err(f"{where} vehicle must be a vehicle number or a list of them, got {v!r}")
         kw["vehicle"] = tuple(vs)
     return kw
@@ -136,8 +142,11 @@ def check(sc, where: str, err) -> None:
         home = sc.initial_position(v)
         g = guidance.Guidance(v, sc.guidance, home)
         for at, cmd in commands_for(sc, v, tangent):
-            targets_ = [cmd.r] if isinstance(cmd, guidance.Goto) else (
-                [i.r for i in cmd.items] if isinstance(cmd, guidance.SetMission) else [])
+            targets_ = (
+                [cmd.r]
+                if isinstance(cmd, guidance.Goto)
+                else ([i.r for i in cmd.items] if isinstance(cmd, guidance.SetMission) else [])
+            )
             for r in targets_:
                 try:
                     g._check_target(f"the event at {at:g} s for vehicle {v}", r)

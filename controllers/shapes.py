@@ -23,7 +23,6 @@ from bridge.frames import Vec3
 from controllers.plugins import Registry, keywords
 
 
-
 class ShapeError(ValueError):
     """A shape cannot place the fleet; the message names the field."""
 
@@ -101,7 +100,7 @@ class Custom:
     def slots(self, n: int) -> tuple[Vec3, ...]:
         if len(self.slots_m) < n - 1:
             raise ShapeError(f"[formation] slots_m has {len(self.slots_m)} slots for {n - 1} followers")
-        return ((0.0, 0.0, 0.0),) + self.slots_m[:n - 1]  # type: ignore[operator]
+        return ((0.0, 0.0, 0.0),) + self.slots_m[: n - 1]  # type: ignore[operator]
 
 
 def _check_shape_class(cls, what: str) -> type:
@@ -110,9 +109,13 @@ def _check_shape_class(cls, what: str) -> type:
     return cls
 
 
-SHAPE_REGISTRY = Registry("shape", "formation_sil.shapes",
-                          {"v": V, "line": Line, "column": Column, "diamond": Diamond, "ring": Ring, "grid": Grid,
-                           "custom": Custom}, ShapeError, _check_shape_class)
+SHAPE_REGISTRY = Registry(
+    "shape",
+    "formation_sil.shapes",
+    {"v": V, "line": Line, "column": Column, "diamond": Diamond, "ring": Ring, "grid": Grid, "custom": Custom},
+    ShapeError,
+    _check_shape_class,
+)
 SHAPES = tuple(SHAPE_REGISTRY.builtin)  # the project's own
 COMMON = ("eta_m", "gamma_m", "slots_m")  # [formation] keys every shape may be given; passed if it takes them
 
@@ -123,8 +126,9 @@ def resolve(name: str) -> type:
         return SHAPE_REGISTRY.resolve(name)
     except ShapeError as exc:
         if isinstance(name, str) and ":" not in name and name not in SHAPE_REGISTRY.names():
-            raise ShapeError(f"shape must be one of {', '.join(SHAPE_REGISTRY.names())}, or module:Class; "
-                             f"got {name!r}") from None
+            raise ShapeError(
+                f"shape must be one of {', '.join(SHAPE_REGISTRY.names())}, or module:Class; got {name!r}"
+            ) from None
         raise ShapeError(f"shape: {exc}") from None
 
 
@@ -143,13 +147,13 @@ def build(name: str, common: dict, params: dict | None = None):
     kw.update(params or {})
     missing = sorted(required - set(kw))
     if missing:
-        raise ShapeError(f"[formation] shape = \"{name}\" needs {', '.join(repr(m) for m in missing)}")
+        raise ShapeError(f'[formation] shape = "{name}" needs {", ".join(repr(m) for m in missing)}')
     try:
         return cls(**kw)
     except ShapeError:
         raise
     except (TypeError, ValueError) as exc:
-        raise ShapeError(f"[formation] shape = \"{name}\": {exc}") from None
+        raise ShapeError(f'[formation] shape = "{name}": {exc}') from None
 
 
 def slots_of(shape, n: int, name: str = "shape") -> tuple[Vec3, ...]:
@@ -159,18 +163,23 @@ def slots_of(shape, n: int, name: str = "shape") -> tuple[Vec3, ...]:
     except ShapeError:
         raise
     except Exception as exc:
-        raise ShapeError(f"[formation] shape = \"{name}\": slots({n}) failed: {type(exc).__name__}: {exc}") from None
+        raise ShapeError(f'[formation] shape = "{name}": slots({n}) failed: {type(exc).__name__}: {exc}') from None
     if len(got) != n or any(len(s) != 3 or not all(math.isfinite(c) for c in s) for s in got):
-        raise ShapeError(f"[formation] shape = \"{name}\": slots({n}) must give {n} slots of [forward, left, up] "
-                         f"in m, finite numbers; got {got!r}")
+        raise ShapeError(
+            f'[formation] shape = "{name}": slots({n}) must give {n} slots of [forward, left, up] '
+            f"in m, finite numbers; got {got!r}"
+        )
     if got[0] != (0.0, 0.0, 0.0):
-        raise ShapeError(f"[formation] shape = \"{name}\": vehicle 1's slot must be (0, 0, 0), the leader flies "
-                         f"the path; got {got[0]!r}")
+        raise ShapeError(
+            f'[formation] shape = "{name}": vehicle 1\'s slot must be (0, 0, 0), the leader flies '
+            f"the path; got {got[0]!r}"
+        )
     return got  # type: ignore[return-value]
 
 
-def slots(shape: str, vehicles: int, eta_m: float, gamma_m: float, custom=(), params: dict | None = None
-          ) -> tuple[Vec3, ...]:
+def slots(
+    shape: str, vehicles: int, eta_m: float, gamma_m: float, custom=(), params: dict | None = None
+) -> tuple[Vec3, ...]:
     """The slot of every vehicle 1..N (index 0 is the leader's, (0, 0, 0))."""
     try:
         made = build(shape, {"eta_m": eta_m, "gamma_m": gamma_m, "slots_m": custom}, params)

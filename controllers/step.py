@@ -42,8 +42,9 @@ class SetParam(NamedTuple):
 class VehicleStep:
     """One vehicle of a scenario: `hear()` what arrives, `update()` once per period."""
 
-    def __init__(self, vehicle: int, sc, model: aircraft_model.VehicleModel | None = None,
-                 motor_tau_s: float | None = None):
+    def __init__(
+        self, vehicle: int, sc, model: aircraft_model.VehicleModel | None = None, motor_tau_s: float | None = None
+    ):
         """`motor_tau_s`: the plant's motor lag for the rotor watch (the model's; 0 for a plant without)."""
         if vehicle < 1:
             raise ValueError(f"vehicle numbers start at 1, got {vehicle}")
@@ -88,15 +89,18 @@ class VehicleStep:
             return self._respeed(t, speed)
         done = self.guidance.apply(t, cmd)
         if not isinstance(cmd, guidance.Setpoint):
-            self.record({"t_s": round(t, 6), "event": "command", "command": type(cmd).__name__, "by": by,
-                         "result": done})
+            self.record(
+                {"t_s": round(t, 6), "event": "command", "command": type(cmd).__name__, "by": by, "result": done}
+            )
         return done
 
     def _respeed(self, t: float, speed: float) -> str:
         """The leader's path flown at a new speed from t (over RESHAPE_S)."""
         if self.follows is not None:
-            raise guidance.CommandRefused(f"V{self.i} flies its slot at vehicle {self.follows}'s speed: "
-                                          "command the leader, or take this vehicle out of the formation")
+            raise guidance.CommandRefused(
+                f"V{self.i} flies its slot at vehicle {self.follows}'s speed: "
+                "command the leader, or take this vehicle out of the formation"
+            )
         guidance.check_speed(speed)
         now = paths.nominal_speed(self.formation.path)
         if now <= 0:
@@ -168,8 +172,15 @@ class VehicleStep:
             try:
                 self.command(t, cmd, by="scenario")
             except (guidance.CommandRefused, ParamRefused) as exc:
-                self.record({"t_s": round(t, 6), "event": "command_refused", "command": type(cmd).__name__,
-                             "by": "scenario", "reason": str(exc)})
+                self.record(
+                    {
+                        "t_s": round(t, 6),
+                        "event": "command_refused",
+                        "command": type(cmd).__name__,
+                        "by": "scenario",
+                        "reason": str(exc),
+                    }
+                )
 
     def _rotor_failed(self, t: float, rotor: int) -> None:
         """Allocate over the rotors left (the pseudo-inverse without the failed columns), if they can fly."""
@@ -190,5 +201,6 @@ class VehicleStep:
     def _crashed(self, t: float) -> None:
         why = self.crash.crash["why"]
         self.record(dict(self.crash.crash))
-        self.guidance.notices.append(guidance.Notice("text", f"V{self.i} CRASHED at {t:.2f} s: {why}",
-                                                      guidance.CRITICAL))
+        self.guidance.notices.append(
+            guidance.Notice("text", f"V{self.i} CRASHED at {t:.2f} s: {why}", guidance.CRITICAL)
+        )

@@ -77,5 +77,7 @@ if __name__ == "__main__":
     import sys
 
     m = run(sys.argv[1] if len(sys.argv) > 1 else "runs/example-repulsion")
-    print(f"steady error {m['steady_error_m']:.4f} m, settle time {m['settle_time_s']} s, "
-          f"max tilt {m['max_tilt_deg']:.1f} deg")
+    print(
+        f"steady error {m['steady_error_m']:.4f} m, settle time {m['settle_time_s']} s, "
+        f"max tilt {m['max_tilt_deg']:.1f} deg"
+    )

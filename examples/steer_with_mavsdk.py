@@ -33,12 +33,20 @@ def _wait(what: str, predicate, limit_s: float):
 
 def north_east_m(p, origin) -> tuple[float, float]:
     """Metres north and east of origin (MAVSDK Positions), on the simulated planet."""
-    return ((p.latitude_deg - origin.latitude_deg) * M_PER_DEG,
-            (p.longitude_deg - origin.longitude_deg) * M_PER_DEG * math.cos(math.radians(origin.latitude_deg)))
+    return (
+        (p.latitude_deg - origin.latitude_deg) * M_PER_DEG,
+        (p.longitude_deg - origin.longitude_deg) * M_PER_DEG * math.cos(math.radians(origin.latitude_deg)),
+    )
 
 
-def run(api_port: int = 14540, *, goto_north_m: float = 20.0, side_m: float = 8.0, mission_alt_m: float = 3.0,
-        limit_s: float = 90.0) -> dict:
+def run(
+    api_port: int = 14540,
+    *,
+    goto_north_m: float = 20.0,
+    side_m: float = 8.0,
+    mission_alt_m: float = 3.0,
+    limit_s: float = 90.0,
+) -> dict:
     """Fly the steering sequence; what was seen along the way, as a dict."""
     from mavsdk import ComponentType, Configuration, Mavsdk
     from mavsdk.plugins.action import Action
@@ -57,18 +65,23 @@ def run(api_port: int = 14540, *, goto_north_m: float = 20.0, side_m: float = 8.
         tel, action, mission, offboard = Telemetry(system), Action(system), Mission(system), Offboard(system)
         seen["start"] = _wait("a position", lambda: p if abs((p := tel.position()).latitude_deg) > 1 else None, limit_s)
         # position and attitude come in separate messages: wait for each, not for the first
-        seen["yaw_deg"] = _wait("an attitude", lambda: a if math.isfinite((a := tel.attitude_euler()).yaw_deg) else None,
-                                limit_s).yaw_deg
+        seen["yaw_deg"] = _wait(
+            "an attitude", lambda: a if math.isfinite((a := tel.attitude_euler()).yaw_deg) else None, limit_s
+        ).yaw_deg
         _wait("armed, in formation", lambda: tel.armed() and tel.flight_mode() == FlightMode.FOLLOW_ME, limit_s)
         seen["first_mode"] = tel.flight_mode()
 
         here = tel.position()
-        action.goto_location(here.latitude_deg + goto_north_m / M_PER_DEG, here.longitude_deg,
-                             here.absolute_altitude_m, float("nan"))
+        action.goto_location(
+            here.latitude_deg + goto_north_m / M_PER_DEG, here.longitude_deg, here.absolute_altitude_m, float("nan")
+        )
         _wait("mode goto", lambda: tel.flight_mode() == FlightMode.POSCTL, limit_s)
         seen["goto_mode"] = tel.flight_mode()
-        _wait("at the goto target",
-              lambda: math.dist(north_east_m(tel.position(), here), (goto_north_m, 0.0)) < 0.2, limit_s)
+        _wait(
+            "at the goto target",
+            lambda: math.dist(north_east_m(tel.position(), here), (goto_north_m, 0.0)) < 0.2,
+            limit_s,
+        )
         seen["goto_error_m"] = math.dist(north_east_m(tel.position(), here), (goto_north_m, 0.0))
 
         action.hold()
@@ -79,11 +92,17 @@ def run(api_port: int = 14540, *, goto_north_m: float = 20.0, side_m: float = 8.
 
         corners = [(side_m, 0.0), (side_m, side_m), (0.0, side_m), (0.0, 0.0)]
         east_per_deg = M_PER_DEG * math.cos(math.radians(held.latitude_deg))
-        items = [MissionItem(latitude_deg=held.latitude_deg + n / M_PER_DEG,
-                             longitude_deg=held.longitude_deg + e / east_per_deg,
-                             relative_altitude_m=mission_alt_m, speed_m_s=3.0, is_fly_through=False,
-                             acceptance_radius_m=0.5)
-                 for n, e in corners]
+        items = [
+            MissionItem(
+                latitude_deg=held.latitude_deg + n / M_PER_DEG,
+                longitude_deg=held.longitude_deg + e / east_per_deg,
+                relative_altitude_m=mission_alt_m,
+                speed_m_s=3.0,
+                is_fly_through=False,
+                acceptance_radius_m=0.5,
+            )
+            for n, e in corners
+        ]
         mission.upload_mission(MissionPlan(items))
         mission.start_mission()
         _wait("mode mission", lambda: tel.flight_mode() == FlightMode.MISSION, limit_s)
@@ -91,8 +110,9 @@ def run(api_port: int = 14540, *, goto_north_m: float = 20.0, side_m: float = 8.
         seen["end"] = tel.position()
         seen["mission_end_error_m"] = math.dist(north_east_m(seen["end"], held), (0.0, 0.0))
         seen["downloaded_items"] = len(mission.download_mission().mission_items)
-        seen["after_mission_mode"] = _wait("hold after the mission",
-                                           lambda: m if (m := tel.flight_mode()) == FlightMode.HOLD else None, limit_s)
+        seen["after_mission_mode"] = _wait(
+            "hold after the mission", lambda: m if (m := tel.flight_mode()) == FlightMode.HOLD else None, limit_s
+        )
 
         ned = tel.position_velocity_ned().position  # LOCAL_POSITION_NED: the scenario's frame
         target = (ned.north_m + 5.0, ned.east_m, ned.down_m)
@@ -108,8 +128,9 @@ def run(api_port: int = 14540, *, goto_north_m: float = 20.0, side_m: float = 8.
         _wait("at the offboard setpoint", lambda: offboard_error() < 0.2, limit_s)
         seen["offboard_error_m"] = offboard_error()
         offboard.stop()
-        seen["final_mode"] = _wait("hold after offboard",
-                                   lambda: m if (m := tel.flight_mode()) == FlightMode.HOLD else None, limit_s)
+        seen["final_mode"] = _wait(
+            "hold after offboard", lambda: m if (m := tel.flight_mode()) == FlightMode.HOLD else None, limit_s
+        )
         seen["systems"] = len(sdk.get_systems())  # the API port is one vehicle's
     finally:
         sdk.destroy()

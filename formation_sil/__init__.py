@@ -66,8 +66,10 @@ class Scenario:
 
     def __init__(self, typed: TypedScenario):
         if not isinstance(typed, TypedScenario):
-            raise TypeError(f"Scenario wraps a controllers.scenario.Scenario; use Scenario.load or "
-                            f"Scenario.from_dict, not {type(typed).__name__}")
+            raise TypeError(
+                f"Scenario wraps a controllers.scenario.Scenario; use Scenario.load or "
+                f"Scenario.from_dict, not {type(typed).__name__}"
+            )
         self.typed = typed
 
     @classmethod
@@ -107,8 +109,10 @@ class Scenario:
 
     def __repr__(self) -> str:
         sc = self.typed
-        return (f"Scenario({sc.name!r}: {sc.vehicles} vehicles, {sc.duration_s:g} s, law {sc.law!r}, "
-                f"shape {sc.formation.shape!r}, topology {sc.topology!r})")
+        return (
+            f"Scenario({sc.name!r}: {sc.vehicles} vehicles, {sc.duration_s:g} s, law {sc.law!r}, "
+            f"shape {sc.formation.shape!r}, topology {sc.topology!r})"
+        )
 
 
 @dataclass(frozen=True)
@@ -176,8 +180,12 @@ class Run:
         return plots_mod.redraw(self.folder)
 
 
-def fly(scenario: Scenario | str | Path | Mapping = "paper_triangle", realtime: bool = False,
-        out: str | Path | None = None, **options: Any) -> Run:
+def fly(
+    scenario: Scenario | str | Path | Mapping = "paper_triangle",
+    realtime: bool = False,
+    out: str | Path | None = None,
+    **options: Any,
+) -> Run:
     """Fly a scenario through the SIL (JSBSim sim nodes and controller nodes, over UDP and
     MAVLink) and return its run. realtime False: lockstep, as fast as the host allows and
     the same bytes for the same seed; True: paced to the wall clock, with a ground-station
@@ -186,8 +194,10 @@ def fly(scenario: Scenario | str | Path | Mapping = "paper_triangle", realtime: 
     still returns its run, with `error` saying why."""
     unknown = sorted(set(options) - set(OPTIONS))
     if unknown:
-        raise TypeError(f"fly() has no option {unknown[0]!r}; the options are {', '.join(OPTIONS)} (a change "
-                        "of what is flown is Scenario.replace's)")
+        raise TypeError(
+            f"fly() has no option {unknown[0]!r}; the options are {', '.join(OPTIONS)} (a change "
+            "of what is flown is Scenario.replace's)"
+        )
     if isinstance(scenario, Scenario):
         typed = scenario.typed
     elif isinstance(scenario, Mapping):

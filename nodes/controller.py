@@ -22,17 +22,16 @@ import time
 from collections import Counter
 from pathlib import Path
 
-from bridge import lanes, trajectory, xplane
-from controllers import scenario as scenario_mod
+from bridge import lanes, mavlink_io, trajectory, xplane
 from bridge.faults import LinkFaults
-from nodes.simlink import SimLink
 from bridge.tlog import TlogWriter
-from bridge import mavlink_io
+from controllers import scenario as scenario_mod
+from controllers.law import VehicleState
+from controllers.step import VehicleStep
 from nodes.gcs import GroundStationLink, vehicle_type
 from nodes.gcs_port import GcsPort
-from controllers.law import VehicleState
 from nodes.signing import Verifier, sign_outgoing
-from controllers.step import VehicleStep
+from nodes.simlink import SimLink
 from nodes.vehicle_links import VehicleIn, VehicleOut
 
 STATUS_EVERY = 45  # control frames between STATUS lines
@@ -45,10 +44,27 @@ def link_id(sender: int, receiver: int) -> int:
 
 
 class ControllerNode:
-    def __init__(self, vehicle: int, sc: scenario_mod.Scenario, *, xp_sock, mav_sock, sim_addr,
-                 followers=(), gcs_sock=None, gcs_addr=None, api_sock=None, api_addr=None, out_dir: Path | None = None,
-                 lockstep: bool = True, epoch_us: int = 0, status=None, model=None, sign_key: bytes | None = None,
-                 tlog: bool = True):
+    def __init__(
+        self,
+        vehicle: int,
+        sc: scenario_mod.Scenario,
+        *,
+        xp_sock,
+        mav_sock,
+        sim_addr,
+        followers=(),
+        gcs_sock=None,
+        gcs_addr=None,
+        api_sock=None,
+        api_addr=None,
+        out_dir: Path | None = None,
+        lockstep: bool = True,
+        epoch_us: int = 0,
+        status=None,
+        model=None,
+        sign_key: bytes | None = None,
+        tlog: bool = True,
+    ):
         """`tlog` False: no vehicle<N>.tlog, and no telemetry made when no ground station or
         API port would receive it either (a sweep's flight, whose run folder is not kept)."""
         self.step = VehicleStep(vehicle, sc, model)
@@ -64,22 +80,46 @@ class ControllerNode:
             sign_outgoing(self.mav, sign_key)
             self.verifier = Verifier(sign_key)
         period = 1.0 / self.rate
-        self.simlink = SimLink(xp_sock, sim_addr, self.rate, who=f"vehicle {vehicle}", faults=self.faults,
-                               link_faults=LinkFaults(sc.sim_link, sc.seed, 300 + vehicle, period))
+        self.simlink = SimLink(
+            xp_sock,
+            sim_addr,
+            self.rate,
+            who=f"vehicle {vehicle}",
+            faults=self.faults,
+            link_faults=LinkFaults(sc.sim_link, sc.seed, 300 + vehicle, period),
+        )
         self._rows = self._tlog = None
         if out_dir is not None:
             self._rows = open(Path(out_dir) / f"vehicle{vehicle}.rows", "wb", buffering=0)
             self._tlog = TlogWriter(Path(out_dir) / f"vehicle{vehicle}.tlog") if tlog else None
-        link = GroundStationLink(self.mav, self.step, sc.tangent_frame(), self.rate,
-                                 mav_type=vehicle_type(len(self.model.rotors)))
-        self.gcs = GcsPort([(gcs_sock, gcs_addr), (api_sock, api_addr)], link, self.faults, self.log_packets,
-                           self.verifier, recording=self._tlog is not None)
+        link = GroundStationLink(
+            self.mav, self.step, sc.tangent_frame(), self.rate, mav_type=vehicle_type(len(self.model.rotors))
+        )
+        self.gcs = GcsPort(
+            [(gcs_sock, gcs_addr), (api_sock, api_addr)],
+            link,
+            self.faults,
+            self.log_packets,
+            self.verifier,
+            recording=self._tlog is not None,
+        )
         # Both ends of the vehicle links: the topology says who hears whom (`followers` are
         # the addresses of the vehicles that hear this one).
         self.out = VehicleOut(mav_sock, self.mav, followers, self.faults, self.log_packets)
-        self.inp = VehicleIn(mav_sock, vehicle, self.rate, self.faults,
-                             {j: LinkFaults(sc.link_faults(j, vehicle), sc.seed, link_id(j, vehicle), period) for j in sc.hears(vehicle)},
-                             self.step.hear, lockstep=lockstep, follows=sc.followed(vehicle), verifier=self.verifier)
+        self.inp = VehicleIn(
+            mav_sock,
+            vehicle,
+            self.rate,
+            self.faults,
+            {
+                j: LinkFaults(sc.link_faults(j, vehicle), sc.seed, link_id(j, vehicle), period)
+                for j in sc.hears(vehicle)
+            },
+            self.step.hear,
+            lockstep=lockstep,
+            follows=sc.followed(vehicle),
+            verifier=self.verifier,
+        )
         mav_sock.settimeout(None)  # blocking; timeouts are the kernel's (netio.set_recv_timeout)
         self.frames = 0
         self.answered_t = -1.0  # realtime: the sim time of the newest state answered, s
@@ -136,20 +176,34 @@ class ControllerNode:
 
     # --- the end ---------------------------------------------------------------------------
     def report(self, interrupted: bool = False, error: str | None = None) -> dict:
-        links = {"sim": self.simlink.stats, "vehicle_out": self.out.stats,
-                 "vehicle_in": {str(j): dict(st, injected_loss=self.inp.link_faults[j].lost)
-                                for j, st in self.inp.stats.items()}, "gcs": self.gcs.stats,
-                 "undelivered_at_end": self.inp.undelivered}
+        links = {
+            "sim": self.simlink.stats,
+            "vehicle_out": self.out.stats,
+            "vehicle_in": {
+                str(j): dict(st, injected_loss=self.inp.link_faults[j].lost) for j, st in self.inp.stats.items()
+            },
+            "gcs": self.gcs.stats,
+            "undelivered_at_end": self.inp.undelivered,
+        }
         links["sim"]["injected_loss"] = self.simlink.link_faults.lost if self.simlink.link_faults else 0
         if self.verifier is not None:
             self.faults.update({f"signing_{k}": v for k, v in self.verifier.rejected.items()})
-        return {"vehicle": self.i, "airframe": self.model.name, "law": self.sc.law, "frames": self.frames,
-                "faults": dict(self.faults), "links": links,
-                "events": [dict(e, vehicle=self.i) for e in self.step.events],
-                "gcs_requests": self.gcs.link.requests, "gcs_refused": self.gcs.link.refused, "interrupted": interrupted, "error": error,
-                "cpu_s": None if self.cpu0 is None else time.process_time() - self.cpu0,
-                "timing_s": dict(self.timing, **{f"sim_{k}": v for k, v in self.simlink.timing.items()}),
-                "lane": None if self.lane is None else {"batch": self.lane.batch, "cpus": lanes.usable_cpus()}}
+        return {
+            "vehicle": self.i,
+            "airframe": self.model.name,
+            "law": self.sc.law,
+            "frames": self.frames,
+            "faults": dict(self.faults),
+            "links": links,
+            "events": [dict(e, vehicle=self.i) for e in self.step.events],
+            "gcs_requests": self.gcs.link.requests,
+            "gcs_refused": self.gcs.link.refused,
+            "interrupted": interrupted,
+            "error": error,
+            "cpu_s": None if self.cpu0 is None else time.process_time() - self.cpu0,
+            "timing_s": dict(self.timing, **{f"sim_{k}": v for k, v in self.simlink.timing.items()}),
+            "lane": None if self.lane is None else {"batch": self.lane.batch, "cpus": lanes.usable_cpus()},
+        }
 
     def close(self) -> None:
         if self._rows is not None:

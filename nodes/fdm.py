@@ -49,16 +49,25 @@ class FdmState(NamedTuple):
 class Multirotor:
     """A JSBSim FDM of `aircraft/<vehicle>` stepped at fdm_rate_hz, one throttle per rotor."""
 
-    def __init__(self, initial_enu: Vec3, *, origin_lat_deg: float, origin_lon_deg: float,
-                 fdm_rate_hz: float = 360.0, yaw_enu: float = 0.0,
-                 vehicle: str = aircraft_model.DEFAULT_VEHICLE, throttles: tuple[float, ...] | None = None,
-                 model: aircraft_model.VehicleModel | None = None):
+    def __init__(
+        self,
+        initial_enu: Vec3,
+        *,
+        origin_lat_deg: float,
+        origin_lon_deg: float,
+        fdm_rate_hz: float = 360.0,
+        yaw_enu: float = 0.0,
+        vehicle: str = aircraft_model.DEFAULT_VEHICLE,
+        throttles: tuple[float, ...] | None = None,
+        model: aircraft_model.VehicleModel | None = None,
+    ):
         if fdm_rate_hz < 360.0:
             raise ValueError(f"fdm_rate_hz must be >= 360 (JSBSim's ground contacts diverge below), got {fdm_rate_hz}")
         self.model = model or aircraft_model.load(vehicle)
         self.dt = 1.0 / fdm_rate_hz
-        self.tangent = frames.LocalTangentFrame(math.radians(origin_lat_deg), math.radians(origin_lon_deg),
-                                                self.model.world.radius_m)
+        self.tangent = frames.LocalTangentFrame(
+            math.radians(origin_lat_deg), math.radians(origin_lon_deg), self.model.world.radius_m
+        )
         root = str(self.model.xml_path.parent.parent)  # the folder on the aircraft path that holds it
         f = jsbsim.FGFDMExec(root_dir=root)
         f.set_debug_level(0)
@@ -78,10 +87,20 @@ class Multirotor:
         n = len(self.model.rotors)
         self._cmd = [node(f"fcs/rotor{j}/cmd-norm", False) for j in range(1, n + 1)]
         self._pos = [node(f"fcs/rotor{j}/pos-norm", False) for j in range(1, n + 1)]
-        names = ("position/lat-geod-rad", "position/long-gc-rad", "position/h-agl-ft",
-                 "velocities/v-north-fps", "velocities/v-east-fps", "velocities/v-down-fps",
-                 "attitude/phi-rad", "attitude/theta-rad", "attitude/psi-rad",
-                 "velocities/p-rad_sec", "velocities/q-rad_sec", "velocities/r-rad_sec")
+        names = (
+            "position/lat-geod-rad",
+            "position/long-gc-rad",
+            "position/h-agl-ft",
+            "velocities/v-north-fps",
+            "velocities/v-east-fps",
+            "velocities/v-down-fps",
+            "attitude/phi-rad",
+            "attitude/theta-rad",
+            "attitude/psi-rad",
+            "velocities/p-rad_sec",
+            "velocities/q-rad_sec",
+            "velocities/r-rad_sec",
+        )
         self._state_nodes = [node(nm, False) for nm in names]
         self._wind = [node(f"atmosphere/wind-{a}-fps", False) for a in ("north", "east", "down")]
         if any(x is None for x in self._cmd + self._pos + self._state_nodes + self._wind):
@@ -98,8 +117,16 @@ class Multirotor:
         f["ic/long-gc-rad"] = lon
         f["ic/h-agl-ft"] = units.m_to_ft(h)
         f["ic/psi-true-rad"] = frames.heading_ned_from_yaw_enu(yaw_enu)
-        for k in ("ic/u-fps", "ic/v-fps", "ic/w-fps", "ic/p-rad_sec", "ic/q-rad_sec", "ic/r-rad_sec",
-                  "ic/phi-rad", "ic/theta-rad"):
+        for k in (
+            "ic/u-fps",
+            "ic/v-fps",
+            "ic/w-fps",
+            "ic/p-rad_sec",
+            "ic/q-rad_sec",
+            "ic/r-rad_sec",
+            "ic/phi-rad",
+            "ic/theta-rad",
+        ):
             f[k] = 0.0
         self.set_throttles(throttles)
         # The motor lag is a JSBSim filter that starts at zero. Throttles are set before
@@ -108,7 +135,10 @@ class Multirotor:
         for _ in range(_LAG_SETTLE_MAX):
             if not f.run_ic():
                 raise FdmError("JSBSim run_ic() failed")
-            if all(abs(p.get_double_value() - c.get_double_value()) < 1e-12 for p, c in zip(self._pos, self._cmd, strict=True)):
+            if all(
+                abs(p.get_double_value() - c.get_double_value()) < 1e-12
+                for p, c in zip(self._pos, self._cmd, strict=True)
+            ):
                 break
         else:
             raise FdmError("the motor-lag filters did not settle at the initial throttle")
@@ -151,7 +181,8 @@ class Multirotor:
             return
         f["atmosphere/turb-type"] = 4  # Tustin
         f["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = units.m_to_ft(
-            TURBULENCE_W20_KT[level] * units.MPS_PER_KT)
+            TURBULENCE_W20_KT[level] * units.MPS_PER_KT
+        )
         f["atmosphere/turbulence/milspec/severity"] = TURBULENCE_SEVERITY[level]
 
     def step(self, n: int = 1) -> None:
@@ -174,10 +205,15 @@ class Multirotor:
         if not (h_ft * h_ft + vn * vn + ve * ve + vd * vd + p * p + q * q + r * r + phi + theta + psi) < 1e30:
             raise FdmDiverged(f"JSBSim diverged at t = {self.t:.4f} s")
         h = units.ft_to_m(h_ft)
-        return (self.t, self.tangent.to_enu(lat, lon, h),
-                frames.ned_to_enu((units.ft_to_m(vn), units.ft_to_m(ve), units.ft_to_m(vd))),
-                (phi, theta, psi), frames.frd_to_flu((p, q, r)), (lat, lon, h),
-                tuple([nd.get_double_value() for nd in self._pos]))
+        return (
+            self.t,
+            self.tangent.to_enu(lat, lon, h),
+            frames.ned_to_enu((units.ft_to_m(vn), units.ft_to_m(ve), units.ft_to_m(vd))),
+            (phi, theta, psi),
+            frames.frd_to_flu((p, q, r)),
+            (lat, lon, h),
+            tuple([nd.get_double_value() for nd in self._pos]),
+        )
 
     def state(self) -> FdmState:
         t, r, v, euler, w, geo, thr = self.flat_state()

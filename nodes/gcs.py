@@ -31,36 +31,52 @@ from __future__ import annotations
 
 import math
 
-from bridge import frames
-from bridge.xplane import SimState
-from nodes import gcs_modes
-from controllers import guidance
-from bridge import mavlink_io
-from nodes.gcs_commands import STEERING, Steering
-from nodes.gcs_mission import MissionServer
+from bridge import frames, mavlink_io
 from bridge.mavlink_io import mavlink2
-from nodes.gcs_protocol import MESSAGES_IN
+from bridge.xplane import SimState
+from controllers import guidance
 from controllers.params import ParamRefused
 from controllers.step import SetParam
+from nodes import gcs_modes
+from nodes.gcs_commands import STEERING, Steering
+from nodes.gcs_mission import MissionServer
+from nodes.gcs_protocol import MESSAGES_IN
 
 M = mavlink2
 HEARTBEAT_HZ = 1.0
-CAPABILITIES = (M.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | M.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
-                | M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT | M.MAV_PROTOCOL_CAPABILITY_MISSION_INT
-                | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
-                | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT)
+CAPABILITIES = (
+    M.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+    | M.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+    | M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+    | M.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+    | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+    | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
+)
 HEARTBEAT, SYS_STATUS = M.MAVLINK_MSG_ID_HEARTBEAT, M.MAVLINK_MSG_ID_SYS_STATUS
 ATTITUDE, LOCAL_POSITION_NED = M.MAVLINK_MSG_ID_ATTITUDE, M.MAVLINK_MSG_ID_LOCAL_POSITION_NED
 GLOBAL_POSITION_INT = M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
 HOME_POSITION, EXTENDED_SYS_STATE = M.MAVLINK_MSG_ID_HOME_POSITION, M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE
 GPS_RAW_INT, MISSION_CURRENT = M.MAVLINK_MSG_ID_GPS_RAW_INT, M.MAVLINK_MSG_ID_MISSION_CURRENT
-STREAM_ORDER = (HEARTBEAT, SYS_STATUS, ATTITUDE, LOCAL_POSITION_NED, GLOBAL_POSITION_INT, HOME_POSITION,
-                EXTENDED_SYS_STATE, GPS_RAW_INT, MISSION_CURRENT)
+STREAM_ORDER = (
+    HEARTBEAT,
+    SYS_STATUS,
+    ATTITUDE,
+    LOCAL_POSITION_NED,
+    GLOBAL_POSITION_INT,
+    HOME_POSITION,
+    EXTENDED_SYS_STATE,
+    GPS_RAW_INT,
+    MISSION_CURRENT,
+)
 # The SIL hands the controller the true state, standing in for these sensors: all present,
 # enabled and healthy (MAVSDK and QGroundControl read them as "position OK").
-SENSORS = (M.MAV_SYS_STATUS_SENSOR_3D_GYRO | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL
-           | M.MAV_SYS_STATUS_SENSOR_3D_MAG | M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
-           | M.MAV_SYS_STATUS_SENSOR_GPS)
+SENSORS = (
+    M.MAV_SYS_STATUS_SENSOR_3D_GYRO
+    | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+    | M.MAV_SYS_STATUS_SENSOR_3D_MAG
+    | M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+    | M.MAV_SYS_STATUS_SENSOR_GPS
+)
 # No geofence is present, and none is breached: its health bit says "no fault" (MAVProxy
 # reads a clear bit as a breach).
 HEALTHY = SENSORS | M.MAV_SYS_STATUS_GEOFENCE
@@ -68,8 +84,11 @@ LANDED_BELOW_M = guidance.Settings.landed_below_m  # height under which EXTENDED
 STATUSTEXT_CHARS = 50
 # SET_POSITION_TARGET_* type_mask: the bits that say "ignore" for position, velocity, yaw
 IGNORE_POSITION, IGNORE_VELOCITY, IGNORE_YAW = 0b111, 0b111000, 1 << 10
-SETPOINT_FRAMES_GLOBAL = (M.MAV_FRAME_GLOBAL_INT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-                          M.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT)
+SETPOINT_FRAMES_GLOBAL = (
+    M.MAV_FRAME_GLOBAL_INT,
+    M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+    M.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
+)
 
 
 _TYPES = {4: M.MAV_TYPE_QUADROTOR, 6: M.MAV_TYPE_HEXAROTOR, 8: M.MAV_TYPE_OCTOROTOR}
@@ -85,15 +104,22 @@ def statustext(mav: M.MAVLink, severity: int, text: str, chunk_id: int) -> list[
     raw = text.encode("utf-8", "replace")
     if len(raw) <= STATUSTEXT_CHARS:
         return [mavlink_io.pack(mav, mav.statustext_encode(severity, raw))]
-    parts = [raw[k:k + STATUSTEXT_CHARS] for k in range(0, len(raw), STATUSTEXT_CHARS)]
+    parts = [raw[k : k + STATUSTEXT_CHARS] for k in range(0, len(raw), STATUSTEXT_CHARS)]
     return [mavlink_io.pack(mav, mav.statustext_encode(severity, part, chunk_id, n)) for n, part in enumerate(parts)]
 
 
 class GroundStationLink:
     """Builds telemetry and replies for one vehicle's step; the node sends and logs the bytes."""
 
-    def __init__(self, mav: M.MAVLink, step, tangent: frames.LocalTangentFrame, control_rate_hz: float,
-                 stream_hz: float = 10.0, mav_type: int = M.MAV_TYPE_GENERIC):
+    def __init__(
+        self,
+        mav: M.MAVLink,
+        step,
+        tangent: frames.LocalTangentFrame,
+        control_rate_hz: float,
+        stream_hz: float = 10.0,
+        mav_type: int = M.MAV_TYPE_GENERIC,
+    ):
         if not 0 < stream_hz <= control_rate_hz:
             raise ValueError(f"stream rate must be in (0, {control_rate_hz}] Hz, got {stream_hz}")
         for name in step.params.names:
@@ -105,9 +131,17 @@ class GroundStationLink:
         self.missions = MissionServer(step, tangent, mav, self._pack)
         self.steering = Steering(step, tangent, self.missions)
         hb, fast = max(1, int(round(control_rate_hz / HEARTBEAT_HZ))), max(1, int(round(control_rate_hz / stream_hz)))
-        self.default_every = {HEARTBEAT: hb, SYS_STATUS: hb, ATTITUDE: fast, LOCAL_POSITION_NED: fast,
-                              GLOBAL_POSITION_INT: fast, HOME_POSITION: hb, EXTENDED_SYS_STATE: hb, GPS_RAW_INT: fast,
-                              MISSION_CURRENT: hb}
+        self.default_every = {
+            HEARTBEAT: hb,
+            SYS_STATUS: hb,
+            ATTITUDE: fast,
+            LOCAL_POSITION_NED: fast,
+            GLOBAL_POSITION_INT: fast,
+            HOME_POSITION: hb,
+            EXTENDED_SYS_STATE: hb,
+            GPS_RAW_INT: fast,
+            MISSION_CURRENT: hb,
+        }
         self.home: SimState | None = None  # the first state: where the vehicle started
         self.every = dict(self.default_every)  # frames between two of each streamed message; 0: off
         self._due = self._schedule()
@@ -132,9 +166,15 @@ class GroundStationLink:
     def _message(self, mid: int, s: SimState) -> bytes | None:
         mav, g = self.mav, self.step.guidance
         if mid == HEARTBEAT:
-            return self._pack(mav.heartbeat_encode(
-                self.mav_type, gcs_modes.AUTOPILOT, gcs_modes.base_mode(g.mode, g.armed), gcs_modes.custom_mode(g.mode),
-                M.MAV_STATE_ACTIVE if g.armed else M.MAV_STATE_STANDBY))
+            return self._pack(
+                mav.heartbeat_encode(
+                    self.mav_type,
+                    gcs_modes.AUTOPILOT,
+                    gcs_modes.base_mode(g.mode, g.armed),
+                    gcs_modes.custom_mode(g.mode),
+                    M.MAV_STATE_ACTIVE if g.armed else M.MAV_STATE_STANDBY,
+                )
+            )
         if mid == SYS_STATUS:
             return self._pack(mav.sys_status_encode(SENSORS, SENSORS, HEALTHY, 0, 65535, -1, -1, 0, 0, 0, 0, 0, 0))
         if mid == ATTITUDE:
@@ -229,16 +269,27 @@ class GroundStationLink:
         return []
 
     def _ack(self, msg, command: int, result: int, reason: str | None) -> list[bytes]:
-        ack = self._pack(self.mav.command_ack_encode(command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()))
+        ack = self._pack(
+            self.mav.command_ack_encode(command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent())
+        )
         if reason is None:
             return [ack]
         self.refused += 1
         return [ack] + self.text(M.MAV_SEVERITY_WARNING, reason)
 
     def _steer(self, msg) -> list[bytes]:
-        key = (msg.get_srcSystem(), msg.get_srcComponent(), msg.command, msg.param1, msg.param2, msg.param3,
-               msg.param4, getattr(msg, "param5", getattr(msg, "x", 0)), getattr(msg, "param6", getattr(msg, "y", 0)),
-               getattr(msg, "param7", getattr(msg, "z", 0)))
+        key = (
+            msg.get_srcSystem(),
+            msg.get_srcComponent(),
+            msg.command,
+            msg.param1,
+            msg.param2,
+            msg.param3,
+            msg.param4,
+            getattr(msg, "param5", getattr(msg, "x", 0)),
+            getattr(msg, "param6", getattr(msg, "y", 0)),
+            getattr(msg, "param7", getattr(msg, "z", 0)),
+        )
         if getattr(msg, "confirmation", 0) > 0 and self._last_steer and self._last_steer[0] == key:
             _, result, reason = self._last_steer  # a retransmission: the ACK was lost, the command was done
             return self._ack(msg, msg.command, result, reason)
@@ -251,15 +302,23 @@ class GroundStationLink:
         try:
             if kind == "SET_POSITION_TARGET_LOCAL_NED":
                 if msg.coordinate_frame != M.MAV_FRAME_LOCAL_NED:
-                    raise guidance.CommandRefused(f"offboard setpoints in frame {msg.coordinate_frame}: only "
-                                                  "LOCAL_NED (1) is supported")
+                    raise guidance.CommandRefused(
+                        f"offboard setpoints in frame {msg.coordinate_frame}: only LOCAL_NED (1) is supported"
+                    )
                 r = None if mask & IGNORE_POSITION else frames.ned_to_enu((msg.x, msg.y, msg.z))
             else:
                 if msg.coordinate_frame not in SETPOINT_FRAMES_GLOBAL:
-                    raise guidance.CommandRefused(f"offboard setpoints in frame {msg.coordinate_frame}: only the "
-                                                  "GLOBAL_*_INT frames are supported")
-                r = None if mask & IGNORE_POSITION else self.steering.tangent.enu_of_degrees(
-                    mavlink_io.from_deg_e7(msg.lat_int), mavlink_io.from_deg_e7(msg.lon_int), msg.alt)
+                    raise guidance.CommandRefused(
+                        f"offboard setpoints in frame {msg.coordinate_frame}: only the "
+                        "GLOBAL_*_INT frames are supported"
+                    )
+                r = (
+                    None
+                    if mask & IGNORE_POSITION
+                    else self.steering.tangent.enu_of_degrees(
+                        mavlink_io.from_deg_e7(msg.lat_int), mavlink_io.from_deg_e7(msg.lon_int), msg.alt
+                    )
+                )
             v = None if mask & IGNORE_VELOCITY else frames.ned_to_enu((msg.vx, msg.vy, msg.vz))
             yaw = None if mask & IGNORE_YAW or math.isnan(msg.yaw) else frames.yaw_enu_from_heading_ned(msg.yaw)
             self.step.command(self.now, guidance.Setpoint(r, v, yaw))
@@ -331,13 +390,17 @@ class GroundStationLink:
 
     def _autopilot_version(self) -> bytes:
         mav = self.mav
-        return self._pack(mav.autopilot_version_encode(CAPABILITIES, 0, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0,
-                                                       mav.srcSystem))
+        return self._pack(
+            mav.autopilot_version_encode(CAPABILITIES, 0, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, mav.srcSystem)
+        )
 
     def _param(self, index: int) -> bytes:
         name = self.params.names[index]
-        return self._pack(self.mav.param_value_encode(name.encode("ascii"), self.params.value(name),
-                                                      M.MAV_PARAM_TYPE_REAL32, len(self.params.names), index))
+        return self._pack(
+            self.mav.param_value_encode(
+                name.encode("ascii"), self.params.value(name), M.MAV_PARAM_TYPE_REAL32, len(self.params.names), index
+            )
+        )
 
 
 def _param_name(raw) -> str:

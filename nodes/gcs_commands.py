@@ -21,21 +21,32 @@ from __future__ import annotations
 
 import math
 
-from bridge import frames
-from nodes import gcs_modes
-from controllers import guidance
-from bridge import mavlink_io
+from bridge import frames, mavlink_io
 from bridge.mavlink_io import mavlink2 as M
+from controllers import guidance
 from controllers.params import ParamRefused
+from nodes import gcs_modes
 
-GLOBAL_FRAMES = (M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_INT,
-                 M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, M.MAV_FRAME_GLOBAL_TERRAIN_ALT,
-                 M.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT)
-INT32_MAX = 2 ** 31 - 1
+GLOBAL_FRAMES = (
+    M.MAV_FRAME_GLOBAL,
+    M.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+    M.MAV_FRAME_GLOBAL_INT,
+    M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+    M.MAV_FRAME_GLOBAL_TERRAIN_ALT,
+    M.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
+)
+INT32_MAX = 2**31 - 1
 
-STEERING = {M.MAV_CMD_DO_SET_MODE, M.MAV_CMD_DO_REPOSITION, M.MAV_CMD_DO_CHANGE_SPEED, M.MAV_CMD_NAV_LOITER_UNLIM,
-            M.MAV_CMD_DO_PAUSE_CONTINUE, M.MAV_CMD_NAV_LAND, M.MAV_CMD_MISSION_START,
-            M.MAV_CMD_COMPONENT_ARM_DISARM}
+STEERING = {
+    M.MAV_CMD_DO_SET_MODE,
+    M.MAV_CMD_DO_REPOSITION,
+    M.MAV_CMD_DO_CHANGE_SPEED,
+    M.MAV_CMD_NAV_LOITER_UNLIM,
+    M.MAV_CMD_DO_PAUSE_CONTINUE,
+    M.MAV_CMD_NAV_LAND,
+    M.MAV_CMD_MISSION_START,
+    M.MAV_CMD_COMPONENT_ARM_DISARM,
+}
 
 
 class Refused(Exception):
@@ -99,8 +110,11 @@ class Steering:
         if c == M.MAV_CMD_DO_CHANGE_SPEED:
             _finite(p[:2])
             if p[0] not in (0.0, 1.0):
-                raise Refused(M.MAV_RESULT_DENIED, f"DO_CHANGE_SPEED param1 (speed type) {p[0]:g}: only 0 "
-                                                   "(airspeed) and 1 (ground speed) set the horizontal speed")
+                raise Refused(
+                    M.MAV_RESULT_DENIED,
+                    f"DO_CHANGE_SPEED param1 (speed type) {p[0]:g}: only 0 "
+                    "(airspeed) and 1 (ground speed) set the horizontal speed",
+                )
             if p[1] == -1:  # MAVLink's "no change": nothing to do, and so done
                 return None
             return guidance.SetSpeed(None if p[1] == -2 else p[1])
@@ -113,8 +127,9 @@ class Steering:
         if c == M.MAV_CMD_NAV_LAND:
             x, y = _position(msg)
             if x is not None or y is not None:
-                raise Refused(M.MAV_RESULT_DENIED, "NAV_LAND lands where the vehicle is: leave latitude and "
-                                                   "longitude NaN (or 0)")
+                raise Refused(
+                    M.MAV_RESULT_DENIED, "NAV_LAND lands where the vehicle is: leave latitude and longitude NaN (or 0)"
+                )
             return guidance.Land()
         if c == M.MAV_CMD_MISSION_START:
             _finite(p[:1])
@@ -171,5 +186,6 @@ def _finite(values) -> None:
 
 
 def _no_mode(custom: int) -> str:
-    return (f"custom mode {(custom >> 16) & 0xFF}/{(custom >> 24) & 0xFF} is none of this vehicle's: "
-            + ", ".join(f"{m} ({a}/{b})" for m, (a, b) in gcs_modes.PX4.items()))
+    return f"custom mode {(custom >> 16) & 0xFF}/{(custom >> 24) & 0xFF} is none of this vehicle's: " + ", ".join(
+        f"{m} ({a}/{b})" for m, (a, b) in gcs_modes.PX4.items()
+    )

@@ -19,12 +19,11 @@ from __future__ import annotations
 
 import math
 
-from bridge import frames
-from controllers import guidance
-from bridge import mavlink_io
-from nodes.gcs_commands import GLOBAL_FRAMES
+from bridge import frames, mavlink_io
 from bridge.mavlink_io import mavlink2 as M
+from controllers import guidance
 from controllers.params import ParamRefused
+from nodes.gcs_commands import GLOBAL_FRAMES
 
 DEFAULT_ACCEPT_M = 0.5
 
@@ -64,9 +63,14 @@ class MissionServer:
             expected = len(up["items"])
             if msg.seq != expected:
                 return [self._request(peer, expected)]
-            x, y = (msg.x, msg.y) if kind == "MISSION_ITEM_INT" else (mavlink_io.to_deg_e7(msg.x), mavlink_io.to_deg_e7(msg.y))
-            up["items"].append((msg.seq, msg.frame, msg.command, msg.param1, msg.param2, msg.param3, msg.param4,
-                                x, y, msg.z))
+            x, y = (
+                (msg.x, msg.y)
+                if kind == "MISSION_ITEM_INT"
+                else (mavlink_io.to_deg_e7(msg.x), mavlink_io.to_deg_e7(msg.y))
+            )
+            up["items"].append(
+                (msg.seq, msg.frame, msg.command, msg.param1, msg.param2, msg.param3, msg.param4, x, y, msg.z)
+            )
             if len(up["items"]) < up["count"]:
                 return [self._request(peer, len(up["items"]))]
             self._upload = None
@@ -79,11 +83,34 @@ class MissionServer:
             seq, frame, cmd, p1, p2, p3, p4, x, y, z = self.items[msg.seq]
             current = 1 if self.seqs and seq == self.seqs[min(self.step.guidance.current, len(self.seqs) - 1)] else 0
             if kind == "MISSION_REQUEST":
-                return [self._pack(mav.mission_item_encode(peer[0], peer[1], seq, frame, cmd, current, 1, p1, p2, p3,
-                                                           p4, mavlink_io.from_deg_e7(x), mavlink_io.from_deg_e7(y), z,
-                                                           mtype))]
-            return [self._pack(mav.mission_item_int_encode(peer[0], peer[1], seq, frame, cmd, current, 1, p1, p2, p3,
-                                                           p4, x, y, z, mtype))]
+                return [
+                    self._pack(
+                        mav.mission_item_encode(
+                            peer[0],
+                            peer[1],
+                            seq,
+                            frame,
+                            cmd,
+                            current,
+                            1,
+                            p1,
+                            p2,
+                            p3,
+                            p4,
+                            mavlink_io.from_deg_e7(x),
+                            mavlink_io.from_deg_e7(y),
+                            z,
+                            mtype,
+                        )
+                    )
+                ]
+            return [
+                self._pack(
+                    mav.mission_item_int_encode(
+                        peer[0], peer[1], seq, frame, cmd, current, 1, p1, p2, p3, p4, x, y, z, mtype
+                    )
+                )
+            ]
         if kind == "MISSION_CLEAR_ALL":
             if self.step.guidance.mode == "mission":
                 self.step.command(t, guidance.SetMode("hold"))
@@ -110,8 +137,10 @@ class MissionServer:
                 if p2 == -2:  # MAVLink's "the default": [guidance] cruise_m_s
                     p2 = self.step.guidance.cfg.cruise_m_s
                 if not (math.isfinite(p2) and p2 > 0):
-                    self.status = (f"mission item {seq}: DO_CHANGE_SPEED needs a speed > 0 m/s "
-                                   f"(or -1 no change, -2 the default), got {p2}")
+                    self.status = (
+                        f"mission item {seq}: DO_CHANGE_SPEED needs a speed > 0 m/s "
+                        f"(or -1 no change, -2 the default), got {p2}"
+                    )
                     return M.MAV_MISSION_INVALID_PARAM2
                 speed = p2
                 continue

@@ -24,8 +24,14 @@ from bridge.mavlink_io import mavlink2 as M
 AUTO, POSCTL, OFFBOARD = 4, 3, 6  # PX4_CUSTOM_MAIN_MODE_*
 LOITER, MISSION, LAND, FOLLOW_TARGET = 3, 4, 6, 8  # PX4_CUSTOM_SUB_MODE_AUTO_*
 
-PX4 = {"formation": (AUTO, FOLLOW_TARGET), "hold": (AUTO, LOITER), "goto": (POSCTL, 0),
-       "mission": (AUTO, MISSION), "offboard": (OFFBOARD, 0), "land": (AUTO, LAND)}
+PX4 = {
+    "formation": (AUTO, FOLLOW_TARGET),
+    "hold": (AUTO, LOITER),
+    "goto": (POSCTL, 0),
+    "mission": (AUTO, MISSION),
+    "offboard": (OFFBOARD, 0),
+    "land": (AUTO, LAND),
+}
 _BY_NUMBERS = {v: k for k, v in PX4.items()}
 AUTOPILOT = M.MAV_AUTOPILOT_PX4
 

@@ -12,16 +12,16 @@ from __future__ import annotations
 import socket
 from collections import Counter
 
-from bridge import netio
-from bridge import mavlink_io
+from bridge import mavlink_io, netio
 from nodes.gcs import GroundStationLink
 
 MAX_DATAGRAMS_PER_POLL = 64  # a flood waits in the kernel (and overflows there), not in the control loop
 
 
 class GcsPort:
-    def __init__(self, endpoints, link: GroundStationLink, faults: Counter, log_packets, verifier=None,
-                 recording: bool = True):
+    def __init__(
+        self, endpoints, link: GroundStationLink, faults: Counter, log_packets, verifier=None, recording: bool = True
+    ):
         """`recording`: what goes out is logged (log_packets writes a tlog); with no endpoint and
         no recording, nobody would read telemetry, and none is made."""
         self.endpoints = [(sock, tuple(addr)) for sock, addr in endpoints if sock is not None and addr is not None]

@@ -34,35 +34,50 @@ MESSAGES_IN: dict[str, str] = {
 
 # command id -> (its parameters as MAVLink defines them, and what the vehicle does)
 COMMANDS: dict[int, tuple[str, str]] = {
-    M.MAV_CMD_DO_SET_MODE: ("p1 base mode (CUSTOM_MODE_ENABLED), p2 PX4 main mode, p3 PX4 sub mode",
-                            "the mode; any other is DENIED, naming the six"),
-    M.MAV_CMD_DO_REPOSITION: ("p1 speed m/s (-1 or NaN: keep), p4 yaw deg from north (NaN: keep), p5 lat, p6 lon "
-                              "(deg, or degE7 in COMMAND_INT; NaN or 0: here), p7 alt m (NaN: keep)",
-                              "goto; global frames only"),
-    M.MAV_CMD_DO_CHANGE_SPEED: ("p1 speed type (0 airspeed, 1 ground speed: both the horizontal speed; 2 and 3, "
-                                "climb and descent, are DENIED), p2 speed m/s (-1 no change, -2 the default), "
-                                "p3 throttle (ignored)",
-                                "in formation the leader's path speed, ramped over 2 s (default: the scenario's "
-                                "path speed); otherwise the goto and mission speed, the move under way re-timed "
-                                "(default: [guidance] cruise_m_s)"),
+    M.MAV_CMD_DO_SET_MODE: (
+        "p1 base mode (CUSTOM_MODE_ENABLED), p2 PX4 main mode, p3 PX4 sub mode",
+        "the mode; any other is DENIED, naming the six",
+    ),
+    M.MAV_CMD_DO_REPOSITION: (
+        "p1 speed m/s (-1 or NaN: keep), p4 yaw deg from north (NaN: keep), p5 lat, p6 lon "
+        "(deg, or degE7 in COMMAND_INT; NaN or 0: here), p7 alt m (NaN: keep)",
+        "goto; global frames only",
+    ),
+    M.MAV_CMD_DO_CHANGE_SPEED: (
+        "p1 speed type (0 airspeed, 1 ground speed: both the horizontal speed; 2 and 3, "
+        "climb and descent, are DENIED), p2 speed m/s (-1 no change, -2 the default), "
+        "p3 throttle (ignored)",
+        "in formation the leader's path speed, ramped over 2 s (default: the scenario's "
+        "path speed); otherwise the goto and mission speed, the move under way re-timed "
+        "(default: [guidance] cruise_m_s)",
+    ),
     M.MAV_CMD_NAV_LOITER_UNLIM: ("none used", "hold"),
     M.MAV_CMD_DO_PAUSE_CONTINUE: ("p1 0 pause, 1 continue", "0: hold; 1: the mission from where it was"),
     M.MAV_CMD_NAV_LAND: ("p5 lat, p6 lon NaN or 0 (it lands where it is)", "land, then disarm on the ground"),
     M.MAV_CMD_MISSION_START: ("p1 first item (0: the first)", "the mission"),
     M.MAV_CMD_COMPONENT_ARM_DISARM: ("p1 1 arm, 0 disarm", "arms on the ground; disarming in the air is DENIED"),
-    M.MAV_CMD_REQUEST_MESSAGE: ("p1 message id",
-                                "that message: any streamed one, HOME_POSITION, MISSION_CURRENT, AUTOPILOT_VERSION"),
-    M.MAV_CMD_SET_MESSAGE_INTERVAL: ("p1 message id, p2 interval us (0 the default, -1 off)",
-                                     "the stream's rate, for a streamed message"),
+    M.MAV_CMD_REQUEST_MESSAGE: (
+        "p1 message id",
+        "that message: any streamed one, HOME_POSITION, MISSION_CURRENT, AUTOPILOT_VERSION",
+    ),
+    M.MAV_CMD_SET_MESSAGE_INTERVAL: (
+        "p1 message id, p2 interval us (0 the default, -1 off)",
+        "the stream's rate, for a streamed message",
+    ),
     M.MAV_CMD_GET_MESSAGE_INTERVAL: ("p1 message id", "MESSAGE_INTERVAL with the stream's interval (-1: off)"),
-    M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: ("p1 1", "AUTOPILOT_VERSION: MAVLink 2, float params, COMMAND_INT, "
-                                                       "MISSION_INT, SET_POSITION_TARGET_LOCAL_NED / GLOBAL_INT"),
+    M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: (
+        "p1 1",
+        "AUTOPILOT_VERSION: MAVLink 2, float params, COMMAND_INT, "
+        "MISSION_INT, SET_POSITION_TARGET_LOCAL_NED / GLOBAL_INT",
+    ),
 }
 
 # message -> (default rate, what it carries); the node's rates are nodes/gcs.py's
 STREAMED: dict[str, tuple[str, str]] = {
-    "HEARTBEAT": ("1 Hz, and at once on a change of mode", "MAV_TYPE by rotor count, MAV_AUTOPILOT_PX4, armed, "
-                                                           "the mode as PX4's custom_mode"),
+    "HEARTBEAT": (
+        "1 Hz, and at once on a change of mode",
+        "MAV_TYPE by rotor count, MAV_AUTOPILOT_PX4, armed, the mode as PX4's custom_mode",
+    ),
     "SYS_STATUS": ("1 Hz", "sensors present, enabled and healthy"),
     "ATTITUDE": ("10 Hz", "roll, pitch, yaw (NED) and rates"),
     "LOCAL_POSITION_NED": ("10 Hz", "position and velocity in the scenario's frame, NED"),

@@ -11,9 +11,8 @@ from __future__ import annotations
 
 import time
 
-from bridge import lanes, xplane
+from bridge import lanes, mavlink_io, xplane
 from nodes.simlink import GIVE_UP_S, LinkTimeout
-from bridge import mavlink_io
 
 END_GRACE_S = 0.1  # realtime: how long a vehicle listens for the last samples of those it hears
 GCS_POLL_EVERY = 9  # lockstep: frames between ground-station polls
@@ -84,8 +83,9 @@ def fly_realtime(node) -> None:
         s = node.simlink.recv(0.5)
         if s is None:
             if time.monotonic() - silent_since > GIVE_UP_S:
-                raise LinkTimeout(f"vehicle {node.i}: sim node {node.sim[0]}:{node.sim[1]} silent "
-                                  f"for {GIVE_UP_S:.0f} s")
+                raise LinkTimeout(
+                    f"vehicle {node.i}: sim node {node.sim[0]}:{node.sim[1]} silent for {GIVE_UP_S:.0f} s"
+                )
             node.simlink.subscribe()
             continue
         silent_since = time.monotonic()

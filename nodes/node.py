@@ -19,12 +19,12 @@ from pathlib import Path
 import runs
 from bridge import lanes, netio, runtime, tomlfile
 from controllers import scenario as scenario_mod
-from nodes.simlink import GIVE_UP_S, LinkTimeout
-from nodes import loops
 from controllers.cascade import LawFailure
+from nodes import loops
 from nodes.controller import ControllerNode
-from nodes.stall import StallWatch
 from nodes.signing import SigningError, load_key
+from nodes.simlink import GIVE_UP_S, LinkTimeout
+from nodes.stall import StallWatch
 
 DEFAULT_SCENARIO = Path(runs.__file__).resolve().parent / "scenarios" / "paper_triangle.toml"
 
@@ -33,14 +33,18 @@ def _arguments(argv):
     p = argparse.ArgumentParser(prog="python -m nodes.node", description="One vehicle's controller node.")
     p.add_argument("--vehicle", type=int, required=True, help="vehicle number = MAVLink system id (1 leads)")
     p.add_argument("--sim", default=None, help="the sim node, HOST:PORT (the launcher sends it in GO)")
-    p.add_argument("--scenario", default=str(DEFAULT_SCENARIO),
-                   help="scenario TOML: the run folder's, resolved by the launcher (default: the paper's triangle)")
+    p.add_argument(
+        "--scenario",
+        default=str(DEFAULT_SCENARIO),
+        help="scenario TOML: the run folder's, resolved by the launcher (default: the paper's triangle)",
+    )
     p.add_argument("--out", default=None, help="folder for vehicle<N>.rows / .tlog / .json")
     p.add_argument("--bind", default="127.0.0.1", help="address to bind (default loopback only)")
     p.add_argument("--realtime", action="store_true", help="follow the sim's clock instead of lockstep")
     p.add_argument("--gcs", default="none", help="udpout:HOST:PORT of a ground station, or none")
-    p.add_argument("--api", default="none", help="udpout:HOST:PORT of this vehicle's API port (MAVSDK, "
-                   "pymavlink scripts), or none")
+    p.add_argument(
+        "--api", default="none", help="udpout:HOST:PORT of this vehicle's API port (MAVSDK, pymavlink scripts), or none"
+    )
     p.add_argument("--followers", default="", help="comma-separated follower HOST:PORT (leader)")
     p.add_argument("--announce", action="store_true", help="print READY, then read GO {json} on stdin")
     p.add_argument("--sign-key", default=None, help="MAVLink 2 signing: a 32-byte key file, or a passphrase file")
@@ -71,17 +75,23 @@ def main(argv: list[str] | None = None) -> int:
     a = _arguments(argv)
     tag = f"[ctrl{a.vehicle}]"
     try:
-        sc = scenario_mod.from_dict(tomlfile.read(a.scenario, "scenario file", scenario_mod.ScenarioError),
-                                    source=a.scenario)
+        sc = scenario_mod.from_dict(
+            tomlfile.read(a.scenario, "scenario file", scenario_mod.ScenarioError), source=a.scenario
+        )
         if a.sim is None and not a.announce:
             raise netio.EndpointError("--sim HOST:PORT is needed when no launcher sends it")
         gcs_addr = netio.parse_gcs(a.gcs)
         xp_sock = netio.udp_socket(a.bind, 0)
         mav_sock = netio.udp_socket(a.bind, 0, kernel_timestamps=True)
         key = load_key(a.sign_key) if a.sign_key else None
-        peers = {"followers": [netio.parse_hostport(f, "--followers") for f in a.followers.split(",") if f],
-                 "gcs": gcs_addr, "api": netio.parse_gcs(a.api), "epoch_us": int(time.time() * 1e6), "lane": None,
-                 "sim": netio.parse_hostport(a.sim, "--sim") if a.sim else None}
+        peers = {
+            "followers": [netio.parse_hostport(f, "--followers") for f in a.followers.split(",") if f],
+            "gcs": gcs_addr,
+            "api": netio.parse_gcs(a.api),
+            "epoch_us": int(time.time() * 1e6),
+            "lane": None,
+            "sim": netio.parse_hostport(a.sim, "--sim") if a.sim else None,
+        }
     except (scenario_mod.ScenarioError, netio.EndpointError, SigningError) as exc:
         print(f"{tag} error: {exc}", file=sys.stderr)
         return 2
@@ -101,12 +111,24 @@ def main(argv: list[str] | None = None) -> int:
     node = watch = None
     interrupted, error, rc = False, None, 0
     try:
-        node = ControllerNode(a.vehicle, sc, xp_sock=xp_sock, mav_sock=mav_sock, sim_addr=tuple(peers["sim"]),
-                              followers=[tuple(f) for f in peers["followers"]], gcs_sock=gcs_sock,
-                              gcs_addr=tuple(peers["gcs"]) if peers["gcs"] else None, api_sock=api_sock,
-                              api_addr=tuple(peers["api"]) if peers["api"] else None,
-                              out_dir=Path(a.out) if a.out else None, lockstep=not a.realtime,
-                              epoch_us=int(peers["epoch_us"]), status=status, sign_key=key, tlog=not a.no_tlog)
+        node = ControllerNode(
+            a.vehicle,
+            sc,
+            xp_sock=xp_sock,
+            mav_sock=mav_sock,
+            sim_addr=tuple(peers["sim"]),
+            followers=[tuple(f) for f in peers["followers"]],
+            gcs_sock=gcs_sock,
+            gcs_addr=tuple(peers["gcs"]) if peers["gcs"] else None,
+            api_sock=api_sock,
+            api_addr=tuple(peers["api"]) if peers["api"] else None,
+            out_dir=Path(a.out) if a.out else None,
+            lockstep=not a.realtime,
+            epoch_us=int(peers["epoch_us"]),
+            status=status,
+            sign_key=key,
+            tlog=not a.no_tlog,
+        )
         runtime.start_flight()
         watch = StallWatch([node]).start()
         if a.realtime:
@@ -126,7 +148,9 @@ def main(argv: list[str] | None = None) -> int:
         if node is not None:
             node.close()
             if a.out:
-                (Path(a.out) / f"vehicle{a.vehicle}.json").write_text(json.dumps(node.report(interrupted, error)) + "\n")
+                (Path(a.out) / f"vehicle{a.vehicle}.json").write_text(
+                    json.dumps(node.report(interrupted, error)) + "\n"
+                )
         for s in (xp_sock, mav_sock, gcs_sock, api_sock):
             if s is not None:
                 s.close()

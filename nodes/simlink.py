@@ -23,8 +23,16 @@ class LinkTimeout(RuntimeError):
 
 
 class SimLink:
-    def __init__(self, sock: socket.socket, sim_addr: tuple[str, int], rate_hz: float, *,
-                 who: str = "client", faults: Counter | None = None, link_faults=None):
+    def __init__(
+        self,
+        sock: socket.socket,
+        sim_addr: tuple[str, int],
+        rate_hz: float,
+        *,
+        who: str = "client",
+        faults: Counter | None = None,
+        link_faults=None,
+    ):
         self.sock, self.sim, self.rate, self.who = sock, tuple(sim_addr), rate_hz, who
         self.link_faults = link_faults if link_faults is not None and link_faults.spec.active else None
         self._rcvtimeo: float | None = None
@@ -88,8 +96,9 @@ class SimLink:
                 self.faults["stale_state"] += 1  # the answer to an older, repeated frame
                 continue
             if time.monotonic() > deadline:
-                raise LinkTimeout(f"{self.who}: no state for frame {k} from sim node "
-                                  f"{self.sim[0]}:{self.sim[1]} in {GIVE_UP_S:.0f} s")
+                raise LinkTimeout(
+                    f"{self.who}: no state for frame {k} from sim node {self.sim[0]}:{self.sim[1]} in {GIVE_UP_S:.0f} s"
+                )
             self.stats["retries"] += 1
             if self._last_frame is None:
                 self.subscribe()

@@ -15,8 +15,8 @@ latest throttle wins.
 
 from __future__ import annotations
 
-import itertools
 import argparse
+import itertools
 import json
 import math
 import select
@@ -28,16 +28,27 @@ from pathlib import Path
 
 from aircraft import model as aircraft_model
 from bridge import netio, overrun, runtime, xplane
-from bridge.faults import LinkFaultSpec, LinkFaults
+from bridge.faults import LinkFaults, LinkFaultSpec
 from nodes.fdm import FdmDiverged, FdmError, Multirotor
 
 
 class SimNode:
-    def __init__(self, fdm: Multirotor, sock, *, control_rate_hz: float, lockstep: bool, log=None,
-                 link_faults: LinkFaults | None = None, motor_failures: tuple[tuple[float, int], ...] = ()):
+    def __init__(
+        self,
+        fdm: Multirotor,
+        sock,
+        *,
+        control_rate_hz: float,
+        lockstep: bool,
+        log=None,
+        link_faults: LinkFaults | None = None,
+        motor_failures: tuple[tuple[float, int], ...] = (),
+    ):
         substeps = (1.0 / control_rate_hz) / fdm.dt
         if abs(substeps - round(substeps)) > 1e-9:
-            raise ValueError(f"FDM rate {1 / fdm.dt} Hz is not an integer multiple of the control rate {control_rate_hz} Hz")
+            raise ValueError(
+                f"FDM rate {1 / fdm.dt} Hz is not an integer multiple of the control rate {control_rate_hz} Hz"
+            )
         self.fdm, self.sock = fdm, sock
         self.rate = control_rate_hz
         self.substeps = int(round(substeps))
@@ -378,19 +389,29 @@ class SimNode:
         return {
             "timing_s": self.timing,
             "cpu_s": None if self._cpu0 is None else time.process_time() - self._cpu0,
-            "tick_interval_ms": None if not intervals else {
-                "p50": 1e3 * intervals[len(intervals) // 2], "p99": 1e3 * intervals[int(0.99 * (len(intervals) - 1))],
-                "max": 1e3 * intervals[-1]},
+            "tick_interval_ms": None
+            if not intervals
+            else {
+                "p50": 1e3 * intervals[len(intervals) // 2],
+                "p99": 1e3 * intervals[int(0.99 * (len(intervals) - 1))],
+                "max": 1e3 * intervals[-1],
+            },
             # a tick missed its deadline when it started a whole period late (its slot was lost)
-            "missed_deadlines": sum(1 for x in lat if x >= period), "ticks": len(lat),
+            "missed_deadlines": sum(1 for x in lat if x >= period),
+            "ticks": len(lat),
             "missed_at_ticks": [k for k, x in enumerate(self.tick_lateness) if x >= period][:50],
             "tick_intervals_us": [round(1e6 * (b - a)) for a, b in itertools.pairwise(self.tick_starts)],
-            "frames": self.k, "t_s": self.k / self.rate, "motor_failures": self.failures_done,
+            "frames": self.k,
+            "t_s": self.k / self.rate,
+            "motor_failures": self.failures_done,
             "diverged_at_s": self.diverged_at_s,
-            "counts": dict(self.counts), "faults": dict(self.faults),
-            "links": {f"{a[0]}:{a[1]}": v for a, v in self.links.items()}, "injected_loss": self.link_faults.lost if self.link_faults else 0,
-            "tick_lateness_ms": None if not lat else {
-                "p50": 1e3 * lat[len(lat) // 2], "p99": 1e3 * lat[int(0.99 * (len(lat) - 1))], "max": 1e3 * lat[-1]},
+            "counts": dict(self.counts),
+            "faults": dict(self.faults),
+            "links": {f"{a[0]}:{a[1]}": v for a, v in self.links.items()},
+            "injected_loss": self.link_faults.lost if self.link_faults else 0,
+            "tick_lateness_ms": None
+            if not lat
+            else {"p50": 1e3 * lat[len(lat) // 2], "p99": 1e3 * lat[int(0.99 * (len(lat) - 1))], "max": 1e3 * lat[-1]},
         }
 
 
@@ -424,24 +445,46 @@ def _motor_failure(text: str, airframe: str) -> tuple[float, int]:
     return (t_s, r)
 
 
-def scenario_args(sc, vehicle: int, *, bind: str, realtime: bool, tick_load_ms: float = 0.0,
-                  report: Path | None = None) -> list[str]:
+def scenario_args(
+    sc, vehicle: int, *, bind: str, realtime: bool, tick_load_ms: float = 0.0, report: Path | None = None
+) -> list[str]:
     """The command line of vehicle's sim node in scenario sc (sil.scenario.Scenario): the
     one mapping from a scenario to a sim node, used by the launcher and by packs (sil/pack.py)."""
     wind = ",".join(repr(c) for c in sc.wind.velocity_enu())
-    args = ["--port", "0", "--bind", bind, "--vehicle", str(vehicle),
-            # "=" so that a leading minus sign is not read as an option
-            "--initial=" + ",".join(repr(c) for c in sc.initial_position(vehicle)),
-            f"--origin={sc.origin_lat_deg!r},{sc.origin_lon_deg!r}", f"--wind={wind}",
-            "--control-rate", repr(sc.control_rate_hz), "--fdm-rate", repr(sc.fdm_rate_hz),
-            "--turbulence", sc.wind.turbulence, "--seed", str(sc.seed * 1000 + vehicle),
-            "--in-loss", repr(sc.sim_link.loss), "--in-duplicate", repr(sc.sim_link.duplicate),
-            "--airframe", sc.airframe(vehicle)]
+    args = [
+        "--port",
+        "0",
+        "--bind",
+        bind,
+        "--vehicle",
+        str(vehicle),
+        # "=" so that a leading minus sign is not read as an option
+        "--initial=" + ",".join(repr(c) for c in sc.initial_position(vehicle)),
+        f"--origin={sc.origin_lat_deg!r},{sc.origin_lon_deg!r}",
+        f"--wind={wind}",
+        "--control-rate",
+        repr(sc.control_rate_hz),
+        "--fdm-rate",
+        repr(sc.fdm_rate_hz),
+        "--turbulence",
+        sc.wind.turbulence,
+        "--seed",
+        str(sc.seed * 1000 + vehicle),
+        "--in-loss",
+        repr(sc.sim_link.loss),
+        "--in-duplicate",
+        repr(sc.sim_link.duplicate),
+        "--airframe",
+        sc.airframe(vehicle),
+    ]
     if report is not None:
         args += ["--report", str(report)]
     args += [f"--motor-failure={rotor}@{at!r}" for at, rotor in sc.motor_failures_for(vehicle)]
-    args += (["--start-on-subscribe", "--duration", repr(sc.duration_s), f"--tick-load-ms={tick_load_ms!r}"]
-             if realtime else ["--lockstep"])
+    args += (
+        ["--start-on-subscribe", "--duration", repr(sc.duration_s), f"--tick-load-ms={tick_load_ms!r}"]
+        if realtime
+        else ["--lockstep"]
+    )
     return args
 
 
@@ -461,20 +504,43 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--control-rate", type=float, default=90.0, help="control (frame) rate, Hz")
     p.add_argument("--fdm-rate", type=float, default=360.0, help="JSBSim rate, Hz (a multiple of the control rate)")
     p.add_argument("--vehicle", type=int, default=1, help="vehicle number (for logs)")
-    p.add_argument("--airframe", default=aircraft_model.DEFAULT_VEHICLE,
-                   help=f"the airframe, a folder of aircraft/ ({', '.join(aircraft_model.airframes())})")
-    p.add_argument("--motor-failure", action="append", default=[], metavar="R@T",
-                   help="rotor R (1-based) gives no thrust from simulated time T (s); may be repeated")
-    p.add_argument("--tick-load-ms", type=float, default=0.0, metavar="MS",
-                   help="realtime: burn MS of CPU after each tick, to rehearse a host that cannot keep up")
+    p.add_argument(
+        "--airframe",
+        default=aircraft_model.DEFAULT_VEHICLE,
+        help=f"the airframe, a folder of aircraft/ ({', '.join(aircraft_model.airframes())})",
+    )
+    p.add_argument(
+        "--motor-failure",
+        action="append",
+        default=[],
+        metavar="R@T",
+        help="rotor R (1-based) gives no thrust from simulated time T (s); may be repeated",
+    )
+    p.add_argument(
+        "--tick-load-ms",
+        type=float,
+        default=0.0,
+        metavar="MS",
+        help="realtime: burn MS of CPU after each tick, to rehearse a host that cannot keep up",
+    )
     p.add_argument("--report", default=None, help="write a JSON report here on exit")
     p.add_argument("--announce", action="store_true", help="print 'READY host port' on stdout once bound")
-    p.add_argument("--await-go", action="store_true",
-                   help="after READY, read 'GO {json}' on stdin: the controller that alone may command throttles")
-    p.add_argument("--duration", type=float, default=None,
-                   help="realtime: stop the clock after this many simulated seconds (default: run until stopped)")
-    p.add_argument("--start-on-subscribe", action="store_true",
-                   help="realtime: hold the clock at 0 until the first DSEL, so a fleet starts together")
+    p.add_argument(
+        "--await-go",
+        action="store_true",
+        help="after READY, read 'GO {json}' on stdin: the controller that alone may command throttles",
+    )
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        help="realtime: stop the clock after this many simulated seconds (default: run until stopped)",
+    )
+    p.add_argument(
+        "--start-on-subscribe",
+        action="store_true",
+        help="realtime: hold the clock at 0 until the first DSEL, so a fleet starts together",
+    )
     return p
 
 
@@ -486,8 +552,9 @@ def build(a: argparse.Namespace, sock, log=None) -> SimNode:
     except ValueError:
         raise ValueError(f"--origin must be lat,lon in deg, got {a.origin!r}") from None
     if a.airframe not in aircraft_model.airframes():
-        raise ValueError(f"--airframe: no airframe {a.airframe!r} (the airframes are "
-                         f"{', '.join(aircraft_model.airframes())})")
+        raise ValueError(
+            f"--airframe: no airframe {a.airframe!r} (the airframes are {', '.join(aircraft_model.airframes())})"
+        )
     if not (math.isfinite(a.tick_load_ms) and a.tick_load_ms >= 0):
         raise ValueError(f"--tick-load-ms must be a time >= 0 ms, got {a.tick_load_ms}")
     try:
@@ -495,15 +562,28 @@ def build(a: argparse.Namespace, sock, log=None) -> SimNode:
     except ValueError as exc:
         raise ValueError(f"--motor-failure: {exc}") from None
     initial, wind = _vec(a.initial, "--initial"), _vec(a.wind, "--wind")
-    fdm = Multirotor(initial, origin_lat_deg=lat, origin_lon_deg=lon,
-                     fdm_rate_hz=a.fdm_rate, yaw_enu=math.radians(a.yaw_deg), vehicle=a.airframe)
+    fdm = Multirotor(
+        initial,
+        origin_lat_deg=lat,
+        origin_lon_deg=lon,
+        fdm_rate_hz=a.fdm_rate,
+        yaw_enu=math.radians(a.yaw_deg),
+        vehicle=a.airframe,
+    )
     fdm.set_wind(wind)
     fdm.set_turbulence(a.turbulence, a.seed)
-    faults = LinkFaults(LinkFaultSpec(loss=a.in_loss, duplicate=a.in_duplicate), a.seed, 200 + a.vehicle,
-                        1.0 / a.control_rate)
-    return SimNode(fdm, sock, control_rate_hz=a.control_rate, lockstep=a.lockstep, link_faults=faults,
-                   motor_failures=failures,
-                   log=log or (lambda m: print(f"[sim{a.vehicle}] {m}", file=sys.stderr, flush=True)))
+    faults = LinkFaults(
+        LinkFaultSpec(loss=a.in_loss, duplicate=a.in_duplicate), a.seed, 200 + a.vehicle, 1.0 / a.control_rate
+    )
+    return SimNode(
+        fdm,
+        sock,
+        control_rate_hz=a.control_rate,
+        lockstep=a.lockstep,
+        link_faults=faults,
+        motor_failures=failures,
+        log=log or (lambda m: print(f"[sim{a.vehicle}] {m}", file=sys.stderr, flush=True)),
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -532,8 +612,11 @@ def main(argv: list[str] | None = None) -> int:
             owner = json.loads(line[3:]).get("owner")
             node.owner = tuple(owner) if owner else None
         else:
-            print(f"sim node: vehicle {a.vehicle} on udp {host}:{port}, {'lockstep' if a.lockstep else 'realtime'}",
-                  file=sys.stderr, flush=True)
+            print(
+                f"sim node: vehicle {a.vehicle} on udp {host}:{port}, {'lockstep' if a.lockstep else 'realtime'}",
+                file=sys.stderr,
+                flush=True,
+            )
         runtime.start_flight()
         if a.lockstep:
             node.run_lockstep()
@@ -541,8 +624,9 @@ def main(argv: list[str] | None = None) -> int:
             if a.start_on_subscribe:
                 node.wait_for_subscriber()
             # tick reports for the launcher's overrun watch, on the announce channel (stdout)
-            on_ticks = ((lambda n, missed, late: print(f"TICKS {n} {missed} {late:.3f}", flush=True))
-                        if a.announce else None)
+            on_ticks = (
+                (lambda n, missed, late: print(f"TICKS {n} {missed} {late:.3f}", flush=True)) if a.announce else None
+            )
             node.run_realtime(a.duration, on_ticks, a.tick_load_ms / 1e3)
             node.idle()
     except runtime.Stop:

@@ -21,11 +21,10 @@ import socket
 import time
 from collections import Counter
 
-from bridge import netio
+from bridge import mavlink_io, netio
 from bridge.faults import LinkFaults
-from nodes.simlink import GIVE_UP_S, RETRY_S, LinkTimeout
-from bridge import mavlink_io
 from controllers.law import Heard
+from nodes.simlink import GIVE_UP_S, RETRY_S, LinkTimeout
 
 MAX_LEAD_S = 1.0  # realtime: a leader sample this far ahead of our own clock is not believed
 LEADER = 1
@@ -68,8 +67,19 @@ class VehicleIn:
     vehicle flies frame k first); a sample of any other vehicle it hears (a mesh) at frame
     k + 1, so that no two vehicles wait for each other within a period."""
 
-    def __init__(self, sock, vehicle: int, rate_hz: float, faults: Counter, link_faults: dict[int, LinkFaults],
-                 deliver, *, lockstep: bool, follows: int | None, verifier=None):
+    def __init__(
+        self,
+        sock,
+        vehicle: int,
+        rate_hz: float,
+        faults: Counter,
+        link_faults: dict[int, LinkFaults],
+        deliver,
+        *,
+        lockstep: bool,
+        follows: int | None,
+        verifier=None,
+    ):
         self.sock, self.i, self.rate = sock, vehicle, rate_hz
         self.faults = faults
         self.link_faults = link_faults  # by the vehicle heard
@@ -89,8 +99,11 @@ class VehicleIn:
         self._rcvtimeo: float | None = None
         self.stats = {j: {"received": 0, "delivered": 0, "recv_us": {}} for j in self.hears}
         # the paper's case, one vehicle heard and followed on a clean link: its frame k at frame k
-        self._only = self.hears[0] if len(self.hears) == 1 and follows == self.hears[0] \
-            and not self._faulty[self.hears[0]] else None
+        self._only = (
+            self.hears[0]
+            if len(self.hears) == 1 and follows == self.hears[0] and not self._faulty[self.hears[0]]
+            else None
+        )
 
     def lag(self, j: int) -> int:
         """Frames between a sample of vehicle j and the frame that uses it (lockstep)."""
@@ -206,8 +219,9 @@ class VehicleIn:
             self.recv(RETRY_S)  # one datagram at a time: no empty read after the one we need
             if f not in buf and time.monotonic() > deadline:
                 who = "the leader" if j == LEADER else f"vehicle {j}"
-                raise LinkTimeout(f"vehicle {self.i}: no LOCAL_POSITION_NED of frame {f} from {who} "
-                                  f"in {GIVE_UP_S:.0f} s")
+                raise LinkTimeout(
+                    f"vehicle {self.i}: no LOCAL_POSITION_NED of frame {f} from {who} in {GIVE_UP_S:.0f} s"
+                )
         return buf[f]
 
     def wait_batch(self, end: int) -> None:

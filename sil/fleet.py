@@ -49,6 +49,7 @@ def _preexec(same_layout: bool, batch: bool, cpu: int | None):
       time). Not for realtime flights, where the wake-up latency is the point.
     - cpu: pinned to that CPU (a lane's, bridge/lanes.py).
     """
+
     def setup() -> None:
         _die_with_parent()
         if same_layout:
@@ -68,6 +69,7 @@ def _preexec(same_layout: bool, batch: bool, cpu: int | None):
                 os.sched_setaffinity(0, {cpu})
             except OSError:
                 pass
+
     return setup
 
 
@@ -81,7 +83,9 @@ class Node:
     done: bool = False
     buf: bytes = b""
     status: dict = field(default_factory=dict)
-    stalls: dict = field(default_factory=dict)  # vehicle -> (its STALL report, the launcher's monotonic time of its start)
+    stalls: dict = field(
+        default_factory=dict
+    )  # vehicle -> (its STALL report, the launcher's monotonic time of its start)
 
     def describe_exit(self) -> str:
         rc = self.proc.returncode
@@ -124,9 +128,18 @@ class Fleet:
         self.prefix = prefix or []
         _FLYING.add(self)
 
-    def start(self, name: str, module: str, args: list[str], wrapper: list[str] | None = None, *,
-              same_layout: bool = False, batch: bool = False, cpu: int | None = None,
-              pass_fds: tuple[int, ...] = ()) -> Node:
+    def start(
+        self,
+        name: str,
+        module: str,
+        args: list[str],
+        wrapper: list[str] | None = None,
+        *,
+        same_layout: bool = False,
+        batch: bool = False,
+        cpu: int | None = None,
+        pass_fds: tuple[int, ...] = (),
+    ) -> Node:
         """Start `python -m module args`, behind `wrapper` (e.g. ip netns exec NS) if given;
         same_layout, batch and cpu as in _preexec; pass_fds: descriptors it inherits."""
         log_path = self.log_dir / f"{name.replace(' ', '')}.log"
@@ -137,12 +150,20 @@ class Fleet:
         # fleet in order) but the launcher's session, so the fleet shares one scheduler
         # autogroup instead of each node competing as a session of its own.
         if self.spawner is not None and not wrapper:
-            proc = self.spawner.spawn(module, args, env=env, stderr_fd=log.fileno(), pass_fds=pass_fds, batch=batch,
-                                      cpu=cpu)
+            proc = self.spawner.spawn(
+                module, args, env=env, stderr_fd=log.fileno(), pass_fds=pass_fds, batch=batch, cpu=cpu
+            )
         else:
-            proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=log,
-                                    preexec_fn=_preexec(same_layout, batch, cpu),
-                                    process_group=0, env=env, pass_fds=pass_fds)
+            proc = subprocess.Popen(
+                cmd,
+                stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE,
+                stderr=log,
+                preexec_fn=_preexec(same_layout, batch, cpu),
+                process_group=0,
+                env=env,
+                pass_fds=pass_fds,
+            )
         log.close()
         node = Node(name, proc, log_path)
         os.set_blocking(proc.stdout.fileno(), False)
@@ -207,8 +228,10 @@ class Fleet:
             return None
         report, since = min(stalls, key=lambda s: s[1])
         for_s = time.monotonic() - since
-        return (f"vehicle {report['vehicle']}'s {report['what']} has not returned for {for_s:.0f} s "
-                f"at t = {report['t_s']:.3f} s; the fleet stopped waiting for it"), for_s
+        return (
+            f"vehicle {report['vehicle']}'s {report['what']} has not returned for {for_s:.0f} s "
+            f"at t = {report['t_s']:.3f} s; the fleet stopped waiting for it"
+        ), for_s
 
     def check_stalls(self, limit_s: float) -> None:
         """NodeFailed naming a vehicle whose own period has run for limit_s (a pack's vehicles

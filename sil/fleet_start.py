@@ -58,22 +58,44 @@ def start_nodes(fleet: Fleet, w: Wiring, hosts, lane_plan=None) -> Started:
         bind, wrapper = host.address, list(host.command)
         local = netio.is_loopback(bind)  # network-facing nodes keep their ASLR
         args = ["--announce", "--await-go"] + simnode.scenario_args(
-            sc, i, bind=bind, realtime=w.realtime, tick_load_ms=w.tick_load_ms, report=out / f"sim{i}.json")
+            sc, i, bind=bind, realtime=w.realtime, tick_load_ms=w.tick_load_ms, report=out / f"sim{i}.json"
+        )
         cpu = lane_plan.cpu_of(i) if lane_plan else None
-        sims.append(fleet.start(f"sim {i}", "nodes.simnode", args, wrapper, same_layout=local,
-                                batch=not w.realtime, cpu=cpu))
+        sims.append(
+            fleet.start(f"sim {i}", "nodes.simnode", args, wrapper, same_layout=local, batch=not w.realtime, cpu=cpu)
+        )
         vehicle_of[id(sims[-1])] = i
-        args = ["--vehicle", str(i), "--scenario", str(out / "scenario.toml"), "--out", str(out), "--bind", bind,
-                "--announce", "--gcs", w.gcs_endpoint]
+        args = [
+            "--vehicle",
+            str(i),
+            "--scenario",
+            str(out / "scenario.toml"),
+            "--out",
+            str(out),
+            "--bind",
+            bind,
+            "--announce",
+            "--gcs",
+            w.gcs_endpoint,
+        ]
         if w.realtime:
             args.append("--realtime")
         if w.sign_key:
             args += ["--sign-key", str(w.sign_key)]
         if not w.tlog:
             args.append("--no-tlog")
-        ctrls.append(fleet.start(f"controller {i}", "nodes.node", args, wrapper, same_layout=local,
-                                 batch=not w.realtime, cpu=cpu,
-                                 pass_fds=lane_plan.fds_of(i) if lane_plan else ()))
+        ctrls.append(
+            fleet.start(
+                f"controller {i}",
+                "nodes.node",
+                args,
+                wrapper,
+                same_layout=local,
+                batch=not w.realtime,
+                cpu=cpu,
+                pass_fds=lane_plan.fds_of(i) if lane_plan else (),
+            )
+        )
     if lane_plan:
         lane_go = [lane_plan.go(i) for i in range(1, sc.vehicles + 1)]
         lane_plan.close()  # every controller has its own copies now
@@ -85,9 +107,14 @@ def start_nodes(fleet: Fleet, w: Wiring, hosts, lane_plan=None) -> Started:
         fleet.send_line(sim, "GO " + json.dumps({"owner": [c.ready[0], c.ports[1]]}))
     gcs_addr = w.gcs_addr
     for i, (sim, c) in enumerate(zip(sims, ctrls, strict=True), start=1):
-        go = {"sim": list(sim.ready), "followers": [mav[j] for j in sc.heard_by(i)],
-              "gcs": list(gcs_addr) if gcs_addr else None, "epoch_us": epoch_us, "api": w.api(i),
-              "lane": lane_go[i - 1] if lane_plan else None}
+        go = {
+            "sim": list(sim.ready),
+            "followers": [mav[j] for j in sc.heard_by(i)],
+            "gcs": list(gcs_addr) if gcs_addr else None,
+            "epoch_us": epoch_us,
+            "api": w.api(i),
+            "lane": lane_go[i - 1] if lane_plan else None,
+        }
         fleet.send_line(c, "GO " + json.dumps(go))
     return Started(ctrls, vehicle_of, go_at)
 
@@ -108,8 +135,19 @@ def start_packs(fleet: Fleet, w: Wiring, pack: int, bind: str) -> Started:
     reports = os.pipe() if not w.realtime and len(groups) > 1 else None
     nodes = []
     for p, g in enumerate(groups):
-        args = ["--vehicles", f"{g[0]}-{g[-1]}", "--scenario", str(out / "scenario.toml"), "--out", str(out),
-                "--bind", bind, "--gcs", w.gcs_endpoint, f"--tick-load-ms={w.tick_load_ms!r}"]
+        args = [
+            "--vehicles",
+            f"{g[0]}-{g[-1]}",
+            "--scenario",
+            str(out / "scenario.toml"),
+            "--out",
+            str(out),
+            "--bind",
+            bind,
+            "--gcs",
+            w.gcs_endpoint,
+            f"--tick-load-ms={w.tick_load_ms!r}",
+        ]
         if w.realtime:
             args.append("--realtime")
         if w.sign_key:
@@ -117,8 +155,9 @@ def start_packs(fleet: Fleet, w: Wiring, pack: int, bind: str) -> Started:
         if not w.tlog:
             args.append("--no-tlog")
         fds = () if reports is None else (reports[0] if p == 0 else reports[1],)
-        nodes.append(fleet.start(f"pack {g[0]}-{g[-1]}", "sil.pack", args, same_layout=True,
-                                 batch=not w.realtime, pass_fds=fds))
+        nodes.append(
+            fleet.start(f"pack {g[0]}-{g[-1]}", "sil.pack", args, same_layout=True, batch=not w.realtime, pass_fds=fds)
+        )
     if reports is not None:
         for fd in reports:  # every pack has its own copy: a pack that dies shows as an end of file
             os.close(fd)
@@ -131,8 +170,11 @@ def start_packs(fleet: Fleet, w: Wiring, pack: int, bind: str) -> Started:
     go_at = time.monotonic()
     period = 1.0 / sc.control_rate_hz
     for p, (node, g) in enumerate(zip(nodes, groups, strict=True)):
-        go = {"epoch_us": epoch_us, "phase_s": p * period / len(groups),
-              "vehicles": {str(v): {"followers": [mav[j] for j in sc.heard_by(v)], "api": w.api(v)} for v in g}}
+        go = {
+            "epoch_us": epoch_us,
+            "phase_s": p * period / len(groups),
+            "vehicles": {str(v): {"followers": [mav[j] for j in sc.heard_by(v)], "api": w.api(v)} for v in g},
+        }
         if reports is not None:
             go["reports"] = reports[0] if p == 0 else reports[1]
             if p == 0:

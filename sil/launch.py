@@ -22,16 +22,17 @@ from pathlib import Path
 
 import tomli_w
 
-from sil import fleet_start, fleetfile, runfolder, scenario as scenario_mod
-from bridge import lanes, netio, overrun
-from sil.fleet import Fleet, NodeFailed
-from nodes.simlink import GIVE_UP_S
-from sil.spawner import Spawner, SpawnerError
 from aircraft import model as aircraft_model
-from sil import metrics as fom
+from bridge import lanes, netio, overrun
 from controllers import registry
 from controllers.law import Airframe
 from nodes.signing import SigningError, load_key
+from nodes.simlink import GIVE_UP_S
+from sil import fleet_start, fleetfile, runfolder
+from sil import metrics as fom
+from sil import scenario as scenario_mod
+from sil.fleet import Fleet, NodeFailed
+from sil.spawner import Spawner, SpawnerError
 
 RUNS_DIR = Path("runs")  # run folders go to ./runs/ of wherever the command runs
 DEFAULT_REALTIME_GCS = "udpout:127.0.0.1:14550"
@@ -88,8 +89,10 @@ class _Progress:
         now = time.monotonic()
         wall = now - self.t0
         rtf = self.t / wall if wall > 0 else 0.0
-        line = (f"t = {self.t:6.2f} / {self.sc.duration_s:.1f} s   {rtf:6.1f}x real time   "
-                f"I_a ~ {sum(self.errors.values()):.3f} m")
+        line = (
+            f"t = {self.t:6.2f} / {self.sc.duration_s:.1f} s   {rtf:6.1f}x real time   "
+            f"I_a ~ {sum(self.errors.values()):.3f} m"
+        )
         if self.watch is not None and self.watch.behind:
             line += "   BEHIND: " + self.watch.text()
         if self.tty:
@@ -103,12 +106,24 @@ class _Progress:
             print(file=self.stream)
 
 
-def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: str | None = None,
-        hosts: list[fleetfile.Host] | None = None, quiet: bool = False,
-        sign_key: str | None = None, use_lanes: bool = True,
-        api_port_base: int | None = None, spawner=None, watch: overrun.OverrunWatch | None = None,
-        on_overrun: str = "warn", tick_load_ms: float = 0.0, pack: int = 0,
-        tlog: bool = True) -> tuple[float | None, str | None, float | None]:
+def fly(
+    sc: scenario_mod.Scenario,
+    out: Path,
+    *,
+    realtime: bool = False,
+    gcs: str | None = None,
+    hosts: list[fleetfile.Host] | None = None,
+    quiet: bool = False,
+    sign_key: str | None = None,
+    use_lanes: bool = True,
+    api_port_base: int | None = None,
+    spawner=None,
+    watch: overrun.OverrunWatch | None = None,
+    on_overrun: str = "warn",
+    tick_load_ms: float = 0.0,
+    pack: int = 0,
+    tlog: bool = True,
+) -> tuple[float | None, str | None, float | None]:
     """Start the fleet, fly, stop every process. Returns (flight wall time, error or None,
     start-up wall time: from the call to the fleet's GO).
 
@@ -127,8 +142,11 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
     hosts = hosts or fleetfile.for_fleet(None, sc.vehicles, "127.0.0.1")
     local_fleet = all(netio.is_loopback(h.address) and not h.command for h in hosts)
     # Lanes need every vehicle's inputs upstream of it (a mesh hears both ways): see bridge/lanes.py.
-    lane_plan = (lanes.Lanes(sc.vehicles) if use_lanes and local_fleet and not realtime and sc.topology != "mesh"
-                 and not pack else None)
+    lane_plan = (
+        lanes.Lanes(sc.vehicles)
+        if use_lanes and local_fleet and not realtime and sc.topology != "mesh" and not pack
+        else None
+    )
 
     progress = _Progress(sc, watch=watch) if not quiet else None
     vehicle_of: dict[int, int] = {}  # id(sim node) -> vehicle
@@ -138,6 +156,7 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
             watch.report(vehicle or vehicle_of[id(node)], n, missed, late_ms)
             if progress:
                 progress.ticks()
+
     gcs_endpoint = gcs if gcs is not None else (DEFAULT_REALTIME_GCS if realtime else "none")
     gcs_addr = netio.parse_gcs(gcs_endpoint)
     api_base = api_port_base if api_port_base is not None else (DEFAULT_API_PORT_BASE if realtime else 0)
@@ -149,8 +168,11 @@ def fly(sc: scenario_mod.Scenario, out: Path, *, realtime: bool = False, gcs: st
     wall, error, startup = None, None, None
     try:
         w = fleet_start.Wiring(sc, out, realtime, gcs_endpoint, api_host, api_base, sign_key, tick_load_ms, tlog)
-        started_fleet = (fleet_start.start_packs(fleet, w, pack, hosts[0].address) if pack
-                         else fleet_start.start_nodes(fleet, w, hosts, lane_plan))
+        started_fleet = (
+            fleet_start.start_packs(fleet, w, pack, hosts[0].address)
+            if pack
+            else fleet_start.start_nodes(fleet, w, hosts, lane_plan)
+        )
         ctrls, t0 = started_fleet.ctrls, started_fleet.go_at
         vehicle_of.update(started_fleet.vehicle_of)
         startup = t0 - started
@@ -198,15 +220,41 @@ def default_out(sc: scenario_mod.Scenario) -> Path:
     return RUNS_DIR / f"{sc.name}-{stamp}"
 
 
-def run(*, vehicles: int | None = None, scenario: str | Path | scenario_mod.Scenario | None = None, duration_s: float | None = None,
-        law: str | None = None, vehicle: str | None = None, wind_speed: float | None = None, wind_from_deg: float | None = None,
-        turbulence: str | None = None, realtime: bool = False, gcs: str | None = None, seed: int | None = None,
-        link_loss: float | None = None, link_delay_ms: float | None = None, link_duplicate: float | None = None,
-        link_reorder: float | None = None, leader_timeout_s: float | None = None, sign_key: str | Path | None = None,
-        out: str | Path | None = None, plots: bool = True, quiet: bool = True, bind: str = "127.0.0.1",
-        fleet_file: str | Path | None = None, use_lanes: bool = True, api_port_base: int | None = None,
-        motor_failures=(), on_overrun: str = "warn", tick_load_ms: float = 0.0, spawner=None,
-        warm_start: bool = False, pack: int | None = 0, tlog: bool = True, trajectory: bool = True) -> RunResult:
+def run(
+    *,
+    vehicles: int | None = None,
+    scenario: str | Path | scenario_mod.Scenario | None = None,
+    duration_s: float | None = None,
+    law: str | None = None,
+    vehicle: str | None = None,
+    wind_speed: float | None = None,
+    wind_from_deg: float | None = None,
+    turbulence: str | None = None,
+    realtime: bool = False,
+    gcs: str | None = None,
+    seed: int | None = None,
+    link_loss: float | None = None,
+    link_delay_ms: float | None = None,
+    link_duplicate: float | None = None,
+    link_reorder: float | None = None,
+    leader_timeout_s: float | None = None,
+    sign_key: str | Path | None = None,
+    out: str | Path | None = None,
+    plots: bool = True,
+    quiet: bool = True,
+    bind: str = "127.0.0.1",
+    fleet_file: str | Path | None = None,
+    use_lanes: bool = True,
+    api_port_base: int | None = None,
+    motor_failures=(),
+    on_overrun: str = "warn",
+    tick_load_ms: float = 0.0,
+    spawner=None,
+    warm_start: bool = False,
+    pack: int | None = 0,
+    tlog: bool = True,
+    trajectory: bool = True,
+) -> RunResult:
     """Fly a scenario (a path, a shipped name or a typed Scenario) through the SIL and write
     its run folder; the launcher's whole job.
     With warm_start and no spawner given, a fork server of this run's own forks the local
@@ -223,44 +271,74 @@ def run(*, vehicles: int | None = None, scenario: str | Path | scenario_mod.Scen
     if not (math.isfinite(tick_load_ms) and tick_load_ms >= 0):
         raise scenario_mod.ScenarioError(f"--tick-load-ms must be a time >= 0 ms, got {tick_load_ms}")
     if not realtime and (tick_load_ms or on_overrun != "warn"):
-        raise scenario_mod.ScenarioError("--tick-load-ms and --on-overrun are for realtime flights (--realtime): "
-                                         "a lockstep flight waits for every node and cannot fall behind")
+        raise scenario_mod.ScenarioError(
+            "--tick-load-ms and --on-overrun are for realtime flights (--realtime): "
+            "a lockstep flight waits for every node and cannot fall behind"
+        )
     if pack is not None and (not isinstance(pack, int) or pack < 0):
-        raise scenario_mod.ScenarioError(f"--pack must be a number of vehicles per process >= 1 (0: a process pair "
-                                         f"per vehicle), got {pack!r}")
+        raise scenario_mod.ScenarioError(
+            f"--pack must be a number of vehicles per process >= 1 (0: a process pair per vehicle), got {pack!r}"
+        )
     if pack and fleet_file:
-        raise scenario_mod.ScenarioError("--pack puts vehicles in processes on this host: it cannot be combined "
-                                         "with --fleet")
-    sc = (scenario if isinstance(scenario, scenario_mod.Scenario)
-          else scenario_mod.load(scenario or scenario_mod.DEFAULT_SCENARIO))
-    sc = scenario_mod.with_overrides(sc, vehicles=vehicles, duration_s=duration_s, law=law, vehicle=vehicle,
-                                     wind_speed_m_s=wind_speed, wind_from_deg=wind_from_deg, turbulence=turbulence,
-                                     seed=seed, link_loss=link_loss, link_delay_ms=link_delay_ms,
-                                     link_duplicate=link_duplicate, link_reorder=link_reorder,
-                                     leader_timeout_s=leader_timeout_s,
-                                     motor_failures=scenario_mod.motor_failure_options(motor_failures))
+        raise scenario_mod.ScenarioError(
+            "--pack puts vehicles in processes on this host: it cannot be combined with --fleet"
+        )
+    sc = (
+        scenario
+        if isinstance(scenario, scenario_mod.Scenario)
+        else scenario_mod.load(scenario or scenario_mod.DEFAULT_SCENARIO)
+    )
+    sc = scenario_mod.with_overrides(
+        sc,
+        vehicles=vehicles,
+        duration_s=duration_s,
+        law=law,
+        vehicle=vehicle,
+        wind_speed_m_s=wind_speed,
+        wind_from_deg=wind_from_deg,
+        turbulence=turbulence,
+        seed=seed,
+        link_loss=link_loss,
+        link_delay_ms=link_delay_ms,
+        link_duplicate=link_duplicate,
+        link_reorder=link_reorder,
+        leader_timeout_s=leader_timeout_s,
+        motor_failures=scenario_mod.motor_failure_options(motor_failures),
+    )
     if pack is None:
         pack = default_pack(sc.vehicles, realtime, fleet_file is not None)
         if pack and not quiet:
-            print(f"note: {sc.vehicles} vehicles in realtime fly in packs of {pack} (sil/pack.py); "
-                  "--pack 0 for a process pair each", file=sys.stderr)
+            print(
+                f"note: {sc.vehicles} vehicles in realtime fly in packs of {pack} (sil/pack.py); "
+                "--pack 0 for a process pair each",
+                file=sys.stderr,
+            )
     if pack and not realtime and sc.topology == "mesh":
-        raise scenario_mod.ScenarioError("--pack in lockstep needs every vehicle to hear only vehicles before it; "
-                                         "a mesh hears both ways: fly it unpacked or in realtime")
+        raise scenario_mod.ScenarioError(
+            "--pack in lockstep needs every vehicle to hear only vehicles before it; "
+            "a mesh hears both ways: fly it unpacked or in realtime"
+        )
     if sc.vehicles > 250:
         raise scenario_mod.ScenarioError("vehicles must be at most 250 (MAVLink system ids)")
     netio.parse_gcs(gcs or "none")
     if api_port_base is not None and api_port_base != 0 and not 1024 <= api_port_base <= 65535 - sc.vehicles + 1:
-        raise netio.EndpointError(f"--api-port-base must be 0 (none) or a port in [1024, {65536 - sc.vehicles}] "
-                                  f"for {sc.vehicles} vehicles, got {api_port_base}")
+        raise netio.EndpointError(
+            f"--api-port-base must be 0 (none) or a port in [1024, {65536 - sc.vehicles}] "
+            f"for {sc.vehicles} vehicles, got {api_port_base}"
+        )
     hosts = fleetfile.for_fleet(fleetfile.load(fleet_file) if fleet_file else None, sc.vehicles, bind)
     if sign_key is not None:
         load_key(sign_key)  # a bad key file is named before anything starts
     out = runfolder.make(Path(out) if out else default_out(sc))
     with open(out / "scenario.toml", "wb") as fh:
         tomli_w.dump(sc.to_dict(), fh)
-    watch = (overrun.OverrunWatch(sc.vehicles, sc.control_rate_hz, runfolder.REALTIME_MISSED_PCT_MAX,
-                                  runfolder.REALTIME_P99_MS_MAX) if realtime else None)
+    watch = (
+        overrun.OverrunWatch(
+            sc.vehicles, sc.control_rate_hz, runfolder.REALTIME_MISSED_PCT_MAX, runfolder.REALTIME_P99_MS_MAX
+        )
+        if realtime
+        else None
+    )
     own = None
     if warm_start and spawner is None and not any(h.command for h in hosts):
         try:
@@ -268,10 +346,23 @@ def run(*, vehicles: int | None = None, scenario: str | Path | scenario_mod.Scen
         except SpawnerError as exc:
             print(f"note: {exc}; starting the nodes cold", file=sys.stderr)
     try:
-        wall, error, startup = fly(sc, out, realtime=realtime, gcs=gcs, hosts=hosts, quiet=quiet,
-                                   sign_key=str(Path(sign_key).resolve()) if sign_key else None, use_lanes=use_lanes,
-                                   api_port_base=api_port_base, spawner=spawner, watch=watch, on_overrun=on_overrun,
-                                   tick_load_ms=tick_load_ms, pack=pack, tlog=tlog)
+        wall, error, startup = fly(
+            sc,
+            out,
+            realtime=realtime,
+            gcs=gcs,
+            hosts=hosts,
+            quiet=quiet,
+            sign_key=str(Path(sign_key).resolve()) if sign_key else None,
+            use_lanes=use_lanes,
+            api_port_base=api_port_base,
+            spawner=spawner,
+            watch=watch,
+            on_overrun=on_overrun,
+            tick_load_ms=tick_load_ms,
+            pack=pack,
+            tlog=tlog,
+        )
     finally:
         if own is not None:
             own.close()
@@ -290,8 +381,10 @@ def run(*, vehicles: int | None = None, scenario: str | Path | scenario_mod.Scen
     (out / "metrics.json").write_text(json.dumps(m, indent=2, sort_keys=True, default=_json_default) + "\n")
     if plots and m["flown_s"] > 0:
         from sil import plots as plots_mod
-        plots_mod.run_folder(out, band_m=sc.settle_band_m, formation=sc.formation_model,
-                             events=runfolder.scenario_events(sc))
+
+        plots_mod.run_folder(
+            out, band_m=sc.settle_band_m, formation=sc.formation_model, events=runfolder.scenario_events(sc)
+        )
     checks = runfolder.check(m, sc.expect)
     rc = 1 if error else 0
     return RunResult(out, m, checks, rc, error)
@@ -316,8 +409,10 @@ def _steady_note(m: dict) -> str:
     window, settle, flown = m.get("steady_window_s"), m.get("settle_time_s"), m["flown_s"]
     if window is None or settle is None or flown - window >= settle:
         return ""
-    return (f"\n  (the steady error's window, the last {window:g} s, starts before the formation settled: "
-            f"fly longer than {settle + window:.1f} s for the formation's own figure)")
+    return (
+        f"\n  (the steady error's window, the last {window:g} s, starts before the formation settled: "
+        f"fly longer than {settle + window:.1f} s for the formation's own figure)"
+    )
 
 
 SUMMARY_VEHICLES = 12  # rows of the summary's per-vehicle table at most
@@ -334,22 +429,31 @@ def summary(res: RunResult) -> str:
     rtf = "-" if not m["realtime_factor"] else f"{m['realtime_factor']:.1f}x"
     lines += [
         f"  {m['vehicles']} vehicles, law {m['law']}, {m['mode']}"
-        + (f" in packs of {m['pack']}" if m.get("pack") else "") + f", flew {m['flown_s']:.2f} of {m['duration_s']} s "
+        + (f" in packs of {m['pack']}" if m.get("pack") else "")
+        + f", flew {m['flown_s']:.2f} of {m['duration_s']} s "
         f"({rtf} real time)",
         f"  steady error {m['steady_error_m']:.4f} m   settle time {settle} (band {m['settle_band_m']} m)"
         + _steady_note(m),
         f"  max tilt {m['max_tilt_deg']:.1f} deg   thrust {m['thrust_min_n']:.1f}..{m['thrust_max_n']:.1f} N   "
         f"link loss {m['link_loss_total']}"
-        + (f" ({m['link_in_flight_at_end_total']} unread as receivers stopped)"
-           if m.get("link_in_flight_at_end_total") else ""),
+        + (
+            f" ({m['link_in_flight_at_end_total']} unread as receivers stopped)"
+            if m.get("link_in_flight_at_end_total")
+            else ""
+        ),
     ]
     rt = m.get("realtime")
     if rt is not None and not rt["ok"] and rt["missed_pct"] is not None:
-        lines.append(f"  WARNING: this host could not hold {m['control_rate_hz']:g} Hz for {m['vehicles']} vehicles: p99 lateness "
-                     f"{rt['p99_lateness_ms']:.1f} ms, {rt['missed_pct']:.2f} % of ticks missed (max "
-                     f"{rt['max_lateness_ms']:.0f} ms late); the flight is not what the laws would do on time. "
-                     + ("Try lockstep (no --realtime), or fewer vehicles" if m.get("pack") else
-                        "Try packs (--pack K: docs/performance.md), lockstep (no --realtime), or fewer vehicles"))
+        lines.append(
+            f"  WARNING: this host could not hold {m['control_rate_hz']:g} Hz for {m['vehicles']} vehicles: p99 lateness "
+            f"{rt['p99_lateness_ms']:.1f} ms, {rt['missed_pct']:.2f} % of ticks missed (max "
+            f"{rt['max_lateness_ms']:.0f} ms late); the flight is not what the laws would do on time. "
+            + (
+                "Try lockstep (no --realtime), or fewer vehicles"
+                if m.get("pack")
+                else "Try packs (--pack K: docs/performance.md), lockstep (no --realtime), or fewer vehicles"
+            )
+        )
     for f in m.get("motor_failures", []):
         lines.append(f"  MOTOR FAILURE: {runfolder.motor_text(f)}")
     crashes = m.get("crashes", [])
@@ -361,12 +465,16 @@ def summary(res: RunResult) -> str:
     keep = set(fom.furthest_from_slots({v["vehicle"]: v["final_slot_error_m"] for v in per_vehicle}, SUMMARY_VEHICLES))
     shown = [v for v in per_vehicle if v["vehicle"] in keep]
     if len(shown) < len(per_vehicle):
-        lines.append(f"  the leader and the {len(shown) - 1} of {len(per_vehicle) - 1} followers furthest from their "
-                     "slots (metrics.json: per_vehicle has every vehicle)")
+        lines.append(
+            f"  the leader and the {len(shown) - 1} of {len(per_vehicle) - 1} followers furthest from their "
+            "slots (metrics.json: per_vehicle has every vehicle)"
+        )
     lines.append("  vehicle  final slot error  max tilt  thrust range")
     for v in shown:
-        lines.append(f"  {v['vehicle']:>7}  {v['final_slot_error_m']:>13.4f} m  {v['max_tilt_deg']:>6.1f} deg"
-                     f"  {v['thrust_min_n']:.1f}..{v['thrust_max_n']:.1f} N")
+        lines.append(
+            f"  {v['vehicle']:>7}  {v['final_slot_error_m']:>13.4f} m  {v['max_tilt_deg']:>6.1f} deg"
+            f"  {v['thrust_min_n']:.1f}..{v['thrust_max_n']:.1f} N"
+        )
     for name, text, ok in res.checks:
         lines.append(f"  [{'pass' if ok else 'FAIL'}] {name}: {text}")
     return "\n".join(lines)
@@ -376,60 +484,121 @@ def parser() -> argparse.ArgumentParser:
     """The command line (docs/reference.md's option table is rendered from it)."""
     p = argparse.ArgumentParser(prog="python -m bridge.launch", description=__doc__.splitlines()[0])
     p.add_argument("--vehicles", type=int, default=None, help="fleet size (default: the scenario's, 3)")
-    p.add_argument("--scenario", default=None,
-                   help=f"a scenario TOML, or a shipped one by name: {', '.join(scenario_mod.shipped())} "
-                        "(default paper_triangle)")
+    p.add_argument(
+        "--scenario",
+        default=None,
+        help=f"a scenario TOML, or a shipped one by name: {', '.join(scenario_mod.shipped())} (default paper_triangle)",
+    )
     p.add_argument("--duration", type=float, default=None, help="flight time, s")
-    p.add_argument("--law", default=None, metavar="LAW",
-                   help=f"position law: {', '.join(registry.names())}, or module:Class (default: the scenario's)")
-    p.add_argument("--vehicle", default=None, metavar="AIRFRAME",
-                   help=f"airframe of the whole fleet: {', '.join(aircraft_model.airframes())} (default: the scenario's)")
-    p.add_argument("--aircraft-path", default=None, metavar="DIR[:DIR...]",
-                   help="folders searched for airframes (<name>/<name>.xml and control.toml) before the shipped "
-                        f"aircraft/, in front of ${aircraft_model.PATH_VARIABLE}'s")
+    p.add_argument(
+        "--law",
+        default=None,
+        metavar="LAW",
+        help=f"position law: {', '.join(registry.names())}, or module:Class (default: the scenario's)",
+    )
+    p.add_argument(
+        "--vehicle",
+        default=None,
+        metavar="AIRFRAME",
+        help=f"airframe of the whole fleet: {', '.join(aircraft_model.airframes())} (default: the scenario's)",
+    )
+    p.add_argument(
+        "--aircraft-path",
+        default=None,
+        metavar="DIR[:DIR...]",
+        help="folders searched for airframes (<name>/<name>.xml and control.toml) before the shipped "
+        f"aircraft/, in front of ${aircraft_model.PATH_VARIABLE}'s",
+    )
     p.add_argument("--wind", type=float, default=None, help="wind speed, m/s")
-    p.add_argument("--wind-from", type=float, default=None, help="direction the wind blows from, deg clockwise from north")
-    p.add_argument("--turbulence", choices=("none", "light", "moderate", "severe"), default=None,
-                   help="JSBSim's Tustin turbulence (MIL-F-8785C), seeded by --seed")
+    p.add_argument(
+        "--wind-from", type=float, default=None, help="direction the wind blows from, deg clockwise from north"
+    )
+    p.add_argument(
+        "--turbulence",
+        choices=("none", "light", "moderate", "severe"),
+        default=None,
+        help="JSBSim's Tustin turbulence (MIL-F-8785C), seeded by --seed",
+    )
     p.add_argument("--realtime", action="store_true", help="pace to the wall clock at the control rate")
-    p.add_argument("--on-overrun", choices=ON_OVERRUN, default="warn",
-                   help="realtime: when the host falls behind for good (a sim node missing over 10 %% of its "
-                        "ticks for 1 s), warn (default) or stop the flight there, cleanly")
-    p.add_argument("--tick-load-ms", type=float, default=0.0, metavar="MS",
-                   help="realtime: burn MS of CPU in each sim node after each tick, to rehearse a slower host")
-    p.add_argument("--pack", type=int, default=None, metavar="K",
-                   help="fly K vehicles per process, each still behind its own X-Plane socket and "
-                        "MAVLink system id (sil/pack.py; fewer processes, for large fleets); 0: a process "
-                        "pair per vehicle, as in the paper. Default: packs of "
-                        f"{AUTO_PACK} for a realtime fleet of more than {AUTO_PACK_ABOVE}, else 0")
-    p.add_argument("--gcs", default=None, help="ground station endpoint udpout:HOST:PORT, or none "
-                   f"(default: {DEFAULT_REALTIME_GCS} in realtime, none in lockstep)")
-    p.add_argument("--api-port-base", type=int, default=None, metavar="N",
-                   help="vehicle i's own MAVLink port (MAVSDK, pymavlink scripts) is N + i - 1; 0: none "
-                        f"(default: {DEFAULT_API_PORT_BASE} in realtime, none in lockstep)")
+    p.add_argument(
+        "--on-overrun",
+        choices=ON_OVERRUN,
+        default="warn",
+        help="realtime: when the host falls behind for good (a sim node missing over 10 %% of its "
+        "ticks for 1 s), warn (default) or stop the flight there, cleanly",
+    )
+    p.add_argument(
+        "--tick-load-ms",
+        type=float,
+        default=0.0,
+        metavar="MS",
+        help="realtime: burn MS of CPU in each sim node after each tick, to rehearse a slower host",
+    )
+    p.add_argument(
+        "--pack",
+        type=int,
+        default=None,
+        metavar="K",
+        help="fly K vehicles per process, each still behind its own X-Plane socket and "
+        "MAVLink system id (sil/pack.py; fewer processes, for large fleets); 0: a process "
+        "pair per vehicle, as in the paper. Default: packs of "
+        f"{AUTO_PACK} for a realtime fleet of more than {AUTO_PACK_ABOVE}, else 0",
+    )
+    p.add_argument(
+        "--gcs",
+        default=None,
+        help="ground station endpoint udpout:HOST:PORT, or none "
+        f"(default: {DEFAULT_REALTIME_GCS} in realtime, none in lockstep)",
+    )
+    p.add_argument(
+        "--api-port-base",
+        type=int,
+        default=None,
+        metavar="N",
+        help="vehicle i's own MAVLink port (MAVSDK, pymavlink scripts) is N + i - 1; 0: none "
+        f"(default: {DEFAULT_API_PORT_BASE} in realtime, none in lockstep)",
+    )
     p.add_argument("--seed", type=int, default=None, help="seeds turbulence and link faults")
     p.add_argument("--link-loss", type=float, default=None, help="leader links: probability a datagram is lost")
     p.add_argument("--link-delay-ms", type=float, default=None, help="leader links: added latency, ms")
     p.add_argument("--link-dup", type=float, default=None, help="leader links: probability a datagram arrives twice")
     p.add_argument("--link-reorder", type=float, default=None, help="leader links: probability it is overtaken")
-    p.add_argument("--leader-timeout", type=float, default=None,
-                   help="follower failsafe: leader data older than this (s) is lost; 0 disables (default 0.5)")
+    p.add_argument(
+        "--leader-timeout",
+        type=float,
+        default=None,
+        help="follower failsafe: leader data older than this (s) is lost; 0 disables (default 0.5)",
+    )
     p.add_argument("--out", default=None, help="run folder (default runs/<scenario>-<UTC time>/)")
     p.add_argument("--no-plots", action="store_true", help="draw no figures into the run folder")
     p.add_argument("--no-tlog", action="store_true", help="write no MAVLink log (flight.tlog): a little less CPU")
     p.add_argument("--check", action="store_true", help="exit 1 when a threshold of the scenario's [expect] fails")
-    p.add_argument("--sign-key", default=None,
-                   help="sign MAVLink 2 on the inter-vehicle and GCS links: a 32-byte key file or a passphrase file")
+    p.add_argument(
+        "--sign-key",
+        default=None,
+        help="sign MAVLink 2 on the inter-vehicle and GCS links: a 32-byte key file or a passphrase file",
+    )
     p.add_argument("--bind", default="127.0.0.1", help="address the nodes bind (default loopback only)")
-    p.add_argument("--motor-failure", action="append", default=[], metavar="V:R@T",
-                   help="vehicle V's rotor R gives no thrust from T s on (as [[events]] motor_failure); may be repeated")
+    p.add_argument(
+        "--motor-failure",
+        action="append",
+        default=[],
+        metavar="V:R@T",
+        help="vehicle V's rotor R gives no thrust from T s on (as [[events]] motor_failure); may be repeated",
+    )
     p.add_argument("--fleet", default=None, help="fleet file: a host (address, command) per vehicle")
-    p.add_argument("--cold-start", action="store_true",
-                   help="start each node as a fresh interpreter instead of forking it warm from a fork server "
-                        "(sil/spawner.py; slower to start, the same flight)")
-    p.add_argument("--no-lanes", action="store_true",
-                   help="lockstep: let the kernel interleave the nodes period by period instead of giving "
-                        "each vehicle its CPU for a batch of periods (slower; the same flight)")
+    p.add_argument(
+        "--cold-start",
+        action="store_true",
+        help="start each node as a fresh interpreter instead of forking it warm from a fork server "
+        "(sil/spawner.py; slower to start, the same flight)",
+    )
+    p.add_argument(
+        "--no-lanes",
+        action="store_true",
+        help="lockstep: let the kernel interleave the nodes period by period instead of giving "
+        "each vehicle its CPU for a batch of periods (slower; the same flight)",
+    )
     return p
 
 
@@ -438,16 +607,45 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if a.aircraft_path:
             aircraft_model.use_path(a.aircraft_path)  # in the environment: every node started finds them too
-        res = run(vehicles=a.vehicles, scenario=a.scenario, duration_s=a.duration, law=a.law, vehicle=a.vehicle,
-                  wind_speed=a.wind,
-                  wind_from_deg=a.wind_from, turbulence=a.turbulence, realtime=a.realtime, gcs=a.gcs, seed=a.seed,
-                  link_loss=a.link_loss, link_delay_ms=a.link_delay_ms, link_duplicate=a.link_dup,
-                  link_reorder=a.link_reorder, leader_timeout_s=a.leader_timeout, sign_key=a.sign_key, out=a.out,
-                  plots=not a.no_plots, quiet=False, bind=a.bind, fleet_file=a.fleet, use_lanes=not a.no_lanes,
-                  api_port_base=a.api_port_base, motor_failures=a.motor_failure, on_overrun=a.on_overrun,
-                  tick_load_ms=a.tick_load_ms, warm_start=not a.cold_start, pack=a.pack, tlog=not a.no_tlog)
-    except (scenario_mod.ScenarioError, netio.EndpointError, SigningError, runfolder.RunFolderError,
-            aircraft_model.ModelError) as exc:
+        res = run(
+            vehicles=a.vehicles,
+            scenario=a.scenario,
+            duration_s=a.duration,
+            law=a.law,
+            vehicle=a.vehicle,
+            wind_speed=a.wind,
+            wind_from_deg=a.wind_from,
+            turbulence=a.turbulence,
+            realtime=a.realtime,
+            gcs=a.gcs,
+            seed=a.seed,
+            link_loss=a.link_loss,
+            link_delay_ms=a.link_delay_ms,
+            link_duplicate=a.link_dup,
+            link_reorder=a.link_reorder,
+            leader_timeout_s=a.leader_timeout,
+            sign_key=a.sign_key,
+            out=a.out,
+            plots=not a.no_plots,
+            quiet=False,
+            bind=a.bind,
+            fleet_file=a.fleet,
+            use_lanes=not a.no_lanes,
+            api_port_base=a.api_port_base,
+            motor_failures=a.motor_failure,
+            on_overrun=a.on_overrun,
+            tick_load_ms=a.tick_load_ms,
+            warm_start=not a.cold_start,
+            pack=a.pack,
+            tlog=not a.no_tlog,
+        )
+    except (
+        scenario_mod.ScenarioError,
+        netio.EndpointError,
+        SigningError,
+        runfolder.RunFolderError,
+        aircraft_model.ModelError,
+    ) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     print(summary(res))

@@ -41,8 +41,13 @@ def _positions(traj: dict[str, np.ndarray]):
     pos, common = {}, None
     for v in vehicles:
         sel = traj["vehicle"] == v
-        pos[v] = dict(zip(keys[sel].tolist(), np.column_stack([traj["x_east_m"][sel], traj["y_north_m"][sel],
-                                                               traj["z_up_m"][sel]]), strict=True))
+        pos[v] = dict(
+            zip(
+                keys[sel].tolist(),
+                np.column_stack([traj["x_east_m"][sel], traj["y_north_m"][sel], traj["z_up_m"][sel]]),
+                strict=True,
+            )
+        )
         common = set(pos[v]) if common is None else common & set(pos[v])
     times = np.array(sorted(common or ()), dtype=np.int64)
     if len(vehicles) < 2 or len(times) == 0:
@@ -58,7 +63,7 @@ def min_separation(traj: dict[str, np.ndarray]) -> dict:
         return {"min_separation_m": None, "min_separation_pair": None, "min_separation_t_s": None}
     best = (np.inf, None, None)
     for a in range(len(vehicles)):
-        d = np.linalg.norm(stack[a + 1:] - stack[a], axis=2)  # (N - a - 1, T)
+        d = np.linalg.norm(stack[a + 1 :] - stack[a], axis=2)  # (N - a - 1, T)
         if d.size == 0:
             continue
         j, k = np.unravel_index(np.argmin(d), d.shape)
@@ -83,9 +88,16 @@ def collisions(traj: dict[str, np.ndarray], size_m: dict[int, float]) -> list[di
             hit = np.flatnonzero(d < need)
             if len(hit):
                 k = int(hit[0])
-                out.append({"t_s": float(times[k] / 1e6), "event": "crash", "vehicle": va, "with": vb,
-                            "why": f"touched vehicle {vb}: centres {d[k]:.2f} m apart, closer than the "
-                                   f"{need:.2f} m of their sizes"})
+                out.append(
+                    {
+                        "t_s": float(times[k] / 1e6),
+                        "event": "crash",
+                        "vehicle": va,
+                        "with": vb,
+                        "why": f"touched vehicle {vb}: centres {d[k]:.2f} m apart, closer than the "
+                        f"{need:.2f} m of their sizes",
+                    }
+                )
     return sorted(out, key=lambda c: c["t_s"])
 
 
@@ -98,8 +110,14 @@ def slot_errors(traj: dict[str, np.ndarray], window_s: float) -> list[dict]:
         sel = traj["vehicle"] == v
         err, t = traj["slot_error_m"][sel], traj["t_s"][sel]
         late = t >= t_end - window_s + 1e-9
-        out.append({"vehicle": int(v), "final_slot_error_m": float(err[-1]),
-                    "steady_slot_error_m": float(err[late].max()), "peak_slot_error_m": float(err.max())})
+        out.append(
+            {
+                "vehicle": int(v),
+                "final_slot_error_m": float(err[-1]),
+                "steady_slot_error_m": float(err[late].max()),
+                "peak_slot_error_m": float(err.max()),
+            }
+        )
     return out
 
 
@@ -110,5 +128,5 @@ def furthest_from_slots(final_errors: dict[int, float], limit: int) -> list[int]
     vehicles = sorted(final_errors)
     if len(vehicles) <= limit:
         return vehicles
-    followers = sorted(vehicles[1:], key=lambda v: -final_errors[v])[:limit - 1]
+    followers = sorted(vehicles[1:], key=lambda v: -final_errors[v])[: limit - 1]
     return sorted([vehicles[0], *followers])

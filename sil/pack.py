@@ -38,19 +38,16 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from bridge import lanes, netio, runtime
-from sil import scenario as scenario_mod
-from nodes import simnode
+from bridge import lanes, mavlink_io, netio, runtime
+from controllers.cascade import LawFailure
+from nodes import loops, simnode
+from nodes.controller import ControllerNode
 from nodes.fdm import FdmError
+from nodes.signing import SigningError, load_key
 from nodes.simlink import GIVE_UP_S, LinkTimeout
 from nodes.simnode import SimNode
-from nodes import loops
-from bridge import mavlink_io
-from controllers.cascade import LawFailure
 from nodes.stall import StallWatch
-from nodes.controller import ControllerNode
-from nodes.signing import SigningError, load_key
-
+from sil import scenario as scenario_mod
 
 _PR_SET_TIMERSLACK = 29  # <linux/prctl.h>
 
@@ -101,8 +98,15 @@ def _arguments(argv):
     return p.parse_args(argv)
 
 
-def fly_realtime(members: list[Member], rate_hz: float, duration_s: float, *, phase_s: float = 0.0,
-                 load_s: float = 0.0, report_ticks=None) -> None:
+def fly_realtime(
+    members: list[Member],
+    rate_hz: float,
+    duration_s: float,
+    *,
+    phase_s: float = 0.0,
+    load_s: float = 0.0,
+    report_ticks=None,
+) -> None:
     """The whole realtime flight of a pack: at each tick, phase_s after the fleet's, the
     members in turn. A member's tick is late by when its FDM steps, its pack-mates' work
     before it included. report_ticks(lines) gets the tick reports that came due, one
@@ -125,8 +129,14 @@ def fly_realtime(members: list[Member], rate_hz: float, duration_s: float, *, ph
     last = int(round(duration_s * rate_hz))
     lead = members[0].sim
     due: list[str] = []
-    reporters = {m.vehicle: (lambda v: lambda n, missed, late: due.append(f"{n} {missed} {late:.3f} {v}"))(m.vehicle)
-                 for m in members} if report_ticks else {}
+    reporters = (
+        {
+            m.vehicle: (lambda v: lambda n, missed, late: due.append(f"{n} {missed} {late:.3f} {v}"))(m.vehicle)
+            for m in members
+        }
+        if report_ticks
+        else {}
+    )
     deadline = time.monotonic() + phase_s + period
     while lead.k < last:
         now = time.monotonic()
@@ -154,8 +164,15 @@ def fly_realtime(members: list[Member], rate_hz: float, duration_s: float, *, ph
         time.sleep(0.005)
 
 
-def fly_lockstep(members: list[Member], last: int, *, batch: int = lanes.BATCH, reports: lanes.BatchReports | None = None,
-                 pack_id: int = 1, other_packs: tuple[int, ...] = ()) -> None:
+def fly_lockstep(
+    members: list[Member],
+    last: int,
+    *,
+    batch: int = lanes.BATCH,
+    reports: lanes.BatchReports | None = None,
+    pack_id: int = 1,
+    other_packs: tuple[int, ...] = (),
+) -> None:
     """The whole lockstep flight of a pack, batch by batch: each member flies `batch` frames
     (its controller answers frame k, its sim steps to k + 1), then sends the batch's samples
     to those who hear it, in one datagram; then the next member. A vehicle hears only
@@ -215,10 +232,12 @@ def main(argv: list[str] | None = None) -> int:
             sim_sock, xp_sock = netio.udp_socket(a.bind, 0), netio.udp_socket(a.bind, 0)
             mav_sock = netio.udp_socket(a.bind, 0, kernel_timestamps=True)
             socks += [sim_sock, xp_sock, mav_sock]
-            sim_args = simnode.parser().parse_args(simnode.scenario_args(
-                sc, i, bind=a.bind, realtime=a.realtime, tick_load_ms=a.tick_load_ms))
-            sim = simnode.build(sim_args, sim_sock,
-                                log=(lambda v: lambda msg: print(f"[sim{v}] {msg}", file=sys.stderr, flush=True))(i))
+            sim_args = simnode.parser().parse_args(
+                simnode.scenario_args(sc, i, bind=a.bind, realtime=a.realtime, tick_load_ms=a.tick_load_ms)
+            )
+            sim = simnode.build(
+                sim_args, sim_sock, log=(lambda v: lambda msg: print(f"[sim{v}] {msg}", file=sys.stderr, flush=True))(i)
+            )
             sim.owner = xp_sock.getsockname()  # only this vehicle's controller commands its throttles
             members.append(Member(i, sim))
             ports += [sim_sock.getsockname()[1], mav_sock.getsockname()[1], xp_sock.getsockname()[1]]
@@ -256,24 +275,47 @@ def main(argv: list[str] | None = None) -> int:
             api_sock = netio.udp_socket(a.bind, 0) if peers.get("api") else None
             socks += [s for s in (gcs_sock, api_sock) if s is not None]
             xp_sock, mav_sock = socks[3 * n + 1], socks[3 * n + 2]
-            m.ctrl = ControllerNode(m.vehicle, sc, xp_sock=xp_sock, mav_sock=mav_sock,
-                                    sim_addr=m.sim.sock.getsockname(),
-                                    followers=[tuple(f) for f in peers["followers"]], gcs_sock=gcs_sock,
-                                    gcs_addr=gcs_addr, api_sock=api_sock,
-                                    api_addr=tuple(peers["api"]) if peers.get("api") else None, out_dir=out,
-                                    lockstep=not a.realtime, epoch_us=int(go["epoch_us"]), status=status,
-                                    sign_key=key, tlog=not a.no_tlog)
+            m.ctrl = ControllerNode(
+                m.vehicle,
+                sc,
+                xp_sock=xp_sock,
+                mav_sock=mav_sock,
+                sim_addr=m.sim.sock.getsockname(),
+                followers=[tuple(f) for f in peers["followers"]],
+                gcs_sock=gcs_sock,
+                gcs_addr=gcs_addr,
+                api_sock=api_sock,
+                api_addr=tuple(peers["api"]) if peers.get("api") else None,
+                out_dir=out,
+                lockstep=not a.realtime,
+                epoch_us=int(go["epoch_us"]),
+                status=status,
+                sign_key=key,
+                tlog=not a.no_tlog,
+            )
         runtime.start_flight()
         watch = StallWatch([m.ctrl for m in members]).start()
         if a.realtime:
             _fine_timers()
-            fly_realtime(members, sc.control_rate_hz, sc.duration_s, phase_s=float(go.get("phase_s", 0.0)),
-                         load_s=a.tick_load_ms / 1e3, report_ticks=report_ticks)
+            fly_realtime(
+                members,
+                sc.control_rate_hz,
+                sc.duration_s,
+                phase_s=float(go.get("phase_s", 0.0)),
+                load_s=a.tick_load_ms / 1e3,
+                report_ticks=report_ticks,
+            )
         else:
             reports = go.get("reports")
-            fly_lockstep(members, sc.periods, pack_id=members[0].vehicle, other_packs=tuple(go.get("packs", ())),
-                         reports=None if reports is None else lanes.BatchReports(
-                             int(reports), timeout_s=GIVE_UP_S * (len(go.get("packs", ())) + 1), who=tag))
+            fly_lockstep(
+                members,
+                sc.periods,
+                pack_id=members[0].vehicle,
+                other_packs=tuple(go.get("packs", ())),
+                reports=None
+                if reports is None
+                else lanes.BatchReports(int(reports), timeout_s=GIVE_UP_S * (len(go.get("packs", ())) + 1), who=tag),
+            )
     except runtime.Stop:
         interrupted = True
     except (LinkTimeout, LawFailure, FdmError, ValueError, lanes.LaneError) as exc:
@@ -297,8 +339,12 @@ def _write_reports(members: list[Member], out: Path, interrupted: bool, error: s
     pack's CPU time is one process's: each of its 2K nodes is given an equal share, and the
     `pack` entry says so."""
     share = cpu_s / (2 * len(members)) if members else 0.0
-    pack = {"vehicles": [m.vehicle for m in members], "cpu_s": cpu_s, "pid": os.getpid(),
-            "cpu_s_is": "the pack's CPU time shared equally among its nodes"}
+    pack = {
+        "vehicles": [m.vehicle for m in members],
+        "cpu_s": cpu_s,
+        "pid": os.getpid(),
+        "cpu_s_is": "the pack's CPU time shared equally among its nodes",
+    }
     for m in members:
         rep = m.sim.report()
         rep.update(cpu_s=share, pack=pack)

@@ -10,11 +10,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from sil import metrics  # noqa: E402
 from bridge import trajectory  # noqa: E402
+from sil import metrics  # noqa: E402
 
-AXES = (("x_east_m", "xd_east_m", "x (east), m"), ("y_north_m", "yd_north_m", "y (north), m"),
-        ("z_up_m", "zd_up_m", "z (up), m"))
+AXES = (
+    ("x_east_m", "xd_east_m", "x (east), m"),
+    ("y_north_m", "yd_north_m", "y (north), m"),
+    ("z_up_m", "zd_up_m", "z (up), m"),
+)
 RESPONSE_COLUMNS = 6  # vehicles Fig. 6 shows at most: a column each (100 columns took 48 s and 3.8 MB)
 LEGEND_VEHICLES = 10  # vehicles named one by one in a legend; a larger fleet's followers share one colour
 
@@ -32,8 +35,10 @@ def time_response(traj: dict, path: Path, reference: dict | None = None, title: 
     everyone = np.unique(traj["vehicle"]).astype(int)
     vehicles = shown_vehicles(traj)
     if len(vehicles) < len(everyone):
-        picked = (f"vehicles {', '.join(map(str, vehicles))} of {len(everyone)}: the leader and the "
-                  f"{len(vehicles) - 1} followers furthest from their slots at the end")
+        picked = (
+            f"vehicles {', '.join(map(str, vehicles))} of {len(everyone)}: the leader and the "
+            f"{len(vehicles) - 1} followers furthest from their slots at the end"
+        )
         title = f"{title}\n{picked}" if title else picked
     fig, axs = plt.subplots(3, len(vehicles), figsize=(3.6 * len(vehicles), 7.5), sharex=True, squeeze=False)
     for col, v in enumerate(vehicles):
@@ -79,8 +84,13 @@ def xy(traj: dict, path: Path, formation=None, shapes_every_s: float | None = No
         sel = traj["vehicle"] == v
         style = _vehicle_style(v, vehicles, lw=1.5)
         ax.plot(traj["x_east_m"][sel], traj["y_north_m"][sel], **style)
-        ax.plot(traj["x_east_m"][sel][-1], traj["y_north_m"][sel][-1], "o", color=ax.lines[-1].get_color(),
-                ms=6 if len(vehicles) <= LEGEND_VEHICLES else 3)
+        ax.plot(
+            traj["x_east_m"][sel][-1],
+            traj["y_north_m"][sel][-1],
+            "o",
+            color=ax.lines[-1].get_color(),
+            ms=6 if len(vehicles) <= LEGEND_VEHICLES else 3,
+        )
     ax.set_xlabel("x (east), m")
     ax.set_ylabel("y (north), m")
     ax.set_aspect("equal", adjustable="datalim")
@@ -99,8 +109,12 @@ def _vehicle_style(v: int, vehicles, lw: float) -> dict:
     if v == vehicles[0]:
         return {"lw": lw, "color": "k", "label": f"vehicle {v} (leader)", "zorder": 3}
     first = v == vehicles[1]
-    return {"lw": lw * 0.6, "color": "tab:blue", "alpha": 0.5,
-            "label": f"vehicles {vehicles[1]}-{vehicles[-1]}" if first else None}
+    return {
+        "lw": lw * 0.6,
+        "color": "tab:blue",
+        "alpha": 0.5,
+        "label": f"vehicles {vehicles[1]}-{vehicles[-1]}" if first else None,
+    }
 
 
 def formation_error(curves: dict[str, tuple[np.ndarray, np.ndarray]], path: Path, band_m: float | None = None) -> None:
@@ -132,8 +146,9 @@ def slot_errors(traj: dict, path: Path, events=(), band_m: float | None = None) 
         ax.plot(traj["t_s"][sel], traj["slot_error_m"][sel], **_vehicle_style(v, vehicles, lw=0.9))
     for e in events:
         ax.axvline(e["t_s"], color="tab:red", ls="--", lw=0.9)
-        ax.text(e["t_s"], 1.0, f" {e['event']}", color="tab:red", fontsize=7, va="top",
-                transform=ax.get_xaxis_transform())
+        ax.text(
+            e["t_s"], 1.0, f" {e['event']}", color="tab:red", fontsize=7, va="top", transform=ax.get_xaxis_transform()
+        )
     if band_m:
         ax.axhline(band_m, color="gray", ls=":", lw=1, label=f"settle band {band_m} m")
     ax.set_xlabel("t, s")
@@ -147,8 +162,7 @@ def slot_errors(traj: dict, path: Path, events=(), band_m: float | None = None) 
     plt.close(fig)
 
 
-def run_folder(run: Path, traj: dict | None = None, band_m: float | None = None, formation=None,
-               events=()) -> None:
+def run_folder(run: Path, traj: dict | None = None, band_m: float | None = None, formation=None, events=()) -> None:
     """The run folder's figures: time_response.png (Fig. 6), xy.png (Fig. 7) and
     formation_error.png (each vehicle's slot error and I_a, events marked)."""
     traj = traj if traj is not None else trajectory.read(run / "trajectory.csv")
@@ -160,7 +174,8 @@ def run_folder(run: Path, traj: dict | None = None, band_m: float | None = None,
 def redraw(run: Path) -> list[Path]:
     """Draw a finished run folder's figures again, from its trajectory.csv and scenario.toml;
     the figures written."""
-    from sil import runfolder, scenario as scenario_mod
+    from sil import runfolder
+    from sil import scenario as scenario_mod
 
     run = Path(run)
     for name in ("trajectory.csv", "scenario.toml"):

@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 
 from aircraft import model as aircraft_model
-from sil import metrics as fom
 from bridge import tlog, trajectory
+from sil import metrics as fom
 
 
 class RunFolderError(ValueError):
@@ -108,12 +108,19 @@ def links(run: Path, sc, realtime: bool = False, reports: tuple[list, list] | No
             rec = rx["received"] if rx else None
             lost = None if sent is None or rec is None else sent - rec
             tail = _in_flight_at_end(tx, rx) if realtime and lost else 0
-            out.append({
-                "link": f"{'leader' if a == 1 else f'vehicle{a}'}->vehicle{b}", "kind": "mavlink LOCAL_POSITION_NED",
-                "sent": sent, "received": rec, "lost": None if lost is None else lost - tail, "in_flight_at_end": tail,
-                "injected_loss": rx.get("injected_loss", 0) if rx else 0, "delivered": rx.get("delivered") if rx else None,
-                "max_latency_ms": _latency_ms(tx["send_us"], rx["recv_us"]) if tx and rx else None,
-            })
+            out.append(
+                {
+                    "link": f"{'leader' if a == 1 else f'vehicle{a}'}->vehicle{b}",
+                    "kind": "mavlink LOCAL_POSITION_NED",
+                    "sent": sent,
+                    "received": rec,
+                    "lost": None if lost is None else lost - tail,
+                    "in_flight_at_end": tail,
+                    "injected_loss": rx.get("injected_loss", 0) if rx else 0,
+                    "delivered": rx.get("delivered") if rx else None,
+                    "max_latency_ms": _latency_ms(tx["send_us"], rx["recv_us"]) if tx and rx else None,
+                }
+            )
     for i in range(1, vehicles + 1):
         c, s = ctrl.get(i), sims.get(i)
         c_link = c["links"]["sim"] if c else None
@@ -124,24 +131,39 @@ def links(run: Path, sc, realtime: bool = False, reports: tuple[list, list] | No
         ):
             sent = a["sent"] if a else None
             rec = b["received"] if b else None
-            injected = (c_link or {}).get("injected_loss", 0) if name.startswith("sim") else (s or {}).get("injected_loss", 0)
-            out.append({"link": name, "kind": "x-plane DATA", "sent": sent, "received": rec,
-                        "lost": None if sent is None or rec is None else sent - rec, "injected_loss": injected,
-                        "max_latency_ms": _latency_ms(a[sa], b[rb]) if a and b else None})
+            injected = (
+                (c_link or {}).get("injected_loss", 0) if name.startswith("sim") else (s or {}).get("injected_loss", 0)
+            )
+            out.append(
+                {
+                    "link": name,
+                    "kind": "x-plane DATA",
+                    "sent": sent,
+                    "received": rec,
+                    "lost": None if sent is None or rec is None else sent - rec,
+                    "injected_loss": injected,
+                    "max_latency_ms": _latency_ms(a[sa], b[rb]) if a and b else None,
+                }
+            )
     return out
 
 
 def _reports(run: Path, vehicles: int) -> tuple[list, list]:
     """The controllers' and the sim nodes' reports of vehicles 1..n (None where missing)."""
-    return ([_load(run / f"vehicle{i}.json") for i in range(1, vehicles + 1)],
-            [_load(run / f"sim{i}.json") for i in range(1, vehicles + 1)])
+    return (
+        [_load(run / f"vehicle{i}.json") for i in range(1, vehicles + 1)],
+        [_load(run / f"sim{i}.json") for i in range(1, vehicles + 1)],
+    )
 
 
 # metrics.json's keys (unit, meaning): docs/reference.md's table is rendered from these
 # (python -m analysis.docref), and a test holds them to what a flight writes.
 METRIC_DOCS: dict[str, tuple[str, str]] = {
-    "steady_error_m": ("m", "I_a (Eq. 32: the sum of every vehicle's distance from its slot), its largest value over "
-                            "the last `steady_window_s`"),
+    "steady_error_m": (
+        "m",
+        "I_a (Eq. 32: the sum of every vehicle's distance from its slot), its largest value over "
+        "the last `steady_window_s`",
+    ),
     "settle_time_s": ("s", "when I_a last entered `settle_band_m` for good; null: never"),
     "settle_band_m": ("m", "the scenario's"),
     "steady_window_s": ("s", "the scenario's"),
@@ -152,7 +174,7 @@ METRIC_DOCS: dict[str, tuple[str, str]] = {
     "law": ("", "the law's name or `module:Class`"),
     "law_params": ("", "the [law] table's own keys"),
     "gains": ("", "k1..k4, ki of the paper's laws (Eqs. 24-28); null for a law without them"),
-    "mode": ("", "\"lockstep\" or \"realtime\""),
+    "mode": ("", '"lockstep" or "realtime"'),
     "seed": ("", "the scenario's seed"),
     "control_rate_hz": ("Hz", "the controllers' rate"),
     "wind": ("m/s, deg", "`speed_m_s`, `from_deg`, `turbulence` as flown"),
@@ -165,37 +187,53 @@ METRIC_DOCS: dict[str, tuple[str, str]] = {
     "pack": ("", "vehicles per process; 0: a process pair per vehicle"),
     "error": ("", "why the flight failed, in one line; null when it did not"),
     "complete": ("", "true when every controller flew to the end"),
-    "links": ("", "one entry per vehicle link and per sim link: `link`, `kind`, `sent`, `received`, `lost` "
-                  "(sent but never received: the network's loss), `injected_loss` (received, then dropped by "
-                  "the scenario's [links] faults), `delivered`, `max_latency_ms`, `in_flight_at_end`"),
+    "links": (
+        "",
+        "one entry per vehicle link and per sim link: `link`, `kind`, `sent`, `received`, `lost` "
+        "(sent but never received: the network's loss), `injected_loss` (received, then dropped by "
+        "the scenario's [links] faults), `delivered`, `max_latency_ms`, `in_flight_at_end`",
+    ),
     "link_loss_total": ("", "the vehicle links' `lost`, summed (the network's loss, not the injected faults)"),
     "link_in_flight_at_end_total": ("", "realtime: samples a receiver never got because it had stopped first"),
     "faults": ("", "each controller's counts of what its transports refused or repaired"),
     "sim_faults": ("", "each sim node's counts of the same"),
-    "events": ("", "what happened, in time order: the scenario's [[events]] (with the period that took them), "
-                   "commands and their results, parameters, modes, leader lost and regained, motor failures "
-                   "detected, crashes"),
+    "events": (
+        "",
+        "what happened, in time order: the scenario's [[events]] (with the period that took them), "
+        "commands and their results, parameters, modes, leader lost and regained, motor failures "
+        "detected, crashes",
+    ),
     "crashes": ("", "every crash: `t_s`, `vehicle`, `why`; a contact between two vehicles names the other as `with`"),
-    "motor_failures": ("", "each injected motor failure: `vehicle`, `rotor`, `t_s`, `detected_s`, `after_s`, "
-                           "`reallocated`, and the vehicle's flight after it (`max_slot_error_after_m`, "
-                           "`max_tilt_after_deg`, `min_height_after_m`, `back_in_band_s`)"),
+    "motor_failures": (
+        "",
+        "each injected motor failure: `vehicle`, `rotor`, `t_s`, `detected_s`, `after_s`, "
+        "`reallocated`, and the vehicle's flight after it (`max_slot_error_after_m`, "
+        "`max_tilt_after_deg`, `min_height_after_m`, `back_in_band_s`)",
+    ),
     "leader_timeout_s": ("s", "the scenario's [links] leader_timeout_s"),
     "topology": ("", "the scenario's [topology] kind"),
     "min_separation_m": ("m", "the closest two vehicles came (3-D, between centres); null for one vehicle"),
     "min_separation_pair": ("", "which two"),
     "min_separation_t_s": ("s", "when"),
-    "per_vehicle": ("m, deg, N", "one entry per vehicle: `vehicle`, `final_slot_error_m`, `steady_slot_error_m`, "
-                                 "`peak_slot_error_m`, `max_tilt_deg`, `thrust_min_n`, `thrust_max_n`"),
+    "per_vehicle": (
+        "m, deg, N",
+        "one entry per vehicle: `vehicle`, `final_slot_error_m`, `steady_slot_error_m`, "
+        "`peak_slot_error_m`, `max_tilt_deg`, `thrust_min_n`, `thrust_max_n`",
+    ),
     "tick_lateness_ms": ("ms", "realtime only: each sim node's tick lateness (p50, p99, max)"),
-    "realtime": ("%, ms", "realtime only: `missed_pct`, `p99_lateness_ms`, `max_lateness_ms`, `ok` against `limits`, "
-                          "`ticks`, `sustained_overrun` (when and which node fell behind for good; null: never) and "
-                          "`on_overrun`"),
+    "realtime": (
+        "%, ms",
+        "realtime only: `missed_pct`, `p99_lateness_ms`, `max_lateness_ms`, `ok` against `limits`, "
+        "`ticks`, `sustained_overrun` (when and which node fell behind for good; null: never) and "
+        "`on_overrun`",
+    ),
 }
 REALTIME_ONLY = ("tick_lateness_ms", "realtime")
 
 
-def metrics(run: Path, sc, *, wall_s: float | None, realtime: bool, gains: dict,
-            traj: dict[str, np.ndarray] | None = None) -> dict:
+def metrics(
+    run: Path, sc, *, wall_s: float | None, realtime: bool, gains: dict, traj: dict[str, np.ndarray] | None = None
+) -> dict:
     """metrics.json's figures; `traj`: the columns merge_trajectory returned (the values of
     the run folder's trajectory.csv, which is read when it is not given)."""
     if traj is None:
@@ -206,32 +244,49 @@ def metrics(run: Path, sc, *, wall_s: float | None, realtime: bool, gains: dict,
     reports, sims = _reports(run, sc.vehicles)
     ls = links(run, sc, realtime, (reports, sims))
     lost = [x["lost"] for x in ls if x["lost"] is not None]
-    m.update({
-        "vehicles": sc.vehicles, "airframes": list(sc.airframes), "duration_s": sc.duration_s, "flown_s": flown,
-        "law": sc.law, "law_params": sc.law_params_dict, "gains": gains,
-        "mode": "realtime" if realtime else "lockstep", "seed": sc.seed, "control_rate_hz": sc.control_rate_hz,
-        "wind": {"speed_m_s": sc.wind.speed_m_s, "from_deg": sc.wind.from_deg, "turbulence": sc.wind.turbulence},
-        "max_tilt_deg": float(np.max(traj["tilt_deg"])) if len(t) else None,
-        "thrust_min_n": float(np.min(traj["f_cmd_n"])) if len(t) else None,
-        "thrust_max_n": float(np.max(traj["f_cmd_n"])) if len(t) else None,
-        "wall_s": wall_s, "realtime_factor": (flown / wall_s) if wall_s else None,
-        "links": ls, "link_loss_total": int(sum(lost)) if lost else 0,
-        # realtime: samples a receiver never got because it had stopped first (not the network's loss)
-        "link_in_flight_at_end_total": int(sum(x.get("in_flight_at_end") or 0 for x in ls)),
-        "faults": {f"vehicle{i + 1}": r["faults"] for i, r in enumerate(reports) if r},
-        "sim_faults": {f"sim{i + 1}": s["faults"] for i, s in enumerate(sims) if s},
-        "complete": all(r is not None and not r.get("interrupted") and not r.get("error") for r in reports),
-        "events": fleet_events([e for r in reports if r for e in r.get("events", [])], sc),
-        "crashes": crashes(reports, sims) + collisions(traj, sc),
-        "motor_failures": [after_failure(f, traj, sc.settle_band_m) for f in motor_failures(sims, reports)],
-        "leader_timeout_s": sc.leader_timeout_s, "topology": sc.topology,
-    })
+    m.update(
+        {
+            "vehicles": sc.vehicles,
+            "airframes": list(sc.airframes),
+            "duration_s": sc.duration_s,
+            "flown_s": flown,
+            "law": sc.law,
+            "law_params": sc.law_params_dict,
+            "gains": gains,
+            "mode": "realtime" if realtime else "lockstep",
+            "seed": sc.seed,
+            "control_rate_hz": sc.control_rate_hz,
+            "wind": {"speed_m_s": sc.wind.speed_m_s, "from_deg": sc.wind.from_deg, "turbulence": sc.wind.turbulence},
+            "max_tilt_deg": float(np.max(traj["tilt_deg"])) if len(t) else None,
+            "thrust_min_n": float(np.min(traj["f_cmd_n"])) if len(t) else None,
+            "thrust_max_n": float(np.max(traj["f_cmd_n"])) if len(t) else None,
+            "wall_s": wall_s,
+            "realtime_factor": (flown / wall_s) if wall_s else None,
+            "links": ls,
+            "link_loss_total": int(sum(lost)) if lost else 0,
+            # realtime: samples a receiver never got because it had stopped first (not the network's loss)
+            "link_in_flight_at_end_total": int(sum(x.get("in_flight_at_end") or 0 for x in ls)),
+            "faults": {f"vehicle{i + 1}": r["faults"] for i, r in enumerate(reports) if r},
+            "sim_faults": {f"sim{i + 1}": s["faults"] for i, s in enumerate(sims) if s},
+            "complete": all(r is not None and not r.get("interrupted") and not r.get("error") for r in reports),
+            "events": fleet_events([e for r in reports if r for e in r.get("events", [])], sc),
+            "crashes": crashes(reports, sims) + collisions(traj, sc),
+            "motor_failures": [after_failure(f, traj, sc.settle_band_m) for f in motor_failures(sims, reports)],
+            "leader_timeout_s": sc.leader_timeout_s,
+            "topology": sc.topology,
+        }
+    )
     m.update(fom.min_separation(traj))
     m["per_vehicle"] = fom.slot_errors(traj, sc.steady_window_s) if len(t) else []
     for row in m["per_vehicle"]:
         sel = traj["vehicle"] == row["vehicle"]
-        row.update({"max_tilt_deg": float(np.max(traj["tilt_deg"][sel])),
-                    "thrust_min_n": float(np.min(traj["f_cmd_n"][sel])), "thrust_max_n": float(np.max(traj["f_cmd_n"][sel]))})
+        row.update(
+            {
+                "max_tilt_deg": float(np.max(traj["tilt_deg"][sel])),
+                "thrust_min_n": float(np.min(traj["f_cmd_n"][sel])),
+                "thrust_max_n": float(np.max(traj["f_cmd_n"][sel])),
+            }
+        )
     if realtime:
         m["tick_lateness_ms"] = {f"sim{i + 1}": s.get("tick_lateness_ms") for i, s in enumerate(sims) if s}
         m["realtime"] = realtime_health([s for s in sims if s])
@@ -253,8 +308,14 @@ def crashes(reports: list, sims: list) -> list[dict]:
     for i, sim in enumerate(sims, start=1):
         t = (sim or {}).get("diverged_at_s")
         if t is not None and i not in named:
-            out.append({"t_s": t, "event": "crash", "vehicle": i,
-                        "why": "its FDM diverged (the state left any physical range)"})
+            out.append(
+                {
+                    "t_s": t,
+                    "event": "crash",
+                    "vehicle": i,
+                    "why": "its FDM diverged (the state left any physical range)",
+                }
+            )
     return out
 
 
@@ -274,11 +335,29 @@ def motor_failures(sims: list, reports: list) -> list[dict]:
             d = next((e for e in found if e["rotor"] == f["rotor"]), None)
             if d is not None:
                 found.remove(d)
-            out.append({"vehicle": i, "rotor": f["rotor"], "t_s": f["t_s"], "injected": True,
-                        "detected_s": d["t_s"] if d else None, "after_s": round(d["t_s"] - f["t_s"], 6) if d else None,
-                        "reallocated": d["reallocated"] if d else None})
-        out += [{"vehicle": i, "rotor": d["rotor"], "t_s": None, "injected": False, "detected_s": d["t_s"],
-                 "after_s": None, "reallocated": d["reallocated"]} for d in found]
+            out.append(
+                {
+                    "vehicle": i,
+                    "rotor": f["rotor"],
+                    "t_s": f["t_s"],
+                    "injected": True,
+                    "detected_s": d["t_s"] if d else None,
+                    "after_s": round(d["t_s"] - f["t_s"], 6) if d else None,
+                    "reallocated": d["reallocated"] if d else None,
+                }
+            )
+        out += [
+            {
+                "vehicle": i,
+                "rotor": d["rotor"],
+                "t_s": None,
+                "injected": False,
+                "detected_s": d["t_s"],
+                "after_s": None,
+                "reallocated": d["reallocated"],
+            }
+            for d in found
+        ]
     return out
 
 
@@ -292,10 +371,17 @@ def after_failure(f: dict, traj: dict, band_m: float) -> dict:
         return f
     err, t = traj["slot_error_m"][sel], traj["t_s"][sel]
     out = np.nonzero(err > band_m)[0]
-    return {**f, "max_slot_error_after_m": float(err.max()), "max_tilt_after_deg": float(traj["tilt_deg"][sel].max()),
-            "min_height_after_m": float(traj["z_up_m"][sel].min()),
-            "back_in_band_s": None if len(out) and out[-1] == len(t) - 1 else
-            round(float(t[out[-1] + 1] - f["t_s"]), 6) if len(out) else 0.0}
+    return {
+        **f,
+        "max_slot_error_after_m": float(err.max()),
+        "max_tilt_after_deg": float(traj["tilt_deg"][sel].max()),
+        "min_height_after_m": float(traj["z_up_m"][sel].min()),
+        "back_in_band_s": None
+        if len(out) and out[-1] == len(t) - 1
+        else round(float(t[out[-1] + 1] - f["t_s"]), 6)
+        if len(out)
+        else 0.0,
+    }
 
 
 REALTIME_MISSED_PCT_MAX = 0.1  # a realtime flight holds its rate when fewer ticks than this miss their slot ...
@@ -313,15 +399,23 @@ def realtime_health(sims: list[dict]) -> dict:
     worst = max((x["max"] for x in lat), default=None)
     pct = 100.0 * missed / ticks if ticks else None
     ok = pct is not None and pct < REALTIME_MISSED_PCT_MAX and p99 is not None and p99 < REALTIME_P99_MS_MAX
-    return {"missed_pct": pct, "p99_lateness_ms": p99, "max_lateness_ms": worst, "ok": ok, "ticks": ticks,
-            "limits": {"missed_pct_max": REALTIME_MISSED_PCT_MAX, "p99_lateness_ms_max": REALTIME_P99_MS_MAX}}
+    return {
+        "missed_pct": pct,
+        "p99_lateness_ms": p99,
+        "max_lateness_ms": worst,
+        "ok": ok,
+        "ticks": ticks,
+        "limits": {"missed_pct_max": REALTIME_MISSED_PCT_MAX, "p99_lateness_ms_max": REALTIME_P99_MS_MAX},
+    }
 
 
 def _realtime_text(rt: dict) -> str:
     if rt["missed_pct"] is None:
         return "no ticks reported"
-    return (f"{rt['missed_pct']:.3f} % of ticks missed (< {rt['limits']['missed_pct_max']} %), p99 lateness "
-            f"{rt['p99_lateness_ms']:.2f} ms (< {rt['limits']['p99_lateness_ms_max']} ms), max {rt['max_lateness_ms']:.1f} ms")
+    return (
+        f"{rt['missed_pct']:.3f} % of ticks missed (< {rt['limits']['missed_pct_max']} %), p99 lateness "
+        f"{rt['p99_lateness_ms']:.2f} ms (< {rt['limits']['p99_lateness_ms_max']} ms), max {rt['max_lateness_ms']:.1f} ms"
+    )
 
 
 def fleet_events(vehicle_events: list[dict], sc) -> list[dict]:
@@ -338,8 +432,15 @@ def scenario_events(sc) -> list[dict]:
         d = e.to_dict()
         if "vehicle" in d:  # whom it was for: a list, kept apart from a report's own vehicle number
             d["for_vehicles"] = d.pop("vehicle")
-        out.append({"t_s": e.at_s, "event": "+".join(e.kinds()),
-                    "period": math.ceil(e.at_s * sc.control_rate_hz - 1e-9), "transition_s": e.transition_s, **d})
+        out.append(
+            {
+                "t_s": e.at_s,
+                "event": "+".join(e.kinds()),
+                "period": math.ceil(e.at_s * sc.control_rate_hz - 1e-9),
+                "transition_s": e.transition_s,
+                **d,
+            }
+        )
     return out
 
 
@@ -349,10 +450,13 @@ def motor_text(f: dict) -> str:
         return f"{who} judged failed at {f['detected_s']:.2f} s but it did not fail"
     if f["detected_s"] is None:
         return f"{who} failed at {f['t_s']:.2f} s, never detected"
-    text = (f"{who} failed at {f['t_s']:.2f} s, detected {1e3 * f['after_s']:.0f} ms later, "
-            + ("re-allocated" if f["reallocated"] else "could not re-allocate"))
+    text = f"{who} failed at {f['t_s']:.2f} s, detected {1e3 * f['after_s']:.0f} ms later, " + (
+        "re-allocated" if f["reallocated"] else "could not re-allocate"
+    )
     if "max_slot_error_after_m" in f:
-        text += f"; after it: slot error <= {f['max_slot_error_after_m']:.3f} m, tilt <= {f['max_tilt_after_deg']:.0f} deg"
+        text += (
+            f"; after it: slot error <= {f['max_slot_error_after_m']:.3f} m, tilt <= {f['max_tilt_after_deg']:.0f} deg"
+        )
     return text
 
 
@@ -363,12 +467,22 @@ def check(m: dict, expect) -> list[tuple[str, str, bool]]:
         return [("flight", "nothing was flown", False)]
     if expect.steady_error_max_m is not None:
         v = m["steady_error_m"]
-        rows.append(("steady error", f"{v:.4f} m (< {expect.steady_error_max_m} m)",
-                     v is not None and math.isfinite(v) and v < expect.steady_error_max_m))
+        rows.append(
+            (
+                "steady error",
+                f"{v:.4f} m (< {expect.steady_error_max_m} m)",
+                v is not None and math.isfinite(v) and v < expect.steady_error_max_m,
+            )
+        )
     if expect.settle_time_max_s is not None:
         v = m["settle_time_s"]
-        rows.append(("settle time", ("never" if v is None else f"{v:.2f} s") + f" (< {expect.settle_time_max_s} s)",
-                     v is not None and v < expect.settle_time_max_s))
+        rows.append(
+            (
+                "settle time",
+                ("never" if v is None else f"{v:.2f} s") + f" (< {expect.settle_time_max_s} s)",
+                v is not None and v < expect.settle_time_max_s,
+            )
+        )
     if expect.link_loss_max is not None:
         v = m["link_loss_total"]
         rows.append(("link loss", f"{v} (<= {expect.link_loss_max})", v <= expect.link_loss_max))
@@ -376,9 +490,14 @@ def check(m: dict, expect) -> list[tuple[str, str, bool]]:
     if rt is not None:
         rows.append(("realtime", _realtime_text(rt), bool(rt["ok"])))
     crashes = m.get("crashes") or []
-    rows.append(("crashes", f"{len(crashes)} (<= {expect.crashes_max})"
-                 + "".join(f"; vehicle {c['vehicle']} at {c['t_s']:.2f} s: {c['why']}" for c in crashes[:3]),
-                 len(crashes) <= expect.crashes_max))
+    rows.append(
+        (
+            "crashes",
+            f"{len(crashes)} (<= {expect.crashes_max})"
+            + "".join(f"; vehicle {c['vehicle']} at {c['t_s']:.2f} s: {c['why']}" for c in crashes[:3]),
+            len(crashes) <= expect.crashes_max,
+        )
+    )
     mf = m.get("motor_failures") or []
     if mf:
         missed = [f for f in mf if f["injected"] and f["detected_s"] is None]
@@ -389,9 +508,16 @@ def check(m: dict, expect) -> list[tuple[str, str, bool]]:
         v = m.get("min_separation_m")
         pair = m.get("min_separation_pair")
         where = "" if not pair else f" (vehicles {pair[0]} and {pair[1]} at t = {m['min_separation_t_s']:.2f} s)"
-        rows.append(("min separation", ("-" if v is None else f"{v:.2f} m") + where + f" (>= {expect.min_separation_m} m)",
-                     v is None or v >= expect.min_separation_m))
+        rows.append(
+            (
+                "min separation",
+                ("-" if v is None else f"{v:.2f} m") + where + f" (>= {expect.min_separation_m} m)",
+                v is None or v >= expect.min_separation_m,
+            )
+        )
     if expect.max_tilt_deg is not None:
         v = m["max_tilt_deg"]
-        rows.append(("max tilt", f"{v:.1f} deg (<= {expect.max_tilt_deg} deg)", v is not None and v <= expect.max_tilt_deg))
+        rows.append(
+            ("max tilt", f"{v:.1f} deg (<= {expect.max_tilt_deg} deg)", v is not None and v <= expect.max_tilt_deg)
+        )
     return rows

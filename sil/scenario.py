@@ -38,13 +38,10 @@ def find(name_or_path: str | Path) -> Path:
         named = SCENARIO_DIR / (p.name if p.suffix == ".toml" else f"{p.name}.toml")
         if named.is_file():
             return named
-    raise ScenarioError(f"scenario file {p} does not exist, nor is it a shipped scenario "
-                        f"({', '.join(shipped())})")
+    raise ScenarioError(f"scenario file {p} does not exist, nor is it a shipped scenario ({', '.join(shipped())})")
 
 
 def load(path: str | Path = DEFAULT_SCENARIO) -> Scenario:
     """A scenario by path or shipped name, validated."""
     found = find(path)
     return from_dict(read_toml(found), source=str(found))
-
-

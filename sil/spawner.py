@@ -47,8 +47,12 @@ class Spawner:
         ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
         # The server ends, and stops its nodes, when this end of the socket closes: when this
         # process ends, however it ends, and whichever thread started it.
-        self.proc = subprocess.Popen([sys.executable, "-m", "sil.spawner", str(theirs.fileno()), *warm],
-                                     pass_fds=(theirs.fileno(),), stdin=subprocess.DEVNULL, start_new_session=True)
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "sil.spawner", str(theirs.fileno()), *warm],
+            pass_fds=(theirs.fileno(),),
+            stdin=subprocess.DEVNULL,
+            start_new_session=True,
+        )
         theirs.close()
         self.sock = ours
         self.exits: dict[int, int] = {}
@@ -90,12 +94,29 @@ class Spawner:
             while self._read(0.0):
                 pass
 
-    def spawn(self, module: str, args: list[str], *, env: dict, cwd: str | None = None, stderr_fd: int,
-              pass_fds: tuple[int, ...] = (), batch: bool = False, cpu: int | None = None) -> "WarmProcess":
+    def spawn(
+        self,
+        module: str,
+        args: list[str],
+        *,
+        env: dict,
+        cwd: str | None = None,
+        stderr_fd: int,
+        pass_fds: tuple[int, ...] = (),
+        batch: bool = False,
+        cpu: int | None = None,
+    ) -> "WarmProcess":
         stdin_r, stdin_w = os.pipe()
         stdout_r, stdout_w = os.pipe()
-        req = {"module": module, "args": list(args), "env": env, "cwd": cwd or os.getcwd(), "batch": batch, "cpu": cpu,
-               "fd_numbers": list(pass_fds)}
+        req = {
+            "module": module,
+            "args": list(args),
+            "env": env,
+            "cwd": cwd or os.getcwd(),
+            "batch": batch,
+            "cpu": cpu,
+            "fd_numbers": list(pass_fds),
+        }
         try:
             socket.send_fds(self.sock, [json.dumps(req).encode()], [stdin_r, stdout_w, stderr_fd, *pass_fds])
         except OSError as exc:

@@ -72,17 +72,33 @@ def spawn():
 
 # A flight's metrics.json as launch.summary reads it: a 3-vehicle lockstep triangle (tests
 # of the summary override what they are about).
-SUMMARY_METRICS = {"flown_s": 20.0, "duration_s": 20.0, "settle_time_s": 2.5, "realtime_factor": None, "links": [],
-                   "vehicles": 3, "law": "tracking", "mode": "lockstep", "steady_error_m": 0.0057,
-                   "settle_band_m": 0.05, "max_tilt_deg": 29.4, "thrust_min_n": 20.6, "thrust_max_n": 24.1,
-                   "link_loss_total": 0, "control_rate_hz": 90.0, "crashes": []}
+SUMMARY_METRICS = {
+    "flown_s": 20.0,
+    "duration_s": 20.0,
+    "settle_time_s": 2.5,
+    "realtime_factor": None,
+    "links": [],
+    "vehicles": 3,
+    "law": "tracking",
+    "mode": "lockstep",
+    "steady_error_m": 0.0057,
+    "settle_band_m": 0.05,
+    "max_tilt_deg": 29.4,
+    "thrust_min_n": 20.6,
+    "thrust_max_n": 24.1,
+    "link_loss_total": 0,
+    "control_rate_hz": 90.0,
+    "crashes": [],
+}
 
 
 def summary_of(metrics: dict) -> str:
     """launch.summary's text for a flight whose metrics are SUMMARY_METRICS updated by `metrics`."""
     from sil import launch
 
-    return launch.summary(launch.RunResult(out="run", metrics=dict(SUMMARY_METRICS, **metrics), checks=[], returncode=0))
+    return launch.summary(
+        launch.RunResult(out="run", metrics=dict(SUMMARY_METRICS, **metrics), checks=[], returncode=0)
+    )
 
 
 def stop_sessions(procs, grace_s: float = 20.0) -> None:
@@ -160,11 +176,14 @@ def node_pids(launcher_pid: int, module: str, vehicle: int | None = None) -> lis
         except OSError:
             continue
         if vehicle is None:
-            warm = comm.startswith(short) and comm[len(short):].isdigit()
+            warm = comm.startswith(short) and comm[len(short) :].isdigit()
         else:
             warm = comm == process_name(module, ["--vehicle", str(vehicle)])
-        cold = module.encode() in cmd and b"sil.spawner" not in cmd and (
-            vehicle is None or (b"--vehicle" in cmd and cmd[cmd.index(b"--vehicle") + 1] == str(vehicle).encode()))
+        cold = (
+            module.encode() in cmd
+            and b"sil.spawner" not in cmd
+            and (vehicle is None or (b"--vehicle" in cmd and cmd[cmd.index(b"--vehicle") + 1] == str(vehicle).encode()))
+        )
         if warm or cold:
             out.append(pid)
     return out
@@ -173,22 +192,24 @@ def node_pids(launcher_pid: int, module: str, vehicle: int | None = None) -> lis
 def _near(text: str):
     """A quoted figure as (value, tolerance): what rounds to it at the digits it is quoted to."""
     digits = len(text.split(".")[1]) if "." in text else 0
-    return float(text), 0.5 * 10 ** -digits + 1e-12
+    return float(text), 0.5 * 10**-digits + 1e-12
 
 
 def documented_scenario_figures() -> dict[str, dict]:
     """docs/scenarios.md's table of shipped scenarios: {name: {"sil": (steady, settle), "model":
     (steady, settle)}}, each figure a (value, tolerance) or ("<", bound)."""
-    from pathlib import Path
     import re
+    from pathlib import Path
 
     text = (Path(__file__).resolve().parents[1] / "docs" / "scenarios.md").read_text()
     table = text.split("## The scenarios in `runs/scenarios/`", 1)[1]
     out = {}
     for name, sil, model in re.findall(r"^\| `(\w+)` \| ([^|]+) \| ([^|]+) \|", table, re.M):
+
         def parse(cell):
             steady, settle = re.match(r"\s*(<?\s*[\d.]+) m / ([\d.]+) s", cell).groups()
             return (("<", float(steady[1:])) if steady.startswith("<") else _near(steady)), _near(settle)
+
         out[name] = {"sil": parse(sil), "model": parse(model)}
     return out
 

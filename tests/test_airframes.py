@@ -12,10 +12,11 @@ import pytest
 
 from aircraft import model as aircraft_model
 from analysis import reference, sysid
-from sil import launch, scenario as scenario_mod
 from bridge import trajectory, xplane
 from nodes.fdm import Multirotor
 from nodes.simnode import SimNode
+from sil import launch
+from sil import scenario as scenario_mod
 from tests.conftest import children_of
 
 IRIS = aircraft_model.load("iris")
@@ -59,9 +60,14 @@ def test_an_iris_sim_node_takes_four_throttles_and_ignores_the_other_slots():
     assert xplane.decode_state(node._state_packet).throttles[4:] == (0.0,) * 4
 
 
-@pytest.mark.parametrize("value,words", [("nope", "no airframe 'nope' (the airframes are gyro200_x8, iris)"),
-                                         (["iris"], "vehicle lists 1 airframes for 3 vehicles"),
-                                         (3, "vehicle must be an airframe name")])
+@pytest.mark.parametrize(
+    "value,words",
+    [
+        ("nope", "no airframe 'nope' (the airframes are gyro200_x8, iris)"),
+        (["iris"], "vehicle lists 1 airframes for 3 vehicles"),
+        (3, "vehicle must be an airframe name"),
+    ],
+)
 def test_a_wrong_airframe_is_named(value, words):
     with pytest.raises(scenario_mod.ScenarioError) as e:
         scenario_mod.from_dict({"vehicle": value})
@@ -69,12 +75,17 @@ def test_a_wrong_airframe_is_named(value, words):
 
 
 def test_a_wrong_airframe_on_the_command_line_is_exit_2(tmp_path):
-    res = subprocess.run([sys.executable, "-m", "bridge.launch", "--vehicle", "nope", "--out", str(tmp_path / "run")],
-                         capture_output=True, text=True, timeout=60)
+    res = subprocess.run(
+        [sys.executable, "-m", "bridge.launch", "--vehicle", "nope", "--out", str(tmp_path / "run")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert res.returncode == 2 and "no airframe 'nope' (the airframes are gyro200_x8, iris)" in res.stderr
     assert res.stderr.count("\n") == 1 and not (tmp_path / "run").exists()
-    res = subprocess.run([sys.executable, "-m", "analysis.sysid", "--vehicle", "nope"], capture_output=True,
-                         text=True, timeout=60)
+    res = subprocess.run(
+        [sys.executable, "-m", "analysis.sysid", "--vehicle", "nope"], capture_output=True, text=True, timeout=60
+    )
     assert res.returncode == 2 and "gyro200_x8, iris" in res.stderr
 
 
@@ -84,11 +95,12 @@ def _paper_checks(m, row: tuple[str, str] | None = None):
     assert m["settle_time_s"] is not None and m["settle_time_s"] < 5.0
     assert m["max_tilt_deg"] <= 30.0
     if row is not None:
-        from tests.conftest import assert_near_documented, _near
+        from tests.conftest import _near, assert_near_documented
 
         guide = (Path(__file__).resolve().parents[1] / "docs" / "airframes.md").read_text()
-        cells = re.search(rf"^\| {re.escape(row[0])} \| {row[1]} \| ([\d.]+) s \| (<?\s*[\d.]+) m \| ([\d.]+) deg \|$",
-                          guide, re.M).groups()
+        cells = re.search(
+            rf"^\| {re.escape(row[0])} \| {row[1]} \| ([\d.]+) s \| (<?\s*[\d.]+) m \| ([\d.]+) deg \|$", guide, re.M
+        ).groups()
         steady = ("<", float(cells[1][1:])) if cells[1].startswith("<") else _near(cells[1])
         assert_near_documented(_near(cells[0]), m["settle_time_s"], f"{row} settle time")
         assert_near_documented(steady, m["steady_error_m"], f"{row} steady error")
@@ -158,15 +170,22 @@ def write_hexacopter(root: Path, name: str = "hexa") -> Path:
         xml = re.sub(rf'<{axis} unit="SLUG\*FT2"> [\d.]+ </{axis}>', f'<{axis} unit="KG*M2"> {value} </{axis}>', xml)
     xml = re.sub(r'<emptywt unit="KG"> [\d.]+ </emptywt>', '<emptywt unit="KG"> 2.0 </emptywt>', xml)
     fcs = "".join(f"    <property> fcs/rotor{n}/cmd-norm </property>\n" for n in range(1, 7))
-    lags = "".join(f"""      <lag_filter name="fcs/rotor{n}/pos-norm">
+    lags = "".join(
+        f"""      <lag_filter name="fcs/rotor{n}/pos-norm">
         <input>fcs/rotor{n}/cmd-norm</input>
         <c1> 53.3333 </c1>
         <clipto> <min> 0.0 </min> <max> 1.0 </max> </clipto>
       </lag_filter>
-""" for n in range(1, 7))
-    xml = re.sub(r'<flight_control name="rotors">.*</flight_control>',
-                 f'<flight_control name="rotors">\n{fcs}    <channel name="motor lag">\n{lags}    </channel>\n'
-                 '  </flight_control>', xml, flags=re.S)
+"""
+        for n in range(1, 7)
+    )
+    xml = re.sub(
+        r'<flight_control name="rotors">.*</flight_control>',
+        f'<flight_control name="rotors">\n{fcs}    <channel name="motor lag">\n{lags}    </channel>\n'
+        "  </flight_control>",
+        xml,
+        flags=re.S,
+    )
     rotors = []
     for n in range(1, 7):
         ang = math.radians(30.0 + 60.0 * (n - 1))
@@ -184,13 +203,20 @@ def write_hexacopter(root: Path, name: str = "hexa") -> Path:
       <direction> <x> 0 </x> <y> 0 </y> <z> {spin_z} </z> </direction>
     </moment>
 """)
-    xml = re.sub(r"<external_reactions>.*</external_reactions>", """<external_reactions>
+    xml = re.sub(
+        r"<external_reactions>.*</external_reactions>",
+        """<external_reactions>
     <property value="6.0"> rotor/kf-N </property>
     <property value="0.36"> rotor/ktau-Nm </property>
     <property value="0.12"> rotor/prop-radius-m </property>
     <property value="0.2248089431"> rotor/lbf-per-N </property>
     <property value="0.7375621493"> rotor/lbfft-per-Nm </property>
-""" + "".join(rotors) + "  </external_reactions>", xml, flags=re.S)
+"""
+        + "".join(rotors)
+        + "  </external_reactions>",
+        xml,
+        flags=re.S,
+    )
     (folder / f"{name}.xml").write_text(xml)
     spec = (IRIS.xml_path.parent / "control.toml").read_text()
     spec = re.sub(r"f_max_n = [\d.]+", "f_max_n = 30.6", spec)  # 85 % of six rotors' 36 N
@@ -221,9 +247,25 @@ def test_an_airframe_from_a_folder_of_ones_own_is_found_first(tmp_path, monkeypa
 @pytest.mark.flight
 def test_a_hexacopter_from_a_temporary_folder_flies_and_is_identified_within_2_percent(tmp_path, monkeypatch):
     write_hexacopter(tmp_path / "frames")
-    res = subprocess.run([sys.executable, "-m", "bridge.launch", "--vehicle", "hexa", "--aircraft-path",
-                          str(tmp_path / "frames"), "--out", str(tmp_path / "run"), "--no-plots", "--check"],
-                         capture_output=True, text=True, timeout=240, cwd=tmp_path)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "bridge.launch",
+            "--vehicle",
+            "hexa",
+            "--aircraft-path",
+            str(tmp_path / "frames"),
+            "--out",
+            str(tmp_path / "run"),
+            "--no-plots",
+            "--check",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=240,
+        cwd=tmp_path,
+    )
     assert res.returncode == 0, res.stdout + res.stderr
     m = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert m["airframes"] == ["hexa"] * 3 and m["steady_error_m"] < 0.02

@@ -10,10 +10,28 @@ pytestmark = pytest.mark.flight
 
 
 def test_bench_reports_every_figure():
-    r = bench.run(runs=1, sizes=(1,), rt_sizes=(1,), rt_duration_s=1.0, log=lambda m: None, sweep_flights=2,
-                  scale_sizes=(2,), startup_sizes=(2,), lockstep_big=2)
-    for key in ("rtf_3", "loop_s_3", "command_s_3", "floor_rtf_3", "sil_over_floor", "rtf_by_n", "realtime_by_n",
-                "period_breakdown_3", "machine"):
+    r = bench.run(
+        runs=1,
+        sizes=(1,),
+        rt_sizes=(1,),
+        rt_duration_s=1.0,
+        log=lambda m: None,
+        sweep_flights=2,
+        scale_sizes=(2,),
+        startup_sizes=(2,),
+        lockstep_big=2,
+    )
+    for key in (
+        "rtf_3",
+        "loop_s_3",
+        "command_s_3",
+        "floor_rtf_3",
+        "sil_over_floor",
+        "rtf_by_n",
+        "realtime_by_n",
+        "period_breakdown_3",
+        "machine",
+    ):
         assert r[key] is not None, key
     assert set(r["rtf_by_n"]) == set(r["cpu_us_by_n"]) == {"1"} and set(r["realtime_by_n"]) == {"1"}
     assert r["cpu_us_by_n"]["1"]["controller"] > 0 and r["cpu_us_by_n"]["1"]["sim"] > 0
@@ -29,7 +47,11 @@ def test_bench_reports_every_figure():
     flood = r["realtime_flood_3"]
     assert flood["p50_ms"] > 0 and 0.0 <= flood["missed_share"] <= 1.0
     assert isinstance(flood["commands_sent"], int) and isinstance(flood["commands_handled"], int)
-    assert r["sweep_flights_per_s"] > 0 and r["sweep_cpu_per_flight_s"] > 0 and set(r["sweep_by_workers"]) == {"1", "2", "1x1cpu"}
+    assert (
+        r["sweep_flights_per_s"] > 0
+        and r["sweep_cpu_per_flight_s"] > 0
+        and set(r["sweep_by_workers"]) == {"1", "2", "1x1cpu"}
+    )
     assert r["sweep_speedup_2_over_1"] > 0 and r["sweep_speedup_2_over_1_same_cpus"] > 0
     floor_s = 20.0 / r["host_speed"]["sweeps"]  # the paper triangle's 20 s, at the floor's speed
     assert r["sweep_cpu_per_flight_over_floor"] == pytest.approx(r["sweep_cpu_per_flight_s"] / floor_s)

@@ -42,8 +42,15 @@ def test_pyxpudpserver_subscribes_writes_throttles_and_the_vehicle_climbs(spawn)
 
 def test_a_realtime_fleet_flies_every_period_and_mavproxy_sees_every_vehicle(spawn, tmp_path):
     port = free_udp_port()
-    gcs = spawn("-m", "MAVProxy.mavproxy", f"--master=udpin:127.0.0.1:{port}", "--non-interactive", "--no-state",
-                "--daemon", cwd=tmp_path)
+    gcs = spawn(
+        "-m",
+        "MAVProxy.mavproxy",
+        f"--master=udpin:127.0.0.1:{port}",
+        "--non-interactive",
+        "--no-state",
+        "--daemon",
+        cwd=tmp_path,
+    )
     time.sleep(2.0)
     res = launch.run(realtime=True, duration_s=5.0, gcs=f"udpout:127.0.0.1:{port}", out=tmp_path / "run", plots=False)
     os.killpg(gcs.pid, signal.SIGTERM)

@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from analysis import reference
-from sil import launch, scenario as scenario_mod
 from bridge import trajectory
+from sil import launch
+from sil import scenario as scenario_mod
 
 pytestmark = pytest.mark.flight
 STEERED = scenario_mod.SCENARIO_DIR / "steered_triangle.toml"
@@ -20,8 +21,18 @@ def _events(m, kind):
 
 
 def test_a_steered_flight_is_byte_identical_for_the_same_seed_with_link_faults(tmp_path):
-    runs = [launch.run(scenario=STEERED, duration_s=45.0, seed=3, link_loss=0.05, link_delay_ms=20.0,
-                       out=tmp_path / name, plots=False) for name in ("a", "b")]
+    runs = [
+        launch.run(
+            scenario=STEERED,
+            duration_s=45.0,
+            seed=3,
+            link_loss=0.05,
+            link_delay_ms=20.0,
+            out=tmp_path / name,
+            plots=False,
+        )
+        for name in ("a", "b")
+    ]
     assert all(r.returncode == 0 for r in runs), [r.error for r in runs]
     assert (tmp_path / "a" / "trajectory.csv").read_bytes() == (tmp_path / "b" / "trajectory.csv").read_bytes()
     a, b = (json.loads((tmp_path / n / "metrics.json").read_text()) for n in ("a", "b"))
@@ -33,21 +44,27 @@ def test_the_sil_flies_the_commands_as_the_analytical_model_does(tmp_path):
     assert sil.returncode == 0, sil.error
     ref = reference.run(tmp_path / "ref", law=None, vehicles=None, scenario=STEERED)
     s = sil.metrics
+
     # the same modes at the same times, vehicle by vehicle
     def modes(m):
         return [(e["vehicle"], e["mode"], e["t_s"]) for e in _events(m, "mode")]
 
     assert modes(s) == modes(ref)
-    assert [(1, "goto"), (1, "mission"), (3, "goto"), (3, "formation"), (1, "hold"), (1, "formation")] == \
-        [(v, mode) for v, mode, _ in modes(s)]
+    assert [(1, "goto"), (1, "mission"), (3, "goto"), (3, "formation"), (1, "hold"), (1, "formation")] == [
+        (v, mode) for v, mode, _ in modes(s)
+    ]
+
     # each waypoint reached once, in order, within a few periods of the model's (drag and lag)
     def reached(m):
         return [(e["seq"], e["t_s"]) for e in _events(m, "mission_item_reached")]
 
     assert [q for q, _ in reached(s)] == [q for q, _ in reached(ref)] == [0, 1, 2]
     assert all(abs(ts - tr) < 0.5 for (_, ts), (_, tr) in zip(reached(s), reached(ref), strict=True))
-    assert [(e["vehicle"], e["name"], e["value"]) for e in _events(s, "param")] == [(1, "POS_K1", 5.0), (2, "POS_K1", 5.0),
-                                                                                  (3, "POS_K1", 5.0)]
+    assert [(e["vehicle"], e["name"], e["value"]) for e in _events(s, "param")] == [
+        (1, "POS_K1", 5.0),
+        (2, "POS_K1", 5.0),
+        (3, "POS_K1", 5.0),
+    ]
     assert s["steady_error_m"] < 0.05 and ref["steady_error_m"] < 0.05  # back in the formation at the end
 
 

@@ -10,10 +10,10 @@ import sys
 import pytest
 
 from analysis import reference
-from sil import launch
+from bridge.mavlink_io import parser
 from bridge.tlog import _records
 from controllers.crash import CrashWatch
-from bridge.mavlink_io import parser
+from sil import launch
 
 LAWS = '''
 from controllers.law import PositionLaw, ThrustCommand
@@ -71,17 +71,37 @@ def test_the_analytical_model_reports_both_kinds(laws, tmp_path):
 @pytest.mark.flight
 def test_a_crash_in_the_sil_is_an_event_a_summary_line_a_statustext_and_a_failed_check(laws, tmp_path):
     out = tmp_path / "run"
-    res = subprocess.run([sys.executable, "-m", "bridge.launch", "--law", "crashlaws:Drop", "--duration", "4",
-                          "--no-plots", "--check", "--out", str(out)], capture_output=True, text=True, env=laws,
-                         timeout=180)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "bridge.launch",
+            "--law",
+            "crashlaws:Drop",
+            "--duration",
+            "4",
+            "--no-plots",
+            "--check",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        env=laws,
+        timeout=180,
+    )
     assert res.returncode == 1, res.stdout + res.stderr  # flown to the end, the check failed
     m = json.loads((out / "metrics.json").read_text())
     assert [c["vehicle"] for c in m["crashes"]] == [1, 2, 3]
     assert all("hit the ground" in c["why"] and 0.5 < c["t_s"] < 1.5 for c in m["crashes"])
     assert "CRASH: vehicle 1 at t =" in res.stdout and "[FAIL] crashes: 3 (<= 0)" in res.stdout
     p = parser()
-    texts = [msg.text for _, pkt in _records(out / "vehicle2.tlog") for msg in (p.parse_buffer(pkt) or [])
-             if msg.get_type() == "STATUSTEXT"]
+    texts = [
+        msg.text
+        for _, pkt in _records(out / "vehicle2.tlog")
+        for msg in (p.parse_buffer(pkt) or [])
+        if msg.get_type() == "STATUSTEXT"
+    ]
     assert any("V2 CRASHED" in t for t in texts), texts
     ok = launch.run(duration_s=4.0, out=tmp_path / "fine", plots=False)
     assert ok.metrics["crashes"] == [] and ("crashes", "0 (<= 0)", True) in ok.checks

@@ -11,8 +11,10 @@ ROOT = Path(__file__).resolve().parents[1]
 GUIDES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 # a path inside the project, as the guides quote one (run outputs such as runs/wind-sweep
 # have no suffix and are not matched; nor are placeholders such as aircraft/<name>/)
-PROJECT_FILE = re.compile(r"\b(?:runs|examples|aircraft|analysis|bridge|controllers|tests|docs)/"
-                          r"[A-Za-z0-9_./-]+\.(?:toml|py|md|png|json|gif|csv|xml)\b")
+PROJECT_FILE = re.compile(
+    r"\b(?:runs|examples|aircraft|analysis|bridge|controllers|tests|docs)/"
+    r"[A-Za-z0-9_./-]+\.(?:toml|py|md|png|json|gif|csv|xml)\b"
+)
 MODULE = re.compile(r"python -m ([A-Za-z_][A-Za-z0-9_.]*)")
 
 
@@ -34,8 +36,11 @@ def test_the_guides_are_found():
     assert len(GUIDES) > 5 and (ROOT / "README.md") in GUIDES  # a test over no files would assert nothing
 
 
-HISTORY = re.compile(r"\bsessions? \d+|\bcalm(er)? hours?|\bslow(er)? hours?|\bthis (2-core )?VM\b|"
-                     r"before this (issue|change|session)|\bwork period|\bby hand in\b", re.I)
+HISTORY = re.compile(
+    r"\bsessions? \d+|\bcalm(er)? hours?|\bslow(er)? hours?|\bthis (2-core )?VM\b|"
+    r"before this (issue|change|session)|\bwork period|\bby hand in\b",
+    re.I,
+)
 
 
 @pytest.mark.parametrize("guide", GUIDES, ids=lambda p: p.name)

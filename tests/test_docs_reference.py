@@ -11,14 +11,15 @@ from pathlib import Path
 import pytest
 
 from analysis import docref, sweep_spec
-from sil import launch, runfolder, scenario as scenario_mod
-from controllers import scenario_keys as sk
 from bridge import trajectory
-from nodes import gcs, gcs_protocol
-from controllers import paths
 from bridge.mavlink_io import mavlink2 as M
+from controllers import paths
+from controllers import scenario_keys as sk
 from controllers.params import PARAM_DOCS
 from controllers.step import VehicleStep
+from nodes import gcs, gcs_protocol
+from sil import launch, runfolder
+from sil import scenario as scenario_mod
 from tests.test_gcs_steering import _ack, _flying, _long, _texts
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -30,9 +31,12 @@ def test_every_generated_block_in_the_guides_is_current():
 
 # --- scenario keys -----------------------------------------------------------------------
 
-PATH_REQUIRED = {"line": {}, "waypoints": {"waypoints_m": [[0, 0, 2], [10, 0, 2]]},
-                 "circle": {"center_m": [0, 10, 2], "radius_m": 10.0}, "figure8": {"center_m": [0, 0, 2],
-                                                                                   "size_m": 20.0, "period_s": 80.0}}
+PATH_REQUIRED = {
+    "line": {},
+    "waypoints": {"waypoints_m": [[0, 0, 2], [10, 0, 2]]},
+    "circle": {"center_m": [0, 10, 2], "radius_m": 10.0},
+    "figure8": {"center_m": [0, 0, 2], "size_m": 20.0, "period_s": 80.0},
+}
 UNKNOWN = "zz_not_a_key"
 
 
@@ -102,11 +106,18 @@ def _resolved_default(table: str, key: str):
     return d[table].get(key, sk.NOT_SET)
 
 
-@pytest.mark.parametrize("row", [k for k in sk.KEYS if k.type not in ("table", "array of tables")
-                                 and k.table not in ("law", "events.formation", "events.motor_failure")
-                                 and not (k.table == "events" and k.default is sk.NOT_SET)
-                                 and not (k.table == "formation" and k.key in ("speed_m_s", "altitude_m"))],
-                         ids=lambda k: f"{k.table or 'top'}.{k.key}")
+@pytest.mark.parametrize(
+    "row",
+    [
+        k
+        for k in sk.KEYS
+        if k.type not in ("table", "array of tables")
+        and k.table not in ("law", "events.formation", "events.motor_failure")
+        and not (k.table == "events" and k.default is sk.NOT_SET)
+        and not (k.table == "formation" and k.key in ("speed_m_s", "altitude_m"))
+    ],
+    ids=lambda k: f"{k.table or 'top'}.{k.key}",
+)
 def test_every_documented_default_is_the_one_the_validator_resolves(row):
     got = _resolved_default(row.table, row.key)
     if row.default is sk.REQUIRED:
@@ -125,6 +136,7 @@ def test_every_documented_key_flies_the_windy_lossy_scenario():
 
 # --- the launcher's options --------------------------------------------------------------
 
+
 def test_the_readmes_option_list_is_the_launchers():
     readme = (ROOT / "README.md").read_text()
     section = readme.split("## Options", 1)[1].split("\n## ", 1)[0]
@@ -135,6 +147,7 @@ def test_the_readmes_option_list_is_the_launchers():
 
 
 # --- outputs -----------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("rotors", [4, 8])
 def test_the_trajectory_columns_documented_are_the_writers(rotors):
@@ -164,6 +177,7 @@ def test_the_sweep_fields_documented_are_the_sweep_files():
 
 # --- the ground station ----------------------------------------------------------------
 
+
 @pytest.mark.parametrize("law", ["tracking", "paper", "integral", "examples.repulsion_law:RepulsiveTracking"])
 def test_every_parameter_a_vehicle_has_is_documented(law):
     names = VehicleStep(1, scenario_mod.from_dict({"law": law})).params.names
@@ -192,8 +206,11 @@ def test_messages_outside_the_list_are_ignored_and_the_stream_is_documented():
     g = M.MAVLink(None, srcSystem=255, srcComponent=190)
     from tests.test_gcs_steering import _send
 
-    for msg in (g.heartbeat_encode(6, 8, 0, 0, 4), g.param_ext_request_list_encode(1, 1),
-                g.mission_write_partial_list_encode(1, 1, 0, 1, 0)):
+    for msg in (
+        g.heartbeat_encode(6, 8, 0, 0, 4),
+        g.param_ext_request_list_encode(1, 1),
+        g.mission_write_partial_list_encode(1, 1, 0, 1, 0),
+    ):
         assert msg.get_type() not in gcs_protocol.MESSAGES_IN and _send(link, msg, g) == []
     streamed = [M.mavlink_map[mid].msgname for mid in gcs.STREAM_ORDER]
     assert streamed == list(gcs_protocol.STREAMED)

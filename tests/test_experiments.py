@@ -8,14 +8,15 @@ import sys
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from analysis import reference
-from sil import scenario as scenario_mod
 from bridge import trajectory
-from tests.conftest import assert_near_documented, documented_scenario_figures
 from controllers import paths, shapes
 from controllers.formation import Formation, FormationSpec
+from sil import scenario as scenario_mod
+from tests.conftest import assert_near_documented, documented_scenario_figures
 
 SCENARIOS = sorted(scenario_mod.SCENARIO_DIR.glob("*.toml"))
 START = (0.0, 0.0, 2.0)
@@ -29,8 +30,9 @@ PATHS = [
     paths.Circle(START, [0.0, 10.0, 2.0], 10.0, 1.0),
     paths.Circle(START, [0.0, 10.0, 2.0], 10.0, 1.0, clockwise=True),
     paths.Figure8(START, [0.0, 0.0, 2.0], 24.0, 80.0),
-    paths.Waypoints(START, [[0, 0, 2], [15, 0, 2], [15, 15, 2], [0, 15, 2]], 1.0, loop=True, turn_accel_m_s2=1.4,
-                    reach_m=3.0),
+    paths.Waypoints(
+        START, [[0, 0, 2], [15, 0, 2], [15, 15, 2], [0, 15, 2]], 1.0, loop=True, turn_accel_m_s2=1.4, reach_m=3.0
+    ),
     paths.Line(START, 0.7, 30.0, 2.0),
 ]
 
@@ -106,33 +108,51 @@ def _scenario(**tables):
     return scenario_mod.from_dict(tables)
 
 
-@pytest.mark.parametrize("tables,words", [
-    ({"formation": {"eta_m": 0.5, "gamma_m": 0.3}, "expect": {"min_separation_m": 1.0}},
-     "the slots of vehicles 1 and 2 are 0.58 m apart, closer than [expect] min_separation_m = 1.0 m"),
-    ({"formation": {"shape": "custom", "slots_m": [[-2.0, 0.0, 0.0]]}}, "slots_m has 1 slots for 2 followers"),
-    ({"formation": {"shape": "custom"}}, "needs slots_m"),
-    ({"formation": {"shape": "blob"}}, "shape must be one of v, line, column, diamond, ring, grid, custom"),
-    ({"leader": {"path": "circle", "center_m": [0, 0, 2], "radius_m": 0.0}}, "radius_m must be > 0"),
-    ({"leader": {"path": "circle", "center_m": [0, 0, 2], "radius_m": -3.0}}, "radius_m must be > 0"),
-    ({"leader": {"path": "waypoints", "waypoints_m": [[0, 0, 2]]}}, "waypoints_m needs at least 2 points"),
-    ({"leader": {"path": "waypoints", "waypoints_m": [[0, 0, 2], [5, 0, 3]]}}, "share one altitude"),
-    ({"leader": {"path": "circle", "center_m": [0, 5, 2], "radius_m": 5.0, "speed_m_s": 6.0}},
-     "radius_m 5 m at speed_m_s 6 m/s needs 7.20 m/s^2 of turn, more than the airframe's 2.83: fly at most 3.76 m/s"),
-    ({"leader": {"path": "waypoints", "waypoints_m": [[0, 0, 2], [4, 0, 2], [4, 4, 2]], "speed_m_s": 3.0}},
-     "the corner at waypoints_m[1] needs"),
-    ({"leader": {"path": "figure8", "center_m": [0, 0, 2], "size_m": 20.0, "period_s": 5.0}},
-     "a period_s of at least"),
-    ({"leader": {"path": "spiral"}}, "path must be one of line, waypoints, circle, figure8"),
-    ({"leader": {"path": "circle", "radius_m": 5.0}}, "needs 'center_m'"),
-    ({"leader": {"path": "line", "radius_m": 5.0}}, "unknown key 'radius_m' for path = \"line\""),
-    ({"events": [{"at_s": 5.0, "speed_m_s": 1.0}, {"at_s": 2.0, "speed_m_s": 0.5}]},
-     "events[1] at_s = 2 s comes before events[0] at 5 s: events must be in time order"),
-    ({"events": [{"at_s": 5.0}]}, "events[0] changes nothing"),
-    ({"events": [{"at_s": 5.0, "formation": {"frame": "leader"}}]}, "unknown key 'frame'"),
-    ({"events": [{"at_s": 2.0, "formation": {"eta_m": 0.4, "gamma_m": 0.3}}], "expect": {"min_separation_m": 1.0}},
-     "the formation of events (change 1): the slots of vehicles 1 and 2 are 0.50 m apart"),
-    ({"vehicles": 1, "leader": {"speed_m_s": 0.0}, "events": [{"at_s": 1.0, "speed_m_s": 1.0}]}, "is not moving"),
-])
+@pytest.mark.parametrize(
+    "tables,words",
+    [
+        (
+            {"formation": {"eta_m": 0.5, "gamma_m": 0.3}, "expect": {"min_separation_m": 1.0}},
+            "the slots of vehicles 1 and 2 are 0.58 m apart, closer than [expect] min_separation_m = 1.0 m",
+        ),
+        ({"formation": {"shape": "custom", "slots_m": [[-2.0, 0.0, 0.0]]}}, "slots_m has 1 slots for 2 followers"),
+        ({"formation": {"shape": "custom"}}, "needs slots_m"),
+        ({"formation": {"shape": "blob"}}, "shape must be one of v, line, column, diamond, ring, grid, custom"),
+        ({"leader": {"path": "circle", "center_m": [0, 0, 2], "radius_m": 0.0}}, "radius_m must be > 0"),
+        ({"leader": {"path": "circle", "center_m": [0, 0, 2], "radius_m": -3.0}}, "radius_m must be > 0"),
+        ({"leader": {"path": "waypoints", "waypoints_m": [[0, 0, 2]]}}, "waypoints_m needs at least 2 points"),
+        ({"leader": {"path": "waypoints", "waypoints_m": [[0, 0, 2], [5, 0, 3]]}}, "share one altitude"),
+        (
+            {"leader": {"path": "circle", "center_m": [0, 5, 2], "radius_m": 5.0, "speed_m_s": 6.0}},
+            "radius_m 5 m at speed_m_s 6 m/s needs 7.20 m/s^2 of turn, more than the airframe's 2.83: fly at most 3.76 m/s",
+        ),
+        (
+            {"leader": {"path": "waypoints", "waypoints_m": [[0, 0, 2], [4, 0, 2], [4, 4, 2]], "speed_m_s": 3.0}},
+            "the corner at waypoints_m[1] needs",
+        ),
+        (
+            {"leader": {"path": "figure8", "center_m": [0, 0, 2], "size_m": 20.0, "period_s": 5.0}},
+            "a period_s of at least",
+        ),
+        ({"leader": {"path": "spiral"}}, "path must be one of line, waypoints, circle, figure8"),
+        ({"leader": {"path": "circle", "radius_m": 5.0}}, "needs 'center_m'"),
+        ({"leader": {"path": "line", "radius_m": 5.0}}, "unknown key 'radius_m' for path = \"line\""),
+        (
+            {"events": [{"at_s": 5.0, "speed_m_s": 1.0}, {"at_s": 2.0, "speed_m_s": 0.5}]},
+            "events[1] at_s = 2 s comes before events[0] at 5 s: events must be in time order",
+        ),
+        ({"events": [{"at_s": 5.0}]}, "events[0] changes nothing"),
+        ({"events": [{"at_s": 5.0, "formation": {"frame": "leader"}}]}, "unknown key 'frame'"),
+        (
+            {
+                "events": [{"at_s": 2.0, "formation": {"eta_m": 0.4, "gamma_m": 0.3}}],
+                "expect": {"min_separation_m": 1.0},
+            },
+            "the formation of events (change 1): the slots of vehicles 1 and 2 are 0.50 m apart",
+        ),
+        ({"vehicles": 1, "leader": {"speed_m_s": 0.0}, "events": [{"at_s": 1.0, "speed_m_s": 1.0}]}, "is not moving"),
+    ],
+)
 def test_every_validation_case_is_named_before_anything_flies(tables, words):
     with pytest.raises(scenario_mod.ScenarioError) as e:
         _scenario(**tables)
@@ -169,8 +189,9 @@ def test_the_reference_model_meets_every_scenarios_expectations(path, tmp_path):
 
 def _offsets(traj, follower):
     lead, other = traj["vehicle"] == 1, traj["vehicle"] == follower
-    return traj["t_s"][lead], np.column_stack([traj["x_east_m"][other] - traj["x_east_m"][lead],
-                                               traj["y_north_m"][other] - traj["y_north_m"][lead]])
+    return traj["t_s"][lead], np.column_stack(
+        [traj["x_east_m"][other] - traj["x_east_m"][lead], traj["y_north_m"][other] - traj["y_north_m"][lead]]
+    )
 
 
 @pytest.mark.flight
@@ -215,14 +236,18 @@ def test_events_are_applied_at_the_same_period_and_recorded(tmp_path):
 
 # --- topologies ---------------------------------------------------------------------------
 
-@pytest.mark.parametrize("topology,words", [
-    ({"kind": "ring"}, "kind must be star, chain, mesh or follows"),
-    ({"kind": "star", "follows": [1, 1]}, "follows = [...] goes with kind = \"follows\""),
-    ({"follows": [1]}, "follows lists 1 vehicles for the 2 followers"),
-    ({"follows": [1, 7]}, "vehicle 3 follows vehicle 7, which is outside the fleet of 3"),
-    ({"follows": [2, 1]}, "vehicle 2 follows vehicle 2, which is itself"),
-    ({"follows": [3, 2]}, "follows has a cycle: 2 -> 3 -> 2 never reaches the leader"),
-])
+
+@pytest.mark.parametrize(
+    "topology,words",
+    [
+        ({"kind": "ring"}, "kind must be star, chain, mesh or follows"),
+        ({"kind": "star", "follows": [1, 1]}, 'follows = [...] goes with kind = "follows"'),
+        ({"follows": [1]}, "follows lists 1 vehicles for the 2 followers"),
+        ({"follows": [1, 7]}, "vehicle 3 follows vehicle 7, which is outside the fleet of 3"),
+        ({"follows": [2, 1]}, "vehicle 2 follows vehicle 2, which is itself"),
+        ({"follows": [3, 2]}, "follows has a cycle: 2 -> 3 -> 2 never reaches the leader"),
+    ],
+)
 def test_a_wrong_topology_is_named(topology, words):
     with pytest.raises(scenario_mod.ScenarioError) as e:
         _scenario(topology=topology)
@@ -256,8 +281,9 @@ def test_along_a_chain_the_error_grows_and_every_link_is_a_real_stream(tmp_path)
     for name, measured in (("chain", chain), ("star", star)):
         row = re.search(rf"^\| {name}, steady slot error \|(.*)\|$", guide, re.M).group(1)
         quoted = [float(x) for x in re.findall(r"([\d.]+) mm", row)]
-        assert len(quoted) == len(measured) and all(abs(q - 1e3 * m) <= 0.005 for q, m in zip(quoted, measured, strict=True)), (
-            name, quoted, [round(1e3 * m, 3) for m in measured])
+        assert len(quoted) == len(measured) and all(
+            abs(q - 1e3 * m) <= 0.005 for q, m in zip(quoted, measured, strict=True)
+        ), (name, quoted, [round(1e3 * m, 3) for m in measured])
     import json
 
     links = {x["link"]: x for x in json.loads((tmp_path / "chain" / "metrics.json").read_text())["links"]}
@@ -282,7 +308,9 @@ def test_every_topology_flies_the_same_with_and_without_lanes(tmp_path):
         a = launch.run(out=tmp_path / f"a{n}", **kw)
         b = launch.run(out=tmp_path / f"b{n}", use_lanes=False, **kw)
         assert a.returncode == b.returncode == 0, (a.error, b.error)
-        assert (tmp_path / f"a{n}" / "trajectory.csv").read_bytes() == (tmp_path / f"b{n}" / "trajectory.csv").read_bytes()
+        assert (tmp_path / f"a{n}" / "trajectory.csv").read_bytes() == (
+            tmp_path / f"b{n}" / "trajectory.csv"
+        ).read_bytes()
         links = [x for x in a.metrics["links"] if "sim" not in x["link"]]
         expected = {"chain": 3, "follows": 3, "mesh": 12}[topology.get("kind", "follows")]
         assert len(links) == expected and all(x["sent"] == x["received"] for x in links)
@@ -291,10 +319,18 @@ def test_every_topology_flies_the_same_with_and_without_lanes(tmp_path):
 
 # --- path and speed events ------------------------------------------------------------------
 
+
 def test_a_path_event_starts_the_new_path_where_the_leader_is_without_a_jump():
-    sc = _scenario(duration_s=30.0, events=[{"at_s": 10.0, "transition_s": 3.0,
-                                             "path": {"path": "circle", "center_m": [5.0, 8.0, 2.0], "radius_m": 8.0,
-                                                      "speed_m_s": 0.5}}])
+    sc = _scenario(
+        duration_s=30.0,
+        events=[
+            {
+                "at_s": 10.0,
+                "transition_s": 3.0,
+                "path": {"path": "circle", "center_m": [5.0, 8.0, 2.0], "radius_m": 8.0, "speed_m_s": 0.5},
+            }
+        ],
+    )
     f = sc.formation_model
     before, at = f.leader(10.0 - 1e-6), f.leader(10.0)
     assert math.dist(before.r, at.r) < 1e-5 and math.dist(before.v, at.v) < 1e-5  # continuous
@@ -319,8 +355,10 @@ def test_a_speed_event_ramps_the_speed_and_keeps_the_path():
 
 def test_a_faster_speed_that_would_turn_too_hard_is_refused():
     with pytest.raises(scenario_mod.ScenarioError, match=r"events\[0\]: speed_m_s 6 m/s turns at .* try 3\.7"):
-        _scenario(leader={"path": "circle", "center_m": [0, 5, 2], "radius_m": 5.0, "speed_m_s": 1.0},
-                  events=[{"at_s": 1.0, "speed_m_s": 6.0}])
+        _scenario(
+            leader={"path": "circle", "center_m": [0, 5, 2], "radius_m": 5.0, "speed_m_s": 1.0},
+            events=[{"at_s": 1.0, "speed_m_s": 6.0}],
+        )
 
 
 @pytest.mark.flight
@@ -348,19 +386,30 @@ def test_slots_closer_than_the_airframes_are_refused_by_default_naming_the_pair(
     their centres; the launcher refuses 0.3 m before anything starts (exit 2)."""
     with pytest.raises(scenario_mod.ScenarioError) as e:
         _scenario(**CLOSE_X8S)
-    assert ("[formation]: the slots of vehicles 2 and 3 are 0.30 m apart, closer than the 0.85 m their airframes "
-            "need (gyro200_x8 0.427 m + gyro200_x8 0.427 m") in str(e.value)
+    assert (
+        "[formation]: the slots of vehicles 2 and 3 are 0.30 m apart, closer than the 0.85 m their airframes "
+        "need (gyro200_x8 0.427 m + gyro200_x8 0.427 m"
+    ) in str(e.value)
     bad = tmp_path / "close.toml"
     bad.write_text('vehicles = 3\n[formation]\nshape = "custom"\nslots_m = [[-3.0, 0.0, 0.0], [-3.0, 0.3, 0.0]]\n')
-    res = subprocess.run([sys.executable, "-m", "bridge.launch", "--scenario", str(bad), "--out", str(tmp_path / "run")],
-                         capture_output=True, text=True, timeout=120)
+    res = subprocess.run(
+        [sys.executable, "-m", "bridge.launch", "--scenario", str(bad), "--out", str(tmp_path / "run")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert res.returncode == 2 and "vehicles 2 and 3 are 0.30 m apart" in res.stderr
     assert len(res.stderr.strip().splitlines()) == 1 and not (tmp_path / "run").exists()
     # a reshape into touching slots is refused the same way
-    with pytest.raises(scenario_mod.ScenarioError, match=r"the formation of events \(change 1\): the slots of "
-                                                         r"vehicles 2 and 3 are 0.30 m apart"):
-        _scenario(events=[{"at_s": 2.0, "formation": {"shape": "custom", "slots_m": CLOSE_X8S["formation"]["slots_m"]}}],
-                  vehicles=3)
+    with pytest.raises(
+        scenario_mod.ScenarioError,
+        match=r"the formation of events \(change 1\): the slots of "
+        r"vehicles 2 and 3 are 0.30 m apart",
+    ):
+        _scenario(
+            events=[{"at_s": 2.0, "formation": {"shape": "custom", "slots_m": CLOSE_X8S["formation"]["slots_m"]}}],
+            vehicles=3,
+        )
 
 
 def test_two_vehicles_that_touch_in_flight_are_a_crash(tmp_path):
@@ -368,6 +417,7 @@ def test_two_vehicles_that_touch_in_flight_are_a_crash(tmp_path):
     sc = dict(CLOSE_X8S, duration_s=4.0, expect={"min_separation_m": 0.1})
     path = tmp_path / "touching.toml"
     import tomli_w
+
     path.write_bytes(tomli_w.dumps(sc).encode())
     m = reference.run(tmp_path / "ref", law=None, vehicles=None, scenario=path)
     contact = [c for c in m["crashes"] if c.get("with")]
@@ -380,8 +430,13 @@ def test_collisions_are_found_from_the_trajectory_at_the_first_contact():
     from sil import metrics
 
     t = np.repeat(np.arange(4) * 0.5, 2)
-    traj = {"t_s": t, "vehicle": np.tile([1, 2], 4), "x_east_m": np.array([0, 2.0, 0, 1.2, 0, 0.8, 0, 0.5]),
-            "y_north_m": np.zeros(8), "z_up_m": np.full(8, 2.0)}
+    traj = {
+        "t_s": t,
+        "vehicle": np.tile([1, 2], 4),
+        "x_east_m": np.array([0, 2.0, 0, 1.2, 0, 0.8, 0, 0.5]),
+        "y_north_m": np.zeros(8),
+        "z_up_m": np.full(8, 2.0),
+    }
     (c,) = metrics.collisions(traj, {1: 0.427, 2: 0.384})
     assert (c["t_s"], c["vehicle"], c["with"], c["event"]) == (1.0, 1, 2, "crash")  # 0.8 m < 0.811 m
     assert metrics.collisions(traj, {1: 0.2, 2: 0.2}) == []

@@ -4,13 +4,15 @@ import json
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from sil import launch, scenario as scenario_mod
 from bridge import trajectory
 from bridge.faults import LinkFaults, LinkFaultSpec
-from controllers.leader_link import LeaderTracker
 from bridge.mavlink_io import LeaderSample
+from controllers.leader_link import LeaderTracker
+from sil import launch
+from sil import scenario as scenario_mod
 
 
 def _sample(t):
@@ -18,6 +20,7 @@ def _sample(t):
 
 
 # --- the failsafe, as autopilots test their link-loss failsafes: in simulated time --------
+
 
 def _fly_tracker(tracker, last_sample_t, until_t, rate=90.0):
     """Samples every frame up to last_sample_t, none after; events seen up to until_t."""
@@ -68,6 +71,7 @@ def test_older_samples_are_ignored_and_counted():
 
 # --- the fault layer ----------------------------------------------------------------------
 
+
 def test_fault_layer_is_seeded_and_roughly_as_lossy_as_asked():
     spec = LinkFaultSpec(loss=0.05, delay_ms=20.0, duplicate=0.02, reorder=0.02)
     a, b = LinkFaults(spec, 7, 102, 1 / 90), LinkFaults(spec, 7, 102, 1 / 90)
@@ -94,11 +98,36 @@ def test_bad_fault_specs_are_named(bad):
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.recursive(st.none() | st.booleans() | st.floats() | st.integers() | st.text(max_size=8),
-                    lambda c: st.lists(c, max_size=3) | st.dictionaries(
-                        st.sampled_from(["name", "vehicles", "law", "formation", "links", "leader", "loss",
-                                         "wind", "speed_m_s", "expect", "initial", "positions_m", "junk"]), c,
-                        max_size=4), max_leaves=12))
+@given(
+    st.recursive(
+        st.none() | st.booleans() | st.floats() | st.integers() | st.text(max_size=8),
+        lambda c: (
+            st.lists(c, max_size=3)
+            | st.dictionaries(
+                st.sampled_from(
+                    [
+                        "name",
+                        "vehicles",
+                        "law",
+                        "formation",
+                        "links",
+                        "leader",
+                        "loss",
+                        "wind",
+                        "speed_m_s",
+                        "expect",
+                        "initial",
+                        "positions_m",
+                        "junk",
+                    ]
+                ),
+                c,
+                max_size=4,
+            )
+        ),
+        max_leaves=12,
+    )
+)
 def test_scenario_validation_only_ever_raises_scenario_errors(d):
     if not isinstance(d, dict):
         d = {"name": d}
@@ -109,6 +138,7 @@ def test_scenario_validation_only_ever_raises_scenario_errors(d):
 
 
 # --- real flights through the launcher -----------------------------------------------------
+
 
 def _scenario(tmp_path, links: str, duration=12.0) -> str:
     path = tmp_path / "faulty.toml"

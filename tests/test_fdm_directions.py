@@ -4,8 +4,8 @@ import math
 
 import pytest
 
-from nodes.fdm import Multirotor
 from controllers.cascade import Reference, VehicleController, VehicleState
+from nodes.fdm import Multirotor
 
 ORIGIN = dict(origin_lat_deg=-23.2, origin_lon_deg=-45.9)
 

@@ -32,6 +32,7 @@ def test_same_layout_only_where_asked(tmp_path):
 
 def test_which_binds_count_as_loopback():
     from bridge.netio import is_loopback
+
     assert is_loopback("127.0.0.1") and is_loopback("127.0.0.5") and is_loopback("localhost") and is_loopback("::1")
     assert not is_loopback("10.0.0.11") and not is_loopback("0.0.0.0") and not is_loopback("uav1.example")
 
@@ -40,5 +41,6 @@ def test_which_binds_count_as_loopback():
 def test_a_bind_by_name_flies(tmp_path):
     """`--bind localhost` is a name, not an address: it must not trip the layout choice."""
     from sil import launch
+
     res = launch.run(duration_s=0.5, bind="localhost", out=tmp_path / "run", plots=False)
     assert res.returncode == 0 and res.metrics["flown_s"] > 0.4

@@ -14,7 +14,8 @@ import pytest
 
 from aircraft import model as aircraft_model
 from bridge import lanes, trajectory
-from sil import launch, runfolder, scenario as scenario_mod
+from sil import launch, runfolder
+from sil import scenario as scenario_mod
 from tests.conftest import assert_near_documented, children_of, documented_scenario_figures
 
 X8_ROTORS = len(aircraft_model.load().rotors)  # the default airframe's rotor records
@@ -44,8 +45,9 @@ def test_scenario_meets_its_expectations(path, tmp_path):
     if path.stem == "diamond_circle":  # the README quotes it too
         import re
 
-        quoted = re.search(r"steady error ([\d.]+) m in the SIL", (Path(__file__).resolve().parents[1] / "README.md")
-                           .read_text()).group(1)
+        quoted = re.search(
+            r"steady error ([\d.]+) m in the SIL", (Path(__file__).resolve().parents[1] / "README.md").read_text()
+        ).group(1)
         assert abs(res.metrics["steady_error_m"] - float(quoted)) <= 0.0005
     _no_children()
 
@@ -57,8 +59,15 @@ def paper_run(tmp_path_factory):
 
 def test_paper_triangle_run_folder(paper_run):
     out, m = paper_run.out, paper_run.metrics
-    for name in ("scenario.toml", "trajectory.csv", "metrics.json", "flight.tlog", "time_response.png", "xy.png",
-                 "formation_error.png"):
+    for name in (
+        "scenario.toml",
+        "trajectory.csv",
+        "metrics.json",
+        "flight.tlog",
+        "time_response.png",
+        "xy.png",
+        "formation_error.png",
+    ):
         assert (out / name).stat().st_size > 0, name
     assert m["steady_error_m"] < 0.02 and m["settle_time_s"] < 5.0
     assert m["max_tilt_deg"] <= 30.0 and 2.0 <= m["thrust_min_n"] and m["thrust_max_n"] <= 40.0
@@ -79,17 +88,29 @@ def test_metrics_read_back_from_the_run_folder_are_the_flights(paper_run):
     the files of the run folder (as for an interrupted or older run) gives the same figures."""
     out = paper_run.out
     sc = scenario_mod.load(out / "scenario.toml")
-    again = runfolder.metrics(out, sc, wall_s=paper_run.metrics["wall_s"], realtime=False,
-                              gains=paper_run.metrics["gains"])
+    again = runfolder.metrics(
+        out, sc, wall_s=paper_run.metrics["wall_s"], realtime=False, gains=paper_run.metrics["gains"]
+    )
     stored = json.loads((out / "metrics.json").read_text())
     for key, value in again.items():
         assert json.loads(json.dumps(value, default=str)) == stored[key], key
 
 
 def test_mavlogdump_reads_the_tlog(paper_run):
-    dump = subprocess.run([sys.executable, "-m", "pymavlink.tools.mavlogdump", "--types", "HEARTBEAT,LOCAL_POSITION_NED",
-                           "--show-source", str(paper_run.out / "flight.tlog")],
-                          capture_output=True, text=True, timeout=120)
+    dump = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pymavlink.tools.mavlogdump",
+            "--types",
+            "HEARTBEAT,LOCAL_POSITION_NED",
+            "--show-source",
+            str(paper_run.out / "flight.tlog"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert dump.returncode == 0, dump.stderr
     lines = dump.stdout.splitlines()
     assert sum("LOCAL_POSITION_NED" in ln for ln in lines) >= 1801  # the leader's 90 Hz link at least
@@ -124,18 +145,32 @@ def test_a_flight_without_its_tlog_and_trajectory_is_the_same_flight(tmp_path):
     for key, value in a.metrics.items():
         if key not in ("wall_s", "realtime_factor", "startup_s", "pack", "links"):
             assert b.metrics[key] == value, key
-    assert [(x["link"], x["sent"], x["lost"]) for x in a.metrics["links"]] == \
-        [(x["link"], x["sent"], x["lost"]) for x in b.metrics["links"]]
+    assert [(x["link"], x["sent"], x["lost"]) for x in a.metrics["links"]] == [
+        (x["link"], x["sent"], x["lost"]) for x in b.metrics["links"]
+    ]
     _no_children()
 
 
 def test_rounding_to_six_decimals_is_what_the_csv_gives_back():
     """merge_trajectory(write=False) rounds with round(x, 6) where the file holds "%.6f" % x."""
     rng = np.random.default_rng(3)
-    values = [*(rng.standard_normal(20000) * 10.0 ** rng.integers(-9, 6, 20000)),
-              0.0, -0.0, 5e-7, -5e-7, 1.5e-6, 2.5e-6, 0.1234565, 123.4567885, 1e300, -1e-300]
+    values = [
+        *(rng.standard_normal(20000) * 10.0 ** rng.integers(-9, 6, 20000)),
+        0.0,
+        -0.0,
+        5e-7,
+        -5e-7,
+        1.5e-6,
+        2.5e-6,
+        0.1234565,
+        123.4567885,
+        1e300,
+        -1e-300,
+    ]
     for x in map(float, values):
-        assert round(x, 6) == float("%.6f" % x) and math.copysign(1, round(x, 6)) == math.copysign(1, float("%.6f" % x)), x
+        assert round(x, 6) == float("%.6f" % x) and math.copysign(1, round(x, 6)) == math.copysign(
+            1, float("%.6f" % x)
+        ), x
 
 
 def test_rounding_a_whole_column_gives_round_s_own_bits():
@@ -143,14 +178,36 @@ def test_rounding_a_whole_column_gives_round_s_own_bits():
     zero included): random magnitudes, values at a tie of the sixth decimal and one or two
     ulps either side, the very large, the not finite."""
     rng = np.random.default_rng(11)
-    k = rng.integers(-10**9, 10**9, 20000)
+    k = rng.integers(-(10**9), 10**9, 20000)
     ties = (k + 0.5) / 1e6
-    values = np.concatenate([
-        rng.standard_normal(50000) * 10.0 ** rng.integers(-9, 10, 50000),
-        ties, np.nextafter(ties, np.inf), np.nextafter(ties, -np.inf),
-        np.nextafter(np.nextafter(ties, np.inf), np.inf), np.nextafter(np.nextafter(ties, -np.inf), -np.inf),
-        [0.0, -0.0, 5e-7, -5e-7, -1e-7, 1.5e-6, 2.5e-6, 0.1234565, 123.4567885, 2.0 ** 52 / 1e6,
-         4.6e9, -9e15, 1e300, -1e-300, np.inf, -np.inf]])
+    values = np.concatenate(
+        [
+            rng.standard_normal(50000) * 10.0 ** rng.integers(-9, 10, 50000),
+            ties,
+            np.nextafter(ties, np.inf),
+            np.nextafter(ties, -np.inf),
+            np.nextafter(np.nextafter(ties, np.inf), np.inf),
+            np.nextafter(np.nextafter(ties, -np.inf), -np.inf),
+            [
+                0.0,
+                -0.0,
+                5e-7,
+                -5e-7,
+                -1e-7,
+                1.5e-6,
+                2.5e-6,
+                0.1234565,
+                123.4567885,
+                2.0**52 / 1e6,
+                4.6e9,
+                -9e15,
+                1e300,
+                -1e-300,
+                np.inf,
+                -np.inf,
+            ],
+        ]
+    )
     got = trajectory.round_as_written(values)
     want = np.array([round(float(x), 6) for x in values])
     assert got.shape == values.shape
@@ -175,8 +232,18 @@ def test_paper_law_shows_the_ramp_lag_in_sil(tmp_path):
 def test_lanes_change_the_order_of_work_not_the_flight(tmp_path):
     """Lanes (bridge/lanes.py) against the kernel's own interleaving, with every leader-link
     fault on so that batched samples meet loss, delay, duplicates and reordering."""
-    kw = dict(vehicles=4, duration_s=3.0, law="paper", turbulence="moderate", wind_speed=3.0, link_loss=0.1,
-              link_delay_ms=30.0, link_duplicate=0.05, link_reorder=0.1, plots=False)
+    kw = dict(
+        vehicles=4,
+        duration_s=3.0,
+        law="paper",
+        turbulence="moderate",
+        wind_speed=3.0,
+        link_loss=0.1,
+        link_delay_ms=30.0,
+        link_duplicate=0.05,
+        link_reorder=0.1,
+        plots=False,
+    )
     a = launch.run(out=tmp_path / "lanes", **kw)
     b = launch.run(out=tmp_path / "kernel", use_lanes=False, **kw)
     assert a.returncode == b.returncode == 0, (a.error, b.error)
@@ -187,8 +254,14 @@ def test_lanes_change_the_order_of_work_not_the_flight(tmp_path):
         assert rep["lane"]["batch"] == lanes.BATCH
         assert rep["lane"]["cpus"] == [cpus[(i - 1) % len(cpus)]]  # pinned to its lane's CPU
     # the same samples met the same fates
-    fates = [[(link["link"], link["delivered"], link["injected_loss"]) for link in run.metrics["links"]
-              if "delivered" in link] for run in (a, b)]
+    fates = [
+        [
+            (link["link"], link["delivered"], link["injected_loss"])
+            for link in run.metrics["links"]
+            if "delivered" in link
+        ]
+        for run in (a, b)
+    ]
     assert fates[0] == fates[1] and len(fates[0]) == 3
     assert json.loads((tmp_path / "kernel" / "vehicle1.json").read_text())["lane"] is None
     _no_children()
@@ -205,8 +278,13 @@ def test_fleet_sizes_fly_and_converge(n, tmp_path):
 
 
 def _launcher(tmp_path, *args):
-    return subprocess.Popen([sys.executable, "-m", "bridge.launch", "--out", str(tmp_path / "run"), "--no-plots", *args],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    return subprocess.Popen(
+        [sys.executable, "-m", "bridge.launch", "--out", str(tmp_path / "run"), "--no-plots", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
 
 
 def _wait_for_rows(path: Path, rows: int, timeout: float = 60.0):
@@ -232,22 +310,33 @@ def test_ctrl_c_stops_everything_and_leaves_readable_logs(tmp_path):
     assert not children_of(p.pid)
     traj = trajectory.read(tmp_path / "run" / "trajectory.csv")
     assert set(np.unique(traj["vehicle"]).astype(int)) == {1, 2, 3}
-    dump = subprocess.run([sys.executable, "-m", "pymavlink.tools.mavlogdump", str(tmp_path / "run" / "flight.tlog")],
-                          capture_output=True, text=True, timeout=120)
+    dump = subprocess.run(
+        [sys.executable, "-m", "pymavlink.tools.mavlogdump", str(tmp_path / "run" / "flight.tlog")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert dump.returncode == 0 and "LOCAL_POSITION_NED" in dump.stdout
 
 
-@pytest.mark.parametrize("args,field", [
-    (["--vehicles", "0"], "vehicles"),
-    (["--duration", "-1"], "duration_s"),
-    (["--wind", "-3"], "speed_m_s"),
-    (["--gcs", "tcp:1.2.3.4:5"], "--gcs"),
-    (["--api-port-base", "80"], "--api-port-base must be 0 (none) or a port in [1024"),
-    (["--scenario", "/nonexistent.toml"], "does not exist"),
-])
+@pytest.mark.parametrize(
+    "args,field",
+    [
+        (["--vehicles", "0"], "vehicles"),
+        (["--duration", "-1"], "duration_s"),
+        (["--wind", "-3"], "speed_m_s"),
+        (["--gcs", "tcp:1.2.3.4:5"], "--gcs"),
+        (["--api-port-base", "80"], "--api-port-base must be 0 (none) or a port in [1024"),
+        (["--scenario", "/nonexistent.toml"], "does not exist"),
+    ],
+)
 def test_bad_options_are_named_before_anything_starts(args, field, tmp_path):
-    res = subprocess.run([sys.executable, "-m", "bridge.launch", "--out", str(tmp_path / "run"), *args],
-                         capture_output=True, text=True, timeout=60)
+    res = subprocess.run(
+        [sys.executable, "-m", "bridge.launch", "--out", str(tmp_path / "run"), *args],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert res.returncode == 2
     assert field in res.stderr and "Traceback" not in res.stderr
     assert not (tmp_path / "run").exists()

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from sil import metrics
 from controllers import paths
 from controllers.formation import Formation, FormationSpec
+from sil import metrics
 from tests.conftest import summary_of
 
 PAPER = Formation(paths.Line((0.0, 0.0, 2.0)), FormationSpec(), 6)

@@ -5,21 +5,22 @@ import math
 
 import pytest
 
-from bridge.xplane import SimState
-from bridge import mavlink_io
 from aircraft import model as aircraft_model
-from sil import scenario as scenario_mod
-from nodes.gcs import GroundStationLink, vehicle_type
+from bridge import mavlink_io
 from bridge.mavlink_io import mavlink2
+from bridge.xplane import SimState
 from controllers.step import VehicleStep
+from nodes.gcs import GroundStationLink, vehicle_type
+from sil import scenario as scenario_mod
 
 
 def make_link(vehicle=2):
     """The GCS link of a vehicle of the paper's triangle (no sockets)."""
     sc = scenario_mod.load(scenario_mod.DEFAULT_SCENARIO)
     step = VehicleStep(vehicle, sc)
-    return GroundStationLink(mavlink_io.encoder(vehicle), step, sc.tangent_frame(), 90.0,
-                             mav_type=vehicle_type(len(step.model.rotors)))
+    return GroundStationLink(
+        mavlink_io.encoder(vehicle), step, sc.tangent_frame(), 90.0, mav_type=vehicle_type(len(step.model.rotors))
+    )
 
 
 @pytest.fixture
@@ -54,8 +55,15 @@ def test_param_read_by_name(link):
 
 
 def _state():
-    return SimState(1.0, (10.0, 20.0, 2.0), (0.5, 0.0, 0.0), (0.0, 0.0, math.radians(90)), (0.0, 0.0, 0.0),
-                    (math.radians(-23.2), math.radians(-45.9), 2.0), (0.1,) * 8)
+    return SimState(
+        1.0,
+        (10.0, 20.0, 2.0),
+        (0.5, 0.0, 0.0),
+        (0.0, 0.0, math.radians(90)),
+        (0.0, 0.0, 0.0),
+        (math.radians(-23.2), math.radians(-45.9), 2.0),
+        (0.1,) * 8,
+    )
 
 
 def _command(link, g, command, *params, kind="long", confirmation=0):
@@ -80,11 +88,14 @@ def test_every_command_gets_one_ack_with_the_true_result(link, kind):
     assert ack.get_type() == "COMMAND_ACK" and ack.result == mavlink2.MAV_RESULT_ACCEPTED
     assert (ack.target_system, ack.target_component) == (255, 190)  # to the sender
     assert version.get_type() == "AUTOPILOT_VERSION"
-    assert version.capabilities == (mavlink2.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | mavlink2.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
-                                    | mavlink2.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
-                                    | mavlink2.MAV_PROTOCOL_CAPABILITY_MISSION_INT
-                                    | mavlink2.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
-                                    | mavlink2.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT)  # what it does
+    assert version.capabilities == (
+        mavlink2.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+        | mavlink2.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+        | mavlink2.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+        | mavlink2.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+        | mavlink2.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+        | mavlink2.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
+    )  # what it does
     (ack,) = _command(link, g, mavlink2.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 10, kind=kind)
     assert ack.result == mavlink2.MAV_RESULT_UNSUPPORTED and ack.command == mavlink2.MAV_CMD_NAV_TAKEOFF
     # before any state: a streamed message cannot be sent yet
@@ -142,11 +153,26 @@ def test_requests_for_another_vehicle_are_ignored(link):
 
 
 def test_telemetry_stream(link):
-    s = SimState(1.0, (10.0, 20.0, 2.0), (0.5, 0.0, 0.0), (0.0, 0.0, math.radians(90)), (0.0, 0.0, 0.0),
-                 (math.radians(-23.2), math.radians(-45.9), 2.0), (0.1,) * 8)
+    s = SimState(
+        1.0,
+        (10.0, 20.0, 2.0),
+        (0.5, 0.0, 0.0),
+        (0.0, 0.0, math.radians(90)),
+        (0.0, 0.0, 0.0),
+        (math.radians(-23.2), math.radians(-45.9), 2.0),
+        (0.1,) * 8,
+    )
     msgs = {m.get_type(): m for m in _decode(link.telemetry(0, s))}
-    assert set(msgs) == {"HEARTBEAT", "SYS_STATUS", "ATTITUDE", "LOCAL_POSITION_NED", "GLOBAL_POSITION_INT",
-                         "HOME_POSITION", "EXTENDED_SYS_STATE", "GPS_RAW_INT"}
+    assert set(msgs) == {
+        "HEARTBEAT",
+        "SYS_STATUS",
+        "ATTITUDE",
+        "LOCAL_POSITION_NED",
+        "GLOBAL_POSITION_INT",
+        "HOME_POSITION",
+        "EXTENDED_SYS_STATE",
+        "GPS_RAW_INT",
+    }
     assert msgs["HEARTBEAT"].type == mavlink2.MAV_TYPE_OCTOROTOR
     lpn = msgs["LOCAL_POSITION_NED"]
     assert (lpn.x, lpn.y, lpn.z) == pytest.approx((20.0, 10.0, -2.0))  # north, east, down
@@ -174,11 +200,26 @@ def test_a_pymavlink_ground_station_requests_messages_and_rates_over_udp(tmp_pat
     sock.bind(("127.0.0.1", 0))
     sock.settimeout(30.0)  # generous: a stalled machine delays, it does not fail
     port = sock.getsockname()[1]
-    proc = subprocess.Popen([sys.executable, "-m", "bridge.launch", "--realtime", "--duration", "8", "--no-plots",
-                             "--gcs", f"udpout:127.0.0.1:{port}", "--out", str(tmp_path / "run")],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "bridge.launch",
+            "--realtime",
+            "--duration",
+            "8",
+            "--no-plots",
+            "--gcs",
+            f"udpout:127.0.0.1:{port}",
+            "--out",
+            str(tmp_path / "run"),
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     g, rx = _gcs(), mavlink_io.parser()
     try:
+
         def messages():
             while True:
                 buf, addr = sock.recvfrom(4096)
@@ -187,8 +228,12 @@ def test_a_pymavlink_ground_station_requests_messages_and_rates_over_udp(tmp_pat
 
         stream = messages()
         addr = next(a for m, a in stream if m.get_type() == "HEARTBEAT" and m.get_srcSystem() == 1)
-        sock.sendto(g.command_long_encode(1, 1, mavlink2.MAV_CMD_REQUEST_MESSAGE, 0,
-                                          mavlink2.MAVLINK_MSG_ID_AUTOPILOT_VERSION, 0, 0, 0, 0, 0, 0).pack(g), addr)
+        sock.sendto(
+            g.command_long_encode(
+                1, 1, mavlink2.MAV_CMD_REQUEST_MESSAGE, 0, mavlink2.MAVLINK_MSG_ID_AUTOPILOT_VERSION, 0, 0, 0, 0, 0, 0
+            ).pack(g),
+            addr,
+        )
         got = set()
         for m, _ in stream:
             if m.get_srcSystem() == 1 and m.get_type() == "COMMAND_ACK":
@@ -198,8 +243,12 @@ def test_a_pymavlink_ground_station_requests_messages_and_rates_over_udp(tmp_pat
                 got.add("version")
             if got == {"ack", "version"}:
                 break
-        sock.sendto(g.command_long_encode(1, 1, mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
-                                          mavlink2.MAVLINK_MSG_ID_ATTITUDE, 500_000, 0, 0, 0, 0, 0).pack(g), addr)
+        sock.sendto(
+            g.command_long_encode(
+                1, 1, mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL, 0, mavlink2.MAVLINK_MSG_ID_ATTITUDE, 500_000, 0, 0, 0, 0, 0
+            ).pack(g),
+            addr,
+        )
         for m, _ in stream:
             if m.get_srcSystem() == 1 and m.get_type() == "COMMAND_ACK":
                 assert m.result == mavlink2.MAV_RESULT_ACCEPTED

@@ -11,18 +11,22 @@ import sys
 
 import pytest
 
-from sil import launch
 from bridge import mavlink_io
-from nodes import signing
 from bridge.mavlink_io import mavlink2 as M
+from nodes import signing
+from sil import launch
 from tests.conftest import free_udp_port
 
 pytestmark = pytest.mark.flight
 
 
 def _launcher(out, *args):
-    return subprocess.Popen([sys.executable, "-m", "bridge.launch", "--out", str(out), "--no-plots", "--seed", "5",
-                             *args], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    return subprocess.Popen(
+        [sys.executable, "-m", "bridge.launch", "--out", str(out), "--no-plots", "--seed", "5", *args],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
 
 
 def _stop(proc):
@@ -50,8 +54,9 @@ def _flood(g, rng):
     if kind == 0:
         return g.command_long_encode(1, 1, M.MAV_CMD_REQUEST_MESSAGE, 0, M.MAVLINK_MSG_ID_ATTITUDE, 0, 0, 0, 0, 0, 0)
     if kind == 1:  # a goto 5000 km away: DENIED by max_goto_m
-        return g.command_int_encode(1, 1, M.MAV_FRAME_GLOBAL, M.MAV_CMD_DO_REPOSITION, 0, 0, -1, 1, 0, math.nan,
-                                    int(20e7), int(-45e7), 2.0)
+        return g.command_int_encode(
+            1, 1, M.MAV_FRAME_GLOBAL, M.MAV_CMD_DO_REPOSITION, 0, 0, -1, 1, 0, math.nan, int(20e7), int(-45e7), 2.0
+        )
     if kind == 2:
         return g.param_set_encode(1, 1, b"POS_K1", math.nan, M.MAV_PARAM_TYPE_REAL32)
     if kind == 3:
@@ -87,8 +92,18 @@ def test_a_signed_fleet_carries_out_only_commands_signed_with_its_key(tmp_path):
     key = tmp_path / "key"
     key.write_bytes(os.urandom(32))
     sock, port = _api_socket()
-    p = _launcher(tmp_path / "run", "--realtime", "--duration", "120", "--gcs", "none", "--api-port-base", str(port),
-                  "--sign-key", str(key))
+    p = _launcher(
+        tmp_path / "run",
+        "--realtime",
+        "--duration",
+        "120",
+        "--gcs",
+        "none",
+        "--api-port-base",
+        str(port),
+        "--sign-key",
+        str(key),
+    )
     plain = M.MAVLink(None, srcSystem=255, srcComponent=190)
     forger = M.MAVLink(None, srcSystem=255, srcComponent=190)
     signing.sign_outgoing(forger, os.urandom(32))
@@ -104,8 +119,12 @@ def test_a_signed_fleet_carries_out_only_commands_signed_with_its_key(tmp_path):
         for _ in range(5):
             sock.sendto(hold(plain), node)
             sock.sendto(hold(forger), node)
-        sock.sendto(good.command_long_encode(1, 1, M.MAV_CMD_REQUEST_MESSAGE, 0, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION,
-                                             0, 0, 0, 0, 0, 0).pack(good), node)
+        sock.sendto(
+            good.command_long_encode(
+                1, 1, M.MAV_CMD_REQUEST_MESSAGE, 0, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION, 0, 0, 0, 0, 0, 0
+            ).pack(good),
+            node,
+        )
         acks = []
         while not acks:  # the signed request's ACK comes after any the others would have had
             buf, _ = sock.recvfrom(4096)

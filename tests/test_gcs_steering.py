@@ -8,14 +8,13 @@ tests/test_mavproxy.py).
 import math
 
 import pytest
-
-from aircraft import model as aircraft_model
 from pymavlink import mavutil
 
-from bridge.xplane import SimState
-from controllers import guidance, paths
+from aircraft import model as aircraft_model
 from bridge import mavlink_io
 from bridge.mavlink_io import mavlink2 as M
+from bridge.xplane import SimState
+from controllers import guidance, paths
 from tests.test_gcs import make_link
 
 DEG_PER_M = 180.0 / (aircraft_model.load("gyro200_x8").world.radius_m * math.pi)  # the simulated planet
@@ -31,8 +30,15 @@ def _decode(packets):
 
 
 def _state(t=1.0, r=(0.0, 0.0, 2.0)):
-    return SimState(t, r, (0.0, 0.0, 0.0), (0.0, 0.0, math.radians(90)), (0.0, 0.0, 0.0),
-                    (math.radians(-23.2102), math.radians(-45.8757), r[2]), (0.1,) * 8)
+    return SimState(
+        t,
+        r,
+        (0.0, 0.0, 0.0),
+        (0.0, 0.0, math.radians(90)),
+        (0.0, 0.0, 0.0),
+        (math.radians(-23.2102), math.radians(-45.8757), r[2]),
+        (0.1,) * 8,
+    )
 
 
 def _send(link, msg, g=None):
@@ -139,7 +145,10 @@ def test_change_speed_land_and_arming():
     assert _ack(_long(leader, M.MAV_CMD_DO_CHANGE_SPEED, 1, math.nan, -1)).result == M.MAV_RESULT_DENIED
     assert _ack(_long(leader, M.MAV_CMD_COMPONENT_ARM_DISARM, 0)).result == M.MAV_RESULT_DENIED  # in the air
     assert _ack(_long(leader, M.MAV_CMD_COMPONENT_ARM_DISARM, 1)).result == M.MAV_RESULT_ACCEPTED  # armed already
-    assert _ack(_long(leader, M.MAV_CMD_NAV_LAND, 0, 0, 0, math.nan, math.nan, math.nan, 0)).result == M.MAV_RESULT_ACCEPTED
+    assert (
+        _ack(_long(leader, M.MAV_CMD_NAV_LAND, 0, 0, 0, math.nan, math.nan, math.nan, 0)).result
+        == M.MAV_RESULT_ACCEPTED
+    )
     assert leader.step.guidance.mode == "land"
     assert _ack(_long(leader, M.MAV_CMD_NAV_LAND, 0, 0, 0, 0, -23.0, -45.0, 0)).result == M.MAV_RESULT_DENIED
     assert _ack(_long(leader, M.MAV_CMD_NAV_LOITER_UNLIM)).result == M.MAV_RESULT_ACCEPTED
@@ -221,8 +230,12 @@ def test_a_mission_change_speed_item_takes_minus_one_and_minus_two_as_mavlink_de
 
 def test_mission_upload_download_clear_and_refusals():
     link = _flying()
-    items = [_wp(5, 0), (M.MAV_FRAME_MISSION, M.MAV_CMD_DO_CHANGE_SPEED, 0, 1, 1, 3.0, -1, 0, 0, 0, 0, 0),
-             _wp(5, 5), _wp(0, 5)]
+    items = [
+        _wp(5, 0),
+        (M.MAV_FRAME_MISSION, M.MAV_CMD_DO_CHANGE_SPEED, 0, 1, 1, 3.0, -1, 0, 0, 0, 0, 0),
+        _wp(5, 5),
+        _wp(0, 5),
+    ]
     (ack,) = _upload(link, items)
     assert ack.get_type() == "MISSION_ACK" and ack.type == M.MAV_MISSION_ACCEPTED
     g = link.step.guidance
@@ -285,21 +298,38 @@ def test_offboard_setpoints_local_and_global():
     link = _flying(2)
     gc = _gcs()
     mask_pos = 0b0000_1111_1111_1000  # position only (velocity, acceleration, yaw rate ignored)
-    sp = gc.set_position_target_local_ned_encode(1000, 2, 1, M.MAV_FRAME_LOCAL_NED, mask_pos, 10.0, 5.0, -3.0,
-                                                 0, 0, 0, 0, 0, 0, 0.0, 0)
+    sp = gc.set_position_target_local_ned_encode(
+        1000, 2, 1, M.MAV_FRAME_LOCAL_NED, mask_pos, 10.0, 5.0, -3.0, 0, 0, 0, 0, 0, 0, 0.0, 0
+    )
     assert _send(link, sp, gc) == []
     assert _ack(_long(link, M.MAV_CMD_DO_SET_MODE, *mavutil.px4_map["OFFBOARD"])).result == M.MAV_RESULT_ACCEPTED
     ref = link.step.guidance.reference(0.1, (0.0, 0.0, 2.0), (0.0, 0.0, 0.0), None)
     assert ref.r == pytest.approx((5.0, 10.0, 3.0))  # NED (10, 5, -3) is ENU (5, 10, 3)
     lat, lon = int(round(-23.2102e7)), int(round(-45.8757e7))
-    sp = gc.set_position_target_global_int_encode(1000, 2, 1, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, mask_pos,
-                                                  lat + int(round(3 * DEG_PER_M * 1e7)), lon, 4.0, 0, 0, 0, 0, 0, 0,
-                                                  0.0, 0)
+    sp = gc.set_position_target_global_int_encode(
+        1000,
+        2,
+        1,
+        M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+        mask_pos,
+        lat + int(round(3 * DEG_PER_M * 1e7)),
+        lon,
+        4.0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0.0,
+        0,
+    )
     _send(link, sp, gc)
     ref = link.step.guidance.reference(0.2, (0.0, 0.0, 2.0), (0.0, 0.0, 0.0), None)
     assert ref.r == pytest.approx((0.0, 3.0, 4.0), abs=0.02)
-    bad = gc.set_position_target_local_ned_encode(1000, 2, 1, M.MAV_FRAME_BODY_NED, mask_pos, 1, 1, 1,
-                                                  0, 0, 0, 0, 0, 0, 0.0, 0)
+    bad = gc.set_position_target_local_ned_encode(
+        1000, 2, 1, M.MAV_FRAME_BODY_NED, mask_pos, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0.0, 0
+    )
     refused = link.refused
     assert "only LOCAL_NED" in _texts(_send(link, bad, gc)) and link.refused == refused + 1
     link.step.guidance.reference(1.0, (0.0, 0.0, 2.0), (0.0, 0.0, 0.0), None)  # 0.8 s without a setpoint
@@ -309,10 +339,24 @@ def test_offboard_setpoints_local_and_global():
 
 def test_long_reasons_go_out_in_statustext_chunks():
     link = _flying()
-    replies = _int(link, M.MAV_CMD_DO_REPOSITION, M.MAV_FRAME_GLOBAL, -1, 1, 0, math.nan,
-                   int(round(-20.0e7)), int(round(-45.8757e7)), 2.0)
+    replies = _int(
+        link,
+        M.MAV_CMD_DO_REPOSITION,
+        M.MAV_FRAME_GLOBAL,
+        -1,
+        1,
+        0,
+        math.nan,
+        int(round(-20.0e7)),
+        int(round(-45.8757e7)),
+        2.0,
+    )
     chunks = [m for m in replies if m.get_type() == "STATUSTEXT"]
-    assert len(chunks) > 1 and len({m.id for m in chunks}) == 1 and [m.chunk_seq for m in chunks] == list(range(len(chunks)))
+    assert (
+        len(chunks) > 1
+        and len({m.id for m in chunks}) == 1
+        and [m.chunk_seq for m in chunks] == list(range(len(chunks)))
+    )
     assert "farther than max_goto_m" in "".join(m.text for m in chunks)
 
 

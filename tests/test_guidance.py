@@ -4,10 +4,10 @@ import math
 
 import pytest
 
-from sil import scenario as scenario_mod
 from controllers import guidance as G
 from controllers.law import ZERO, Reference
 from controllers.moves import Move
+from sil import scenario as scenario_mod
 
 HOME = (0.0, 0.0, 2.0)
 DT = 1.0 / 90.0
@@ -41,7 +41,7 @@ def test_goto_then_hold_then_back_to_the_formation_continuously():
     g = G.Guidance(1, G.Settings(), HOME)
     f_ref = Reference((0.0, 0.0, 2.0))
     assert g.reference(0.0, HOME, ZERO, f_ref) is f_ref  # formation: the formation's own reference
-    assert g.apply(1.0, G.Goto((0.0, 10.0, 2.0))) .startswith("goto 10.0 m")
+    assert g.apply(1.0, G.Goto((0.0, 10.0, 2.0))).startswith("goto 10.0 m")
     assert g.mode == "goto" and [n.value for n in g.notices] == ["goto"]
     ref = _fly(g, 1.0, 20.0, f_ref)
     assert ref.r == (0.0, 10.0, 2.0)
@@ -54,11 +54,14 @@ def test_goto_then_hold_then_back_to_the_formation_continuously():
     assert [e["mode"] for e in g.events] == ["goto", "hold", "formation"]
 
 
-@pytest.mark.parametrize("target, why", [
-    ((0.0, 600.0, 2.0), "farther than max_goto_m = 500 m"),
-    ((math.nan, 0.0, 2.0), "not finite"),
-    ((0.0, 10.0, -1.0), "below the ground"),
-])
+@pytest.mark.parametrize(
+    "target, why",
+    [
+        ((0.0, 600.0, 2.0), "farther than max_goto_m = 500 m"),
+        ((math.nan, 0.0, 2.0), "not finite"),
+        ((0.0, 10.0, -1.0), "below the ground"),
+    ],
+)
 def test_a_goto_the_vehicle_must_not_fly_is_refused_with_the_reason(target, why):
     g = G.Guidance(1, G.Settings(), HOME)
     with pytest.raises(G.CommandRefused, match=why):
@@ -68,8 +71,11 @@ def test_a_goto_the_vehicle_must_not_fly_is_refused_with_the_reason(target, why)
 
 def test_a_mission_is_flown_item_by_item_then_holds():
     g = G.Guidance(1, G.Settings(cruise_m_s=4.0, accel_m_s2=2.0), HOME)
-    items = (G.MissionItem((5.0, 0.0, 2.0), hold_s=1.0), G.MissionItem((5.0, 5.0, 2.0)),
-             G.MissionItem((0.0, 5.0, 3.0), speed_m_s=1.0))
+    items = (
+        G.MissionItem((5.0, 0.0, 2.0), hold_s=1.0),
+        G.MissionItem((5.0, 5.0, 2.0)),
+        G.MissionItem((0.0, 5.0, 3.0), speed_m_s=1.0),
+    )
     with pytest.raises(G.CommandRefused, match="no mission"):
         g.apply(0.0, G.StartMission())
     g.apply(0.0, G.SetMission(items))
@@ -165,15 +171,18 @@ vehicle = 2
     assert scenario_mod.from_dict(d, "again").commands_for(1) == one
 
 
-@pytest.mark.parametrize("event, message", [
-    ('command = "fly"', "command must be one of goto"),
-    ('command = "goto"', "needs to_m"),
-    ('command = "goto"\nto_m = [0, 900, 2]', "farther than max_goto_m = 500 m"),
-    ('command = "hold"\nto_m = [0, 1, 2]', "takes no to_m"),
-    ('param = 3', "param must be a table"),
-    ('command = "hold"\nvehicle = 7', "for vehicle 7, but the fleet has 3"),
-    ('mission = [[0, 1]]', r"mission\[0\] must be \[x, y, z\]"),
-])
+@pytest.mark.parametrize(
+    "event, message",
+    [
+        ('command = "fly"', "command must be one of goto"),
+        ('command = "goto"', "needs to_m"),
+        ('command = "goto"\nto_m = [0, 900, 2]', "farther than max_goto_m = 500 m"),
+        ('command = "hold"\nto_m = [0, 1, 2]', "takes no to_m"),
+        ("param = 3", "param must be a table"),
+        ('command = "hold"\nvehicle = 7', "for vehicle 7, but the fleet has 3"),
+        ("mission = [[0, 1]]", r"mission\[0\] must be \[x, y, z\]"),
+    ],
+)
 def test_bad_scenario_commands_are_named_before_anything_flies(event, message):
     with pytest.raises(scenario_mod.ScenarioError, match=message):
         _scenario(f"[[events]]\nat_s = 1\n{event}\n")

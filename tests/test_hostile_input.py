@@ -11,16 +11,17 @@ import time
 from pathlib import Path
 
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from aircraft import model as aircraft_model
-from sil import launch, scenario as scenario_mod
-from bridge import netio, trajectory
-from bridge.tlog import _records
-from bridge import mavlink_io
-from nodes import signing
+from bridge import mavlink_io, netio, trajectory
 from bridge.mavlink_io import mavlink2
+from bridge.tlog import _records
+from nodes import signing
 from nodes.controller import ControllerNode
+from sil import launch
+from sil import scenario as scenario_mod
 from tests.conftest import children_of, node_pids, udp_ports_of
 
 X8_ROTORS = len(aircraft_model.load().rotors)  # the default airframe's rotor records
@@ -29,8 +30,13 @@ pytestmark = pytest.mark.flight
 
 
 def _launcher(out: Path, *args) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "bridge.launch", "--out", str(out), "--no-plots", "--seed", "5", *args],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    return subprocess.Popen(
+        [sys.executable, "-m", "bridge.launch", "--out", str(out), "--no-plots", "--seed", "5", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
 
 
 def _wait_rows(path: Path, rows: int, proc, timeout=60.0) -> None:
@@ -57,8 +63,12 @@ def _garbage(rng: random.Random) -> bytes:
     if kind == 0:
         return rng.randbytes(rng.randrange(0, 700))
     if kind == 1:  # DATA of a plausible shape: random records, some of them throttles
-        recs = b"".join(struct.pack("<i8f", rng.choice([1, 3, 16, 17, 20, 21, 25, 26, 99]),
-                                    *(rng.uniform(-1e3, 1e3) for _ in range(8))) for _ in range(rng.randrange(1, 6)))
+        recs = b"".join(
+            struct.pack(
+                "<i8f", rng.choice([1, 3, 16, 17, 20, 21, 25, 26, 99]), *(rng.uniform(-1e3, 1e3) for _ in range(8))
+            )
+            for _ in range(rng.randrange(1, 6))
+        )
         return b"DATA" + bytes([rng.randrange(256)]) + recs
     if kind == 2:
         return b"RREF\x00" + rng.randbytes(408)
@@ -134,9 +144,11 @@ def test_signed_links_reject_unsigned_forged_and_replayed_messages(tmp_path):
             replays = _leader_packets(tmp_path / "attacked" / "vehicle1.tlog")[:50]
             for port in (x for ps in ports for x in ps):
                 frame = random.randrange(10**5)
-                for pkt in (spoof.local_position_ned_encode(frame, 50.0, 50.0, -9.0, 0, 0, 0).pack(spoof),
-                            forger.local_position_ned_encode(frame, 50.0, 50.0, -9.0, 0, 0, 0).pack(forger),
-                            *replays[:3]):
+                for pkt in (
+                    spoof.local_position_ned_encode(frame, 50.0, 50.0, -9.0, 0, 0, 0).pack(spoof),
+                    forger.local_position_ned_encode(frame, 50.0, 50.0, -9.0, 0, 0, 0).pack(forger),
+                    *replays[:3],
+                ):
                     tx.sendto(pkt, ("127.0.0.1", port))
             time.sleep(0.005)
     finally:
@@ -181,8 +193,20 @@ def test_key_file_forms(tmp_path):
     assert len(signing.load_key(phrase)) == 32
     with pytest.raises(signing.SigningError, match="cannot read"):
         signing.load_key(tmp_path / "missing")
-    res = subprocess.run([sys.executable, "-m", "bridge.launch", "--sign-key", str(tmp_path / "missing"),
-                          "--out", str(tmp_path / "run")], capture_output=True, text=True, timeout=60)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "bridge.launch",
+            "--sign-key",
+            str(tmp_path / "missing"),
+            "--out",
+            str(tmp_path / "run"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert res.returncode == 2 and "--sign-key" in res.stderr and not (tmp_path / "run").exists()
 
 
@@ -223,10 +247,15 @@ def test_tlog_reader_stops_cleanly_on_any_bytes(tmp_path_factory, buf):
         assert isinstance(ts, int) and pkt[0] in (0xFD, 0xFE)
 
 
-@pytest.mark.parametrize("module,vehicle,name", [
-    ("nodes.simnode", 1, "sim 1"), ("nodes.simnode", 3, "sim 3"),
-    ("nodes.node", 1, "controller 1"), ("nodes.node", 2, "controller 2"),
-])
+@pytest.mark.parametrize(
+    "module,vehicle,name",
+    [
+        ("nodes.simnode", 1, "sim 1"),
+        ("nodes.simnode", 3, "sim 3"),
+        ("nodes.node", 1, "controller 1"),
+        ("nodes.node", 2, "controller 2"),
+    ],
+)
 def test_killing_any_node_stops_the_fleet_and_loses_nothing(module, vehicle, name, tmp_path):
     """The launcher notices the death and stops the rest of the fleet by itself (a 600 s
     flight ends at once, exit 1); how fast is the benchmark's to measure, not a test's."""
@@ -246,8 +275,12 @@ def test_killing_any_node_stops_the_fleet_and_loses_nothing(module, vehicle, nam
     assert min(rows.values()) > 100  # vehicles in lockstep may be a few frames apart when one dies
     logged = {v: len(trajectory.read_rows(out / f"vehicle{v}.rows", X8_ROTORS)) for v in (1, 2, 3)}
     assert rows == logged  # every complete row each node wrote is in the merged file
-    dump = subprocess.run([sys.executable, "-m", "pymavlink.tools.mavlogdump", "--types", "LOCAL_POSITION_NED",
-                           str(out / "flight.tlog")], capture_output=True, text=True, timeout=120)
+    dump = subprocess.run(
+        [sys.executable, "-m", "pymavlink.tools.mavlogdump", "--types", "LOCAL_POSITION_NED", str(out / "flight.tlog")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert dump.returncode == 0 and dump.stdout.count("LOCAL_POSITION_NED") > 100
 
 

@@ -31,8 +31,10 @@ def test_no_more_lanes_than_vehicles():
         p.close()
 
 
-@pytest.mark.parametrize("kw,what", [({"vehicles": 0}, "vehicle"), ({"vehicles": 2, "batch": 0}, "batch"),
-                                     ({"vehicles": 2, "cpus": []}, "CPU")])
+@pytest.mark.parametrize(
+    "kw,what",
+    [({"vehicles": 0}, "vehicle"), ({"vehicles": 2, "batch": 0}, "batch"), ({"vehicles": 2, "cpus": []}, "CPU")],
+)
 def test_inconsistent_plans_are_refused(kw, what):
     with pytest.raises(ValueError, match=what):
         lanes.Lanes(**kw)

@@ -15,10 +15,11 @@ import pytest
 
 from aircraft import model as aircraft_model
 from analysis import reference
-from sil import launch, scenario as scenario_mod
 from bridge import trajectory
 from controllers import registry
 from controllers.law import Airframe, LawInput, LawParamError, PositionLaw, Reference, VehicleState, check_params
+from sil import launch
+from sil import scenario as scenario_mod
 from tests.conftest import children_of
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -31,11 +32,18 @@ def _env(*paths):
 
 
 def _launch(tmp_path, *args, env=None, timeout=120):
-    return subprocess.run([sys.executable, "-m", "bridge.launch", "--out", str(tmp_path / "run"), "--no-plots", *args],
-                          capture_output=True, text=True, timeout=timeout, env=env, cwd=ROOT)
+    return subprocess.run(
+        [sys.executable, "-m", "bridge.launch", "--out", str(tmp_path / "run"), "--no-plots", *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=env,
+        cwd=ROOT,
+    )
 
 
 # --- the invariant: the paper's laws fly to the last digit as before the interface ---------
+
 
 @pytest.mark.flight
 @pytest.mark.parametrize("law", ["tracking", "paper", "integral"])
@@ -48,11 +56,13 @@ def test_the_paper_triangle_keeps_every_value(law, tmp_path):
 
 # --- the registry -----------------------------------------------------------------------
 
+
 def test_the_registry_is_the_one_list():
     assert registry.names()[:3] == ("paper", "tracking", "integral")
     assert [registry.builtin_index(n) for n in ("paper", "tracking", "integral", "x:Y")] == [0, 1, 2, -1]
-    helptext = subprocess.run([sys.executable, "-m", "bridge.launch", "--help"], capture_output=True, text=True,
-                              timeout=60, cwd=ROOT).stdout
+    helptext = subprocess.run(
+        [sys.executable, "-m", "bridge.launch", "--help"], capture_output=True, text=True, timeout=60, cwd=ROOT
+    ).stdout
     assert ", ".join(registry.names()) in " ".join(helptext.split())
     readme = " ".join((ROOT / "README.md").read_text().split())
     assert "--law " + "|".join(registry.names()) + "|module:Class" in readme
@@ -76,8 +86,15 @@ def test_register_law_in_process_and_build_with_params():
         registry.register_law("a:b", Half)
 
 
-@pytest.mark.parametrize("params,key", [({"band_m": -1.0}, "band_m"), ({"overshoot": 2.0}, "overshoot"),
-                                        ({"peak_time_s": "2"}, "peak_time_s"), ({"bandwidth": 1.0}, "bandwidth")])
+@pytest.mark.parametrize(
+    "params,key",
+    [
+        ({"band_m": -1.0}, "band_m"),
+        ({"overshoot": 2.0}, "overshoot"),
+        ({"peak_time_s": "2"}, "peak_time_s"),
+        ({"bandwidth": 1.0}, "bandwidth"),
+    ],
+)
 def test_bad_parameters_are_named(params, key):
     with pytest.raises(registry.LawError, match=rf"^\[law\] {key} "):
         registry.build("integral", params, X8)
@@ -101,13 +118,16 @@ def test_scenario_law_table_is_validated_and_written_back(tmp_path):
         scenario_mod.from_dict({"law": {"ki_ratio": 0.3}})
 
 
-@pytest.mark.parametrize("law,words", [
-    ("nosuch_module_xyz:Law", "no module 'nosuch_module_xyz'"),
-    ("json:NoSuchClass", "no class 'NoSuchClass' in the module 'json'"),
-    ("os:sep", "is not a law"),
-    ("json:JSONDecoder", "has no update(inp) method"),
-    ("nosuchname", "no law 'nosuchname': the laws are paper, tracking, integral"),
-])
+@pytest.mark.parametrize(
+    "law,words",
+    [
+        ("nosuch_module_xyz:Law", "no module 'nosuch_module_xyz'"),
+        ("json:NoSuchClass", "no class 'NoSuchClass' in the module 'json'"),
+        ("os:sep", "is not a law"),
+        ("json:JSONDecoder", "has no update(inp) method"),
+        ("nosuchname", "no law 'nosuchname': the laws are paper, tracking, integral"),
+    ],
+)
 def test_a_wrong_law_is_one_line_exit_2_and_nothing_starts(law, words, tmp_path):
     res = _launch(tmp_path, "--law", law)
     assert res.returncode == 2, res.stderr
@@ -124,6 +144,7 @@ def test_bad_parameters_in_a_scenario_are_one_line_exit_2(tmp_path):
 
 
 # --- a law from outside the repository ----------------------------------------------------
+
 
 def _readme_law() -> tuple[str, str, str]:
     """The README's tutorial: (file name, its code, the command that flies it)."""
@@ -152,8 +173,14 @@ def test_the_readme_law_flies_from_outside_the_repository(tmp_path):
     settle, steady = re.search(r"It settles in ([\d.]+) s to ([\d.]+) m", (ROOT / "README.md").read_text()).groups()
     assert m["settle_time_s"] == pytest.approx(float(settle), abs=0.05)
     assert m["steady_error_m"] == pytest.approx(float(steady), abs=0.0005)
-    ref = subprocess.run([sys.executable, "-m", "analysis.reference", "--law", spec, "--out", str(tmp_path / "ref")],
-                         capture_output=True, text=True, timeout=180, env=env, cwd=tmp_path)
+    ref = subprocess.run(
+        [sys.executable, "-m", "analysis.reference", "--law", spec, "--out", str(tmp_path / "ref")],
+        capture_output=True,
+        text=True,
+        timeout=180,
+        env=env,
+        cwd=tmp_path,
+    )
     assert ref.returncode == 0, ref.stderr
     rm = json.loads((tmp_path / "ref" / "metrics.json").read_text())
     assert rm["law"] == spec and rm["steady_error_m"] < 0.02 and rm["settle_time_s"] < 5.0
@@ -163,19 +190,22 @@ def test_the_readme_law_flies_from_outside_the_repository(tmp_path):
 def test_an_installed_package_declares_a_law_by_entry_point(tmp_path):
     pkg = tmp_path / "site"
     (pkg / "mylab_laws").mkdir(parents=True)
-    (pkg / "mylab_laws" / "__init__.py").write_text(textwrap.dedent("""
+    (pkg / "mylab_laws" / "__init__.py").write_text(
+        textwrap.dedent("""
         from controllers.position import TrackingLaw
 
         class Consensus(TrackingLaw):
             pass
-    """))
+    """)
+    )
     dist = pkg / "mylab_laws-0.1.dist-info"
     dist.mkdir()
     (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: mylab-laws\nVersion: 0.1\n")
     (dist / "entry_points.txt").write_text("[formation_sil.laws]\nconsensus = mylab_laws:Consensus\n")
     env = _env(pkg)
-    helptext = subprocess.run([sys.executable, "-m", "bridge.launch", "--help"], capture_output=True, text=True,
-                              timeout=60, env=env, cwd=ROOT).stdout
+    helptext = subprocess.run(
+        [sys.executable, "-m", "bridge.launch", "--help"], capture_output=True, text=True, timeout=60, env=env, cwd=ROOT
+    ).stdout
     assert "consensus" in helptext
     res = _launch(tmp_path, "--law", "consensus", "--duration", "3", env=env)
     assert res.returncode == 0, res.stdout + res.stderr
@@ -184,7 +214,7 @@ def test_an_installed_package_declares_a_law_by_entry_point(tmp_path):
 
 # --- a law that fails in flight ------------------------------------------------------------
 
-FAILING = '''
+FAILING = """
 import math
 from controllers.law import PositionLaw, ThrustCommand
 from controllers.position import TrackingLaw
@@ -200,12 +230,13 @@ class NotFinite(TrackingLaw):
         if inp.vehicle == 3 and inp.t >= 1.0:
             return ThrustCommand(math.nan, (0.0, 0.0, 1.0))
         return super().update(inp)
-'''
+"""
 
 
 @pytest.mark.flight
-@pytest.mark.parametrize("cls,vehicle,what", [("Raises", 2, "raised ZeroDivisionError: boom"),
-                                              ("NotFinite", 3, "which is not finite")])
+@pytest.mark.parametrize(
+    "cls,vehicle,what", [("Raises", 2, "raised ZeroDivisionError: boom"), ("NotFinite", 3, "which is not finite")]
+)
 def test_a_failing_law_stops_the_flight_cleanly_naming_law_and_vehicle(cls, vehicle, what, tmp_path, monkeypatch):
     (tmp_path / "failing_laws.py").write_text(FAILING)
     monkeypatch.syspath_prepend(str(tmp_path))
@@ -267,6 +298,7 @@ def test_the_reference_model_names_a_failing_law(tmp_path, monkeypatch, capsys):
 
 # --- what a law is given --------------------------------------------------------------------
 
+
 def test_a_law_hears_the_leader_and_gets_its_reference(monkeypatch):
     seen = []
 
@@ -294,8 +326,8 @@ def test_a_law_hears_the_leader_and_gets_its_reference(monkeypatch):
 
 
 def test_acceleration_laws_are_saturated_by_the_airframe_limits():
-    from controllers.law import Acceleration
     from controllers.cascade import VehicleController
+    from controllers.law import Acceleration
 
     class Wild(PositionLaw):
         def update(self, inp):
@@ -303,7 +335,9 @@ def test_acceleration_laws_are_saturated_by_the_airframe_limits():
 
     c = VehicleController(aircraft_model.load(), Wild({}, X8))
     level = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
-    out = c.step(VehicleState(0.0, (0.0, 0.0, 2.0), (0.0, 0.0, 0.0), level, (0.0, 0.0, 0.0)), Reference((0.0, 0.0, 2.0)))
+    out = c.step(
+        VehicleState(0.0, (0.0, 0.0, 2.0), (0.0, 0.0, 0.0), level, (0.0, 0.0, 0.0)), Reference((0.0, 0.0, 2.0))
+    )
     assert out.f == X8.limits.f_max_n
     assert np.degrees(np.arccos(out.v_des[2])) == pytest.approx(30.0)
 
@@ -314,16 +348,16 @@ def test_the_stall_watch_reports_a_period_that_runs_long_and_its_end():
     from nodes.stall import StallWatch
 
     law = registry.build("tracking", {}, Airframe.from_model(aircraft_model.load()))
-    node = SimpleNamespace(i=2, busy_since=10.0, busy_t=2.0,
-                           step=SimpleNamespace(law_name="tracking", cascade=SimpleNamespace(law=law)))
+    node = SimpleNamespace(
+        i=2, busy_since=10.0, busy_t=2.0, step=SimpleNamespace(law_name="tracking", cascade=SimpleNamespace(law=law))
+    )
     lines = []
     watch = StallWatch([node], emit=lines.append, report_after_s=2.0)
     watch.check(now=11.0)
     assert lines == []  # 1 s is not a stall
     watch.check(now=12.5)
     watch.check(now=13.0)  # reported once
-    assert [json.loads(x[6:]) for x in lines] == [{"vehicle": 2, "what": "per-vehicle step", "t_s": 2.0,
-                                                   "for_s": 2.5}]
+    assert [json.loads(x[6:]) for x in lines] == [{"vehicle": 2, "what": "per-vehicle step", "t_s": 2.0, "for_s": 2.5}]
     node.busy_since = None
     watch.check(now=14.0)
     assert lines[-1] == 'UNSTALL {"vehicle": 2}'

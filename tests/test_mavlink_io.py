@@ -1,6 +1,7 @@
 """The leader link's hot decoder against pymavlink's own parser."""
 
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from bridge import mavlink_io
 
@@ -22,17 +23,24 @@ def test_fast_local_position_refuses_a_damaged_datagram():
 
 
 @settings(max_examples=100, deadline=None)
-@given(st.integers(0, 2**32 - 1), st.lists(st.floats(-1e3, 1e3), min_size=6, max_size=6),
-       st.lists(st.integers(-2**31, 2**31 - 1), min_size=4, max_size=4), st.lists(st.integers(-2**15, 2**15 - 1),
-       min_size=3, max_size=3), st.integers(0, 35999), st.integers(1, 255), st.integers(0, 255))
+@given(
+    st.integers(0, 2**32 - 1),
+    st.lists(st.floats(-1e3, 1e3), min_size=6, max_size=6),
+    st.lists(st.integers(-(2**31), 2**31 - 1), min_size=4, max_size=4),
+    st.lists(st.integers(-(2**15), 2**15 - 1), min_size=3, max_size=3),
+    st.integers(0, 35999),
+    st.integers(1, 255),
+    st.integers(0, 255),
+)
 def test_fast_packer_gives_pymavlinks_bytes(ms, f, i32, i16, hdg, sysid, seq):
     """Trailing-zero truncation, header, CRC and sequence number as pymavlink makes them."""
     fast, slow = mavlink_io.encoder(sysid), mavlink_io.encoder(sysid)
     for wire, encode, fields in (
-            (mavlink_io._LPN_WIRE, slow.local_position_ned_encode, (ms, *f)),
-            (mavlink_io._ATTITUDE_WIRE, slow.attitude_encode, (ms, *f)),
-            (mavlink_io._GPI_WIRE, slow.global_position_int_encode, (ms, *i32, *i16, hdg)),
-            (mavlink_io._LPN_WIRE, slow.local_position_ned_encode, (0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))):
+        (mavlink_io._LPN_WIRE, slow.local_position_ned_encode, (ms, *f)),
+        (mavlink_io._ATTITUDE_WIRE, slow.attitude_encode, (ms, *f)),
+        (mavlink_io._GPI_WIRE, slow.global_position_int_encode, (ms, *i32, *i16, hdg)),
+        (mavlink_io._LPN_WIRE, slow.local_position_ned_encode, (0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)),
+    ):
         fast.seq = slow.seq = seq
         assert mavlink_io._pack_fast(fast, wire, *fields) == mavlink_io.pack(slow, encode(*fields))
         assert fast.seq == slow.seq == (seq + 1) % 256

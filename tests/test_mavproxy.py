@@ -68,11 +68,33 @@ def test_mavproxy_switches_modes_loads_waypoints_and_sets_a_parameter(spawn, tmp
     port = free_udp_port()
     (tmp_path / "square.txt").write_text(WAYPOINTS)
     run = tmp_path / "run"
-    fleet = spawn("-m", "bridge.launch", "--realtime", "--duration", "120", "--no-plots", "--api-port-base", "0",
-                  "--gcs", f"udpout:127.0.0.1:{port}", "--out", str(run), stdout=subprocess.DEVNULL,
-                  stderr=subprocess.DEVNULL)
-    mp = spawn("-m", "MAVProxy.mavproxy", f"--master=udpin:127.0.0.1:{port}", "--no-state", "--target-system", "1",
-               cwd=tmp_path, stdin=subprocess.PIPE, stderr=subprocess.STDOUT)
+    fleet = spawn(
+        "-m",
+        "bridge.launch",
+        "--realtime",
+        "--duration",
+        "120",
+        "--no-plots",
+        "--api-port-base",
+        "0",
+        "--gcs",
+        f"udpout:127.0.0.1:{port}",
+        "--out",
+        str(run),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    mp = spawn(
+        "-m",
+        "MAVProxy.mavproxy",
+        f"--master=udpin:127.0.0.1:{port}",
+        "--no-state",
+        "--target-system",
+        "1",
+        cwd=tmp_path,
+        stdin=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+    )
     out = Lines(mp.stdout)
 
     def cmd(line):

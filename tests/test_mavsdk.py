@@ -12,7 +12,6 @@ import subprocess
 import sys
 
 import pytest
-
 from mavsdk.plugins.telemetry import FlightMode  # the test extra's mavsdk >= 4
 
 from examples import steer_with_mavsdk
@@ -34,9 +33,26 @@ def test_mavsdk_reads_steers_holds_and_flies_a_mission(tmp_path):
     scenario = tmp_path / "steer.toml"
     scenario.write_text(SCENARIO)
     run = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "bridge.launch", "--realtime", "--scenario", str(scenario),
-                             "--no-plots", "--gcs", "none", "--api-port-base", str(base), "--out", str(run)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "bridge.launch",
+            "--realtime",
+            "--scenario",
+            str(scenario),
+            "--no-plots",
+            "--gcs",
+            "none",
+            "--api-port-base",
+            str(base),
+            "--out",
+            str(run),
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     try:
         seen = steer_with_mavsdk.run(base)
     finally:
@@ -44,7 +60,9 @@ def test_mavsdk_reads_steers_holds_and_flies_a_mission(tmp_path):
         proc.wait(60)
     assert seen["system_id"] == 1  # vehicle 1's API port: vehicle 1 alone
     start = seen["start"]
-    assert start.latitude_deg == pytest.approx(-23.2102, abs=1e-3) and start.absolute_altitude_m == pytest.approx(2.0, abs=0.2)
+    assert start.latitude_deg == pytest.approx(-23.2102, abs=1e-3) and start.absolute_altitude_m == pytest.approx(
+        2.0, abs=0.2
+    )
     assert seen["yaw_deg"] == pytest.approx(90.0, abs=5.0)  # east, along its path
     assert seen["first_mode"] == FlightMode.FOLLOW_ME and seen["goto_mode"] == FlightMode.POSCTL
     assert seen["goto_error_m"] < 0.2

@@ -11,12 +11,12 @@ import pytest
 
 from aircraft import model as aircraft_model
 from analysis import reference
-from sil import launch
-from sil import scenario as scenario_mod
-from nodes.fdm import Multirotor
+from bridge.mavlink_io import parser
 from bridge.tlog import _records
 from controllers.allocation import AllocationError, Mixer, gamma_matrix
-from bridge.mavlink_io import parser
+from nodes.fdm import Multirotor
+from sil import launch
+from sil import scenario as scenario_mod
 
 X8 = aircraft_model.load("gyro200_x8")
 IRIS = aircraft_model.load("iris")
@@ -69,8 +69,12 @@ def test_the_watch_names_the_failed_rotor_in_the_model_and_nothing_before(rotor)
 def test_no_rotor_is_judged_failed_in_healthy_flights_with_wind_and_drag(name, airframe):
     # the start's climb and turn-in, and the figure eight's turns (every scenario and both
     # airframes were checked by hand, with and without drag: no detection)
-    sc = scenario_mod.with_overrides(scenario_mod.load(scenario_mod.SCENARIO_DIR / f"{name}.toml"),
-                                     vehicle=airframe, wind_speed_m_s=4.0, duration_s=12.0)
+    sc = scenario_mod.with_overrides(
+        scenario_mod.load(scenario_mod.SCENARIO_DIR / f"{name}.toml"),
+        vehicle=airframe,
+        wind_speed_m_s=4.0,
+        duration_s=12.0,
+    )
     m = reference.fly(sc, drag=True)
     assert [e for e in m["vehicle_events"] if e["event"].startswith("motor")] == []
 
@@ -83,11 +87,13 @@ def test_scenario_and_option_errors_name_what_was_wrong():
 
     sc = events({"at_s": 8.0, "motor_failure": {"vehicle": 2, "rotor": 3}})
     assert sc.motor_failures_for(2) == ((8.0, 3),) and sc.motor_failures_for(1) == ()
-    for ev, words in (({"at_s": 8, "motor_failure": {"vehicle": 2}}, "needs vehicle and rotor"),
-                      ({"at_s": 8, "motor_failure": {"vehicle": 2, "rotor": 3, "why": 1}}, "why"),
-                      ({"at_s": 8, "motor_failure": {"vehicle": 4, "rotor": 3}}, "the fleet has 3"),
-                      ({"at_s": 8, "motor_failure": {"vehicle": 2, "rotor": 9}}, "rotors 1 to 8"),
-                      ({"at_s": 8, "motor_failure": {"vehicle": 0, "rotor": 3}}, "vehicle")):
+    for ev, words in (
+        ({"at_s": 8, "motor_failure": {"vehicle": 2}}, "needs vehicle and rotor"),
+        ({"at_s": 8, "motor_failure": {"vehicle": 2, "rotor": 3, "why": 1}}, "why"),
+        ({"at_s": 8, "motor_failure": {"vehicle": 4, "rotor": 3}}, "the fleet has 3"),
+        ({"at_s": 8, "motor_failure": {"vehicle": 2, "rotor": 9}}, "rotors 1 to 8"),
+        ({"at_s": 8, "motor_failure": {"vehicle": 0, "rotor": 3}}, "vehicle"),
+    ):
         with pytest.raises(scenario_mod.ScenarioError, match=words):
             events(ev)
     assert scenario_mod.motor_failure_option("2:3@8.5") == (2, 3, 8.5)
@@ -100,15 +106,20 @@ def test_scenario_and_option_errors_name_what_was_wrong():
 
 def _launch(tmp_path, *args):
     out = tmp_path / "run"
-    res = subprocess.run([sys.executable, "-m", "bridge.launch", "--duration", "14", "--no-plots", "--check",
-                          "--out", str(out), *args], capture_output=True, text=True, timeout=240)
+    res = subprocess.run(
+        [sys.executable, "-m", "bridge.launch", "--duration", "14", "--no-plots", "--check", "--out", str(out), *args],
+        capture_output=True,
+        text=True,
+        timeout=240,
+    )
     return res, out, json.loads((out / "metrics.json").read_text())
 
 
 def _texts(tlog):
     p = parser()
-    return [msg.text for _, pkt in _records(tlog) for msg in (p.parse_buffer(pkt) or [])
-            if msg.get_type() == "STATUSTEXT"]
+    return [
+        msg.text for _, pkt in _records(tlog) for msg in (p.parse_buffer(pkt) or []) if msg.get_type() == "STATUSTEXT"
+    ]
 
 
 @pytest.mark.flight

@@ -12,7 +12,8 @@ import sys
 
 import pytest
 
-from sil import fleetfile, launch, scenario as scenario_mod
+from sil import fleetfile, launch
+from sil import scenario as scenario_mod
 from tests.conftest import children_of, stop_sessions
 
 pytestmark = pytest.mark.flight
@@ -54,8 +55,9 @@ def hosts():
 
 def test_formation_across_three_hosts(hosts, tmp_path):
     fleet = tmp_path / "fleet.toml"
-    fleet.write_text("".join(f'[[host]]\naddress = "{h.address}"\ncommand = {list(h.command)!r}\n'.replace("'", '"')
-                             for h in hosts))
+    fleet.write_text(
+        "".join(f'[[host]]\naddress = "{h.address}"\ncommand = {list(h.command)!r}\n'.replace("'", '"') for h in hosts)
+    )
     res = launch.run(fleet_file=fleet, out=tmp_path / "run", plots=False)
     assert res.returncode == 0, res.error
     m = res.metrics
@@ -87,16 +89,61 @@ def test_a_sweep_on_a_scheduler_and_a_worker_in_two_other_hosts(hosts, tmp_path)
     spec.write_text('scenario = "paper_triangle"\nrepeats = 2\n[grid]\nduration_s = [3.0]\n')
     procs = []
     try:
-        procs.append(subprocess.Popen([*sched_host.command, sys.executable, "-m", "distributed.cli.dask_scheduler",
-                                       "--host", sched_host.address, "--port", "8786", "--no-dashboard"],
-                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True))
-        procs.append(subprocess.Popen([*worker_host.command, sys.executable, "-m", "distributed.cli.dask_worker",
-                                       address, "--host", worker_host.address, "--nthreads", "1", "--no-dashboard",
-                                       "--name", "worker-on-host-2"],
-                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True))
-        res = subprocess.run([*sched_host.command, sys.executable, "-m", "analysis.sweep", str(spec), "--out",
-                              str(tmp_path / "out"), "--scheduler", address], capture_output=True, text=True,
-                             timeout=300)
+        procs.append(
+            subprocess.Popen(
+                [
+                    *sched_host.command,
+                    sys.executable,
+                    "-m",
+                    "distributed.cli.dask_scheduler",
+                    "--host",
+                    sched_host.address,
+                    "--port",
+                    "8786",
+                    "--no-dashboard",
+                ],
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+                start_new_session=True,
+            )
+        )
+        procs.append(
+            subprocess.Popen(
+                [
+                    *worker_host.command,
+                    sys.executable,
+                    "-m",
+                    "distributed.cli.dask_worker",
+                    address,
+                    "--host",
+                    worker_host.address,
+                    "--nthreads",
+                    "1",
+                    "--no-dashboard",
+                    "--name",
+                    "worker-on-host-2",
+                ],
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+                start_new_session=True,
+            )
+        )
+        res = subprocess.run(
+            [
+                *sched_host.command,
+                sys.executable,
+                "-m",
+                "analysis.sweep",
+                str(spec),
+                "--out",
+                str(tmp_path / "out"),
+                "--scheduler",
+                address,
+            ],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
         assert res.returncode == 0, res.stdout + res.stderr
     finally:
         stop_sessions(procs)

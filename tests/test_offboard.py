@@ -24,17 +24,35 @@ POSITION_ONLY = 0b0000_1101_1111_1000  # type_mask: use x, y, z and yaw; ignore 
 def test_offboard_setpoints_fly_a_follower_out_and_it_holds_when_they_stop(tmp_path):
     base = free_udp_port()  # vehicle 2's API port; the fleet's base is one below
     run = tmp_path / "run"
-    fleet = subprocess.Popen([sys.executable, "-m", "bridge.launch", "--realtime", "--duration", "120", "--no-plots",
-                              "--gcs", "none", "--api-port-base", str(base - 1), "--out", str(run)],
-                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    fleet = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "bridge.launch",
+            "--realtime",
+            "--duration",
+            "120",
+            "--no-plots",
+            "--gcs",
+            "none",
+            "--api-port-base",
+            str(base - 1),
+            "--out",
+            str(run),
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{base}", source_system=255, source_component=190)
     try:
         hb = conn.wait_heartbeat(timeout=60)
         assert hb is not None and conn.target_system == 2  # vehicle 2's port: base - 1 + 2 - 1
 
         def set_mode(main, sub=0):
-            conn.mav.command_long_send(2, 1, M.MAV_CMD_DO_SET_MODE, 0, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, main, sub,
-                                       0, 0, 0, 0)
+            conn.mav.command_long_send(
+                2, 1, M.MAV_CMD_DO_SET_MODE, 0, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, main, sub, 0, 0, 0, 0
+            )
             return until_message(conn, lambda m: m.get_type() == "COMMAND_ACK" and m.command == M.MAV_CMD_DO_SET_MODE)
 
         assert set_mode(6).result == M.MAV_RESULT_DENIED  # no setpoint yet: refused, as PX4 does
@@ -42,8 +60,9 @@ def test_offboard_setpoints_fly_a_follower_out_and_it_holds_when_they_stop(tmp_p
         target = (here.x + 3.0, here.y, -3.0)  # 3 m north of it, 3 m up (NED)
 
         def setpoint():
-            conn.mav.set_position_target_local_ned_send(0, 2, 1, M.MAV_FRAME_LOCAL_NED, POSITION_ONLY, *target,
-                                                        0, 0, 0, 0, 0, 0, math.radians(90), 0)
+            conn.mav.set_position_target_local_ned_send(
+                0, 2, 1, M.MAV_FRAME_LOCAL_NED, POSITION_ONLY, *target, 0, 0, 0, 0, 0, 0, math.radians(90), 0
+            )
 
         for _ in range(5):
             setpoint()

@@ -13,7 +13,8 @@ import sys
 import pytest
 from pymavlink import mavutil
 
-from sil import fleet_start, launch, runfolder, scenario as scenario_mod
+from sil import fleet_start, launch, runfolder
+from sil import scenario as scenario_mod
 from tests.conftest import free_udp_port, summary_of, until_message
 
 M = mavutil.mavlink
@@ -38,9 +39,28 @@ def test_large_realtime_fleets_fly_in_packs_unless_told_otherwise():
 @pytest.mark.flight
 def test_the_command_line_packs_a_large_realtime_fleet_and_says_so(tmp_path):
     n = launch.AUTO_PACK_ABOVE + 1
-    r = subprocess.run([sys.executable, "-m", "bridge.launch", "--vehicles", str(n), "--realtime", "--duration", "0.5",
-                        "--gcs", "none", "--api-port-base", "0", "--no-plots", "--out", str(tmp_path / "run")],
-                       capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "bridge.launch",
+            "--vehicles",
+            str(n),
+            "--realtime",
+            "--duration",
+            "0.5",
+            "--gcs",
+            "none",
+            "--api-port-base",
+            "0",
+            "--no-plots",
+            "--out",
+            str(tmp_path / "run"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr
     assert f"note: {n} vehicles in realtime fly in packs of {launch.AUTO_PACK}" in r.stderr
     m = json.loads((tmp_path / "run" / "metrics.json").read_text())
@@ -50,8 +70,17 @@ def test_the_command_line_packs_a_large_realtime_fleet_and_says_so(tmp_path):
 
 def test_the_summary_says_a_fleet_flew_in_packs_and_what_else_to_try():
     sim = {"ticks": 900, "missed_deadlines": 20, "tick_lateness_ms": {"p50": 0.1, "p99": 44.0, "max": 300.0}}
-    m = {"flown_s": 10.0, "duration_s": 10.0, "settle_time_s": None, "realtime_factor": 0.9, "vehicles": 100,
-         "mode": "realtime", "steady_error_m": 1.0, "realtime": runfolder.realtime_health([sim]), "pack": 10}
+    m = {
+        "flown_s": 10.0,
+        "duration_s": 10.0,
+        "settle_time_s": None,
+        "realtime_factor": 0.9,
+        "vehicles": 100,
+        "mode": "realtime",
+        "steady_error_m": 1.0,
+        "realtime": runfolder.realtime_health([sim]),
+        "pack": 10,
+    }
     text = summary_of(m)
     assert "100 vehicles, law tracking, realtime in packs of 10, flew 10.00" in text
     assert "WARNING: this host could not hold 90 Hz for 100 vehicles" in text and "Try lockstep" in text
@@ -62,8 +91,16 @@ def test_the_summary_says_a_fleet_flew_in_packs_and_what_else_to_try():
 
 
 def test_the_summary_of_a_large_fleet_lists_the_leader_and_the_followers_furthest_from_their_slots():
-    per = [{"vehicle": i, "final_slot_error_m": 0.001 * (i % 17), "max_tilt_deg": 5.0, "thrust_min_n": 20.0,
-            "thrust_max_n": 24.0} for i in range(1, 101)]
+    per = [
+        {
+            "vehicle": i,
+            "final_slot_error_m": 0.001 * (i % 17),
+            "max_tilt_deg": 5.0,
+            "thrust_min_n": 20.0,
+            "thrust_max_n": 24.0,
+        }
+        for i in range(1, 101)
+    ]
 
     def table(text):
         lines = text.splitlines()
@@ -85,15 +122,19 @@ def test_bad_packs_are_refused_before_anything_starts(tmp_path):
     mesh.write_text('name = "mesh"\nvehicles = 3\nduration_s = 1.0\n[topology]\nkind = "mesh"\n')
     with pytest.raises(scenario_mod.ScenarioError, match="a mesh hears both ways"):
         launch.run(scenario=mesh, pack=2, out=tmp_path / "b", plots=False)
-    r = subprocess.run([sys.executable, "-m", "bridge.launch", "--pack", "-3", "--out", str(tmp_path / "c")],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "bridge.launch", "--pack", "-3", "--out", str(tmp_path / "c")],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2 and "--pack must be a number of vehicles per process" in r.stderr
     assert not (tmp_path / "a").exists() and not (tmp_path / "c").exists()
 
 
 @pytest.mark.flight
-@pytest.mark.parametrize("scenario, vehicles, pack", [(None, 3, 2), (CHAIN, 6, 4)],
-                         ids=["star-3-in-packs-of-2", "chain-6-in-packs-of-4"])
+@pytest.mark.parametrize(
+    "scenario, vehicles, pack", [(None, 3, 2), (CHAIN, 6, 4)], ids=["star-3-in-packs-of-2", "chain-6-in-packs-of-4"]
+)
 def test_a_lockstep_pack_flies_the_same_flight_to_the_last_bit(tmp_path, scenario, vehicles, pack):
     # 2 s is three batches: the leader's pack waits on the others' batch reports, and in the
     # chain vehicle 5 (second pack) hears vehicle 4 (first pack)
@@ -107,7 +148,9 @@ def test_a_lockstep_pack_flies_the_same_flight_to_the_last_bit(tmp_path, scenari
     rep = json.loads((tmp_path / "packed" / f"vehicle{vehicles}.json").read_text())
     assert rep["pack"]["vehicles"] == list(range(pack + 1, vehicles + 1)) and rep["frames"] == 181
     assert sorted(p.name for p in (tmp_path / "packed").glob("pack*.log")) == [
-        f"pack1-{pack}.log", f"pack{pack + 1}-{vehicles}.log"]
+        f"pack1-{pack}.log",
+        f"pack{pack + 1}-{vehicles}.log",
+    ]
 
 
 @pytest.mark.flight
@@ -115,8 +158,10 @@ def test_a_lockstep_pack_meets_link_faults_as_the_process_pairs_do(tmp_path):
     # a lost throttle frame or state is asked for again: in a pack the sim that must answer
     # runs in the same loop, so it is served at once instead of waited for
     faulty = tmp_path / "faulty.toml"
-    faulty.write_text('name = "faulty"\nduration_s = 2.0\n[links.sim]\nloss = 0.05\nduplicate = 0.05\n'
-                      '[links.leader]\nloss = 0.1\ndelay_ms = 30.0\nduplicate = 0.05\n')
+    faulty.write_text(
+        'name = "faulty"\nduration_s = 2.0\n[links.sim]\nloss = 0.05\nduplicate = 0.05\n'
+        "[links.leader]\nloss = 0.1\ndelay_ms = 30.0\nduplicate = 0.05\n"
+    )
     alone = launch.run(scenario=faulty, out=tmp_path / "alone", plots=False)
     packed = launch.run(scenario=faulty, out=tmp_path / "packed", pack=2, plots=False)
     assert alone.returncode == 0 and packed.returncode == 0, (alone.error, packed.error)
@@ -124,13 +169,16 @@ def test_a_lockstep_pack_meets_link_faults_as_the_process_pairs_do(tmp_path):
     for i in (1, 2, 3):
         a, p = (json.loads((tmp_path / run / f"vehicle{i}.json").read_text())["links"] for run in ("alone", "packed"))
         assert p["sim"]["retries"] == a["sim"]["retries"] > 0
-        assert {j: v["delivered"] for j, v in p["vehicle_in"].items()} == {j: v["delivered"] for j, v in a["vehicle_in"].items()}
+        assert {j: v["delivered"] for j, v in p["vehicle_in"].items()} == {
+            j: v["delivered"] for j, v in a["vehicle_in"].items()
+        }
 
 
 @pytest.mark.flight
 def test_a_realtime_pack_counts_every_vehicles_ticks(tmp_path):
-    res = launch.run(realtime=True, duration_s=2.0, pack=2, gcs="none", api_port_base=0, out=tmp_path / "run",
-                     plots=False)
+    res = launch.run(
+        realtime=True, duration_s=2.0, pack=2, gcs="none", api_port_base=0, out=tmp_path / "run", plots=False
+    )
     assert res.returncode == 0, res.error
     rt = res.metrics["realtime"]
     assert rt["ticks"] == 3 * 180 and set(rt) >= {"missed_pct", "p99_lateness_ms", "max_lateness_ms", "ok"}
@@ -145,8 +193,17 @@ def test_a_realtime_pack_counts_every_vehicles_ticks(tmp_path):
 @pytest.mark.flight
 def test_on_overrun_stop_ends_a_packed_flight_and_names_the_vehicle(tmp_path):
     # 20 ms of extra work per vehicle and 11.1 ms tick: no host keeps 90 Hz
-    res = launch.run(realtime=True, duration_s=60.0, pack=3, gcs="none", api_port_base=0, out=tmp_path / "run",
-                     plots=False, tick_load_ms=20.0, on_overrun="stop")
+    res = launch.run(
+        realtime=True,
+        duration_s=60.0,
+        pack=3,
+        gcs="none",
+        api_port_base=0,
+        out=tmp_path / "run",
+        plots=False,
+        tick_load_ms=20.0,
+        on_overrun="stop",
+    )
     assert res.returncode == 1 and "(--on-overrun stop): this host cannot hold 90 Hz for 3 vehicles" in res.error
     first = res.metrics["realtime"]["sustained_overrun"]
     assert first["vehicle"] in (1, 2, 3) and first["window_missed_pct"] > 10
@@ -160,15 +217,35 @@ def test_on_overrun_stop_ends_a_packed_flight_and_names_the_vehicle(tmp_path):
 def test_pymavlink_steers_a_packed_vehicle_on_its_own_port(tmp_path):
     base = free_udp_port()  # vehicle 3's API port; the fleet's base is two below
     run = tmp_path / "run"
-    fleet = subprocess.Popen([sys.executable, "-m", "bridge.launch", "--realtime", "--pack", "2", "--duration", "120",
-                              "--no-plots", "--gcs", "none", "--api-port-base", str(base - 2), "--out", str(run)],
-                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    fleet = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "bridge.launch",
+            "--realtime",
+            "--pack",
+            "2",
+            "--duration",
+            "120",
+            "--no-plots",
+            "--gcs",
+            "none",
+            "--api-port-base",
+            str(base - 2),
+            "--out",
+            str(run),
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{base}", source_system=255, source_component=190)
     try:
         hb = conn.wait_heartbeat(timeout=60)
         assert hb is not None and conn.target_system == 3 and hb.get_srcComponent() == 1
-        conn.mav.command_long_send(3, 1, M.MAV_CMD_DO_SET_MODE, 0, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 4, 3,
-                                   0, 0, 0, 0)
+        conn.mav.command_long_send(
+            3, 1, M.MAV_CMD_DO_SET_MODE, 0, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 4, 3, 0, 0, 0, 0
+        )
         ack = until_message(conn, lambda m: m.get_type() == "COMMAND_ACK" and m.command == M.MAV_CMD_DO_SET_MODE)
         assert ack.result == M.MAV_RESULT_ACCEPTED
         hb = until_message(conn, lambda m: m.get_type() == "HEARTBEAT" and m.get_srcSystem() == 3)
@@ -176,7 +253,9 @@ def test_pymavlink_steers_a_packed_vehicle_on_its_own_port(tmp_path):
         t0 = until_message(conn, lambda m: m.get_type() == "LOCAL_POSITION_NED").time_boot_ms
         # once it has stopped (4 s of simulated time), it stays put: 2 s later it is where it was
         here = until_message(conn, lambda m: m.get_type() == "LOCAL_POSITION_NED" and m.time_boot_ms > t0 + 4000)
-        later = until_message(conn, lambda m: m.get_type() == "LOCAL_POSITION_NED" and m.time_boot_ms > here.time_boot_ms + 2000)
+        later = until_message(
+            conn, lambda m: m.get_type() == "LOCAL_POSITION_NED" and m.time_boot_ms > here.time_boot_ms + 2000
+        )
         assert math.dist((here.x, here.y, here.z), (later.x, later.y, later.z)) < 0.1
     finally:
         conn.close()

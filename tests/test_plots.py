@@ -16,8 +16,17 @@ def _trajectory(vehicles: int, frames: int = 30) -> dict:
     v = np.tile(np.arange(1, vehicles + 1, dtype=float), frames)
     err = np.where(v == 1, 0.0, 0.01 * (v % 7)) * (1.0 + t)
     x, y, z = t * 1.0, v - 1.0, np.full_like(t, 2.0)
-    return {"t_s": t, "vehicle": v, "x_east_m": x, "y_north_m": y, "z_up_m": z, "xd_east_m": x, "yd_north_m": y,
-            "zd_up_m": z, "slot_error_m": err}
+    return {
+        "t_s": t,
+        "vehicle": v,
+        "x_east_m": x,
+        "y_north_m": y,
+        "z_up_m": z,
+        "xd_east_m": x,
+        "yd_north_m": y,
+        "zd_up_m": z,
+        "slot_error_m": err,
+    }
 
 
 def test_a_small_fleet_shows_every_vehicle():
@@ -50,11 +59,13 @@ def test_a_finished_run_folder_is_redrawn_from_the_command_line(tmp_path):
 
     res = launch.run(duration_s=2.0, out=tmp_path / "run", plots=False, tlog=False)
     assert res.returncode == 0 and not list((tmp_path / "run").glob("*.png"))
-    done = subprocess.run([sys.executable, "-m", "analysis.plots", str(tmp_path / "run")], capture_output=True,
-                          text=True, timeout=300)
+    done = subprocess.run(
+        [sys.executable, "-m", "analysis.plots", str(tmp_path / "run")], capture_output=True, text=True, timeout=300
+    )
     assert done.returncode == 0, done.stderr
     for name in ("time_response.png", "xy.png", "formation_error.png"):
         assert (tmp_path / "run" / name).stat().st_size > 1000 and name in done.stdout
-    bad = subprocess.run([sys.executable, "-m", "analysis.plots", str(tmp_path)], capture_output=True, text=True,
-                         timeout=300)
+    bad = subprocess.run(
+        [sys.executable, "-m", "analysis.plots", str(tmp_path)], capture_output=True, text=True, timeout=300
+    )
     assert bad.returncode == 2 and "is not a run folder: it has no trajectory.csv" in bad.stderr

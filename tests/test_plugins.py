@@ -13,10 +13,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sil import scenario as scenario_mod
 from bridge import trajectory
 from controllers import paths, shapes
 from controllers.paths import PathPoint
+from sil import scenario as scenario_mod
 
 ROOT = Path(__file__).resolve().parent.parent
 GUIDE = ROOT / "docs" / "scenarios.md"
@@ -41,9 +41,14 @@ def _fly_guide(tmp_path, title: str):
     (tmp_path / toml_name).write_text(toml)
     assert f"--scenario {toml_name}" in command
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(lab), os.environ.get("PYTHONPATH", "")]))
-    res = subprocess.run([sys.executable, "-m", "bridge.launch", "--scenario", toml_name, "--out", "run",
-                          "--no-plots", "--check"], capture_output=True, text=True, timeout=240, env=env,
-                         cwd=tmp_path)
+    res = subprocess.run(
+        [sys.executable, "-m", "bridge.launch", "--scenario", toml_name, "--out", "run", "--no-plots", "--check"],
+        capture_output=True,
+        text=True,
+        timeout=240,
+        env=env,
+        cwd=tmp_path,
+    )
     assert res.returncode == 0, res.stdout + res.stderr
     run = tmp_path / "run"
     return run, json.loads((run / "metrics.json").read_text()), trajectory.read(run / "trajectory.csv")
@@ -82,6 +87,7 @@ def test_the_guides_own_shape_flies_from_outside_the_repository(tmp_path):
 
 # --- found and checked the way laws are ---------------------------------------------------------
 
+
 class Still:
     """A path at rest where the leader starts, 2 m up."""
 
@@ -97,9 +103,12 @@ class Spin(Still):
 
     def sample(self, t):
         w = 6.0
-        return PathPoint((0.5 * math.cos(w * t), 0.5 * math.sin(w * t), 2.0),
-                         (-3.0 * math.sin(w * t), 3.0 * math.cos(w * t), 0.0),
-                         (-18.0 * math.cos(w * t), -18.0 * math.sin(w * t), 0.0), 0.0)
+        return PathPoint(
+            (0.5 * math.cos(w * t), 0.5 * math.sin(w * t), 2.0),
+            (-3.0 * math.sin(w * t), 3.0 * math.cos(w * t), 0.0),
+            (-18.0 * math.cos(w * t), -18.0 * math.sin(w * t), 0.0),
+            0.0,
+        )
 
 
 class Broken(Still):
@@ -140,8 +149,11 @@ def test_a_path_by_module_and_class_is_checked_before_flight():
         scenario_mod.from_dict({"leader": {"path": f"{HERE}:Spin"}})
     with pytest.raises(scenario_mod.ScenarioError, match=r"sample\(0\) is not a PathPoint of finite numbers"):
         scenario_mod.from_dict({"leader": {"path": f"{HERE}:Broken"}})
-    with pytest.raises(scenario_mod.ScenarioError, match=f"unknown key 'radius_m' for path = \"{re.escape(HERE)}:Still\" "
-                                                         r"\(accepted: altitude_m, path\)"):
+    with pytest.raises(
+        scenario_mod.ScenarioError,
+        match=f"unknown key 'radius_m' for path = \"{re.escape(HERE)}:Still\" "
+        r"\(accepted: altitude_m, path\)",
+    ):
         scenario_mod.from_dict({"leader": {"path": f"{HERE}:Still", "radius_m": 2.0}})
     with pytest.raises(scenario_mod.ScenarioError, match=f"no class 'Nope' in the module '{re.escape(HERE)}'"):
         scenario_mod.from_dict({"leader": {"path": f"{HERE}:Nope"}})
@@ -162,15 +174,22 @@ def test_a_shape_by_module_and_class_is_checked_before_flight():
         scenario_mod.from_dict({"formation": {"shape": f"{HERE}:Pair"}})
     with pytest.raises(scenario_mod.ScenarioError, match=r"vehicle 1's slot must be \(0, 0, 0\)"):
         scenario_mod.from_dict({"formation": {"shape": f"{HERE}:Offset"}})
-    with pytest.raises(scenario_mod.ScenarioError, match="shape must be one of v, line, column, diamond, ring, grid, "
-                                                         "custom, or module:Class; got 'blob'"):
+    with pytest.raises(
+        scenario_mod.ScenarioError,
+        match="shape must be one of v, line, column, diamond, ring, grid, custom, or module:Class; got 'blob'",
+    ):
         scenario_mod.from_dict({"formation": {"shape": "blob"}})
 
 
 def test_an_event_changes_to_a_plug_in_shape_and_back():
-    sc = scenario_mod.from_dict({"events": [
-        {"at_s": 5.0, "formation": {"shape": f"{HERE}:Wide", "spread_m": 2.5}},
-        {"at_s": 10.0, "formation": {"shape": "column"}}]})
+    sc = scenario_mod.from_dict(
+        {
+            "events": [
+                {"at_s": 5.0, "formation": {"shape": f"{HERE}:Wide", "spread_m": 2.5}},
+                {"at_s": 10.0, "formation": {"shape": "column"}},
+            ]
+        }
+    )
     f = sc.formation_model
     assert f.slot(3, 8.0)[0] == pytest.approx((0.0, 5.0, 0.0))
     assert f.slot(3, 14.0)[0] == pytest.approx((-5.2, 0.0, 0.0))
@@ -181,8 +200,9 @@ def test_register_names_a_path_and_a_shape_for_this_process():
     shapes.SHAPE_REGISTRY.register("wide_for_test", Wide)
     try:
         assert "still_for_test" in paths.PATHS.names() and "wide_for_test" in shapes.SHAPE_REGISTRY.names()
-        sc = scenario_mod.from_dict({"leader": {"path": "still_for_test"},
-                                     "formation": {"shape": "wide_for_test", "spread_m": 2.0}})
+        sc = scenario_mod.from_dict(
+            {"leader": {"path": "still_for_test"}, "formation": {"shape": "wide_for_test", "spread_m": 2.0}}
+        )
         assert sc.formation_model.desired(2, 3.0) == pytest.approx((0.0, 2.0, 2.0))
     finally:
         paths.PATHS.unregister("still_for_test")
@@ -192,7 +212,8 @@ def test_register_names_a_path_and_a_shape_for_this_process():
 def test_installed_packages_declare_paths_and_shapes_by_entry_point(tmp_path):
     site = tmp_path / "site"
     (site / "mylab_geo").mkdir(parents=True)
-    (site / "mylab_geo" / "__init__.py").write_text(textwrap.dedent("""
+    (site / "mylab_geo" / "__init__.py").write_text(
+        textwrap.dedent("""
         from controllers.paths import PathPoint
 
         class Still:
@@ -208,12 +229,14 @@ def test_installed_packages_declare_paths_and_shapes_by_entry_point(tmp_path):
 
             def slots(self, n):
                 return [(0.0, i * self.g, 0.0) for i in range(n)]
-    """))
+    """)
+    )
     dist = site / "mylab_geo-0.1.dist-info"
     dist.mkdir()
     (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: mylab-geo\nVersion: 0.1\n")
-    (dist / "entry_points.txt").write_text("[formation_sil.paths]\nstill = mylab_geo:Still\n\n"
-                                           "[formation_sil.shapes]\nabreast = mylab_geo:Abreast\n")
+    (dist / "entry_points.txt").write_text(
+        "[formation_sil.paths]\nstill = mylab_geo:Still\n\n[formation_sil.shapes]\nabreast = mylab_geo:Abreast\n"
+    )
     code = textwrap.dedent("""
         from sil import scenario
         from controllers import paths, shapes
@@ -222,25 +245,36 @@ def test_installed_packages_declare_paths_and_shapes_by_entry_point(tmp_path):
         print(paths.PATHS.names(), shapes.SHAPE_REGISTRY.names(), sc.formation_model.desired(3, 1.0))
     """)
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(site), str(ROOT)]))
-    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, env=env,
-                         cwd=tmp_path)
+    res = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, env=env, cwd=tmp_path
+    )
     assert res.returncode == 0, res.stderr
     assert "'still')" in res.stdout and "'abreast')" in res.stdout and "(0.0, 4.0, 4.0)" in res.stdout
 
 
 def test_the_project_shapes_are_the_same_slots_as_written():
-    assert shapes.slots("v", 5, 2.6, 1.5) == ((0.0, 0.0, 0.0), (-2.6, -1.5, 0.0), (-2.6, 1.5, 0.0),
-                                              (-5.2, -3.0, 0.0), (-5.2, 3.0, 0.0))
+    assert shapes.slots("v", 5, 2.6, 1.5) == (
+        (0.0, 0.0, 0.0),
+        (-2.6, -1.5, 0.0),
+        (-2.6, 1.5, 0.0),
+        (-5.2, -3.0, 0.0),
+        (-5.2, 3.0, 0.0),
+    )
     ring = np.array(shapes.slots("ring", 5, 2.0, 1.0))
     assert ring[1] == pytest.approx((-2.0, 0.0, 0.0)) and len(ring) == 5
 
 
 # --- laws get the formation ---------------------------------------------------------------------
 
+
 def test_law_input_slots_are_every_vehicles_reference_the_rotation_included():
-    sc = scenario_mod.from_dict({"vehicles": 4, "formation": {"frame": "leader"},
-                                 "leader": {"path": "circle", "center_m": [0.0, 10.0, 2.0], "radius_m": 10.0,
-                                            "speed_m_s": 1.0}})
+    sc = scenario_mod.from_dict(
+        {
+            "vehicles": 4,
+            "formation": {"frame": "leader"},
+            "leader": {"path": "circle", "center_m": [0.0, 10.0, 2.0], "radius_m": 10.0, "speed_m_s": 1.0},
+        }
+    )
     from controllers.formation import Slots
 
     f = sc.formation_model
@@ -260,9 +294,8 @@ def test_law_input_slots_are_every_vehicles_reference_the_rotation_included():
 
 
 def test_a_law_is_given_the_slots_in_flight():
-    from controllers.law import Acceleration
+    from controllers.law import Acceleration, VehicleState
     from controllers.step import VehicleStep
-    from controllers.law import VehicleState
 
     seen = []
 
@@ -280,8 +313,9 @@ def test_a_law_is_given_the_slots_in_flight():
     try:
         sc = scenario_mod.from_dict({"law": "peek_for_test"})
         step = VehicleStep(2, sc)
-        step.update(0.0, VehicleState(0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), ((1, 0, 0), (0, 1, 0), (0, 0, 1)),
-                                      (0.0, 0.0, 0.0)))
+        step.update(
+            0.0, VehicleState(0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), ((1, 0, 0), (0, 1, 0), (0, 0, 1)), (0.0, 0.0, 0.0))
+        )
     finally:
         registry.LAWS.unregister("peek_for_test")
     vehicle, slots = seen[0]

@@ -9,8 +9,8 @@ import sys
 
 import pytest
 
-from sil import launch, runfolder
 from bridge import overrun
+from sil import launch, runfolder
 from sil import scenario as scenario_mod
 from sil.scenario import Expect
 from tests.conftest import summary_of
@@ -22,7 +22,9 @@ def _sim(ticks, missed, p99, worst):
 
 def test_a_host_that_keeps_up_is_ok_and_one_that_does_not_is_named():
     good = runfolder.realtime_health([_sim(900, 0, 1.2, 4.0), _sim(900, 0, 1.5, 6.0)])
-    assert good["ok"] and good["missed_pct"] == 0.0 and good["p99_lateness_ms"] == 1.5 and good["max_lateness_ms"] == 6.0
+    assert (
+        good["ok"] and good["missed_pct"] == 0.0 and good["p99_lateness_ms"] == 1.5 and good["max_lateness_ms"] == 6.0
+    )
     bad = runfolder.realtime_health([_sim(900, 0, 1.2, 4.0), _sim(900, 20, 44.0, 300.0)])
     assert not bad["ok"] and bad["missed_pct"] == pytest.approx(100 * 20 / 1800) and bad["p99_lateness_ms"] == 44.0
     late = runfolder.realtime_health([_sim(900, 0, 7.0, 9.0)])  # nothing missed, but late too often
@@ -33,9 +35,17 @@ def test_a_host_that_keeps_up_is_ok_and_one_that_does_not_is_named():
 
 
 def test_the_summary_says_when_the_host_fell_behind():
-    m = {"flown_s": 10.0, "duration_s": 10.0, "settle_time_s": None, "realtime_factor": 0.9, "vehicles": 60,
-         "mode": "realtime", "steady_error_m": 1.0, "max_tilt_deg": 179.5,
-         "realtime": runfolder.realtime_health([_sim(900, 20, 44.0, 300.0)])}
+    m = {
+        "flown_s": 10.0,
+        "duration_s": 10.0,
+        "settle_time_s": None,
+        "realtime_factor": 0.9,
+        "vehicles": 60,
+        "mode": "realtime",
+        "steady_error_m": 1.0,
+        "max_tilt_deg": 179.5,
+        "realtime": runfolder.realtime_health([_sim(900, 20, 44.0, 300.0)]),
+    }
     text = summary_of(m)
     assert "WARNING: this host could not hold 90 Hz for 60 vehicles: p99 lateness 44.0 ms" in text
     m["realtime"] = runfolder.realtime_health([_sim(900, 0, 1.0, 2.0)])
@@ -59,8 +69,11 @@ def test_the_watch_tells_a_passing_stall_from_a_sustained_overrun():
     w.report(2, n, 0, 1.2)
     assert not w.behind and not w.sustained
     w.report(1, 2 * n, 9, 40.0)  # a stall: 9 of 45 ticks missed in one window
-    assert w.behind and not w.sustained and w.text() == ("this host is not holding 90 Hz for 2 vehicles: "
-                                                         "6.67 % of ticks missed, up to 40 ms late")
+    assert (
+        w.behind
+        and not w.sustained
+        and w.text() == ("this host is not holding 90 Hz for 2 vehicles: 6.67 % of ticks missed, up to 40 ms late")
+    )
     w.report(1, 3 * n, 9, 0.5)  # it passed
     w.report(1, 3 * n, 9, 0.5)  # a repeated report changes nothing
     w.report(1, 4 * n, 20, 30.0)
@@ -75,8 +88,16 @@ def test_the_watch_tells_a_passing_stall_from_a_sustained_overrun():
 @pytest.mark.flight
 def test_on_overrun_stop_ends_a_flight_that_cannot_keep_up_cleanly(tmp_path):
     # 20 ms of extra work per 11.1 ms tick: no host keeps 90 Hz, and a stall only makes it later
-    res = launch.run(realtime=True, duration_s=60.0, gcs="none", api_port_base=0, out=tmp_path / "run",
-                     plots=False, tick_load_ms=20.0, on_overrun="stop")
+    res = launch.run(
+        realtime=True,
+        duration_s=60.0,
+        gcs="none",
+        api_port_base=0,
+        out=tmp_path / "run",
+        plots=False,
+        tick_load_ms=20.0,
+        on_overrun="stop",
+    )
     assert res.returncode == 1 and "(--on-overrun stop): this host cannot hold 90 Hz for 3 vehicles" in res.error
     m = res.metrics
     assert m["error"] == res.error and 0.0 < m["flown_s"] < 30.0
@@ -90,9 +111,28 @@ def test_on_overrun_stop_ends_a_flight_that_cannot_keep_up_cleanly(tmp_path):
 
 @pytest.mark.flight
 def test_the_launcher_warns_while_it_flies_and_flies_on_by_default(tmp_path):
-    res = subprocess.run([sys.executable, "-m", "bridge.launch", "--realtime", "--duration", "2", "--gcs", "none",
-                          "--api-port-base", "0", "--no-plots", "--tick-load-ms", "20", "--out", str(tmp_path / "run")],
-                         capture_output=True, text=True, timeout=180)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "bridge.launch",
+            "--realtime",
+            "--duration",
+            "2",
+            "--gcs",
+            "none",
+            "--api-port-base",
+            "0",
+            "--no-plots",
+            "--tick-load-ms",
+            "20",
+            "--out",
+            str(tmp_path / "run"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
     assert res.returncode == 0, res.stdout + res.stderr  # warned, not stopped, and no --check
     assert "WARNING: this host is not holding 90 Hz for 3 vehicles" in res.stderr
     assert "flew 2.00 of 2.0 s" in res.stdout and "WARNING: this host could not hold 90 Hz" in res.stdout

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from aircraft import model as aircraft_model
-from sil import metrics
 from analysis import reference
-from sil import scenario as scenario_mod
 from bridge import trajectory
+from sil import metrics
+from sil import scenario as scenario_mod
 
 
 def _fly(sc, **kw):
@@ -26,7 +26,9 @@ def test_the_rigid_body_derivative_is_the_papers_equations():
     """Eqs. 1-6 with known values: a rolled body's thrust, Euler's equations, the
     quaternion's rate, and drag against the air (ENU, FLU, SI)."""
     mass, inertia = np.array([2.0, 2.0]), np.array([[1.0, 2.0, 3.0], [1.0, 2.0, 3.0]])
-    bodies = reference.RigidBodies(mass, inertia, 9.8, drag_area=np.array([0.0, 0.1]), wind_enu=np.array([0.0, 0.0, 0.0]))
+    bodies = reference.RigidBodies(
+        mass, inertia, 9.8, drag_area=np.array([0.0, 0.1]), wind_enu=np.array([0.0, 0.0, 0.0])
+    )
     x = np.zeros((2, 13))
     half = np.radians(30.0) / 2
     x[0, 6:10] = [np.cos(half), np.sin(half), 0.0, 0.0]  # rolled 30 deg about the body's X
@@ -51,11 +53,14 @@ def test_the_rigid_body_derivative_is_the_papers_equations():
 
 def test_altitude_step_has_specified_overshoot_and_peak_time():
     # A 0.5 m altitude step, unsaturated: f = m (g + k1 0.5) = 27.6 N < f_max = 40 N.
-    sc = scenario_mod.from_dict({
-        "vehicles": 1, "duration_s": 6.0,
-        "formation": {"speed_m_s": 0.0, "altitude_m": 2.5},
-        "initial": {"positions_m": [[0.0, 0.0, 2.0]]},
-    })
+    sc = scenario_mod.from_dict(
+        {
+            "vehicles": 1,
+            "duration_s": 6.0,
+            "formation": {"speed_m_s": 0.0, "altitude_m": 2.5},
+            "initial": {"positions_m": [[0.0, 0.0, 2.0]]},
+        }
+    )
     m, traj = _fly(sc)
     assert m["thrust_max_n"] < 40.0 and m["thrust_min_n"] > 2.0
     z, t = traj["z_up_m"], traj["t_s"]

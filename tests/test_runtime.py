@@ -28,6 +28,12 @@ def test_start_flight_freezes_what_exists_and_still_collects_new_cycles():
 def test_end_flight_gives_way_to_the_nodes_still_flying():
     import subprocess
     import sys
-    out = subprocess.run([sys.executable, "-c", "import os; from bridge import runtime; runtime.end_flight(); "
-                          "print(os.nice(0))"], capture_output=True, text=True, timeout=60, check=True).stdout
+
+    out = subprocess.run(
+        [sys.executable, "-c", "import os; from bridge import runtime; runtime.end_flight(); print(os.nice(0))"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=True,
+    ).stdout
     assert int(out) == 19  # a process at nice 19 runs only when the flying ones leave the CPU free

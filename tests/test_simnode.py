@@ -3,7 +3,8 @@
 import struct
 
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from bridge import xplane
 from nodes.fdm import Multirotor
@@ -107,10 +108,16 @@ def test_inconsistent_rates_fail_fast(udp_pair):
 
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(st.one_of(st.binary(max_size=600),
-                 st.builds(lambda head, body: head + body,
-                           st.sampled_from([b"DATA\x00", b"RREF\x00", b"DREF\x00", b"DSEL\x00", b"DATA*"]),
-                           st.binary(max_size=600))))
+@given(
+    st.one_of(
+        st.binary(max_size=600),
+        st.builds(
+            lambda head, body: head + body,
+            st.sampled_from([b"DATA\x00", b"RREF\x00", b"DREF\x00", b"DSEL\x00", b"DATA*"]),
+            st.binary(max_size=600),
+        ),
+    )
+)
 def test_any_datagram_is_handled_without_raising(node, buf):
     n, client, _ = node
     n.owner = client.getsockname()  # the controller the launcher named: only it may step the vehicle
@@ -145,12 +152,14 @@ def test_the_lockstep_fast_path_does_what_handle_does(udp_pair):
             if not (use_fast and n._lockstep_frame(f, client.getsockname())):
                 n.handle(f, client.getsockname())
             n.state_bytes = client.recvfrom(4096)[0]
+
         def strip(b):  # record 1's first value is the real time
             return b[:9] + b[13:]
 
         assert strip(fast.state_bytes) == strip(slow.state_bytes)
     assert fast.k == slow.k == 7
     assert fast.counts == slow.counts and fast.faults == slow.faults
+
     def link(n):
         return {k: (v if not isinstance(v, dict) else sorted(v)) for k, v in n.links[client.getsockname()].items()}
 
@@ -159,8 +168,8 @@ def test_the_lockstep_fast_path_does_what_handle_does(udp_pair):
 
 
 def test_a_diverged_fdm_holds_the_vehicle_at_rest_and_the_fleet_flies_on(node, monkeypatch):
-    from sil import runfolder
     from nodes.fdm import FdmDiverged
+    from sil import runfolder
 
     n, client, _ = node
     _send(n, client, b"DSEL\x00" + struct.pack("<6i", 1, 16, 17, 20, 21, 26))
@@ -183,7 +192,13 @@ def test_a_diverged_fdm_holds_the_vehicle_at_rest_and_the_fleet_flies_on(node, m
     rep = n.report()
     assert rep["diverged_at_s"] == n.diverged_at_s
     crashes = runfolder.crashes([{"events": []}, {"events": []}], [{"diverged_at_s": None}, rep])
-    assert crashes == [{"t_s": n.diverged_at_s, "event": "crash", "vehicle": 2,
-                        "why": "its FDM diverged (the state left any physical range)"}]
+    assert crashes == [
+        {
+            "t_s": n.diverged_at_s,
+            "event": "crash",
+            "vehicle": 2,
+            "why": "its FDM diverged (the state left any physical range)",
+        }
+    ]
     named = [{"events": [{"t_s": 0.02, "event": "crash", "vehicle": 2, "why": "tilt 95 deg, past 90"}]}]
     assert runfolder.crashes([{"events": []}] + named, [None, rep]) == named[0]["events"]  # one crash a vehicle

@@ -27,13 +27,16 @@ def _module(tmp_path, body: str) -> dict:
 
 
 def test_a_warm_process_has_its_pipes_argv_env_cwd_and_exit_code(spawner, tmp_path):
-    env = _module(tmp_path, """
+    env = _module(
+        tmp_path,
+        """
         import os, sys
         line = sys.stdin.readline().strip()
         print("READY", line, sys.argv[1:], os.environ["PROBE"], os.getcwd(), os.getpgrp() == os.getpid(), flush=True)
         print("to the log", file=sys.stderr)
         sys.exit(int(line))
-    """)
+    """,
+    )
     log = open(tmp_path / "log", "wb")
     p = spawner.spawn("probe", ["a", "b"], env=env, cwd=str(tmp_path), stderr_fd=log.fileno())
     log.close()
@@ -50,12 +53,15 @@ def test_a_warm_process_has_its_pipes_argv_env_cwd_and_exit_code(spawner, tmp_pa
 
 
 def test_signals_and_passed_descriptors(spawner, tmp_path):
-    env = _module(tmp_path, """
+    env = _module(
+        tmp_path,
+        """
         import os, sys, time
         fd = int(sys.argv[1])
         os.write(fd, b"through the lane's descriptor")
         time.sleep(60)
-    """)
+    """,
+    )
     r, w = os.pipe()
     target = 77
     os.dup2(w, target)

@@ -50,8 +50,10 @@ def test_integral_law_holds_formation_in_4_m_s_wind_5_times_better(wind):
 
 
 def test_turbulence_is_seeded(tmp_path):
-    a, b, c = (launch.run(duration_s=3.0, wind_speed=4.0, turbulence="light", seed=seed, out=tmp_path / x, plots=False)
-               for seed, x in ((3, "a"), (3, "b"), (4, "c")))
+    a, b, c = (
+        launch.run(duration_s=3.0, wind_speed=4.0, turbulence="light", seed=seed, out=tmp_path / x, plots=False)
+        for seed, x in ((3, "a"), (3, "b"), (4, "c"))
+    )
     assert a.returncode == b.returncode == c.returncode == 0
     ta, tb, tc = ((tmp_path / x / "trajectory.csv").read_bytes() for x in "abc")
     assert ta == tb and ta != tc

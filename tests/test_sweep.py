@@ -41,12 +41,20 @@ def _spec(tmp_path, text, name="s.toml"):
 
 def test_points_grid_random_and_repeats_with_independent_streams(tmp_path):
     base = 'scenario = "paper_triangle"\nrepeats = 2\nseed = 7\n[grid]\n"wind.speed_m_s" = [0.0, 2.0]\nlaw = ["tracking", "paper"]\n'
-    one = sweep_spec.load(_spec(tmp_path, base + '[random]\nsamples = 3\n"wind.from_deg" = { uniform = [0.0, 360.0] }\n'))
+    one = sweep_spec.load(
+        _spec(tmp_path, base + '[random]\nsamples = 3\n"wind.from_deg" = { uniform = [0.0, 360.0] }\n')
+    )
     pts = one.check()
     assert len(pts) == 2 * 2 * 3 * 2 and len({p.key for p in pts}) == len(pts)
     assert sorted({p.seed for p in pts}) == [7, 8]  # the same seeds at every point
-    two = sweep_spec.load(_spec(tmp_path, base + '[random]\nsamples = 3\n"links.leader.loss" = { choice = [0.0, 0.1] }\n'
-                                '"wind.from_deg" = { uniform = [0.0, 360.0] }\n', "t.toml"))
+    two = sweep_spec.load(
+        _spec(
+            tmp_path,
+            base + '[random]\nsamples = 3\n"links.leader.loss" = { choice = [0.0, 0.1] }\n'
+            '"wind.from_deg" = { uniform = [0.0, 360.0] }\n',
+            "t.toml",
+        )
+    )
     assert two.draws()["wind.from_deg"] == one.draws()["wind.from_deg"]  # a new field leaves the others' draws
     assert all(0.0 <= v < 360.0 for v in one.draws()["wind.from_deg"])
     assert set(two.draws()["links.leader.loss"]) <= {0.0, 0.1}
@@ -55,18 +63,21 @@ def test_points_grid_random_and_repeats_with_independent_streams(tmp_path):
     assert d["law"] == {"name": "paper"} and d["wind"]["speed_m_s"] == 2.0 and d["seed"] == 8
 
 
-@pytest.mark.parametrize("text, words", [
-    ('[grid]\n"wind.gust" = [1.0]\n', "no field 'gust' in 'wind'"),
-    ('[grid]\n"weather.speed" = [1.0]\n', "no table 'weather'"),
-    ('[grid]\n"wind.turbulence" = ["hurricane"]\n', "wind.turbulence = 'hurricane' is not a scenario"),
-    ('[grid]\nlaw = ["nosuchlaw"]\n', "law = 'nosuchlaw'"),
-    ('[grid]\nseed = [1, 2]\n', "flight seeds come from"),
-    ('[random]\n"wind.from_deg" = { uniform = [0.0, 360.0] }\n', "needs samples = N"),
-    ('[random]\nsamples = 2\n"wind.from_deg" = { gamma = [1.0, 2.0] }\n', "must be one of"),
-    ('[random]\nsamples = 2\n"wind.from_deg" = { uniform = [5.0, 1.0] }\n', "low < high"),
-    ('repeats = 0\n', "repeats must be a whole number >= 1"),
-    ('colour = "red"\n', "unknown key 'colour'"),
-])
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ('[grid]\n"wind.gust" = [1.0]\n', "no field 'gust' in 'wind'"),
+        ('[grid]\n"weather.speed" = [1.0]\n', "no table 'weather'"),
+        ('[grid]\n"wind.turbulence" = ["hurricane"]\n', "wind.turbulence = 'hurricane' is not a scenario"),
+        ('[grid]\nlaw = ["nosuchlaw"]\n', "law = 'nosuchlaw'"),
+        ("[grid]\nseed = [1, 2]\n", "flight seeds come from"),
+        ('[random]\n"wind.from_deg" = { uniform = [0.0, 360.0] }\n', "needs samples = N"),
+        ('[random]\nsamples = 2\n"wind.from_deg" = { gamma = [1.0, 2.0] }\n', "must be one of"),
+        ('[random]\nsamples = 2\n"wind.from_deg" = { uniform = [5.0, 1.0] }\n', "low < high"),
+        ("repeats = 0\n", "repeats must be a whole number >= 1"),
+        ('colour = "red"\n', "unknown key 'colour'"),
+    ],
+)
 def test_a_bad_sweep_file_is_named_before_anything_flies(tmp_path, text, words):
     with pytest.raises(sweep_spec.SweepError, match=words.replace("(", r"\(").replace("[", r"\[")):
         sweep_spec.load(_spec(tmp_path, 'scenario = "paper_triangle"\n' + text)).check()
@@ -91,11 +102,17 @@ def test_the_wind_study_sweep_file_is_the_studys_own_sweep():
 
 def test_plots_have_an_axis_for_each_numeric_field_that_varies(tmp_path):
     def row(speed, law):
-        return {"error": "", "values": [["wind.speed_m_s", speed], ["wind.from_deg", 0.0], ["law", law]],
-                "metrics": {"law": law, "steady_error_m": 0.01 * speed, "max_tilt_deg": 5.0 + speed}}
+        return {
+            "error": "",
+            "values": [["wind.speed_m_s", speed], ["wind.from_deg", 0.0], ["law", law]],
+            "metrics": {"law": law, "steady_error_m": 0.01 * speed, "max_tilt_deg": 5.0 + speed},
+        }
 
-    sweep.plot(tmp_path, ["wind.speed_m_s", "wind.from_deg", "law"],
-               [row(v, law) for v in (0.0, 2.0, 4.0) for law in ("tracking", "paper")])
+    sweep.plot(
+        tmp_path,
+        ["wind.speed_m_s", "wind.from_deg", "law"],
+        [row(v, law) for v in (0.0, 2.0, 4.0) for law in ("tracking", "paper")],
+    )
     names = sorted(p.name for p in tmp_path.glob("*.png"))
     assert names == ["max_tilt_deg_vs_wind_speed_m_s.png", "steady_error_m_vs_wind_speed_m_s.png"]
 
@@ -117,7 +134,9 @@ def test_a_sweep_flies_real_flights_resumes_and_refuses_a_changed_file(tmp_path)
     assert s["flights"] == 4 and s["failed"] == 0
     with open(out / "results.csv") as fh:
         rows = list(csv.DictReader(fh))
-    assert len(rows) == 4 and {r["law"] for r in rows} == {"tracking", "paper"} and {r["seed"] for r in rows} == {"3", "4"}
+    assert (
+        len(rows) == 4 and {r["law"] for r in rows} == {"tracking", "paper"} and {r["seed"] for r in rows} == {"3", "4"}
+    )
     for col in ("duration_s", "steady_error_m", "settle_time_s", "max_tilt_deg", "wall_s", "cpu_s", "error"):
         assert col in rows[0], col
     assert all(r["error"] == "" and float(r["cpu_s"]) > 0 for r in rows)
@@ -159,8 +178,9 @@ class Breaks(PositionLaw):
 @pytest.mark.flight
 def test_a_failing_flight_is_a_row_with_its_error_not_the_end_of_the_sweep(tmp_path, monkeypatch):
     with _law_module(tmp_path, monkeypatch, "breaking", FAILING_LAW):
-        spec = _spec(tmp_path, 'scenario = "paper_triangle"\n[grid]\nlaw = ["tracking", "breaking:Breaks"]\n'
-                               'duration_s = [3.0]\n')
+        spec = _spec(
+            tmp_path, 'scenario = "paper_triangle"\n[grid]\nlaw = ["tracking", "breaking:Breaks"]\nduration_s = [3.0]\n'
+        )
         s = sweep.run(spec, tmp_path / "out", workers=1, cpus_per_worker=1, quiet=True)
     assert s["flights"] == 2 and s["failed"] == 1
     with open(tmp_path / "out" / "results.csv") as fh:
@@ -213,13 +233,18 @@ def test_a_flight_whose_worker_dies_is_a_row_and_the_sweep_goes_on(tmp_path, mon
     import dask
     import distributed  # noqa: F401  its defaults join dask's config now, not inside the set below (undone with it)
 
-    spec = _spec(tmp_path, 'scenario = "paper_triangle"\n[grid]\nlaw = ["killer:KillsItsWorker", "tracking", "paper"]\n'
-                           'duration_s = [3.0]\n')
+    spec = _spec(
+        tmp_path,
+        'scenario = "paper_triangle"\n[grid]\nlaw = ["killer:KillsItsWorker", "tracking", "paper"]\n'
+        "duration_s = [3.0]\n",
+    )
     # Dask flies a dead worker's flight again on another, 3 times by default; here none. And one
     # flight on the worker at a time (the scheduler queues the rest: they are more than twice
     # its threads), so that only the flight that killed it is lost
-    with (_law_module(tmp_path, monkeypatch, "killer", WORKER_KILLING_LAW),
-          dask.config.set({"distributed.scheduler.allowed-failures": 0, "distributed.scheduler.worker-saturation": 1.0})):
+    with (
+        _law_module(tmp_path, monkeypatch, "killer", WORKER_KILLING_LAW),
+        dask.config.set({"distributed.scheduler.allowed-failures": 0, "distributed.scheduler.worker-saturation": 1.0}),
+    ):
         s = sweep.run(spec, tmp_path / "out", workers=1, cpus_per_worker=1, quiet=True)
     assert s["flights"] == 3 and s["failed"] == 1
     with open(tmp_path / "out" / "results.csv") as fh:
@@ -232,7 +257,9 @@ def test_a_flight_whose_worker_dies_is_a_row_and_the_sweep_goes_on(tmp_path, mon
     assert not children_of(os.getpid())  # the dead worker's fork server and nodes went with it
 
 
-ONCE_KILLING_LAW = WORKER_KILLING_LAW + '''
+ONCE_KILLING_LAW = (
+    WORKER_KILLING_LAW
+    + '''
 
 class KillsItsFirstWorker(KillsItsWorker):
     """Kills the worker flying it the first time only (a marker file says it did), then tracks."""
@@ -245,6 +272,7 @@ class KillsItsFirstWorker(KillsItsWorker):
             return super().update(inp)
         return ThrustCommand(self.airframe.mass_kg * self.airframe.g_m_s2, (0.0, 0.0, 1.0))
 '''
+)
 
 
 @pytest.mark.flight
@@ -253,8 +281,9 @@ def test_a_dead_workers_flight_is_flown_again_on_another_with_daskss_defaults(tm
     worker that replaced it, and its row is a flight, not an error."""
     marker = tmp_path / "killed-once"
     monkeypatch.setenv("KILL_MARKER", str(marker))
-    spec = _spec(tmp_path, 'scenario = "paper_triangle"\n[grid]\nlaw = ["killer_once:KillsItsFirstWorker"]\n'
-                           'duration_s = [3.0]\n')
+    spec = _spec(
+        tmp_path, 'scenario = "paper_triangle"\n[grid]\nlaw = ["killer_once:KillsItsFirstWorker"]\nduration_s = [3.0]\n'
+    )
     with _law_module(tmp_path, monkeypatch, "killer_once", ONCE_KILLING_LAW):  # not "killer": imported already
         s = sweep.run(spec, tmp_path / "out", workers=1, cpus_per_worker=1, quiet=True)
     assert marker.exists()  # a worker did die under it
@@ -281,9 +310,25 @@ def _one_fork_server_a_worker(jsonl: Path) -> None:
 def _cluster(tmp_path, name):
     """A `dask scheduler` and a `dask worker` on loopback, as a user starts them: (address, procs)."""
     sched_file = tmp_path / f"{name}.json"
-    procs = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", "0",
-                               "--no-dashboard", "--scheduler-file", str(sched_file)],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)]
+    procs = [
+        subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "distributed.cli.dask_scheduler",
+                "--host",
+                "127.0.0.1",
+                "--port",
+                "0",
+                "--no-dashboard",
+                "--scheduler-file",
+                str(sched_file),
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,
+        )
+    ]
     give_up = time.monotonic() + 120  # a bound for a hung start, not a timing
     address = None
     while address is None:
@@ -292,9 +337,14 @@ def _cluster(tmp_path, name):
             address = json.loads(sched_file.read_text())["address"]
         except (OSError, ValueError, KeyError):
             time.sleep(0.05)
-    procs.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
-                                   "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                                  start_new_session=True))
+    procs.append(
+        subprocess.Popen(
+            [sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1", "--no-dashboard"],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,
+        )
+    )
     return address, procs
 
 
@@ -304,13 +354,21 @@ def test_a_lost_scheduler_ends_the_sweep_with_its_rows_kept_and_another_cluster_
     out = tmp_path / "out"
     address, procs = _cluster(tmp_path, "first")
     try:
-        p = subprocess.Popen([sys.executable, "-m", "analysis.sweep", str(spec), "--out", str(out), "--scheduler", address],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+        p = subprocess.Popen(
+            [sys.executable, "-m", "analysis.sweep", str(spec), "--out", str(out), "--scheduler", address],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            start_new_session=True,
+        )
         procs.append(p)
         # one worker flies the ten flights one after another: after the first, nine are left
         give_up = time.monotonic() + 180
-        while p.poll() is None and time.monotonic() < give_up and not (
-                (out / "results.jsonl").exists() and (out / "results.jsonl").read_text()):
+        while (
+            p.poll() is None
+            and time.monotonic() < give_up
+            and not ((out / "results.jsonl").exists() and (out / "results.jsonl").read_text())
+        ):
             time.sleep(0.05)
         assert p.poll() is None, p.communicate()
         procs[0].kill()  # the scheduler's host goes down
@@ -325,8 +383,12 @@ def test_a_lost_scheduler_ends_the_sweep_with_its_rows_kept_and_another_cluster_
         assert 1 <= len(list(csv.DictReader(fh))) == finished < 10
     address, procs = _cluster(tmp_path, "second")
     try:
-        res = subprocess.run([sys.executable, "-m", "analysis.sweep", str(spec), "--out", str(out), "--scheduler", address],
-                             capture_output=True, text=True, timeout=300)
+        res = subprocess.run(
+            [sys.executable, "-m", "analysis.sweep", str(spec), "--out", str(out), "--scheduler", address],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
     finally:
         stop_sessions(procs, 30.0)
     assert res.returncode == 0, res.stderr
@@ -345,22 +407,41 @@ def test_a_flight_the_cluster_could_not_fly_is_a_row_that_says_why():
     task = {"key": "k1", "values": [["law", "paper"]], "seed": 3}
     row = sweep.lost_row(task, KilledWorker("flight-k1", SimpleNamespace(address="tcp://10.0.0.2:4000"), 3))
     assert row["error"] == "KilledWorker: every worker that flew it died (4 tries, the last tcp://10.0.0.2:4000)"
-    assert (row["key"], row["values"], row["seed"], row["worker"]) == ("k1", [["law", "paper"]], 3, "tcp://10.0.0.2:4000")
+    assert (row["key"], row["values"], row["seed"], row["worker"]) == (
+        "k1",
+        [["law", "paper"]],
+        3,
+        "tcp://10.0.0.2:4000",
+    )
     assert row["wall_s"] is None and row["cpu_s"] is None and row["metrics"] == {}
-    assert sweep.lost_row(task, TypeError("cannot pickle 'socket' object"))["error"] == \
-        "TypeError: cannot pickle 'socket' object"
+    assert (
+        sweep.lost_row(task, TypeError("cannot pickle 'socket' object"))["error"]
+        == "TypeError: cannot pickle 'socket' object"
+    )
 
 
 def test_the_closing_lines_name_the_most_common_failures():
-    s = {"flights": 10, "failed": 6, "cpu_per_flight_s": 1.04, "wall_per_flight_s": 1.5,
-         "errors": {"law 'x' failed": 3, "node died": 1, "timeout": 1, "another": 1}}
+    s = {
+        "flights": 10,
+        "failed": 6,
+        "cpu_per_flight_s": 1.04,
+        "wall_per_flight_s": 1.5,
+        "errors": {"law 'x' failed": 3, "node died": 1, "timeout": 1, "another": 1},
+    }
     text = sweep.closing_lines(s, Path("out"))
     assert text.splitlines() == [
         f"10 flights, 6 failed, 1.04 s of CPU and 1.5 s a flight -> {Path('out') / 'results.csv'}",
-        "  3 failed: law 'x' failed", "  1 failed: node died", "  1 failed: timeout",
-        "  ... and 1 other errors (results.csv: error)"]
-    assert sweep.closing_lines({"flights": 0, "failed": 0, "cpu_per_flight_s": None, "wall_per_flight_s": None,
-                                "errors": {}}, Path("out")) == f"0 flights, 0 failed -> {Path('out') / 'results.csv'}"
+        "  3 failed: law 'x' failed",
+        "  1 failed: node died",
+        "  1 failed: timeout",
+        "  ... and 1 other errors (results.csv: error)",
+    ]
+    assert (
+        sweep.closing_lines(
+            {"flights": 0, "failed": 0, "cpu_per_flight_s": None, "wall_per_flight_s": None, "errors": {}}, Path("out")
+        )
+        == f"0 flights, 0 failed -> {Path('out') / 'results.csv'}"
+    )
 
 
 def test_workers_and_cpus_that_cannot_be_placed_are_refused_before_anything_flies(tmp_path, capsys):
@@ -392,8 +473,13 @@ def test_ctrl_c_stops_the_sweep_leaves_no_process_and_keeps_the_finished_rows(tm
     # comes while flights are under way even if this test process stalls for a while
     spec = _spec(tmp_path, 'scenario = "paper_triangle"\nrepeats = 30\n[grid]\nduration_s = [4.0]\n')
     out = tmp_path / "out"
-    p = subprocess.Popen([sys.executable, "-m", "analysis.sweep", str(spec), "--out", str(out), "--workers", "2"],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    p = subprocess.Popen(
+        [sys.executable, "-m", "analysis.sweep", str(spec), "--out", str(out), "--workers", "2"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     try:
         deadline = time.monotonic() + 180
         while time.monotonic() < deadline and p.poll() is None:
@@ -426,14 +512,26 @@ def test_the_guides_slurm_recipe_flies_a_sweep_through_dask_jobqueues_local_back
     block = guide.split("On a batch cluster", 1)[1].split("```python\n", 1)[1].split("```", 1)[0]
     assert "SLURMCluster(cores=2, processes=2" in block and "scheduler=cluster.scheduler_address" in block
     spec = _spec(tmp_path, 'scenario = "paper_triangle"\nrepeats = 3\n[grid]\nduration_s = [2.0]\n')
-    code = (block.replace("from dask_jobqueue import SLURMCluster",
-                          "from dask_jobqueue.local import LocalCluster as SLURMCluster")
-            .replace("SLURMCluster(cores=", "SLURMCluster(interface='lo', scheduler_options={'dashboard_address': "
-                                            "'127.0.0.1:0'}, cores=")
-            .replace('"runs/sweeps/wind_study.toml"', repr(str(spec))).replace('"out/"', repr(str(tmp_path / "out"))))
+    code = (
+        block.replace(
+            "from dask_jobqueue import SLURMCluster", "from dask_jobqueue.local import LocalCluster as SLURMCluster"
+        )
+        .replace(
+            "SLURMCluster(cores=",
+            "SLURMCluster(interface='lo', scheduler_options={'dashboard_address': '127.0.0.1:0'}, cores=",
+        )
+        .replace('"runs/sweeps/wind_study.toml"', repr(str(spec)))
+        .replace('"out/"', repr(str(tmp_path / "out")))
+    )
     code += "\nprint('SUMMARY', summary['flights'], summary['failed'])\n"
-    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600,
-                         cwd=Path(__file__).resolve().parents[1], start_new_session=True)
+    res = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=Path(__file__).resolve().parents[1],
+        start_new_session=True,
+    )
     assert res.returncode == 0, res.stderr[-3000:]
     assert "SUMMARY 3 0" in res.stdout
     rows = [json.loads(x) for x in (tmp_path / "out" / "results.jsonl").read_text().splitlines()]

@@ -54,7 +54,9 @@ def test_attitude_roll_right_tilts_thrust_to_the_right():
     r_enu = frames.attitude_ned_to_enu(frames.euler_ned_to_matrix(math.radians(10), 0.0, 0.0))
     up = _apply(r_enu, (0.0, 0.0, 1.0))
     assert up[0] == pytest.approx(math.sin(math.radians(10)))
-    assert np.array(frames.attitude_enu_to_ned(r_enu)) == pytest.approx(np.array(frames.euler_ned_to_matrix(math.radians(10), 0, 0)))
+    assert np.array(frames.attitude_enu_to_ned(r_enu)) == pytest.approx(
+        np.array(frames.euler_ned_to_matrix(math.radians(10), 0, 0))
+    )
 
 
 @pytest.mark.parametrize("angles", [(0.1, -0.2, 0.3), (-0.5, 0.4, 5.0), (0.0, 0.0, 0.0)])
@@ -87,15 +89,17 @@ def test_compass_headings_as_enu_unit_vectors():
 
 
 def test_degrees_and_dege7_conversions_with_known_values():
-    from bridge.frames import LocalTangentFrame
     from bridge import mavlink_io
+    from bridge.frames import LocalTangentFrame
 
     radius = 6378137.0
     f = LocalTangentFrame(math.radians(-23.2102), math.radians(-45.8757), radius)
     assert f.enu_of_degrees(-23.2102, -45.8757, 2.0) == pytest.approx((0.0, 0.0, 2.0), abs=1e-6)
     north = f.enu_of_degrees(-23.2102 + 1e-4, -45.8757, 0.0)  # 1e-4 deg of latitude: 11.13 m north
     assert north[1] == pytest.approx(radius * math.pi / 180 * 1e-4, rel=1e-6) and abs(north[0]) < 1e-6
-    assert mavlink_io.to_deg_e7(-23.2102) == -232102000 and mavlink_io.from_deg_e7(-232102000) == pytest.approx(-23.2102)
+    assert mavlink_io.to_deg_e7(-23.2102) == -232102000 and mavlink_io.from_deg_e7(-232102000) == pytest.approx(
+        -23.2102
+    )
     assert mavlink_io.to_deg_e7(mavlink_io.from_deg_e7(2**31 - 1)) == 2**31 - 1
 
 

@@ -15,9 +15,20 @@ import pytest
 from tests.conftest import children_of
 
 ROOT = Path(__file__).resolve().parents[1]
-SOURCES = ("pyproject.toml", "README.md", "aircraft", "bridge", "controllers", "nodes", "sil", "analysis", "formation_sil",
-           "runs/__init__.py",
-           "runs/scenarios", "runs/sweeps")
+SOURCES = (
+    "pyproject.toml",
+    "README.md",
+    "aircraft",
+    "bridge",
+    "controllers",
+    "nodes",
+    "sil",
+    "analysis",
+    "formation_sil",
+    "runs/__init__.py",
+    "runs/scenarios",
+    "runs/sweeps",
+)
 
 
 def _copy_sources(to: Path) -> None:
@@ -35,22 +46,45 @@ def _copy_sources(to: Path) -> None:
 def test_a_wheel_in_a_fresh_venv_flies_from_another_folder(tmp_path):
     src, dist, venv, elsewhere = (tmp_path / n for n in ("src", "dist", "venv", "elsewhere"))
     _copy_sources(src)
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "--no-index", "-q",
-                    "-w", str(dist), str(src)], check=True, capture_output=True, timeout=300)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--no-deps",
+            "--no-build-isolation",
+            "--no-index",
+            "-q",
+            "-w",
+            str(dist),
+            str(src),
+        ],
+        check=True,
+        capture_output=True,
+        timeout=300,
+    )
     (wheel,) = dist.glob("formation_sil-*.whl")
     subprocess.run([sys.executable, "-m", "venv", "--system-site-packages", str(venv)], check=True, timeout=120)
     py = str(venv / "bin" / "python")
-    subprocess.run([py, "-m", "pip", "install", "--no-deps", "--no-index", "-q", str(wheel)], check=True,
-                   capture_output=True, timeout=300)
+    subprocess.run(
+        [py, "-m", "pip", "install", "--no-deps", "--no-index", "-q", str(wheel)],
+        check=True,
+        capture_output=True,
+        timeout=300,
+    )
     elsewhere.mkdir()
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
 
     def run(*args, timeout=300):
         return subprocess.run([py, *args], cwd=elsewhere, env=env, capture_output=True, text=True, timeout=timeout)
 
-    where = run("-c", "import json, aircraft, bridge, controllers, nodes, sil, analysis, formation_sil, runs; "
-                      "print(json.dumps([m.__file__ for m in (aircraft, bridge, controllers, nodes, sil, analysis, "
-                      "formation_sil, runs)]))")
+    where = run(
+        "-c",
+        "import json, aircraft, bridge, controllers, nodes, sil, analysis, formation_sil, runs; "
+        "print(json.dumps([m.__file__ for m in (aircraft, bridge, controllers, nodes, sil, analysis, "
+        "formation_sil, runs)]))",
+    )
     assert where.returncode == 0, where.stderr
     assert all(str(venv) in f for f in json.loads(where.stdout)), where.stdout  # the wheel's, not the checkout's
     res = run("-m", "bridge.launch", "--vehicles", "3", "--no-plots")
@@ -58,18 +92,35 @@ def test_a_wheel_in_a_fresh_venv_flies_from_another_folder(tmp_path):
     (folder,) = (elsewhere / "runs").glob("paper_triangle-*")
     m = json.loads((folder / "metrics.json").read_text())
     assert m["complete"] and m["flown_s"] == 20.0 and m["steady_error_m"] < 0.02
-    res = run("-m", "bridge.launch", "--scenario", "diamond_circle", "--duration", "2", "--vehicle", "iris",
-              "--no-plots", "--out", "diamond")
+    res = run(
+        "-m",
+        "bridge.launch",
+        "--scenario",
+        "diamond_circle",
+        "--duration",
+        "2",
+        "--vehicle",
+        "iris",
+        "--no-plots",
+        "--out",
+        "diamond",
+    )
     assert res.returncode == 0, res.stdout + res.stderr
     assert json.loads((elsewhere / "diamond" / "metrics.json").read_text())["airframes"] == ["iris"] * 4
-    every = run("-c", "from aircraft import model; from sil import scenario; "
-                      "[scenario.load(n) for n in scenario.shipped()]; [model.load(a) for a in model.airframes()]; "
-                      "print(len(scenario.shipped()), ' '.join(model.airframes()))")
+    every = run(
+        "-c",
+        "from aircraft import model; from sil import scenario; "
+        "[scenario.load(n) for n in scenario.shipped()]; [model.load(a) for a in model.airframes()]; "
+        "print(len(scenario.shipped()), ' '.join(model.airframes()))",
+    )
     assert every.returncode == 0, every.stderr
     count, airframes = every.stdout.split(" ", 1)
     assert int(count) == len(list((ROOT / "runs" / "scenarios").glob("*.toml")))
     assert airframes.split() == sorted(p.name for p in (ROOT / "aircraft").iterdir() if (p / "control.toml").is_file())
-    front = run("-c", "import formation_sil as fs; r = fs.fly(fs.Scenario.load('v_five').replace({'duration_s': 2.0}), "
-                      "out='front'); print(r.metrics['vehicles'], r.error)")
+    front = run(
+        "-c",
+        "import formation_sil as fs; r = fs.fly(fs.Scenario.load('v_five').replace({'duration_s': 2.0}), "
+        "out='front'); print(r.metrics['vehicles'], r.error)",
+    )
     assert front.returncode == 0 and front.stdout.split() == ["5", "None"], front.stdout + front.stderr
     assert not children_of(os.getpid())

@@ -4,7 +4,8 @@ import math
 import struct
 
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from bridge import xplane
 
@@ -87,8 +88,9 @@ def test_hot_paths_agree_with_the_general_ones(vals, t):
     shuffled = xplane.encode_data({k: rec[k] for k in (21, 26, 1, 20, 17, 16)})  # not the sim's own order
     assert xplane.decode_state(fast) == xplane.decode_state(shuffled)
     frame = xplane.encode_throttles(thr, t)
-    assert xplane.decode_throttles(frame) == xplane.decode_throttles(xplane.encode_data(
-        {25: xplane.decode_data(frame)[25], 1: xplane.decode_data(frame)[1]}))
+    assert xplane.decode_throttles(frame) == xplane.decode_throttles(
+        xplane.encode_data({25: xplane.decode_data(frame)[25], 1: xplane.decode_data(frame)[1]})
+    )
 
 
 def test_rref_request_and_reply_bytes():
@@ -110,14 +112,17 @@ def test_dref_name_cut_at_nul_trailing_spaces_and_index():
     assert xplane.split_index("sim/x") == ("sim/x", None)
 
 
-@pytest.mark.parametrize("bad,kind", [
-    (b"DATA\x00" + b"\x00" * 35, "data_length"),
-    (b"DATA\x00", "data_length"),
-    (xplane.encode_data({99: (0.0,) * 8, 25: (0.0,) * 8}), "unknown_record"),
-    (xplane.encode_data({25: (math.nan,) + (0.0,) * 7}), "non_finite"),
-    (xplane.encode_data({1: (0.0, math.inf), 25: (0.0,) * 8}), "non_finite"),
-    (xplane.encode_data({1: (0.0, 1.0)}), "no_throttle"),
-])
+@pytest.mark.parametrize(
+    "bad,kind",
+    [
+        (b"DATA\x00" + b"\x00" * 35, "data_length"),
+        (b"DATA\x00", "data_length"),
+        (xplane.encode_data({99: (0.0,) * 8, 25: (0.0,) * 8}), "unknown_record"),
+        (xplane.encode_data({25: (math.nan,) + (0.0,) * 7}), "non_finite"),
+        (xplane.encode_data({1: (0.0, math.inf), 25: (0.0,) * 8}), "non_finite"),
+        (xplane.encode_data({1: (0.0, 1.0)}), "no_throttle"),
+    ],
+)
 def test_bad_throttle_frames_are_named(bad, kind):
     with pytest.raises(xplane.XPlaneDecodeError) as exc:
         xplane.decode_throttles(bad)
@@ -132,8 +137,16 @@ def test_bad_rref_and_dref_lengths():
 
 
 def test_datarefs_in_xplane_units():
-    s = xplane.SimState(3.0, (1.0, 2.0, 3.0), (0.0, 0.0, 1.0), (0.0, 0.0, math.radians(90)), (0.0, 0.0, 0.1),
-                        (math.radians(-23.2), math.radians(-45.9), 3.0), (0.1,) * 8)
+    s = xplane.SimState(
+        3.0,
+        (1.0, 2.0, 3.0),
+        (0.0, 0.0, 1.0),
+        (0.0, 0.0, math.radians(90)),
+        (0.0, 0.0, 0.1),
+        (math.radians(-23.2), math.radians(-45.9), 3.0),
+        (0.1,) * 8,
+    )
+
     def val(n):
         return xplane.dataref_value(n, s, t=3.0, throttles_cmd=(0.2,) * 8)
 
@@ -151,8 +164,14 @@ def test_datarefs_in_xplane_units():
 @settings(max_examples=300, deadline=None)
 @given(st.binary(max_size=600))
 def test_decoders_never_raise_anything_but_decode_errors(buf):
-    for decode in (xplane.decode_data, xplane.decode_throttles, xplane.decode_state, xplane.decode_rref_request,
-                   xplane.decode_dref, xplane.decode_rref_reply):
+    for decode in (
+        xplane.decode_data,
+        xplane.decode_throttles,
+        xplane.decode_state,
+        xplane.decode_rref_request,
+        xplane.decode_dref,
+        xplane.decode_rref_reply,
+    ):
         try:
             decode(buf)
         except xplane.XPlaneDecodeError:
@@ -178,8 +197,11 @@ def test_lockstep_throttle_frame_is_the_general_encoding():
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
 def test_hot_paths_reject_non_finite_values(bad):
-    pkt = bytearray(xplane.encode_state_flat(1.0, 0.0, (1.0, 2.0, 3.0), (0.0,) * 3, (0.0,) * 3, (0.0,) * 3,
-                                             (0.1, 0.2, 3.0), (0.1,) * 8))
+    pkt = bytearray(
+        xplane.encode_state_flat(
+            1.0, 0.0, (1.0, 2.0, 3.0), (0.0,) * 3, (0.0,) * 3, (0.0,) * 3, (0.1, 0.2, 3.0), (0.1,) * 8
+        )
+    )
     for off in (5 + 4 + 4, 5 + 4 * 36 + 4 + 8):  # record 1's total time; record 21's z
         p = bytearray(pkt)
         struct.pack_into("<f", p, off, bad)
