@@ -31,10 +31,11 @@ from controllers.scenario import ScenarioError
 from sil import launch, runfolder
 from sil import plots as plots_mod
 from sil import scenario as scenario_mod
+from sil.options import FlightOptions
 
 __all__ = ["Scenario", "Run", "fly", "ScenarioError", "OPTIONS", "shipped"]
 
-# The launcher's options fly() takes (sil.launch.run's), with what each does.
+# The launcher's options fly() takes (sil.options.FlightOptions' fields but realtime), with what each does.
 OPTIONS: dict[str, str] = {
     "gcs": "ground station endpoint udpout:HOST:PORT, or none (default: udpout:127.0.0.1:14550 in realtime)",
     "api_port_base": "vehicle i's own MAVLink port is N + i - 1; 0: none (default: 14540 in realtime)",
@@ -47,6 +48,7 @@ OPTIONS: dict[str, str] = {
     "warm_start": "fork the nodes from a warm fork server (default True)",
     "use_lanes": "lockstep: give each vehicle its CPU for a batch of periods (default True)",
     "tlog": "write flight.tlog (default True)",
+    "trajectory": "write trajectory.csv (default True; the metrics are the same without)",
     "plots": "draw the run folder's figures (default False here; the command line's default is True)",
     "quiet": "print no progress (default True)",
 }
@@ -94,7 +96,7 @@ class Scenario:
             scenario_mod.set_field(d, name, value, where="replace: ")
         return Scenario.from_dict(d, "replace")
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """The resolved scenario (every default written out), as a run folder's scenario.toml holds it."""
         return self.typed.to_dict()
 
@@ -123,9 +125,9 @@ class Run:
     stopped early (None when it flew its whole duration)."""
 
     folder: Path
-    metrics: dict
-    checks: tuple = ()
-    _cache: dict = field(default_factory=dict, repr=False, compare=False)
+    metrics: dict[str, Any]
+    checks: tuple[Any, ...] = ()
+    _cache: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
     @classmethod
     def open(cls, folder: str | Path) -> Run:
@@ -135,7 +137,7 @@ class Run:
         if not path.is_file():
             raise FileNotFoundError(f"{folder} is not a run folder: it has no metrics.json")
         m = json.loads(path.read_text())
-        checks: tuple = ()
+        checks: tuple[Any, ...] = ()
         if (folder / "scenario.toml").is_file():
             checks = tuple(runfolder.check(m, scenario_mod.load(folder / "scenario.toml").expect))
         return cls(folder, m, checks)
@@ -147,10 +149,11 @@ class Run:
             if not path.is_file():
                 raise FileNotFoundError(f"{self.folder} has no trajectory.csv (flown with trajectory=False?)")
             self._cache["trajectory"] = trajectory_mod.read(path)
-        return self._cache["trajectory"]
+        got: dict[str, np.ndarray] = self._cache["trajectory"]
+        return got
 
     @property
-    def events(self) -> list[dict]:
+    def events(self) -> list[dict[str, Any]]:
         return list(self.metrics.get("events", []))
 
     @property
@@ -181,7 +184,7 @@ class Run:
 
 
 def fly(
-    scenario: Scenario | str | Path | Mapping = "paper_triangle",
+    scenario: Scenario | str | Path | Mapping[str, Any] = "paper_triangle",
     realtime: bool = False,
     out: str | Path | None = None,
     **options: Any,
@@ -204,7 +207,6 @@ def fly(
         typed = Scenario.from_dict(scenario).typed
     else:
         typed = scenario_mod.load(scenario)
-    kw = {"plots": False, "quiet": True, **options}
-    fleet_file = kw.pop("fleet_file", None)
-    res = launch.run(scenario=typed, realtime=realtime, out=out, fleet_file=fleet_file, **kw)
+    opts = FlightOptions(**{"plots": False, "quiet": True, **options, "realtime": realtime})
+    res = launch.run(scenario=typed, out=out, options=opts)
     return Run(res.out, res.metrics, tuple(res.checks))

@@ -17,30 +17,39 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from bridge import netio
+from controllers.scenario import Scenario
 from nodes import simnode
 from sil.fleet import Fleet, Node
+from sil.options import FlightOptions
 
 
 @dataclass(frozen=True)
 class Wiring:
-    """What every process of a flight is told."""
+    """What every process of a flight is told: the scenario, the run folder, how to fly."""
 
-    sc: object  # sil.scenario.Scenario
+    sc: Scenario
     out: Path  # the run folder
-    realtime: bool
-    gcs_endpoint: str  # "udpout:HOST:PORT" or "none"
-    api_host: str
-    api_base: int  # vehicle i's API port is api_base + i - 1; 0: none
-    sign_key: str | None = None
-    tick_load_ms: float = 0.0
-    tlog: bool = True  # each controller writes its vehicle<N>.tlog
+    opts: FlightOptions
+
+    @property
+    def realtime(self) -> bool:
+        return self.opts.realtime
+
+    @property
+    def gcs_endpoint(self) -> str:  # "udpout:HOST:PORT" or "none"
+        return self.opts.gcs_endpoint
 
     @property
     def gcs_addr(self):
         return netio.parse_gcs(self.gcs_endpoint)
 
     def api(self, vehicle: int):
-        return [self.api_host, self.api_base + vehicle - 1] if self.api_base else None
+        """Vehicle i's API endpoint [host, port] (on the ground station's host), or None."""
+        base = self.opts.api_base
+        if not base:
+            return None
+        gcs = self.gcs_addr
+        return [gcs[0] if gcs else "127.0.0.1", base + vehicle - 1]
 
 
 @dataclass
@@ -58,7 +67,7 @@ def start_nodes(fleet: Fleet, w: Wiring, hosts, lane_plan=None) -> Started:
         bind, wrapper = host.address, list(host.command)
         local = netio.is_loopback(bind)  # network-facing nodes keep their ASLR
         args = ["--announce", "--await-go"] + simnode.scenario_args(
-            sc, i, bind=bind, realtime=w.realtime, tick_load_ms=w.tick_load_ms, report=out / f"sim{i}.json"
+            sc, i, bind=bind, realtime=w.realtime, tick_load_ms=w.opts.tick_load_ms, report=out / f"sim{i}.json"
         )
         cpu = lane_plan.cpu_of(i) if lane_plan else None
         sims.append(
@@ -80,9 +89,9 @@ def start_nodes(fleet: Fleet, w: Wiring, hosts, lane_plan=None) -> Started:
         ]
         if w.realtime:
             args.append("--realtime")
-        if w.sign_key:
-            args += ["--sign-key", str(w.sign_key)]
-        if not w.tlog:
+        if w.opts.sign_key:
+            args += ["--sign-key", str(w.opts.sign_key)]
+        if not w.opts.tlog:
             args.append("--no-tlog")
         ctrls.append(
             fleet.start(
@@ -101,14 +110,14 @@ def start_nodes(fleet: Fleet, w: Wiring, hosts, lane_plan=None) -> Started:
         lane_plan.close()  # every controller has its own copies now
     fleet.wait_ready(sims + ctrls)  # all 2N start together: their imports overlap
     epoch_us = int(time.time() * 1e6)
-    mav = {i: list(c.ready) for i, c in enumerate(ctrls, start=1)}
+    mav = {i: list(c.at) for i, c in enumerate(ctrls, start=1)}
     go_at = time.monotonic()
     for sim, c in zip(sims, ctrls, strict=True):
-        fleet.send_line(sim, "GO " + json.dumps({"owner": [c.ready[0], c.ports[1]]}))
+        fleet.send_line(sim, "GO " + json.dumps({"owner": [c.at[0], c.ports[1]]}))
     gcs_addr = w.gcs_addr
     for i, (sim, c) in enumerate(zip(sims, ctrls, strict=True), start=1):
         go = {
-            "sim": list(sim.ready),
+            "sim": list(sim.at),
             "followers": [mav[j] for j in sc.heard_by(i)],
             "gcs": list(gcs_addr) if gcs_addr else None,
             "epoch_us": epoch_us,
@@ -146,13 +155,13 @@ def start_packs(fleet: Fleet, w: Wiring, pack: int, bind: str) -> Started:
             bind,
             "--gcs",
             w.gcs_endpoint,
-            f"--tick-load-ms={w.tick_load_ms!r}",
+            f"--tick-load-ms={w.opts.tick_load_ms!r}",
         ]
         if w.realtime:
             args.append("--realtime")
-        if w.sign_key:
-            args += ["--sign-key", str(w.sign_key)]
-        if not w.tlog:
+        if w.opts.sign_key:
+            args += ["--sign-key", str(w.opts.sign_key)]
+        if not w.opts.tlog:
             args.append("--no-tlog")
         fds = () if reports is None else (reports[0] if p == 0 else reports[1],)
         nodes.append(
@@ -165,7 +174,7 @@ def start_packs(fleet: Fleet, w: Wiring, pack: int, bind: str) -> Started:
     mav = {}
     for node, g in zip(nodes, groups, strict=True):
         for n, v in enumerate(g):
-            mav[v] = [node.ready[0], node.ports[3 * n + 1]]
+            mav[v] = [node.at[0], node.ports[3 * n + 1]]
     epoch_us = int(time.time() * 1e6)
     go_at = time.monotonic()
     period = 1.0 / sc.control_rate_hz

@@ -10,6 +10,7 @@ trajectory.csv, metrics.json, flight.tlog and the paper's figures.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import signal
@@ -30,14 +31,32 @@ from nodes.signing import SigningError, load_key
 from nodes.simlink import GIVE_UP_S
 from sil import fleet_start, fleetfile, runfolder
 from sil import metrics as fom
+from sil import options as options_mod
 from sil import scenario as scenario_mod
 from sil.fleet import Fleet, NodeFailed
+from sil.options import FlightOptions
 from sil.spawner import Spawner, SpawnerError
 
 RUNS_DIR = Path("runs")  # run folders go to ./runs/ of wherever the command runs
-DEFAULT_REALTIME_GCS = "udpout:127.0.0.1:14550"
-DEFAULT_API_PORT_BASE = 14540  # vehicle i's API port is base + i - 1, as in PX4 SITL
-ON_OVERRUN = ("warn", "stop")  # what a realtime flight does when the host falls behind for good
+DEFAULT_REALTIME_GCS, DEFAULT_API_PORT_BASE = options_mod.DEFAULT_REALTIME_GCS, options_mod.DEFAULT_API_PORT_BASE
+ON_OVERRUN = options_mod.ON_OVERRUN  # what a realtime flight does when the host falls behind for good
+# The scenario's changes the command line and run() take (the rest of run()'s keywords are FlightOptions').
+SCENARIO_CHANGES = {  # run()'s keyword -> with_overrides' name
+    "vehicles": "vehicles",
+    "duration_s": "duration_s",
+    "law": "law",
+    "vehicle": "vehicle",
+    "wind_speed": "wind_speed_m_s",
+    "wind_from_deg": "wind_from_deg",
+    "turbulence": "turbulence",
+    "seed": "seed",
+    "link_loss": "link_loss",
+    "link_delay_ms": "link_delay_ms",
+    "link_duplicate": "link_duplicate",
+    "link_reorder": "link_reorder",
+    "leader_timeout_s": "leader_timeout_s",
+    "motor_failures": "motor_failures",
+}
 # The command line's default in realtime: a fleet larger than this flies in packs of AUTO_PACK
 # (measured on 2 cores: 20 vehicles hold 90 Hz as process pairs, 40 do not; in packs of 10, 40 hold
 # and 60 are at the edge: docs/performance.md)
@@ -78,7 +97,7 @@ class _Progress:
 
     def ticks(self) -> None:
         """A sim node's tick report arrived: the first time the fleet is behind, say so at once."""
-        if self.watch.behind and not self._warned:
+        if self.watch is not None and self.watch.behind and not self._warned:
             self._warned = True
             print(("\n" if self.tty else "") + "WARNING: " + self.watch.text(), file=self.stream, flush=True)
 
@@ -109,20 +128,12 @@ class _Progress:
 def fly(
     sc: scenario_mod.Scenario,
     out: Path,
+    opts: FlightOptions,
     *,
-    realtime: bool = False,
-    gcs: str | None = None,
+    pack: int = 0,
     hosts: list[fleetfile.Host] | None = None,
-    quiet: bool = False,
-    sign_key: str | None = None,
-    use_lanes: bool = True,
-    api_port_base: int | None = None,
     spawner=None,
     watch: overrun.OverrunWatch | None = None,
-    on_overrun: str = "warn",
-    tick_load_ms: float = 0.0,
-    pack: int = 0,
-    tlog: bool = True,
 ) -> tuple[float | None, str | None, float | None]:
     """Start the fleet, fly, stop every process. Returns (flight wall time, error or None,
     start-up wall time: from the call to the fleet's GO).
@@ -131,12 +142,12 @@ def fly(
     on_overrun "stop" the flight ends at its first sustained overrun (bridge/overrun.py).
     tick_load_ms of CPU burnt per sim tick rehearses a slower host.
 
-    A lockstep fleet on loopback flies in lanes (bridge/lanes.py) unless use_lanes is False.
-    Vehicle i streams to, and takes commands on, its API port api_port_base + i - 1 (by
-    default 14540 + i - 1 in realtime, none in lockstep; 0: none). With a spawner
-    (sil/spawner.py) the local nodes are forked warm from it instead of started cold.
-    pack K > 0 flies K vehicles per process (sil/pack.py), on one host. tlog False: the
-    controllers write no tlog."""
+    A lockstep fleet on loopback flies in lanes (bridge/lanes.py) unless opts.use_lanes is
+    False. Vehicle i streams to, and takes commands on, its API port opts.api_base + i - 1.
+    With a spawner (sil/spawner.py) the local nodes are forked warm from it instead of
+    started cold. pack K > 0 (resolved: not None) flies K vehicles per process
+    (sil/pack.py), on one host."""
+    realtime, quiet = opts.realtime, opts.quiet
     started = time.monotonic()
     fleet = Fleet(out, spawner=spawner)
     hosts = hosts or fleetfile.for_fleet(None, sc.vehicles, "127.0.0.1")
@@ -144,7 +155,7 @@ def fly(
     # Lanes need every vehicle's inputs upstream of it (a mesh hears both ways): see bridge/lanes.py.
     lane_plan = (
         lanes.Lanes(sc.vehicles)
-        if use_lanes and local_fleet and not realtime and sc.topology != "mesh" and not pack
+        if opts.use_lanes and local_fleet and not realtime and sc.topology != "mesh" and not pack
         else None
     )
 
@@ -157,17 +168,13 @@ def fly(
             if progress:
                 progress.ticks()
 
-    gcs_endpoint = gcs if gcs is not None else (DEFAULT_REALTIME_GCS if realtime else "none")
-    gcs_addr = netio.parse_gcs(gcs_endpoint)
-    api_base = api_port_base if api_port_base is not None else (DEFAULT_API_PORT_BASE if realtime else 0)
-    api_host = gcs_addr[0] if gcs_addr else "127.0.0.1"
     # Ctrl-C stops the fleet in order. Only the main thread may set handlers: a flight flown
     # from another thread (a sweep's Dask worker) is stopped through fleet.stop_all().
     main_thread = threading.current_thread() is threading.main_thread()
     old = {s: signal.signal(s, _interrupt) for s in (signal.SIGINT, signal.SIGTERM)} if main_thread else {}
     wall, error, startup = None, None, None
     try:
-        w = fleet_start.Wiring(sc, out, realtime, gcs_endpoint, api_host, api_base, sign_key, tick_load_ms, tlog)
+        w = fleet_start.Wiring(sc, out, opts)
         started_fleet = (
             fleet_start.start_packs(fleet, w, pack, hosts[0].address)
             if pack
@@ -182,7 +189,7 @@ def fly(
             fleet.pump(0.1, progress.update if progress else None, ticks)
             fleet.check_alive(may_finish=tuple(ctrls))
             fleet.check_stalls(GIVE_UP_S)
-            if on_overrun == "stop" and watch is not None and watch.sustained:
+            if opts.on_overrun == "stop" and watch is not None and watch.sustained:
                 raise Overrun(watch.stop_text())
         wall = time.monotonic() - t0
         fleet.pump(0.0)
@@ -222,91 +229,41 @@ def default_out(sc: scenario_mod.Scenario) -> Path:
 
 def run(
     *,
-    vehicles: int | None = None,
     scenario: str | Path | scenario_mod.Scenario | None = None,
-    duration_s: float | None = None,
-    law: str | None = None,
-    vehicle: str | None = None,
-    wind_speed: float | None = None,
-    wind_from_deg: float | None = None,
-    turbulence: str | None = None,
-    realtime: bool = False,
-    gcs: str | None = None,
-    seed: int | None = None,
-    link_loss: float | None = None,
-    link_delay_ms: float | None = None,
-    link_duplicate: float | None = None,
-    link_reorder: float | None = None,
-    leader_timeout_s: float | None = None,
-    sign_key: str | Path | None = None,
     out: str | Path | None = None,
-    plots: bool = True,
-    quiet: bool = True,
-    bind: str = "127.0.0.1",
-    fleet_file: str | Path | None = None,
-    use_lanes: bool = True,
-    api_port_base: int | None = None,
-    motor_failures=(),
-    on_overrun: str = "warn",
-    tick_load_ms: float = 0.0,
+    options: FlightOptions | None = None,
     spawner=None,
-    warm_start: bool = False,
-    pack: int | None = 0,
-    tlog: bool = True,
-    trajectory: bool = True,
+    **changes,
 ) -> RunResult:
     """Fly a scenario (a path, a shipped name or a typed Scenario) through the SIL and write
-    its run folder; the launcher's whole job.
-    With warm_start and no spawner given, a fork server of this run's own forks the local
-    nodes (the command line's default). pack K > 0 flies K vehicles per process
-    (sil/pack.py); None: the command line's default, packs of AUTO_PACK for a realtime
-    fleet of more than AUTO_PACK_ABOVE vehicles on this host, else a process pair each.
-    tlog False: no flight.tlog (nor the vehicles' own), for a little less CPU; the same
-    flight, trajectory and metrics. trajectory False: no trajectory.csv (nor plots), and the
-    same metrics: for a flight whose run folder is not kept (a sweep's)."""
-    if plots and not trajectory:
-        raise ValueError("plots are drawn from trajectory.csv: trajectory=False needs plots=False")
-    if on_overrun not in ON_OVERRUN:
-        raise scenario_mod.ScenarioError(f"--on-overrun must be {' or '.join(ON_OVERRUN)}, got {on_overrun!r}")
-    if not (math.isfinite(tick_load_ms) and tick_load_ms >= 0):
-        raise scenario_mod.ScenarioError(f"--tick-load-ms must be a time >= 0 ms, got {tick_load_ms}")
-    if not realtime and (tick_load_ms or on_overrun != "warn"):
-        raise scenario_mod.ScenarioError(
-            "--tick-load-ms and --on-overrun are for realtime flights (--realtime): "
-            "a lockstep flight waits for every node and cannot fall behind"
+    its run folder (default runs/<name>-<UTC time>/); the launcher's whole job.
+
+    How it is flown is `options` (sil/options.py), any of whose fields may also be given
+    here as a keyword; the other keywords change the scenario as the command line's options
+    do (SCENARIO_CHANGES: vehicles, duration_s, law, wind_speed, link_loss, ...). With
+    warm_start and no spawner given, a fork server of this run's own forks the local nodes
+    (the command line's default). pack None: packs of AUTO_PACK for a realtime fleet of
+    more than AUTO_PACK_ABOVE vehicles on this host, else a process pair each."""
+    unknown = sorted(set(changes) - set(SCENARIO_CHANGES) - set(options_mod.NAMES))
+    if unknown:
+        raise TypeError(
+            f"run() has no keyword {unknown[0]!r}: it takes the scenario's changes ({', '.join(SCENARIO_CHANGES)}) "
+            f"and FlightOptions' fields ({', '.join(options_mod.NAMES)})"
         )
-    if pack is not None and (not isinstance(pack, int) or pack < 0):
-        raise scenario_mod.ScenarioError(
-            f"--pack must be a number of vehicles per process >= 1 (0: a process pair per vehicle), got {pack!r}"
-        )
-    if pack and fleet_file:
-        raise scenario_mod.ScenarioError(
-            "--pack puts vehicles in processes on this host: it cannot be combined with --fleet"
-        )
+    given = {k: v for k, v in changes.items() if k in options_mod.NAMES}
+    opts = dataclasses.replace(options or FlightOptions(), **given).check()
+    realtime, quiet, pack = opts.realtime, opts.quiet, opts.pack
     sc = (
         scenario
         if isinstance(scenario, scenario_mod.Scenario)
         else scenario_mod.load(scenario or scenario_mod.DEFAULT_SCENARIO)
     )
-    sc = scenario_mod.with_overrides(
-        sc,
-        vehicles=vehicles,
-        duration_s=duration_s,
-        law=law,
-        vehicle=vehicle,
-        wind_speed_m_s=wind_speed,
-        wind_from_deg=wind_from_deg,
-        turbulence=turbulence,
-        seed=seed,
-        link_loss=link_loss,
-        link_delay_ms=link_delay_ms,
-        link_duplicate=link_duplicate,
-        link_reorder=link_reorder,
-        leader_timeout_s=leader_timeout_s,
-        motor_failures=scenario_mod.motor_failure_options(motor_failures),
-    )
+    overrides = {SCENARIO_CHANGES[k]: v for k, v in changes.items() if k in SCENARIO_CHANGES}
+    if "motor_failures" in overrides:
+        overrides["motor_failures"] = scenario_mod.motor_failure_options(overrides["motor_failures"] or ())
+    sc = scenario_mod.with_overrides(sc, **overrides)
     if pack is None:
-        pack = default_pack(sc.vehicles, realtime, fleet_file is not None)
+        pack = default_pack(sc.vehicles, realtime, opts.fleet_file is not None)
         if pack and not quiet:
             print(
                 f"note: {sc.vehicles} vehicles in realtime fly in packs of {pack} (sil/pack.py); "
@@ -320,15 +277,17 @@ def run(
         )
     if sc.vehicles > 250:
         raise scenario_mod.ScenarioError("vehicles must be at most 250 (MAVLink system ids)")
-    netio.parse_gcs(gcs or "none")
-    if api_port_base is not None and api_port_base != 0 and not 1024 <= api_port_base <= 65535 - sc.vehicles + 1:
+    netio.parse_gcs(opts.gcs or "none")
+    base = opts.api_port_base
+    if base is not None and base != 0 and not 1024 <= base <= 65535 - sc.vehicles + 1:
         raise netio.EndpointError(
             f"--api-port-base must be 0 (none) or a port in [1024, {65536 - sc.vehicles}] "
-            f"for {sc.vehicles} vehicles, got {api_port_base}"
+            f"for {sc.vehicles} vehicles, got {base}"
         )
-    hosts = fleetfile.for_fleet(fleetfile.load(fleet_file) if fleet_file else None, sc.vehicles, bind)
-    if sign_key is not None:
-        load_key(sign_key)  # a bad key file is named before anything starts
+    hosts = fleetfile.for_fleet(fleetfile.load(opts.fleet_file) if opts.fleet_file else None, sc.vehicles, opts.bind)
+    if opts.sign_key is not None:
+        load_key(opts.sign_key)  # a bad key file is named before anything starts
+        opts = dataclasses.replace(opts, sign_key=str(Path(opts.sign_key).resolve()))  # the nodes run elsewhere
     out = runfolder.make(Path(out) if out else default_out(sc))
     with open(out / "scenario.toml", "wb") as fh:
         tomli_w.dump(sc.to_dict(), fh)
@@ -340,36 +299,20 @@ def run(
         else None
     )
     own = None
-    if warm_start and spawner is None and not any(h.command for h in hosts):
+    if opts.warm_start and spawner is None and not any(h.command for h in hosts):
         try:
             spawner = own = Spawner()  # one warm interpreter forks every node: 100 vehicles start in seconds
         except SpawnerError as exc:
             print(f"note: {exc}; starting the nodes cold", file=sys.stderr)
     try:
-        wall, error, startup = fly(
-            sc,
-            out,
-            realtime=realtime,
-            gcs=gcs,
-            hosts=hosts,
-            quiet=quiet,
-            sign_key=str(Path(sign_key).resolve()) if sign_key else None,
-            use_lanes=use_lanes,
-            api_port_base=api_port_base,
-            spawner=spawner,
-            watch=watch,
-            on_overrun=on_overrun,
-            tick_load_ms=tick_load_ms,
-            pack=pack,
-            tlog=tlog,
-        )
+        wall, error, startup = fly(sc, out, opts, pack=pack, hosts=hosts, spawner=spawner, watch=watch)
     finally:
         if own is not None:
             own.close()
     if startup is not None and own is not None:
         startup += own.started_s  # the fork server this run started is part of its start-up
-    traj = runfolder.merge_trajectory(out, sc, write=trajectory)
-    if tlog:
+    traj = runfolder.merge_trajectory(out, sc, write=opts.trajectory)
+    if opts.tlog:
         runfolder.merge_tlog(out, sc.vehicles)
     m = runfolder.metrics(out, sc, wall_s=wall, realtime=realtime, gains=_gains(sc), traj=traj)
     m["error"] = error
@@ -377,9 +320,9 @@ def run(
     m["pack"] = pack  # vehicles per process; 0: a process pair per vehicle
     if watch is not None and m.get("realtime") is not None:
         # when the fleet first fell behind for good, as the launcher saw it while flying
-        m["realtime"].update(sustained_overrun=watch.first_sustained, on_overrun=on_overrun)
+        m["realtime"].update(sustained_overrun=watch.first_sustained, on_overrun=opts.on_overrun)
     (out / "metrics.json").write_text(json.dumps(m, indent=2, sort_keys=True, default=_json_default) + "\n")
-    if plots and m["flown_s"] > 0:
+    if opts.plots and m["flown_s"] > 0:
         from sil import plots as plots_mod
 
         plots_mod.run_folder(
@@ -394,7 +337,8 @@ def _gains(sc: scenario_mod.Scenario) -> dict | None:
     """The leader's law gains, for laws that have the paper's (None for others)."""
     law = registry.build(sc.law, sc.law_params_dict, Airframe.from_model(aircraft_model.load(sc.airframe(1))))
     gains = getattr(law, "gains", None)
-    return gains.as_dict() if hasattr(gains, "as_dict") else None
+    as_dict = getattr(gains, "as_dict", None)
+    return as_dict() if as_dict is not None else None
 
 
 def _json_default(o):
@@ -602,43 +546,52 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+def options_from(a: argparse.Namespace) -> FlightOptions:
+    """The command line's FlightOptions: one field for each of its options of how to fly."""
+    return FlightOptions(
+        realtime=a.realtime,
+        gcs=a.gcs,
+        api_port_base=a.api_port_base,
+        sign_key=a.sign_key,
+        bind=a.bind,
+        fleet_file=a.fleet,
+        use_lanes=not a.no_lanes,
+        on_overrun=a.on_overrun,
+        tick_load_ms=a.tick_load_ms,
+        warm_start=not a.cold_start,
+        pack=a.pack,
+        tlog=not a.no_tlog,
+        plots=not a.no_plots,
+        quiet=False,
+    )
+
+
+def scenario_changes_from(a: argparse.Namespace) -> dict:
+    """The command line's changes to the scenario (run()'s SCENARIO_CHANGES keywords)."""
+    return dict(
+        vehicles=a.vehicles,
+        duration_s=a.duration,
+        law=a.law,
+        vehicle=a.vehicle,
+        wind_speed=a.wind,
+        wind_from_deg=a.wind_from,
+        turbulence=a.turbulence,
+        seed=a.seed,
+        link_loss=a.link_loss,
+        link_delay_ms=a.link_delay_ms,
+        link_duplicate=a.link_dup,
+        link_reorder=a.link_reorder,
+        leader_timeout_s=a.leader_timeout,
+        motor_failures=a.motor_failure,
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     a = parser().parse_args(argv)
     try:
         if a.aircraft_path:
             aircraft_model.use_path(a.aircraft_path)  # in the environment: every node started finds them too
-        res = run(
-            vehicles=a.vehicles,
-            scenario=a.scenario,
-            duration_s=a.duration,
-            law=a.law,
-            vehicle=a.vehicle,
-            wind_speed=a.wind,
-            wind_from_deg=a.wind_from,
-            turbulence=a.turbulence,
-            realtime=a.realtime,
-            gcs=a.gcs,
-            seed=a.seed,
-            link_loss=a.link_loss,
-            link_delay_ms=a.link_delay_ms,
-            link_duplicate=a.link_dup,
-            link_reorder=a.link_reorder,
-            leader_timeout_s=a.leader_timeout,
-            sign_key=a.sign_key,
-            out=a.out,
-            plots=not a.no_plots,
-            quiet=False,
-            bind=a.bind,
-            fleet_file=a.fleet,
-            use_lanes=not a.no_lanes,
-            api_port_base=a.api_port_base,
-            motor_failures=a.motor_failure,
-            on_overrun=a.on_overrun,
-            tick_load_ms=a.tick_load_ms,
-            warm_start=not a.cold_start,
-            pack=a.pack,
-            tlog=not a.no_tlog,
-        )
+        res = run(scenario=a.scenario, out=a.out, options=options_from(a), **scenario_changes_from(a))
     except (
         scenario_mod.ScenarioError,
         netio.EndpointError,

@@ -35,6 +35,12 @@ def test_the_python_guides_walk_through_runs(tmp_path, monkeypatch, capsys):
     assert "paper_triangle" in printed
 
 
+def test_fly_takes_every_flight_option_and_no_other():
+    from sil import options
+
+    assert set(fs.OPTIONS) == set(options.NAMES) - {"realtime"}
+
+
 def test_fly_refuses_an_option_it_does_not_have():
     with pytest.raises(TypeError, match="no option 'realtim'.*the options are gcs"):
         fs.fly("paper_triangle", realtim=True)

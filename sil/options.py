@@ -1,0 +1,77 @@
+"""How a flight is flown: one options object, from the command line, the Python front door
+or a study, to the launcher and every process it starts.
+
+What is flown (the fleet, the law, the wind, the links' faults) is the scenario's; these
+options change only how: paced or lockstep, which ports, which files, how many processes.
+`FlightOptions.check()` refuses a bad combination with the option's command-line name.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+from controllers.scenario import ScenarioError
+
+ON_OVERRUN = ("warn", "stop")
+DEFAULT_REALTIME_GCS = "udpout:127.0.0.1:14550"  # QGroundControl's and MAVProxy's listening port
+DEFAULT_API_PORT_BASE = 14540  # vehicle i's API port is 14540 + i - 1, PX4 SITL's numbering
+
+
+@dataclass(frozen=True)
+class FlightOptions:
+    """How a flight is flown. Every field has the command line's meaning (docs/reference.md)."""
+
+    realtime: bool = False  # paced to the wall clock at the control rate; False: lockstep
+    gcs: str | None = None  # udpout:HOST:PORT or "none"; None: DEFAULT_REALTIME_GCS in realtime, none in lockstep
+    api_port_base: int | None = None  # vehicle i's MAVLink port is N + i - 1; 0: none; None: 14540 in realtime
+    sign_key: str | Path | None = None  # MAVLink 2 signing: a 32-byte key file or a passphrase file
+    bind: str = "127.0.0.1"  # the address the nodes bind
+    fleet_file: str | Path | None = None  # a host (address, command) per vehicle
+    use_lanes: bool = True  # lockstep: each vehicle gets its CPU for a batch of periods
+    on_overrun: str = "warn"  # realtime: warn, or stop the flight when the host falls behind for good
+    tick_load_ms: float = 0.0  # realtime: CPU burnt in each sim node after each tick, ms
+    warm_start: bool = False  # fork the nodes from a warm fork server of this run's own
+    pack: int | None = 0  # K vehicles per process; 0: a process pair each; None: the launcher's rule
+    tlog: bool = True  # write flight.tlog and each vehicle's own
+    trajectory: bool = True  # write trajectory.csv (the metrics are the same without)
+    plots: bool = True  # draw the run folder's figures
+    quiet: bool = True  # print no progress
+
+    def check(self) -> FlightOptions:
+        """self, or ScenarioError naming the option (as the command line spells it) that is wrong."""
+        if self.plots and not self.trajectory:
+            raise ValueError("plots are drawn from trajectory.csv: trajectory=False needs plots=False")
+        if self.on_overrun not in ON_OVERRUN:
+            raise ScenarioError(f"--on-overrun must be {' or '.join(ON_OVERRUN)}, got {self.on_overrun!r}")
+        if not (math.isfinite(self.tick_load_ms) and self.tick_load_ms >= 0):
+            raise ScenarioError(f"--tick-load-ms must be a time >= 0 ms, got {self.tick_load_ms}")
+        if not self.realtime and (self.tick_load_ms or self.on_overrun != "warn"):
+            raise ScenarioError(
+                "--tick-load-ms and --on-overrun are for realtime flights (--realtime): "
+                "a lockstep flight waits for every node and cannot fall behind"
+            )
+        if self.pack is not None and (not isinstance(self.pack, int) or isinstance(self.pack, bool) or self.pack < 0):
+            raise ScenarioError(
+                f"--pack must be a number of vehicles per process >= 1 (0: a process pair per vehicle), "
+                f"got {self.pack!r}"
+            )
+        if self.pack and self.fleet_file:
+            raise ScenarioError("--pack puts vehicles in processes on this host: it cannot be combined with --fleet")
+        return self
+
+    @property
+    def gcs_endpoint(self) -> str:
+        """The ground station's endpoint, its default filled in."""
+        return self.gcs if self.gcs is not None else (DEFAULT_REALTIME_GCS if self.realtime else "none")
+
+    @property
+    def api_base(self) -> int:
+        """Vehicle 1's API port (0: none), its default filled in."""
+        if self.api_port_base is not None:
+            return self.api_port_base
+        return DEFAULT_API_PORT_BASE if self.realtime else 0
+
+
+NAMES = tuple(f.name for f in fields(FlightOptions))
