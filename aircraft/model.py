@@ -92,7 +92,9 @@ def _num(el: ET.Element | None, what: str) -> float:
     return xml_to_si(value, unit) if unit else value
 
 
-def _location(el: ET.Element, what: str) -> tuple[float, float, float]:
+def _location(el: ET.Element | None, what: str) -> tuple[float, float, float]:
+    if el is None:
+        raise ModelError(f"missing {what}")
     unit = el.get("unit", "IN")
     xyz = []
     for axis in "xyz":
@@ -106,8 +108,9 @@ def _location(el: ET.Element, what: str) -> tuple[float, float, float]:
 def _declared_properties(root: ET.Element) -> dict[str, float]:
     props = {}
     for el in root.iter("property"):
-        if el.get("value") is not None and el.text:
-            props[el.text.strip()] = float(el.get("value"))
+        value = el.get("value")
+        if value is not None and el.text:
+            props[el.text.strip()] = float(value)
     return props
 
 
@@ -192,6 +195,8 @@ def _load(folder: Path) -> VehicleModel:
             raise ModelError(f"{xml_path}: property {key} is not declared")
 
     ext = root.find("external_reactions")
+    if ext is None:
+        raise ModelError(f"{xml_path}: no <external_reactions> (the rotors' forces and moments)")
     forces = {f.get("name"): f for f in ext.findall("force")}
     moments = {m.get("name"): m for m in ext.findall("moment")}
     rotors = []
@@ -210,7 +215,7 @@ def _load(folder: Path) -> VehicleModel:
     arm = max(math.hypot(r.position_m[0], r.position_m[1]) for r in rotors)
 
     lags = {el.get("name"): el for el in root.iter("lag_filter")}
-    c1s = {float(el.find("c1").text) for el in lags.values()}
+    c1s = {_num(el.find("c1"), f"lag_filter {name} c1") for name, el in lags.items()}
     if len(lags) != len(rotors) or len(c1s) != 1:
         raise ModelError(f"{xml_path}: need one lag_filter per rotor, all with the same c1")
     cd_el = root.find("aerodynamics/axis/function/product/value")

@@ -86,10 +86,10 @@ def render(run: str | Path, fps: float = 10.0, fmt: str = "gif", trail_s: float 
         if not shutil.which("ffmpeg"):
             raise RuntimeError("mp4 needs ffmpeg on the PATH; use --format gif")
         path = run / "formation.mp4"
-        anim.save(path, writer=animation.FFMpegWriter(fps=fps))
+        anim.save(path, writer=animation.FFMpegWriter(fps=round(fps)))
     else:
         path = run / "formation.gif"
-        anim.save(path, writer=animation.PillowWriter(fps=fps))
+        anim.save(path, writer=animation.PillowWriter(fps=round(fps)))
     plt.close(fig)
     return path
 

@@ -49,6 +49,7 @@ import threading
 import time
 import timeit
 from pathlib import Path
+from typing import Any
 
 from bridge import lanes, runtime
 from sil import launch
@@ -73,7 +74,8 @@ def _node_timing(run: Path) -> dict:
     """Each node's section timers and CPU time, per vehicle-period (us), from a run folder."""
     sc = scenario_mod.load(run / "scenario.toml")
     n, periods = sc.vehicles, sc.periods + 1  # frames 0 .. periods
-    ctrl, sim = {}, {}
+    ctrl: dict[str, Any] = {}
+    sim: dict[str, Any] = {}
     cpu_c = cpu_s = 0.0
     for i in range(1, n + 1):
         c = json.loads((run / f"vehicle{i}.json").read_text())

@@ -29,7 +29,7 @@ DEFAULT = scenario_mod.SCENARIO_DIR / "chain_six.toml"
 
 
 def run(out: str | Path, scenario: str | Path = DEFAULT) -> dict:
-    out = runfolder.make(out)
+    out = runfolder.make(Path(out))
     result: dict = {"scenario": str(scenario), "topologies": {}}
     for kind in ("chain", "star"):
         sc = scenario_mod.with_overrides(scenario_mod.load(scenario), topology=kind)

@@ -54,7 +54,7 @@ def run(
 ) -> dict:
     """Compare a SIL flight with the reference; sil_run: an existing run folder to use
     (its scenario.toml decides the flight), else the SIL flies the scenario into OUT/sil."""
-    out = runfolder.make(out)
+    out = runfolder.make(Path(out))
     if sil_run is None:
         sil_run = out / "sil"
         res = launch.run(scenario=scenario, law=law, vehicles=vehicles, wind_speed=wind_speed, out=sil_run, plots=False)

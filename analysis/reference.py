@@ -21,11 +21,13 @@ import math
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
 from aircraft import model as aircraft_model
 from bridge import frames, trajectory
+from bridge.frames import Mat3
 from controllers import registry
 from controllers.allocation import gamma_matrix
 from controllers.cascade import LawFailure, tilt_deg
@@ -133,9 +135,9 @@ def fly(sc: scenario_mod.Scenario, drag: bool = False, rows: list | None = None)
     steps = [VehicleStep(i + 1, sc, models[i], motor_tau_s=0.0) for i in range(n)]  # this model has no motor lag
     # Vehicles of one airframe share one throttles -> wrench product (numpy does the same
     # arithmetic for a fleet of one airframe as for one vehicle at a time).
-    groups = {}
-    for i, m in enumerate(models):
-        groups.setdefault(m.name, []).append(i)
+    groups: dict[str, list[int]] = {}
+    for i, model in enumerate(models):
+        groups.setdefault(model.name, []).append(i)
     group_mats = [
         (np.array(idx), gamma_matrix(models[idx[0]]).T * models[idx[0]].kf_n, len(models[idx[0]].rotors))
         for idx in groups.values()
@@ -159,7 +161,7 @@ def fly(sc: scenario_mod.Scenario, drag: bool = False, rows: list | None = None)
                 t,
                 tuple(x[i, 0:3].tolist()),
                 tuple(x[i, 3:6].tolist()),
-                tuple(tuple(float(c) for c in row) for row in R[i]),
+                cast(Mat3, tuple(tuple(float(c) for c in row) for row in R[i])),
                 tuple(x[i, 10:13].tolist()),
             )
             for i in range(n)
@@ -260,7 +262,7 @@ def run(
         vehicle=vehicle,
         motor_failures=scenario_mod.motor_failure_options(motor_failures),
     )
-    out = runfolder.make(out)
+    out = runfolder.make(Path(out))
     rows: list[str] = []
     m = fly(sc, rows=rows, drag=drag)
     (out / "trajectory.csv").write_text(trajectory.header(aircraft_model.most_rotors(sc.airframes)) + "".join(rows))

@@ -146,7 +146,7 @@ def run(
         print(note, file=sys.stderr)
     points = sw.check()  # every point's scenario, before anything flies
     try:
-        out = runfolder.make(out)
+        out = runfolder.make(Path(out))
     except runfolder.RunFolderError as exc:
         raise sweep_spec.SweepError(str(exc)) from None
     meta = out / "sweep.json"

@@ -78,6 +78,7 @@ class Sweep:
     random: dict = field(default_factory=dict)  # field -> {distribution: args}
     samples: int = 0
     text: str = ""  # the canonical form, for the fingerprint
+    _base: dict = field(default_factory=dict, repr=False, compare=False)  # the resolved scenario, as a dict
 
     @property
     def fields(self) -> list[str]:
@@ -98,7 +99,7 @@ class Sweep:
             elif kind == "normal":
                 vals = rng.normal(args[0], args[1], self.samples)
             else:
-                vals = [args[i] for i in rng.integers(0, len(args), self.samples)]
+                vals = [args[i] for i in rng.integers(0, len(args), self.samples)]  # type: ignore[assignment]  # a list of choices, not an array
             out[name] = [v.item() if hasattr(v, "item") else v for v in vals]
         return out
 

@@ -37,6 +37,7 @@ import math
 import sys
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -44,7 +45,7 @@ from aircraft import model as aircraft_model
 from bridge import netio
 from controllers.attitude import desired_attitude
 from controllers.cascade import VehicleController
-from controllers.law import LawInput, Reference, VehicleState
+from controllers.law import LawInput, Reference, ThrustCommand, VehicleState
 from nodes.simlink import SimLink
 from sil.fleet import Fleet
 
@@ -54,7 +55,11 @@ TABLE1 = {"kf": 28.0269, "ktau": 0.3869, "I1": 0.0628, "I2": 0.0762, "I3": 0.101
 UNITS = {"kf": "N", "ktau": "N m", "I1": "kg m^2", "I2": "kg m^2", "I3": "kg m^2"}
 # Wrong on purpose (21-28 %): the hover loop must not know the answer. Factors on the declared
 # values (for the X8 these are the priors 22.0 N, 0.30 N m, 0.08 / 0.06 / 0.13 kg m^2).
-PRIOR_FACTORS = {"kf": 22.0 / 28.0269, "ktau": 0.30 / 0.3869, "inertia": (0.08 / 0.0628, 0.06 / 0.0762, 0.13 / 0.1014)}
+PRIOR_FACTORS: dict[str, Any] = {
+    "kf": 22.0 / 28.0269,
+    "ktau": 0.30 / 0.3869,
+    "inertia": (0.08 / 0.0628, 0.06 / 0.0762, 0.13 / 0.1014),
+}
 RATE_HZ = 90.0
 PHASE_S = 20.0
 SETTLE_S = 1.0  # data of the first second of each phase are not used (transients)
@@ -104,9 +109,7 @@ def priors(model: aircraft_model.VehicleModel) -> aircraft_model.VehicleModel:
     )
 
 
-def fly_experiments(
-    link: SimLink, seed: int = 1, vehicle: str = aircraft_model.DEFAULT_VEHICLE
-) -> dict[str, np.ndarray]:
+def fly_experiments(link: SimLink, seed: int = 1, vehicle: str = aircraft_model.DEFAULT_VEHICLE) -> dict[str, Any]:
     """Fly phases A, B1, B2, B3 in lockstep; return per-frame data (states, commanded throttles)."""
     known = aircraft_model.load(vehicle)  # used for m, g and the rotor layout only
     n_rotors = len(known.rotors)
@@ -136,7 +139,9 @@ def fly_experiments(
         for _ in range(n_phase):
             s = link.state_for(k)
             R = s.R
-            f, v = ctrl.law.update(LawInput(s.t, ctrl.dt, VehicleState(s.t, s.r, s.v, R, s.w), HOVER, (), 1))
+            cmd = ctrl.law.update(LawInput(s.t, ctrl.dt, VehicleState(s.t, s.r, s.v, R, s.w), HOVER, (), 1))
+            assert isinstance(cmd, ThrustCommand)  # the project's tracking law answers in thrust
+            f, v = cmd
             rd = desired_attitude(v, exc["yaw"]() if "yaw" in exc else 0.0)
             for axis, key in ((0, "roll"), (1, "pitch")):
                 if key in exc:
@@ -147,7 +152,7 @@ def fly_experiments(
                 thr[0] = min(1.0, max(0.0, thr[0] + exc["rotor1"]()))
             link.send_throttles(k, thr)
             # What the sim applies: the float32 on the wire.
-            rows.append([s.t, *s.v, *s.w, R[2][2], *np.float32(thr).astype(float)])
+            rows.append([s.t, *s.v, *s.w, R[2][2], *np.asarray(thr, dtype=np.float32).astype(float)])
             phase_of.append(p_index)
             k += 1
     data = np.array(rows)
@@ -278,7 +283,7 @@ def _golden(f, a: float, b: float, tol: float = 1e-6) -> float:
     return (a + b) / 2
 
 
-def fly(seed: int = 1, vehicle: str = aircraft_model.DEFAULT_VEHICLE) -> dict[str, np.ndarray]:
+def fly(seed: int = 1, vehicle: str = aircraft_model.DEFAULT_VEHICLE) -> dict[str, Any]:
     """Start a sim node of the airframe, fly the experiments over its UDP link, stop it; the flight data."""
     with tempfile.TemporaryDirectory(prefix="sysid-") as logs:
         fleet = Fleet(Path(logs))
@@ -293,7 +298,7 @@ def fly(seed: int = 1, vehicle: str = aircraft_model.DEFAULT_VEHICLE) -> dict[st
             )
             fleet.wait_ready([sim])
             sock = netio.udp_socket("127.0.0.1", 0)
-            return fly_experiments(SimLink(sock, sim.ready, RATE_HZ, who="sysid"), seed, vehicle)
+            return fly_experiments(SimLink(sock, sim.at, RATE_HZ, who="sysid"), seed, vehicle)
         finally:
             if sock is not None:
                 sock.close()

@@ -24,9 +24,10 @@ def points(where: str, value, *, error: type[Exception] = ValueError) -> tuple[t
     error naming the field, or the point, that is wrong."""
     if not isinstance(value, list) or not value:
         raise error(f"{where} must be a non-empty list of [x, y, z] in m, got {value!r}")
-    out = []
+    out: list[tuple[float, float, float]] = []
     for i, p in enumerate(value):
         if not isinstance(p, list) or len(p) != 3:
             raise error(f"{where}[{i}] must be [x, y, z] in m, got {p!r}")
-        out.append(tuple(number(f"{where}[{i}]", c, error=error) for c in p))
+        x, y, z = (number(f"{where}[{i}]", c, error=error) for c in p)
+        out.append((x, y, z))
     return tuple(out)

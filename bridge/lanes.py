@@ -64,7 +64,7 @@ class Lanes:
                 r, w = os.pipe()
                 self._turns.append((r, w))
                 os.write(w, b"\x01")  # the lane's one turn
-            self._reports = os.pipe()
+            self._reports: tuple[int, ...] = os.pipe()
         except OSError:
             self.close()
             raise

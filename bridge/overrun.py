@@ -82,6 +82,8 @@ class OverrunWatch:
     def stop_text(self) -> str:
         """Why `--on-overrun stop` ended the flight."""
         f = self.first_sustained
+        if f is None:
+            return "the fleet kept up with the wall clock"
         return (
             f"stopped at t = {f['t_s']:.2f} s (--on-overrun stop): this host cannot hold {self.rate:g} Hz for "
             f"{self.vehicles} vehicles: vehicle {f['vehicle']}'s sim missed {f['window_missed_pct']:.0f} % of its "

@@ -276,8 +276,8 @@ def decode_state(buf: bytes) -> SimState:
     act = rec.get(REC_THROTTLE_ACT, (NO_VALUE,) * THROTTLE_SLOTS)
     return SimState(
         t=times[1],
-        r=xplane_local_to_enu(loc[0:3]),
-        v=xplane_local_to_enu(loc[3:6]),
+        r=xplane_local_to_enu((loc[0], loc[1], loc[2])),
+        v=xplane_local_to_enu((loc[3], loc[4], loc[5])),
         euler_ned=(math.radians(att[1]), math.radians(att[0]), math.radians(att[2])),
         w=frames.frd_to_flu((p, q, r)),
         geodetic=(math.radians(geo[0]), math.radians(geo[1]), units.ft_to_m(geo[3])),

@@ -10,6 +10,8 @@ with the arm length l in every arm entry.
 
 from __future__ import annotations
 
+from typing import Sequence
+
 import numpy as np
 
 from aircraft.model import VehicleModel
@@ -64,7 +66,7 @@ class Mixer:
     def throttles(self, f: float, tau: tuple[float, float, float]) -> tuple[float, ...]:
         """Throttles T_j in [0, 1] that produce thrust f (N) and torque tau (N m, FLU)."""
         t1, t2, t3 = tau
-        out = []
+        out: list[float] = []
         clipped = False
         for a, b, c, d in self._rows:
             t = a * f + b * t1 + c * t2 + d * t3
@@ -73,13 +75,13 @@ class Mixer:
             elif t > 1.0:
                 t, clipped = 1.0, True
             out.append(t)
-        out = tuple(out)
-        self.last = out
+        got = tuple(out)
+        self.last = got
         # What the rotors are asked for: exactly [f, tau] unless a throttle was clipped.
-        self.sent = self.wrench_of(out) if clipped else (f, t1, t2, t3)
-        return out
+        self.sent = self.wrench_of(got) if clipped else (f, t1, t2, t3)
+        return got
 
-    def wrench_of(self, throttles) -> tuple[float, float, float, float]:
+    def wrench_of(self, throttles: Sequence[float]) -> tuple[float, float, float, float]:
         """[f N, tau1, tau2, tau3 N m] that these throttles give with every rotor working."""
         w0 = w1 = w2 = w3 = 0.0
         for (a, b, c, d), t in zip(self._cols, throttles, strict=True):
@@ -89,7 +91,7 @@ class Mixer:
             w3 += d * t
         return (w0, w1, w2, w3)
 
-    def wrench(self, throttles, kf: float) -> tuple[float, float, float, float]:
+    def wrench(self, throttles: Sequence[float], kf: float) -> tuple[float, float, float, float]:
         """[f, tau1, tau2, tau3] produced by the given throttles (inverse check)."""
         w = self.gamma @ (np.asarray(throttles, dtype=float) * kf)
         return (float(w[0]), float(w[1]), float(w[2]), float(w[3]))

@@ -8,7 +8,7 @@ reference and calls it; identification (analysis/sysid.py) drives its pieces dir
 from __future__ import annotations
 
 import math
-from typing import Mapping, NamedTuple
+from typing import Any, Mapping, NamedTuple
 
 from aircraft.model import VehicleModel
 from bridge.frames import Mat3, Vec3, tilt_deg_from_up_z
@@ -51,7 +51,7 @@ class VehicleController:
         model: VehicleModel,
         law: PositionLaw | str = registry.DEFAULT_LAW,
         control_rate_hz: float = 90.0,
-        law_params: Mapping | None = None,
+        law_params: Mapping[str, Any] | None = None,
         vehicle: int = 1,
     ):
         if not control_rate_hz > 0:
@@ -66,11 +66,13 @@ class VehicleController:
         self.mixer = Mixer(model)
 
     @property
-    def gains(self):
+    def gains(self) -> Any:
         """The law's gains, for the laws that have them (the paper's three do)."""
         return getattr(self.law, "gains", None)
 
-    def step(self, s: VehicleState, ref: Reference, heard: tuple = (), slots: Mapping = EMPTY_SLOTS) -> Output:
+    def step(
+        self, s: VehicleState, ref: Reference, heard: tuple[Any, ...] = (), slots: Mapping[int, Reference] = EMPTY_SLOTS
+    ) -> Output:
         """Throttles for the reference; a law that raises or returns anything but a finite
         thrust command is a LawFailure naming the law, the vehicle and the time. slots: the
         formation's Reference for each vehicle (LawInput.slots)."""

@@ -9,6 +9,7 @@ flies on in the simulation (the physics decide what follows), but the flight has
 from __future__ import annotations
 
 import math
+from typing import Any
 
 from bridge.frames import Mat3, Vec3
 
@@ -24,9 +25,9 @@ class CrashWatch:
         self.i = vehicle
         self.cos_tilt = math.cos(math.radians(tilt_deg))
         self.impact, self.ground = impact_m_s, ground_m
-        self.crash: dict | None = None
+        self.crash: dict[str, Any] | None = None
 
-    def check(self, t: float, height_m: float, v: Vec3, R: Mat3) -> dict | None:
+    def check(self, t: float, height_m: float, v: Vec3, R: Mat3) -> dict[str, Any] | None:
         """The crash event if this state (t s, height above the ground m, velocity m/s ENU,
         attitude FLU into ENU) is the vehicle's first crash; else None."""
         if self.crash is not None:

@@ -17,6 +17,7 @@ from __future__ import annotations
 from typing import Sequence
 
 from controllers.law import Heard, VehicleState
+from controllers.scenario import Scenario
 from controllers.step import StepResult, VehicleStep
 
 
@@ -24,7 +25,7 @@ class FleetLoop:
     """The per-period hearing and stepping of a scenario's fleet (sc: a
     controllers.scenario.Scenario; steps: one VehicleStep per vehicle, 1..N in order)."""
 
-    def __init__(self, sc, steps: Sequence[VehicleStep]):
+    def __init__(self, sc: Scenario, steps: Sequence[VehicleStep]):
         n = sc.vehicles
         if len(steps) != n:
             raise ValueError(f"{len(steps)} steps for a fleet of {n}")

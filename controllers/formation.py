@@ -16,12 +16,12 @@ from __future__ import annotations
 import copy
 import math
 from dataclasses import dataclass, field
-from typing import Iterator, Mapping
+from typing import Any, Iterator, Mapping, cast
 
 from bridge.frames import Vec3
 from controllers import shapes
 from controllers.law import ZERO, Reference
-from controllers.paths import PathPoint, smootherstep
+from controllers.paths import LeaderPath, PathPoint, smootherstep
 
 
 @dataclass(frozen=True)
@@ -37,7 +37,7 @@ class FormationSpec:
         """Every vehicle's slot, 1..N (controllers/shapes.py); ShapeError if the shape cannot place them."""
         return shapes.slots(self.shape, vehicles, self.eta_m, self.gamma_m, self.slots_m, dict(self.params))
 
-    def table(self) -> dict:
+    def table(self) -> dict[str, Any]:
         """The [formation] table this spec was read from, defaults written out."""
         d = {"shape": self.shape, "eta_m": self.eta_m, "gamma_m": self.gamma_m, "frame": self.frame}
         if self.slots_m:
@@ -46,7 +46,7 @@ class FormationSpec:
         return d
 
 
-def _lists(v):
+def _lists(v: Any) -> Any:
     return [_lists(x) for x in v] if isinstance(v, (tuple, list)) else v
 
 
@@ -63,11 +63,11 @@ class Formation:
     """A path, a shape and a frame for a fleet of `vehicles`; `reshape()` adds a timed change
     of shape (each slot moves to its new place over a transition, along a smootherstep)."""
 
-    def __init__(self, path, spec: FormationSpec, vehicles: int):
+    def __init__(self, path: LeaderPath, spec: FormationSpec, vehicles: int):
         self.path, self.spec, self.vehicles = path, spec, vehicles
         self.slots = spec.slots(vehicles)
         self.leader_frame = spec.frame == "leader"
-        self._reshapes: list[tuple[float, float, tuple]] = []  # (from t, over s, the new slots)
+        self._reshapes: list[tuple[float, float, tuple[Vec3, ...]]] = []  # (from t, over s, the new slots)
 
     def copy(self) -> "Formation":
         """A copy that can be changed (a new path, a reshape) without changing this one."""
@@ -75,7 +75,7 @@ class Formation:
         f._reshapes = list(self._reshapes)
         return f
 
-    def reshape(self, t0: float, transition_s: float, spec: FormationSpec) -> tuple:
+    def reshape(self, t0: float, transition_s: float, spec: FormationSpec) -> tuple[Vec3, ...]:
         """From t0 the slots move to spec's over transition_s; returns the new slots."""
         new = spec.slots(self.vehicles)
         self._reshapes.append((t0, transition_s, new))
@@ -98,8 +98,8 @@ class Formation:
             w, w1, w2 = smootherstep((t - t0) / T)
             d = (n[0] - s[0], n[1] - s[1], n[2] - s[2])
             s = (s[0] + w * d[0], s[1] + w * d[1], s[2] + w * d[2])
-            ds = tuple(w1 / T * x for x in d)
-            dds = tuple(w2 / (T * T) * x for x in d)
+            ds = cast(Vec3, tuple(w1 / T * x for x in d))
+            dds = cast(Vec3, tuple(w2 / (T * T) * x for x in d))
         return s, ds, dds
 
     def offset(self, i: int, p: PathPoint, t: float) -> tuple[Vec3, Vec3, Vec3]:
@@ -151,7 +151,7 @@ class Formation:
         return Reference(r, v, a, p.yaw)  # type: ignore[arg-type]
 
 
-class Slots(Mapping):
+class Slots(Mapping[int, Reference]):
     """Every vehicle's Reference at t (vehicle number -> Reference): its slot on the
     formation's reference, the leader's path point plus the slot's offset (m, m/s, m/s^2
     ENU; the path's heading). Computed when asked, so a law that never looks costs nothing."""
@@ -174,11 +174,11 @@ class Slots(Mapping):
         p = self._p
         o, do, ddo = self._formation.offset(vehicle, p, self._t)
         got = Reference(
-            tuple(p.r[k] + o[k] for k in range(3)),
-            tuple(p.v[k] + do[k] for k in range(3)),  # type: ignore[arg-type]
-            tuple(p.a[k] + ddo[k] for k in range(3)),
+            (p.r[0] + o[0], p.r[1] + o[1], p.r[2] + o[2]),
+            (p.v[0] + do[0], p.v[1] + do[1], p.v[2] + do[2]),
+            (p.a[0] + ddo[0], p.a[1] + ddo[1], p.a[2] + ddo[2]),
             p.yaw,
-        )  # type: ignore[arg-type]
+        )
         self._cache[vehicle] = got
         return got
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 
 @dataclass(frozen=True)
@@ -76,7 +77,7 @@ class AttitudeGains:
     yaw: SecondOrder
 
 
-def position_gains(spec: dict) -> PositionGains:
+def position_gains(spec: dict[str, Any]) -> PositionGains:
     """Gains from the [position] and [integral] tables of a vehicle's control.toml."""
     pos = spec["position"]
     loop = from_step_spec(pos["overshoot"], pos["peak_time_s"])
@@ -95,7 +96,7 @@ def position_gains(spec: dict) -> PositionGains:
     )
 
 
-def attitude_gains(spec: dict, inertia_kgm2: tuple[float, float, float]) -> AttitudeGains:
+def attitude_gains(spec: dict[str, Any], inertia_kgm2: tuple[float, float, float]) -> AttitudeGains:
     """Gains that give each attitude axis the spec's wn and zeta for its moment of inertia."""
     att = spec["attitude"]
     rp = SecondOrder(att["natural_frequency_rad_s"], att["damping"])

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any, cast
 
 from bridge.frames import Vec3
 from controllers.law import ZERO, Reference
@@ -138,8 +139,8 @@ class Guidance:
         self.mission: tuple[MissionItem, ...] = ()
         self.current = 0  # the mission item flown to (or next)
         self.last: Reference | None = None  # the reference of the period before
-        self._traj = None  # Move / Still of the commanded modes
-        self._rejoin: list | None = None  # [t0, T or None, old trajectory]
+        self._traj: Move | Still | None = None  # the trajectory of the commanded modes
+        self._rejoin: list[Any] | None = None  # [t0, T or None, old trajectory]
         self.mission_phase = "idle"  # "moving" / "holding" / "done"
         self._hold_until = 0.0
         self._setpoint: Setpoint | None = None
@@ -148,10 +149,10 @@ class Guidance:
         self._t = self._prev_t = 0.0
         self._landed_since: float | None = None
         self.notices: list[Notice] = []
-        self.events: list[dict] = []
+        self.events: list[dict[str, Any]] = []
 
     # --- commands --------------------------------------------------------------------------
-    def apply(self, t: float, cmd) -> str:
+    def apply(self, t: float, cmd: object) -> str:
         """Carry out a command at time t (s); what was done, or CommandRefused."""
         if isinstance(cmd, Setpoint):
             return self._setpoint_in(t, cmd)
@@ -295,7 +296,7 @@ class Guidance:
     # --- the reference ---------------------------------------------------------------------
     def _from(self, t: float) -> Reference:
         """The reference a new trajectory starts from: the last one given."""
-        return self.last if self.last is not None else Reference(self.home, ZERO, ZERO, 0.0)
+        return self.last if self.last is not None else Reference(cast(Vec3, self.home), ZERO, ZERO, 0.0)
 
     def _move(self, t: float, target: Vec3, yaw: float | None) -> Move:
         ref = self._from(t)
@@ -314,32 +315,41 @@ class Guidance:
         the formation's reference (None when there is none, e.g. the leader is lost)."""
         self._prev_t, self._t = self._t, t
         if self.mode == "formation" and self._rejoin is None:
-            self.last = formation_ref
-            return formation_ref
+            ref = formation_ref if formation_ref is not None else self._from(t)  # none yet: where it was told last
+            self.last = ref
+            return ref
         if self.mode == "formation":
             ref = self._rejoining(t, formation_ref)
         else:
             if self.mode == "mission":
                 self._mission_step(t, r)
             elif self.mode == "offboard":
-                ref = self._offboard(t)
-                if ref is not None:
-                    self.last = ref
-                    return ref
+                off = self._offboard(t)
+                if off is not None:
+                    self.last = off
+                    return off
             elif self.mode == "land":
                 self._landing(t, r, v)
-            ref = self._traj.sample(t)
+            ref = self._trajectory().sample(t)
         self.last = ref
         return ref
 
+    def _trajectory(self) -> Move | Still:
+        """The commanded modes' trajectory (there is one in every mode but formation)."""
+        if self._traj is None:
+            raise RuntimeError(f"V{self.i} in mode {self.mode} has no trajectory")
+        return self._traj
+
     def _rejoining(self, t: float, new: Reference | None) -> Reference:
-        t0, T, old_traj = self._rejoin
-        old = old_traj.sample(t)
+        rejoin = self._rejoin
+        assert rejoin is not None  # only called while rejoining
+        t0, T, old_traj = rejoin
+        old: Reference = old_traj.sample(t)
         if new is None:
             return old
         if T is None:  # the blend's length, now that the formation's reference is known
             T = max(self.cfg.rejoin_s, 15.0 * math.dist(old.r, new.r) / (8.0 * self.cruise))
-            self._rejoin[1] = T
+            rejoin[1] = T
         if t >= t0 + T:
             self._rejoin = None
             return new
@@ -351,11 +361,11 @@ class Guidance:
         vv = tuple(old.v[k] + w * dv[k] + w1 * dr[k] for k in range(3))
         aa = tuple(old.a[k] + w * (new.a[k] - old.a[k]) + 2 * w1 * dv[k] + w2 * dr[k] for k in range(3))
         dy = (new.yaw - old.yaw + math.pi) % (2 * math.pi) - math.pi
-        return Reference(rr, vv, aa, old.yaw + w * dy)  # type: ignore[arg-type]
+        return Reference(cast(Vec3, rr), cast(Vec3, vv), cast(Vec3, aa), old.yaw + w * dy)
 
     def _mission_step(self, t: float, r: Vec3) -> None:
         item = self.mission[self.current]
-        if self.mission_phase == "moving" and t >= self._traj.end_s and math.dist(r, item.r) <= item.accept_m:
+        if self.mission_phase == "moving" and t >= self._trajectory().end_s and math.dist(r, item.r) <= item.accept_m:
             self.notices.append(Notice("reached", self.current))
             self.events.append({"t_s": round(t, 6), "event": "mission_item_reached", "seq": self.current})
             self.mission_phase, self._hold_until = "holding", t + item.hold_s
@@ -366,13 +376,15 @@ class Guidance:
             else:
                 self.mission_phase = "done"
                 self.notices.append(Notice("text", f"V{self.i} mission done: holding"))
-                self._traj = Still(item.r, self._traj.yaw)
+                self._traj = Still(item.r, self._trajectory().yaw)
                 self._enter(t, "hold")
 
     def _offboard(self, t: float) -> Reference | None:
         """The offboard reference, or None (and hold) once the setpoints have stopped."""
         sp = self._setpoint
         last = self._from(t)
+        if sp is None:  # offboard is entered only with a setpoint (_setpoint_in)
+            raise RuntimeError(f"V{self.i} is in offboard mode without a setpoint")
         if t - self._setpoint_t > self.cfg.offboard_timeout_s:
             self.notices.append(
                 Notice(
@@ -386,8 +398,10 @@ class Guidance:
         if sp.r is not None:
             return Reference(sp.r, sp.v if sp.v is not None else ZERO, ZERO, yaw)
         dt = max(0.0, t - self._prev_t)
-        self._offboard_r = tuple(self._offboard_r[k] + sp.v[k] * dt for k in range(3))
-        return Reference(self._offboard_r, sp.v, ZERO, yaw)
+        v = sp.v if sp.v is not None else ZERO
+        start = self._offboard_r if self._offboard_r is not None else last.r
+        self._offboard_r = cast(Vec3, tuple(start[k] + v[k] * dt for k in range(3)))
+        return Reference(self._offboard_r, v, ZERO, yaw)
 
     def _landing(self, t: float, r: Vec3, v: Vec3) -> None:
         if not self.armed:

@@ -58,12 +58,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Mapping, NamedTuple
+from typing import Any, Mapping, NamedTuple
 
+from aircraft.model import VehicleModel
 from bridge.frames import Mat3, Vec3
 
 ZERO: Vec3 = (0.0, 0.0, 0.0)
-EMPTY_SLOTS: Mapping = MappingProxyType({})
+EMPTY_SLOTS: Mapping[int, "Reference"] = MappingProxyType({})
 
 
 class VehicleState(NamedTuple):
@@ -132,14 +133,14 @@ class Limits:
     f_max_n: float
     phi_max_rad: float
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not 0.0 <= self.f_min_n < self.f_max_n:
             raise ValueError(f"need 0 <= f_min < f_max, got f_min={self.f_min_n} N, f_max={self.f_max_n} N")
         if not 0.0 < self.phi_max_rad < math.pi / 2:
             raise ValueError(f"phi_max must be in (0, 90) deg, got {math.degrees(self.phi_max_rad)} deg")
 
     @classmethod
-    def from_spec(cls, spec: dict) -> "Limits":
+    def from_spec(cls, spec: dict[str, Any]) -> "Limits":
         """From the [position] table of an airframe's control.toml."""
         pos = spec["position"]
         return cls(pos["f_min_n"], pos["f_max_n"], math.radians(pos["phi_max_deg"]))
@@ -155,10 +156,10 @@ class Airframe:
     inertia_kgm2: Vec3  # about body X, Y, Z (FLU)
     rotors: int
     limits: Limits
-    spec: Mapping  # the airframe's control.toml, as a dict (gains specification, limits)
+    spec: Mapping[str, Any]  # the airframe's control.toml, as a dict (gains specification, limits)
 
     @classmethod
-    def from_model(cls, model) -> "Airframe":
+    def from_model(cls, model: VehicleModel) -> "Airframe":
         """From an aircraft.model.VehicleModel (the airframe's XML and control.toml)."""
         return cls(
             model.name,
@@ -192,7 +193,7 @@ class PositionLaw:
     defaults: Mapping[str, float | int | bool | str | None] = {}
     carry_forward: bool = True
 
-    def __init__(self, params: Mapping | None = None, airframe: Airframe | None = None):
+    def __init__(self, params: Mapping[str, Any] | None = None, airframe: Airframe | None = None):
         self.params = check_params(self.defaults, params or {})
         self.airframe = airframe
 
@@ -200,7 +201,7 @@ class PositionLaw:
         raise NotImplementedError(f"{type(self).__name__} must define update(inp)")
 
 
-def check_params(defaults: Mapping, params: Mapping) -> dict:
+def check_params(defaults: Mapping[str, Any], params: Mapping[str, Any]) -> dict[str, Any]:
     """The defaults updated by params; a key not in defaults, or a value of another type than
     its default, is a LawParamError naming the key. Integers are accepted for floats; a
     default of None stands for a finite number that may be left unset."""

@@ -8,6 +8,8 @@ back it rejoins. A timeout of None or 0 disables the failsafe (no action is take
 
 from __future__ import annotations
 
+from typing import Any
+
 from controllers.law import Heard
 
 
@@ -17,7 +19,7 @@ class LeaderTracker:
         self.latest: Heard | None = None
         self.lost = False
         self.rejected_old = 0
-        self.events: list[dict] = []
+        self.events: list[dict[str, Any]] = []
 
     def offer(self, sample: Heard) -> bool:
         """Accept a sample (anything with t_s, r and v) if it is newer than the newest accepted one."""

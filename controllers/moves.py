@@ -11,6 +11,7 @@ time to brake from the speed it starts with (2 |v0| / a). ENU metres and seconds
 from __future__ import annotations
 
 import math
+from typing import cast
 
 from bridge.frames import Vec3
 from controllers.law import ZERO, Reference
@@ -36,7 +37,7 @@ class Move:
             2.0 * math.sqrt(sum(x * x for x in v0)) / accel_m_s2,
         )
         self.t0, self.T, self.end_s = t0, T, t0 + T
-        self.p1, self.yaw = tuple(p1), yaw
+        self.p1, self.yaw = cast(Vec3, tuple(p1)), yaw
         self._c = [_quintic(p0[k], v0[k], a0[k], p1[k], T) for k in range(3)]
 
     def sample(self, t: float) -> Reference:
@@ -48,14 +49,14 @@ class Move:
             r.append(c0 + u * (c1 + u * (c2 + u * (c3 + u * (c4 + u * c5)))))
             v.append(c1 + u * (2 * c2 + u * (3 * c3 + u * (4 * c4 + u * 5 * c5))))
             a.append(2 * c2 + u * (6 * c3 + u * (12 * c4 + u * 20 * c5)))
-        return Reference(tuple(r), tuple(v), tuple(a), self.yaw)  # type: ignore[arg-type]
+        return Reference(cast(Vec3, tuple(r)), cast(Vec3, tuple(v)), cast(Vec3, tuple(a)), self.yaw)
 
 
 class Still:
     """At rest at a point: a held reference."""
 
     def __init__(self, p: Vec3, yaw: float = 0.0):
-        self.p1, self.yaw, self.end_s = tuple(p), yaw, -math.inf
+        self.p1, self.yaw, self.end_s = cast(Vec3, tuple(p)), yaw, -math.inf
 
     def sample(self, t: float) -> Reference:
         return Reference(self.p1, ZERO, ZERO, self.yaw)

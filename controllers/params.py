@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any, Callable
 
 from controllers import registry
 from controllers.formation import FormationSpec
@@ -55,14 +56,20 @@ class ParamRefused(ValueError):
 
 
 class Param:
-    def __init__(self, get, put=None, lo: float = -math.inf, hi: float = math.inf):
+    def __init__(
+        self,
+        get: Callable[[], float],
+        put: Callable[[float], None] | None = None,
+        lo: float = -math.inf,
+        hi: float = math.inf,
+    ):
         self.get, self.put, self.lo, self.hi = get, put, lo, hi
 
 
 class VehicleParams:
     """The parameters of one vehicle's step (controllers/step.py)."""
 
-    def __init__(self, step):
+    def __init__(self, step: Any):  # a controllers.step.VehicleStep (which imports this module)
         self.step = step
         law, cascade, model = step.cascade.law, step.cascade, step.model
         att = model.spec["attitude"]
@@ -79,9 +86,7 @@ class VehicleParams:
                 ("k4", 0.0, 100.0),
                 ("ki", 0.0, 100.0),
             ):
-                t[f"POS_{key.upper()}"] = Param(
-                    lambda key=key: getattr(law.gains, key), lambda v, key=key: self._gain(key, v), lo, hi
-                )
+                t[f"POS_{key.upper()}"] = self._gain_param(key, lo, hi)
         t["LIM_F_MIN_N"] = Param(lambda: lim.f_min_n)
         t["LIM_F_MAX_N"] = Param(lambda: lim.f_max_n)
         if getattr(law, "limits", None) is not None:
@@ -124,6 +129,11 @@ class VehicleParams:
         now = self.value(name)
         self.step.record({"t_s": round(t, 6), "event": "param", "name": name, "old": old, "value": now})
         return now
+
+    def _gain_param(self, key: str, lo: float, hi: float) -> Param:
+        """The law's gain `key` as a parameter (a function of its own, so each binds its key)."""
+        law = self.step.cascade.law
+        return Param(lambda: float(getattr(law.gains, key)), lambda v: self._gain(key, v), lo, hi)
 
     def _gain(self, key: str, v: float) -> None:
         law = self.step.cascade.law

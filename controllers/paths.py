@@ -25,7 +25,7 @@ acceleration than `accel` anywhere, naming the corner or radius and a speed that
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple, Protocol, cast
 
 from bridge import checks
 from bridge.frames import Vec3, compass_unit, yaw_enu_from_heading_deg
@@ -40,12 +40,21 @@ class PathError(ValueError):
 
 
 class PathPoint(NamedTuple):
+    """Where a path is at t: position r (m), velocity v (m/s), acceleration a (m/s^2), all
+    ENU; heading yaw (rad from east, counter-clockwise), its rate (rad/s) and acceleration (rad/s^2)."""
+
     r: Vec3
     v: Vec3
     a: Vec3
     yaw: float
     yaw_rate: float = 0.0
     yaw_acc: float = 0.0
+
+
+class LeaderPath(Protocol):
+    """What a path is to the project: its point at any time t (s) of the flight."""
+
+    def sample(self, t: float) -> PathPoint: ...
 
 
 def turn_allowance(g_m_s2: float, phi_max_rad: float) -> float:
@@ -62,11 +71,11 @@ def _yaw_of(v: Vec3, a: Vec3, last: float) -> tuple[float, float]:
     return math.atan2(v[1], v[0]), (v[0] * a[1] - v[1] * a[0]) / h2
 
 
-def _number(where: str, value, *, positive: bool = False, minimum: float | None = None) -> float:
+def _number(where: str, value: object, *, positive: bool = False, minimum: float | None = None) -> float:
     return checks.number(where, value, minimum=minimum, positive=positive, error=PathError)
 
 
-def _point(where: str, value) -> Vec3:
+def _point(where: str, value: object) -> Vec3:
     if not isinstance(value, (list, tuple)) or len(value) != 3:
         raise PathError(f"{where} must be [x, y, z] in m (ENU), got {value!r}")
     return tuple(_number(where, c) for c in value)  # type: ignore[return-value]
@@ -85,6 +94,10 @@ class _Headed:
         else:
             self._fixed = None
         self._rest_yaw = initial_rad
+
+    def _raw(self, t: float) -> tuple[Vec3, Vec3, Vec3]:
+        """Position, velocity and acceleration at t (m, m/s, m/s^2, ENU): each path's own."""
+        raise NotImplementedError
 
     def _point_at(self, r: Vec3, v: Vec3, a: Vec3, t: float) -> PathPoint:
         if self._fixed is not None:
@@ -129,7 +142,7 @@ class Line(_Headed):
         self._init_yaw(yaw, yaw_deg, math.atan2(self.dy, self.dx))
         self._yaw = self._fixed if self._fixed is not None else math.atan2(self.dy, self.dx)
 
-    def _raw(self, t: float):
+    def _raw(self, t: float) -> tuple[Vec3, Vec3, Vec3]:
         s = self.speed * t
         return (self.x0 + s * self.dx, self.y0 + s * self.dy, self.altitude), self._v, ZERO
 
@@ -149,7 +162,7 @@ class Circle(_Headed):
     def __init__(
         self,
         start: Vec3,
-        center_m,
+        center_m: list[float],
         radius_m: float,
         speed_m_s: float = 0.5,
         clockwise: bool = False,
@@ -167,7 +180,7 @@ class Circle(_Headed):
         self.omega = self.sign * self.speed / self.radius
         self._init_yaw(yaw, yaw_deg, self.theta0 + self.sign * math.pi / 2)
 
-    def _raw(self, t: float):
+    def _raw(self, t: float) -> tuple[Vec3, Vec3, Vec3]:
         th = self.theta0 + self.omega * t
         c, s = math.cos(th), math.sin(th)
         R, w = self.radius, self.omega
@@ -194,7 +207,13 @@ class Figure8(_Headed):
     kind = "figure8"
 
     def __init__(
-        self, start: Vec3, center_m, size_m: float, period_s: float, yaw: str = "path", yaw_deg: float | None = None
+        self,
+        start: Vec3,
+        center_m: list[float],
+        size_m: float,
+        period_s: float,
+        yaw: str = "path",
+        yaw_deg: float | None = None,
     ):
         self.center = _point("[leader] center_m", center_m)
         self.amp = _number("[leader] size_m", size_m, positive=True) / 2.0
@@ -202,7 +221,7 @@ class Figure8(_Headed):
         self.omega = 2.0 * math.pi / self.period
         self._init_yaw(yaw, yaw_deg, math.pi / 4)  # at t = 0 it heads north-east
 
-    def _raw(self, t: float):
+    def _raw(self, t: float) -> tuple[Vec3, Vec3, Vec3]:
         A, w = self.amp, self.omega
         s1, c1, s2, c2 = math.sin(w * t), math.cos(w * t), math.sin(2 * w * t), math.cos(2 * w * t)
         return (
@@ -274,7 +293,7 @@ class _Corner:
             L *= 1.05
         return L
 
-    def at(self, u: float, L: float):
+    def at(self, u: float, L: float) -> tuple[float, float, float, float, float]:
         """(x, y) offset from the turn's start, heading, curvature (1/m), d curvature/ds (1/m^2) at u = s / L."""
         k = min(int(u * self.STEPS), self.STEPS - 1)
         uk = k / self.STEPS
@@ -295,7 +314,7 @@ class Waypoints(_Headed):
     def __init__(
         self,
         start: Vec3,
-        waypoints_m,
+        waypoints_m: list[list[float]],
         speed_m_s: float = 0.5,
         loop: bool = False,
         yaw: str = "path",
@@ -358,7 +377,7 @@ class Waypoints(_Headed):
                     f"{fit:.2f} m/s, or move the waypoints apart"
                 )
             corners[j] = (c, cut, L)
-        pieces = []  # ("line", start, dir, length) / ("turn", start, corner, L, z)
+        pieces: list[tuple[Any, ...]] = []  # ("line", start, dir, length) / ("turn", start, corner, L, z)
         for j, (a, d, length) in enumerate(legs):
             cut_in = corners[j][1] / math.hypot(d[0], d[1]) if j in corners else 0.0
             nxt = (j + 1) % len(legs) if self.loop else j + 1
@@ -381,11 +400,11 @@ class Waypoints(_Headed):
         self.lengths = [p[3] for p in pieces]
         self.total = sum(self.lengths)
 
-    def _state(self, t: float):
+    def _state(self, t: float) -> tuple[Vec3, Vec3, Vec3, float | None, float, float]:
         """(r, v, a, yaw or None, yaw rate, yaw acceleration) at t."""
         return self._at_s(self._s0 + self.speed * t)
 
-    def _at_s(self, s: float):
+    def _at_s(self, s: float) -> tuple[Vec3, Vec3, Vec3, float | None, float, float]:
         if self.loop and self.total > 0:
             s %= self.total
         elif s >= self.total:  # the last point reached: the path stops there
@@ -405,7 +424,7 @@ class Waypoints(_Headed):
         r = (a0[0] + x, a0[1] + y, a0[2])
         return r, (v * ch, v * sh, 0.0), (-v * v * kappa * sh, v * v * kappa * ch, 0.0), psi, v * kappa, v * v * dkappa
 
-    def _raw(self, t: float):
+    def _raw(self, t: float) -> tuple[Vec3, Vec3, Vec3]:
         return self._state(t)[:3]
 
     def sample(self, t: float) -> PathPoint:
@@ -421,7 +440,7 @@ class Waypoints(_Headed):
         return None  # each corner's length is chosen from the allowance and checked in _build
 
 
-def _check_path_class(cls, what: str) -> type:
+def _check_path_class(cls: type, what: str) -> type:
     if not callable(getattr(cls, "sample", None)):
         raise PathError(f"{what} is not a path: {cls.__name__} has no sample(t) method")
     return cls
@@ -444,8 +463,8 @@ def accepted_keys(cls: type) -> set[str]:
 
 
 def from_table(
-    table: dict, start: Vec3, turn_accel: float, reach_m: float = 0.0, duration_s: float | None = None
-) -> object:
+    table: dict[str, Any], start: Vec3, turn_accel: float, reach_m: float = 0.0, duration_s: float | None = None
+) -> LeaderPath:
     """The path of a scenario's [leader] table (`path` = a registered name or module:Class;
     the rest of the keys are that path's), turning within turn_accel (m/s^2) for a slot
     reach_m from the path in the leader's frame. A path that is not the project's own is
@@ -487,13 +506,14 @@ def from_table(
         path.check_turns(turn_accel)
     if not PATHS.is_builtin(kind):
         check_sampled(path, kind, turn_accel, reach_m, duration_s if duration_s is not None else 60.0)
-    return path
+    made: LeaderPath = path
+    return made
 
 
 SAMPLE_S = 0.05  # s between the samples a plug-in path is checked at
 
 
-def check_sampled(path, kind: str, turn_accel: float, reach_m: float, duration_s: float) -> None:
+def check_sampled(path: LeaderPath, kind: str, turn_accel: float, reach_m: float, duration_s: float) -> None:
     """Refuse a path whose samples over [0, duration_s] are not PathPoints of finite numbers,
     or that needs more horizontal acceleration (m/s^2) than turn_accel at a slot reach_m (m)
     from it in the leader's frame."""
@@ -522,16 +542,16 @@ def check_sampled(path, kind: str, turn_accel: float, reach_m: float, duration_s
         )
 
 
-def nominal_speed(path) -> float:
+def nominal_speed(path: LeaderPath) -> float:
     """A path's speed (m/s): its `nominal_speed` or `speed`; else its mean horizontal speed
     over its first minute."""
     if hasattr(path, "nominal_speed"):
-        return path.nominal_speed
+        return float(path.nominal_speed)
     if isinstance(path, Figure8):
         n = 720
         return sum(math.hypot(*path._raw(path.period * k / n)[1][:2]) for k in range(n)) / n
     if hasattr(path, "speed"):
-        return path.speed
+        return float(path.speed)
     n = 1200
     return sum(math.hypot(*path.sample(60.0 * k / n).v[:2]) for k in range(n)) / n
 
@@ -539,7 +559,7 @@ def nominal_speed(path) -> float:
 class Shifted:
     """A path started at t0: its own t = 0 falls at the flight's t0."""
 
-    def __init__(self, path, t0: float):
+    def __init__(self, path: LeaderPath, t0: float):
         self.path, self.t0 = path, t0
         self.nominal_speed = nominal_speed(path)
 
@@ -551,7 +571,7 @@ class Respeeded:
     """A path flown faster or slower from t0 on: its speed ramps linearly to ratio times the
     path's own over ramp_s, position and velocity continuous (a time warp of the path)."""
 
-    def __init__(self, path, t0: float, ratio: float, ramp_s: float):
+    def __init__(self, path: LeaderPath, t0: float, ratio: float, ramp_s: float):
         self.path, self.t0, self.ratio, self.ramp = path, t0, ratio, ramp_s
         self.nominal_speed = nominal_speed(path) * ratio
 
@@ -572,8 +592,8 @@ class Respeeded:
             return self.path.sample(t)
         tau, rate, acc = self._tau(t)
         p = self.path.sample(tau)
-        v = tuple(x * rate for x in p.v)
-        a = tuple(p.a[k] * rate * rate + p.v[k] * acc for k in range(3))
+        v = cast(Vec3, tuple(x * rate for x in p.v))
+        a = cast(Vec3, tuple(p.a[k] * rate * rate + p.v[k] * acc for k in range(3)))
         return PathPoint(p.r, v, a, p.yaw, p.yaw_rate * rate, p.yaw_acc * rate * rate + p.yaw_rate * acc)
 
 
@@ -581,7 +601,7 @@ class Blend:
     """From path `old` to path `new` over [t0, t0 + T]: r = (1 - w) old + w new with w a
     smootherstep of time, so position, velocity and acceleration stay continuous."""
 
-    def __init__(self, old, new, t0: float, T: float):
+    def __init__(self, old: LeaderPath, new: LeaderPath, t0: float, T: float):
         self.old, self.new, self.t0, self.T = old, new, t0, T
         self.nominal_speed = nominal_speed(new)
 
@@ -595,9 +615,9 @@ class Blend:
         o, n = self.old.sample(t), self.new.sample(t)
         dr = tuple(n.r[k] - o.r[k] for k in range(3))
         dv = tuple(n.v[k] - o.v[k] for k in range(3))
-        r = tuple(o.r[k] + w * dr[k] for k in range(3))
-        v = tuple(o.v[k] + w * dv[k] + w1 * dr[k] for k in range(3))
-        a = tuple(o.a[k] + w * (n.a[k] - o.a[k]) + 2 * w1 * dv[k] + w2 * dr[k] for k in range(3))
+        r = cast(Vec3, tuple(o.r[k] + w * dr[k] for k in range(3)))
+        v = cast(Vec3, tuple(o.v[k] + w * dv[k] + w1 * dr[k] for k in range(3)))
+        a = cast(Vec3, tuple(o.a[k] + w * (n.a[k] - o.a[k]) + 2 * w1 * dv[k] + w2 * dr[k] for k in range(3)))
         dy = (n.yaw - o.yaw + math.pi) % (2 * math.pi) - math.pi
         return PathPoint(
             r,

@@ -12,7 +12,7 @@ A fleet's nodes are other processes, so what they fly must be importable by name
 from __future__ import annotations
 
 import importlib
-from typing import Callable
+from typing import Any, Callable
 
 
 class PluginError(ValueError):
@@ -34,7 +34,7 @@ class Registry:
         group: str,
         builtin: dict[str, type],
         error: type[Exception],
-        check: Callable[[object, str], type],
+        check: Callable[[type, str], type],
     ):
         self.kind, self.group, self.error, self._check = kind, group, error, check
         self.builtin = dict(builtin)
@@ -55,7 +55,7 @@ class Registry:
             raise self.error(f"{what} is not a {self.kind}: it is a {type(cls).__name__}, not a class")
         return self._check(cls, what)
 
-    def _entry_points(self) -> dict:
+    def _entry_points(self) -> dict[str, Any]:
         """Installed packages' plug-ins, name -> EntryPoint (looked up only when asked:
         importlib.metadata is slow to import, and every node imports the registries)."""
         import importlib.metadata

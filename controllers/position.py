@@ -22,6 +22,8 @@ All vectors ENU (m, m/s, m/s^2), thrust in N.
 
 from __future__ import annotations
 
+from typing import Any, Mapping
+
 from controllers.gains import position_gains
 from controllers.law import (
     ZERO,
@@ -45,7 +47,7 @@ class _Eq24to28(PositionLaw):
     feed_forward = True  # damping on the velocity error, reference acceleration added
     integral = False
 
-    def __init__(self, params=None, airframe: Airframe | None = None):
+    def __init__(self, params: Mapping[str, Any] | None = None, airframe: Airframe | None = None):
         super().__init__(params, airframe)
         if airframe is None:
             raise TypeError(f"{type(self).__name__} needs the airframe it flies")

@@ -12,7 +12,7 @@ nodes are other processes, so a law they fly must be importable by one of the wa
 
 from __future__ import annotations
 
-from typing import Mapping
+from typing import Any, Mapping
 
 from controllers.law import Airframe, LawParamError, PositionLaw
 from controllers.plugins import PluginError, Registry
@@ -26,7 +26,7 @@ class LawError(PluginError):
     """A law cannot be found, is not a law, or refuses its parameters; the message says which."""
 
 
-def _check_class(cls, what: str) -> type:
+def _check_class(cls: type, what: str) -> type:
     if not callable(getattr(cls, "update", None)):
         raise LawError(f"{what} is not a law: {cls.__name__} has no update(inp) method")
     return cls
@@ -50,11 +50,12 @@ def builtin_index(name: str) -> int:
     return PROJECT_LAWS.index(name) if name in PROJECT_LAWS else -1
 
 
-def build(spec: str, params: Mapping | None, airframe: Airframe) -> PositionLaw:
+def build(spec: str, params: Mapping[str, Any] | None, airframe: Airframe) -> PositionLaw:
     """A law instance for one vehicle; a bad parameter is a LawError naming it."""
     cls = resolve(spec)
     try:
-        return cls(dict(params or {}), airframe)
+        law: PositionLaw = cls(dict(params or {}), airframe)
+        return law
     except LawParamError as exc:
         raise LawError(f"[law] {exc}") from None
     except LawError:

@@ -17,9 +17,10 @@ watches only above MIN_HEIGHT_M, and the match is loose enough for drag at forma
 from __future__ import annotations
 
 import math
+from typing import Any, cast
 
 from aircraft.model import VehicleModel
-from controllers.allocation import gamma_matrix
+from controllers.allocation import Mixer, gamma_matrix
 from controllers.law import VehicleState
 
 CONFIRM_PERIODS = 3  # consecutive periods with the same rotor's signature (33 ms at 90 Hz)
@@ -43,11 +44,12 @@ class RotorWatch:
         self.arm = model.arm_length_m
         # JSBSim's motor lag over one period, as weights of (output at the start, new input, old input)
         tau = model.motor_tau_s if motor_tau_s is None else motor_tau_s
-        self._lag_end, self._lag_mean = (
+        weights: tuple[tuple[float, float, float], tuple[float, float, float]] = (
             ((0.0, 1.0, 0.0),) * 2
             if tau == 0
             else _lag_weights(tau, fdm_rate_hz, int(round(fdm_rate_hz / control_rate_hz)))
         )
+        self._lag_end, self._lag_mean = weights
         L = self.arm
         # each rotor's [f, tau / L] per unit throttle (N), and its size
         cols = [(col[0], col[1] / L, col[2] / L, col[3] / L) for col in gamma_matrix(model).T * model.kf_n]
@@ -61,11 +63,12 @@ class RotorWatch:
     def reset(self) -> None:
         """Forget the last state (after a gap in the states, or while disarmed)."""
         self._prev: VehicleState | None = None
-        self._lag: tuple | None = None  # (the rotors' wrench at the last state as the lag has it, its input then)
+        # (the rotors' wrench at the last state as the lag has it, its input then)
+        self._lag: tuple[Any, ...] | None = None
         self._streak = (0, 0)  # (rotor, periods in a row)
         self._warm = 0  # periods of states since the reset
 
-    def check(self, s: VehicleState, mixer) -> int | None:
+    def check(self, s: VehicleState, mixer: Mixer) -> int | None:
         """A rotor (1-based) newly judged failed at this state, or None. `mixer` is the
         allocation that produced the throttles flown since the last state (controllers/allocation.py)."""
         prev, self._prev = self._prev, s
@@ -148,7 +151,9 @@ class RotorWatch:
         return (f, t1, t2, t3)
 
 
-def _lag_weights(tau_s: float, fdm_rate_hz: float, substeps: int):
+def _lag_weights(
+    tau_s: float, fdm_rate_hz: float, substeps: int
+) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
     """JSBSim's lag_filter (Tustin: y_n = ca (x_n + x_n-1) + cb y_n-1) over one control period
     of `substeps` FDM steps with a new input u from its first step on: the output at the
     period's end and its mean over the period's steps, each as weights of (y at the start,
@@ -156,13 +161,16 @@ def _lag_weights(tau_s: float, fdm_rate_hz: float, substeps: int):
     dt = 1.0 / fdm_rate_hz
     ca = dt / tau_s / (2.0 + dt / tau_s)
     cb = (2.0 - dt / tau_s) / (2.0 + dt / tau_s)
-    y = (1.0, 0.0, 0.0)  # weights of (y0, u, u_before)
+    y: tuple[float, float, float] = (1.0, 0.0, 0.0)  # weights of (y0, u, u_before)
     total = [0.0, 0.0, 0.0]
     prev_in = (0.0, 0.0, 1.0)
     for _ in range(substeps):
         # JSBSim computes the forces of a step before its flight controls: a step's thrust is
         # the lag's output of the step before.
         total = [a + b for a, b in zip(total, y, strict=True)]
-        y = tuple(ca * (i + p) + cb * w for i, p, w in zip((0.0, 1.0, 0.0), prev_in, y, strict=True))
+        y = cast(
+            tuple[float, float, float],
+            tuple(ca * (i + p) + cb * w for i, p, w in zip((0.0, 1.0, 0.0), prev_in, y, strict=True)),
+        )
         prev_in = (0.0, 1.0, 0.0)
-    return y, tuple(x / substeps for x in total)
+    return y, cast(tuple[float, float, float], tuple(x / substeps for x in total))

@@ -13,6 +13,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import asdict, dataclass, field, fields, replace
+from typing import Any, Iterable
 
 from aircraft import model as aircraft_model
 from bridge import checks, frames
@@ -41,11 +42,11 @@ class ScenarioError(ValueError):
     """A scenario file or option is invalid; the message names the field."""
 
 
-def _number(where: str, value, *, minimum: float | None = None, positive: bool = False) -> float:
+def _number(where: str, value: object, *, minimum: float | None = None, positive: bool = False) -> float:
     return checks.number(where, value, minimum=minimum, positive=positive, error=ScenarioError)
 
 
-def _integer(where: str, value, *, minimum: int) -> int:
+def _integer(where: str, value: object, *, minimum: int) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
         raise ScenarioError(f"{where} must be a whole number >= {minimum}, got {value!r}")
     return value
@@ -97,8 +98,8 @@ class Event:
             if getattr(self, k) is not None
         ]
 
-    def to_dict(self) -> dict:
-        d = {"at_s": self.at_s, "transition_s": self.transition_s}
+    def to_dict(self) -> dict[str, Any]:
+        d: dict[str, Any] = {"at_s": self.at_s, "transition_s": self.transition_s}
         for k in ("path", "formation", "param"):
             if getattr(self, k) is not None:
                 d[k] = {key: _listed(v) for key, v in getattr(self, k)}
@@ -117,12 +118,12 @@ class Event:
         return d
 
 
-def _listed(v):
+def _listed(v: Any) -> Any:
     """Tuples (as a frozen scenario holds them) back to TOML lists."""
     return [_listed(x) for x in v] if isinstance(v, tuple) else v
 
 
-def _tupled(v):
+def _tupled(v: Any) -> Any:
     return tuple(_tupled(x) for x in v) if isinstance(v, list) else v
 
 
@@ -221,7 +222,7 @@ class Scenario:
         return tuple(j for j in range(1, self.vehicles + 1) if vehicle in self.hears(j))
 
     @property
-    def law_params_dict(self) -> dict:
+    def law_params_dict(self) -> dict[str, Any]:
         return dict(self.law_params)
 
     def airframe(self, vehicle: int) -> str:
@@ -250,7 +251,7 @@ class Scenario:
     def substeps(self) -> int:
         return int(round(self.fdm_rate_hz / self.control_rate_hz))
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """The resolved scenario, as TOML-ready nested tables (None values dropped)."""
         d = asdict(self)
         d["law"] = {"name": self.law, **dict(self.law_params)}
@@ -265,7 +266,7 @@ class Scenario:
         d["world"] = {"origin_lat_deg": d.pop("origin_lat_deg"), "origin_lon_deg": d.pop("origin_lon_deg")}
         d["expect"] = {k: v for k, v in d["expect"].items() if v is not None}
 
-        def link(spec: LinkFaultSpec) -> dict:
+        def link(spec: LinkFaultSpec) -> dict[str, Any]:
             out = asdict(spec)
             out["outages_s"] = [list(w) for w in spec.outages_s]
             return out
@@ -313,7 +314,7 @@ _TOP = {
 }
 
 
-def _check_keys(where: str, table, allowed: set[str]) -> dict:
+def _check_keys(where: str, table: object, allowed: set[str]) -> dict[str, Any]:
     if not isinstance(table, dict):
         raise ScenarioError(f"{where} must be a table, got {table!r}")
     unknown = sorted(set(table) - allowed)
@@ -322,10 +323,10 @@ def _check_keys(where: str, table, allowed: set[str]) -> dict:
     return table
 
 
-def from_dict(d: dict, source: str = "scenario") -> Scenario:
+def from_dict(d: dict[str, Any], source: str = "scenario") -> Scenario:
     """Validate a parsed scenario; raise ScenarioError naming the first bad field."""
     _check_keys(source, d, _TOP)
-    kw: dict = {}
+    kw: dict[str, Any] = {}
     if "name" in d:
         if not isinstance(d["name"], str) or not d["name"] or "/" in d["name"]:
             raise ScenarioError(f"{source}: name must be a non-empty string without '/', got {d['name']!r}")
@@ -407,7 +408,7 @@ def from_dict(d: dict, source: str = "scenario") -> Scenario:
             kw["origin_lon_deg"] = _number(f"{source}: [world] origin_lon_deg", t["origin_lon_deg"])
     if "wind" in d:
         t = _check_keys(f"{source}: [wind]", d["wind"], {"speed_m_s", "from_deg", "turbulence"})
-        w = {}
+        w: dict[str, Any] = {}
         if "speed_m_s" in t:
             w["speed_m_s"] = _number(f"{source}: [wind] speed_m_s", t["speed_m_s"], minimum=0.0)
         if "from_deg" in t:
@@ -419,7 +420,7 @@ def from_dict(d: dict, source: str = "scenario") -> Scenario:
         kw["wind"] = Wind(**w)
     if "expect" in d:
         t = _check_keys(f"{source}: [expect]", d["expect"], {f.name for f in fields(Expect)})
-        e = {}
+        e: dict[str, Any] = {}
         for k, v in t.items():
             e[k] = (
                 _integer(f"{source}: [expect] {k}", v, minimum=0)
@@ -464,7 +465,7 @@ def from_dict(d: dict, source: str = "scenario") -> Scenario:
 FORMATION_KEYS = {"shape", "eta_m", "gamma_m", "frame", "slots_m"}  # every shape's; a plug-in adds its own
 
 
-def _shape_keys(where: str, t) -> set[str]:
+def _shape_keys(where: str, t: object) -> set[str]:
     """The keys the table's shape takes beyond FORMATION_KEYS (a plug-in shape's own)."""
     if not isinstance(t, dict) or not isinstance(t.get("shape", "v"), str):
         return set()
@@ -474,8 +475,8 @@ def _shape_keys(where: str, t) -> set[str]:
         raise ScenarioError(f"{where} [formation] {exc}") from None
 
 
-def _formation_spec(where: str, t: dict) -> FormationSpec:
-    kw: dict = {}
+def _formation_spec(where: str, t: dict[str, Any]) -> FormationSpec:
+    kw: dict[str, Any] = {}
     for key in ("eta_m", "gamma_m"):
         if key in t:
             kw[key] = _number(f"{where} {key}", t[key], minimum=0.0)
@@ -503,7 +504,7 @@ def _formation_spec(where: str, t: dict) -> FormationSpec:
     return spec
 
 
-def _cuts(where: str, value) -> tuple[tuple[int, int, float, float], ...]:
+def _cuts(where: str, value: object) -> tuple[tuple[int, int, float, float], ...]:
     """[[from, to], ...] or [[from, to, start_s, end_s], ...]: vehicle links that carry nothing."""
     if not isinstance(value, list):
         raise ScenarioError(f"{where} must be a list of [from, to] or [from, to, start_s, end_s], got {value!r}")
@@ -561,7 +562,7 @@ def _check_topology(source: str, sc: "Scenario") -> None:
             seen.append(j)
 
 
-def _events(source: str, value) -> tuple[Event, ...]:
+def _events(source: str, value: object) -> tuple[Event, ...]:
     if not isinstance(value, list):
         raise ScenarioError(f"{source}: events must be [[events]] tables, got {value!r}")
     out, last = [], -1.0
@@ -580,7 +581,7 @@ def _events(source: str, value) -> tuple[Event, ...]:
                 f"{where} at_s = {at:g} s comes before events[{n - 1}] at {last:g} s: events must be in time order"
             )
         last = at
-        kw: dict = {"at_s": at}
+        kw: dict[str, Any] = {"at_s": at}
         if "transition_s" in t:
             kw["transition_s"] = _number(f"{where} transition_s", t["transition_s"], minimum=0.0)
         if "speed_m_s" in t and "command" not in t:
@@ -693,17 +694,18 @@ def _formation(sc: "Scenario", source: str) -> Formation:
     return f
 
 
-def _check_faster(path, ev: Event, accel: float) -> None:
+def _check_faster(path: paths.LeaderPath, ev: Event, accel: float) -> None:
     """A speed-up must keep the path's turns within the allowance: sampled over a minute after it."""
     worst = max(math.hypot(*path.sample(ev.at_s + ev.transition_s + k * 0.25).a[:2]) for k in range(240))
+    speed = ev.speed_m_s if ev.speed_m_s is not None else 0.0  # only a change of speed is checked here
     if worst > accel * 1.0001:
         raise paths.PathError(
-            f"speed_m_s {ev.speed_m_s:g} m/s turns at {worst:.2f} m/s^2, more than the "
-            f"airframe's {accel:.2f} m/s^2: try {ev.speed_m_s * math.sqrt(accel / worst):.2f} m/s"
+            f"speed_m_s {speed:g} m/s turns at {worst:.2f} m/s^2, more than the "
+            f"airframe's {accel:.2f} m/s^2: try {speed * math.sqrt(accel / worst):.2f} m/s"
         )
 
 
-def _law(source: str, value) -> tuple[str, tuple]:
+def _law(source: str, value: object) -> tuple[str, tuple[tuple[str, Any], ...]]:
     """`law = "name"` or `[law] name = "..."` plus the law's own keys."""
     if isinstance(value, str):
         return value, ()
@@ -716,7 +718,7 @@ def _law(source: str, value) -> tuple[str, tuple]:
     return value["name"], tuple(sorted(params.items()))
 
 
-def _vehicle(source: str, value) -> str | tuple[str, ...]:
+def _vehicle(source: str, value: object) -> str | tuple[str, ...]:
     """`vehicle = "name"` for the fleet or `vehicle = ["a", "b", ...]`, one per vehicle."""
     names = [value] if isinstance(value, str) else value
     if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
@@ -725,7 +727,7 @@ def _vehicle(source: str, value) -> str | tuple[str, ...]:
     for n in names:
         if n not in known:
             raise ScenarioError(f"{source}: vehicle: no airframe {n!r} (the airframes are {', '.join(known)})")
-    return value if isinstance(value, str) else tuple(value)
+    return value if isinstance(value, str) else tuple(str(n) for n in names)
 
 
 def _check_law(source: str, sc: Scenario) -> None:
@@ -739,9 +741,9 @@ def _check_law(source: str, sc: Scenario) -> None:
             raise ScenarioError(f"{source}: vehicle {name!r}: {exc}") from None
 
 
-def _link_spec(where: str, table, allowed: set[str]) -> LinkFaultSpec:
+def _link_spec(where: str, table: object, allowed: set[str]) -> LinkFaultSpec:
     t = _check_keys(where, table, allowed)
-    kw = {}
+    kw: dict[str, Any] = {}
     for key in ("loss", "duplicate", "reorder"):
         if key in t:
             v = _number(f"{where} {key}", t[key], minimum=0.0)
@@ -779,12 +781,16 @@ def motor_failure_option(text: str) -> tuple[int, int, float]:
     return out
 
 
-def motor_failure_options(items) -> list[tuple[int, int, float]] | None:
+def motor_failure_options(items: Iterable[str | tuple[int, int, float]]) -> list[tuple[int, int, float]] | None:
     """Options' motor failures, each "V:R@T" or (V, R, T), as (V, R, T); None for none."""
-    return [motor_failure_option(x) if isinstance(x, str) else tuple(x) for x in items] or None
+    return [
+        motor_failure_option(x) if isinstance(x, str) else (int(x[0]), int(x[1]), float(x[2])) for x in items
+    ] or None
 
 
-def set_field(d: dict, name: str, value, where: str = "", error: type[Exception] = ScenarioError) -> None:
+def set_field(
+    d: dict[str, Any], name: str, value: object, where: str = "", error: type[Exception] = ScenarioError
+) -> None:
     """Set a dotted field ("wind.speed_m_s", "vehicles", "links.leader.loss") of a resolved
     scenario dict (Scenario.to_dict()) to value; `error` naming the field when the scenario
     has no such field. `law` takes a name (its parameters dropped) or a [law] table."""
@@ -807,7 +813,7 @@ def set_field(d: dict, name: str, value, where: str = "", error: type[Exception]
     table[leaf] = value
 
 
-def with_overrides(sc: Scenario, **changes) -> Scenario:
+def with_overrides(sc: Scenario, **changes: Any) -> Scenario:
     """A copy with some fields replaced, validated again (command-line options)."""
     d = sc.to_dict()
     for key, value in changes.items():

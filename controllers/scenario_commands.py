@@ -15,6 +15,8 @@ lockstep. Keys of an event, besides at_s:
 
 from __future__ import annotations
 
+from typing import Any
+
 from bridge import checks
 from bridge.frames import LocalTangentFrame
 from controllers import guidance
@@ -25,14 +27,14 @@ COMMAND_KEYS = {"to_m", "lat_deg", "lon_deg", "alt_m", "speed_m_s"}
 KEYS = {"command", "mission", "param", "vehicle"} | COMMAND_KEYS
 
 
-def parse(where: str, t: dict, vehicles_error) -> dict:
+def parse(where: str, t: dict[str, Any], vehicles_error: type[Exception]) -> dict[str, Any]:
     """The command fields of one [[events]] table, checked, as Event keyword arguments."""
     err = vehicles_error
 
-    def number(name, value, **kw):
+    def number(name: str, value: object, **kw: Any) -> float:
         return checks.number(f"{where} {name}", value, error=err, **kw)
 
-    kw: dict = {}
+    kw: dict[str, Any] = {}
     if "command" in t:
         name = t["command"]
         if name not in COMMANDS:
@@ -85,18 +87,22 @@ def parse(where: str, t: dict, vehicles_error) -> dict:
     return kw
 
 
-def targets(ev, vehicles: int) -> tuple[int, ...]:
+# The scenario and its events are typed Any here: controllers/scenario.py imports this module, so
+# this one does not import it back (the imports run one way).
+
+
+def targets(ev: Any, vehicles: int) -> tuple[int, ...]:
     """The vehicles an event's commands are for."""
     if ev.vehicle is not None:
-        return ev.vehicle
+        return tuple(ev.vehicle)
     if ev.command is None and ev.mission is None:
         return tuple(range(1, vehicles + 1))
     return (1,)
 
 
-def commands_for(sc, vehicle: int, tangent: LocalTangentFrame) -> list[tuple[float, object]]:
+def commands_for(sc: Any, vehicle: int, tangent: LocalTangentFrame) -> list[tuple[float, object]]:
     """(at_s, command record) of every event for this vehicle, in time order."""
-    out = []
+    out: list[tuple[float, object]] = []
     for ev in sc.events:
         if vehicle not in targets(ev, sc.vehicles):
             continue
@@ -110,7 +116,7 @@ def commands_for(sc, vehicle: int, tangent: LocalTangentFrame) -> list[tuple[flo
     return out
 
 
-def _command(c: dict, tangent: LocalTangentFrame):
+def _command(c: dict[str, Any], tangent: LocalTangentFrame) -> object:
     name = c.pop("name")
     speed = c.get("speed_m_s")
     if name == "goto":
@@ -128,7 +134,7 @@ def _command(c: dict, tangent: LocalTangentFrame):
     return guidance.SetMode(name)  # hold, formation
 
 
-def check(sc, where: str, err) -> None:
+def check(sc: Any, where: str, err: type[Exception]) -> None:
     """What can be known before the flight: each vehicle exists, each target is within
     [guidance] max_goto_m of the vehicle's start and above the ground."""
     if not any(ev.command or ev.mission or ev.param for ev in sc.events):

@@ -18,9 +18,16 @@ slot is (0, 0, 0). Shapes are scaled by eta (longitudinal spacing, m) and gamma 
 from __future__ import annotations
 
 import math
+from typing import Any, Protocol, Sequence, cast
 
 from bridge.frames import Vec3
 from controllers.plugins import Registry, keywords
+
+
+class Shape(Protocol):
+    """What a shape is to the project: the slots of n vehicles, (forward, left, up) in m, vehicle 1's first."""
+
+    def slots(self, n: int) -> Sequence[Sequence[float]]: ...
 
 
 class ShapeError(ValueError):
@@ -94,16 +101,16 @@ class Grid(_Spaced):
 class Custom:
     """`slots_m = [[forward, left, up], ...]`, one for each of vehicles 2..N (m)."""
 
-    def __init__(self, slots_m=()):
+    def __init__(self, slots_m: Sequence[Sequence[float]] = ()):
         self.slots_m = tuple(tuple(float(c) for c in s) for s in slots_m)
 
     def slots(self, n: int) -> tuple[Vec3, ...]:
         if len(self.slots_m) < n - 1:
             raise ShapeError(f"[formation] slots_m has {len(self.slots_m)} slots for {n - 1} followers")
-        return ((0.0, 0.0, 0.0),) + self.slots_m[: n - 1]  # type: ignore[operator]
+        return ((0.0, 0.0, 0.0),) + cast(tuple[Vec3, ...], self.slots_m[: n - 1])
 
 
-def _check_shape_class(cls, what: str) -> type:
+def _check_shape_class(cls: type, what: str) -> type:
     if not callable(getattr(cls, "slots", None)):
         raise ShapeError(f"{what} is not a shape: {cls.__name__} has no slots(n) method")
     return cls
@@ -138,7 +145,7 @@ def own_keys(name: str) -> set[str]:
     return named - set(COMMON)
 
 
-def build(name: str, common: dict, params: dict | None = None):
+def build(name: str, common: dict[str, Any], params: dict[str, Any] | None = None) -> Shape:
     """A shape instance: its own keys (params) plus those of `common` (eta_m, gamma_m,
     slots_m) its constructor takes."""
     cls = resolve(name)
@@ -149,14 +156,14 @@ def build(name: str, common: dict, params: dict | None = None):
     if missing:
         raise ShapeError(f'[formation] shape = "{name}" needs {", ".join(repr(m) for m in missing)}')
     try:
-        return cls(**kw)
+        return cast(Shape, cls(**kw))
     except ShapeError:
         raise
     except (TypeError, ValueError) as exc:
         raise ShapeError(f'[formation] shape = "{name}": {exc}') from None
 
 
-def slots_of(shape, n: int, name: str = "shape") -> tuple[Vec3, ...]:
+def slots_of(shape: Shape, n: int, name: str = "shape") -> tuple[Vec3, ...]:
     """shape.slots(n), checked: n slots of three finite numbers (m), vehicle 1's (0, 0, 0)."""
     try:
         got = tuple(tuple(float(c) for c in s) for s in shape.slots(n))
@@ -178,7 +185,12 @@ def slots_of(shape, n: int, name: str = "shape") -> tuple[Vec3, ...]:
 
 
 def slots(
-    shape: str, vehicles: int, eta_m: float, gamma_m: float, custom=(), params: dict | None = None
+    shape: str,
+    vehicles: int,
+    eta_m: float,
+    gamma_m: float,
+    custom: Sequence[Sequence[float]] = (),
+    params: dict[str, Any] | None = None,
 ) -> tuple[Vec3, ...]:
     """The slot of every vehicle 1..N (index 0 is the leader's, (0, 0, 0))."""
     try:
@@ -189,7 +201,7 @@ def slots(
     return slots_of(made, vehicles, shape)
 
 
-def closest_pair(points) -> tuple[float, int, int]:
+def closest_pair(points: Sequence[Vec3]) -> tuple[float, int, int]:
     """(distance m, i, j) of the two closest points, 1-based vehicle numbers."""
     best = (math.inf, 0, 0)
     for i in range(len(points)):
@@ -200,7 +212,7 @@ def closest_pair(points) -> tuple[float, int, int]:
     return best
 
 
-def touching_pair(points, sizes) -> tuple[float, int, int] | None:
+def touching_pair(points: Sequence[Vec3], sizes: Sequence[float]) -> tuple[float, int, int] | None:
     """(distance m, i, j), 1-based, of the first two points closer than the sum of their
     sizes (m: each vehicle's radius seen from above), or None when no two are."""
     for i in range(len(points)):

@@ -13,9 +13,10 @@ or from the scenario's [[events]] at their times (controllers/guidance.py has th
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple, Protocol
 
 from aircraft import model as aircraft_model
+from bridge.frames import Vec3
 from controllers import formation, guidance, paths
 from controllers.allocation import AllocationError, Mixer
 from controllers.cascade import Output, VehicleController
@@ -34,6 +35,36 @@ class StepResult(NamedTuple):
     event: str | None  # "leader_lost" / "leader_regained" when that changed this period
 
 
+class StepScenario(Protocol):
+    """What the per-vehicle step reads of a scenario, and nothing more
+    (controllers.scenario.Scenario is one; an in-process study may pass its own)."""
+
+    @property
+    def formation_model(self) -> formation.Formation: ...  # the leader's path and every slot
+    @property
+    def formation(self) -> formation.FormationSpec: ...  # the shape the slots come from
+    @property
+    def control_rate_hz(self) -> float: ...  # Hz
+    @property
+    def fdm_rate_hz(self) -> float: ...  # Hz, of the plant (the rotor watch's motor-lag model)
+    @property
+    def law(self) -> str: ...  # a registered name or module:Class
+    @property
+    def law_params_dict(self) -> dict[str, Any]: ...  # the law's own [law] keys
+    @property
+    def guidance(self) -> guidance.Settings: ...  # the commanded modes' settings ([guidance])
+    @property
+    def leader_timeout_s(self) -> float: ...  # s: the vehicle it follows is lost after this silence
+
+    def airframe(self, vehicle: int) -> str: ...  # that vehicle's airframe name
+
+    def initial_position(self, vehicle: int) -> Vec3: ...  # m ENU: where it starts (its home)
+
+    def commands_for(self, vehicle: int) -> list[tuple[float, object]]: ...  # (at_s, command) in time order
+
+    def followed(self, vehicle: int) -> int | None: ...  # whose position its reference is built on
+
+
 class SetParam(NamedTuple):
     name: str
     value: float
@@ -43,7 +74,11 @@ class VehicleStep:
     """One vehicle of a scenario: `hear()` what arrives, `update()` once per period."""
 
     def __init__(
-        self, vehicle: int, sc, model: aircraft_model.VehicleModel | None = None, motor_tau_s: float | None = None
+        self,
+        vehicle: int,
+        sc: StepScenario,
+        model: aircraft_model.VehicleModel | None = None,
+        motor_tau_s: float | None = None,
     ):
         """`motor_tau_s`: the plant's motor lag for the rotor watch (the model's; 0 for a plant without)."""
         if vehicle < 1:
@@ -59,7 +94,7 @@ class VehicleStep:
         self.guidance = guidance.Guidance(vehicle, sc.guidance, sc.initial_position(vehicle))
         self.params = VehicleParams(self)
         self._scheduled = list(sc.commands_for(vehicle))  # (at_s, command) from [[events]], in time order
-        self._recorded: list[dict] = []  # commands and parameters, for metrics.json events
+        self._recorded: list[dict[str, Any]] = []  # commands and parameters, for metrics.json events
         self._idle = Output((0.0,) * len(self.model.rotors), 0.0, (0.0, 0.0, 1.0), ZERO)
         self.crash = CrashWatch(vehicle)  # the ground of the simulated world is flat at z = 0
         self.rotor_watch = RotorWatch(self.model, sc.control_rate_hz, sc.fdm_rate_hz, motor_tau_s)
@@ -67,18 +102,18 @@ class VehicleStep:
         self.follows = sc.followed(vehicle)  # the topology's: the vehicle its reference is built on
         self.tracker = LeaderTracker(sc.leader_timeout_s) if self.follows is not None else None
         self._others: dict[int, Heard] = {}  # the newest sample of every other vehicle it hears (a mesh)
-        self._hold: tuple | None = None  # the last formation position, held while the leader is lost (m, ENU)
+        self._hold: tuple[Any, ...] | None = None  # the last formation position, held while the leader is lost (m, ENU)
 
     @property
-    def events(self) -> list[dict]:
+    def events(self) -> list[dict[str, Any]]:
         """Leader lost and regained, modes, mission items reached, parameters, in time order."""
         own = (self.tracker.events if self.tracker else []) + self.guidance.events + self._recorded
         return sorted(own, key=lambda e: e["t_s"])
 
-    def record(self, event: dict) -> None:
+    def record(self, event: dict[str, Any]) -> None:
         self._recorded.append(event)
 
-    def command(self, t: float, cmd, by: str = "gcs") -> str:
+    def command(self, t: float, cmd: object, by: str = "gcs") -> str:
         """Carry out a command (a controllers.guidance record or a SetParam) at time t (s):
         what was done, or guidance.CommandRefused / params.ParamRefused with the reason."""
         if isinstance(cmd, SetParam):
@@ -111,7 +146,7 @@ class VehicleStep:
         self.record({"t_s": round(t, 6), "event": "command", "command": "SetSpeed", "result": f"path at {speed:g} m/s"})
         return f"path speed {speed:g} m/s"
 
-    def reshape(self, t: float, transition_s: float, spec) -> None:
+    def reshape(self, t: float, transition_s: float, spec: formation.FormationSpec) -> None:
         """This vehicle's formation takes spec's slots from t over transition_s (its own copy)."""
         f = self.formation.copy()
         f.reshape(t, transition_s, spec)
@@ -120,7 +155,7 @@ class VehicleStep:
     def hear(self, sample: Heard) -> bool:
         """A sample of a vehicle this one hears; False, and ignored, when it is not newer
         than the newest one of that vehicle."""
-        if sample.vehicle == self.follows:
+        if sample.vehicle == self.follows and self.tracker is not None:
             return self.tracker.offer(sample)
         old = self._others.get(sample.vehicle)
         if old is not None and sample.t_s <= old.t_s:
@@ -134,7 +169,7 @@ class VehicleStep:
         last reference position held while that vehicle is lost."""
         if self.tracker is None:
             return self.formation.reference(LEADER, t), None
-        tracker = self.tracker
+        tracker, tracker_of = self.tracker, self.follows if self.follows is not None else LEADER
         event = tracker.update(t)
         leader = tracker.latest
         if tracker.lost or leader is None:
@@ -142,7 +177,7 @@ class VehicleStep:
                 self._hold = s.r  # no formation reference yet: hold where we are
             return Reference(self._hold), event
         r_l = formation.extrapolate(leader.r, leader.v, tracker.age(t)) if self.carry_forward else leader.r
-        ref = self.formation.reference(self.i, t, self.follows, r_l, leader.v)
+        ref = self.formation.reference(self.i, t, tracker_of, r_l, leader.v)
         self._hold = ref.r
         return ref, event
 
@@ -160,7 +195,9 @@ class VehicleStep:
         failed = self.rotor_watch.check(s, self.cascade.mixer)
         if failed is not None:
             self._rotor_failed(t, failed)
-        heard = (self.tracker.latest,) if self.tracker is not None and self.tracker.latest is not None else ()
+        heard: tuple[Heard, ...] = (
+            (self.tracker.latest,) if self.tracker is not None and self.tracker.latest is not None else ()
+        )
         if self._others:
             heard = tuple(sorted(heard + tuple(self._others.values()), key=lambda h: h.vehicle))
         return StepResult(self.cascade.step(s, ref, heard, formation.Slots(self.formation, t)), ref, event)
@@ -199,8 +236,11 @@ class VehicleStep:
         self.guidance.notices.append(guidance.Notice("text", text, guidance.CRITICAL))
 
     def _crashed(self, t: float) -> None:
-        why = self.crash.crash["why"]
-        self.record(dict(self.crash.crash))
+        crash = self.crash.crash
+        if crash is None:
+            return
+        why = crash["why"]
+        self.record(dict(crash))
         self.guidance.notices.append(
             guidance.Notice("text", f"V{self.i} CRASHED at {t:.2f} s: {why}", guidance.CRITICAL)
         )

@@ -21,6 +21,7 @@ import sys
 import time
 from collections import Counter
 from pathlib import Path
+from typing import Any
 
 from bridge import lanes, mavlink_io, trajectory, xplane
 from bridge.faults import LinkFaults
@@ -151,7 +152,8 @@ class ControllerNode:
         return res.output, res.ref.r, t
 
     def _announce(self, t: float, event: str) -> None:
-        age = self.step.tracker.age(t)
+        tracker = self.step.tracker
+        age = tracker.age(t) if tracker is not None else 0.0
         if event == "leader_lost":
             text = f"V{self.i} leader lost {age:.2f}s: holding slot"
             severity = mavlink_io.mavlink2.MAV_SEVERITY_WARNING
@@ -176,7 +178,7 @@ class ControllerNode:
 
     # --- the end ---------------------------------------------------------------------------
     def report(self, interrupted: bool = False, error: str | None = None) -> dict:
-        links = {
+        links: dict[str, Any] = {
             "sim": self.simlink.stats,
             "vehicle_out": self.out.stats,
             "vehicle_in": {

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 import os
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 os.environ.setdefault("JSBSIM_DEBUG", "0")  # no start-up banner in every node
 
@@ -85,8 +85,9 @@ class Multirotor:
         pm = f.get_property_manager()
         node = pm.get_node
         n = len(self.model.rotors)
-        self._cmd = [node(f"fcs/rotor{j}/cmd-norm", False) for j in range(1, n + 1)]
-        self._pos = [node(f"fcs/rotor{j}/pos-norm", False) for j in range(1, n + 1)]
+        # JSBSim's property nodes (checked below: a missing one is an FdmError)
+        self._cmd: list[Any] = [node(f"fcs/rotor{j}/cmd-norm", False) for j in range(1, n + 1)]
+        self._pos: list[Any] = [node(f"fcs/rotor{j}/pos-norm", False) for j in range(1, n + 1)]
         names = (
             "position/lat-geod-rad",
             "position/long-gc-rad",
@@ -101,8 +102,8 @@ class Multirotor:
             "velocities/q-rad_sec",
             "velocities/r-rad_sec",
         )
-        self._state_nodes = [node(nm, False) for nm in names]
-        self._wind = [node(f"atmosphere/wind-{a}-fps", False) for a in ("north", "east", "down")]
+        self._state_nodes: list[Any] = [node(nm, False) for nm in names]
+        self._wind: list[Any] = [node(f"atmosphere/wind-{a}-fps", False) for a in ("north", "east", "down")]
         if any(x is None for x in self._cmd + self._pos + self._state_nodes + self._wind):
             raise FdmError(f"{self.model.xml_path}: a property the bridge needs is missing")
         f["atmosphere/turb-type"] = 0  # still air unless a scenario asks for turbulence

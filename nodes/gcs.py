@@ -99,7 +99,7 @@ def vehicle_type(rotors: int) -> int:
     return _TYPES.get(rotors, M.MAV_TYPE_GENERIC)
 
 
-def statustext(mav: M.MAVLink, severity: int, text: str, chunk_id: int) -> list[bytes]:
+def statustext(mav: mavlink2.MAVLink, severity: int, text: str, chunk_id: int) -> list[bytes]:
     """STATUSTEXT packets of a text: one, or 50-character chunks sharing chunk_id (MAVLink 2)."""
     raw = text.encode("utf-8", "replace")
     if len(raw) <= STATUSTEXT_CHARS:
@@ -113,7 +113,7 @@ class GroundStationLink:
 
     def __init__(
         self,
-        mav: M.MAVLink,
+        mav: mavlink2.MAVLink,
         step,
         tangent: frames.LocalTangentFrame,
         control_rate_hz: float,
@@ -226,7 +226,9 @@ class GroundStationLink:
         notices, self.step.guidance.notices = self.step.guidance.notices, []
         for n in notices:
             if n.kind == "mode":
-                out.append(self._message(HEARTBEAT, s))
+                heartbeat = self._message(HEARTBEAT, s)
+                if heartbeat is not None:
+                    out.append(heartbeat)
                 out += self.text(M.MAV_SEVERITY_INFO, f"V{self.step.i} mode {n.value}")
             elif n.kind == "current":
                 out.append(self.missions.current_message())
@@ -362,9 +364,11 @@ class GroundStationLink:
                     return M.MAV_RESULT_ACCEPTED, [self._autopilot_version()]
                 if mid not in self.every:
                     return M.MAV_RESULT_UNSUPPORTED, []
-                if self.last is None and mid != MISSION_CURRENT:
+                if mid == MISSION_CURRENT:
+                    return M.MAV_RESULT_ACCEPTED, [self.missions.current_message()]
+                packet = self._message(mid, self.last) if self.last is not None else None
+                if packet is None:  # no state yet to tell
                     return M.MAV_RESULT_TEMPORARILY_REJECTED, []
-                packet = self.missions.current_message() if mid == MISSION_CURRENT else self._message(mid, self.last)
                 return M.MAV_RESULT_ACCEPTED, [packet]
             if mid not in self.every:
                 return M.MAV_RESULT_UNSUPPORTED, []

@@ -15,8 +15,8 @@ import json
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
-import runs
 from bridge import lanes, netio, runtime, tomlfile
 from controllers import scenario as scenario_mod
 from controllers.cascade import LawFailure
@@ -26,7 +26,8 @@ from nodes.signing import SigningError, load_key
 from nodes.simlink import GIVE_UP_S, LinkTimeout
 from nodes.stall import StallWatch
 
-DEFAULT_SCENARIO = Path(runs.__file__).resolve().parent / "scenarios" / "paper_triangle.toml"
+# beside the packages, found by path (a working directory's runs/ folder would shadow an import)
+DEFAULT_SCENARIO = Path(__file__).resolve().parent.parent / "runs" / "scenarios" / "paper_triangle.toml"
 
 
 def _arguments(argv):
@@ -84,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
         xp_sock = netio.udp_socket(a.bind, 0)
         mav_sock = netio.udp_socket(a.bind, 0, kernel_timestamps=True)
         key = load_key(a.sign_key) if a.sign_key else None
-        peers = {
+        peers: dict[str, Any] = {
             "followers": [netio.parse_hostport(f, "--followers") for f in a.followers.split(",") if f],
             "gcs": gcs_addr,
             "api": netio.parse_gcs(a.api),

@@ -11,6 +11,7 @@ from __future__ import annotations
 import socket
 import time
 from collections import Counter
+from typing import Any, Callable
 
 from bridge import netio, xplane
 
@@ -33,14 +34,17 @@ class SimLink:
         faults: Counter | None = None,
         link_faults=None,
     ):
-        self.sock, self.sim, self.rate, self.who = sock, tuple(sim_addr), rate_hz, who
+        self.sock, self.rate, self.who = sock, rate_hz, who
+        self.sim: tuple[str, int] = (str(sim_addr[0]), int(sim_addr[1]))
         self.link_faults = link_faults if link_faults is not None and link_faults.spec.active else None
         self._rcvtimeo: float | None = None
         self.faults = faults if faults is not None else Counter()
-        self.stats = {"sent": 0, "received": 0, "retries": 0, "send_us": {}, "recv_us": {}}
+        self.stats: dict[str, Any] = {"sent": 0, "received": 0, "retries": 0, "send_us": {}, "recv_us": {}}
         self.timing = {"wait": 0.0, "decode": 0.0, "send": 0.0}
         self._last_frame: bytes | None = None
-        self.serve = None  # () -> None: lets a sim in this same process take what was sent (a pack)
+        self.serve: Callable[..., None] | None = (
+            None  # () -> None: lets a sim in this same process take what was sent (a pack)
+        )
 
     def subscribe(self) -> None:
         """DSEL: ask the sim to stream its state records here (it answers with its state at once)."""

@@ -265,8 +265,8 @@ class SimNode:
             self._send(self._state_packet, addr)
         if repeat:
             return
-        state = self._state if self.rrefs else None
-        for addr, subs in self.rrefs.items():
+        state = self._state
+        for addr, subs in self.rrefs.items() if state is not None else ():
             pairs = []
             for index, (name, every) in subs.items():
                 if self.k % every == 0:
@@ -422,7 +422,7 @@ def _vec(text: str, what: str) -> tuple[float, float, float]:
         raise ValueError(f"{what} must be three numbers x,y,z, got {text!r}") from None
     if len(v) != 3 or not all(math.isfinite(x) for x in v):
         raise ValueError(f"{what} must be three finite numbers x,y,z, got {text!r}")
-    return v  # type: ignore[return-value]
+    return (v[0], v[1], v[2])
 
 
 def _burn(seconds: float) -> None:

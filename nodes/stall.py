@@ -79,7 +79,7 @@ class StallWatch:
             since = node.busy_since
             if since is not None and now - since >= self.report_after_s:
                 if node.i not in self._reported:
-                    frame = sys._current_frames().get(self._main)
+                    frame = sys._current_frames().get(self._main) if self._main is not None else None
                     law = node.step.cascade.law
                     what = f"law {node.step.law_name!r}" if _in_law(law, frame) else "per-vehicle step"
                     self._reported.add(node.i)

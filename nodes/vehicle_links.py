@@ -20,6 +20,7 @@ import itertools
 import socket
 import time
 from collections import Counter
+from typing import Any
 
 from bridge import mavlink_io, netio
 from bridge.faults import LinkFaults
@@ -40,7 +41,7 @@ class VehicleOut:
         self.faults = faults
         self._log = log_packets  # (t, packet) -> None: the node's tlog
         self._unsent: list[tuple[int, bytes]] = []  # (frame, LOCAL_POSITION_NED) not yet sent
-        self.stats = {"sent": 0, "peers": len(self.followers), "send_us": {}}
+        self.stats: dict[str, Any] = {"sent": 0, "peers": len(self.followers), "send_us": {}}
 
     def position(self, k: int, s) -> None:
         """Frame k's LOCAL_POSITION_NED of state s: logged now, sent with the next publish()."""
@@ -97,7 +98,7 @@ class VehicleIn:
         self._tie = itertools.count()
         self._buf: dict[int, dict[int, mavlink_io.LeaderSample]] = {j: {} for j in self.hears}
         self._rcvtimeo: float | None = None
-        self.stats = {j: {"received": 0, "delivered": 0, "recv_us": {}} for j in self.hears}
+        self.stats: dict[int, dict[str, Any]] = {j: {"received": 0, "delivered": 0, "recv_us": {}} for j in self.hears}
         # the paper's case, one vehicle heard and followed on a clean link: its frame k at frame k
         self._only = (
             self.hears[0]

@@ -83,9 +83,15 @@ class Node:
     done: bool = False
     buf: bytes = b""
     status: dict = field(default_factory=dict)
-    stalls: dict = field(
-        default_factory=dict
-    )  # vehicle -> (its STALL report, the launcher's monotonic time of its start)
+    # vehicle -> (its STALL report, the launcher's monotonic time of its start)
+    stalls: dict = field(default_factory=dict)
+
+    @property
+    def at(self) -> tuple[str, int]:
+        """Its host and first port, once it is READY."""
+        if self.ready is None:
+            raise NodeFailed(f"{self.name} has not said READY")
+        return self.ready
 
     def describe_exit(self) -> str:
         rc = self.proc.returncode
@@ -173,7 +179,7 @@ class Fleet:
 
     def _lines(self, node: Node) -> list[str]:
         try:
-            chunk = node.proc.stdout.read()
+            chunk = node.proc.stdout.read() if node.proc.stdout is not None else b""
         except (BlockingIOError, ValueError):
             return []
         if not chunk:
@@ -249,8 +255,11 @@ class Fleet:
 
     def send_line(self, node: Node, line: str) -> None:
         try:
-            node.proc.stdin.write(line.encode() + b"\n")
-            node.proc.stdin.flush()
+            stdin = node.proc.stdin
+            if stdin is None:
+                raise BrokenPipeError(f"{node.name} has no stdin")
+            stdin.write(line.encode() + b"\n")
+            stdin.flush()
         except (BrokenPipeError, OSError):
             raise NodeFailed(node.describe_exit()) from None
 
@@ -276,7 +285,8 @@ class Fleet:
                 pass
             for pipe in (n.proc.stdin, n.proc.stdout):
                 try:
-                    pipe.close()
+                    if pipe is not None:
+                        pipe.close()
                 except (OSError, BrokenPipeError):
                     pass
         self.sel.close()

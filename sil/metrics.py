@@ -61,7 +61,7 @@ def min_separation(traj: dict[str, np.ndarray]) -> dict:
     vehicles, times, stack = _positions(traj)
     if stack is None:
         return {"min_separation_m": None, "min_separation_pair": None, "min_separation_t_s": None}
-    best = (np.inf, None, None)
+    best: tuple[float, list[int] | None, float | None] = (np.inf, None, None)
     for a in range(len(vehicles)):
         d = np.linalg.norm(stack[a + 1 :] - stack[a], axis=2)  # (N - a - 1, T)
         if d.size == 0:

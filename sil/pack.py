@@ -58,7 +58,7 @@ class Member:
 
     vehicle: int
     sim: SimNode
-    ctrl: ControllerNode | None = None
+    ctrl: ControllerNode = None  # type: ignore[assignment]  # set in main() once its sim is up, before any loop
 
     def answer(self) -> None:
         """The controller answers the newest state its sim sent (realtime)."""
@@ -189,7 +189,7 @@ def fly_lockstep(
     leads = members[0].vehicle == 1 and reports is not None
     for n, start in enumerate(range(0, last + 1, batch)):
         end = min(last, start + batch - 1)
-        if leads:
+        if leads and reports is not None:
             reports.wait(list(other_packs), n - lanes.AHEAD + 1)
         for m in members:
             node = m.ctrl

@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -62,7 +63,7 @@ def merge_trajectory(run: Path, sc, write: bool = True) -> dict[str, np.ndarray]
             fh.write(trajectory.header(width))
             fh.writelines([trajectory.format_row(d) for d in derived])
         picks = [trajectory.columns(width).index(c) for c in columns]
-        values = [[d[k] for k in picks] for d in derived]
+        values: list[Any] = [[d[k] for k in picks] for d in derived]
     else:
         values = [trajectory.derive_metric_columns(r[2], formation, p) for r, p in zip(rows, leaders, strict=True)]
     data = trajectory.round_as_written(values).reshape(-1, len(columns))
@@ -107,7 +108,7 @@ def links(run: Path, sc, realtime: bool = False, reports: tuple[list, list] | No
             sent = tx["sent"] if tx else None
             rec = rx["received"] if rx else None
             lost = None if sent is None or rec is None else sent - rec
-            tail = _in_flight_at_end(tx, rx) if realtime and lost else 0
+            tail = _in_flight_at_end(tx, rx) if realtime and lost and tx and rx else 0
             out.append(
                 {
                     "link": f"{'leader' if a == 1 else f'vehicle{a}'}->vehicle{b}",
@@ -125,12 +126,12 @@ def links(run: Path, sc, realtime: bool = False, reports: tuple[list, list] | No
         c, s = ctrl.get(i), sims.get(i)
         c_link = c["links"]["sim"] if c else None
         s_link = next(iter(s["links"].values()), None) if s and s["links"] else None
-        for name, a, b, sa, rb in (
+        for name, from_link, to_link, sa, rb in (
             (f"controller{i}->sim{i}", c_link, s_link, "send_us", "recv_us"),
             (f"sim{i}->controller{i}", s_link, c_link, "send_us", "recv_us"),
         ):
-            sent = a["sent"] if a else None
-            rec = b["received"] if b else None
+            sent = from_link["sent"] if from_link else None
+            rec = to_link["received"] if to_link else None
             injected = (
                 (c_link or {}).get("injected_loss", 0) if name.startswith("sim") else (s or {}).get("injected_loss", 0)
             )
@@ -142,7 +143,7 @@ def links(run: Path, sc, realtime: bool = False, reports: tuple[list, list] | No
                     "received": rec,
                     "lost": None if sent is None or rec is None else sent - rec,
                     "injected_loss": injected,
-                    "max_latency_ms": _latency_ms(a[sa], b[rb]) if a and b else None,
+                    "max_latency_ms": _latency_ms(from_link[sa], to_link[rb]) if from_link and to_link else None,
                 }
             )
     return out
@@ -232,7 +233,13 @@ REALTIME_ONLY = ("tick_lateness_ms", "realtime")
 
 
 def metrics(
-    run: Path, sc, *, wall_s: float | None, realtime: bool, gains: dict, traj: dict[str, np.ndarray] | None = None
+    run: Path,
+    sc,
+    *,
+    wall_s: float | None,
+    realtime: bool,
+    gains: dict | None,
+    traj: dict[str, np.ndarray] | None = None,
 ) -> dict:
     """metrics.json's figures; `traj`: the columns merge_trajectory returned (the values of
     the run folder's trajectory.csv, which is read when it is not given)."""

@@ -174,9 +174,11 @@ class WarmProcess:
         while self.poll() is None:
             left = None if deadline is None else deadline - time.monotonic()
             if left is not None and left <= 0:
-                raise subprocess.TimeoutExpired(self.args, timeout)
+                raise subprocess.TimeoutExpired(self.args, timeout or 0.0)
             self.spawner.drain(0.05 if left is None else min(0.05, left))
-        return self.returncode
+        rc = self.returncode
+        assert rc is not None  # poll() found it
+        return rc
 
     def send_signal(self, sig: int) -> None:
         if self.poll() is None:
@@ -205,7 +207,7 @@ def _serve(sock: socket.socket, warm: list[str]) -> None:
     sock.send(json.dumps({"ready": True}).encode())
     children: set[int] = set()
     while True:
-        r, _, _ = select.select([sock, wake_r], [], [])
+        r, _, _ = select.select([sock, wake_r], [], [])  # type: ignore[type-var]  # a socket and a pipe fd: both selectable
         if wake_r in r:
             os.read(wake_r, 4096)
         while children:  # reap whoever has ended
