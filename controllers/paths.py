@@ -30,7 +30,7 @@ from typing import Any, NamedTuple, Protocol, cast
 from bridge import checks
 from bridge.frames import Vec3, compass_unit, yaw_enu_from_heading_deg
 from controllers.law import ZERO
-from controllers.plugins import Registry, keywords
+from controllers.plugins import Registry, keywords, resolve_field
 
 TURN_SHARE = 0.5  # of the acceleration a tilt limit allows (g tan phi_max) a path may use to turn
 
@@ -440,18 +440,12 @@ class Waypoints(_Headed):
         return None  # each corner's length is chosen from the allowance and checked in _build
 
 
-def _check_path_class(cls: type, what: str) -> type:
-    if not callable(getattr(cls, "sample", None)):
-        raise PathError(f"{what} is not a path: {cls.__name__} has no sample(t) method")
-    return cls
-
-
 PATHS = Registry(
     "path",
     "formation_sil.paths",
     {"line": Line, "waypoints": Waypoints, "circle": Circle, "figure8": Figure8},
     PathError,
-    _check_path_class,
+    "sample(t)",
 )
 GIVEN = ("turn_accel_m_s2", "reach_m")  # keywords the project fills in, not the table
 
@@ -472,14 +466,7 @@ def from_table(
     than that. Raises PathError naming the field."""
     kw = dict(table)
     kind = kw.pop("path", "line")
-    try:
-        cls = PATHS.resolve(kind)
-    except PathError as exc:
-        if isinstance(kind, str) and ":" not in kind and kind not in PATHS.names():
-            raise PathError(
-                f"[leader] path must be one of {', '.join(PATHS.names())}, or module:Class; got {kind!r}"
-            ) from None
-        raise PathError(f"[leader] path: {exc}") from None
+    cls = resolve_field(PATHS, kind, "[leader] path")
     allowed = accepted_keys(cls)
     named, required, var_kw = keywords(cls, skip=1)
     unknown = sorted(set(kw) - allowed) if not var_kw else []

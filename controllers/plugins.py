@@ -12,7 +12,7 @@ A fleet's nodes are other processes, so what they fly must be importable by name
 from __future__ import annotations
 
 import importlib
-from typing import Any, Callable
+from typing import Any
 
 
 class PluginError(ValueError):
@@ -24,19 +24,12 @@ class Registry:
 
     kind: the word the messages use ("law", "path", "shape"); group: the entry-point group;
     builtin: the project's own, name -> class, in the order listed; error: the exception
-    raised (a PluginError or a subclass of ValueError); check(cls, what): raises `error` if
-    cls is not of the kind (what names it in the message), returns cls.
+    raised (a PluginError or a subclass of ValueError); method: what a class of the kind
+    has, as the messages write it ("update(inp)"): a class without it is refused.
     """
 
-    def __init__(
-        self,
-        kind: str,
-        group: str,
-        builtin: dict[str, type],
-        error: type[Exception],
-        check: Callable[[type, str], type],
-    ):
-        self.kind, self.group, self.error, self._check = kind, group, error, check
+    def __init__(self, kind: str, group: str, builtin: dict[str, type], error: type[Exception], method: str):
+        self.kind, self.group, self.error, self.method = kind, group, error, method
         self.builtin = dict(builtin)
         self._registered: dict[str, type] = {}
 
@@ -53,7 +46,9 @@ class Registry:
     def check(self, cls: object, what: str) -> type:
         if not isinstance(cls, type):
             raise self.error(f"{what} is not a {self.kind}: it is a {type(cls).__name__}, not a class")
-        return self._check(cls, what)
+        if not callable(getattr(cls, self.method.split("(")[0], None)):
+            raise self.error(f"{what} is not a {self.kind}: {cls.__name__} has no {self.method} method")
+        return cls
 
     def _entry_points(self) -> dict[str, Any]:
         """Installed packages' plug-ins, name -> EntryPoint (looked up only when asked:
@@ -110,6 +105,19 @@ class Registry:
                 raise self.error(f"no class {attr!r} in the module {module_name!r} ({kind} {spec!r})")
             obj = getattr(obj, part)
         return self.check(obj, spec)
+
+
+def resolve_field(registry: Registry, spec: object, field: str) -> type:
+    """registry.resolve(spec) for a scenario's field (`[leader] path`, `shape`): an unknown
+    bare name lists the names there are; any other error is prefixed with the field."""
+    try:
+        return registry.resolve(spec)
+    except registry.error as exc:
+        if isinstance(spec, str) and ":" not in spec and spec not in registry.names():
+            raise registry.error(
+                f"{field} must be one of {', '.join(registry.names())}, or module:Class; got {spec!r}"
+            ) from None
+        raise registry.error(f"{field}: {exc}") from None
 
 
 def keywords(cls: type, skip: int = 0) -> tuple[set[str], set[str], bool]:

@@ -26,18 +26,12 @@ class LawError(PluginError):
     """A law cannot be found, is not a law, or refuses its parameters; the message says which."""
 
 
-def _check_class(cls: type, what: str) -> type:
-    if not callable(getattr(cls, "update", None)):
-        raise LawError(f"{what} is not a law: {cls.__name__} has no update(inp) method")
-    return cls
-
-
 LAWS = Registry(
     "law",
     ENTRY_POINT_GROUP,
     {"paper": PaperLaw, "tracking": TrackingLaw, "integral": IntegralLaw},
     LawError,
-    _check_class,
+    "update(inp)",
 )
 PROJECT_LAWS = tuple(LAWS.builtin)  # the project's own laws, in the order of the paper's study
 register_law = LAWS.register

@@ -21,7 +21,7 @@ import math
 from typing import Any, Protocol, Sequence, cast
 
 from bridge.frames import Vec3
-from controllers.plugins import Registry, keywords
+from controllers.plugins import Registry, keywords, resolve_field
 
 
 class Shape(Protocol):
@@ -110,18 +110,12 @@ class Custom:
         return ((0.0, 0.0, 0.0),) + cast(tuple[Vec3, ...], self.slots_m[: n - 1])
 
 
-def _check_shape_class(cls: type, what: str) -> type:
-    if not callable(getattr(cls, "slots", None)):
-        raise ShapeError(f"{what} is not a shape: {cls.__name__} has no slots(n) method")
-    return cls
-
-
 SHAPE_REGISTRY = Registry(
     "shape",
     "formation_sil.shapes",
     {"v": V, "line": Line, "column": Column, "diamond": Diamond, "ring": Ring, "grid": Grid, "custom": Custom},
     ShapeError,
-    _check_shape_class,
+    "slots(n)",
 )
 SHAPES = tuple(SHAPE_REGISTRY.builtin)  # the project's own
 COMMON = ("eta_m", "gamma_m", "slots_m")  # [formation] keys every shape may be given; passed if it takes them
@@ -129,14 +123,7 @@ COMMON = ("eta_m", "gamma_m", "slots_m")  # [formation] keys every shape may be 
 
 def resolve(name: str) -> type:
     """The class of a shape's name or module:Class; ShapeError says what is wrong."""
-    try:
-        return SHAPE_REGISTRY.resolve(name)
-    except ShapeError as exc:
-        if isinstance(name, str) and ":" not in name and name not in SHAPE_REGISTRY.names():
-            raise ShapeError(
-                f"shape must be one of {', '.join(SHAPE_REGISTRY.names())}, or module:Class; got {name!r}"
-            ) from None
-        raise ShapeError(f"shape: {exc}") from None
+    return resolve_field(SHAPE_REGISTRY, name, "shape")
 
 
 def own_keys(name: str) -> set[str]:
