@@ -228,7 +228,7 @@ def _load(folder: Path) -> VehicleModel:
         name=name,
         xml_path=xml_path,
         mass_kg=mass,
-        inertia_kgm2=inertia,  # type: ignore[arg-type]
+        inertia_kgm2=inertia,  # type: ignore[arg-type]  # three values, as a tuple comprehension builds them
         rotors=tuple(rotors),
         kf_n=props["rotor/kf-N"],
         ktau_nm=props["rotor/ktau-Nm"],

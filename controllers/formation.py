@@ -148,7 +148,7 @@ class Formation:
         # The followed vehicle's acceleration is not heard: its reference's stands in.
         a_f = p.a if followed == 1 else tuple(p.a[k] + ddof[k] for k in range(3))
         a = tuple(a_f[k] + ddo[k] - ddof[k] for k in range(3))
-        return Reference(r, v, a, p.yaw)  # type: ignore[arg-type]
+        return Reference(r, v, a, p.yaw)  # type: ignore[arg-type]  # three values, as a tuple comprehension builds them
 
 
 class Slots(Mapping[int, Reference]):

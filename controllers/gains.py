@@ -103,8 +103,8 @@ def attitude_gains(spec: dict[str, Any], inertia_kgm2: tuple[float, float, float
     yw = SecondOrder(att["yaw_natural_frequency_rad_s"], att["yaw_damping"])
     loops = (rp, rp, yw)
     return AttitudeGains(
-        kr=tuple(i * lp.kp for i, lp in zip(inertia_kgm2, loops, strict=True)),  # type: ignore[arg-type]
-        kw=tuple(i * lp.kd for i, lp in zip(inertia_kgm2, loops, strict=True)),  # type: ignore[arg-type]
+        kr=tuple(i * lp.kp for i, lp in zip(inertia_kgm2, loops, strict=True)),  # type: ignore[arg-type]  # three values, as a tuple comprehension builds them
+        kw=tuple(i * lp.kd for i, lp in zip(inertia_kgm2, loops, strict=True)),  # type: ignore[arg-type]  # three values, as a tuple comprehension builds them
         roll_pitch=rp,
         yaw=yw,
     )

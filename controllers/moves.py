@@ -66,9 +66,9 @@ def stopping_point(p: Vec3, v: Vec3, accel_m_s2: float) -> Vec3:
     """Where a reference moving at v comes to rest braking at about accel (m, ENU)."""
     speed = math.sqrt(sum(x * x for x in v))
     if speed == 0.0:
-        return tuple(p)  # type: ignore[return-value]
+        return tuple(p)  # type: ignore[return-value]  # three values, as a tuple comprehension builds them
     T = 2.0 * speed / accel_m_s2
-    return tuple(p[k] + v[k] * T / 2.0 for k in range(3))  # type: ignore[return-value]
+    return tuple(p[k] + v[k] * T / 2.0 for k in range(3))  # type: ignore[return-value]  # three values, as a tuple comprehension builds them
 
 
 def _quintic(p0: float, v0: float, a0: float, p1: float, T: float) -> tuple[float, ...]:

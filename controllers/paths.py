@@ -78,7 +78,7 @@ def _number(where: str, value: object, *, positive: bool = False, minimum: float
 def _point(where: str, value: object) -> Vec3:
     if not isinstance(value, (list, tuple)) or len(value) != 3:
         raise PathError(f"{where} must be [x, y, z] in m (ENU), got {value!r}")
-    return tuple(_number(where, c) for c in value)  # type: ignore[return-value]
+    return tuple(_number(where, c) for c in value)  # type: ignore[return-value]  # three values, as a tuple comprehension builds them
 
 
 class _Headed:

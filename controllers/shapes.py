@@ -168,7 +168,7 @@ def slots_of(shape: Shape, n: int, name: str = "shape") -> tuple[Vec3, ...]:
             f'[formation] shape = "{name}": vehicle 1\'s slot must be (0, 0, 0), the leader flies '
             f"the path; got {got[0]!r}"
         )
-    return got  # type: ignore[return-value]
+    return got  # type: ignore[return-value]  # three values, as a tuple comprehension builds them
 
 
 def slots(
