@@ -167,8 +167,7 @@ def from_dict(d: dict, source: str = "sweep", here: Path = Path(".")) -> Sweep:
     scen = _scenario_path(d["scenario"], here)
     if scen is None:
         raise SweepError(
-            f"{source}: scenario {d['scenario']!r} is neither a file nor one of "
-            f"{', '.join(sorted(p.stem for p in scenario_mod.SCENARIO_DIR.glob('*.toml')))}"
+            f"{source}: scenario {d['scenario']!r} is neither a file nor one of {', '.join(scenario_mod.shipped())}"
         )
     sw = Sweep(scen)
     for key in ("repeats", "seed"):

@@ -450,12 +450,6 @@ PATHS = Registry(
 GIVEN = ("turn_accel_m_s2", "reach_m")  # keywords the project fills in, not the table
 
 
-def accepted_keys(cls: type) -> set[str]:
-    """The [leader] keys a path class takes (its constructor's keywords after `start`)."""
-    named, _, _ = keywords(cls, skip=1)
-    return named - set(GIVEN)
-
-
 def from_table(
     table: dict[str, Any], start: Vec3, turn_accel: float, reach_m: float = 0.0, duration_s: float | None = None
 ) -> LeaderPath:
@@ -467,8 +461,8 @@ def from_table(
     kw = dict(table)
     kind = kw.pop("path", "line")
     cls = resolve_field(PATHS, kind, "[leader] path")
-    allowed = accepted_keys(cls)
-    named, required, var_kw = keywords(cls, skip=1)
+    named, required, var_kw = keywords(cls, skip=1)  # the [leader] keys: its keywords after `start`
+    allowed = named - set(GIVEN)
     unknown = sorted(set(kw) - allowed) if not var_kw else []
     if unknown:
         raise PathError(

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import copy
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -31,26 +31,15 @@ from controllers.scenario import ScenarioError
 from sil import launch, runfolder
 from sil import plots as plots_mod
 from sil import scenario as scenario_mod
-from sil.options import FlightOptions
+from sil.options import FIELD_DOCS, FlightOptions
 
 __all__ = ["Scenario", "Run", "fly", "ScenarioError", "OPTIONS", "shipped"]
 
-# The launcher's options fly() takes (sil.options.FlightOptions' fields but realtime), with what each does.
+# How fly() flies unless told otherwise: the command line's defaults, but quiet and without figures.
+DEFAULTS = replace(FlightOptions(), warm_start=True, pack=None, plots=False, quiet=True)
+# The options fly() takes (FlightOptions' fields but realtime), each with what it does and its default here.
 OPTIONS: dict[str, str] = {
-    "gcs": "ground station endpoint udpout:HOST:PORT, or none (default: udpout:127.0.0.1:14550 in realtime)",
-    "api_port_base": "vehicle i's own MAVLink port is N + i - 1; 0: none (default: 14540 in realtime)",
-    "sign_key": "sign MAVLink 2 on the vehicle and ground-station links: a key file or a passphrase file",
-    "bind": "address the nodes bind (default 127.0.0.1)",
-    "fleet_file": "a fleet file: a host (address, command) per vehicle",
-    "pack": "K vehicles per process; 0: a process pair per vehicle (default: the launcher's rule)",
-    "on_overrun": "realtime: 'warn' (default) or 'stop' when the host falls behind for good",
-    "tick_load_ms": "realtime: CPU burnt in each sim node after each tick, ms",
-    "warm_start": "fork the nodes from a warm fork server (default True)",
-    "use_lanes": "lockstep: give each vehicle its CPU for a batch of periods (default True)",
-    "tlog": "write flight.tlog (default True)",
-    "trajectory": "write trajectory.csv (default True; the metrics are the same without)",
-    "plots": "draw the run folder's figures (default False here; the command line's default is True)",
-    "quiet": "print no progress (default True)",
+    name: f"{doc} (default {getattr(DEFAULTS, name)!r})" for name, doc in FIELD_DOCS.items() if name != "realtime"
 }
 
 
@@ -207,6 +196,6 @@ def fly(
         typed = Scenario.from_dict(scenario).typed
     else:
         typed = scenario_mod.load(scenario)
-    opts = FlightOptions(**{"plots": False, "quiet": True, **options, "realtime": realtime})
+    opts = replace(DEFAULTS, **options, realtime=realtime)
     res = launch.run(scenario=typed, out=out, options=opts)
     return Run(res.out, res.metrics, tuple(res.checks))

@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from bridge import lanes, netio, runtime, tomlfile
+from bridge import lanes, netio, runtime, shipped, tomlfile
 from controllers import scenario as scenario_mod
 from controllers.cascade import LawFailure
 from nodes import loops
@@ -26,9 +26,6 @@ from nodes.signing import SigningError, load_key
 from nodes.simlink import GIVE_UP_S, LinkTimeout
 from nodes.stall import StallWatch
 
-# beside the packages, found by path (a working directory's runs/ folder would shadow an import)
-DEFAULT_SCENARIO = Path(__file__).resolve().parent.parent / "runs" / "scenarios" / "paper_triangle.toml"
-
 
 def _arguments(argv):
     p = argparse.ArgumentParser(prog="python -m nodes.node", description="One vehicle's controller node.")
@@ -36,7 +33,7 @@ def _arguments(argv):
     p.add_argument("--sim", default=None, help="the sim node, HOST:PORT (the launcher sends it in GO)")
     p.add_argument(
         "--scenario",
-        default=str(DEFAULT_SCENARIO),
+        default=str(shipped.DEFAULT_SCENARIO),
         help="scenario TOML: the run folder's, resolved by the launcher (default: the paper's triangle)",
     )
     p.add_argument("--out", default=None, help="folder for vehicle<N>.rows / .tlog / .json")

@@ -21,23 +21,24 @@ DEFAULT_API_PORT_BASE = 14540  # vehicle i's API port is 14540 + i - 1, PX4 SITL
 
 @dataclass(frozen=True)
 class FlightOptions:
-    """How a flight is flown. Every field has the command line's meaning (docs/reference.md)."""
+    """How a flight is flown. FIELD_DOCS says what each field does (the command line's
+    meaning: docs/reference.md)."""
 
-    realtime: bool = False  # paced to the wall clock at the control rate; False: lockstep
-    gcs: str | None = None  # udpout:HOST:PORT or "none"; None: DEFAULT_REALTIME_GCS in realtime, none in lockstep
-    api_port_base: int | None = None  # vehicle i's MAVLink port is N + i - 1; 0: none; None: 14540 in realtime
-    sign_key: str | Path | None = None  # MAVLink 2 signing: a 32-byte key file or a passphrase file
-    bind: str = "127.0.0.1"  # the address the nodes bind
-    fleet_file: str | Path | None = None  # a host (address, command) per vehicle
-    use_lanes: bool = True  # lockstep: each vehicle gets its CPU for a batch of periods
-    on_overrun: str = "warn"  # realtime: warn, or stop the flight when the host falls behind for good
-    tick_load_ms: float = 0.0  # realtime: CPU burnt in each sim node after each tick, ms
-    warm_start: bool = False  # fork the nodes from a warm fork server of this run's own
-    pack: int | None = 0  # K vehicles per process; 0: a process pair each; None: the launcher's rule
-    tlog: bool = True  # write flight.tlog and each vehicle's own
-    trajectory: bool = True  # write trajectory.csv (the metrics are the same without)
-    plots: bool = True  # draw the run folder's figures
-    quiet: bool = True  # print no progress
+    realtime: bool = False
+    gcs: str | None = None
+    api_port_base: int | None = None
+    sign_key: str | Path | None = None
+    bind: str = "127.0.0.1"
+    fleet_file: str | Path | None = None
+    use_lanes: bool = True
+    on_overrun: str = "warn"
+    tick_load_ms: float = 0.0
+    warm_start: bool = False
+    pack: int | None = 0
+    tlog: bool = True
+    trajectory: bool = True
+    plots: bool = True
+    quiet: bool = True
 
     def check(self) -> FlightOptions:
         """self, or ScenarioError naming the option (as the command line spells it) that is wrong."""
@@ -75,3 +76,21 @@ class FlightOptions:
 
 
 NAMES = tuple(f.name for f in fields(FlightOptions))
+# What each field does, the one place it is written (formation_sil.OPTIONS is made from it).
+FIELD_DOCS: dict[str, str] = {
+    "realtime": "paced to the wall clock at the control rate; False: lockstep",
+    "gcs": 'udpout:HOST:PORT or "none"; None: DEFAULT_REALTIME_GCS in realtime, none in lockstep',
+    "api_port_base": "vehicle i's MAVLink port is N + i - 1; 0: none; None: 14540 in realtime",
+    "sign_key": "MAVLink 2 signing: a 32-byte key file or a passphrase file",
+    "bind": "the address the nodes bind",
+    "fleet_file": "a host (address, command) per vehicle",
+    "use_lanes": "lockstep: each vehicle gets its CPU for a batch of periods",
+    "on_overrun": "realtime: warn, or stop the flight when the host falls behind for good",
+    "tick_load_ms": "realtime: CPU burnt in each sim node after each tick, ms",
+    "warm_start": "fork the nodes from a warm fork server of this run's own",
+    "pack": "K vehicles per process; 0: a process pair each; None: the launcher's rule",
+    "tlog": "write flight.tlog and each vehicle's own",
+    "trajectory": "write trajectory.csv (the metrics are the same without)",
+    "plots": "draw the run folder's figures",
+    "quiet": "print no progress",
+}

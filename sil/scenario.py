@@ -9,14 +9,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from bridge import shipped as shipped_files
 from bridge import tomlfile
 from controllers.scenario import *  # noqa: F403  (this module is the scenario's one import for the application)
 from controllers.scenario import Scenario, ScenarioError, from_dict
 
-# The shipped scenarios sit beside the packages (runs/ is package data). Found by path, not by
-# importing `runs`: a run folder's own runs/ in the working directory would shadow it.
-SCENARIO_DIR = Path(__file__).resolve().parent.parent / "runs" / "scenarios"
-DEFAULT_SCENARIO = SCENARIO_DIR / "paper_triangle.toml"
+SCENARIO_DIR, DEFAULT_SCENARIO = shipped_files.SCENARIO_DIR, shipped_files.DEFAULT_SCENARIO
 
 
 def read_toml(path: str | Path, what: str = "scenario file") -> dict:

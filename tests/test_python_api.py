@@ -38,7 +38,17 @@ def test_the_python_guides_walk_through_runs(tmp_path, monkeypatch, capsys):
 def test_fly_takes_every_flight_option_and_no_other():
     from sil import options
 
-    assert set(fs.OPTIONS) == set(options.NAMES) - {"realtime"}
+    assert set(fs.OPTIONS) == set(options.NAMES) - {"realtime"} and set(options.FIELD_DOCS) == set(options.NAMES)
+
+
+def test_the_front_door_flies_as_the_command_line_does_but_quiet_and_without_figures():
+    from dataclasses import replace
+
+    from sil import launch
+
+    cli = launch.options_from(launch.parser().parse_args([]))
+    assert fs.DEFAULTS == replace(cli, plots=False, quiet=True)
+    assert fs.OPTIONS["warm_start"].endswith("(default True)") and fs.OPTIONS["plots"].endswith("(default False)")
 
 
 def test_fly_refuses_an_option_it_does_not_have():
