@@ -33,6 +33,7 @@ from controllers.allocation import gamma_matrix
 from controllers.cascade import LawFailure, tilt_deg
 from controllers.fleet_loop import FleetLoop
 from controllers.law import VehicleState
+from controllers.sensors import SensorSuite, Truth
 from controllers.step import VehicleStep
 from sil import metrics, runfolder
 from sil import scenario as scenario_mod
@@ -149,6 +150,17 @@ def fly(sc: scenario_mod.Scenario, drag: bool = False, rows: list | None = None)
     failures = [
         (round(at * sc.control_rate_hz), i, rotor - 1) for i in range(n) for at, rotor in sc.motor_failures_for(i + 1)
     ]
+    # sensors: the same models as the SIL's sim nodes, fed with this model's state
+    suites = [
+        SensorSuite(sc.sensors_for(i + 1), sc.seed, i + 1, sc.control_rate_hz, sc.sensor_faults_for(i + 1))
+        if sc.sensors_for(i + 1).active
+        else None
+        for i in range(n)
+    ]
+    sensing = any(suites)
+    est_err: list[float] = []
+    thrust_per_kg = bodies.g * np.ones(n)  # the specific force along body z the IMU felt: hover before the start
+    w_before = x[:, 10:13].copy()  # the body rates at the period's start: the IMU reads the period's mean
     ts, ia = [], []
     tilt_max, f_min, f_max = 0.0, math.inf, -math.inf
     for k in range(sc.periods + 1):
@@ -166,8 +178,31 @@ def fly(sc: scenario_mod.Scenario, drag: bool = False, rows: list | None = None)
             )
             for i in range(n)
         ]
-        for i, res in enumerate(loop.update(t, states)):  # hears as the SIL does (controllers/fleet_loop.py)
+        readings = None
+        if sensing:
+            readings = [
+                None
+                if suite is None
+                else suite.sample(
+                    k,
+                    Truth(
+                        t,
+                        s.r,
+                        s.v,
+                        s.R,
+                        tuple((0.5 * (w_before[i] + x[i, 10:13])).tolist()),
+                        _specific_force(s, float(thrust_per_kg[i]), bodies, i),
+                    ),
+                )
+                for i, (suite, s) in enumerate(zip(suites, states, strict=True))
+            ]
+            w_before = x[:, 10:13].copy()
+        results = loop.update(t, states, readings)  # hears as the SIL does (controllers/fleet_loop.py)
+        for i, res in enumerate(results):
             s = states[i]
+            est = steps[i].estimate
+            if est is not None:
+                est_err.append(math.dist(est.state.r, s.r))
             out = res.output
             throttles[i, : len(out.throttles)] = out.throttles
             err = math.dist(formation.desired(i + 1, t), s.r)
@@ -175,7 +210,7 @@ def fly(sc: scenario_mod.Scenario, drag: bool = False, rows: list | None = None)
             tilt_max = max(tilt_max, tilt_deg(s.R))
             f_min, f_max = min(f_min, out.f), max(f_max, out.f)
             if rows is not None:
-                rows.append(_row(t, i + 1, s, out, res.ref.r, formation, width))
+                rows.append(_row(t, i + 1, s, out, res.ref.r, formation, width, None if est is None else est.state.r))
         ts.append(t)
         ia.append(total_err)
         if k == sc.periods:
@@ -186,6 +221,7 @@ def fly(sc: scenario_mod.Scenario, drag: bool = False, rows: list | None = None)
         wrench = np.empty((n, 4))
         for idx, gamma_kf, rotors in group_mats:
             wrench[idx] = throttles[idx, :rotors] @ gamma_kf
+        thrust_per_kg = wrench[:, 0] / bodies.mass
         for _ in range(sub):
             x = bodies.rk4(x, wrench, h)
     t_arr, ia_arr = np.array(ts), np.array(ia)
@@ -205,17 +241,37 @@ def fly(sc: scenario_mod.Scenario, drag: bool = False, rows: list | None = None)
             "control_rate_hz": sc.control_rate_hz,
             "model": "analytical (paper Eqs. 1-9)",
             "drag": drag,
-            "vehicle_events": [dict(e, vehicle=st.i) for st in steps for e in st.events],
+            "vehicle_events": [dict(e, vehicle=st.i) for st in steps for e in st.events]
+            + [dict(e, vehicle=i + 1) for i, su in enumerate(suites) if su is not None for e in su.events],
+            "estimator": sc.estimator,
         }
     )
+    if est_err:
+        e = np.array(est_err)
+        m["estimation_error_rms_m"] = float(np.sqrt(np.mean(e * e)))
+        m["estimation_error_max_m"] = float(np.max(e))
     return m
 
 
-def _row(t, vehicle, s: VehicleState, out, r_d, formation, width: int) -> str:
+def _specific_force(s: VehicleState, thrust_per_kg: float, bodies: RigidBodies, i: int) -> tuple[float, float, float]:
+    """What vehicle i's accelerometer feels, m/s^2 body FLU: the thrust along body z (that of
+    the period before), and the drag when this model has it."""
+    if not bodies.has_drag:
+        return (0.0, 0.0, thrust_per_kg)
+    rel = np.array(s.v) - bodies.wind_enu
+    area = bodies.drag_area[i] if isinstance(bodies.drag_area, np.ndarray) else bodies.drag_area
+    a = -0.5 * bodies.air_density * area / bodies.mass[i] * np.linalg.norm(rel) * rel
+    b = np.array(s.R).T @ a
+    return (float(b[0]), float(b[1]), thrust_per_kg + float(b[2]))
+
+
+def _row(t, vehicle, s: VehicleState, out, r_d, formation, width: int, estimate=None) -> str:
     """A trajectory.csv line, derived the same way as the SIL's rows."""
     euler = frames.matrix_ned_to_euler(frames.attitude_enu_to_ned(s.R))
     return trajectory.format_row(
-        trajectory.derive((t, vehicle, *s.r, *s.v, *euler, *s.w, *out.throttles, out.f, *r_d), formation, width)
+        trajectory.derive(
+            (t, vehicle, *s.r, *s.v, *euler, *s.w, *out.throttles, out.f, *r_d), formation, width, estimate=estimate
+        )
     )
 
 

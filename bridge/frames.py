@@ -148,3 +148,20 @@ class LocalTangentFrame:
 def tilt_deg_from_up_z(up_z: float) -> float:
     """The tilt (deg) of a body whose Z axis has vertical component up_z (R[2][2], ENU)."""
     return math.degrees(math.acos(max(-1.0, min(1.0, up_z))))
+
+
+def nees3(e: Vec3 | list[float], P: Mat3) -> float:
+    """e^T P^-1 e for a 3-vector e and a symmetric positive 3x3 P (the closed-form inverse);
+    inf when P is singular."""
+    (a, b, c), (_, d, f), (_, _, i) = P
+    A = d * i - f * f
+    B = c * f - b * i
+    C = b * f - c * d
+    det = a * A + b * B + c * C
+    if det <= 0:
+        return math.inf
+    D = a * i - c * c
+    E = b * c - a * f
+    F = a * d - b * b
+    x, y, z = e
+    return (A * x * x + D * y * y + F * z * z + 2 * (B * x * y + C * x * z + E * y * z)) / det

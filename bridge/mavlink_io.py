@@ -18,7 +18,7 @@ import struct  # noqa: E402
 from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
 from pymavlink.generator.mavcrc import mcrf4xx, x25crc  # noqa: E402
 
-from bridge import frames  # noqa: E402
+from bridge import frames, units  # noqa: E402
 from bridge.frames import Vec3  # noqa: E402
 
 COMPONENT = mavlink2.MAV_COMP_ID_AUTOPILOT1
@@ -140,6 +140,90 @@ def encode_global_position(mav: mavlink2.MAVLink, t: float, geodetic: Vec3, v_en
         int(round(math.degrees(heading) * 100)) % 36000,
     )
     return _pack_fast(mav, _GPI_WIRE, *fields) or pack(mav, mav.global_position_int_encode(*fields))
+
+
+def _course(v_enu) -> tuple[float, int]:
+    """(ground speed m/s, course over ground in cdeg, 65535 when not moving)."""
+    speed = math.hypot(v_enu[0], v_enu[1])
+    course = frames.heading_ned_from_yaw_enu(math.atan2(v_enu[1], v_enu[0]))  # rad, clockwise from north
+    return speed, (int(round(math.degrees(course) * 100)) % 36000 if speed > 0.01 else 65535)
+
+
+def encode_gps_fix(mav: mavlink2.MAVLink, t: float, fix, geodetic: Vec3 | None) -> bytes:
+    """GPS_RAW_INT of a GNSS model's fix (controllers.sensors.Gnss): its fix type, position
+    (`geodetic`: the fix's, lat rad, lon rad, h m; None without a fix), HDOP and VDOP
+    (x100), the claimed accuracies h_acc, v_acc (mm) and vel_acc (mm/s), satellites."""
+    unknown = 65535
+    if geodetic is None or fix.fix_type < 3:
+        return pack(
+            mav,
+            mav.gps_raw_int_encode(int(round(t * 1e6)), fix.fix_type, 0, 0, 0, unknown, unknown, unknown, unknown, 0),
+        )
+    lat, lon, h = geodetic
+    speed, cog = _course(fix.v)
+    return pack(
+        mav,
+        mav.gps_raw_int_encode(
+            int(round(t * 1e6)),
+            fix.fix_type,
+            int(round(math.degrees(lat) * 1e7)),
+            int(round(math.degrees(lon) * 1e7)),
+            int(round(h * 1000)),
+            min(unknown - 1, int(round(fix.hdop * 100))),
+            min(unknown - 1, int(round(fix.vdop * 100))),
+            int(round(speed * 100)),
+            cog,
+            fix.satellites,
+            int(round(h * 1000)),
+            int(round(fix.eph_m * 1000)),
+            int(round(fix.epv_m * 1000)),
+            int(round(fix.vel_sigma_m_s * 1000)),
+        ),
+    )
+
+
+def encode_highres_imu(mav: mavlink2.MAVLink, t: float, f_flu: Vec3, w_flu: Vec3, mag_flu, baro_m) -> bytes:
+    """HIGHRES_IMU: specific force (m/s^2) and rates (rad/s) in body FRD, as PX4 sends them
+    (a hovering vehicle's zacc is about -g); the magnetometer (gauss, FRD) and the barometer
+    (its pressure, hPa, from the ISA and its height, m) when fitted; fields_updated says which."""
+    ax, ay, az = frames.flu_to_frd(f_flu)
+    gx, gy, gz = frames.flu_to_frd(w_flu)
+    updated = 0b111111
+    mx = my = mz = 0.0
+    if mag_flu is not None:
+        mx, my, mz = frames.flu_to_frd(mag_flu)
+        updated |= 0b111000000
+    pressure = alt = 0.0
+    if baro_m is not None:
+        pressure = units.isa_pressure_pa(baro_m) / 100.0
+        alt = baro_m
+        updated |= (1 << 9) | (1 << 11)
+    return pack(
+        mav,
+        mav.highres_imu_encode(
+            int(round(t * 1e6)), ax, ay, az, gx, gy, gz, mx, my, mz, pressure, 0.0, alt, 15.0, updated, 0
+        ),
+    )
+
+
+def encode_estimator_status(mav: mavlink2.MAVLink, t: float, health) -> bytes:
+    """ESTIMATOR_STATUS of a controllers.estimate.Health: flags, innovation test ratios and
+    1-sigma accuracies (m)."""
+    return pack(
+        mav,
+        mav.estimator_status_encode(
+            int(round(t * 1e6)),
+            health.flags,
+            health.vel_ratio,
+            health.pos_horiz_ratio,
+            health.pos_vert_ratio,
+            health.mag_ratio,
+            0.0,
+            0.0,
+            health.pos_horiz_accuracy_m,
+            health.pos_vert_accuracy_m,
+        ),
+    )
 
 
 def encode_gps_raw(mav: mavlink2.MAVLink, t: float, geodetic: Vec3, v_enu: Vec3) -> bytes:

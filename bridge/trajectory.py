@@ -44,6 +44,8 @@ _AFTER = (
     "zd_up_m",
     "slot_error_m",
 )
+_ESTIMATE = ("xe_east_m", "ye_north_m", "ze_up_m")
+_NO_ESTIMATE = (None, None, None)
 
 
 # What each column holds (unit, then meaning): docs/reference.md's table is rendered from
@@ -74,13 +76,16 @@ COLUMN_DOCS: dict[str, tuple[str, str]] = {
     "yd_north_m": ("m", "r_d north"),
     "zd_up_m": ("m", "r_d up"),
     "slot_error_m": ("m", "the distance from the vehicle's slot on the scenario's formation (Eq. 32's term)"),
+    "xe_east_m": ("m", "the vehicle's own estimate of its position, east (empty with the truth profile)"),
+    "ye_north_m": ("m", "the estimate, north"),
+    "ze_up_m": ("m", "the estimate, up"),
 }
 
 
 def columns(rotors: int) -> tuple[str, ...]:
     """The columns of a trajectory.csv whose vehicles have at most `rotors` rotors: one
     throttle column T1..Tn per rotor (a vehicle with fewer rotors leaves the rest empty)."""
-    return _BEFORE + tuple(f"T{j}" for j in range(1, rotors + 1)) + _AFTER
+    return _BEFORE + tuple(f"T{j}" for j in range(1, rotors + 1)) + _AFTER + _ESTIMATE
 
 
 def header(rotors: int) -> str:
@@ -124,6 +129,22 @@ def pack_raw(t, vehicle, r, v, euler_ned, w_flu, throttles, f_cmd, r_d) -> bytes
     return raw_struct(len(throttles)).pack(t, vehicle, *r, *v, *euler_ned, *w_flu, *throttles, f_cmd, *r_d)
 
 
+# With sensors, a node also logs what it knew: (t, estimated position ENU, the position's
+# NEES against the truth), one record a period in vehicle<N>.est.
+EST_STRUCT = struct.Struct("<5d")
+
+
+def pack_est(t: float, r_est, nees: float) -> bytes:
+    return EST_STRUCT.pack(t, r_est[0], r_est[1], r_est[2], nees)
+
+
+def read_est(path: str | Path) -> dict[float, tuple[float, float, float, float]]:
+    """t -> (xe, ye, ze, nees) of a node's estimate log (complete records)."""
+    data = Path(path).read_bytes()
+    recs = EST_STRUCT.iter_unpack(memoryview(data)[: len(data) - len(data) % EST_STRUCT.size])
+    return {r[0]: r[1:] for r in recs}
+
+
 def read_rows(path: str | Path, rotors: int) -> list[tuple]:
     """The complete records of a node's raw log (its vehicle has `rotors` rotors)."""
     raw = raw_struct(rotors)
@@ -131,11 +152,12 @@ def read_rows(path: str | Path, rotors: int) -> list[tuple]:
     return list(raw.iter_unpack(memoryview(data)[: len(data) - len(data) % raw.size]))
 
 
-def derive(raw: tuple, formation, rotors: int | None = None, leader=None) -> tuple:
+def derive(raw: tuple, formation, rotors: int | None = None, leader=None, estimate=None) -> tuple:
     """A trajectory.csv row (columns(rotors)) from a raw record and the scenario's formation
     (controllers/formation.py: its desired(i, t) gives the slot error); throttle columns
     past the vehicle's own rotors are None (empty). `leader`: formation.leader(t) at the
-    row's time, when the caller already has it (every vehicle's row of a period shares it)."""
+    row's time, when the caller already has it (every vehicle's row of a period shares it).
+    `estimate`: the vehicle's estimated position (m ENU), None (empty) without sensors."""
     n = len(raw) - 18  # the vehicle's rotors
     t, vehicle = raw[0], int(raw[1])
     r, v, euler, w = raw[2:5], raw[5:8], raw[8:11], raw[11:14]
@@ -159,6 +181,7 @@ def derive(raw: tuple, formation, rotors: int | None = None, leader=None) -> tup
         raw[14 + n],
         *raw[15 + n : 18 + n],
         math.dist(formation.desired(vehicle, t, leader), r),
+        *(estimate if estimate is not None else _NO_ESTIMATE),
     )
 
 
@@ -216,8 +239,10 @@ def _line_format(width: int) -> str:
 
 def format_row(values: tuple) -> str:
     """One CSV line; fixed formatting so that identical flights give identical bytes. An
-    empty cell is a throttle the vehicle does not have."""
+    empty cell is a throttle the vehicle does not have, or an estimate it did not make."""
     try:
+        if values[-1] is None and values[-3] is None:  # no estimate (the truth profile): the common case
+            return _line_format(len(values) - 3)[:-1] % values[:-3] + ",,,\n"
         return _line_format(len(values)) % values  # one format for the whole line: the merge's hot path
     except TypeError:  # a None: a rotor this vehicle lacks
         return ",".join("" if v is None else f % v for f, v in zip(_formats(len(values)), values, strict=True)) + "\n"

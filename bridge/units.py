@@ -46,6 +46,12 @@ def rad_to_deg(value_rad: float) -> float:
 
 
 # Unit labels as JSBSim's XML writes them, with the factor to SI for each.
+def isa_pressure_pa(height_m: float) -> float:
+    """The ISA's static pressure (Pa) at a geopotential height (m) in the troposphere:
+    101325 (1 - 2.25577e-5 h)^5.25588."""
+    return 101325.0 * (1.0 - 2.25577e-5 * height_m) ** 5.25588
+
+
 _XML_TO_SI = {
     "M": 1.0,
     "FT": M_PER_FT,

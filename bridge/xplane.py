@@ -12,6 +12,20 @@ records of a little-endian int32 index and 8 float32 values (36 bytes each). -99
   25 throttle cmd: throttle 1..8, ratio 0..1
   26 throttle act: throttle 1..8, ratio 0..1
 
+With sensors on ([sensors] profile other than truth), the sim node's state packet also
+carries that period's sensor readings, after the state's records: X-Plane's own record 4
+for the accelerometer, and this project's extension records (indices X-Plane does not
+use) for the rest. A record is present only when its sensor has a new reading.
+
+  4   g-load:      -, -, -, -, normal g, axial g, side g, -   (accelerometer: specific force
+                   / g0 in body axes: normal = up (-z FRD), axial = forward (x), side = right (y))
+  240 gyro:        p, q, r rad/s (body FRD)
+  241 GNSS:        east, north, up m; v east, north, up m/s; fix type; age s (latency)
+  242 GNSS info:   eph m, epv m, satellites, HDOP, VDOP, velocity sigma m/s
+  243 barometer:   height m above the origin
+  244 magnetometer: x, y, z gauss (body FRD)
+  245 motion capture: east, north, up m; qw, qx, qy, qz (body FLU into ENU); age s
+
 A record has THROTTLE_SLOTS = 8 throttle slots whatever the airframe: a vehicle with fewer
 rotors fills its own and sends the rest as 0, which the sim node ignores.
 
@@ -48,6 +62,8 @@ _PAIR = struct.Struct("<if")
 
 REC_TIMES, REC_RATES, REC_ATTITUDE, REC_GEO, REC_LOCAL, REC_THROTTLE_CMD, REC_THROTTLE_ACT = 1, 16, 17, 20, 21, 25, 26
 KNOWN_RECORDS = frozenset((REC_TIMES, REC_RATES, REC_ATTITUDE, REC_GEO, REC_LOCAL, REC_THROTTLE_CMD, REC_THROTTLE_ACT))
+REC_GLOAD, REC_GYRO, REC_GNSS, REC_GNSS_INFO, REC_BARO, REC_MAG, REC_MOCAP = 4, 240, 241, 242, 243, 244, 245
+SENSOR_RECORDS = frozenset((REC_GLOAD, REC_GYRO, REC_GNSS, REC_GNSS_INFO, REC_BARO, REC_MAG, REC_MOCAP))
 
 
 def enu_to_xplane_local(v: Vec3) -> Vec3:
@@ -116,6 +132,7 @@ class SimState(NamedTuple):
     w: Vec3  # body rates, rad/s, FLU
     geodetic: Vec3  # lat rad, lon rad, height m
     throttles: tuple[float, ...]  # actual motor throttles
+    sensors: dict[int, tuple[float, ...]] | None = None  # the sensor records (SENSOR_RECORDS) it carried
 
     @property
     def R(self) -> frames.Mat3:
@@ -245,8 +262,9 @@ def decode_state(buf: bytes) -> SimState:
     The sim node's own layout (records 1, 16, 17, 20, 21, 26 in that order) is unpacked in
     one go; any other valid DATA packet takes the general path.
     """
-    if len(buf) == _STATE_STRUCT.size and buf[:4] == b"DATA":
-        v = _STATE_STRUCT.unpack(buf)
+    n = len(buf)
+    if n >= _STATE_STRUCT.size and buf[:4] == b"DATA" and (n - _STATE_STRUCT.size) % RECORD.size == 0:
+        v = _STATE_STRUCT.unpack_from(buf)
         if v[0::9] == STATE_LAYOUT:
             # One sum is finite exactly when every term is (float32 values cannot overflow
             # a double's sum; NaN and infinity propagate): cheaper than a test per value.
@@ -262,6 +280,7 @@ def decode_state(buf: bytes) -> SimState:
                     w=frames.frd_to_flu((v[11], v[10], v[12])),
                     geodetic=(v[28] * _D2R, v[29] * _D2R, units.ft_to_m(v[31])),
                     throttles=v[46:54],
+                    sensors=None if n == _STATE_STRUCT.size else _sensor_records(buf, _STATE_STRUCT.size),
                 )
             raise XPlaneDecodeError("non_finite", "state packet holds NaN or infinity")
     rec = decode_data(buf)
@@ -282,7 +301,23 @@ def decode_state(buf: bytes) -> SimState:
         w=frames.frd_to_flu((p, q, r)),
         geodetic=(math.radians(geo[0]), math.radians(geo[1]), units.ft_to_m(geo[3])),
         throttles=act,
+        sensors={i: vals for i, vals in rec.items() if i in SENSOR_RECORDS} or None,
     )
+
+
+def _sensor_records(buf: bytes, offset: int) -> dict[int, tuple[float, ...]]:
+    out = {}
+    for off in range(offset, len(buf), RECORD.size):
+        index, *vals = RECORD.unpack_from(buf, off)
+        if index in SENSOR_RECORDS:
+            out[index] = tuple(vals)
+    return out
+
+
+def encode_records(records: dict[int, tuple[float, ...]]) -> bytes:
+    """Records (index -> up to 8 values, padded with -999) without a DATA header: what the
+    sim node appends to its state packet (the sensor records)."""
+    return b"".join(RECORD.pack(i, *(tuple(v) + (NO_VALUE,) * (8 - len(v)))) for i, v in records.items())
 
 
 # --- throttle frames --------------------------------------------------------------------

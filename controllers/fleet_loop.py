@@ -9,6 +9,8 @@ decide it:
 - any other vehicle it hears (a mesh: `Scenario.hears`) one period late: those samples
   cross in flight;
 - a link that `[links] cut` takes out carries nothing while it is cut.
+With sensors, what a vehicle sends is what it knows (its estimate), as in the SIL: every
+vehicle's estimate of the period is made first, from that period's readings.
 The plant (numpy rigid bodies, JSBSim) is the caller's.
 """
 
@@ -18,6 +20,7 @@ from typing import Sequence
 
 from controllers.law import Heard, VehicleState
 from controllers.scenario import Scenario
+from controllers.sensors import Readings
 from controllers.step import StepResult, VehicleStep
 
 
@@ -35,10 +38,18 @@ class FleetLoop:
         self._cuts = bool(sc.links_cut)
         self._before: Sequence[VehicleState] | None = None  # the states of the period before
 
-    def update(self, t: float, states: Sequence[VehicleState]) -> list[StepResult]:
+    def update(
+        self, t: float, truths: Sequence[VehicleState], readings: Sequence[Readings | None] | None = None
+    ) -> list[StepResult]:
         """Period t (s): every vehicle hears what the SIL would deliver by now, then decides;
-        the results in vehicle order. Raises cascade.LawFailure when a law fails."""
+        the results in vehicle order. `truths`: the vehicles' true states; `readings`: their
+        sensors' readings of the period (None: no vehicle carries sensors). Raises
+        cascade.LawFailure when a law fails."""
         sc, before, period, cuts = self.sc, self._before, self.period, self._cuts
+        if readings is None:
+            states = truths
+        else:
+            states = [step.know(t, truths[i], readings[i]) for i, step in enumerate(self.steps)]
         out = []
         for i, step in enumerate(self.steps):
             for j, followed in self.hearing[i]:
@@ -47,6 +58,6 @@ class FleetLoop:
                         step.hear(Heard(j, t, states[j - 1].r, states[j - 1].v))
                 elif before is not None and (not cuts or not sc.link_cut(j, i + 1, t - period)):
                     step.hear(Heard(j, t - period, before[j - 1].r, before[j - 1].v))
-            out.append(step.update(t, states[i]))
+            out.append(step.update(t, truths[i], None if readings is None else readings[i]))
         self._before = states
         return out

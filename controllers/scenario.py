@@ -18,10 +18,19 @@ from typing import Any, Iterable
 from aircraft import model as aircraft_model
 from bridge import checks, frames
 from bridge.faults import LinkFaultSpec
-from controllers import paths, registry, scenario_commands, shapes
+from controllers import estimators, paths, registry, scenario_commands, shapes
 from controllers.formation import Formation, FormationSpec
 from controllers.guidance import Settings as GuidanceSettings
 from controllers.law import Airframe, Limits
+from controllers.sensors import (
+    DEFAULT_PROFILE,
+    PROFILES,
+    SensorFault,
+    SensorsConfig,
+    SensorSpec,
+    SensorSpecError,
+)
+from controllers.sensors import KINDS as SENSOR_KINDS
 
 __all__ = [
     "ScenarioError",
@@ -72,6 +81,9 @@ class Expect:
     max_tilt_deg: float | None = None
     min_separation_m: float | None = None  # the closest two vehicles may come, m
     crashes_max: int = 0  # crashes (controllers/crash.py) a flight may have
+    estimation_error_rms_max_m: float | None = None  # `estimation_error_rms_m` must stay below, m
+    estimation_error_max_max_m: float | None = None  # `estimation_error_max_m` must stay below, m
+    nees_max: float | None = None  # the flight's mean NEES must stay below
 
 
 @dataclass(frozen=True)
@@ -90,13 +102,12 @@ class Event:
     param: tuple[tuple[str, float], ...] | None = None
     vehicle: tuple[int, ...] | None = None  # whom command, mission and param are for
     motor_failure: tuple[int, int] | None = None  # (vehicle, rotor): that rotor gives no thrust from at_s
+    gnss_outage_s: float | None = None  # s: the GNSS has no fix for this long from at_s
+    imu_bias_step: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None  # (m/s^2, rad/s) FLU
+    gnss_jump_m: tuple[float, float, float] | None = None  # m ENU: added to the GNSS error
 
     def kinds(self) -> list[str]:
-        return [
-            k
-            for k in ("path", "speed_m_s", "formation", "command", "mission", "param", "motor_failure")
-            if getattr(self, k) is not None
-        ]
+        return [k for k in EVENT_KINDS if getattr(self, k) is not None]
 
     def to_dict(self) -> dict[str, Any]:
         d: dict[str, Any] = {"at_s": self.at_s, "transition_s": self.transition_s}
@@ -115,7 +126,28 @@ class Event:
             d["vehicle"] = list(self.vehicle)
         if self.motor_failure is not None:
             d["motor_failure"] = {"vehicle": self.motor_failure[0], "rotor": self.motor_failure[1]}
+        if self.gnss_outage_s is not None:
+            d["gnss_outage_s"] = self.gnss_outage_s
+        if self.imu_bias_step is not None:
+            d["imu_bias_step"] = {"accel_m_s2": list(self.imu_bias_step[0]), "gyro_rad_s": list(self.imu_bias_step[1])}
+        if self.gnss_jump_m is not None:
+            d["gnss_jump_m"] = list(self.gnss_jump_m)
         return d
+
+
+EVENT_KINDS = (
+    "path",
+    "speed_m_s",
+    "formation",
+    "command",
+    "mission",
+    "param",
+    "motor_failure",
+    "gnss_outage_s",
+    "imu_bias_step",
+    "gnss_jump_m",
+)
+SENSOR_FAULTS = ("gnss_outage_s", "imu_bias_step", "gnss_jump_m")
 
 
 def _listed(v: Any) -> Any:
@@ -162,6 +194,9 @@ class Scenario:
     topology: str = "star"  # who hears whom: star | chain | mesh | follows
     follows: tuple[int, ...] = ()  # topology "follows": the vehicle each of vehicles 2..N follows
     guidance: GuidanceSettings = field(default_factory=GuidanceSettings)  # commanded flight ([guidance])
+    sensors: SensorsConfig = field(default_factory=SensorsConfig)  # what each vehicle carries ([sensors])
+    estimator: str = estimators.TRUTH  # resolved: "truth" without sensors, else a name or module:Class
+    estimator_params: tuple[tuple[str, object], ...] = ()  # the [estimator] table's own keys
 
     @functools.cached_property
     def formation_model(self) -> Formation:
@@ -225,6 +260,33 @@ class Scenario:
     def law_params_dict(self) -> dict[str, Any]:
         return dict(self.law_params)
 
+    @property
+    def estimator_params_dict(self) -> dict[str, Any]:
+        return dict(self.estimator_params)
+
+    def sensors_for(self, vehicle: int) -> SensorSpec:
+        """The sensors vehicle i carries: [sensors]' profile and overrides, a list's i-th entry."""
+        return self.sensors.spec(vehicle)
+
+    @property
+    def sensing(self) -> bool:
+        """True when some vehicle flies on its sensors (a profile other than truth)."""
+        return any(self.sensors_for(i).active for i in range(1, self.vehicles + 1))
+
+    def sensor_faults_for(self, vehicle: int) -> tuple[SensorFault, ...]:
+        """The [[events]]' sensor faults of vehicle i (every vehicle's when the event names none)."""
+        out = []
+        for ev in self.events:
+            if ev.vehicle is not None and vehicle not in ev.vehicle:
+                continue
+            if ev.gnss_outage_s is not None:
+                out.append(SensorFault(ev.at_s, "gnss_outage", ev.gnss_outage_s))
+            if ev.imu_bias_step is not None:
+                out.append(SensorFault(ev.at_s, "imu_bias_step", ev.imu_bias_step))
+            if ev.gnss_jump_m is not None:
+                out.append(SensorFault(ev.at_s, "gnss_jump", ev.gnss_jump_m))
+        return tuple(out)
+
     def airframe(self, vehicle: int) -> str:
         """The airframe (a folder of aircraft/) that vehicle i (1-based) flies."""
         return self.vehicle if isinstance(self.vehicle, str) else self.vehicle[vehicle - 1]
@@ -286,6 +348,13 @@ class Scenario:
         if self.guidance == GuidanceSettings():
             del d["guidance"]
         del d["leader_link"], d["sim_link"]
+        d["sensors"] = self.sensors.table()
+        if d["sensors"] == {"profile": DEFAULT_PROFILE}:
+            del d["sensors"]
+        d["estimator"] = {"name": self.estimator, **dict(self.estimator_params)}
+        del d["estimator_params"]
+        if self.estimator == estimators.TRUTH and not self.estimator_params:
+            del d["estimator"]
         return d
 
 
@@ -311,6 +380,8 @@ _TOP = {
     "events",
     "topology",
     "guidance",
+    "sensors",
+    "estimator",
 }
 
 
@@ -440,12 +511,20 @@ def from_dict(d: dict[str, Any], source: str = "scenario") -> Scenario:
         ):
             if name in t:
                 kw[f"{name}_link"] = _link_spec(f"{source}: [links.{name}]", t[name], allowed)
+    if "sensors" in d:
+        kw["sensors"] = _sensors(f"{source}: [sensors]", d["sensors"])
     sc = Scenario(**kw)
+    sc = replace(sc, **_estimator(source, d.get("estimator"), sc))
     if not isinstance(sc.vehicle, str) and len(sc.vehicle) != sc.vehicles:
         raise ScenarioError(
             f"{source}: vehicle lists {len(sc.vehicle)} airframes for {sc.vehicles} vehicles; "
             "give one airframe per vehicle, or one name for the whole fleet"
         )
+    for key, n in sc.sensors.lists():
+        if n != sc.vehicles:
+            raise ScenarioError(
+                f"{source}: [sensors] {key} lists {n} values for {sc.vehicles} vehicles: give one per vehicle"
+            )
     _check_law(source, sc)
     _check_topology(source, sc)
     # Built (and so checked) once: formation_model is a cached_property, whose value lives in
@@ -571,7 +650,8 @@ def _events(source: str, value: object) -> tuple[Event, ...]:
         t = _check_keys(
             where,
             e,
-            {"at_s", "transition_s", "path", "speed_m_s", "formation", "motor_failure"} | scenario_commands.KEYS,
+            {"at_s", "transition_s", "path", "speed_m_s", "formation", "motor_failure", *SENSOR_FAULTS}
+            | scenario_commands.KEYS,
         )
         if "at_s" not in t:
             raise ScenarioError(f"{where} needs at_s (s)")
@@ -606,13 +686,93 @@ def _events(source: str, value: object) -> tuple[Event, ...]:
                 _integer(f"{where} motor_failure vehicle", mf["vehicle"], minimum=1),
                 _integer(f"{where} motor_failure rotor", mf["rotor"], minimum=1),
             )
+        if "gnss_outage_s" in t:
+            kw["gnss_outage_s"] = _number(f"{where} gnss_outage_s", t["gnss_outage_s"], positive=True)
+        if "gnss_jump_m" in t:
+            kw["gnss_jump_m"] = _vector(f"{where} gnss_jump_m", t["gnss_jump_m"])
+        if "imu_bias_step" in t:
+            b = _check_keys(f"{where} imu_bias_step", t["imu_bias_step"], {"accel_m_s2", "gyro_rad_s"})
+            if not b:
+                raise ScenarioError(f"{where} imu_bias_step needs accel_m_s2 = [x, y, z] or gyro_rad_s = [x, y, z]")
+            kw["imu_bias_step"] = (
+                _vector(f"{where} imu_bias_step accel_m_s2", b.get("accel_m_s2", [0.0, 0.0, 0.0])),
+                _vector(f"{where} imu_bias_step gyro_rad_s", b.get("gyro_rad_s", [0.0, 0.0, 0.0])),
+            )
         ev = Event(**kw)
         if not ev.kinds():
             raise ScenarioError(
-                f"{where} changes nothing: give path, speed_m_s, formation, command, mission, param or motor_failure"
+                f"{where} changes nothing: give " + ", ".join(EVENT_KINDS[:-1]) + " or " + EVENT_KINDS[-1]
             )
         out.append(ev)
     return tuple(out)
+
+
+def _vector(where: str, value: object) -> tuple[float, float, float]:
+    if not isinstance(value, list) or len(value) != 3:
+        raise ScenarioError(f"{where} must be [x, y, z], got {value!r}")
+    x, y, z = (_number(f"{where}[{j}]", c) for j, c in enumerate(value))
+    return (x, y, z)
+
+
+def _sensors(where: str, value: object) -> SensorsConfig:
+    """[sensors]: profile (a name, or one per vehicle) and [sensors.<kind>] tables of overrides
+    (each value a number, or one per vehicle)."""
+    t = _check_keys(where, value, {"profile", *SENSOR_KINDS})
+    profile = t.get("profile", DEFAULT_PROFILE)
+    profiles = profile if isinstance(profile, list) else [profile]
+    for p in profiles:
+        if p not in PROFILES:
+            raise ScenarioError(
+                f"{where} profile must be one of {', '.join(PROFILES)} (or a list, one per vehicle), got {p!r}"
+            )
+    overrides = []
+    for kind in SENSOR_KINDS:
+        if kind in t:
+            if not isinstance(t[kind], dict):
+                raise ScenarioError(f"{where[:-1]}.{kind}] must be a table, got {t[kind]!r}")
+            overrides.append((kind, tuple((k, _tupled(v)) for k, v in t[kind].items())))
+    cfg = SensorsConfig(tuple(profile) if isinstance(profile, list) else profile, tuple(overrides))
+    try:
+        cfg.check(where)
+    except SensorSpecError as exc:
+        raise ScenarioError(str(exc)) from None
+    return cfg
+
+
+def _estimator(source: str, value: object, sc: Scenario) -> dict[str, Any]:
+    """The resolved estimator: "truth" without sensors, the EKF by default with them."""
+    sensing = sc.sensing
+    if value is None:
+        return {"estimator": estimators.DEFAULT_ESTIMATOR if sensing else estimators.TRUTH, "estimator_params": ()}
+    if isinstance(value, str):
+        value = {"name": value}
+    t = value if isinstance(value, dict) else None
+    if t is None or not isinstance(t.get("name"), str):
+        raise ScenarioError(f'{source}: [estimator] must be a table with name = "ekf", "truth" or "module:Class"')
+    name = t["name"]
+    params = tuple(sorted((k, _tupled(v)) for k, v in t.items() if k != "name"))
+    if name == estimators.TRUTH:
+        if sensing:
+            raise ScenarioError(
+                f'{source}: [estimator] name = "truth" reads the true state, but [sensors] gives the vehicles '
+                'sensors to fly on: use "ekf" (the default with sensors) or your own, or profile = "truth"'
+            )
+        if params:
+            raise ScenarioError(f"{source}: [estimator] truth takes no keys, got {params[0][0]!r}")
+        return {"estimator": name, "estimator_params": ()}
+    if not sensing:
+        raise ScenarioError(
+            f"{source}: [estimator] {name!r} has nothing to estimate from: the vehicles carry no sensors "
+            '([sensors] profile = "truth", the default); give a profile (mocap, rtk, gnss)'
+        )
+    for i in range(1, sc.vehicles + 1):
+        spec = sc.sensors_for(i)
+        if spec.active:
+            try:
+                estimators.build(name, dict(params), estimators.EstimatorSetup(i, sc.control_rate_hz, 9.8, spec))
+            except estimators.EstimatorError as exc:
+                raise ScenarioError(f"{source}: {exc}") from None
+    return {"estimator": name, "estimator_params": params}
 
 
 def _check_motor_failures(source: str, sc: "Scenario") -> None:
@@ -799,12 +959,16 @@ def set_field(
         return
     parts = name.split(".")
     table = d
+    if parts[0] in ("sensors", "estimator") and len(parts) > 1:  # tables a resolved scenario may leave out
+        d.setdefault(parts[0], {"profile": DEFAULT_PROFILE} if parts[0] == "sensors" else {"name": "ekf"})
+        if parts[0] == "sensors" and len(parts) == 3 and parts[1] in SENSOR_KINDS:
+            d["sensors"].setdefault(parts[1], {})
     for k, part in enumerate(parts[:-1]):
         if part not in table or not isinstance(table[part], dict):
             raise error(f"{where}{name!r}: the scenario has no table {'.'.join(parts[: k + 1])!r}")
         table = table[part]
     leaf = parts[-1]
-    if leaf not in table and not (parts[:-1] and parts[0] in ("expect", "guidance")):
+    if leaf not in table and not (parts[:-1] and parts[0] in ("expect", "guidance", "sensors", "estimator")):
         raise error(
             f"{where}{name!r}: the scenario has no field {leaf!r}"
             + (f" in {'.'.join(parts[:-1])!r}" if parts[:-1] else "")

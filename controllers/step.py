@@ -6,6 +6,12 @@ follows plus its slot, Eq. 30; held while that vehicle is lost) and runs the cas
 attitude, allocation) to throttles. The controller node, the analytical reference model
 and the benchmark's floor all call it, so the SIL and the model differ only in the physics.
 
+With sensors on (the scenario's [sensors] profile is not "truth"), `know()` runs the
+vehicle's estimator (controllers/estimators.py) on that period's readings and everything
+after it (the reference, the law, the attitude loop, the failsafes) reads the estimate;
+the true state reaches only the crash watch, the world's judge of a crash. With `truth`
+no estimator runs and the step reads the true state, as the paper's scheme does.
+
 What the vehicle is told beyond its slot (hold, goto, mission, offboard, land; a change of
 speed; a parameter) reaches it through one entry point, `command()`, from a ground station
 or from the scenario's [[events]] at their times (controllers/guidance.py has the modes).
@@ -21,10 +27,12 @@ from controllers import formation, guidance, paths
 from controllers.allocation import AllocationError, Mixer
 from controllers.cascade import Output, VehicleController
 from controllers.crash import CrashWatch
+from controllers.estimate import Estimate, EstimatorSetup
 from controllers.law import ZERO, Heard, Reference, VehicleState
 from controllers.leader_link import LeaderTracker
 from controllers.params import ParamRefused, VehicleParams
 from controllers.rotor_watch import RotorWatch
+from controllers.sensors import Readings, SensorSpec
 
 LEADER = 1
 
@@ -63,6 +71,13 @@ class StepScenario(Protocol):
     def commands_for(self, vehicle: int) -> list[tuple[float, object]]: ...  # (at_s, command) in time order
 
     def followed(self, vehicle: int) -> int | None: ...  # whose position its reference is built on
+
+    def sensors_for(self, vehicle: int) -> SensorSpec: ...  # what it carries (profile "truth": none)
+
+    @property
+    def estimator(self) -> str: ...  # "truth", a registered name or module:Class
+    @property
+    def estimator_params_dict(self) -> dict[str, Any]: ...  # the estimator's own [estimator] keys
 
 
 class SetParam(NamedTuple):
@@ -103,6 +118,15 @@ class VehicleStep:
         self.tracker = LeaderTracker(sc.leader_timeout_s) if self.follows is not None else None
         self._others: dict[int, Heard] = {}  # the newest sample of every other vehicle it hears (a mesh)
         self._hold: tuple[Any, ...] | None = None  # the last formation position, held while the leader is lost (m, ENU)
+        self.sensors = sc.sensors_for(vehicle)
+        self.estimator = None
+        if self.sensors.active:
+            from controllers import estimators
+
+            setup = EstimatorSetup(vehicle, sc.control_rate_hz, self.model.world.g0_m_s2, self.sensors)
+            self.estimator = estimators.build(sc.estimator, sc.estimator_params_dict, setup)
+        self.estimate: Estimate | None = None  # the newest estimate (None without sensors)
+        self._known: VehicleState | None = None  # what the vehicle knows of itself this period
 
     @property
     def events(self) -> list[dict[str, Any]]:
@@ -181,12 +205,32 @@ class VehicleStep:
         self._hold = ref.r
         return ref, event
 
-    def update(self, t: float, s: VehicleState) -> StepResult:
-        """The throttles for period t (s); raises cascade.LawFailure if the law fails."""
+    def know(self, t: float, truth: VehicleState, readings: Readings | None = None) -> VehicleState:
+        """What the vehicle knows of its own state at period t (s): the estimator's estimate
+        from this period's readings, or the true state without sensors. Called once a
+        period, before update() (which calls it itself when it was not)."""
+        if self.estimator is None:
+            self._known = truth
+            return truth
+        if readings is None:
+            raise ValueError(f"V{self.i} carries sensors ({self.sensors.profile}) but got no readings at t = {t:.3f} s")
+        self.estimate = self.estimator.update(readings)
+        self._known = self.estimate.state
+        return self._known
+
+    def update(self, t: float, truth: VehicleState, readings: Readings | None = None) -> StepResult:
+        """The throttles for period t (s) from the vehicle's true state (the crash watch's)
+        and, with sensors, that period's readings; raises cascade.LawFailure if the law fails."""
+        if self.estimator is None:
+            known = truth
+        else:
+            known = self._known if self._known is not None and self._known.t == t else self.know(t, truth, readings)
+            self._known = None
         if self._scheduled and t >= self._scheduled[0][0] - 1e-9:
             self._run_scheduled(t)
-        if self.crash.crash is None and self.crash.check(t, s.r[2], s.v, s.R):
+        if self.crash.crash is None and self.crash.check(t, truth.r[2], truth.v, truth.R):
             self._crashed(t)
+        s = known
         ref, event = self.reference(t, s)
         ref = self.guidance.reference(t, s.r, s.v, ref)
         if not self.guidance.armed:

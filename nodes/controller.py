@@ -23,12 +23,14 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
-from bridge import lanes, mavlink_io, trajectory, xplane
+from bridge import frames, lanes, mavlink_io, trajectory, xplane
 from bridge.faults import LinkFaults
 from bridge.tlog import TlogWriter
 from controllers import scenario as scenario_mod
 from controllers.law import VehicleState
+from controllers.sensors import Readings
 from controllers.step import VehicleStep
+from nodes import sensorwire
 from nodes.gcs import GroundStationLink, vehicle_type
 from nodes.gcs_port import GcsPort
 from nodes.signing import Verifier, sign_outgoing
@@ -130,6 +132,16 @@ class ControllerNode:
         self.busy_t = 0.0  # that period's flight time, s
         # where the time goes (s, summed): the leader link, the control law, logging, waiting in the lane
         self.timing = {"leader_link": 0.0, "control": 0.0, "log": 0.0, "lane_wait": 0.0}
+        # with sensors: what the vehicle knows (its estimate) is what it tells; the truth is logged
+        self.sensing = self.step.estimator is not None
+        self._g0 = self.model.world.g0_m_s2
+        self._tangent = sc.tangent_frame()
+        self._known_k = -1
+        self._told: xplane.SimState | None = None
+        self.readings: Readings | None = None
+        self._est = None
+        if self.sensing and out_dir is not None:
+            self._est = open(Path(out_dir) / f"vehicle{vehicle}.est", "wb", buffering=0)
 
     def log_packets(self, t: float, packets: bytes | list[bytes]) -> None:
         """Log one packet, or several with the same stamp in one write."""
@@ -138,13 +150,31 @@ class ControllerNode:
             self._tlog.write(t_us, packets)
 
     # --- one control period ----------------------------------------------------------------
+    def told(self, k: int, s: xplane.SimState) -> xplane.SimState:
+        """What the vehicle tells of itself at frame k: the sim's state s without sensors; with
+        them, its estimate from that period's readings (made once a frame, before the law)."""
+        if not self.sensing:
+            return s
+        if self._known_k != k:
+            t = s.t if not self.lockstep else k / self.rate
+            self.readings = sensorwire.readings(t, s.sensors, self._g0)
+            e = self.step.know(t, VehicleState(t, s.r, s.v, s.R, s.w), self.readings)
+            euler = frames.matrix_ned_to_euler(frames.attitude_enu_to_ned(e.R))
+            geo = self._tangent.to_geodetic(e.r)
+            self._told = xplane.SimState(t, e.r, e.v, euler, e.w, geo, s.throttles)
+            self._known_k = k
+        assert self._told is not None
+        return self._told
+
     def control(self, k: int, s: xplane.SimState):
         """The per-vehicle step for frame k: (output, command r_d, time t)."""
         t0 = time.perf_counter()
         t = s.t if not self.lockstep else k / self.rate
         self.inp.own_t = t
         self.busy_t, self.busy_since = t, t0  # a StallWatch names a period that does not return
-        res = self.step.update(t, VehicleState(t, s.r, s.v, s.R, s.w))
+        if self.sensing:
+            self.told(k, s)  # the estimate first: the step reads it
+        res = self.step.update(t, VehicleState(t, s.r, s.v, s.R, s.w), self.readings)
         self.busy_since = None
         if res.event:
             self._announce(t, res.event)
@@ -169,12 +199,25 @@ class ControllerNode:
         t0 = time.perf_counter()
         if self._rows is not None:
             self._rows.write(trajectory.pack_raw(t, self.i, s.r, s.v, s.euler_ned, s.w, out.throttles, out.f, r_d))
-        self.gcs.telemetry(k, s, t)
+        if self.sensing:
+            self._log_estimate(t, s)
+            self.gcs.link.sensed(self.readings, self.step.estimate)
+            self.gcs.telemetry(k, self.told(k, s), t)
+        else:
+            self.gcs.telemetry(k, s, t)
         if k % STATUS_EVERY == 0:
             err = math.dist(self.step.formation.desired(self.i, t), s.r)
             self.status({"vehicle": self.i, "frame": k, "t": t, "slot_error_m": err})
         self.frames = k + 1
         self.timing["log"] += time.perf_counter() - t0
+
+    def _log_estimate(self, t: float, s: xplane.SimState) -> None:
+        """The estimate's position and its NEES against the truth (vehicle<N>.est)."""
+        est = self.step.estimate
+        if self._est is None or est is None:
+            return
+        e = [est.state.r[j] - s.r[j] for j in range(3)]
+        self._est.write(trajectory.pack_est(t, est.state.r, frames.nees3(e, est.pos_cov)))
 
     # --- the end ---------------------------------------------------------------------------
     def report(self, interrupted: bool = False, error: str | None = None) -> dict:
@@ -198,6 +241,8 @@ class ControllerNode:
             "faults": dict(self.faults),
             "links": links,
             "events": [dict(e, vehicle=self.i) for e in self.step.events],
+            "sensors": self.step.sensors.profile,
+            "estimator": self.sc.estimator if self.sensing else "truth",
             "gcs_requests": self.gcs.link.requests,
             "gcs_refused": self.gcs.link.refused,
             "interrupted": interrupted,
@@ -212,3 +257,5 @@ class ControllerNode:
             self._rows.close()
         if self._tlog is not None:
             self._tlog.close()
+        if self._est is not None:
+            self._est.close()

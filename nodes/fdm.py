@@ -104,7 +104,9 @@ class Multirotor:
         )
         self._state_nodes: list[Any] = [node(nm, False) for nm in names]
         self._wind: list[Any] = [node(f"atmosphere/wind-{a}-fps", False) for a in ("north", "east", "down")]
-        if any(x is None for x in self._cmd + self._pos + self._state_nodes + self._wind):
+        self._force: list[Any] = [node(f"forces/fb{a}-total-lbs", False) for a in "xyz"]
+        self._mass: Any = node("inertia/mass-slugs", False)
+        if any(x is None for x in self._cmd + self._pos + self._state_nodes + self._wind + self._force + [self._mass]):
             raise FdmError(f"{self.model.xml_path}: a property the bridge needs is missing")
         f["atmosphere/turb-type"] = 0  # still air unless a scenario asks for turbulence
         self.failed: frozenset[int] = frozenset()  # rotors (1-based) that give no thrust
@@ -193,6 +195,35 @@ class Multirotor:
             if not run():
                 raise FdmError("JSBSim run() returned false")
         self.steps += n
+
+    def specific_force(self) -> Vec3:
+        """JSBSim's non-gravitational force over the mass now, m/s^2, body FLU."""
+        k = units.ft_to_m(1.0) / self._mass.get_double_value()
+        fx, fy, fz = (nd.get_double_value() * k for nd in self._force)
+        return frames.frd_to_flu((fx, fy, fz))
+
+    def step_sensed(self, n: int) -> tuple[Vec3, Vec3]:
+        """Advance n FDM steps of dt; (specific force m/s^2, body rates rad/s), both body
+        FLU and the means over those steps: what an IMU integrating over them reads. The
+        specific force is JSBSim's total non-gravitational force over the mass."""
+        run = self.fdm.run
+        fx = fy = fz = p = q = r = 0.0
+        fb, nodes = self._force, self._state_nodes
+        for _ in range(n):
+            if not run():
+                raise FdmError("JSBSim run() returned false")
+            fx += fb[0].get_double_value()
+            fy += fb[1].get_double_value()
+            fz += fb[2].get_double_value()
+            p += nodes[9].get_double_value()
+            q += nodes[10].get_double_value()
+            r += nodes[11].get_double_value()
+        self.steps += n
+        k = units.ft_to_m(1.0) / (self._mass.get_double_value() * n)  # lbf / slug = ft/s^2
+        return (
+            frames.frd_to_flu((fx * k, fy * k, fz * k)),
+            frames.frd_to_flu((p / n, q / n, r / n)),
+        )
 
     @property
     def t(self) -> float:

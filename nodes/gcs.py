@@ -4,8 +4,13 @@ Streams HEARTBEAT (the mode, PX4's encoding: nodes/gcs_modes.py), SYS_STATUS (th
 sensors the SIL stands in for: present, enabled, healthy), HOME_POSITION (where the vehicle
 started), EXTENDED_SYS_STATE (in the air, landing, or on the ground below 0.3 m) and, while
 there is a mission, MISSION_CURRENT at 1 Hz; ATTITUDE, LOCAL_POSITION_NED,
-GLOBAL_POSITION_INT and GPS_RAW_INT (a 3D fix of the true state) at `stream_hz` (simulated
-time). A change of mode sends a HEARTBEAT at once, with a STATUSTEXT; a mission item reached
+GLOBAL_POSITION_INT and GPS_RAW_INT at `stream_hz` (simulated time). Without sensors (the
+truth profile) these carry the true state and GPS_RAW_INT is a 3D fix of it; with sensors
+ATTITUDE, LOCAL_POSITION_NED and GLOBAL_POSITION_INT carry the vehicle's estimate,
+GPS_RAW_INT the GNSS model's newest fix (its fix type, HDOP/VDOP, accuracies, satellites
+and noisy position; none with motion capture alone), and HIGHRES_IMU (the IMU,
+magnetometer and barometer readings) and ESTIMATOR_STATUS (the filter's flags, test ratios
+and accuracies) stream too. A change of mode sends a HEARTBEAT at once, with a STATUSTEXT; a mission item reached
 sends MISSION_ITEM_REACHED.
 
 Answers what QGroundControl, MAVProxy or MAVSDK ask and command:
@@ -57,6 +62,7 @@ ATTITUDE, LOCAL_POSITION_NED = M.MAVLINK_MSG_ID_ATTITUDE, M.MAVLINK_MSG_ID_LOCAL
 GLOBAL_POSITION_INT = M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
 HOME_POSITION, EXTENDED_SYS_STATE = M.MAVLINK_MSG_ID_HOME_POSITION, M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE
 GPS_RAW_INT, MISSION_CURRENT = M.MAVLINK_MSG_ID_GPS_RAW_INT, M.MAVLINK_MSG_ID_MISSION_CURRENT
+HIGHRES_IMU, ESTIMATOR_STATUS = M.MAVLINK_MSG_ID_HIGHRES_IMU, M.MAVLINK_MSG_ID_ESTIMATOR_STATUS
 STREAM_ORDER = (
     HEARTBEAT,
     SYS_STATUS,
@@ -67,6 +73,8 @@ STREAM_ORDER = (
     EXTENDED_SYS_STATE,
     GPS_RAW_INT,
     MISSION_CURRENT,
+    HIGHRES_IMU,
+    ESTIMATOR_STATUS,
 )
 # The SIL hands the controller the true state, standing in for these sensors: all present,
 # enabled and healthy (MAVSDK and QGroundControl read them as "position OK").
@@ -141,7 +149,14 @@ class GroundStationLink:
             EXTENDED_SYS_STATE: hb,
             GPS_RAW_INT: fast,
             MISSION_CURRENT: hb,
+            HIGHRES_IMU: 0,  # with sensors only (sensed())
+            ESTIMATOR_STATUS: 0,
         }
+        self._fast = fast
+        self._readings = None  # with sensors: the newest readings (controllers.sensors.Readings)
+        self._gnss = None  # the newest GNSS fix
+        self._estimate = None  # the newest estimate (controllers.estimate.Estimate)
+        self._baro_m = self._mag = None
         self.home: SimState | None = None  # the first state: where the vehicle started
         self.every = dict(self.default_every)  # frames between two of each streamed message; 0: off
         self._due = self._schedule()
@@ -155,6 +170,22 @@ class GroundStationLink:
 
     def _pack(self, msg) -> bytes:
         return mavlink_io.pack(self.mav, msg)
+
+    def sensed(self, readings, estimate) -> None:
+        """With sensors: this period's readings and estimate, for GPS_RAW_INT, HIGHRES_IMU and
+        ESTIMATOR_STATUS (which stream from the first call)."""
+        if self._readings is None:
+            for mid in (HIGHRES_IMU, ESTIMATOR_STATUS):
+                if self.every[mid] == 0 and self.default_every[mid] == 0:
+                    self.every[mid] = self.default_every[mid] = self._fast
+            self._due = self._schedule()
+        self._readings, self._estimate = readings, estimate
+        if readings.gnss is not None:
+            self._gnss = readings.gnss
+        if readings.baro is not None:
+            self._baro_m = readings.baro.height_m
+        if readings.mag is not None:
+            self._mag = readings.mag.field_gauss
 
     def _schedule(self) -> list[tuple[int, int]]:
         return [(mid, self.every[mid]) for mid in STREAM_ORDER if self.every[mid]]
@@ -194,7 +225,24 @@ class GroundStationLink:
             return self._pack(mav.extended_sys_state_encode(M.MAV_VTOL_STATE_UNDEFINED, landed))
         if mid == MISSION_CURRENT:
             return self.missions.current_message() if g.mission or self.missions.items else None
+        if mid == HIGHRES_IMU:
+            return self._highres_imu(s.t)
+        if mid == ESTIMATOR_STATUS:
+            e = self._estimate
+            return None if e is None else mavlink_io.encode_estimator_status(mav, s.t, e.health)
+        if self._readings is not None:
+            fix = self._gnss
+            if fix is None:
+                return None  # no receiver (motion capture), or none yet
+            geo = self.steering.tangent.to_geodetic(fix.r) if fix.fix_type >= 3 else None
+            return mavlink_io.encode_gps_fix(mav, s.t, fix, geo)
         return mavlink_io.encode_gps_raw(mav, s.t, s.geodetic, s.v)
+
+    def _highres_imu(self, t: float) -> bytes | None:
+        rd = self._readings
+        if rd is None or rd.imu is None:
+            return None
+        return mavlink_io.encode_highres_imu(self.mav, t, rd.imu.f, rd.imu.w, self._mag, self._baro_m)
 
     def telemetry(self, k: int, s: SimState, t: float | None = None) -> list[bytes]:
         """Messages due at control frame k (ATTITUDE etc. every few frames, HEARTBEAT at 1 Hz),

@@ -65,7 +65,7 @@ def lockstep_period(node, k: int, last: int, publish: bool) -> None:
         node.simlink.send_throttles(k, out.throttles)  # first: the sim steps while we do the rest
     if node.out.followers:
         t0 = time.perf_counter()
-        node.out.position(k, s)
+        node.out.position(k, node.told(k, s))
         if publish:
             node.out.publish()
         node.timing["leader_link"] += time.perf_counter() - t0
@@ -106,7 +106,7 @@ def answer(node, s) -> bool:
     k = xplane.frame_index(s.t, node.rate)
     node.simlink.received(k)
     if node.out.followers:
-        node.out.position(k, s)
+        node.out.position(k, node.told(k, s))
         node.out.publish()
     if node.inp.hears:
         node.inp.own_t = s.t

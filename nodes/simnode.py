@@ -27,8 +27,10 @@ from collections import Counter
 from pathlib import Path
 
 from aircraft import model as aircraft_model
-from bridge import netio, overrun, runtime, xplane
+from bridge import frames, netio, overrun, runtime, xplane
 from bridge.faults import LinkFaults, LinkFaultSpec
+from controllers.sensors import SensorFault, SensorSpec, SensorSuite, Truth
+from nodes import sensorwire
 from nodes.fdm import FdmDiverged, FdmError, Multirotor
 
 
@@ -43,7 +45,9 @@ class SimNode:
         log=None,
         link_faults: LinkFaults | None = None,
         motor_failures: tuple[tuple[float, int], ...] = (),
+        sensors: SensorSuite | None = None,
     ):
+        """`sensors`: the vehicle's sensor models; its readings go out with every state."""
         substeps = (1.0 / control_rate_hz) / fdm.dt
         if abs(substeps - round(substeps)) > 1e-9:
             raise ValueError(
@@ -79,6 +83,9 @@ class SimNode:
         # where the time goes (s, summed): socket wait, decoding input, FDM, state encoding, sending
         self.timing = {"wait": 0.0, "decode": 0.0, "fdm": 0.0, "encode": 0.0, "send": 0.0}
         self._cpu0: float | None = None
+        self.sensors = sensors
+        self._g0 = fdm.model.world.g0_m_s2
+        self._imu = (fdm.specific_force(), fdm.state().w)  # before the first period: the state at rest
         self._refresh()
 
     # --- bookkeeping -------------------------------------------------------------------
@@ -98,7 +105,19 @@ class SimNode:
         t0 = time.perf_counter()
         self._flat = self.fdm.flat_state()
         self._state_packet = xplane.encode_state_flat(self._flat[0], time.monotonic() - self._t0, *self._flat[1:])
+        if self.sensors is not None:
+            self._state_packet += self._sense()
         self.timing["encode"] += time.perf_counter() - t0
+
+    def _sense(self) -> bytes:
+        """This period's sensor readings, as the records that follow the state."""
+        assert self.sensors is not None
+        t, r, v, euler, _, _, _ = self._flat
+        t = self.k / self.rate  # the period's own time (the FDM's clock counts substeps)
+        R = frames.attitude_ned_to_enu(frames.euler_ned_to_matrix(*euler))
+        f, w = self._imu
+        rd = self.sensors.sample(self.k, Truth(t, r, v, R, w, f))
+        return sensorwire.records(rd, self._g0)
 
     @property
     def _state(self) -> xplane.SimState:
@@ -228,7 +247,10 @@ class SimNode:
         if self._failures and self.k >= self._failures[0][0]:
             self._fail_motors()
         if self.diverged_at_s is None:
-            self.fdm.step(self.substeps)
+            if self.sensors is not None:
+                self._imu = self.fdm.step_sensed(self.substeps)
+            else:
+                self.fdm.step(self.substeps)
         self.timing["fdm"] += time.perf_counter() - t0
         self.k += 1
         try:
@@ -246,6 +268,10 @@ class SimNode:
         t = self.k * self.substeps * self.fdm.dt  # as the FDM's own clock counts
         self._flat = (t, r, (0.0, 0.0, 0.0), euler, (0.0, 0.0, 0.0), geo, (0.0,) * len(thr))
         self._state_packet = xplane.encode_state_flat(self._flat[0], time.monotonic() - self._t0, *self._flat[1:])
+        if self.sensors is not None:  # at rest where it lies: the IMU feels gravity's reaction
+            R = frames.attitude_ned_to_enu(frames.euler_ned_to_matrix(*euler))
+            self._imu = (tuple(self._g0 * R[2][j] for j in range(3)), (0.0, 0.0, 0.0))  # type: ignore[assignment]
+            self._state_packet += self._sense()
 
     def _fail_motors(self) -> None:
         while self._failures and self.k >= self._failures[0][0]:
@@ -404,6 +430,7 @@ class SimNode:
             "frames": self.k,
             "t_s": self.k / self.rate,
             "motor_failures": self.failures_done,
+            "sensor_events": [] if self.sensors is None else self.sensors.events,
             "diverged_at_s": self.diverged_at_s,
             "counts": dict(self.counts),
             "faults": dict(self.faults),
@@ -480,12 +507,32 @@ def scenario_args(
     if report is not None:
         args += ["--report", str(report)]
     args += [f"--motor-failure={rotor}@{at!r}" for at, rotor in sc.motor_failures_for(vehicle)]
+    spec = sc.sensors_for(vehicle)
+    if spec.active:
+        args.append("--sensors=" + sensors_arg(spec, sc.seed, sc.sensor_faults_for(vehicle)))
     args += (
         ["--start-on-subscribe", "--duration", repr(sc.duration_s), f"--tick-load-ms={tick_load_ms!r}"]
         if realtime
         else ["--lockstep"]
     )
     return args
+
+
+def sensors_arg(spec: SensorSpec, seed: int, faults: tuple[SensorFault, ...] = ()) -> str:
+    """--sensors' JSON: the vehicle's sensors, the scenario's seed and its sensor faults."""
+    return json.dumps({"spec": spec.to_dict(), "seed": seed, "faults": [list(f) for f in faults]})
+
+
+def _sensors(text: str, vehicle: int, control_rate_hz: float) -> SensorSuite | None:
+    if not text:
+        return None
+    try:
+        d = json.loads(text)
+        spec = SensorSpec.from_dict(d["spec"])
+        faults = tuple(SensorFault(float(at), str(kind), value) for at, kind, value in d.get("faults", []))
+        return SensorSuite(spec, int(d["seed"]), vehicle, control_rate_hz, faults)
+    except (ValueError, KeyError, TypeError) as exc:
+        raise ValueError(f"--sensors: not a sensor description ({type(exc).__name__}: {exc})") from None
 
 
 def parser() -> argparse.ArgumentParser:
@@ -522,6 +569,12 @@ def parser() -> argparse.ArgumentParser:
         default=0.0,
         metavar="MS",
         help="realtime: burn MS of CPU after each tick, to rehearse a host that cannot keep up",
+    )
+    p.add_argument(
+        "--sensors",
+        default="",
+        metavar="JSON",
+        help='sensor models: {"spec": SensorSpec.to_dict(), "seed": N, "faults": [...]} (default: none, the truth)',
     )
     p.add_argument("--report", default=None, help="write a JSON report here on exit")
     p.add_argument("--announce", action="store_true", help="print 'READY host port' on stdout once bound")
@@ -582,6 +635,7 @@ def build(a: argparse.Namespace, sock, log=None) -> SimNode:
         lockstep=a.lockstep,
         link_faults=faults,
         motor_failures=failures,
+        sensors=_sensors(a.sensors, a.vehicle, a.control_rate),
         log=log or (lambda m: print(f"[sim{a.vehicle}] {m}", file=sys.stderr, flush=True)),
     )
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -130,3 +132,82 @@ def furthest_from_slots(final_errors: dict[int, float], limit: int) -> list[int]
         return vehicles
     followers = sorted(vehicles[1:], key=lambda v: -final_errors[v])[: limit - 1]
     return sorted([vehicles[0], *followers])
+
+
+# --- what the vehicles knew: the estimators' errors and consistency -------------------------
+
+NEES_DOF = 3  # the NEES is of the position estimate: three degrees of freedom
+
+
+def chi2_cdf(x: float, dof: int) -> float:
+    """P(X <= x) for X chi-square with `dof` degrees of freedom (the regularised lower
+    incomplete gamma function, by its series; exact to about 1e-12 for the sizes used here)."""
+    if x <= 0:
+        return 0.0
+    a, z = dof / 2.0, x / 2.0
+    if z > a + 40.0 * math.sqrt(a) + 40.0:
+        return 1.0
+    term = total = 1.0 / a
+    n = 0
+    while term > total * 1e-15:
+        n += 1
+        term *= z / (a + n)
+        total += term
+    return math.exp(-z + a * math.log(z) - math.lgamma(a)) * total
+
+
+def chi2_quantile(p: float, dof: int) -> float:
+    """x with chi2_cdf(x, dof) = p (by bisection)."""
+    lo, hi = 0.0, max(10.0, dof + 20.0 * math.sqrt(dof))
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if chi2_cdf(mid, dof) < p:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def nees_band(samples: int, dof: int = NEES_DOF, p: float = 0.95) -> tuple[float, float]:
+    """The two-sided p band of the mean of `samples` independent NEES values of `dof`
+    degrees of freedom: (chi2(samples * dof) quantiles) / samples."""
+    k = samples * dof
+    return (chi2_quantile((1 - p) / 2, k) / samples, chi2_quantile((1 + p) / 2, k) / samples)
+
+
+def estimation(traj: dict[str, np.ndarray]) -> dict:
+    """The estimates' true errors (m) and position NEES, overall and per vehicle; {} when no
+    vehicle estimated (the truth profile). `nees_at_s`: each vehicle's NEES at every whole
+    second, for a sweep's test across flights (analysis/sweep.py)."""
+    err = traj.get("estimation_error_m")
+    if err is None or not np.any(np.isfinite(err)):
+        return {}
+    nees, t, vehicle = traj["nees"], traj["t_s"], traj["vehicle"]
+    ok = np.isfinite(err)
+    lo, hi = chi2_quantile(0.025, NEES_DOF), chi2_quantile(0.975, NEES_DOF)
+    per = []
+    for v in np.unique(vehicle[ok]).astype(int):
+        sel = ok & (vehicle == v)
+        e, n = err[sel], nees[sel]
+        whole = np.abs(t[sel] - np.round(t[sel])) < 1e-6
+        per.append(
+            {
+                "vehicle": int(v),
+                "estimation_error_rms_m": float(np.sqrt(np.mean(e * e))),
+                "estimation_error_max_m": float(np.max(e)),
+                "nees_mean": float(np.mean(n)),
+                "nees_at_s": [round(float(x), 4) for x in n[whole]],
+            }
+        )
+    e, n = err[ok], nees[ok]
+    return {
+        "estimation_error_rms_m": float(np.sqrt(np.mean(e * e))),
+        "estimation_error_max_m": float(np.max(e)),
+        "nees": {
+            "dof": NEES_DOF,
+            "mean": float(np.mean(n)),
+            "inside_95_fraction": float(np.mean((n >= lo) & (n <= hi))),
+            "band_95_one_sample": [lo, hi],
+        },
+        "per_vehicle": per,
+    }

@@ -50,6 +50,7 @@ def merge_trajectory(run: Path, sc, write: bool = True) -> dict[str, np.ndarray]
         if path.exists():
             rows += [(r[0], i, r) for r in trajectory.read_rows(path, rotors[i])]
     rows.sort()  # by (time, vehicle): no two rows share both
+    estimates = {i: trajectory.read_est(run / f"vehicle{i}.est") for i in rotors if (run / f"vehicle{i}.est").exists()}
     formation = sc.formation_model
     columns = trajectory.METRIC_COLUMNS
     leaders, t, leader = [], None, None
@@ -57,8 +58,12 @@ def merge_trajectory(run: Path, sc, write: bool = True) -> dict[str, np.ndarray]
         if r[0] != t:  # the vehicles' rows of one period share the leader's point
             t, leader = r[0], formation.leader(r[0])
         leaders.append(leader)
+    est = [estimates[r[1]].get(r[0]) if r[1] in estimates else None for r in rows] if estimates else None
     if write:
-        derived = [trajectory.derive(r[2], formation, width, p) for r, p in zip(rows, leaders, strict=True)]
+        derived = [
+            trajectory.derive(r[2], formation, width, p, _position(est, n))
+            for n, (r, p) in enumerate(zip(rows, leaders, strict=True))
+        ]
         with open(run / "trajectory.csv", "w") as fh:
             fh.write(trajectory.header(width))
             fh.writelines([trajectory.format_row(d) for d in derived])
@@ -67,7 +72,21 @@ def merge_trajectory(run: Path, sc, write: bool = True) -> dict[str, np.ndarray]
     else:
         values = [trajectory.derive_metric_columns(r[2], formation, p) for r, p in zip(rows, leaders, strict=True)]
     data = trajectory.round_as_written(values).reshape(-1, len(columns))
-    return {c: data[:, n] for n, c in enumerate(columns)}
+    out = {c: data[:, n] for n, c in enumerate(columns)}
+    if est is not None:  # what each vehicle knew: its estimate's error and NEES, NaN where none
+        nan = (math.nan,) * 4
+        known = np.array([x if x is not None else nan for x in est], dtype=float).reshape(-1, 4)
+        true_r = np.array([row[2][2:5] for row in rows], dtype=float).reshape(-1, 3)
+        out["estimation_error_m"] = np.linalg.norm(known[:, :3] - true_r, axis=1)
+        out["nees"] = known[:, 3]
+    return out
+
+
+def _position(est: list | None, n: int) -> tuple | None:
+    """Row n's estimated position, or None (no estimate)."""
+    if est is None or est[n] is None:
+        return None
+    return tuple(est[n][:3])
 
 
 def merge_tlog(run: Path, vehicles: int) -> int:
@@ -202,7 +221,8 @@ METRIC_DOCS: dict[str, tuple[str, str]] = {
         "",
         "what happened, in time order: the scenario's [[events]] (with the period that took them), "
         "commands and their results, parameters, modes, leader lost and regained, motor failures "
-        "detected, crashes",
+        "detected, crashes, and the sensor faults as the sensor models took them (`gnss_outage`, "
+        "`imu_bias_step`, `gnss_jump`, each with its vehicle)",
     ),
     "crashes": ("", "every crash: `t_s`, `vehicle`, `why`; a contact between two vehicles names the other as `with`"),
     "motor_failures": (
@@ -219,7 +239,22 @@ METRIC_DOCS: dict[str, tuple[str, str]] = {
     "per_vehicle": (
         "m, deg, N",
         "one entry per vehicle: `vehicle`, `final_slot_error_m`, `steady_slot_error_m`, "
-        "`peak_slot_error_m`, `max_tilt_deg`, `thrust_min_n`, `thrust_max_n`",
+        "`peak_slot_error_m`, `max_tilt_deg`, `thrust_min_n`, `thrust_max_n`; with sensors also "
+        "`estimation_error_rms_m`, `estimation_error_max_m`, `nees_mean` and `nees_at_s` (the NEES at "
+        "each whole second)",
+    ),
+    "sensors": ("", "the scenario's [sensors] table as flown (`profile`, and any overrides)"),
+    "estimator": ("", "the estimator flown: `truth` (none: the laws read the true state), `ekf`, or module:Class"),
+    "estimation_error_rms_m": (
+        "m",
+        "with sensors: the rms over every vehicle and period of |estimated - true position|; absent for truth",
+    ),
+    "estimation_error_max_m": ("m", "with sensors: the largest |estimated - true position|"),
+    "nees": (
+        "",
+        "with sensors: the position estimate's normalised estimation error squared, e^T P^-1 e: "
+        "`dof` (3), `mean` over every vehicle and period, `inside_95_fraction` of the samples "
+        "within `band_95_one_sample` (the chi-square 95 % band of one sample)",
     ),
     "tick_lateness_ms": ("ms", "realtime only: each sim node's tick lateness (p50, p99, max)"),
     "realtime": (
@@ -276,7 +311,16 @@ def metrics(
             "faults": {f"vehicle{i + 1}": r["faults"] for i, r in enumerate(reports) if r},
             "sim_faults": {f"sim{i + 1}": s["faults"] for i, s in enumerate(sims) if s},
             "complete": all(r is not None and not r.get("interrupted") and not r.get("error") for r in reports),
-            "events": fleet_events([e for r in reports if r for e in r.get("events", [])], sc),
+            "events": fleet_events(
+                [e for r in reports if r for e in r.get("events", [])]
+                + [
+                    dict(e, vehicle=i)
+                    for i, sim in enumerate(sims, start=1)
+                    if sim
+                    for e in sim.get("sensor_events", [])
+                ],
+                sc,
+            ),
             "crashes": crashes(reports, sims) + collisions(traj, sc),
             "motor_failures": [after_failure(f, traj, sc.settle_band_m) for f in motor_failures(sims, reports)],
             "leader_timeout_s": sc.leader_timeout_s,
@@ -294,6 +338,15 @@ def metrics(
                 "thrust_max_n": float(np.max(traj["f_cmd_n"][sel])),
             }
         )
+    est = fom.estimation(traj)
+    if est:
+        m["estimation_error_rms_m"] = est["estimation_error_rms_m"]
+        m["estimation_error_max_m"] = est["estimation_error_max_m"]
+        m["nees"] = est["nees"]
+        for row in m["per_vehicle"]:
+            row.update(next((e for e in est["per_vehicle"] if e["vehicle"] == row["vehicle"]), {}))
+    m["sensors"] = sc.sensors.table()
+    m["estimator"] = sc.estimator
     if realtime:
         m["tick_lateness_ms"] = {f"sim{i + 1}": s.get("tick_lateness_ms") for i, s in enumerate(sims) if s}
         m["realtime"] = realtime_health([s for s in sims if s])
@@ -520,6 +573,29 @@ def check(m: dict, expect) -> list[tuple[str, str, bool]]:
                 "min separation",
                 ("-" if v is None else f"{v:.2f} m") + where + f" (>= {expect.min_separation_m} m)",
                 v is None or v >= expect.min_separation_m,
+            )
+        )
+    for key, metric, what in (
+        ("estimation_error_rms_max_m", "estimation_error_rms_m", "estimation error rms"),
+        ("estimation_error_max_max_m", "estimation_error_max_m", "estimation error max"),
+    ):
+        limit = getattr(expect, key)
+        if limit is not None:
+            v = m.get(metric)
+            rows.append(
+                (
+                    what,
+                    ("no estimate (truth profile)" if v is None else f"{v:.4f} m") + f" (< {limit} m)",
+                    v is not None and math.isfinite(v) and v < limit,
+                )
+            )
+    if expect.nees_max is not None:
+        v = (m.get("nees") or {}).get("mean")
+        rows.append(
+            (
+                "mean NEES",
+                ("no estimate (truth profile)" if v is None else f"{v:.2f}") + f" (< {expect.nees_max})",
+                v is not None and math.isfinite(v) and v < expect.nees_max,
             )
         )
     if expect.max_tilt_deg is not None:

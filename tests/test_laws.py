@@ -50,8 +50,23 @@ def _launch(tmp_path, *args, env=None, timeout=120):
 def test_the_paper_triangle_keeps_every_value(law, tmp_path):
     res = launch.run(law=law, out=tmp_path / "run", plots=False)
     assert res.returncode == 0, res.error
-    before = gzip.decompress((DATA / f"paper_triangle_{law}.csv.gz").read_bytes())
-    assert (tmp_path / "run" / "trajectory.csv").read_bytes() == before
+    before = gzip.decompress((DATA / f"paper_triangle_{law}.csv.gz").read_bytes()).decode()
+    assert_keeps_every_column(before, (tmp_path / "run" / "trajectory.csv").read_text())
+
+
+def assert_keeps_every_column(before: str, now: str) -> None:
+    """Every column `before` has holds the same bytes in `now`, row by row; the columns added
+    since (the estimate's) are empty: the truth profile makes no estimate."""
+    old, new = before.splitlines(), now.splitlines()
+    assert len(new) == len(old)
+    width = len(old[0].split(","))
+    assert new[0].split(",")[:width] == old[0].split(",")
+    assert new[0].split(",")[width:] == ["xe_east_m", "ye_north_m", "ze_up_m"]
+    for a, b in zip(old, new, strict=True):
+        cells = b.split(",")
+        assert ",".join(cells[:width]) == a
+        if b is not new[0]:
+            assert cells[width:] == ["", "", ""]
 
 
 # --- the registry -----------------------------------------------------------------------
