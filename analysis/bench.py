@@ -7,6 +7,10 @@ Each figure is the median of --runs runs (at least 5 for the published table):
 - the paper's 3-vehicle 20 s flight in lockstep through the real launcher (processes, UDP,
   MAVLink): flight-loop wall time and real-time factor (rtf_3), and the whole command's
   wall time including start-up;
+- the same flight with every vehicle on GNSS (`--sensors gnss`, the EKF in each controller),
+  flown in alternation with the truth flights: rtf_3_gnss and its ratio to rtf_3
+  (gnss_over_truth); and, alone, the sensor models' and the EKF's cost per vehicle-period
+  (alone_us: sensor_models_gnss, estimator_ekf_gnss);
 - the floor: the same FDMs and controllers stepped in one process with no sockets, at the
   same rates (floor_rtf_3), and the ratio of SIL time to floor time;
 - lockstep scaling for N vehicles (rtf_by_n), with the nodes' CPU per vehicle-period (cpu_us_by_n),
@@ -39,6 +43,7 @@ from __future__ import annotations
 import argparse
 import gc
 import json
+import math
 import platform
 import socket
 import statistics
@@ -60,9 +65,11 @@ def _median(xs):
     return statistics.median(xs) if xs else None
 
 
-def sil_once(n: int, duration_s: float = 20.0, use_lanes: bool = True) -> dict:
+def sil_once(n: int, duration_s: float = 20.0, use_lanes: bool = True, sensors: str | None = None) -> dict:
     with tempfile.TemporaryDirectory(prefix="silbench-") as tmp:
-        res = launch.run(vehicles=n, duration_s=duration_s, out=Path(tmp) / "run", plots=False, use_lanes=use_lanes)
+        res = launch.run(
+            vehicles=n, duration_s=duration_s, out=Path(tmp) / "run", plots=False, use_lanes=use_lanes, sensors=sensors
+        )
         if res.returncode:
             raise RuntimeError(f"benchmark flight failed: {res.error}")
         loop = res.metrics["wall_s"]
@@ -352,7 +359,9 @@ def pieces() -> dict:
     def us(stmt, n=5000):
         return min(timeit.repeat(stmt, number=n, repeat=3, globals=env)) / n * 1e6
 
+    sensing = _sensing_pieces()
     return {
+        **sensing,
         "fdm_step_4x360Hz": us("o.step(4)", 2000),
         "fdm_state_read": us("o.flat_state()"),
         "control_law": us("c.step(VehicleState(0.0, s.r, s.v, s.R, s.w), Reference((0.0, 0.0, 2.0)))"),
@@ -365,6 +374,30 @@ def pieces() -> dict:
         "row_pack": us("trajectory.pack_raw(*raw)"),
         **fdm_after_idle(o),
     }
+
+
+def _sensing_pieces(periods: int = 900) -> dict:
+    """The GNSS profile's sensor models and the EKF, per vehicle-period (us), on the readings
+    of a hovering vehicle (every sensor at its rate: the EKF's mean cost over the periods)."""
+    from controllers import estimators
+    from controllers.sensors import PROFILES, SensorSuite, Truth
+
+    spec = PROFILES["gnss"]
+    level = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+    truths = [Truth(k / 90.0, (0.0, 0.0, 2.0), (0.0, 0.0, 0.0), level, (0.0, 0.0, 0.0), (0.0, 0.0, 9.796)) for k in
+              range(periods)]  # fmt: skip
+    suite = SensorSuite(spec, 0, 1, 90.0)
+    t0 = time.perf_counter()
+    readings = [suite.sample(k, tr) for k, tr in enumerate(truths)]
+    models = (time.perf_counter() - t0) / periods
+    best = math.inf
+    for _ in range(3):
+        ekf = estimators.build("ekf", {}, estimators.EstimatorSetup(1, 90.0, 9.796, spec))
+        t0 = time.perf_counter()
+        for rd in readings:
+            ekf.update(rd)
+        best = min(best, (time.perf_counter() - t0) / periods)
+    return {"sensor_models_gnss": models * 1e6, "estimator_ekf_gnss": best * 1e6}
 
 
 def fdm_after_idle(o, gaps_ms=(1.0, 11.1), n: int = 200) -> dict:
@@ -429,8 +462,13 @@ def run(
 ) -> dict:
     out: dict = {"machine": machine(), "runs": runs}
     log("3 vehicles, lockstep, through the launcher ...")
-    sil3 = [sil_once(3) for _ in range(runs)]
+    sil3, gnss3 = [], []
+    for _ in range(runs):  # truth and gnss in alternation: the ratio is of flights flown side by side
+        sil3.append(sil_once(3))
+        gnss3.append(sil_once(3, sensors="gnss"))
     out["rtf_3"] = _median([r["rtf"] for r in sil3])
+    out["rtf_3_gnss"] = _median([r["rtf"] for r in gnss3])
+    out["gnss_over_truth"] = _median([g["rtf"] / t["rtf"] for t, g in zip(sil3, gnss3, strict=True)])
     out["loop_s_3"] = _median([r["loop_s"] for r in sil3])
     log("the whole command, start-up included ...")
     out["command_s_3"] = _median([command_once(3) for _ in range(runs)])
@@ -525,6 +563,14 @@ def table(r: dict) -> str:
         f"| rtf_3: 3 vehicles, 20 s lockstep, flight loop | {r['rtf_3']:.1f}x real time ({r['loop_s_3']:.3f} s) |",
         f"| the whole command, start-up included | {r['command_s_3']:.2f} s |",
         f"| floor_rtf_3: same FDMs and laws, one process, no sockets | {r['floor_rtf_3']:.1f}x |",
+        *(
+            [
+                f"| rtf_3_gnss: the same flight on GNSS, the EKF in each controller | {r['rtf_3_gnss']:.1f}x real time "
+                f"({r['gnss_over_truth']:.2f} of rtf_3, flown in alternation) |"
+            ]
+            if "rtf_3_gnss" in r
+            else []
+        ),
         f"| SIL time / floor time | {r['sil_over_floor']:.2f} |",
     ]
     if r.get("host_speed"):

@@ -164,6 +164,72 @@ def bench_figures() -> str:
     )
 
 
+def sensor_profiles() -> str:
+    from dataclasses import fields
+
+    from controllers import sensors
+
+    active = [p for p, spec in sensors.PROFILES.items() if spec.active]
+    rows = []
+    for kind, cls in sensors.KINDS.items():
+        for f in fields(cls):
+            cells = []
+            for p in active:
+                spec = getattr(sensors.PROFILES[p], kind)
+                cells.append("-" if spec is None else f"{getattr(spec, f.name):g}")
+            rows.append((f"`{kind}.{f.name}`", sensors.unit_of(f.name), *cells))
+    out = _table(("parameter", "unit", *active), rows)
+    return "`truth` carries no sensors. A `-` is a sensor the profile does not fit.\n\n" + "\n".join(out)
+
+
+def sensing_figures() -> str:
+    r = json.loads((DOCS / "sensing_study.json").read_text())
+    out = [
+        f"`python -m analysis.sensing_study --seeds {r['profiles'][0]['flights']} --nees-flights "
+        f"{r['nees']['flights']} --out docs` (the scenario `{r['scenario']}`, lockstep, seeds 0, 1, ...), on "
+        f"{r['machine']}; regenerate this table with `python -m analysis.docref`.",
+        "",
+    ]
+    rows = []
+    for p in r["profiles"]:
+        est = "-" if p["estimation_error_rms_m_mean"] is None else f"{p['estimation_error_rms_m_mean']:.4f}"
+        nees = "-" if p["nees_mean"] is None else f"{p['nees_mean']:.2f}"
+        rows.append(
+            (
+                f"`{p['profile']}`",
+                p["flights"],
+                f"{p['steady_error_m_mean']:.4f} / {p['steady_error_m_max']:.4f}",
+                f"{p['steady_slot_error_m_mean']:.4f}",
+                est,
+                nees,
+                p["crashes"],
+            )
+        )
+    out += _table(
+        (
+            "profile",
+            "flights",
+            "`steady_error_m` (I_a, m), mean / worst",
+            "a vehicle's steady slot error (m), mean",
+            "`estimation_error_rms_m` (m), mean",
+            "flight's mean NEES",
+            "crashes",
+        ),
+        rows,
+    )
+    n = r["nees"]
+    out += [
+        "",
+        f"Consistency on `{n['profile']}` over {n['flights']} flights: the mean NEES across the flights at each "
+        f"whole second from 1 s, for each vehicle, averages **{n['average_nees']:.2f}** (3 for a consistent "
+        f"filter); its 95 % band for {n['flights']} flights is {n['band_95'][0]:.2f} to {n['band_95'][1]:.2f}, "
+        f"and {100 * n['inside_band_fraction']:.0f} % of the (time, vehicle) points lie inside it. Per vehicle: "
+        + ", ".join(f"{x:.2f}" for x in n["per_vehicle_average"])
+        + ".",
+    ]
+    return "\n".join(out)
+
+
 BLOCKS = {  # name -> (guide, renderer)
     "scenario-keys": ("scenarios.md", scenario_keys),
     "launch-options": ("reference.md", launch_options),
@@ -174,6 +240,8 @@ BLOCKS = {  # name -> (guide, renderer)
     "mavlink-commands": ("ground-station.md", mavlink_commands),
     "mavlink-messages": ("ground-station.md", mavlink_messages),
     "bench-figures": ("performance.md", bench_figures),
+    "sensor-profiles": ("sensors.md", sensor_profiles),
+    "sensing-figures": ("sensors.md", sensing_figures),
 }
 
 

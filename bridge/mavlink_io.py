@@ -150,7 +150,8 @@ def _course(v_enu) -> tuple[float, int]:
 
 
 def encode_gps_fix(mav: mavlink2.MAVLink, t: float, fix, geodetic: Vec3 | None) -> bytes:
-    """GPS_RAW_INT of a GNSS model's fix (controllers.sensors.Gnss): its fix type, position
+    """GPS_RAW_INT of a GNSS model's fix (controllers.sensors.Gnss) whose time of validity is
+    t (s; time_usec says when the fix was true, its latency before it arrived): its fix type, position
     (`geodetic`: the fix's, lat rad, lon rad, h m; None without a fix), HDOP and VDOP
     (x100), the claimed accuracies h_acc, v_acc (mm) and vel_acc (mm/s), satellites."""
     unknown = 65535

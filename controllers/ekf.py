@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from bridge.frames import Vec3
 from controllers.estimate import (
     ATTITUDE,
     CONST_POS_MODE,
@@ -74,8 +75,8 @@ class Ekf:
     the GNSS this long, the filter takes it anyway)."""
 
     defaults: dict[str, float] = {
-        # the IMU reading is the period's last sample, held over the next period: the
-        # specific force changes within it as the motors move, so the filter needs more
+        # the filter integrates the period's mean specific force as if it were constant
+        # over the period, while the motors and the ground effect change it within: more
         # process noise than the sensor's own white noise (docs/sensors.md, tuning)
         "accel_noise_scale": 30.0,
         "gyro_noise_scale": 10.0,
@@ -84,7 +85,7 @@ class Ekf:
         "gnss_noise_scale": 1.0,
         "baro_noise_scale": 1.0,
         "mag_noise_scale": 3.0,
-        "mocap_noise_scale": 2.0,
+        "mocap_noise_scale": 1.0,
         "gate_sigma": 5.0,
         "glitch_reset_s": 2.0,
     }
@@ -107,10 +108,10 @@ class Ekf:
         if s.mocap is None and s.mag is None:
             raise EstimatorError("[estimator] ekf needs a heading source: a magnetometer or motion capture")
         self.spec, self.vehicle = s, setup.vehicle
-        self.dt = 1.0 / setup.control_rate_hz
+        self.dt = dt = 1.0 / setup.control_rate_hz
         self.rate = setup.control_rate_hz
         self.g = setup.g_m_s2
-        # error-state layout
+        # the error state's layout: p 0-2, v 3-5, theta 6-8, b_a 9-11, b_g 12-14, then b_n, b_b
         n = 15
         self.i_n = self.i_b = -1
         if s.gnss is not None:
@@ -119,39 +120,41 @@ class Ekf:
             self.i_b, n = n, n + 1
         self.n = n
         imu = s.imu
-        dt = self.dt
         q = np.zeros(n)
         q[3:6] = (imu.accel_noise_m_s2_rthz * p["accel_noise_scale"]) ** 2 * dt
         q[6:9] = (imu.gyro_noise_rad_s_rthz * p["gyro_noise_scale"]) ** 2 * dt
         q[9:12] = (imu.accel_bias_walk_m_s3_rthz * p["accel_bias_walk_scale"]) ** 2 * dt
         q[12:15] = (imu.gyro_bias_walk_rad_s2_rthz * p["gyro_bias_walk_scale"]) ** 2 * dt
+        self.gm_a = 1.0
         if s.gnss is not None:
             g = s.gnss
             self.gm_a = math.exp(-dt / g.correlation_time_s)
-            sig = np.array([g.horizontal_sigma_m, g.horizontal_sigma_m, g.vertical_sigma_m])
-            q[self.i_n : self.i_n + 3] = sig**2 * (1 - self.gm_a**2)
-            self.gnss_sig = sig
+            self.gnss_var = (g.horizontal_sigma_m**2, g.horizontal_sigma_m**2, g.vertical_sigma_m**2)
+            q[self.i_n : self.i_n + 3] = np.array(self.gnss_var) * (1 - self.gm_a**2)
         if s.baro is not None:
             q[self.i_b] = s.baro.drift_m_rts**2 * dt
         self.Q = np.diag(q)
         self.F = np.eye(n)
-        if s.gnss is not None:
-            for j in range(3):
+        for j in range(3):
+            self.F[j, 3 + j] = dt
+            self.F[6 + j, 12 + j] = -dt
+            if self.i_n >= 0:
                 self.F[self.i_n + j, self.i_n + j] = self.gm_a
-        self.F[0:3, 3:6] = np.eye(3) * dt
-        self.F[6:9, 12:15] = -np.eye(3) * dt
+        # the flat indices of F's entries that change with the state: rows 3-5, columns 6-11
+        # (dv/dtheta, dv/db_a), then rows 6-8, columns 6-8 (dtheta/dtheta)
+        self._f_at = np.array(
+            [r * n + c for r in range(3, 6) for c in range(6, 12)]
+            + [r * n + c for r in range(6, 9) for c in range(6, 9)]
+        )
         if s.mag is not None:
             B = earth_field_enu(s.mag)
             self.mag_ref_yaw = math.atan2(B[0], B[1])  # the field's bearing, clockwise from north
             self.mag_h = math.hypot(B[0], B[1])
+        # the nominal state, as plain floats (cheaper than numpy for a few numbers): x holds
+        # p, v, (unused), b_a, b_g, b_n, b_b at the error state's indices; q the attitude
         self.initialised = False
-        self.x_p = np.zeros(3)
-        self.x_v = np.zeros(3)
+        self.x = [0.0] * n
         self.q = (1.0, 0.0, 0.0, 0.0)
-        self.ba = np.zeros(3)
-        self.bg = np.zeros(3)
-        self.bn = np.zeros(3)
-        self.bb = 0.0
         self.P = np.eye(n)
         # the estimates of position and velocity of the last periods (a ring, row k % keep),
         # each corrected by every later fusion: a late measurement is compared with what the
@@ -163,6 +166,7 @@ class Ekf:
         self._ratios = {"vel": 0.0, "pos_h": 0.0, "pos_v": 0.0, "mag": 0.0}
         self._glitch = False
         self._t = 0.0
+        self._dx = np.zeros(n)  # this period's correction, injected once after every fusion
 
     # --- the interface ----------------------------------------------------------------------
     def update(self, m: Readings) -> Estimate:
@@ -170,43 +174,47 @@ class Ekf:
         imu = m.imu
         if imu is None:
             raise EstimatorError(f"V{self.vehicle}: the ekf got no IMU reading at t = {t:.3f} s")
-        f = np.array(imu.f)
-        w = np.array(imu.w)
         if not self.initialised:
-            self._initialise(m, f)
+            self._initialise(m, imu.f)
         else:
-            self._predict(f, w)  # the reading is the mean over the period that just ended
+            self._predict(imu.f, imu.w)  # the reading is the mean over the period that just ended
         self._t = t
-        self._remember(t)
+        self._k += 1
+        x = self.x
+        self._ring[self._k % self._keep] = x[0:6]
         self._glitch = False
+        self._dx[:] = 0.0
+        self._fused = False
         if m.gnss is not None and m.gnss.fix_type >= 3:
             self._fuse_gnss(t, m.gnss)
         if m.mocap is not None:
-            self._fuse_mocap(t, m.mocap)
+            self._fuse_mocap(m.mocap)
         if m.baro is not None and self.i_b >= 0:
             self._fuse_baro(m.baro.height_m)
         if m.mag is not None and self.spec.mag is not None:
-            self._fuse_mag(np.array(m.mag.field_gauss))
-        return self._estimate(t, w)
+            self._fuse_mag(m.mag.field_gauss)
+        if self._fused:
+            self._inject(self._dx)
+        return self._estimate(t, imu.w)
 
     # --- start ------------------------------------------------------------------------------
-    def _initialise(self, m: Readings, f: np.ndarray) -> None:
+    def _initialise(self, m: Readings, f_body: Vec3) -> None:
         """From the first readings: position from the first fix, attitude from gravity and
         the magnetometer (or motion capture), the biases at zero with their turn-on spread."""
-        s, n = self.spec, self.n
+        s, n, x = self.spec, self.n, self.x
         P = np.zeros((n, n))
         if m.mocap is not None:
-            self.x_p = np.array(m.mocap.r)
+            x[0:3] = m.mocap.r
             self.q = m.mocap.q
             P[0:3, 0:3] = np.eye(3) * (s.mocap.position_sigma_m if s.mocap else 0.01) ** 2
             P[6:9, 6:9] = np.eye(3) * 0.01**2
         elif m.gnss is not None and m.gnss.fix_type >= 3:
             g = s.gnss
             assert g is not None
-            self.x_p = np.array(m.gnss.r)
-            self.x_v = np.array(m.gnss.v)
+            x[0:3] = m.gnss.r
+            x[3:6] = m.gnss.v
             # the fix holds the receiver's error b_n: dp = b_n + white, db_n = -b_n
-            var = self.gnss_sig**2
+            var = np.array(self.gnss_var)
             P[0:3, 0:3] = np.diag(var + g.noise_m**2)
             i = self.i_n
             P[i : i + 3, i : i + 3] = np.diag(var)
@@ -214,7 +222,7 @@ class Ekf:
         else:
             raise EstimatorError(f"V{self.vehicle}: no position at the first period to start the filter from")
         if m.mocap is None:
-            self.q = self._attitude_from(f, np.array(m.mag.field_gauss) if m.mag is not None else None)
+            self.q = self._attitude_from(np.array(f_body), np.array(m.mag.field_gauss) if m.mag is not None else None)
             P[6:8, 6:8] = np.eye(2) * 0.02**2
             P[8, 8] = 0.1**2
         vs = s.gnss.velocity_sigma_m_s if s.gnss is not None and m.mocap is None else 0.1
@@ -224,8 +232,9 @@ class Ekf:
         P[9:12, 9:12] = np.eye(3) * imu.accel_bias_sigma_m_s2**2
         P[12:15, 12:15] = np.eye(3) * imu.gyro_bias_sigma_rad_s**2
         if self.i_b >= 0 and s.baro is not None:
-            P[self.i_b, self.i_b] = s.baro.noise_m**2
-            self.bb = 0.0 if m.baro is None else float(m.baro.height_m - self.x_p[2])
+            # the barometer was zeroed on the ground at the origin before the flight: its
+            # offset starts at 0, known to what zeroing leaves
+            P[self.i_b, self.i_b] = s.baro.offset_sigma_m**2
         self.P = P
         self.initialised = True
 
@@ -246,151 +255,155 @@ class Ekf:
         return _quat_of(np.array([east, north, up]))  # rows: the world's axes in body axes
 
     # --- predict ----------------------------------------------------------------------------
-    def _predict(self, f_m: np.ndarray, w_m: np.ndarray) -> None:
-        dt = self.dt
-        f = f_m - self.ba
-        w = w_m - self.bg
-        R = _matrix(self.q)
-        a = R @ f
-        a[2] -= self.g
-        self.x_p = self.x_p + self.x_v * dt + 0.5 * a * dt * dt
-        self.x_v = self.x_v + a * dt
-        dq = quat_from_rotvec(*(w * dt))
-        q = quat_mul(self.q, dq)
-        norm = math.sqrt(sum(c * c for c in q))
-        self.q = (q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm)
+    def _predict(self, f_m: Vec3, w_m: Vec3) -> None:
+        dt, x = self.dt, self.x
+        fx, fy, fz = f_m[0] - x[9], f_m[1] - x[10], f_m[2] - x[11]
+        wx, wy, wz = w_m[0] - x[12], w_m[1] - x[13], w_m[2] - x[14]
+        R = _rows(self.q)
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R
+        ax = r00 * fx + r01 * fy + r02 * fz
+        ay = r10 * fx + r11 * fy + r12 * fz
+        az = r20 * fx + r21 * fy + r22 * fz - self.g
+        h = 0.5 * dt * dt
+        x[0] += x[3] * dt + ax * h
+        x[1] += x[4] * dt + ay * h
+        x[2] += x[5] * dt + az * h
+        x[3] += ax * dt
+        x[4] += ay * dt
+        x[5] += az * dt
+        self.q = _normalised(quat_mul(self.q, quat_from_rotvec(wx * dt, wy * dt, wz * dt)))
         if self.i_n >= 0:
-            self.bn = self.bn * self.gm_a
+            i, a = self.i_n, self.gm_a
+            x[i] *= a
+            x[i + 1] *= a
+            x[i + 2] *= a
+        # dv/dtheta = -R [f]x dt, dv/db_a = -R dt, dtheta/dtheta = I - [w]x dt: one assignment
+        # through the flat index of those 27 entries (each numpy call costs more than the sums)
+        self.F.flat[self._f_at] = (
+            -dt * (r01 * fz - r02 * fy), -dt * (r02 * fx - r00 * fz), -dt * (r00 * fy - r01 * fx),
+            -dt * r00, -dt * r01, -dt * r02,
+            -dt * (r11 * fz - r12 * fy), -dt * (r12 * fx - r10 * fz), -dt * (r10 * fy - r11 * fx),
+            -dt * r10, -dt * r11, -dt * r12,
+            -dt * (r21 * fz - r22 * fy), -dt * (r22 * fx - r20 * fz), -dt * (r20 * fy - r21 * fx),
+            -dt * r20, -dt * r21, -dt * r22,
+            1.0, dt * wz, -dt * wy,
+            -dt * wz, 1.0, dt * wx,
+            dt * wy, -dt * wx, 1.0,
+        )  # fmt: skip
         F = self.F
-        F[3:6, 6:9] = -R @ _skew(*f) * dt
-        F[3:6, 9:12] = -R * dt
-        F[6:9, 6:9] = np.eye(3) - _skew(*w) * dt
-        self.P = F @ self.P @ F.T + self.Q
+        P = F @ self.P @ F.T
+        P += self.Q
+        self.P = P
 
     # --- measurements -----------------------------------------------------------------------
-    def _remember(self, t: float) -> None:
-        self._k += 1
-        row = self._ring[self._k % self._keep]
-        row[0:3] = self.x_p
-        row[3:6] = self.x_v
-
-    def _past(self, t_valid: float) -> tuple[np.ndarray, np.ndarray]:
-        """The estimate of position and velocity at t_valid (the nearest period kept)."""
+    def _past(self, t_valid: float, at: int) -> float:
+        """Component `at` (0-5: position, velocity) of the estimate at t_valid, this period's
+        corrections so far included."""
         back = min(int(round((self._t - t_valid) * self.rate)), self._k, self._keep - 1)
         if back <= 0:
-            return self.x_p, self.x_v
-        row = self._ring[(self._k - back) % self._keep]
-        return row[0:3], row[3:6]
+            return self.x[at] + float(self._dx[at])
+        return float(self._ring[(self._k - back) % self._keep, at] + self._dx[at])
 
-    def _fuse(self, y: np.ndarray, H: np.ndarray, Rm: np.ndarray) -> tuple[float, bool]:
-        """One measurement (innovation y, Jacobian H, noise Rm); (its test ratio, taken?)."""
+    def _scalar(self, y: float, i: int, j: int, var: float) -> float:
+        """Fuse a measurement of x[i] (+ x[j] when j >= 0) with innovation y and noise
+        variance var, if it passes the gate; its test ratio."""
         P = self.P
-        PHt = P @ H.T
-        S = H @ PHt + Rm
-        Sinv = np.linalg.inv(S)
-        ratio = float(y @ Sinv @ y) / (self.p["gate_sigma"] ** 2 * len(y))
-        if ratio > 1.0:
-            return ratio, False
-        K = PHt @ Sinv
-        dx = K @ y
-        IKH = np.eye(self.n) - K @ H
-        self.P = IKH @ P @ IKH.T + K @ Rm @ K.T  # Joseph form: stays symmetric and positive
-        self._inject(dx)
-        return ratio, True
+        PHt = P[:, i] + P[:, j] if j >= 0 else P[:, i].copy()
+        S = float(PHt[i] + (PHt[j] if j >= 0 else 0.0)) + var
+        y -= float(self._dx[i] + (self._dx[j] if j >= 0 else 0.0))  # the corrections this period already made
+        ratio = y * y / (S * self.p["gate_sigma"] ** 2)
+        if ratio <= 1.0:
+            K = PHt / S
+            P -= K[:, None] * PHt[None, :]
+            self._dx += K * y
+            self._fused = True
+        return ratio
 
-    def _inject(self, dx: np.ndarray) -> None:
-        self.x_p = self.x_p + dx[0:3]
-        self.x_v = self.x_v + dx[3:6]
-        self._ring += dx[0:6]  # the past estimates take the same correction
-        q = quat_mul(self.q, quat_from_rotvec(*dx[6:9]))
-        norm = math.sqrt(sum(c * c for c in q))
-        self.q = (q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm)
-        self.ba = self.ba + dx[9:12]
-        self.bg = self.bg + dx[12:15]
-        if self.i_n >= 0:
-            self.bn = self.bn + dx[self.i_n : self.i_n + 3]
-        if self.i_b >= 0:
-            self.bb += float(dx[self.i_b])
+    def _row(self, y: float, h: np.ndarray, lo: int, var: float) -> float:
+        """Fuse a measurement whose Jacobian is h on the states lo..lo+len(h) (the same gate)."""
+        P = self.P
+        PHt = P[:, lo : lo + len(h)] @ h
+        S = float(h @ PHt[lo : lo + len(h)]) + var
+        y -= float(h @ self._dx[lo : lo + len(h)])
+        ratio = y * y / (S * self.p["gate_sigma"] ** 2)
+        if ratio <= 1.0:
+            K = PHt / S
+            P -= K[:, None] * PHt[None, :]
+            self._dx += K * y
+            self._fused = True
+        return ratio
 
     def _fuse_gnss(self, t: float, fix: Gnss) -> None:
         g = self.spec.gnss
         assert g is not None
-        p_then, v_then = self._past(fix.t_valid)
-        n, i = self.n, self.i_n
-        H = np.zeros((3, n))
-        H[:, 0:3] = np.eye(3)
-        H[:, i : i + 3] = np.eye(3)
-        y = np.array(fix.r) - (p_then + self.bn)
+        i, x = self.i_n, self.x
         sig = max(g.noise_m, 1e-4) * self.p["gnss_noise_scale"]
-        ratio, ok = self._fuse(y, H, np.eye(3) * sig * sig)
-        forced = False
-        if not ok:
+        ys = [fix.r[j] - (self._past(fix.t_valid, j) - float(self._dx[j]) + x[i + j]) for j in range(3)]
+        ratios = [self._scalar(ys[j], j, i + j, sig * sig) for j in range(3)]
+        if max(ratios) > 1.0:
             self._glitch = True
             if self._rejected_since is None:
                 self._rejected_since = t
             elif t - self._rejected_since > self.p["glitch_reset_s"]:
-                forced = True  # rejected too long: the filter must have drifted, not the receiver
-        if ok:
+                # rejected too long: the filter must have drifted, not the receiver
+                for j in range(3):
+                    self.P[j, j] += ys[j] * ys[j]
+                    self._scalar(ys[j], j, i + j, sig * sig)
+                self._rejected_since = None
+        else:
             self._rejected_since = None
-        if forced:
-            self.P[0:3, 0:3] += np.diag(y * y)
-            self._fuse(y, H, np.eye(3) * sig * sig)
-            self._rejected_since = None
-        self._ratios["pos_h"] = ratio
-        self._ratios["pos_v"] = ratio
-        Hv = np.zeros((3, n))
-        Hv[:, 3:6] = np.eye(3)
-        yv = np.array(fix.v) - v_then
+        self._ratios["pos_h"] = max(ratios[0], ratios[1])
+        self._ratios["pos_v"] = ratios[2]
         sv = g.velocity_sigma_m_s * self.p["gnss_noise_scale"]
-        self._ratios["vel"], _ = self._fuse(yv, Hv, np.eye(3) * sv * sv)
+        vr = [self._scalar(fix.v[j] - (self._past(fix.t_valid, 3 + j) - float(self._dx[3 + j])), 3 + j, -1, sv * sv)
+              for j in range(3)]  # fmt: skip
+        self._ratios["vel"] = max(vr)
 
-    def _fuse_mocap(self, t: float, mc: Mocap) -> None:
+    def _fuse_mocap(self, mc: Mocap) -> None:
         s = self.spec.mocap
         assert s is not None
-        p_then, _ = self._past(mc.t_valid)
-        H = np.zeros((3, self.n))
-        H[:, 0:3] = np.eye(3)
         sig = s.position_sigma_m * self.p["mocap_noise_scale"]
-        self._ratios["pos_h"], _ = self._fuse(np.array(mc.r) - p_then, H, np.eye(3) * sig * sig)
-        self._ratios["pos_v"] = self._ratios["pos_h"]
+        r = [self._scalar(mc.r[j] - (self._past(mc.t_valid, j) - float(self._dx[j])), j, -1, sig * sig)
+             for j in range(3)]  # fmt: skip
+        self._ratios["pos_h"], self._ratios["pos_v"] = max(r[0], r[1]), r[2]
         # attitude: the small rotation from the estimate to the measurement, in body axes
         qi = (self.q[0], -self.q[1], -self.q[2], -self.q[3])
         d = quat_mul(qi, mc.q)
-        if d[0] < 0:
-            d = (-d[0], -d[1], -d[2], -d[3])
-        y = 2.0 * np.array(d[1:])
-        Ha = np.zeros((3, self.n))
-        Ha[:, 6:9] = np.eye(3)
+        sign = 2.0 if d[0] >= 0 else -2.0
         sa = s.attitude_sigma_rad * self.p["mocap_noise_scale"]
-        self._fuse(y, Ha, np.eye(3) * sa * sa)
+        for j in range(3):
+            self._scalar(sign * d[1 + j], 6 + j, -1, sa * sa)
 
     def _fuse_baro(self, height_m: float) -> None:
         s = self.spec.baro
         assert s is not None
-        H = np.zeros((1, self.n))
-        H[0, 2] = 1.0
-        H[0, self.i_b] = 1.0
-        y = np.array([height_m - (self.x_p[2] + self.bb)])
         sig = s.noise_m * self.p["baro_noise_scale"]
-        self._fuse(y, H, np.array([[sig * sig]]))
+        self._scalar(height_m - (self.x[2] + self.x[self.i_b]), 2, self.i_b, sig * sig)
 
-    def _fuse_mag(self, m_b: np.ndarray) -> None:
+    def _fuse_mag(self, m_b: Vec3) -> None:
         s = self.spec.mag
         assert s is not None
-        R = _matrix(self.q)
-        m_w = R @ m_b
-        yaw_m = math.atan2(m_w[0], m_w[1])  # the measured field's bearing, clockwise from north
+        R = _rows(self.q)
+        e = sum(R[0][k] * m_b[k] for k in range(3))
+        n = sum(R[1][k] * m_b[k] for k in range(3))
+        yaw_m = math.atan2(e, n)  # the measured field's bearing, clockwise from north
         y = (yaw_m - self.mag_ref_yaw + math.pi) % (2 * math.pi) - math.pi
-        H = np.zeros((1, self.n))
-        H[0, 6:9] = R[2, :]  # the world-up component of the body-axes attitude error
         sig = s.noise_gauss / self.mag_h * self.p["mag_noise_scale"]
-        self._ratios["mag"], _ = self._fuse(np.array([y]), H, np.array([[sig * sig]]))
+        # the world-up component of the body-axes attitude error: R's third row
+        self._ratios["mag"] = self._row(y, np.array(R[2]), 6, sig * sig)
+
+    def _inject(self, dx: np.ndarray) -> None:
+        d = dx.tolist()
+        x = self.x
+        for j in range(self.n):
+            x[j] += d[j]
+        self.q = _normalised(quat_mul(self.q, quat_from_rotvec(d[6], d[7], d[8])))
+        self._ring += dx[0:6]  # the past estimates take the same correction
 
     # --- out --------------------------------------------------------------------------------
-    def _estimate(self, t: float, w_m: np.ndarray) -> Estimate:
-        R = _matrix(self.q)
-        w = w_m - self.bg
-        P = self.P
+    def _estimate(self, t: float, w_m: Vec3) -> Estimate:
+        x, P = self.x, self.P
+        R = _rows(self.q)
         flags = ATTITUDE | VELOCITY_HORIZ | VELOCITY_VERT | POS_HORIZ_REL | POS_HORIZ_ABS | POS_VERT_ABS
         if self._rejected_since is not None:
             flags |= CONST_POS_MODE
@@ -399,19 +412,37 @@ class Ekf:
         r = self._ratios
         state = VehicleState(
             t,
-            (float(self.x_p[0]), float(self.x_p[1]), float(self.x_p[2])),
-            (float(self.x_v[0]), float(self.x_v[1]), float(self.x_v[2])),
-            tuple(tuple(float(c) for c in row) for row in R),  # type: ignore[arg-type]  # 3x3
-            (float(w[0]), float(w[1]), float(w[2])),
+            (x[0], x[1], x[2]),
+            (x[3], x[4], x[5]),
+            R,
+            (w_m[0] - x[12], w_m[1] - x[13], w_m[2] - x[14]),
         )
-        cov = tuple(tuple(float(c) for c in row) for row in P[0:3, 0:3])
+        c = P[0:3, 0:3].tolist()
+        cov = ((c[0][0], c[0][1], c[0][2]), (c[1][0], c[1][1], c[1][2]), (c[2][0], c[2][1], c[2][2]))
         health = Health(
             flags,
             r["vel"],
             r["pos_h"],
             r["pos_v"],
             r["mag"],
-            math.sqrt(P[0, 0] + P[1, 1]),
-            math.sqrt(P[2, 2]),
+            math.sqrt(c[0][0] + c[1][1]),
+            math.sqrt(c[2][2]),
         )
-        return Estimate(state, cov, health)  # type: ignore[arg-type]  # 3x3
+        return Estimate(state, cov, health)
+
+
+def _rows(
+    q: tuple[float, ...],
+) -> tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]:
+    """The rotation matrix of a unit quaternion (w, x, y, z), as rows."""
+    w, x, y, z = q
+    return (
+        (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+        (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+        (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
+    )
+
+
+def _normalised(q: tuple[float, float, float, float]) -> tuple[float, float, float, float]:
+    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)

@@ -353,8 +353,10 @@ class Scenario:
             del d["sensors"]
         d["estimator"] = {"name": self.estimator, **dict(self.estimator_params)}
         del d["estimator_params"]
-        if self.estimator == estimators.TRUTH and not self.estimator_params:
-            del d["estimator"]
+        if not self.estimator_params and self.estimator == (
+            estimators.DEFAULT_ESTIMATOR if self.sensing else estimators.TRUTH
+        ):
+            del d["estimator"]  # the default: it resolves again when the sensors change
         return d
 
 
@@ -998,6 +1000,11 @@ def with_overrides(sc: Scenario, **changes: Any) -> Scenario:
         elif key == "motor_failures":  # (vehicle, rotor, at_s), each an [[events]] motor_failure
             added = [{"at_s": t, "motor_failure": {"vehicle": v, "rotor": r}} for v, r, t in value]
             d["events"] = sorted(d.get("events", []) + added, key=lambda e: e["at_s"])
+        elif key == "sensors":  # a profile for the fleet; the estimator resolves again unless it was named
+            d["sensors"] = {"profile": value}
+            if d.get("estimator", {}).get("name") in (estimators.TRUTH, estimators.DEFAULT_ESTIMATOR):
+                if len(d["estimator"]) == 1:
+                    del d["estimator"]
         elif key == "law":  # a new law does not inherit the parameters of another one
             d["law"] = value if value == d["law"]["name"] else {"name": value}
         else:

@@ -10,7 +10,10 @@ REQUIRED marks a key that must be given, NOT_SET one whose absence means "none"
 
 from __future__ import annotations
 
+from dataclasses import fields
 from typing import NamedTuple
+
+from controllers import sensors as _sensors
 
 
 class Marker(str):
@@ -92,6 +95,16 @@ KEYS: tuple[Key, ...] = (
     Key("", "events", "array of tables", "", "none", "see [[events]], in time order", "timed changes"),
     Key("", "topology", "table", "", "star", "see [topology]", "who hears whom"),
     Key("", "guidance", "table", "", "the defaults below", "see [guidance]", "how commanded flight flies"),
+    Key("", "sensors", "table", "", "truth", "see [sensors]", "what each vehicle senses (docs/sensors.md)"),
+    Key(
+        "",
+        "estimator",
+        "string or table",
+        "",
+        "truth",
+        "see [estimator]",
+        "what turns the sensors' readings into the state the law sees",
+    ),
     # --- [law] --------------------------------------------------------------------------
     Key(
         "law",
@@ -221,6 +234,19 @@ KEYS: tuple[Key, ...] = (
         "size (arm plus propeller radius, each) are refused",
     ),
     Key("expect", "crashes_max", "integer", "", 0, ">= 0", "crashes a flight may have"),
+    Key(
+        "expect",
+        "estimation_error_rms_max_m",
+        "number",
+        "m",
+        NOT_SET,
+        P,
+        "`estimation_error_rms_m` must stay below (fails with the truth profile: no estimate)",
+    ),
+    Key("expect", "estimation_error_max_max_m", "number", "m", NOT_SET, P, "`estimation_error_max_m` must stay below"),
+    Key(
+        "expect", "nees_max", "number", "", NOT_SET, P, "the flight's mean position NEES (`nees.mean`) must stay below"
+    ),
     # --- [links] ------------------------------------------------------------------------
     Key(
         "links",
@@ -355,6 +381,33 @@ KEYS: tuple[Key, ...] = (
         "whom command, mission and param are for (the leader by default; every vehicle for param)",
     ),
     Key("events", "motor_failure", "table", "", NOT_SET, "see [[events]] motor_failure", "a rotor that stops"),
+    Key(
+        "events",
+        "gnss_outage_s",
+        "number",
+        "s",
+        NOT_SET,
+        P,
+        "the GNSS has no fix for this long (the vehicles `vehicle` names; every vehicle by default)",
+    ),
+    Key(
+        "events",
+        "imu_bias_step",
+        "table",
+        "",
+        NOT_SET,
+        "see [[events]] imu_bias_step",
+        "the IMU's biases step (the vehicles `vehicle` names; every vehicle by default)",
+    ),
+    Key(
+        "events",
+        "gnss_jump_m",
+        POINT,
+        "m, ENU",
+        NOT_SET,
+        "finite",
+        "the GNSS position jumps by this (added to its correlated error, which then decays)",
+    ),
     Key("events.formation", "shape", "string", "", "the scenario's", "as [formation] shape", "the new shape"),
     Key("events.formation", "eta_m", "number", "m", "the scenario's", NN, "the new longitudinal spacing"),
     Key("events.formation", "gamma_m", "number", "m", "the scenario's", NN, "the new lateral spacing"),
@@ -369,6 +422,69 @@ KEYS: tuple[Key, ...] = (
     ),
     Key("events.motor_failure", "vehicle", "integer", "", REQUIRED, "1..vehicles", "whose rotor"),
     Key("events.motor_failure", "rotor", "integer", "", REQUIRED, "1..its rotors", "which rotor (`rotorN` in its XML)"),
+    Key(
+        "events.imu_bias_step",
+        "accel_m_s2",
+        POINT,
+        "m/s^2, body FLU",
+        [0.0, 0.0, 0.0],
+        "finite",
+        "added to the accelerometer's bias",
+    ),
+    Key(
+        "events.imu_bias_step",
+        "gyro_rad_s",
+        POINT,
+        "rad/s, body FLU",
+        [0.0, 0.0, 0.0],
+        "finite",
+        "added to the gyro's bias",
+    ),
+    # --- [sensors] ----------------------------------------------------------------------
+    Key(
+        "sensors",
+        "profile",
+        "string or list of strings",
+        "",
+        "truth",
+        "truth, mocap, rtk, gnss; or one per vehicle",
+        "the sensors and their datasheet figures (docs/sensors.md); truth: none, the law reads the true state",
+    ),
+    *(
+        Key(
+            "sensors",
+            kind,
+            "table",
+            "",
+            "the profile's",
+            f"see [sensors.{kind}]",
+            f"the {kind}'s parameters, overridden",
+        )
+        for kind in _sensors.KINDS
+    ),
+    *(
+        Key(
+            f"sensors.{kind}",
+            f.name,
+            "integer" if f.type in ("int", int) else "number",
+            _sensors.unit_of(f.name),
+            "the profile's",
+            "a number, or one per vehicle",
+            _sensors.MEANINGS[f.name],
+        )
+        for kind, cls in _sensors.KINDS.items()
+        for f in fields(cls)
+    ),
+    # --- [estimator] --------------------------------------------------------------------
+    Key(
+        "estimator",
+        "name",
+        "string",
+        "",
+        "truth",
+        "truth (without sensors), ekf (the default with sensors), or module:Class",
+        "the estimator; the table's other keys are its own (docs/sensors.md has the ekf's)",
+    ),
 )
 
 TITLES = {
@@ -392,6 +508,10 @@ TITLES = {
     "events": "`[[events]]`",
     "events.formation": "`[[events]]` `formation = { ... }`",
     "events.motor_failure": "`[[events]]` `motor_failure = { ... }`",
+    "events.imu_bias_step": "`[[events]]` `imu_bias_step = { ... }`",
+    "sensors": "`[sensors]`",
+    **{f"sensors.{kind}": f"`[sensors.{kind}]`" for kind in _sensors.KINDS},
+    "estimator": "`[estimator]`",
 }
 
 

@@ -133,22 +133,23 @@ class BaroSpec:
     rate_hz: float = 50.0
     noise_m: float = 0.1  # white, 1-sigma
     drift_m_rts: float = 0.01  # random walk of the offset, m/sqrt(s)
+    offset_sigma_m: float = 0.1  # the offset left by zeroing on the ground before the flight, 1-sigma
 
 
 @dataclass(frozen=True)
 class MagSpec:
-    rate_hz: float = 50.0
-    noise_gauss: float = 0.004  # white, 1-sigma per axis
+    rate_hz: float = 15.0
+    noise_gauss: float = 0.002  # white, 1-sigma per axis
     field_gauss: float = 0.23  # the world's field strength
-    declination_deg: float = -21.0  # east of true north positive
+    declination_deg: float = -21.5  # east of true north positive
     inclination_deg: float = -37.0  # below the horizontal positive (negative: the field points up)
 
 
 @dataclass(frozen=True)
 class MocapSpec:
-    rate_hz: float = 90.0
+    rate_hz: float = 120.0
     latency_s: float = 0.003
-    position_sigma_m: float = 0.0005  # white, 1-sigma per axis
+    position_sigma_m: float = 0.0002  # white, 1-sigma per axis
     attitude_sigma_rad: float = 0.002  # white, 1-sigma per axis (a small rotation)
     dropout: float = 0.01  # probability a frame is lost
 
@@ -162,6 +163,36 @@ UNITS = {  # every parameter's unit, for the reference (docs/scenarios.md)
     "dropout": "",
     "hdop": "",
     "vdop": "",
+}
+
+
+MEANINGS = {  # what each parameter is, for the reference (docs/scenarios.md)
+    "accel_noise_m_s2_rthz": "the accelerometer's white-noise density",
+    "gyro_noise_rad_s_rthz": "the gyro's white-noise density",
+    "accel_bias_sigma_m_s2": "the accelerometer's turn-on bias left after calibration, 1-sigma per axis",
+    "gyro_bias_sigma_rad_s": "the gyro's turn-on bias, 1-sigma per axis",
+    "accel_bias_walk_m_s3_rthz": "the accelerometer bias's random walk",
+    "gyro_bias_walk_rad_s2_rthz": "the gyro bias's random walk",
+    "rate_hz": "readings a second (due at the nearest control period)",
+    "latency_s": "how late a reading arrives (to the nearest control period)",
+    "horizontal_sigma_m": "the Gauss-Markov position error, 1-sigma per horizontal axis",
+    "vertical_sigma_m": "the Gauss-Markov position error, 1-sigma vertical",
+    "correlation_time_s": "the Gauss-Markov error's correlation time",
+    "noise_m": "white noise on top, 1-sigma per axis",
+    "velocity_sigma_m_s": "the velocity's white noise, 1-sigma per axis",
+    "dropout": "the probability a reading is lost",
+    "satellites": "satellites reported (GPS_RAW_INT)",
+    "fix_type": "the fix type a good fix reports: 3 (3-D) or 6 (RTK fixed)",
+    "hdop": "horizontal dilution of precision reported",
+    "vdop": "vertical dilution of precision reported",
+    "drift_m_rts": "the barometer offset's random walk",
+    "offset_sigma_m": "the offset zeroing on the ground leaves, 1-sigma",
+    "noise_gauss": "white noise, 1-sigma per axis",
+    "field_gauss": "the world's field strength",
+    "declination_deg": "the field's declination, east of true north",
+    "inclination_deg": "the field's inclination, below the horizontal",
+    "position_sigma_m": "position noise, 1-sigma per axis",
+    "attitude_sigma_rad": "attitude noise, 1-sigma per axis (a small rotation)",
 }
 
 
@@ -425,6 +456,7 @@ class SensorSuite:
             self._keep = max(self._keep, self._mocap_lag + 1)
         self.baro_offset = 0.0
         if spec.baro is not None:
+            self.baro_offset = float(self.rng.standard_normal()) * spec.baro.offset_sigma_m
             self._baro_due = _Due(spec.baro.rate_hz, control_rate_hz)
             self._baro_walk = spec.baro.drift_m_rts * math.sqrt(self.dt)
         if spec.mag is not None:

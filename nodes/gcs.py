@@ -235,7 +235,7 @@ class GroundStationLink:
             if fix is None:
                 return None  # no receiver (motion capture), or none yet
             geo = self.steering.tangent.to_geodetic(fix.r) if fix.fix_type >= 3 else None
-            return mavlink_io.encode_gps_fix(mav, s.t, fix, geo)
+            return mavlink_io.encode_gps_fix(mav, fix.t_valid, fix, geo)
         return mavlink_io.encode_gps_raw(mav, s.t, s.geodetic, s.v)
 
     def _highres_imu(self, t: float) -> bytes | None:

@@ -79,13 +79,29 @@ STREAMED: dict[str, tuple[str, str]] = {
         "MAV_TYPE by rotor count, MAV_AUTOPILOT_PX4, armed, the mode as PX4's custom_mode",
     ),
     "SYS_STATUS": ("1 Hz", "sensors present, enabled and healthy"),
-    "ATTITUDE": ("10 Hz", "roll, pitch, yaw (NED) and rates"),
-    "LOCAL_POSITION_NED": ("10 Hz", "position and velocity in the scenario's frame, NED"),
-    "GLOBAL_POSITION_INT": ("10 Hz", "lat, lon, altitude (above the ground and relative), velocity, heading"),
+    "ATTITUDE": ("10 Hz", "roll, pitch, yaw (NED) and rates; with sensors, the estimate's"),
+    "LOCAL_POSITION_NED": ("10 Hz", "position and velocity in the scenario's frame, NED; with sensors, the estimate's"),
+    "GLOBAL_POSITION_INT": (
+        "10 Hz",
+        "lat, lon, altitude (above the ground and relative), velocity, heading; with sensors, the estimate's",
+    ),
     "HOME_POSITION": ("1 Hz", "where the vehicle started"),
     "EXTENDED_SYS_STATE": ("1 Hz", "landed state"),
-    "GPS_RAW_INT": ("10 Hz", "a 3D fix of the vehicle's position"),
+    "GPS_RAW_INT": (
+        "10 Hz",
+        "truth: a 3D fix of the vehicle's position; with sensors, the GNSS model's newest fix (fix type, "
+        "HDOP/VDOP, h_acc/v_acc, satellites, its noisy position)",
+    ),
     "MISSION_CURRENT": ("1 Hz while there is a mission", "the current item, the total, the mission's state"),
+    "HIGHRES_IMU": (
+        "10 Hz, with sensors only",
+        "the IMU's specific force and rates (body FRD), the magnetometer (gauss) and the barometer "
+        "(pressure, height); `fields_updated` says which",
+    ),
+    "ESTIMATOR_STATUS": (
+        "10 Hz, with sensors only",
+        "the filter's flags, innovation test ratios (> 1: rejected) and 1-sigma accuracies",
+    ),
 }
 
 REPLIES: dict[str, str] = {

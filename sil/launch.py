@@ -27,6 +27,7 @@ from aircraft import model as aircraft_model
 from bridge import lanes, netio, overrun
 from controllers import registry
 from controllers.law import Airframe
+from controllers.sensors import PROFILES
 from nodes.signing import SigningError, load_key
 from nodes.simlink import GIVE_UP_S
 from sil import fleet_start, fleetfile, runfolder
@@ -56,6 +57,7 @@ SCENARIO_CHANGES = {  # run()'s keyword -> with_overrides' name
     "link_reorder": "link_reorder",
     "leader_timeout_s": "leader_timeout_s",
     "motor_failures": "motor_failures",
+    "sensors": "sensors",
 }
 # The command line's default in realtime: a fleet larger than this flies in packs of AUTO_PACK
 # (measured on 2 cores: 20 vehicles hold 90 Hz as process pairs, 40 do not; in packs of 10, 40 hold
@@ -502,7 +504,13 @@ def parser() -> argparse.ArgumentParser:
         help="vehicle i's own MAVLink port (MAVSDK, pymavlink scripts) is N + i - 1; 0: none "
         f"(default: {DEFAULT_API_PORT_BASE} in realtime, none in lockstep)",
     )
-    p.add_argument("--seed", type=int, default=None, help="seeds turbulence and link faults")
+    p.add_argument("--seed", type=int, default=None, help="seeds turbulence, link faults and sensor noise")
+    p.add_argument(
+        "--sensors",
+        choices=tuple(PROFILES),
+        default=None,
+        help="the vehicles' sensors (docs/sensors.md): truth (the exact state), mocap, rtk or gnss, flown on the EKF",
+    )
     p.add_argument("--link-loss", type=float, default=None, help="leader links: probability a datagram is lost")
     p.add_argument("--link-delay-ms", type=float, default=None, help="leader links: added latency, ms")
     p.add_argument("--link-dup", type=float, default=None, help="leader links: probability a datagram arrives twice")
@@ -583,6 +591,7 @@ def scenario_changes_from(a: argparse.Namespace) -> dict:
         link_reorder=a.link_reorder,
         leader_timeout_s=a.leader_timeout,
         motor_failures=a.motor_failure,
+        sensors=a.sensors,
     )
 
 

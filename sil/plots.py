@@ -162,13 +162,50 @@ def slot_errors(traj: dict, path: Path, events=(), band_m: float | None = None) 
     plt.close(fig)
 
 
+def estimate_xy(traj: dict, path: Path) -> bool:
+    """With sensors: each vehicle's true track (solid) and its own estimate of it (dotted),
+    on the x-y plane, and |estimated - true position| over time; False (no figure) when no
+    vehicle made an estimate (the truth profile)."""
+    if "xe_east_m" not in traj or not np.any(np.isfinite(traj["xe_east_m"])):
+        return False
+    fig, (ax, ax_err) = plt.subplots(2, 1, figsize=(8, 7.5), gridspec_kw={"height_ratios": [3, 2]})
+    vehicles = shown_vehicles(traj, LEGEND_VEHICLES)
+    for v in vehicles:
+        sel = (traj["vehicle"] == v) & np.isfinite(traj["xe_east_m"])
+        (line,) = ax.plot(traj["x_east_m"][sel], traj["y_north_m"][sel], lw=1.4, label=f"vehicle {v}, true")
+        ax.plot(
+            traj["xe_east_m"][sel], traj["ye_north_m"][sel], ":", lw=1.4, color=line.get_color(), label="its estimate"
+        )
+        err = np.sqrt(
+            (traj["xe_east_m"][sel] - traj["x_east_m"][sel]) ** 2
+            + (traj["ye_north_m"][sel] - traj["y_north_m"][sel]) ** 2
+            + (traj["ze_up_m"][sel] - traj["z_up_m"][sel]) ** 2
+        )
+        ax_err.plot(traj["t_s"][sel], err, lw=1.0, color=line.get_color(), label=f"vehicle {v}")
+    ax.set_xlabel("x (east), m")
+    ax.set_ylabel("y (north), m")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    ax.set_title("true tracks (solid) and the vehicles' estimates (dotted)")
+    ax_err.set_xlabel("t, s")
+    ax_err.set_ylabel("|estimate - truth|, m")
+    ax_err.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return True
+
+
 def run_folder(run: Path, traj: dict | None = None, band_m: float | None = None, formation=None, events=()) -> None:
-    """The run folder's figures: time_response.png (Fig. 6), xy.png (Fig. 7) and
-    formation_error.png (each vehicle's slot error and I_a, events marked)."""
+    """The run folder's figures: time_response.png (Fig. 6), xy.png (Fig. 7),
+    formation_error.png (each vehicle's slot error and I_a, events marked) and, with
+    sensors, estimate_xy.png (true against estimated tracks)."""
     traj = traj if traj is not None else trajectory.read(run / "trajectory.csv")
     time_response(traj, run / "time_response.png")
     xy(traj, run / "xy.png", formation)
     slot_errors(traj, run / "formation_error.png", events, band_m)
+    estimate_xy(traj, run / "estimate_xy.png")
 
 
 def redraw(run: Path) -> list[Path]:
@@ -183,7 +220,8 @@ def redraw(run: Path) -> list[Path]:
             raise scenario_mod.ScenarioError(f"{run} is not a run folder: it has no {name}")
     sc = scenario_mod.load(run / "scenario.toml")
     run_folder(run, band_m=sc.settle_band_m, formation=sc.formation_model, events=runfolder.scenario_events(sc))
-    return [run / n for n in ("time_response.png", "xy.png", "formation_error.png")]
+    names = ("time_response.png", "xy.png", "formation_error.png", "estimate_xy.png")
+    return [run / n for n in names if (run / n).exists()]
 
 
 def main(argv: list[str] | None = None) -> int:

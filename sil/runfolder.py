@@ -265,6 +265,7 @@ METRIC_DOCS: dict[str, tuple[str, str]] = {
     ),
 }
 REALTIME_ONLY = ("tick_lateness_ms", "realtime")
+SENSING_ONLY = ("estimation_error_rms_m", "estimation_error_max_m", "nees")  # with sensors (not the truth profile)
 
 
 def metrics(

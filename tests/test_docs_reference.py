@@ -53,6 +53,10 @@ def _probe(table: str) -> dict:
         return {"events": [{"at_s": 1.0, table.split(".")[1]: bad}]}
     if table.startswith("links."):
         return {"links": {table.split(".")[1]: bad}}
+    if table.startswith("sensors."):
+        return {"sensors": {"profile": "gnss", table.split(".")[1]: bad}}
+    if table == "estimator":
+        return {"sensors": {"profile": "gnss"}, "estimator": {"name": "ekf", **bad}}
     return {table: bad}
 
 
@@ -64,7 +68,9 @@ def _accepted(table: str) -> set[str]:
     return set(m.group(1).split(", "))
 
 
-@pytest.mark.parametrize("table", [t for t in sk.tables() if t not in ("law", "leader")], ids=lambda t: t or "top")
+@pytest.mark.parametrize(
+    "table", [t for t in sk.tables() if t not in ("law", "leader", "estimator")], ids=lambda t: t or "top"
+)
 def test_the_reference_lists_exactly_the_keys_the_validator_accepts(table):
     documented = set(sk.keys_of(table))
     if table.startswith("leader."):
@@ -72,6 +78,12 @@ def test_the_reference_lists_exactly_the_keys_the_validator_accepts(table):
     accepted = _accepted(table)
     assert accepted - documented == set(), f"accepted but not in docs/scenarios.md: {sorted(accepted - documented)}"
     assert documented - accepted == set(), f"documented but refused: {sorted(documented - accepted)}"
+
+
+def test_an_estimator_table_is_its_name_and_the_estimators_own_keys():
+    assert sk.keys_of("estimator") == ["name"]
+    sc = scenario_mod.from_dict({"sensors": {"profile": "rtk"}, "estimator": {"name": "ekf", "gate_sigma": 4.0}})
+    assert sc.estimator == "ekf" and sc.estimator_params_dict == {"gate_sigma": 4.0}
 
 
 def test_a_law_table_is_its_name_and_the_laws_own_keys():
@@ -82,6 +94,8 @@ def test_a_law_table_is_its_name_and_the_laws_own_keys():
 
 def _resolved_default(table: str, key: str):
     d = scenario_mod.from_dict({}).to_dict()
+    if table == "" and key in ("sensors", "estimator"):  # left out of a resolved scenario without sensors
+        return _resolved_default(key, "profile" if key == "sensors" else "name")
     if table == "":
         return d["law"]["name"] if key == "law" else d[key]
     if table == "leader.line" or (table == "leader" and key == "path"):
@@ -103,6 +117,10 @@ def _resolved_default(table: str, key: str):
         return getattr(scenario_mod.Scenario().guidance, key)
     if table == "formation":
         return d["formation"].get(key, sk.NOT_SET)
+    if table == "sensors":
+        return scenario_mod.from_dict({}).sensors.profile
+    if table == "estimator":
+        return scenario_mod.from_dict({}).estimator
     return d[table].get(key, sk.NOT_SET)
 
 
@@ -112,7 +130,8 @@ def _resolved_default(table: str, key: str):
         k
         for k in sk.KEYS
         if k.type not in ("table", "array of tables")
-        and k.table not in ("law", "events.formation", "events.motor_failure")
+        and k.table not in ("law", "events.formation", "events.motor_failure", "events.imu_bias_step")
+        and not k.table.startswith("sensors.")  # each profile has its own: docs/sensors.md's table
         and not (k.table == "events" and k.default is sk.NOT_SET)
         and not (k.table == "formation" and k.key in ("speed_m_s", "altitude_m"))
     ],
@@ -162,7 +181,7 @@ def test_the_metrics_keys_documented_are_what_a_flight_writes(tmp_path):
     res = launch.run(duration_s=1.0, out=tmp_path / "run", plots=False, tlog=False)
     assert res.returncode == 0, res.error
     m = json.loads((tmp_path / "run" / "metrics.json").read_text())
-    documented = set(runfolder.METRIC_DOCS) - set(runfolder.REALTIME_ONLY)
+    documented = set(runfolder.METRIC_DOCS) - set(runfolder.REALTIME_ONLY) - set(runfolder.SENSING_ONLY)
     assert set(m) - documented == set(), f"written but not in docs/reference.md: {sorted(set(m) - documented)}"
     assert documented - set(m) == set(), f"documented but not written: {sorted(documented - set(m))}"
     per_vehicle = runfolder.METRIC_DOCS["per_vehicle"][1]

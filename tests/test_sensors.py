@@ -90,7 +90,7 @@ def test_the_magnetometer_points_at_the_declination():
     suite = SensorSuite(PROFILES["gnss"], 0, 1, 90.0)
     m = next(r.mag for r in _fly(suite, 5) if r.mag is not None)
     # level and facing east, body FLU is world ENU: the field's bearing, clockwise from north
-    assert math.degrees(math.atan2(m.field_gauss[0], m.field_gauss[1])) == pytest.approx(-21.0, abs=3.0)
+    assert math.degrees(math.atan2(m.field_gauss[0], m.field_gauss[1])) == pytest.approx(-21.5, abs=3.0)
     assert m.field_gauss[2] > 0  # inclination -37 deg: the field points up, south of the equator
 
 
@@ -238,3 +238,48 @@ def test_a_follower_rides_out_a_gnss_outage(tmp_path):
     during = np.max(err[(t > 6.0) & (t < 11.0)])
     assert during > before  # dead reckoning on the IMU: the estimate drifts
     assert np.max(err[(t >= 16.0)]) < 0.1  # back within 0.1 m 5 s after the outage
+
+
+@pytest.mark.flight
+def test_a_ground_station_sees_what_each_vehicle_knows(tmp_path):
+    """pymavlink reads the flight's tlog: LOCAL_POSITION_NED (to the followers and to the
+    ground station) is the estimate, GPS_RAW_INT the RTK model's fix, HIGHRES_IMU the IMU's
+    reading and ESTIMATOR_STATUS the filter's health."""
+    from pymavlink import mavutil
+
+    out, _ = _launch(tmp_path, "gcs", 'duration_s = 3.0\n[sensors]\nprofile = "rtk"\n')
+    traj = trajectory.read(out / "trajectory.csv")
+    est = {
+        (int(v), round(float(t), 3)): (x, y, z, xt, yt, zt)
+        for v, t, x, y, z, xt, yt, zt in zip(
+            traj["vehicle"], traj["t_s"], traj["xe_east_m"], traj["ye_north_m"], traj["ze_up_m"],
+            traj["x_east_m"], traj["y_north_m"], traj["z_up_m"], strict=True,
+        )
+    }  # fmt: skip
+    rates = {
+        (int(v), round(float(t), 3)): p for v, t, p in zip(traj["vehicle"], traj["t_s"], traj["p_rad_s"], strict=True)
+    }
+    conn = mavutil.mavlink_connection(str(out / "flight.tlog"))
+    seen: dict[str, int] = {}
+    tangent = core.from_dict({}).tangent_frame()
+    while (m := conn.recv_match()) is not None:
+        kind, v = m.get_type(), m.get_srcSystem()
+        seen[kind] = seen.get(kind, 0) + 1
+        if kind == "LOCAL_POSITION_NED":
+            x, y, z, xt, yt, zt = est[(v, round(m.time_boot_ms / 1e3, 3))]
+            assert (m.x, m.y, m.z) == pytest.approx((y, x, -z), abs=1e-4)  # north, east, down of the estimate
+            assert (m.x, m.y, m.z) != pytest.approx((yt, xt, -zt), abs=1e-4)  # not the truth
+        elif kind == "GPS_RAW_INT":
+            assert m.fix_type == mavutil.mavlink.GPS_FIX_TYPE_RTK_FIXED and m.satellites_visible == 24
+            assert m.h_acc == 9 and m.v_acc == 15 and m.eph == 60  # mm, mm, HDOP x 100
+            lat, lon, _ = tangent.to_geodetic(est[(v, round(m.time_usec / 1e6, 3))][3:])
+            assert m.lat * 1e-7 == pytest.approx(math.degrees(lat), abs=1e-6)  # about 0.1 m
+            assert m.lon * 1e-7 == pytest.approx(math.degrees(lon), abs=1e-6)
+        elif kind == "HIGHRES_IMU":
+            assert m.zacc == pytest.approx(-G, abs=3.0)  # FRD: a hovering vehicle's specific force is up
+            p_true = rates[(v, round(m.time_usec / 1e6, 3))]
+            assert m.xgyro == pytest.approx(p_true, abs=0.5)  # the period's mean, plus noise and bias
+            assert m.fields_updated & 0b111111 == 0b111111 and m.pressure_alt == pytest.approx(2.0, abs=1.0)
+        elif kind == "ESTIMATOR_STATUS":
+            assert m.flags & 1 and m.pos_horiz_accuracy < 0.05 and m.pos_vert_accuracy < 0.05
+    assert seen.get("HIGHRES_IMU", 0) > 10 and seen.get("ESTIMATOR_STATUS", 0) > 10 and seen["GPS_RAW_INT"] > 10
