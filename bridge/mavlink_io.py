@@ -185,14 +185,14 @@ def encode_gps_fix(mav: mavlink2.MAVLink, t: float, fix, geodetic: Vec3 | None) 
 
 def encode_highres_imu(mav: mavlink2.MAVLink, t: float, f_flu: Vec3, w_flu: Vec3, mag_flu, baro_m) -> bytes:
     """HIGHRES_IMU: specific force (m/s^2) and rates (rad/s) in body FRD, as PX4 sends them
-    (a hovering vehicle's zacc is about -g); the magnetometer (gauss, FRD) and the barometer
+    (a hovering vehicle's zacc is about -g); the magnetometer (T in, gauss out, FRD) and the barometer
     (its pressure, hPa, from the ISA and its height, m) when fitted; fields_updated says which."""
     ax, ay, az = frames.flu_to_frd(f_flu)
     gx, gy, gz = frames.flu_to_frd(w_flu)
     updated = 0b111111
     mx = my = mz = 0.0
     if mag_flu is not None:
-        mx, my, mz = frames.flu_to_frd(mag_flu)
+        mx, my, mz = (units.tesla_to_gauss(c) for c in frames.flu_to_frd(mag_flu))
         updated |= 0b111000000
     pressure = alt = 0.0
     if baro_m is not None:

@@ -46,6 +46,13 @@ def rad_to_deg(value_rad: float) -> float:
 
 
 # Unit labels as JSBSim's XML writes them, with the factor to SI for each.
+GAUSS_PER_T = 1e4  # exact: 1 gauss = 1e-4 T
+
+
+def tesla_to_gauss(value_t: float) -> float:
+    return value_t * GAUSS_PER_T
+
+
 def isa_pressure_pa(height_m: float) -> float:
     """The ISA's static pressure (Pa) at a geopotential height (m) in the troposphere:
     101325 (1 - 2.25577e-5 h)^5.25588."""

@@ -23,7 +23,7 @@ use) for the rest. A record is present only when its sensor has a new reading.
   241 GNSS:        east, north, up m; v east, north, up m/s; fix type; age s (latency)
   242 GNSS info:   eph m, epv m, satellites, HDOP, VDOP, velocity sigma m/s
   243 barometer:   height m above the origin
-  244 magnetometer: x, y, z gauss (body FRD)
+  244 magnetometer: x, y, z T (body FRD)
   245 motion capture: east, north, up m; qw, qx, qy, qz (body FLU into ENU); age s
 
 A record has THROTTLE_SLOTS = 8 throttle slots whatever the airframe: a vehicle with fewer

@@ -192,7 +192,7 @@ class Ekf:
         if m.baro is not None and self.i_b >= 0:
             self._fuse_baro(m.baro.height_m)
         if m.mag is not None and self.spec.mag is not None:
-            self._fuse_mag(m.mag.field_gauss)
+            self._fuse_mag(m.mag.field_t)
         if self._fused:
             self._inject(self._dx)
         return self._estimate(t, imu.w)
@@ -222,7 +222,7 @@ class Ekf:
         else:
             raise EstimatorError(f"V{self.vehicle}: no position at the first period to start the filter from")
         if m.mocap is None:
-            self.q = self._attitude_from(np.array(f_body), np.array(m.mag.field_gauss) if m.mag is not None else None)
+            self.q = self._attitude_from(np.array(f_body), np.array(m.mag.field_t) if m.mag is not None else None)
             P[6:8, 6:8] = np.eye(2) * 0.02**2
             P[8, 8] = 0.1**2
         vs = s.gnss.velocity_sigma_m_s if s.gnss is not None and m.mocap is None else 0.1
@@ -388,7 +388,7 @@ class Ekf:
         n = sum(R[1][k] * m_b[k] for k in range(3))
         yaw_m = math.atan2(e, n)  # the measured field's bearing, clockwise from north
         y = (yaw_m - self.mag_ref_yaw + math.pi) % (2 * math.pi) - math.pi
-        sig = s.noise_gauss / self.mag_h * self.p["mag_noise_scale"]
+        sig = s.noise_t / self.mag_h * self.p["mag_noise_scale"]
         # the world-up component of the body-axes attitude error: R's third row
         self._ratios["mag"] = self._row(y, np.array(R[2]), 6, sig * sig)
 

@@ -9,7 +9,7 @@ scenario's seed and the vehicle's number, in a fixed order, so a lockstep flight
 the same readings, byte for byte, for the same seed.
 
 Frames and units: body axes are forward-left-up (FLU), the world is the scenario's ENU
-frame, all SI (m, m/s, m/s^2, rad, rad/s, s); the magnetic field is in gauss. A `Spec`'s
+frame, all SI (m, m/s, m/s^2, rad, rad/s, s, the magnetic field in tesla). A `Spec`'s
 field names carry their units. The numbers of the profiles (`PROFILES`) come from the
 datasheets docs/sensors.md cites.
 
@@ -79,7 +79,7 @@ class Baro(NamedTuple):
 
 
 class Mag(NamedTuple):
-    field_gauss: Vec3  # body FLU, gauss
+    field_t: Vec3  # body FLU, T
 
 
 class Mocap(NamedTuple):
@@ -139,8 +139,8 @@ class BaroSpec:
 @dataclass(frozen=True)
 class MagSpec:
     rate_hz: float = 15.0
-    noise_gauss: float = 0.002  # white, 1-sigma per axis
-    field_gauss: float = 0.23  # the world's field strength
+    noise_t: float = 2e-7  # white, 1-sigma per axis (2 milligauss)
+    field_t: float = 2.3e-5  # the world's field strength (0.23 gauss)
     declination_deg: float = -21.5  # east of true north positive
     inclination_deg: float = -37.0  # below the horizontal positive (negative: the field points up)
 
@@ -187,8 +187,8 @@ MEANINGS = {  # what each parameter is, for the reference (docs/scenarios.md)
     "vdop": "vertical dilution of precision reported",
     "drift_m_rts": "the barometer offset's random walk",
     "offset_sigma_m": "the offset zeroing on the ground leaves, 1-sigma",
-    "noise_gauss": "white noise, 1-sigma per axis",
-    "field_gauss": "the world's field strength",
+    "noise_t": "white noise, 1-sigma per axis",
+    "field_t": "the world's field strength",
     "declination_deg": "the field's declination, east of true north",
     "inclination_deg": "the field's inclination, below the horizontal",
     "position_sigma_m": "position noise, 1-sigma per axis",
@@ -209,7 +209,7 @@ def unit_of(name: str) -> str:
         ("_rad_s", "rad/s"),
         ("_m_s", "m/s"),
         ("_m_rts", "m/sqrt(s)"),
-        ("_gauss", "gauss"),
+        ("_t", "T"),
         ("_deg", "deg"),
         ("_rad", "rad"),
         ("_s", "s"),
@@ -318,7 +318,7 @@ def _check(where: str, name: str, value: object) -> float | int:
         return value
     if name == "dropout" and not 0.0 <= value < 1.0:
         raise SensorSpecError(f"{where} must be a probability in [0, 1), got {value!r}")
-    if name in ("rate_hz", "correlation_time_s", "field_gauss") and value <= 0:
+    if name in ("rate_hz", "correlation_time_s", "field_t") and value <= 0:
         raise SensorSpecError(f"{where} must be > 0, got {value!r}")
     if not name.endswith("_deg") and value < 0:
         raise SensorSpecError(f"{where} must be >= 0, got {value!r}")
@@ -405,11 +405,11 @@ def quat_from_rotvec(x: float, y: float, z: float) -> tuple[float, float, float,
 
 
 def earth_field_enu(spec: MagSpec) -> Vec3:
-    """The magnetic field in the world's ENU axes, gauss (declination east of north,
+    """The magnetic field in the world's ENU axes, T (declination east of north,
     inclination below the horizontal)."""
     dec, inc = math.radians(spec.declination_deg), math.radians(spec.inclination_deg)
-    h = spec.field_gauss * math.cos(inc)
-    return (h * math.sin(dec), h * math.cos(dec), -spec.field_gauss * math.sin(inc))
+    h = spec.field_t * math.cos(inc)
+    return (h * math.sin(dec), h * math.cos(dec), -spec.field_t * math.sin(inc))
 
 
 class SensorSuite:
@@ -527,7 +527,7 @@ class SensorSuite:
                 baro = Baro(truth.r[2] + self.baro_offset + spec.baro.noise_m * float(self.rng.standard_normal()))
         if spec.mag is not None and self._mag_due.due(k):
             b = _matT_vec(truth.R, self._field)
-            m = self.rng.standard_normal(3) * spec.mag.noise_gauss
+            m = self.rng.standard_normal(3) * spec.mag.noise_t
             mag = Mag((b[0] + m[0], b[1] + m[1], b[2] + m[2]))
         if spec.mocap is not None and self._mocap_due.due(k):
             mocap = self._mocap(hist[-1 - self._mocap_lag], spec.mocap)

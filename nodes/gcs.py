@@ -185,7 +185,7 @@ class GroundStationLink:
         if readings.baro is not None:
             self._baro_m = readings.baro.height_m
         if readings.mag is not None:
-            self._mag = readings.mag.field_gauss
+            self._mag = readings.mag.field_t
 
     def _schedule(self) -> list[tuple[int, int]]:
         return [(mid, self.every[mid]) for mid in STREAM_ORDER if self.every[mid]]

@@ -30,7 +30,7 @@ def records(rd: Readings, g0_m_s2: float) -> bytes:
     if rd.baro is not None:
         rec[xplane.REC_BARO] = (rd.baro.height_m,)
     if rd.mag is not None:
-        rec[xplane.REC_MAG] = frames.flu_to_frd(rd.mag.field_gauss)
+        rec[xplane.REC_MAG] = frames.flu_to_frd(rd.mag.field_t)
     m = rd.mocap
     if m is not None:
         rec[xplane.REC_MOCAP] = (*m.r, *m.q, rd.t - m.t_valid)

@@ -90,8 +90,8 @@ def test_the_magnetometer_points_at_the_declination():
     suite = SensorSuite(PROFILES["gnss"], 0, 1, 90.0)
     m = next(r.mag for r in _fly(suite, 5) if r.mag is not None)
     # level and facing east, body FLU is world ENU: the field's bearing, clockwise from north
-    assert math.degrees(math.atan2(m.field_gauss[0], m.field_gauss[1])) == pytest.approx(-21.5, abs=3.0)
-    assert m.field_gauss[2] > 0  # inclination -37 deg: the field points up, south of the equator
+    assert math.degrees(math.atan2(m.field_t[0], m.field_t[1])) == pytest.approx(-21.5, abs=3.0)
+    assert m.field_t[2] > 0  # inclination -37 deg: the field points up, south of the equator
 
 
 # --- on the wire ----------------------------------------------------------------------------
@@ -109,7 +109,7 @@ def test_readings_cross_the_sim_link_in_xplane_records():
     assert back.imu.f == pytest.approx(rd.imu.f, abs=1e-5)
     assert back.gnss.r == pytest.approx(rd.gnss.r, abs=1e-5) and back.gnss.fix_type == 3
     assert back.gnss.t_valid == pytest.approx(rd.gnss.t_valid, abs=1e-6)
-    assert back.mag.field_gauss == pytest.approx(rd.mag.field_gauss, abs=1e-6)
+    assert back.mag.field_t == pytest.approx(rd.mag.field_t, rel=1e-6)
     assert back.baro.height_m == pytest.approx(rd.baro.height_m, abs=1e-5)
     assert xplane.decode_state(packet[: -len(sensorwire.records(rd, G))]).sensors is None  # truth: as before
 

@@ -108,3 +108,11 @@ def test_compass_degrees_to_enu_yaw_known_values():
     assert frames.yaw_enu_from_heading_deg(0.0) == pytest.approx(math.pi / 2)  # north
     assert frames.yaw_enu_from_heading_deg(180.0) == pytest.approx(-math.pi / 2)  # south
     assert abs(frames.yaw_enu_from_heading_deg(270.0)) == pytest.approx(math.pi)  # west: +-pi, the same yaw
+
+
+def test_tesla_to_gauss_and_the_isa_pressure():
+    from bridge import units
+
+    assert units.tesla_to_gauss(2.3e-5) == pytest.approx(0.23)
+    assert units.isa_pressure_pa(0.0) == 101325.0
+    assert units.isa_pressure_pa(1000.0) == pytest.approx(89874.6, abs=1.0)  # the ISA table's 1 km
