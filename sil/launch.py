@@ -323,6 +323,14 @@ def run(
     if watch is not None and m.get("realtime") is not None:
         # when the fleet first fell behind for good, as the launcher saw it while flying
         m["realtime"].update(sustained_overrun=watch.first_sustained, on_overrun=opts.on_overrun)
+    m["recording"] = None
+    if opts.rrd and opts.trajectory and m["flown_s"] > 0:
+        from sil import recording
+
+        try:
+            m["recording"] = recording.write(out, sc, json.loads(json.dumps(m, default=_json_default))).name
+        except recording.RecordingUnavailable as exc:
+            m["recording"] = str(exc)  # what is missing, and how to get it
     (out / "metrics.json").write_text(json.dumps(m, indent=2, sort_keys=True, default=_json_default) + "\n")
     if opts.plots and m["flown_s"] > 0:
         from sil import plots as plots_mod
@@ -367,6 +375,11 @@ SUMMARY_VEHICLES = 12  # rows of the summary's per-vehicle table at most
 def summary(res: RunResult) -> str:
     m = res.metrics
     lines = [f"run folder: {res.out}"]
+    rec = m.get("recording")
+    if rec == "flight.rrd":
+        lines.append(f"  watch it: python -m analysis.view {res.out}   (--web: in a browser)")
+    elif rec:
+        lines.append(f"  {rec}")
     if res.error:
         lines.append(f"FLIGHT FAILED: {res.error}")
     if not m["flown_s"]:
@@ -524,6 +537,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, help="run folder (default runs/<scenario>-<UTC time>/)")
     p.add_argument("--no-plots", action="store_true", help="draw no figures into the run folder")
     p.add_argument("--no-tlog", action="store_true", help="write no MAVLink log (flight.tlog): a little less CPU")
+    p.add_argument(
+        "--no-rrd", action="store_true", help="write no Rerun recording (flight.rrd; `python -m analysis.view RUN`)"
+    )
     p.add_argument("--check", action="store_true", help="exit 1 when a threshold of the scenario's [expect] fails")
     p.add_argument(
         "--sign-key",
@@ -569,6 +585,7 @@ def options_from(a: argparse.Namespace) -> FlightOptions:
         warm_start=not a.cold_start,
         pack=a.pack,
         tlog=not a.no_tlog,
+        rrd=not a.no_rrd,
         plots=not a.no_plots,
         quiet=False,
     )

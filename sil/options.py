@@ -36,6 +36,7 @@ class FlightOptions:
     warm_start: bool = False
     pack: int | None = 0
     tlog: bool = True
+    rrd: bool = True
     trajectory: bool = True
     plots: bool = True
     quiet: bool = True
@@ -90,6 +91,7 @@ FIELD_DOCS: dict[str, str] = {
     "warm_start": "fork the nodes from a warm fork server of this run's own",
     "pack": "K vehicles per process; 0: a process pair each; None: the launcher's rule",
     "tlog": "write flight.tlog and each vehicle's own",
+    "rrd": "write flight.rrd, the flight as a Rerun recording (needs the view extra: rerun-sdk)",
     "trajectory": "write trajectory.csv (the metrics are the same without)",
     "plots": "draw the run folder's figures",
     "quiet": "print no progress",

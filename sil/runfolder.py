@@ -206,6 +206,11 @@ METRIC_DOCS: dict[str, tuple[str, str]] = {
     "startup_s": ("s", "wall time from the launch to GO (a fork server's start included); null: never"),
     "pack": ("", "vehicles per process; 0: a process pair per vehicle"),
     "error": ("", "why the flight failed, in one line; null when it did not"),
+    "recording": (
+        "",
+        "`flight.rrd` when the run folder has its Rerun recording; otherwise why not and how to get it "
+        "(null: --no-rrd, or nothing flown)",
+    ),
     "complete": ("", "true when every controller flew to the end"),
     "links": (
         "",

@@ -283,3 +283,21 @@ def test_a_ground_station_sees_what_each_vehicle_knows(tmp_path):
         elif kind == "ESTIMATOR_STATUS":
             assert m.flags & 1 and m.pos_horiz_accuracy < 0.05 and m.pos_vert_accuracy < 0.05
     assert seen.get("HIGHRES_IMU", 0) > 10 and seen.get("ESTIMATOR_STATUS", 0) > 10 and seen["GPS_RAW_INT"] > 10
+
+
+def test_a_sweep_sweeps_the_sensors_fields():
+    from analysis import sweep_spec
+
+    sw = sweep_spec.from_dict(
+        {
+            "scenario": "paper_triangle",
+            "grid": {"sensors.profile": ["rtk", "gnss"], "sensors.gnss.horizontal_sigma_m": [0.5, 1.0]},
+        }
+    )
+    got = sorted(
+        (sc["sensors"]["profile"], sc["sensors"]["gnss"]["horizontal_sigma_m"])
+        for sc in (sw.scenario_dict(p) for p in sw.check())
+    )
+    assert got == [("gnss", 0.5), ("gnss", 1.0), ("rtk", 0.5), ("rtk", 1.0)]
+    flown = core.from_dict(sw.scenario_dict(sw.check()[0]))
+    assert flown.estimator == "ekf" and flown.sensors_for(3).gnss.horizontal_sigma_m in (0.5, 1.0)
