@@ -110,8 +110,9 @@ def write(run: Path, sc, metrics: dict | None = None, traj: dict[str, np.ndarray
     formation = sc.formation_model
     times = np.unique(traj["t_s"])
     vehicles = np.unique(traj["vehicle"]).astype(int)
+    leaders = {float(t): formation.leader(float(t)) for t in times}  # every vehicle's slot of a period shares it
     if len(times):
-        lead = np.array([formation.leader(float(t)).r for t in times])
+        lead = np.array([leaders[float(t)].r for t in times])
         rec.log("/world/leader_path", rr.LineStrips3D([lead], colors=[(150, 150, 150)], radii=0.01), static=True)
     positions: dict[int, np.ndarray] = {}
     for v in vehicles:
@@ -126,7 +127,7 @@ def write(run: Path, sc, metrics: dict | None = None, traj: dict[str, np.ndarray
         )
         _body(rr, rec, int(v), aircraft_model.load(sc.airframe(int(v))))
         rec.log(f"/world/trails/{v}", rr.LineStrips3D([pos], radii=0.005), static=True)
-        slot = np.array([formation.desired(int(v), float(x)) for x in t])
+        slot = np.array([formation.desired(int(v), float(x), leaders[float(x)]) for x in t])
         rec.send_columns(f"/world/slots/{v}", indexes=idx, columns=rr.Points3D.columns(positions=slot))
         lines = np.stack([pos, slot], axis=1)  # (N, 2, 3): one strip of two points a period
         rec.send_columns(
