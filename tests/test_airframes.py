@@ -109,7 +109,7 @@ def _paper_checks(m, row: tuple[str, str] | None = None):
 
 @pytest.mark.flight
 def test_the_iris_flies_the_paper_triangle_alone(tmp_path):
-    res = launch.run(vehicle="iris", out=tmp_path / "run", plots=False)
+    res = launch.run(vehicle="iris", out=tmp_path / "run", plots=False, rrd=False)
     assert res.returncode == 0, res.error
     _paper_checks(res.metrics, ("3 Iris", "SIL"))
     assert res.metrics["airframes"] == ["iris"] * 3
@@ -124,7 +124,7 @@ def test_the_iris_flies_the_paper_triangle_alone(tmp_path):
 def test_a_mixed_fleet_of_x8_and_iris(tmp_path):
     mixed = tmp_path / "mixed.toml"
     mixed.write_text('name = "mixed"\nvehicle = ["gyro200_x8", "iris", "iris"]\n')
-    res = launch.run(scenario=mixed, out=tmp_path / "run", plots=False)
+    res = launch.run(scenario=mixed, out=tmp_path / "run", plots=False, rrd=False)
     assert res.returncode == 0, res.error
     _paper_checks(res.metrics, ("X8 leading 2 Iris", "SIL"))
     traj = trajectory.read(tmp_path / "run" / "trajectory.csv")
@@ -259,6 +259,7 @@ def test_a_hexacopter_from_a_temporary_folder_flies_and_is_identified_within_2_p
             "--out",
             str(tmp_path / "run"),
             "--no-plots",
+            "--no-rrd",
             "--check",
         ],
         capture_output=True,

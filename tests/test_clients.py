@@ -52,7 +52,9 @@ def test_a_realtime_fleet_flies_every_period_and_mavproxy_sees_every_vehicle(spa
         cwd=tmp_path,
     )
     time.sleep(2.0)
-    res = launch.run(realtime=True, duration_s=5.0, gcs=f"udpout:127.0.0.1:{port}", out=tmp_path / "run", plots=False)
+    res = launch.run(
+        realtime=True, duration_s=5.0, gcs=f"udpout:127.0.0.1:{port}", out=tmp_path / "run", plots=False, rrd=False
+    )
     os.killpg(gcs.pid, signal.SIGTERM)
     out = gcs.communicate(timeout=20)[0].decode(errors="replace")
     assert res.returncode == 0, res.error
@@ -74,6 +76,8 @@ def test_a_realtime_fleet_flies_every_period_and_mavproxy_sees_every_vehicle(spa
 
 def test_no_ground_station_listening_does_not_stop_the_fleet(tmp_path):
     port = free_udp_port()  # nobody listens: ICMP port unreachable for every datagram
-    res = launch.run(realtime=True, duration_s=2.0, gcs=f"udpout:127.0.0.1:{port}", out=tmp_path / "run", plots=False)
+    res = launch.run(
+        realtime=True, duration_s=2.0, gcs=f"udpout:127.0.0.1:{port}", out=tmp_path / "run", plots=False, rrd=False
+    )
     assert res.returncode == 0, res.error
     assert res.metrics["flown_s"] == pytest.approx(2.0)

@@ -30,6 +30,7 @@ def test_a_steered_flight_is_byte_identical_for_the_same_seed_with_link_faults(t
             link_delay_ms=20.0,
             out=tmp_path / name,
             plots=False,
+            rrd=False,
         )
         for name in ("a", "b")
     ]
@@ -40,7 +41,7 @@ def test_a_steered_flight_is_byte_identical_for_the_same_seed_with_link_faults(t
 
 
 def test_the_sil_flies_the_commands_as_the_analytical_model_does(tmp_path):
-    sil = launch.run(scenario=STEERED, out=tmp_path / "sil", plots=False)
+    sil = launch.run(scenario=STEERED, out=tmp_path / "sil", plots=False, rrd=False)
     assert sil.returncode == 0, sil.error
     ref = reference.run(tmp_path / "ref", law=None, vehicles=None, scenario=STEERED)
     s = sil.metrics
@@ -71,7 +72,7 @@ def test_the_sil_flies_the_commands_as_the_analytical_model_does(tmp_path):
 def test_land_touches_down_slowly_and_disarms(tmp_path):
     sc = tmp_path / "land.toml"
     sc.write_text('name = "land"\nduration_s = 14.0\n[[events]]\nat_s = 3.0\ncommand = "land"\n')
-    res = launch.run(scenario=sc, out=tmp_path / "run", plots=False)
+    res = launch.run(scenario=sc, out=tmp_path / "run", plots=False, rrd=False)
     assert res.returncode == 0, res.error
     (landed,) = _events(res.metrics, "landed")
     assert landed["vehicle"] == 1 and 6.0 < landed["t_s"] < 12.0

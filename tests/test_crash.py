@@ -81,6 +81,7 @@ def test_a_crash_in_the_sil_is_an_event_a_summary_line_a_statustext_and_a_failed
             "--duration",
             "4",
             "--no-plots",
+            "--no-rrd",
             "--check",
             "--out",
             str(out),
@@ -103,5 +104,5 @@ def test_a_crash_in_the_sil_is_an_event_a_summary_line_a_statustext_and_a_failed
         if msg.get_type() == "STATUSTEXT"
     ]
     assert any("V2 CRASHED" in t for t in texts), texts
-    ok = launch.run(duration_s=4.0, out=tmp_path / "fine", plots=False)
+    ok = launch.run(duration_s=4.0, out=tmp_path / "fine", plots=False, rrd=False)
     assert ok.metrics["crashes"] == [] and ("crashes", "0 (<= 0)", True) in ok.checks

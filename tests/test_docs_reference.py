@@ -178,7 +178,7 @@ def test_the_trajectory_columns_documented_are_the_writers(rotors):
 
 @pytest.mark.flight
 def test_the_metrics_keys_documented_are_what_a_flight_writes(tmp_path):
-    res = launch.run(duration_s=1.0, out=tmp_path / "run", plots=False, tlog=False)
+    res = launch.run(duration_s=1.0, out=tmp_path / "run", plots=False, rrd=False, tlog=False)
     assert res.returncode == 0, res.error
     m = json.loads((tmp_path / "run" / "metrics.json").read_text())
     documented = set(runfolder.METRIC_DOCS) - set(runfolder.REALTIME_ONLY) - set(runfolder.SENSING_ONLY)

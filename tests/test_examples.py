@@ -26,7 +26,7 @@ def test_the_repulsion_law_keeps_vehicle_2_off_the_leader_and_settles(sil, tmp_p
     from sil import launch
 
     if sil:
-        base = launch.run(law="tracking", out=tmp_path / "tracking", plots=False)
+        base = launch.run(law="tracking", out=tmp_path / "tracking", plots=False, rrd=False)
         assert base.returncode == 0
     else:
         reference.run(tmp_path / "tracking", law="tracking")

@@ -201,7 +201,7 @@ def test_on_the_circle_the_followers_offset_turns_with_the_leader(tmp_path):
     from sil import launch
 
     path = scenario_mod.SCENARIO_DIR / "diamond_circle.toml"
-    res = launch.run(scenario=path, out=tmp_path / "run", plots=False)
+    res = launch.run(scenario=path, out=tmp_path / "run", plots=False, rrd=False)
     assert res.returncode == 0, res.error
     t, _ = _offsets(trajectory.read(tmp_path / "run" / "trajectory.csv"), 2)
     k0 = int(np.searchsorted(t, 8.0))
@@ -224,7 +224,7 @@ def test_events_are_applied_at_the_same_period_and_recorded(tmp_path):
     from sil import launch
 
     path = scenario_mod.SCENARIO_DIR / "square_reconfigure.toml"
-    res = launch.run(scenario=path, duration_s=32.0, out=tmp_path / "run", plots=False)
+    res = launch.run(scenario=path, duration_s=32.0, out=tmp_path / "run", plots=False, rrd=False)
     assert res.returncode == 0, res.error
     (ev,) = [e for e in res.metrics["events"] if e["event"] == "formation"]
     assert ev["t_s"] == 25.0 and ev["period"] == 2250 and ev["transition_s"] == 4.0
@@ -304,7 +304,7 @@ def test_every_topology_flies_the_same_with_and_without_lanes(tmp_path):
         import tomli_w
 
         path.write_bytes(tomli_w.dumps({"vehicles": 4, "duration_s": 3.0, "topology": topology}).encode())
-        kw = dict(scenario=path, link_loss=0.1, link_delay_ms=30.0, link_reorder=0.1, plots=False)
+        kw = dict(scenario=path, link_loss=0.1, link_delay_ms=30.0, link_reorder=0.1, plots=False, rrd=False)
         a = launch.run(out=tmp_path / f"a{n}", **kw)
         b = launch.run(out=tmp_path / f"b{n}", use_lanes=False, **kw)
         assert a.returncode == b.returncode == 0, (a.error, b.error)

@@ -149,7 +149,7 @@ def _scenario(tmp_path, links: str, duration=12.0) -> str:
 @pytest.mark.flight
 def test_leader_outage_longer_than_the_timeout_fires_holds_and_rejoins(tmp_path):
     sc = _scenario(tmp_path, "[links]\nleader_timeout_s = 0.5\n[links.leader]\noutages_s = [[6.0, 8.0]]\n")
-    res = launch.run(scenario=sc, out=tmp_path / "run", plots=False)
+    res = launch.run(scenario=sc, out=tmp_path / "run", plots=False, rrd=False)
     assert res.returncode == 0, res.error
     events = res.metrics["events"]
     for v in (2, 3):
@@ -174,20 +174,20 @@ def test_leader_outage_longer_than_the_timeout_fires_holds_and_rejoins(tmp_path)
 @pytest.mark.flight
 def test_leader_outage_shorter_than_the_timeout_does_nothing(tmp_path):
     sc = _scenario(tmp_path, "[links]\nleader_timeout_s = 0.5\n[links.leader]\noutages_s = [[6.0, 6.4]]\n")
-    res = launch.run(scenario=sc, out=tmp_path / "run", plots=False)
+    res = launch.run(scenario=sc, out=tmp_path / "run", plots=False, rrd=False)
     assert res.returncode == 0 and res.metrics["events"] == []
 
 
 @pytest.mark.flight
 def test_disabled_failsafe_takes_no_action_in_flight(tmp_path):
     sc = _scenario(tmp_path, "[links]\nleader_timeout_s = 0\n[links.leader]\noutages_s = [[6.0, 8.0]]\n")
-    res = launch.run(scenario=sc, out=tmp_path / "run", plots=False)
+    res = launch.run(scenario=sc, out=tmp_path / "run", plots=False, rrd=False)
     assert res.returncode == 0 and res.metrics["events"] == []
 
 
 @pytest.mark.flight
 def test_formation_converges_under_5_percent_loss_and_20_ms_delay(tmp_path):
-    res = launch.run(link_loss=0.05, link_delay_ms=20.0, out=tmp_path / "a", plots=False)
+    res = launch.run(link_loss=0.05, link_delay_ms=20.0, out=tmp_path / "a", plots=False, rrd=False)
     assert res.returncode == 0
     assert res.metrics["steady_error_m"] < 0.02 and res.metrics["settle_time_s"] < 5.0
     # docs/robustness.md's figures: "settles in 2.57 s to 0.0057 m, as on a clean link"
@@ -200,15 +200,15 @@ def test_formation_converges_under_5_percent_loss_and_20_ms_delay(tmp_path):
     assert abs(res.metrics["steady_error_m"] - float(steady)) <= 0.00005
     injected = [link["injected_loss"] for link in res.metrics["links"] if link["link"].startswith("leader")]
     assert all(60 < n < 120 for n in injected)  # about 5 % of 1801 on each leader link
-    again = launch.run(link_loss=0.05, link_delay_ms=20.0, out=tmp_path / "b", plots=False)
+    again = launch.run(link_loss=0.05, link_delay_ms=20.0, out=tmp_path / "b", plots=False, rrd=False)
     assert (res.out / "trajectory.csv").read_bytes() == (again.out / "trajectory.csv").read_bytes()
 
 
 @pytest.mark.flight
 def test_sim_link_loss_and_duplicates_cost_retries_not_trajectory(tmp_path):
-    clean = launch.run(duration_s=6.0, out=tmp_path / "clean", plots=False)
+    clean = launch.run(duration_s=6.0, out=tmp_path / "clean", plots=False, rrd=False)
     sc = _scenario(tmp_path, "[links.sim]\nloss = 0.05\nduplicate = 0.05\n", duration=6.0)
-    faulty = launch.run(scenario=sc, out=tmp_path / "faulty", plots=False)
+    faulty = launch.run(scenario=sc, out=tmp_path / "faulty", plots=False, rrd=False)
     assert faulty.returncode == 0, faulty.error
     assert (clean.out / "trajectory.csv").read_bytes() == (faulty.out / "trajectory.csv").read_bytes()
     reports = [json.loads((faulty.out / f"vehicle{i}.json").read_text()) for i in (1, 2, 3)]

@@ -42,5 +42,5 @@ def test_a_bind_by_name_flies(tmp_path):
     """`--bind localhost` is a name, not an address: it must not trip the layout choice."""
     from sil import launch
 
-    res = launch.run(duration_s=0.5, bind="localhost", out=tmp_path / "run", plots=False)
+    res = launch.run(duration_s=0.5, bind="localhost", out=tmp_path / "run", plots=False, rrd=False)
     assert res.returncode == 0 and res.metrics["flown_s"] > 0.4

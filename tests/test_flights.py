@@ -31,7 +31,7 @@ def _no_children():
 
 @pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.stem)
 def test_scenario_meets_its_expectations(path, tmp_path):
-    res = launch.run(scenario=path, out=tmp_path / "run", plots=False)
+    res = launch.run(scenario=path, out=tmp_path / "run", plots=False, rrd=False)
     assert res.returncode == 0, res.error
     assert res.checks, f"{path.name} has no [expect] table"
     failed = [f"{name}: {text}" for name, text, ok in res.checks if not ok]
@@ -119,8 +119,8 @@ def test_mavlogdump_reads_the_tlog(paper_run):
 
 
 def test_same_seed_gives_the_same_trajectory_bytes(tmp_path):
-    a = launch.run(duration_s=4.0, seed=7, out=tmp_path / "a", plots=False)
-    b = launch.run(duration_s=4.0, seed=7, out=tmp_path / "b", plots=False)
+    a = launch.run(duration_s=4.0, seed=7, out=tmp_path / "a", plots=False, rrd=False)
+    b = launch.run(duration_s=4.0, seed=7, out=tmp_path / "b", plots=False, rrd=False)
     assert a.returncode == b.returncode == 0
     assert (tmp_path / "a" / "trajectory.csv").read_bytes() == (tmp_path / "b" / "trajectory.csv").read_bytes()
 
@@ -129,8 +129,10 @@ def test_a_flight_without_its_tlog_and_trajectory_is_the_same_flight(tmp_path):
     """A sweep's flight, whose run folder is not kept, in its pack: no tlog and no
     trajectory.csv are written, and nothing else changes: the same metrics, and the rows the
     same trajectory.csv bytes once merged."""
-    a = launch.run(duration_s=4.0, seed=7, out=tmp_path / "a", plots=False)
-    b = launch.run(duration_s=4.0, seed=7, out=tmp_path / "b", plots=False, tlog=False, trajectory=False, pack=3)
+    a = launch.run(duration_s=4.0, seed=7, out=tmp_path / "a", plots=False, rrd=False)
+    b = launch.run(
+        duration_s=4.0, seed=7, out=tmp_path / "b", plots=False, rrd=False, tlog=False, trajectory=False, pack=3
+    )
     assert a.returncode == b.returncode == 0, (a.error, b.error)
     assert (tmp_path / "a" / "flight.tlog").stat().st_size > 0 and not list((tmp_path / "b").glob("*.tlog"))
     assert not (tmp_path / "b" / "trajectory.csv").exists()
@@ -143,7 +145,7 @@ def test_a_flight_without_its_tlog_and_trajectory_is_the_same_flight(tmp_path):
         full = trajectory.derive(raw, sc.formation_model, X8_ROTORS)
         assert trajectory.derive_metric_columns(raw, sc.formation_model) == tuple(full[k] for k in picks)
     for key, value in a.metrics.items():
-        if key not in ("wall_s", "realtime_factor", "startup_s", "pack", "links"):
+        if key not in ("wall_s", "realtime_factor", "startup_s", "pack", "links", "recording"):
             assert b.metrics[key] == value, key
     assert [(x["link"], x["sent"], x["lost"]) for x in a.metrics["links"]] == [
         (x["link"], x["sent"], x["lost"]) for x in b.metrics["links"]
@@ -217,7 +219,7 @@ def test_rounding_a_whole_column_gives_round_s_own_bits():
 
 
 def test_paper_law_shows_the_ramp_lag_in_sil(tmp_path):
-    res = launch.run(law="paper", out=tmp_path / "run", plots=False)
+    res = launch.run(law="paper", out=tmp_path / "run", plots=False, rrd=False)
     g = res.metrics["gains"]
     predicted = g["k4"] * 0.5 / g["k3"]
     traj = trajectory.read(res.out / "trajectory.csv")
@@ -243,6 +245,7 @@ def test_lanes_change_the_order_of_work_not_the_flight(tmp_path):
         link_duplicate=0.05,
         link_reorder=0.1,
         plots=False,
+        rrd=False,
     )
     a = launch.run(out=tmp_path / "lanes", **kw)
     b = launch.run(out=tmp_path / "kernel", use_lanes=False, **kw)
@@ -269,7 +272,7 @@ def test_lanes_change_the_order_of_work_not_the_flight(tmp_path):
 
 @pytest.mark.parametrize("n", [1, 10])
 def test_fleet_sizes_fly_and_converge(n, tmp_path):
-    res = launch.run(vehicles=n, duration_s=14.0, out=tmp_path / "run", plots=False)
+    res = launch.run(vehicles=n, duration_s=14.0, out=tmp_path / "run", plots=False, rrd=False)
     assert res.returncode == 0, res.error
     assert res.metrics["steady_error_m"] / n < 0.01  # per vehicle, drag included
     assert res.metrics["settle_time_s"] is not None
@@ -279,7 +282,7 @@ def test_fleet_sizes_fly_and_converge(n, tmp_path):
 
 def _launcher(tmp_path, *args):
     return subprocess.Popen(
-        [sys.executable, "-m", "bridge.launch", "--out", str(tmp_path / "run"), "--no-plots", *args],
+        [sys.executable, "-m", "bridge.launch", "--out", str(tmp_path / "run"), "--no-plots", "--no-rrd", *args],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -362,5 +365,7 @@ def test_unknown_scenario_key_is_rejected(tmp_path):
 def test_check_fails_the_command_when_an_expectation_fails(tmp_path):
     strict = tmp_path / "strict.toml"
     strict.write_text('name = "strict"\nduration_s = 3.0\n[expect]\nsteady_error_max_m = 1e-9\n')
-    assert launch.main(["--scenario", str(strict), "--out", str(tmp_path / "a"), "--no-plots"]) == 0
-    assert launch.main(["--scenario", str(strict), "--out", str(tmp_path / "b"), "--no-plots", "--check"]) == 1
+    assert launch.main(["--scenario", str(strict), "--out", str(tmp_path / "a"), "--no-plots", "--no-rrd"]) == 0
+    assert (
+        launch.main(["--scenario", str(strict), "--out", str(tmp_path / "b"), "--no-plots", "--no-rrd", "--check"]) == 1
+    )

@@ -209,6 +209,7 @@ def test_a_pymavlink_ground_station_requests_messages_and_rates_over_udp(tmp_pat
             "--duration",
             "8",
             "--no-plots",
+            "--no-rrd",
             "--gcs",
             f"udpout:127.0.0.1:{port}",
             "--out",

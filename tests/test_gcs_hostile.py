@@ -22,7 +22,7 @@ pytestmark = pytest.mark.flight
 
 def _launcher(out, *args):
     return subprocess.Popen(
-        [sys.executable, "-m", "bridge.launch", "--out", str(out), "--no-plots", "--seed", "5", *args],
+        [sys.executable, "-m", "bridge.launch", "--out", str(out), "--no-plots", "--no-rrd", "--seed", "5", *args],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
         start_new_session=True,
@@ -69,7 +69,7 @@ def _flood(g, rng):
 def test_a_flood_of_10000_commands_leaves_a_lockstep_flight_as_it_was(tmp_path):
     # 90 s of lockstep flight (several seconds of wall time) to throw the flood into, so that
     # a stall of this test process cannot leave the flight over before the first command
-    clean = launch.run(duration_s=90.0, seed=5, out=tmp_path / "clean", plots=False)
+    clean = launch.run(duration_s=90.0, seed=5, out=tmp_path / "clean", plots=False, rrd=False)
     sock, port = _api_socket()
     p = _launcher(tmp_path / "flood", "--duration", "90", "--api-port-base", str(port))
     g, rng = M.MAVLink(None, srcSystem=255, srcComponent=190), random.Random(1)

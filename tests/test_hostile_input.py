@@ -31,7 +31,7 @@ pytestmark = pytest.mark.flight
 
 def _launcher(out: Path, *args) -> subprocess.Popen:
     return subprocess.Popen(
-        [sys.executable, "-m", "bridge.launch", "--out", str(out), "--no-plots", "--seed", "5", *args],
+        [sys.executable, "-m", "bridge.launch", "--out", str(out), "--no-plots", "--no-rrd", "--seed", "5", *args],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -108,7 +108,7 @@ def _storm(launcher: subprocess.Popen, budget: int = 6000, seconds: float = 20.0
 
 
 def test_a_storm_of_random_datagrams_changes_nothing(tmp_path):
-    clean = launch.run(duration_s=40.0, seed=5, out=tmp_path / "clean", plots=False)
+    clean = launch.run(duration_s=40.0, seed=5, out=tmp_path / "clean", plots=False, rrd=False)
     p = _launcher(tmp_path / "storm", "--duration", "40")
     _wait_rows(tmp_path / "storm" / "vehicle3.rows", 20, p)
     sent = _storm(p)
@@ -128,7 +128,7 @@ def _leader_packets(tlog: Path) -> list[bytes]:
 def test_signed_links_reject_unsigned_forged_and_replayed_messages(tmp_path):
     key = tmp_path / "key"
     key.write_bytes(os.urandom(32))
-    clean = launch.run(duration_s=30.0, seed=5, sign_key=key, out=tmp_path / "clean", plots=False)
+    clean = launch.run(duration_s=30.0, seed=5, sign_key=key, out=tmp_path / "clean", plots=False, rrd=False)
     p = _launcher(tmp_path / "attacked", "--duration", "30", "--sign-key", str(key))
     _wait_rows(tmp_path / "attacked" / "vehicle3.rows", 200, p)
     spoof = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)  # pretends to be the leader, no key

@@ -33,7 +33,7 @@ def _env(*paths):
 
 def _launch(tmp_path, *args, env=None, timeout=120):
     return subprocess.run(
-        [sys.executable, "-m", "bridge.launch", "--out", str(tmp_path / "run"), "--no-plots", *args],
+        [sys.executable, "-m", "bridge.launch", "--out", str(tmp_path / "run"), "--no-plots", "--no-rrd", *args],
         capture_output=True,
         text=True,
         timeout=timeout,
@@ -48,7 +48,7 @@ def _launch(tmp_path, *args, env=None, timeout=120):
 @pytest.mark.flight
 @pytest.mark.parametrize("law", ["tracking", "paper", "integral"])
 def test_the_paper_triangle_keeps_every_value(law, tmp_path):
-    res = launch.run(law=law, out=tmp_path / "run", plots=False)
+    res = launch.run(law=law, out=tmp_path / "run", plots=False, rrd=False)
     assert res.returncode == 0, res.error
     before = gzip.decompress((DATA / f"paper_triangle_{law}.csv.gz").read_bytes()).decode()
     assert_keeps_every_column(before, (tmp_path / "run" / "trajectory.csv").read_text())
@@ -257,7 +257,7 @@ def test_a_failing_law_stops_the_flight_cleanly_naming_law_and_vehicle(cls, vehi
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.setenv("PYTHONPATH", str(tmp_path))
     spec = f"failing_laws:{cls}"
-    res = launch.run(law=spec, duration_s=5.0, out=tmp_path / "run", plots=False)
+    res = launch.run(law=spec, duration_s=5.0, out=tmp_path / "run", plots=False, rrd=False)
     assert res.returncode == 1
     assert f"controller {vehicle}" in res.error and f"law {spec!r} on vehicle {vehicle} " in res.error
     assert what in res.error and res.error.endswith("at t = 1.000 s")
@@ -293,7 +293,7 @@ def test_a_law_that_hangs_is_named_and_not_the_vehicles_that_waited_for_it(pack,
     (tmp_path / "hang.py").write_text(HANGING)
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.setenv("PYTHONPATH", str(tmp_path))
-    res = launch.run(law="hang:Hang", out=tmp_path / "run", plots=False, pack=pack)
+    res = launch.run(law="hang:Hang", out=tmp_path / "run", plots=False, rrd=False, pack=pack)
     assert res.returncode == 1
     assert res.error.startswith("vehicle 2's law 'hang:Hang' has not returned for ")
     assert "at t = 2.000 s" in res.error

@@ -75,6 +75,7 @@ def test_mavproxy_switches_modes_loads_waypoints_and_sets_a_parameter(spawn, tmp
         "--duration",
         "120",
         "--no-plots",
+        "--no-rrd",
         "--api-port-base",
         "0",
         "--gcs",

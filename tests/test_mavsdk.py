@@ -42,6 +42,7 @@ def test_mavsdk_reads_steers_holds_and_flies_a_mission(tmp_path):
             "--scenario",
             str(scenario),
             "--no-plots",
+            "--no-rrd",
             "--gcs",
             "none",
             "--api-port-base",

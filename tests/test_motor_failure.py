@@ -107,7 +107,19 @@ def test_scenario_and_option_errors_name_what_was_wrong():
 def _launch(tmp_path, *args):
     out = tmp_path / "run"
     res = subprocess.run(
-        [sys.executable, "-m", "bridge.launch", "--duration", "14", "--no-plots", "--check", "--out", str(out), *args],
+        [
+            sys.executable,
+            "-m",
+            "bridge.launch",
+            "--duration",
+            "14",
+            "--no-plots",
+            "--no-rrd",
+            "--check",
+            "--out",
+            str(out),
+            *args,
+        ],
         capture_output=True,
         text=True,
         timeout=240,
@@ -139,7 +151,7 @@ def test_the_octocopter_flies_on_seven_rotors_in_the_sil(tmp_path):
     assert any("V2 motor 3 failed at" in t and "flying on 7 rotors" in t for t in _texts(out / "vehicle2.tlog"))
     sim = json.loads((out / "sim2.json").read_text())
     assert sim["motor_failures"] == [{"t_s": 8.0, "event": "motor_failure", "rotor": 3}]
-    again = launch.run(duration_s=14.0, out=tmp_path / "again", plots=False, motor_failures=["2:3@8"])
+    again = launch.run(duration_s=14.0, out=tmp_path / "again", plots=False, rrd=False, motor_failures=["2:3@8"])
     assert (tmp_path / "again" / "trajectory.csv").read_bytes() == (out / "trajectory.csv").read_bytes()
     assert again.metrics["motor_failures"] == m["motor_failures"]
 
@@ -159,6 +171,6 @@ def test_the_quad_cannot_and_is_reported_as_a_crash(tmp_path):
 
 @pytest.mark.flight
 def test_no_rotor_is_judged_failed_in_severe_turbulence_in_the_sil(tmp_path):
-    ok = launch.run(duration_s=8.0, wind_speed=4.0, turbulence="severe", out=tmp_path / "fine", plots=False)
+    ok = launch.run(duration_s=8.0, wind_speed=4.0, turbulence="severe", out=tmp_path / "fine", plots=False, rrd=False)
     assert ok.metrics["motor_failures"] == [] and ok.metrics["crashes"] == []
     assert not any(name == "motor failures" for name, _, _ in ok.checks)

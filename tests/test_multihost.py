@@ -58,7 +58,7 @@ def test_formation_across_three_hosts(hosts, tmp_path):
     fleet.write_text(
         "".join(f'[[host]]\naddress = "{h.address}"\ncommand = {list(h.command)!r}\n'.replace("'", '"') for h in hosts)
     )
-    res = launch.run(fleet_file=fleet, out=tmp_path / "run", plots=False)
+    res = launch.run(fleet_file=fleet, out=tmp_path / "run", plots=False, rrd=False)
     assert res.returncode == 0, res.error
     m = res.metrics
     assert m["steady_error_m"] < 0.02 and m["settle_time_s"] < 5.0 and m["link_loss_total"] == 0

@@ -33,6 +33,7 @@ def test_offboard_setpoints_fly_a_follower_out_and_it_holds_when_they_stop(tmp_p
             "--duration",
             "120",
             "--no-plots",
+            "--no-rrd",
             "--gcs",
             "none",
             "--api-port-base",

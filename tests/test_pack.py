@@ -54,6 +54,7 @@ def test_the_command_line_packs_a_large_realtime_fleet_and_says_so(tmp_path):
             "--api-port-base",
             "0",
             "--no-plots",
+            "--no-rrd",
             "--out",
             str(tmp_path / "run"),
         ],
@@ -117,11 +118,11 @@ def test_the_summary_of_a_large_fleet_lists_the_leader_and_the_followers_furthes
 
 def test_bad_packs_are_refused_before_anything_starts(tmp_path):
     with pytest.raises(scenario_mod.ScenarioError, match="--pack must be"):
-        launch.run(pack=-1, out=tmp_path / "a", plots=False)
+        launch.run(pack=-1, out=tmp_path / "a", plots=False, rrd=False)
     mesh = tmp_path / "mesh.toml"
     mesh.write_text('name = "mesh"\nvehicles = 3\nduration_s = 1.0\n[topology]\nkind = "mesh"\n')
     with pytest.raises(scenario_mod.ScenarioError, match="a mesh hears both ways"):
-        launch.run(scenario=mesh, pack=2, out=tmp_path / "b", plots=False)
+        launch.run(scenario=mesh, pack=2, out=tmp_path / "b", plots=False, rrd=False)
     r = subprocess.run(
         [sys.executable, "-m", "bridge.launch", "--pack", "-3", "--out", str(tmp_path / "c")],
         capture_output=True,
@@ -138,7 +139,7 @@ def test_bad_packs_are_refused_before_anything_starts(tmp_path):
 def test_a_lockstep_pack_flies_the_same_flight_to_the_last_bit(tmp_path, scenario, vehicles, pack):
     # 2 s is three batches: the leader's pack waits on the others' batch reports, and in the
     # chain vehicle 5 (second pack) hears vehicle 4 (first pack)
-    kw = dict(scenario=scenario, vehicles=vehicles, duration_s=2.0, plots=False)
+    kw = dict(scenario=scenario, vehicles=vehicles, duration_s=2.0, plots=False, rrd=False)
     alone = launch.run(out=tmp_path / "alone", **kw)
     packed = launch.run(out=tmp_path / "packed", pack=pack, **kw)
     assert alone.returncode == 0 and packed.returncode == 0, (alone.error, packed.error)
@@ -162,8 +163,8 @@ def test_a_lockstep_pack_meets_link_faults_as_the_process_pairs_do(tmp_path):
         'name = "faulty"\nduration_s = 2.0\n[links.sim]\nloss = 0.05\nduplicate = 0.05\n'
         "[links.leader]\nloss = 0.1\ndelay_ms = 30.0\nduplicate = 0.05\n"
     )
-    alone = launch.run(scenario=faulty, out=tmp_path / "alone", plots=False)
-    packed = launch.run(scenario=faulty, out=tmp_path / "packed", pack=2, plots=False)
+    alone = launch.run(scenario=faulty, out=tmp_path / "alone", plots=False, rrd=False)
+    packed = launch.run(scenario=faulty, out=tmp_path / "packed", pack=2, plots=False, rrd=False)
     assert alone.returncode == 0 and packed.returncode == 0, (alone.error, packed.error)
     assert (tmp_path / "packed" / "trajectory.csv").read_bytes() == (tmp_path / "alone" / "trajectory.csv").read_bytes()
     for i in (1, 2, 3):
@@ -201,6 +202,7 @@ def test_on_overrun_stop_ends_a_packed_flight_and_names_the_vehicle(tmp_path):
         api_port_base=0,
         out=tmp_path / "run",
         plots=False,
+        rrd=False,
         tick_load_ms=20.0,
         on_overrun="stop",
     )
@@ -228,6 +230,7 @@ def test_pymavlink_steers_a_packed_vehicle_on_its_own_port(tmp_path):
             "--duration",
             "120",
             "--no-plots",
+            "--no-rrd",
             "--gcs",
             "none",
             "--api-port-base",

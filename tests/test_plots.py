@@ -57,7 +57,7 @@ def test_a_finished_run_folder_is_redrawn_from_the_command_line(tmp_path):
 
     from sil import launch
 
-    res = launch.run(duration_s=2.0, out=tmp_path / "run", plots=False, tlog=False)
+    res = launch.run(duration_s=2.0, out=tmp_path / "run", plots=False, rrd=False, tlog=False)
     assert res.returncode == 0 and not list((tmp_path / "run").glob("*.png"))
     done = subprocess.run(
         [sys.executable, "-m", "analysis.plots", str(tmp_path / "run")], capture_output=True, text=True, timeout=300

@@ -42,7 +42,18 @@ def _fly_guide(tmp_path, title: str):
     assert f"--scenario {toml_name}" in command
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(lab), os.environ.get("PYTHONPATH", "")]))
     res = subprocess.run(
-        [sys.executable, "-m", "bridge.launch", "--scenario", toml_name, "--out", "run", "--no-plots", "--check"],
+        [
+            sys.executable,
+            "-m",
+            "bridge.launch",
+            "--scenario",
+            toml_name,
+            "--out",
+            "run",
+            "--no-plots",
+            "--no-rrd",
+            "--check",
+        ],
         capture_output=True,
         text=True,
         timeout=240,

@@ -54,12 +54,14 @@ def test_the_summary_says_when_the_host_fell_behind():
 
 @pytest.mark.flight
 def test_a_realtime_flight_reports_its_timing_health(tmp_path):
-    res = launch.run(realtime=True, duration_s=2.0, gcs="none", api_port_base=0, out=tmp_path / "run", plots=False)
+    res = launch.run(
+        realtime=True, duration_s=2.0, gcs="none", api_port_base=0, out=tmp_path / "run", plots=False, rrd=False
+    )
     assert res.returncode == 0, res.error
     rt = res.metrics["realtime"]
     assert set(rt) >= {"missed_pct", "p99_lateness_ms", "max_lateness_ms", "ok"} and rt["ticks"] >= 3 * 180
     assert any(name == "realtime" for name, _, _ in res.checks)  # --check holds a realtime flight to it
-    assert "realtime" not in launch.run(duration_s=1.0, out=tmp_path / "lockstep", plots=False).metrics
+    assert "realtime" not in launch.run(duration_s=1.0, out=tmp_path / "lockstep", plots=False, rrd=False).metrics
 
 
 def test_the_watch_tells_a_passing_stall_from_a_sustained_overrun():
@@ -95,6 +97,7 @@ def test_on_overrun_stop_ends_a_flight_that_cannot_keep_up_cleanly(tmp_path):
         api_port_base=0,
         out=tmp_path / "run",
         plots=False,
+        rrd=False,
         tick_load_ms=20.0,
         on_overrun="stop",
     )
@@ -124,6 +127,7 @@ def test_the_launcher_warns_while_it_flies_and_flies_on_by_default(tmp_path):
             "--api-port-base",
             "0",
             "--no-plots",
+            "--no-rrd",
             "--tick-load-ms",
             "20",
             "--out",
@@ -143,7 +147,7 @@ def test_the_launcher_warns_while_it_flies_and_flies_on_by_default(tmp_path):
 def test_realtime_options_on_a_lockstep_flight_are_named_before_anything_starts(tmp_path):
     for kw in ({"tick_load_ms": 20.0}, {"on_overrun": "stop"}):
         with pytest.raises(scenario_mod.ScenarioError, match="for realtime flights"):
-            launch.run(out=tmp_path / "run", plots=False, **kw)
+            launch.run(out=tmp_path / "run", plots=False, rrd=False, **kw)
     with pytest.raises(scenario_mod.ScenarioError, match="--on-overrun must be warn or stop"):
-        launch.run(realtime=True, out=tmp_path / "run", plots=False, on_overrun="panic")
+        launch.run(realtime=True, out=tmp_path / "run", plots=False, rrd=False, on_overrun="panic")
     assert not (tmp_path / "run").exists()

@@ -187,7 +187,18 @@ def _launch(tmp_path, name, scenario: str, *args):
     path.write_text(scenario)
     out = tmp_path / name
     res = subprocess.run(
-        [sys.executable, "-m", "bridge.launch", "--scenario", str(path), "--out", str(out), "--no-plots", *args],
+        [
+            sys.executable,
+            "-m",
+            "bridge.launch",
+            "--scenario",
+            str(path),
+            "--out",
+            str(out),
+            "--no-plots",
+            "--no-rrd",
+            *args,
+        ],
         capture_output=True,
         text=True,
         timeout=600,

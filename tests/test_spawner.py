@@ -80,10 +80,12 @@ def test_signals_and_passed_descriptors(spawner, tmp_path):
 
 
 def test_a_warm_flight_is_the_cold_flight_to_the_byte(tmp_path):
-    cold = launch.run(duration_s=6.0, seed=2, link_loss=0.05, out=tmp_path / "cold", plots=False)
+    cold = launch.run(duration_s=6.0, seed=2, link_loss=0.05, out=tmp_path / "cold", plots=False, rrd=False)
     s = Spawner()
     try:
-        warm = launch.run(duration_s=6.0, seed=2, link_loss=0.05, out=tmp_path / "warm", plots=False, spawner=s)
+        warm = launch.run(
+            duration_s=6.0, seed=2, link_loss=0.05, out=tmp_path / "warm", plots=False, rrd=False, spawner=s
+        )
         cpu = s.cpu_s()
     finally:
         s.close()

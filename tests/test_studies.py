@@ -51,7 +51,9 @@ def test_integral_law_holds_formation_in_4_m_s_wind_5_times_better(wind):
 
 def test_turbulence_is_seeded(tmp_path):
     a, b, c = (
-        launch.run(duration_s=3.0, wind_speed=4.0, turbulence="light", seed=seed, out=tmp_path / x, plots=False)
+        launch.run(
+            duration_s=3.0, wind_speed=4.0, turbulence="light", seed=seed, out=tmp_path / x, plots=False, rrd=False
+        )
         for seed, x in ((3, "a"), (3, "b"), (4, "c"))
     )
     assert a.returncode == b.returncode == c.returncode == 0
@@ -61,7 +63,7 @@ def test_turbulence_is_seeded(tmp_path):
 
 
 def test_animation_of_a_run_folder(tmp_path):
-    res = launch.run(duration_s=2.0, out=tmp_path / "run", plots=False)
+    res = launch.run(duration_s=2.0, out=tmp_path / "run", plots=False, rrd=False)
     path = animate.render(res.out, fps=5.0, fmt="gif")
     assert path.name == "formation.gif" and path.stat().st_size > 10_000
     from PIL import Image

@@ -146,7 +146,7 @@ def test_a_sweep_flies_real_flights_resumes_and_refuses_a_changed_file(tmp_path)
     assert not list(out.glob("plots/*_vs_duration_s.png"))  # held at one value: not an axis
     # a row is a standalone launch of the same scenario and seed: the same metrics
     row = next(r for r in rows if r["law"] == "paper" and r["seed"] == "4")
-    alone = launch.run(law="paper", duration_s=4.0, seed=4, out=tmp_path / "alone", plots=False).metrics
+    alone = launch.run(law="paper", duration_s=4.0, seed=4, out=tmp_path / "alone", plots=False, rrd=False).metrics
     for k, v in alone.items():
         if k in row and k not in sweep.TIMING and k not in ("wall_s", "error") and v is not None:
             assert str(v) == row[k], k

@@ -102,6 +102,7 @@ def test_a_wheel_in_a_fresh_venv_flies_from_another_folder(tmp_path):
         "--vehicle",
         "iris",
         "--no-plots",
+        "--no-rrd",
         "--out",
         "diamond",
     )
