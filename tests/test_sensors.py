@@ -160,7 +160,7 @@ def test_the_estimator_registry_takes_module_class():
 
 @pytest.mark.parametrize("profile, rms_below", [("mocap", 0.002), ("rtk", 0.04)])
 def test_the_ekf_tracks_the_truth(profile, rms_below):
-    m = reference.fly(core.from_dict({"sensors": {"profile": profile}, "duration_s": 10.0}))
+    m = reference.fly(core.from_dict({"sensors": {"profile": profile}, "duration_s": 5.0}))
     assert m["estimator"] == "ekf"
     assert m["estimation_error_rms_m"] < rms_below
 
@@ -208,7 +208,7 @@ def _launch(tmp_path, name, scenario: str, *args):
     return out, json.loads((out / "metrics.json").read_text())
 
 
-RTK_SHORT = 'duration_s = 8.0\n[sensors]\nprofile = "rtk"\n'
+RTK_SHORT = 'duration_s = 3.0\n[sensors]\nprofile = "rtk"\n'
 
 
 @pytest.mark.flight
@@ -234,21 +234,21 @@ def test_a_follower_rides_out_a_gnss_outage(tmp_path):
     out, m = _launch(
         tmp_path,
         "outage",
-        'duration_s = 18.0\n[sensors]\nprofile = "rtk"\n[[events]]\nat_s = 6.0\ngnss_outage_s = 5.0\nvehicle = 2\n',
+        'duration_s = 12.5\n[sensors]\nprofile = "rtk"\n[[events]]\nat_s = 2.0\ngnss_outage_s = 5.0\nvehicle = 2\n',
     )
     assert m["crashes"] == []
     assert [e for e in m["events"] if e["event"] == "gnss_outage"] == [
-        {"t_s": 6.0, "event": "gnss_outage", "duration_s": 5.0, "vehicle": 2}
+        {"t_s": 2.0, "event": "gnss_outage", "duration_s": 5.0, "vehicle": 2}
     ]
     traj = trajectory.read(out / "trajectory.csv")
     v2 = traj["vehicle"] == 2
     t = traj["t_s"][v2]
     err = np.sqrt(sum((traj[f"{a}e_{b}"][v2] - traj[f"{a}_{b}"][v2]) ** 2 for a, b in
                       (("x", "east_m"), ("y", "north_m"), ("z", "up_m"))))  # fmt: skip
-    before = np.max(err[(t > 4.0) & (t < 6.0)])
-    during = np.max(err[(t > 6.0) & (t < 11.0)])
+    before = np.max(err[(t > 0.5) & (t < 2.0)])
+    during = np.max(err[(t > 2.0) & (t < 7.0)])
     assert during > before  # dead reckoning on the IMU: the estimate drifts
-    assert np.max(err[(t >= 16.0)]) < 0.1  # back within 0.1 m 5 s after the outage
+    assert np.max(err[(t >= 12.0)]) < 0.1  # back within 0.1 m 5 s after the outage
 
 
 @pytest.mark.flight
