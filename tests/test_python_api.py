@@ -47,7 +47,7 @@ def test_the_front_door_flies_as_the_command_line_does_but_quiet_and_without_fig
     from sil import launch
 
     cli = launch.options_from(launch.parser().parse_args([]))
-    assert fs.DEFAULTS == replace(cli, plots=False, rrd=False, quiet=True)
+    assert fs.DEFAULTS == replace(cli, plots=False, quiet=True)
     assert fs.OPTIONS["warm_start"].endswith("(default True)") and fs.OPTIONS["plots"].endswith("(default False)")
 
 
