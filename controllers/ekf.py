@@ -297,12 +297,12 @@ class Ekf:
 
     # --- measurements -----------------------------------------------------------------------
     def _past(self, t_valid: float, at: int) -> float:
-        """Component `at` (0-5: position, velocity) of the estimate at t_valid, this period's
-        corrections so far included."""
+        """Component `at` (0-5: position, velocity) of the nominal estimate at t_valid
+        (before this period's corrections, which _scalar takes into account)."""
         back = min(int(round((self._t - t_valid) * self.rate)), self._k, self._keep - 1)
         if back <= 0:
-            return self.x[at] + float(self._dx[at])
-        return float(self._ring[(self._k - back) % self._keep, at] + self._dx[at])
+            return self.x[at]
+        return float(self._ring[(self._k - back) % self._keep, at])
 
     def _scalar(self, y: float, i: int, j: int, var: float) -> float:
         """Fuse a measurement of x[i] (+ x[j] when j >= 0) with innovation y and noise
@@ -311,13 +311,7 @@ class Ekf:
         PHt = P[:, i] + P[:, j] if j >= 0 else P[:, i].copy()
         S = float(PHt[i] + (PHt[j] if j >= 0 else 0.0)) + var
         y -= float(self._dx[i] + (self._dx[j] if j >= 0 else 0.0))  # the corrections this period already made
-        ratio = y * y / (S * self.p["gate_sigma"] ** 2)
-        if ratio <= 1.0:
-            K = PHt / S
-            P -= K[:, None] * PHt[None, :]
-            self._dx += K * y
-            self._fused = True
-        return ratio
+        return self._take(y, PHt, S)
 
     def _row(self, y: float, h: np.ndarray, lo: int, var: float) -> float:
         """Fuse a measurement whose Jacobian is h on the states lo..lo+len(h) (the same gate)."""
@@ -325,10 +319,14 @@ class Ekf:
         PHt = P[:, lo : lo + len(h)] @ h
         S = float(h @ PHt[lo : lo + len(h)]) + var
         y -= float(h @ self._dx[lo : lo + len(h)])
+        return self._take(y, PHt, S)
+
+    def _take(self, y: float, PHt: np.ndarray, S: float) -> float:
+        """The gate, and the update when it passes (P H^T and S of one scalar measurement)."""
         ratio = y * y / (S * self.p["gate_sigma"] ** 2)
         if ratio <= 1.0:
             K = PHt / S
-            P -= K[:, None] * PHt[None, :]
+            self.P -= K[:, None] * PHt[None, :]
             self._dx += K * y
             self._fused = True
         return ratio
@@ -338,7 +336,7 @@ class Ekf:
         assert g is not None
         i, x = self.i_n, self.x
         sig = max(g.noise_m, 1e-4) * self.p["gnss_noise_scale"]
-        ys = [fix.r[j] - (self._past(fix.t_valid, j) - float(self._dx[j]) + x[i + j]) for j in range(3)]
+        ys = [fix.r[j] - (self._past(fix.t_valid, j) + x[i + j]) for j in range(3)]
         ratios = [self._scalar(ys[j], j, i + j, sig * sig) for j in range(3)]
         if max(ratios) > 1.0:
             self._glitch = True
@@ -355,7 +353,7 @@ class Ekf:
         self._ratios["pos_h"] = max(ratios[0], ratios[1])
         self._ratios["pos_v"] = ratios[2]
         sv = g.velocity_sigma_m_s * self.p["gnss_noise_scale"]
-        vr = [self._scalar(fix.v[j] - (self._past(fix.t_valid, 3 + j) - float(self._dx[3 + j])), 3 + j, -1, sv * sv)
+        vr = [self._scalar(fix.v[j] - self._past(fix.t_valid, 3 + j), 3 + j, -1, sv * sv)
               for j in range(3)]  # fmt: skip
         self._ratios["vel"] = max(vr)
 
@@ -363,7 +361,7 @@ class Ekf:
         s = self.spec.mocap
         assert s is not None
         sig = s.position_sigma_m * self.p["mocap_noise_scale"]
-        r = [self._scalar(mc.r[j] - (self._past(mc.t_valid, j) - float(self._dx[j])), j, -1, sig * sig)
+        r = [self._scalar(mc.r[j] - self._past(mc.t_valid, j), j, -1, sig * sig)
              for j in range(3)]  # fmt: skip
         self._ratios["pos_h"], self._ratios["pos_v"] = max(r[0], r[1]), r[2]
         # attitude: the small rotation from the estimate to the measurement, in body axes
