@@ -230,9 +230,7 @@ def encode_estimator_status(mav: mavlink2.MAVLink, t: float, health) -> bytes:
 def encode_gps_raw(mav: mavlink2.MAVLink, t: float, geodetic: Vec3, v_enu: Vec3) -> bytes:
     """GPS_RAW_INT of the true state (a 3D fix): degE7, mm, cm/s ground speed, cdeg course."""
     lat, lon, h = geodetic
-    speed = math.hypot(v_enu[0], v_enu[1])
-    course = frames.heading_ned_from_yaw_enu(math.atan2(v_enu[1], v_enu[0]))  # rad, clockwise from north
-    cog = int(round(math.degrees(course) * 100)) % 36000 if speed > 0.01 else 65535
+    speed, cog = _course(v_enu)
     return pack(
         mav,
         mav.gps_raw_int_encode(

@@ -464,6 +464,7 @@ class SensorSuite:
             self._field = earth_field_enu(spec.mag)
         self._faults = sorted(faults, key=lambda f: f.at_s)
         self._outage_until = -math.inf
+        self._started = False  # the first GNSS fix and mocap frame are never dropped: the filter starts from them
         self.events: list[dict[str, Any]] = []  # the faults as they took effect, for metrics.json
 
     def _apply_faults(self, t: float) -> None:
@@ -531,11 +532,12 @@ class SensorSuite:
             mag = Mag((b[0] + m[0], b[1] + m[1], b[2] + m[2]))
         if spec.mocap is not None and self._mocap_due.due(k):
             mocap = self._mocap(hist[-1 - self._mocap_lag], spec.mocap)
+        self._started = True
         return Readings(t, imu, gnss, baro, mag, mocap)
 
     def _gnss(self, t: float, then: Truth, g: GnssSpec) -> Gnss:
         d = self.rng.standard_normal(7)  # white position 3, velocity 3, dropout 1
-        if t < self._outage_until or (g.dropout and d[6] < _normal_quantile(g.dropout)):
+        if t < self._outage_until or (g.dropout and self._started and d[6] < _normal_quantile(g.dropout)):
             nan = (math.nan, math.nan, math.nan)
             return Gnss(then.t, nan, nan, 1, 99.99, 99.99, 0, 99.99, 99.99, 99.99)
         e = self.gnss_error
@@ -552,7 +554,7 @@ class SensorSuite:
 
     def _mocap(self, then: Truth, m: MocapSpec) -> Mocap | None:
         d = self.rng.standard_normal(7)
-        if m.dropout and d[6] < _normal_quantile(m.dropout):
+        if m.dropout and self._started and d[6] < _normal_quantile(m.dropout):
             return None
         r = (
             then.r[0] + m.position_sigma_m * d[0],

@@ -1,5 +1,6 @@
 """Sensor models, the EKF, and formations flown on estimates."""
 
+import dataclasses
 import json
 import math
 import subprocess
@@ -312,3 +313,16 @@ def test_a_sweep_sweeps_the_sensors_fields():
     assert got == [("gnss", 0.5), ("gnss", 1.0), ("rtk", 0.5), ("rtk", 1.0)]
     flown = core.from_dict(sw.scenario_dict(sw.check()[0]))
     assert flown.estimator == "ekf" and flown.sensors_for(3).gnss.horizontal_sigma_m in (0.5, 1.0)
+
+
+def test_the_first_fix_and_frame_are_never_dropped():
+    """The filter starts from the first position: a dropout never takes it (even at p ~ 1)."""
+    for kind, spec in (("gnss", sensors.GnssSpec(dropout=0.999)), ("mocap", sensors.MocapSpec(dropout=0.999))):
+        profile = PROFILES["gnss" if kind == "gnss" else "mocap"]
+        suite = SensorSuite(dataclasses.replace(profile, **{kind: spec}), 0, 1, 90.0)
+        rd = _fly(suite, 90)
+        first = getattr(rd[0], kind)
+        assert first is not None and (kind == "mocap" or first.fix_type == 3)
+        later = [getattr(r, kind) for r in rd[1:]]
+        lost = [x for x in later if x is None or (kind == "gnss" and x.fix_type == 1)]
+        assert len(lost) > 0.9 * len([x for x in later if x is not None or kind == "mocap"])
