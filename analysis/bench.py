@@ -11,6 +11,9 @@ Each figure is the median of --runs runs (at least 5 for the published table):
   flown in alternation with the truth flights: rtf_3_gnss and its ratio to rtf_3
   (gnss_over_truth); and, alone, the sensor models' and the EKF's cost per vehicle-period
   (alone_us: sensor_models_gnss, estimator_ekf_gnss);
+- the same flight without flight.rrd (`--no-rrd`), in the same alternation: rtf_3_without_rrd,
+  rrd_rtf_ratio (with / without) and the whole run() call's wall time both ways (call_s_3,
+  call_s_3_without_rrd: writing the recording is there, after the flight loop);
 - the floor: the same FDMs and controllers stepped in one process with no sockets, at the
   same rates (floor_rtf_3), and the ratio of SIL time to floor time;
 - lockstep scaling for N vehicles (rtf_by_n), with the nodes' CPU per vehicle-period (cpu_us_by_n),
@@ -44,6 +47,7 @@ import argparse
 import gc
 import json
 import math
+import os
 import platform
 import socket
 import statistics
@@ -65,15 +69,28 @@ def _median(xs):
     return statistics.median(xs) if xs else None
 
 
-def sil_once(n: int, duration_s: float = 20.0, use_lanes: bool = True, sensors: str | None = None) -> dict:
+def sil_once(
+    n: int, duration_s: float = 20.0, use_lanes: bool = True, sensors: str | None = None, rrd: bool = True
+) -> dict:
+    """One lockstep flight through launch.run: its flight loop's wall time and real-time
+    factor, the whole call's wall time (`call_s`: start-up, the flight, the run folder's files,
+    flight.rrd unless rrd is False) and the nodes' timers."""
     with tempfile.TemporaryDirectory(prefix="silbench-") as tmp:
+        t0 = time.perf_counter()
         res = launch.run(
-            vehicles=n, duration_s=duration_s, out=Path(tmp) / "run", plots=False, use_lanes=use_lanes, sensors=sensors
+            vehicles=n,
+            duration_s=duration_s,
+            out=Path(tmp) / "run",
+            plots=False,
+            use_lanes=use_lanes,
+            sensors=sensors,
+            rrd=rrd,
         )
+        call = time.perf_counter() - t0
         if res.returncode:
             raise RuntimeError(f"benchmark flight failed: {res.error}")
         loop = res.metrics["wall_s"]
-        out = {"loop_s": loop, "rtf": duration_s / loop, "nodes": _node_timing(Path(tmp) / "run")}
+        out = {"loop_s": loop, "rtf": duration_s / loop, "call_s": call, "nodes": _node_timing(Path(tmp) / "run")}
     return out
 
 
@@ -441,6 +458,105 @@ def machine_line(m: dict) -> str:
     return ", ".join(parts)
 
 
+ROOT = Path(__file__).resolve().parents[1]
+# floor_once of whatever code is first on sys.path (older trees have it in bridge.bench)
+_FLOOR_OF_TREE = (
+    "import sys\n"
+    "try:\n    from analysis.bench import floor_once\n"
+    "except ImportError:\n    from bridge.bench import floor_once\n"
+    "import controllers\n"
+    "print(floor_once({n}, {d!r}), controllers.__file__)\n"
+)
+
+
+class AgainstError(RuntimeError):
+    """The revision to compare against cannot be checked out or flown; the message says why."""
+
+
+def floor_of_tree(tree: Path, n: int = 3, duration_s: float = 20.0) -> float:
+    """floor_once(n, duration_s) of the code in the checkout `tree`, in a fresh interpreter
+    that imports that tree's packages (not the installed ones: the child checks)."""
+    proc = subprocess.run(
+        [sys.executable, "-c", _FLOOR_OF_TREE.format(n=n, d=duration_s)],
+        cwd=tree,
+        env={**os.environ, "PYTHONPATH": str(tree)},
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    if proc.returncode:
+        tail = (proc.stderr.strip().splitlines() or ["no message"])[-1]
+        raise AgainstError(f"the floor of {tree} failed: {tail}")
+    rtf, where = proc.stdout.split()
+    if not Path(where).resolve().is_relative_to(Path(tree).resolve()):
+        raise AgainstError(f"the floor of {tree} imported {where}, not the tree's own code")
+    return float(rtf)
+
+
+def against(
+    rev: str,
+    rounds: int = 4,
+    n: int = 3,
+    duration_s: float = 20.0,
+    log=lambda m: print(m, file=sys.stderr, flush=True),
+) -> dict:
+    """The floor of revision `rev` (a git worktree of it) and of the working tree, flown in
+    alternation, `rounds` each, on this host in one run: both medians and their ratio
+    (working tree / rev; above 1, the working tree's per-vehicle step is the cheaper)."""
+    with tempfile.TemporaryDirectory(prefix="silbench-against-") as tmp:
+        tree = Path(tmp) / "rev"
+        made = subprocess.run(
+            ["git", "-C", str(ROOT), "worktree", "add", "--detach", str(tree), rev], capture_output=True, text=True
+        )
+        if made.returncode:
+            raise AgainstError(f"cannot check out {rev!r}: {made.stderr.strip()}")
+        try:
+            sha = subprocess.run(
+                ["git", "-C", str(tree), "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
+            ).stdout.strip()
+            theirs, ours = [], []
+            for k in range(rounds):
+                log(f"round {k + 1} of {rounds}: the floor of {sha}, then of the working tree ...")
+                theirs.append(floor_of_tree(tree, n, duration_s))
+                ours.append(floor_of_tree(ROOT, n, duration_s))
+        finally:
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)], capture_output=True)
+    rev_median, ours_median = _median(theirs), _median(ours)
+    return {
+        "against": rev,
+        "against_commit": sha,
+        "vehicles": n,
+        "duration_s": duration_s,
+        "rounds": rounds,
+        "floor_rtf_against": theirs,
+        "floor_rtf_working_tree": ours,
+        "floor_rtf_against_median": rev_median,
+        "floor_rtf_working_tree_median": ours_median,
+        "floor_ratio": ours_median / rev_median,
+    }
+
+
+def against_table(r: dict) -> str:
+    return "\n".join(
+        [
+            f"machine: {machine_line(machine())}",
+            "",
+            f"the floor (floor_once({r['vehicles']}, {r['duration_s']:g} s): the FDMs and per-vehicle steps in one "
+            "process), "
+            f"{r['rounds']} rounds in alternation",
+            "",
+            "| code | floor rtf, each round | median |",
+            "| --- | --- | --- |",
+            f"| {r['against']} ({r['against_commit']}) | {', '.join(f'{x:.1f}x' for x in r['floor_rtf_against'])} "
+            f"| {r['floor_rtf_against_median']:.1f}x |",
+            f"| working tree | {', '.join(f'{x:.1f}x' for x in r['floor_rtf_working_tree'])} "
+            f"| {r['floor_rtf_working_tree_median']:.1f}x |",
+            "",
+            f"floor ratio, working tree / {r['against']}: {r['floor_ratio']:.3f}",
+        ]
+    )
+
+
 def host_speed(runs: int = 3) -> float:
     """The floor's real-time factor now (median of `runs`): this host's own speed at this
     moment. A shared VM's moves by 2x within an hour, so the bench takes it before each of
@@ -462,14 +578,20 @@ def run(
 ) -> dict:
     out: dict = {"machine": machine(), "runs": runs}
     log("3 vehicles, lockstep, through the launcher ...")
-    sil3, gnss3 = [], []
-    for _ in range(runs):  # truth and gnss in alternation: the ratio is of flights flown side by side
+    sil3, gnss3, bare3 = [], [], []
+    for _ in range(runs):  # in alternation: each ratio is of flights flown side by side
         sil3.append(sil_once(3))
         gnss3.append(sil_once(3, sensors="gnss"))
+        bare3.append(sil_once(3, rrd=False))
     out["rtf_3"] = _median([r["rtf"] for r in sil3])
     out["rtf_3_gnss"] = _median([r["rtf"] for r in gnss3])
     out["gnss_over_truth"] = _median([g["rtf"] / t["rtf"] for t, g in zip(sil3, gnss3, strict=True)])
     out["loop_s_3"] = _median([r["loop_s"] for r in sil3])
+    # flight.rrd is written after the flight loop: rtf_3 should not move with it; the whole call does
+    out["rtf_3_without_rrd"] = _median([r["rtf"] for r in bare3])
+    out["rrd_rtf_ratio"] = _median([a["rtf"] / b["rtf"] for a, b in zip(sil3, bare3, strict=True)])
+    out["call_s_3"] = _median([r["call_s"] for r in sil3])
+    out["call_s_3_without_rrd"] = _median([r["call_s"] for r in bare3])
     log("the whole command, start-up included ...")
     out["command_s_3"] = _median([command_once(3) for _ in range(runs)])
     log("the floor: one process, no sockets ...")
@@ -569,6 +691,15 @@ def table(r: dict) -> str:
                 f"({r['gnss_over_truth']:.2f} of rtf_3, flown in alternation) |"
             ]
             if "rtf_3_gnss" in r
+            else []
+        ),
+        *(
+            [
+                f"| rtf_3 without flight.rrd (`--no-rrd`), flown in alternation | {r['rtf_3_without_rrd']:.1f}x real "
+                f"time (rtf_3 with / without: {r['rrd_rtf_ratio']:.2f}); the whole run() call "
+                f"{r['call_s_3']:.2f} s with, {r['call_s_3_without_rrd']:.2f} s without |"
+            ]
+            if "rrd_rtf_ratio" in r
             else []
         ),
         f"| SIL time / floor time | {r['sil_over_floor']:.2f} |",
@@ -690,7 +821,24 @@ def main(argv: list[str] | None = None) -> int:
         help="the realtime fleets at scale again in packs of this many vehicles (--pack; 0: not), and "
         "the large lockstep fleet in a pack per CPU",
     )
+    p.add_argument(
+        "--against",
+        default=None,
+        metavar="REV",
+        help="only compare the floor of git revision REV with the working tree's, alternately (no other figure)",
+    )
+    p.add_argument("--rounds", type=int, default=4, help="--against: rounds of each")
     a = p.parse_args(argv)
+    if a.against:
+        try:
+            r = against(a.against, a.rounds)
+        except AgainstError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        print(against_table(r))
+        if a.json:
+            Path(a.json).write_text(json.dumps(r, indent=2) + "\n")
+        return 0
     sizes = [int(x) for x in a.sizes.split(",") if x]
     rt = [int(x) for x in a.rt_sizes.split(",") if x]
     r = run(

@@ -15,11 +15,9 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import shutil
 import signal
 import subprocess
 import sys
-import urllib.parse
 from pathlib import Path
 
 from sil import recording
@@ -44,22 +42,11 @@ def recording_of(run: Path) -> Path:
     return recording.write(run, sc, m)
 
 
-def web_url(web_port: int, grpc_port: int) -> str:
-    """The address that opens the served recording in the web viewer."""
-    proxy = f"rerun+http://127.0.0.1:{grpc_port}/proxy"
-    return f"http://127.0.0.1:{web_port}/?url={urllib.parse.quote(proxy, safe='')}"
-
-
-def _rerun_cli() -> list[str]:
-    exe = shutil.which("rerun")
-    return [exe] if exe else [sys.executable, "-m", "rerun"]
-
-
 def serve_web(rrd: Path, web_port: int, grpc_port: int) -> subprocess.Popen:
     """The web viewer and the recording, served on loopback (a child process to stop)."""
     return subprocess.Popen(
         [
-            *_rerun_cli(),
+            *recording.rerun_cli(),
             "--serve-web",
             "--bind",
             "127.0.0.1",
@@ -88,9 +75,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     web = a.web or not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
     if not web:
-        return subprocess.call([*_rerun_cli(), str(rrd)])
+        return subprocess.call([*recording.rerun_cli(), str(rrd)])
     proc = serve_web(rrd, a.web_port, a.grpc_port)
-    print(f"viewer: {web_url(a.web_port, a.grpc_port)}", flush=True)
+    print(f"viewer: {recording.web_url(a.web_port, a.grpc_port)}", flush=True)
 
     def stop(*_: object) -> None:
         raise KeyboardInterrupt

@@ -349,6 +349,34 @@ def fast_local_position(buf: bytes) -> LeaderSample | None:
     return LeaderSample(ms, frames.ned_to_enu((x, y, z)), frames.ned_to_enu((vx, vy, vz)), buf[5])
 
 
+WIRES = {
+    w.msg_id: w for w in (_LPN_WIRE, _ATTITUDE_WIRE, _GPI_WIRE, _wire(mavlink2.MAVLink_statustext_message))
+}  # what scan() can read
+
+
+def scan(buf: bytes, wires: dict[int, _Wire]) -> list[tuple[int, int, tuple]]:
+    """The MAVLink 2 packets of a datagram whose message ids `wires` has, as (msg_id,
+    system id, fields in wire order), each checked by its CRC; the rest are stepped over
+    (signed ones too: the signature is not checked). For a reader that wants a few
+    messages of a busy stream (the live view) at a few microseconds a packet, not
+    pymavlink's byte-wise parse. Stops at the first byte that does not start a packet."""
+    out = []
+    off, n = 0, len(buf)
+    while n - off >= 12 and buf[off] == 0xFD:
+        plen = buf[off + 1]
+        end = off + 12 + plen + (13 if buf[off + 2] & 1 else 0)
+        if end > n:
+            break
+        mid = buf[off + 7] | buf[off + 8] << 8 | buf[off + 9] << 16
+        wire = wires.get(mid)
+        if wire is not None and plen <= wire.payload.size:
+            body = bytes(buf[off + 1 : off + 10 + plen])
+            if _crc16(body + bytes((wire.crc_extra,))) == (buf[off + 10 + plen] | buf[off + 11 + plen] << 8):
+                out.append((mid, buf[off + 5], wire.payload.unpack(body[9:].ljust(wire.payload.size, b"\0"))))
+        off = end
+    return out
+
+
 def fast_local_positions(buf: bytes) -> list[LeaderSample] | None:
     """The samples of a datagram of one or more unsigned LOCAL_POSITION_NED packets back to
     back (a lockstep leader sends a batch's samples in one datagram), each decoded and

@@ -60,6 +60,8 @@ class ControllerNode:
         gcs_addr=None,
         api_sock=None,
         api_addr=None,
+        view_sock=None,
+        view_addr=None,
         out_dir: Path | None = None,
         lockstep: bool = True,
         epoch_us: int = 0,
@@ -99,7 +101,7 @@ class ControllerNode:
             self.mav, self.step, sc.tangent_frame(), self.rate, mav_type=vehicle_type(len(self.model.rotors))
         )
         self.gcs = GcsPort(
-            [(gcs_sock, gcs_addr), (api_sock, api_addr)],
+            [(gcs_sock, gcs_addr), (api_sock, api_addr), (view_sock, view_addr)],
             link,
             self.faults,
             self.log_packets,

@@ -58,7 +58,7 @@ def _handshake(a, tag: str, mav_sock, xp_sock, peers: dict) -> str | None:
     if not line.startswith("GO "):
         return f"{tag} error: expected a GO line on stdin, got {line[:40]!r}"
     go = json.loads(line[3:])
-    peers.update({k: go[k] for k in ("followers", "gcs", "api", "epoch_us", "lane") if k in go})
+    peers.update({k: go[k] for k in ("followers", "gcs", "api", "view", "epoch_us", "lane") if k in go})
     if go.get("sim"):
         peers["sim"] = tuple(go["sim"])
     if peers["lane"]:
@@ -86,6 +86,7 @@ def main(argv: list[str] | None = None) -> int:
             "followers": [netio.parse_hostport(f, "--followers") for f in a.followers.split(",") if f],
             "gcs": gcs_addr,
             "api": netio.parse_gcs(a.api),
+            "view": None,
             "epoch_us": int(time.time() * 1e6),
             "lane": None,
             "sim": netio.parse_hostport(a.sim, "--sim") if a.sim else None,
@@ -100,6 +101,7 @@ def main(argv: list[str] | None = None) -> int:
             return 2
     gcs_sock = netio.udp_socket(a.bind, 0) if peers["gcs"] else None
     api_sock = netio.udp_socket(a.bind, 0) if peers["api"] else None
+    view_sock = netio.udp_socket(a.bind, 0) if peers["view"] else None
 
     def status(d):  # one write of the whole line, as the StallWatch thread's lines are
         sys.stdout.write("STATUS " + json.dumps(d) + "\n")
@@ -120,6 +122,8 @@ def main(argv: list[str] | None = None) -> int:
             gcs_addr=tuple(peers["gcs"]) if peers["gcs"] else None,
             api_sock=api_sock,
             api_addr=tuple(peers["api"]) if peers["api"] else None,
+            view_sock=view_sock,
+            view_addr=tuple(peers["view"]) if peers["view"] else None,
             out_dir=Path(a.out) if a.out else None,
             lockstep=not a.realtime,
             epoch_us=int(peers["epoch_us"]),
@@ -149,7 +153,7 @@ def main(argv: list[str] | None = None) -> int:
                 (Path(a.out) / f"vehicle{a.vehicle}.json").write_text(
                     json.dumps(node.report(interrupted, error)) + "\n"
                 )
-        for s in (xp_sock, mav_sock, gcs_sock, api_sock):
+        for s in (xp_sock, mav_sock, gcs_sock, api_sock, view_sock):
             if s is not None:
                 s.close()
     if rc == 0 and not interrupted:

@@ -30,6 +30,7 @@ class Wiring:
     sc: Scenario
     out: Path  # the run folder
     opts: FlightOptions
+    view: tuple[str, int] | None = None  # the live view's UDP address (sil/live.py), or None
 
     @property
     def realtime(self) -> bool:
@@ -122,6 +123,7 @@ def start_nodes(fleet: Fleet, w: Wiring, hosts, lane_plan=None) -> Started:
             "gcs": list(gcs_addr) if gcs_addr else None,
             "epoch_us": epoch_us,
             "api": w.api(i),
+            "view": list(w.view) if w.view else None,
             "lane": lane_go[i - 1] if lane_plan else None,
         }
         fleet.send_line(c, "GO " + json.dumps(go))
@@ -182,6 +184,7 @@ def start_packs(fleet: Fleet, w: Wiring, pack: int, bind: str) -> Started:
         go = {
             "epoch_us": epoch_us,
             "phase_s": p * period / len(groups),
+            "view": list(w.view) if w.view else None,
             "vehicles": {str(v): {"followers": [mav[j] for j in sc.heard_by(v)], "api": w.api(v)} for v in g},
         }
         if reports is not None:

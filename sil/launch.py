@@ -30,7 +30,7 @@ from controllers.law import Airframe
 from controllers.sensors import PROFILES
 from nodes.signing import SigningError, load_key
 from nodes.simlink import GIVE_UP_S
-from sil import fleet_start, fleetfile, runfolder
+from sil import fleet_start, fleetfile, live, runfolder
 from sil import metrics as fom
 from sil import options as options_mod
 from sil import scenario as scenario_mod
@@ -136,6 +136,7 @@ def fly(
     hosts: list[fleetfile.Host] | None = None,
     spawner=None,
     watch: overrun.OverrunWatch | None = None,
+    view: tuple[str, int] | None = None,
 ) -> tuple[float | None, str | None, float | None]:
     """Start the fleet, fly, stop every process. Returns (flight wall time, error or None,
     start-up wall time: from the call to the fleet's GO).
@@ -148,7 +149,8 @@ def fly(
     False. Vehicle i streams to, and takes commands on, its API port opts.api_base + i - 1.
     With a spawner (sil/spawner.py) the local nodes are forked warm from it instead of
     started cold. pack K > 0 (resolved: not None) flies K vehicles per process
-    (sil/pack.py), on one host."""
+    (sil/pack.py), on one host. `view`: the live view's UDP address (sil/live.py), which
+    every vehicle streams its telemetry to as to a ground station."""
     realtime, quiet = opts.realtime, opts.quiet
     started = time.monotonic()
     fleet = Fleet(out, spawner=spawner)
@@ -176,7 +178,7 @@ def fly(
     old = {s: signal.signal(s, _interrupt) for s in (signal.SIGINT, signal.SIGTERM)} if main_thread else {}
     wall, error, startup = None, None, None
     try:
-        w = fleet_start.Wiring(sc, out, opts)
+        w = fleet_start.Wiring(sc, out, opts, view=view)
         started_fleet = (
             fleet_start.start_packs(fleet, w, pack, hosts[0].address)
             if pack
@@ -306,11 +308,20 @@ def run(
             spawner = own = Spawner()  # one warm interpreter forks every node: 100 vehicles start in seconds
         except SpawnerError as exc:
             print(f"note: {exc}; starting the nodes cold", file=sys.stderr)
+    viewer = None
     try:
-        wall, error, startup = fly(sc, out, opts, pack=pack, hosts=hosts, spawner=spawner, watch=watch)
+        if opts.view:
+            viewer = live.LiveView(
+                out / "scenario.toml", opts.view_port, log=out / "live_view.log", save=out / live.FILE
+            )
+            print(f"live view: {viewer.url}", file=sys.stderr, flush=True)
+        wall, error, startup = fly(
+            sc, out, opts, pack=pack, hosts=hosts, spawner=spawner, watch=watch, view=viewer.udp if viewer else None
+        )
     finally:
         if own is not None:
             own.close()
+        live_view = viewer.finish() if viewer is not None else None
     if startup is not None and own is not None:
         startup += own.started_s  # the fork server this run started is part of its start-up
     traj = runfolder.merge_trajectory(out, sc, write=opts.trajectory)
@@ -323,6 +334,7 @@ def run(
     if watch is not None and m.get("realtime") is not None:
         # when the fleet first fell behind for good, as the launcher saw it while flying
         m["realtime"].update(sustained_overrun=watch.first_sustained, on_overrun=opts.on_overrun)
+    m["live_view"] = live_view  # what the live view heard, drew and dropped (sil/live.py); None: no --view
     m["recording"] = None
     if opts.rrd and opts.trajectory and m["flown_s"] > 0:
         from sil import recording
@@ -380,6 +392,9 @@ def summary(res: RunResult) -> str:
         lines.append(f"  watch it: python -m analysis.view {res.out}   (--web: in a browser)")
     elif rec:
         lines.append(f"  {rec}")
+    lv = m.get("live_view")
+    if lv:
+        lines.append(f"  {live.summary(lv)}")
     if res.error:
         lines.append(f"FLIGHT FAILED: {res.error}")
     if not m["flown_s"]:
@@ -540,6 +555,15 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--no-rrd", action="store_true", help="write no Rerun recording (flight.rrd; `python -m analysis.view RUN`)"
     )
+    p.add_argument(
+        "--view",
+        action="store_true",
+        help="watch the flight as it flies in Rerun's viewer: the native one where there is a display, "
+        "else the web viewer on loopback, its address printed (needs the view extra: rerun-sdk)",
+    )
+    p.add_argument(
+        "--view-port", type=int, default=9090, metavar="N", help="--view: the web viewer's HTTP port (0: any free one)"
+    )
     p.add_argument("--check", action="store_true", help="exit 1 when a threshold of the scenario's [expect] fails")
     p.add_argument(
         "--sign-key",
@@ -586,6 +610,8 @@ def options_from(a: argparse.Namespace) -> FlightOptions:
         pack=a.pack,
         tlog=not a.no_tlog,
         rrd=not a.no_rrd,
+        view=a.view,
+        view_port=a.view_port,
         plots=not a.no_plots,
         quiet=False,
     )
@@ -624,6 +650,7 @@ def main(argv: list[str] | None = None) -> int:
         SigningError,
         runfolder.RunFolderError,
         aircraft_model.ModelError,
+        live.LiveViewError,
     ) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

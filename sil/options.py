@@ -37,6 +37,8 @@ class FlightOptions:
     pack: int | None = 0
     tlog: bool = True
     rrd: bool = True
+    view: bool = False
+    view_port: int = 9090
     trajectory: bool = True
     plots: bool = True
     quiet: bool = True
@@ -58,6 +60,12 @@ class FlightOptions:
             raise ScenarioError(
                 f"--pack must be a number of vehicles per process >= 1 (0: a process pair per vehicle), "
                 f"got {self.pack!r}"
+            )
+        if self.view and self.fleet_file:
+            raise ScenarioError("--view listens on this host's loopback: it cannot be combined with --fleet")
+        if not isinstance(self.view_port, int) or not (self.view_port == 0 or 1024 <= self.view_port <= 65535):
+            raise ScenarioError(
+                f"--view-port must be 0 (any free port) or a port in [1024, 65535], got {self.view_port!r}"
             )
         if self.pack and self.fleet_file:
             raise ScenarioError("--pack puts vehicles in processes on this host: it cannot be combined with --fleet")
@@ -92,6 +100,8 @@ FIELD_DOCS: dict[str, str] = {
     "pack": "K vehicles per process; 0: a process pair each; None: the launcher's rule",
     "tlog": "write flight.tlog and each vehicle's own",
     "rrd": "write flight.rrd, the flight as a Rerun recording (needs the view extra: rerun-sdk)",
+    "view": "stream the flight to Rerun's viewer as it flies: native with a display, else the web viewer (sil/live.py)",
+    "view_port": "the live web viewer's HTTP port on loopback; 0: any free port",
     "trajectory": "write trajectory.csv (the metrics are the same without)",
     "plots": "draw the run folder's figures",
     "quiet": "print no progress",

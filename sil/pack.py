@@ -21,7 +21,8 @@ the unpacked flight to the byte.
 
 Launcher handshake (stdin/stdout, as a node's): `READY host` then, for each vehicle in
 order, its sim, MAVLink and X-Plane-client ports; one `GO {json}` line back with
-`vehicles` (by number: followers, gcs, api), `epoch_us` and `phase_s`; `STATUS {json}`
+`vehicles` (by number: followers, gcs, api), `epoch_us`, `phase_s` and `view` (the live
+view's address, or null); `STATUS {json}`
 and `TICKS ticks missed late_ms vehicle` lines while flying; `DONE` at the end. Exit codes
 as a controller node's: 0 flown, 2 bad arguments, 3 the flight failed (the message names
 the vehicle).
@@ -273,7 +274,8 @@ def main(argv: list[str] | None = None) -> int:
             peers = go["vehicles"][str(m.vehicle)]
             gcs_sock = netio.udp_socket(a.bind, 0) if gcs_addr else None
             api_sock = netio.udp_socket(a.bind, 0) if peers.get("api") else None
-            socks += [s for s in (gcs_sock, api_sock) if s is not None]
+            view_sock = netio.udp_socket(a.bind, 0) if go.get("view") else None
+            socks += [s for s in (gcs_sock, api_sock, view_sock) if s is not None]
             xp_sock, mav_sock = socks[3 * n + 1], socks[3 * n + 2]
             m.ctrl = ControllerNode(
                 m.vehicle,
@@ -286,6 +288,8 @@ def main(argv: list[str] | None = None) -> int:
                 gcs_addr=gcs_addr,
                 api_sock=api_sock,
                 api_addr=tuple(peers["api"]) if peers.get("api") else None,
+                view_sock=view_sock,
+                view_addr=tuple(go["view"]) if go.get("view") else None,
                 out_dir=out,
                 lockstep=not a.realtime,
                 epoch_us=int(go["epoch_us"]),

@@ -17,8 +17,8 @@ The scene, ENU with Z up (metres):
   where the vehicle believed it was;
 - /events: the flight's events (scenario events, commands, faults, crashes) as text at
   their times;
-- /plots/...: each vehicle's slot error, tilt and thrust command, I_a, and with sensors
-  the estimate's error.
+- /plots/...: each vehicle's slot error, tilt, thrust command and each rotor's thrust
+  (kf x its throttle), I_a, and with sensors the estimate's error.
 rerun-sdk is the `view` extra (`pip install "formation-sil[view]"`); without it `write`
 raises RecordingUnavailable saying so.
 """
@@ -26,6 +26,9 @@ raises RecordingUnavailable saying so.
 from __future__ import annotations
 
 import math
+import shutil
+import sys
+import urllib.parse
 from pathlib import Path
 from typing import Any
 
@@ -50,6 +53,18 @@ def _rerun():
     except ImportError:
         raise RecordingUnavailable(f"no {FILE}: the view needs rerun-sdk: {INSTALL_HINT}") from None
     return rr, rrb
+
+
+def web_url(web_port: int, grpc_port: int) -> str:
+    """The address that opens what a loopback gRPC server serves in the web viewer."""
+    proxy = f"rerun+http://127.0.0.1:{grpc_port}/proxy"
+    return f"http://127.0.0.1:{web_port}/?url={urllib.parse.quote(proxy, safe='')}"
+
+
+def rerun_cli() -> list[str]:
+    """Rerun's command line (the viewer and its servers), as installed with rerun-sdk."""
+    exe = shutil.which("rerun")
+    return [exe] if exe else [sys.executable, "-m", "rerun"]
 
 
 def quaternions_xyzw(roll_deg: np.ndarray, pitch_deg: np.ndarray, heading_deg: np.ndarray) -> np.ndarray:
@@ -125,7 +140,8 @@ def write(run: Path, sc, metrics: dict | None = None, traj: dict[str, np.ndarray
         rec.send_columns(
             f"/world/vehicles/{v}", indexes=idx, columns=rr.Transform3D.columns(translation=pos, quaternion=quat)
         )
-        _body(rr, rec, int(v), aircraft_model.load(sc.airframe(int(v))))
+        model = aircraft_model.load(sc.airframe(int(v)))
+        _body(rr, rec, int(v), model)
         rec.log(f"/world/trails/{v}", rr.LineStrips3D([pos], radii=0.005), static=True)
         slot = np.array([formation.desired(int(v), float(x), leaders[float(x)]) for x in t])
         rec.send_columns(f"/world/slots/{v}", indexes=idx, columns=rr.Points3D.columns(positions=slot))
@@ -146,6 +162,10 @@ def write(run: Path, sc, metrics: dict | None = None, traj: dict[str, np.ndarray
             scalars["estimation_error_m"] = np.linalg.norm(est - pos, axis=1)
         for name, values in scalars.items():
             rec.send_columns(f"/plots/{name}/{v}", indexes=idx, columns=rr.Scalars.columns(scalars=values))
+        throttles = np.column_stack([traj[f"T{n}"][sel] for n in range(1, len(model.rotors) + 1)])
+        rec.send_columns(  # one series a rotor: thrust = kf x throttle (the model's Eq. 13)
+            f"/plots/rotor_thrust_n/{v}", indexes=idx, columns=rr.Scalars.columns(scalars=model.kf_n * throttles)
+        )
     _links(rr, rec, sc, traj, positions, metrics)
     t_ia, ia = trajectory.formation_error(traj)
     if len(t_ia):

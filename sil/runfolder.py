@@ -211,6 +211,12 @@ METRIC_DOCS: dict[str, tuple[str, str]] = {
         "`flight.rrd` when the run folder has its Rerun recording; otherwise why not and how to get it "
         "(null: --no-rrd, or nothing flown)",
     ),
+    "live_view": (
+        "",
+        "--view: what the live view heard and drew: `datagrams`, `messages`, `dropped` (datagrams the "
+        "kernel dropped when the viewer fell behind), `frames` drawn, `superseded` (fleet frames a newer "
+        "one replaced before it was drawn); null without --view",
+    ),
     "complete": ("", "true when every controller flew to the end"),
     "links": (
         "",

@@ -31,6 +31,9 @@ def test_bench_reports_every_figure():
         "realtime_by_n",
         "period_breakdown_3",
         "machine",
+        "rtf_3_without_rrd",
+        "rrd_rtf_ratio",
+        "call_s_3_without_rrd",
     ):
         assert r[key] is not None, key
     assert set(r["rtf_by_n"]) == set(r["cpu_us_by_n"]) == {"1"} and set(r["realtime_by_n"]) == {"1"}
@@ -75,3 +78,19 @@ def test_bench_reports_every_figure():
     assert "realtime 90 Hz, 2 vehicles: missed" in text
     assert "realtime 90 Hz, 2 vehicles, in packs of 2 (`--pack 2`): missed" in text
     assert f"lockstep, 2 vehicles, warm-started, in packs of {per_cpu}" in text
+
+
+def test_against_flies_the_floor_of_a_revision_beside_the_working_tree(capsys):
+    before = bench.subprocess.run(["git", "-C", str(bench.ROOT), "worktree", "list"], capture_output=True, text=True)
+    r = bench.against("HEAD", rounds=2, n=1, duration_s=1.0, log=lambda m: None)
+    assert len(r["floor_rtf_against"]) == len(r["floor_rtf_working_tree"]) == 2
+    assert all(x > 0 for x in r["floor_rtf_against"] + r["floor_rtf_working_tree"])
+    assert r["floor_ratio"] == pytest.approx(r["floor_rtf_working_tree_median"] / r["floor_rtf_against_median"])
+    assert "floor ratio, working tree / HEAD" in bench.against_table(r)
+    after = bench.subprocess.run(["git", "-C", str(bench.ROOT), "worktree", "list"], capture_output=True, text=True)
+    assert after.stdout == before.stdout  # its worktree is gone
+
+
+def test_against_names_a_revision_it_cannot_check_out():
+    with pytest.raises(bench.AgainstError, match="no-such-revision"):
+        bench.against("no-such-revision", rounds=1, n=1, duration_s=1.0, log=lambda m: None)

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from aircraft import model as aircraft_model
 from bridge import trajectory
 from sil import launch, recording
 from sil import scenario as scenario_mod
@@ -74,6 +75,19 @@ def test_slots_links_estimates_and_events_are_recorded(flown):
     flat = " | ".join(str(x) for t in texts for x in (t if isinstance(t, (list, np.ndarray)) else [t]))
     assert len(flat.split(" | ")) == len(m["events"])  # the events of one time share a line
     assert "V2 gnss_outage: duration_s 5.0" in flat
+
+
+def test_each_rotors_thrust_is_plotted(flown):
+    out, _ = flown
+    traj = trajectory.read(out / "trajectory.csv")
+    model = aircraft_model.load(scenario_mod.load(out / "scenario.toml").airframe(2))
+    df = _read(out / "flight.rrd", "/plots/rotor_thrust_n/2")
+    rows = [np.asarray(x) for x in df["/plots/rotor_thrust_n/2:Scalars:scalars"] if x is not None]
+    sel = traj["vehicle"] == 2
+    assert len(rows) == int(sel.sum()) and all(len(r) == len(model.rotors) for r in rows)
+    np.testing.assert_allclose(
+        rows[-1], [model.kf_n * traj[f"T{n}"][sel][-1] for n in range(1, len(model.rotors) + 1)], rtol=1e-6
+    )
 
 
 def test_a_run_folder_without_a_recording_is_converted(flown, tmp_path):
