@@ -65,6 +65,19 @@ def attitude_ned_to_enu(r_ned_frd: Mat3) -> Mat3:
     return ((d, -e, -f), (a, -b, -c), (-g, h, i))
 
 
+def attitude_enu_from_euler_ned(phi: float, theta: float, psi: float) -> Mat3:
+    """R (FLU into ENU) from aerospace Euler angles (rad, NED/FRD): attitude_ned_to_enu of
+    euler_ned_to_matrix in one call, to the bit (the same products; only signs move)."""
+    cf, sf = math.cos(phi), math.sin(phi)
+    ct, st = math.cos(theta), math.sin(theta)
+    cp, sp = math.cos(psi), math.sin(psi)
+    return (
+        (ct * sp, -(sf * st * sp + cf * cp), -(cf * st * sp - sf * cp)),
+        (ct * cp, -(sf * st * cp - cf * sp), -(cf * st * cp + sf * sp)),
+        (st, sf * ct, cf * ct),
+    )
+
+
 def attitude_enu_to_ned(r_enu_flu: Mat3) -> Mat3:
     """R (FLU into ENU) -> R (FRD into NED); the inverse of attitude_ned_to_enu."""
     (d, e, f), (a, b, c), (g, h, i) = r_enu_flu

@@ -136,7 +136,7 @@ class SimState(NamedTuple):
 
     @property
     def R(self) -> frames.Mat3:
-        return frames.attitude_ned_to_enu(frames.euler_ned_to_matrix(*self.euler_ned))
+        return frames.attitude_enu_from_euler_ned(*self.euler_ned)
 
 
 def encode_state(

@@ -60,8 +60,38 @@ class AttitudeController:
         self.inertia = inertia_kgm2
 
     def torque(self, r: Mat3, w: Vec3, v_des: Vec3, yaw_des: float) -> Vec3:
-        """Torque towards the attitude with thrust axis v_des and heading yaw_des."""
-        return self.torque_to(r, w, desired_attitude(v_des, yaw_des))
+        """Torque towards the attitude with thrust axis v_des and heading yaw_des:
+        torque_to(r, w, desired_attitude(v_des, yaw_des)) in one body, to the bit (the
+        per-vehicle step's hot path: the same operations in the same order, without the
+        intermediate matrix and calls)."""
+        x, y, z = v_des
+        n = math.sqrt(x * x + y * y + z * z)
+        b3x, b3y, b3z = x / n, y / n, z / n
+        cy, sy = math.cos(yaw_des), math.sin(yaw_des)
+        # b2 = b3 x (cos yaw, sin yaw, 0)
+        b2x, b2y, b2z = b3y * 0.0 - b3z * sy, b3z * cy - b3x * 0.0, b3x * sy - b3y * cy
+        if b2x * b2x + b2y * b2y + b2z * b2z < 1e-12:
+            return self.torque_to(r, w, desired_attitude(v_des, yaw_des))
+        n = math.sqrt(b2x * b2x + b2y * b2y + b2z * b2z)
+        b2x, b2y, b2z = b2x / n, b2y / n, b2z / n
+        b1x, b1y, b1z = b2y * b3z - b2z * b3y, b2z * b3x - b2x * b3z, b2x * b3y - b2y * b3x
+        # R_d's columns are b1, b2, b3: rd[k][0] = b1[k], rd[k][1] = b2[k], rd[k][2] = b3[k]
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = r
+        m21 = b3x * r01 + b3y * r11 + b3z * r21
+        m12 = b2x * r02 + b2y * r12 + b2z * r22
+        m02 = b1x * r02 + b1y * r12 + b1z * r22
+        m20 = b3x * r00 + b3y * r10 + b3z * r20
+        m10 = b2x * r00 + b2y * r10 + b2z * r20
+        m01 = b1x * r01 + b1y * r11 + b1z * r21
+        e0, e1, e2 = 0.5 * (m21 - m12), 0.5 * (m02 - m20), 0.5 * (m10 - m01)
+        kr, kw, i = self.gains.kr, self.gains.kw, self.inertia
+        w0, w1, w2 = w
+        iw0, iw1, iw2 = i[0] * w0, i[1] * w1, i[2] * w2
+        return (
+            -kr[0] * e0 - kw[0] * w0 + (w1 * iw2 - w2 * iw1),
+            -kr[1] * e1 - kw[1] * w1 + (w2 * iw0 - w0 * iw2),
+            -kr[2] * e2 - kw[2] * w2 + (w0 * iw1 - w1 * iw0),
+        )
 
     def torque_to(self, r: Mat3, w: Vec3, rd: Mat3) -> Vec3:
         """Torque towards the attitude R_d (FLU into ENU)."""

@@ -249,7 +249,7 @@ class Multirotor:
 
     def state(self) -> FdmState:
         t, r, v, euler, w, geo, thr = self.flat_state()
-        R = frames.attitude_ned_to_enu(frames.euler_ned_to_matrix(*euler))
+        R = frames.attitude_enu_from_euler_ned(*euler)
         return FdmState(t=t, r=r, v=v, R=R, w=w, euler_ned=euler, geodetic=geo, throttles=thr)
 
     def property(self, name: str) -> float:

@@ -114,7 +114,7 @@ class SimNode:
         assert self.sensors is not None
         t, r, v, euler, _, _, _ = self._flat
         t = self.k / self.rate  # the period's own time (the FDM's clock counts substeps)
-        R = frames.attitude_ned_to_enu(frames.euler_ned_to_matrix(*euler))
+        R = frames.attitude_enu_from_euler_ned(*euler)
         f, w = self._imu
         rd = self.sensors.sample(self.k, Truth(t, r, v, R, w, f))
         return sensorwire.records(rd, self._g0)
@@ -269,7 +269,7 @@ class SimNode:
         self._flat = (t, r, (0.0, 0.0, 0.0), euler, (0.0, 0.0, 0.0), geo, (0.0,) * len(thr))
         self._state_packet = xplane.encode_state_flat(self._flat[0], time.monotonic() - self._t0, *self._flat[1:])
         if self.sensors is not None:  # at rest where it lies: the IMU feels gravity's reaction
-            R = frames.attitude_ned_to_enu(frames.euler_ned_to_matrix(*euler))
+            R = frames.attitude_enu_from_euler_ned(*euler)
             self._imu = (tuple(self._g0 * R[2][j] for j in range(3)), (0.0, 0.0, 0.0))  # type: ignore[assignment]
             self._state_packet += self._sense()
 

@@ -312,7 +312,8 @@ def _serve(native: bool, web_port: int) -> tuple[subprocess.Popen, str, str]:
         stdin=subprocess.DEVNULL,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
-        start_new_session=True,
+        # in this process's group (LiveView starts it in a group of its own): a signal to
+        # the group stops both, whatever this process is doing when it comes
     )
     url = recording.web_url(web, grpc)
     _wait_http(f"http://127.0.0.1:{web}/", proc, SERVER_TIMEOUT_S)
@@ -320,15 +321,33 @@ def _serve(native: bool, web_port: int) -> tuple[subprocess.Popen, str, str]:
 
 
 def _stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
+    """Stops the process group `proc` leads: every process in it, even once the leader has
+    exited (the group lives while any member does)."""
+    for sig in (signal.SIGTERM, signal.SIGKILL):
         try:
-            os.killpg(proc.pid, signal.SIGTERM)
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            break
+        try:
             proc.wait(10)
         except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
+            continue
+        time.sleep(0.05)  # the leader is gone: give the rest of the group a moment
+        try:
+            os.killpg(proc.pid, 0)
         except ProcessLookupError:
-            pass
+            break
+
+
+def _stop_member(proc: subprocess.Popen) -> None:
+    """Stops a child in this process's own group (its group is stopped by LiveView)."""
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
 
 
 def _cpu_s(pid: int) -> float | None:
@@ -429,7 +448,7 @@ def main(argv: list[str] | None = None) -> int:
             counts["server_cpu_s"] = _cpu_s(server.pid) or 0.0
         print("DONE " + json.dumps(counts), flush=True)
         if not a.native:
-            _stop(server)
+            _stop_member(server)
     return 0
 
 
@@ -502,6 +521,10 @@ class LiveView:
             assert self.proc.stdin is not None
             self.proc.stdin.close()
             line = self._line(30.0)
+            try:
+                self.proc.wait(10)  # it stops its server itself
+            except subprocess.TimeoutExpired:
+                pass
         finally:
             self.close()
         return json.loads(line[len("DONE ") :]) if line.startswith("DONE ") else {"error": line}

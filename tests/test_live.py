@@ -3,6 +3,7 @@ counts what it drops, and leaves no process behind."""
 
 import os
 import socket
+import time
 import urllib.request
 
 import numpy as np
@@ -81,6 +82,18 @@ def test_the_queue_is_bounded_and_the_drops_are_counted():
     assert "DROPPED" in live.summary({**counts, "frames": 1})
 
 
+def _group_gone(pgid: int) -> bool:
+    """True once no process of the group is left (a killed one may linger a moment as a
+    zombie until it is reaped: waited for, up to a bound on a hang)."""
+    for _ in range(100):
+        try:
+            os.killpg(pgid, 0)
+        except ProcessLookupError:
+            return True
+        time.sleep(0.1)
+    return False
+
+
 def test_a_flight_with_the_live_view(tmp_path, monkeypatch):
     monkeypatch.delenv("DISPLAY", raising=False)  # the web viewer, whose page a test can fetch
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
@@ -103,8 +116,7 @@ def test_a_flight_with_the_live_view(tmp_path, monkeypatch):
     # every vehicle streams a datagram every ninth period (10 Hz of 90) to the view, as to a GCS
     assert lv["datagrams"] >= 3 * 20 and lv["dropped"] == 0, lv
     assert lv["frames"] >= 1 and lv["frames"] + lv["superseded"] <= 21
-    with pytest.raises(ProcessLookupError):  # the view's process and its server are gone
-        os.killpg(viewer.proc.pid, 0)
+    assert _group_gone(viewer.proc.pid), "the live view's process group outlived the flight"
     # what it drew: the vehicles where trajectory.csv has them at the drawn times (the truth
     # profile tells the truth; MAVLink carries float32)
     store = rerun_chunk.RrdReader(str(out / live.FILE)).stream().collect()

@@ -116,3 +116,10 @@ def test_tesla_to_gauss_and_the_isa_pressure():
     assert units.tesla_to_gauss(2.3e-5) == pytest.approx(0.23)
     assert units.isa_pressure_pa(0.0) == 101325.0
     assert units.isa_pressure_pa(1000.0) == pytest.approx(89874.6, abs=1.0)  # the ISA table's 1 km
+
+
+def test_the_fused_attitude_is_the_composed_one_to_the_bit():
+    rng = np.random.default_rng(7)
+    for phi, theta, psi in rng.uniform(-4.0, 4.0, (500, 3)):
+        composed = frames.attitude_ned_to_enu(frames.euler_ned_to_matrix(phi, theta, psi))
+        assert frames.attitude_enu_from_euler_ned(phi, theta, psi) == composed
