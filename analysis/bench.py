@@ -533,6 +533,9 @@ def against(
         "floor_rtf_against_median": rev_median,
         "floor_rtf_working_tree_median": ours_median,
         "floor_ratio": ours_median / rev_median,
+        # each round's pair flown back to back: the host's drift between rounds cancels
+        "floor_ratio_by_round": [b / a for a, b in zip(theirs, ours, strict=True)],
+        "floor_ratio_median_of_rounds": _median([b / a for a, b in zip(theirs, ours, strict=True)]),
     }
 
 
@@ -552,7 +555,9 @@ def against_table(r: dict) -> str:
             f"| working tree | {', '.join(f'{x:.1f}x' for x in r['floor_rtf_working_tree'])} "
             f"| {r['floor_rtf_working_tree_median']:.1f}x |",
             "",
-            f"floor ratio, working tree / {r['against']}: {r['floor_ratio']:.3f}",
+            f"floor ratio, working tree / {r['against']}: {r['floor_ratio']:.3f} (of the medians); "
+            f"round by round {', '.join(f'{x:.2f}' for x in r['floor_ratio_by_round'])}, "
+            f"median {r['floor_ratio_median_of_rounds']:.3f}",
         ]
     )
 
