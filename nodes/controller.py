@@ -227,7 +227,10 @@ class ControllerNode:
             "sim": self.simlink.stats,
             "vehicle_out": self.out.stats,
             "vehicle_in": {
-                str(j): dict(st, injected_loss=self.inp.link_faults[j].lost) for j, st in self.inp.stats.items()
+                str(j): dict(
+                    st, delivered_frames=sorted(st["delivered_frames"]), injected_loss=self.inp.link_faults[j].lost
+                )
+                for j, st in self.inp.stats.items()
             },
             "gcs": self.gcs.stats,
             "undelivered_at_end": self.inp.undelivered,

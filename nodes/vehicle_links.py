@@ -98,7 +98,11 @@ class VehicleIn:
         self._tie = itertools.count()
         self._buf: dict[int, dict[int, mavlink_io.LeaderSample]] = {j: {} for j in self.hears}
         self._rcvtimeo: float | None = None
-        self.stats: dict[int, dict[str, Any]] = {j: {"received": 0, "delivered": 0, "recv_us": {}} for j in self.hears}
+        # per vehicle heard: counts, each frame's receipt time (us), and the frames delivered
+        # to the step (what the fault layer let through: the link's health over time)
+        self.stats: dict[int, dict[str, Any]] = {
+            j: {"received": 0, "delivered": 0, "recv_us": {}, "delivered_frames": set()} for j in self.hears
+        }
         # the paper's case, one vehicle heard and followed on a clean link: its frame k at frame k
         self._only = (
             self.hears[0]
@@ -173,7 +177,9 @@ class VehicleIn:
                 heapq.heappush(self._schedule, (now + delay, next(self._tie), j, frame, sample))
 
     def _deliver(self, sample: mavlink_io.LeaderSample) -> None:
-        self.stats[sample.system_id]["delivered"] += 1
+        stats = self.stats[sample.system_id]
+        stats["delivered"] += 1
+        stats["delivered_frames"].add(mavlink_io.frame_of(sample.time_boot_ms, self.rate))
         if not self._deliver_to(Heard(sample.system_id, sample.t_s, sample.r, sample.v)):
             self.faults["vehicle_sample_old"] += 1
 

@@ -18,7 +18,9 @@ The scene, ENU with Z up (metres):
 - /events: the flight's events (scenario events, commands, faults, crashes) as text at
   their times;
 - /plots/...: each vehicle's slot error, tilt, thrust command and each rotor's thrust
-  (kf x its throttle), I_a, and with sensors the estimate's error.
+  (kf x its throttle), I_a, with sensors the estimate's error, and each vehicle link's
+  loss a second (/plots/link_loss/leader_to_vehicle2, ...: from the nodes' reports,
+  where they have it).
 rerun-sdk is the `view` extra (`pip install "formation-sil[view]"`); without it `write`
 raises RecordingUnavailable saying so.
 """
@@ -167,6 +169,7 @@ def write(run: Path, sc, metrics: dict | None = None, traj: dict[str, np.ndarray
             f"/plots/rotor_thrust_n/{v}", indexes=idx, columns=rr.Scalars.columns(scalars=model.kf_n * throttles)
         )
     _links(rr, rec, sc, traj, positions, metrics)
+    _link_loss(rr, rec, run, sc)
     t_ia, ia = trajectory.formation_error(traj)
     if len(t_ia):
         rec.send_columns(
@@ -180,6 +183,7 @@ def write(run: Path, sc, metrics: dict | None = None, traj: dict[str, np.ndarray
                 rrb.Vertical(
                     rrb.TimeSeriesView(origin="/plots/slot_error_m", name="slot error, m"),
                     rrb.TimeSeriesView(origin="/plots/I_a_m", name="I_a, m"),
+                    rrb.TimeSeriesView(origin="/plots/link_loss", name="link loss, share of each second's samples"),
                     rrb.TextLogView(origin="/events", name="events"),
                 ),
                 column_shares=[3, 2],
@@ -230,6 +234,54 @@ def _links(rr: Any, rec: Any, sc, traj, positions: dict[int, np.ndarray], metric
         columns=rr.LineStrips3D.columns(strips=strips.reshape(-1, 2, 3)).partition([len(pairs)] * n),
     )
     rec.log("/world/links", rr.LineStrips3D.from_fields(colors=colours, radii=0.008), static=True)
+
+
+def link_loss(run: Path, sc) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Each vehicle link's loss over time from the run folder's node reports: link name ->
+    (t in s at the end of each second of the flight, the share of the samples sent in that
+    second that never reached the receiving vehicle's step: the network's loss and the
+    scenario's [links] faults alike). Links whose reports lack what it needs are left out."""
+    import json
+
+    reports: dict[int, dict] = {}
+    for v in range(1, sc.vehicles + 1):
+        try:
+            reports[v] = json.loads((Path(run) / f"vehicle{v}.json").read_text())["links"]
+        except (OSError, ValueError, KeyError):
+            pass
+    window = max(1, int(round(sc.control_rate_hz)))  # frames a second
+    out = {}
+    for a in range(1, sc.vehicles + 1):
+        for b in sc.heard_by(a):
+            tx, rx = reports.get(a), reports.get(b)
+            got = (rx or {}).get("vehicle_in", {}).get(str(a), {}).get("delivered_frames")
+            sent = (tx or {}).get("vehicle_out", {}).get("send_us")
+            if got is None or not sent:
+                continue
+            frames = np.array(sorted(int(k) for k in sent))
+            lost = ~np.isin(frames, np.array(got, dtype=frames.dtype))
+            bins = frames // window
+            n = np.bincount(bins)
+            share = np.bincount(bins, weights=lost) / np.maximum(n, 1)
+            keep = n > 0
+            t = (np.arange(len(n)) + 1) * window / sc.control_rate_hz
+            out[f"{'leader' if a == 1 else f'vehicle{a}'}->vehicle{b}"] = (t[keep], share[keep])
+    return out
+
+
+def entity_of_link(name: str) -> str:
+    """A link's name as an entity path part ("leader->vehicle2" -> "leader_to_vehicle2":
+    Rerun escapes '>' in a path)."""
+    return name.replace("->", "_to_")
+
+
+def _link_loss(rr: Any, rec: Any, run: Path, sc) -> None:
+    for name, (t, share) in link_loss(run, sc).items():
+        rec.send_columns(
+            f"/plots/link_loss/{entity_of_link(name)}",
+            indexes=[rr.TimeColumn(TIMELINE, duration=t)],
+            columns=rr.Scalars.columns(scalars=share),
+        )
 
 
 def _events(rr: Any, rec: Any, events: list[dict]) -> None:

@@ -161,3 +161,22 @@ def test_the_metrics_say_how_to_get_the_view_without_rerun(tmp_path, monkeypatch
     assert res.returncode == 0
     assert "pip install" in res.metrics["recording"]
     assert json.loads((tmp_path / "run" / "metrics.json").read_text())["recording"] == res.metrics["recording"]
+
+
+def test_each_links_loss_is_plotted_over_time(tmp_path):
+    out = tmp_path / "run"
+    res = launch.run(duration_s=3.0, link_loss=0.3, seed=4, out=out, plots=False, tlog=False)
+    assert res.returncode == 0, res.error
+    sc = scenario_mod.load(out / "scenario.toml")
+    loss = recording.link_loss(out, sc)
+    assert set(loss) == {"leader->vehicle2", "leader->vehicle3"}
+    for name, (t, share) in loss.items():
+        link = next(x for x in res.metrics["links"] if x["link"] == name)
+        per_second = np.bincount(np.arange(link["sent"]) // 90)  # samples sent in each second
+        assert np.allclose(t, np.arange(1, len(per_second) + 1))
+        # the shares add up to what the link lost in all: the network's loss and the faults'
+        assert round(float(np.sum(share * per_second))) == link["lost"] + link["injected_loss"] > 0
+        path = f"/plots/link_loss/{recording.entity_of_link(name)}"
+        df = _read(out / "flight.rrd", path)
+        logged = [float(np.asarray(x).ravel()[0]) for x in df[f"{path}:Scalars:scalars"] if x is not None]
+        np.testing.assert_allclose(logged, share)
