@@ -260,9 +260,9 @@ def startup_once(n: int, warm: bool) -> dict:
         return {"ready_s": res.metrics["startup_s"]}
 
 
-def at_scale_once(n: int, duration_s: float, realtime: bool, pack: int = 0) -> dict:
+def at_scale_once(n: int, duration_s: float, realtime: bool, pack: int | None = 0) -> dict:
     """n vehicles, warm-started as the command line does, in packs of `pack` (0: a process
-    pair each): lockstep (real-time factor, CPU per vehicle-period) or realtime at 90 Hz
+    pair each; None: the launcher's default rule): lockstep (real-time factor, CPU per vehicle-period) or realtime at 90 Hz
     (the realtime health of metrics.json, crashes, leader samples lost)."""
     with tempfile.TemporaryDirectory(prefix="silbench-") as tmp:
         res = launch.run(
@@ -283,7 +283,7 @@ def at_scale_once(n: int, duration_s: float, realtime: bool, pack: int = 0) -> d
             "startup_s": m["startup_s"],
             "loop_s": m["wall_s"],
             "rtf": m["realtime_factor"],
-            "pack": pack,
+            "pack": m["pack"],
             "cpu_us_per_vehicle_period": _cpu_per_vehicle_period(Path(tmp) / "run", n),
         }
         if realtime:
@@ -299,6 +299,77 @@ def at_scale_once(n: int, duration_s: float, realtime: bool, pack: int = 0) -> d
                 leader_samples_unread_at_end=m["link_in_flight_at_end_total"],
             )
         return out
+
+
+def holds(r: dict) -> bool:
+    """A realtime flight held its rate: under 0.1 % of ticks missed, p99 lateness under 5 ms
+    (the launcher's own judgement, metrics.json realtime.ok) and no crash."""
+    return bool(r.get("ok")) and not r.get("crashes")
+
+
+def realtime_capacity(
+    lo: int = 3,
+    hi: int = 128,
+    duration_s: float = 10.0,
+    log=lambda m: print(m, file=sys.stderr, flush=True),
+    fly=None,
+) -> dict:
+    """The largest fleet that holds 90 Hz as the launcher flies it by default (process pairs
+    up to launch.AUTO_PACK_ABOVE vehicles, packs of launch.AUTO_PACK past it), by bisection
+    between `lo` and `hi` vehicles, one `duration_s` flight a probe; with the model that
+    explains it: the FDM's cost after a tick's idle (four 360 Hz steps after 11.1 ms,
+    measured here) x N x 90 Hz, against the CPUs. `fly(n) -> at_scale_once's dict` flies a
+    probe (tests give their own)."""
+    fly = fly or (lambda n: at_scale_once(n, duration_s, realtime=True, pack=None))
+    probes: dict[int, dict] = {}
+
+    def probe(n: int) -> bool:
+        log(f"realtime capacity: {n} vehicles ...")
+        probes[n] = fly(n)
+        return holds(probes[n])
+
+    if not probe(lo):
+        best = 0
+    else:
+        best, bad = lo, hi + 1
+        if probe(hi):
+            best = hi
+        else:
+            bad = hi
+            while bad - best > 1:
+                mid = (best + bad) // 2
+                if probe(mid):
+                    best = mid
+                else:
+                    bad = mid
+    cold_us = None
+    try:
+        from nodes.fdm import Multirotor
+
+        sc = scenario_mod.load()
+        o = Multirotor(
+            sc.initial_position(1),
+            origin_lat_deg=sc.origin_lat_deg,
+            origin_lon_deg=sc.origin_lon_deg,
+            fdm_rate_hz=sc.fdm_rate_hz,
+        )
+        cold_us = fdm_after_idle(o, gaps_ms=(11.1,), n=100)["fdm_step_4x360Hz_after_11.1ms_idle"]
+    except Exception as exc:  # the model is an explanation, not the figure: say why it is missing
+        log(f"realtime capacity: no FDM model ({exc})")
+    cpus = len(lanes.usable_cpus())
+    rate = scenario_mod.load().control_rate_hz
+    return {
+        "realtime_capacity": best,
+        "probes": {str(k): v for k, v in sorted(probes.items())},
+        "model": {
+            "fdm_cold_us": cold_us,
+            "cpus": cpus,
+            "control_rate_hz": rate,
+            # the fleet the cold FDM alone would fill the CPUs with: an upper bound
+            "fdm_bound_vehicles": None if not cold_us else cpus * 1e6 / (cold_us * rate),
+            "cpu_us_per_vehicle_period_at_capacity": probes.get(best, {}).get("cpu_us_per_vehicle_period"),
+        },
+    }
 
 
 def _cpu_per_vehicle_period(run: Path, n: int) -> float | None:
@@ -580,6 +651,7 @@ def run(
     startup_sizes=(3, 30, 100),
     lockstep_big: int = 100,
     scale_pack: int = 10,
+    capacity_max: int = 0,
 ) -> dict:
     out: dict = {"machine": machine(), "runs": runs}
     log("3 vehicles, lockstep, through the launcher ...")
@@ -658,6 +730,9 @@ def run(
             k = min(n, scale_pack)
             log(f"{n} vehicles, realtime {rt_duration_s:g} s, in packs of {k} ...")
             out["realtime_at_scale_packed"][str(n)] = at_scale_once(n, rt_duration_s, realtime=True, pack=k)
+    if capacity_max:
+        out["host_speed"]["capacity"] = host_speed()
+        out["realtime_capacity"] = realtime_capacity(hi=capacity_max, duration_s=rt_duration_s, log=log)
     if sweep_flights:
         out["host_speed"]["sweeps"] = host_speed()
         out["sweep_by_workers"] = {}
@@ -677,6 +752,24 @@ def run(
         out["sweep_speedup_2_over_1_same_cpus"] = two["flights_per_s"] / one_cpu["flights_per_s"]
     out["host_speed"]["end"] = host_speed()
     return out
+
+
+def capacity_line(c: dict) -> str:
+    """The realtime capacity and its model, as the table's row (figure | value)."""
+    m = c["model"]
+    probes = ", ".join(f"{n}: {'holds' if holds(v) else 'no'}" for n, v in c["probes"].items())
+    model = (
+        f"the cold FDM alone ({m['fdm_cold_us']:.0f} us x N x {m['control_rate_hz']:g} Hz on {m['cpus']} CPUs) "
+        f"would fill them at {m['fdm_bound_vehicles']:.0f}"
+        if m.get("fdm_bound_vehicles")
+        else "no FDM model"
+    )
+    at = m.get("cpu_us_per_vehicle_period_at_capacity")
+    cpu = f"; CPU {at:.0f} us a vehicle-period there" if at else ""
+    return (
+        "realtime_capacity: the largest fleet holding 90 Hz as the launcher flies it (bisection) | "
+        f"{c['realtime_capacity']} vehicles (probes {probes}); {model}{cpu}"
+    )
 
 
 def table(r: dict) -> str:
@@ -759,6 +852,8 @@ def table(r: dict) -> str:
                 f"{v['crashes']} / {v['leader_samples_lost']} ({v.get('leader_samples_unread_at_end', '-')}) "
                 f"({'holds' if v['ok'] else 'does not hold'}{_cpu(v)}) |"
             )
+    if "realtime_capacity" in r:
+        lines.append(f"| {capacity_line(r['realtime_capacity'])} |")
     for v in r.get("sweep_by_workers", {}).values():
         on = f" on {v['cpus_per_worker']} CPU" if v.get("cpus_per_worker") else ""
         lines.append(
@@ -827,6 +922,13 @@ def main(argv: list[str] | None = None) -> int:
         "the large lockstep fleet in a pack per CPU",
     )
     p.add_argument(
+        "--capacity-max",
+        type=int,
+        default=128,
+        metavar="N",
+        help="find the largest realtime fleet that holds 90 Hz, by bisection up to N vehicles (0: not)",
+    )
+    p.add_argument(
         "--against",
         default=None,
         metavar="REV",
@@ -856,6 +958,7 @@ def main(argv: list[str] | None = None) -> int:
         startup_sizes=[int(x) for x in a.startup_sizes.split(",") if x],
         lockstep_big=a.lockstep_big,
         scale_pack=a.scale_pack,
+        capacity_max=a.capacity_max,
     )
     print(table(r))
     if a.json:

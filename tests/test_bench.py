@@ -94,3 +94,21 @@ def test_against_flies_the_floor_of_a_revision_beside_the_working_tree(capsys):
 def test_against_names_a_revision_it_cannot_check_out():
     with pytest.raises(bench.AgainstError, match="no-such-revision"):
         bench.against("no-such-revision", rounds=1, n=1, duration_s=1.0, log=lambda m: None)
+
+
+def test_realtime_capacity_is_found_by_bisection():
+    flown = []
+
+    def fly(n):  # a host that holds 37 vehicles and no more
+        flown.append(n)
+        return {"ok": n <= 37, "crashes": 0, "cpu_us_per_vehicle_period": 100.0}
+
+    c = bench.realtime_capacity(lo=3, hi=128, fly=fly, log=lambda m: None)
+    assert c["realtime_capacity"] == 37
+    assert len(flown) <= 2 + 7 and set(c["probes"]) == {str(n) for n in flown}
+    assert "37 vehicles" in bench.capacity_line(c)
+    assert (
+        bench.realtime_capacity(lo=3, hi=128, fly=lambda n: {"ok": False}, log=lambda m: None)["realtime_capacity"] == 0
+    )
+    crashed = bench.realtime_capacity(lo=3, hi=8, fly=lambda n: {"ok": True, "crashes": n > 5}, log=lambda m: None)
+    assert crashed["realtime_capacity"] == 5
