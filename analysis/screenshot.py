@@ -19,7 +19,6 @@ import base64
 import json
 import os
 import shutil
-import signal
 import socket
 import struct
 import subprocess
@@ -33,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from analysis import view as view_mod
-from sil import launch, recording
+from sil import launch, live, recording
 
 DEFAULT_SCENARIO = "v_five"
 DEFAULT_OUT = Path("docs/web_viewer.png")
@@ -157,24 +156,6 @@ class _WebSocket:
         self.sock.close()
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        try:
-            os.killpg(proc.pid, signal.SIGTERM)
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
-        except ProcessLookupError:
-            pass
-
-
 def _page_socket(port: int, deadline: float) -> str:
     while time.monotonic() < deadline:
         try:
@@ -190,7 +171,7 @@ def _page_socket(port: int, deadline: float) -> str:
 
 def capture(url: str, out: Path, chromium: str, log=print) -> Path:
     """`url` in headless Chromium, captured to `out` (PNG) once the scene is drawn and still."""
-    devtools = _free_port()
+    devtools = live.free_port()
     profile = tempfile.mkdtemp(prefix="formation-sil-chromium-")
     proc = subprocess.Popen(
         [
@@ -232,7 +213,7 @@ def capture(url: str, out: Path, chromium: str, log=print) -> Path:
     finally:
         if ws is not None:
             ws.close()
-        _stop(proc)
+        live.stop_group(proc)
         shutil.rmtree(profile, ignore_errors=True)
 
 
@@ -249,13 +230,13 @@ def run(scenario: str = DEFAULT_SCENARIO, run_dir: Path | None = None, out: Path
                 raise ScreenshotError(f"the flight failed: {res.error}")
             run_dir = res.out
         rrd = view_mod.recording_of(Path(run_dir))
-        web, grpc = _free_port(), _free_port()
+        web, grpc = live.free_port(), live.free_port()
         server = view_mod.serve_web(rrd, web, grpc)
         try:
             log(f"serving {rrd}; waiting for the viewer to draw ...")
             return capture(recording.web_url(web, grpc), Path(out), chromium, log)
         finally:
-            _stop(server)
+            live.stop_group(server)
 
 
 def main(argv: list[str] | None = None) -> int:

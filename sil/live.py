@@ -267,7 +267,8 @@ def _below_the_fleet() -> None:
             pass
 
 
-def _free_port() -> int:
+def free_port() -> int:
+    """A TCP port free on loopback now (for a server this process is about to start)."""
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
@@ -288,7 +289,7 @@ def _wait_http(url: str, proc: subprocess.Popen, timeout_s: float) -> None:
 
 def _serve(native: bool, web_port: int) -> tuple[subprocess.Popen, str, str]:
     """Rerun's viewer, on loopback: (its process, the SDK's address, what to tell the user)."""
-    grpc = _free_port()
+    grpc = free_port()
     if native:  # the user's window: its own session, so it outlives the flight
         proc = subprocess.Popen(
             [*recording.rerun_cli(), "--bind", "127.0.0.1", "--port", str(grpc)],
@@ -297,7 +298,7 @@ def _serve(native: bool, web_port: int) -> tuple[subprocess.Popen, str, str]:
         )
         time.sleep(1.0)
         return proc, f"rerun+http://127.0.0.1:{grpc}/proxy", "the native viewer"
-    web = web_port or _free_port()
+    web = web_port or free_port()
     proc = subprocess.Popen(
         [
             *recording.rerun_cli(),
@@ -320,7 +321,7 @@ def _serve(native: bool, web_port: int) -> tuple[subprocess.Popen, str, str]:
     return proc, f"rerun+http://127.0.0.1:{grpc}/proxy", url
 
 
-def _stop(proc: subprocess.Popen) -> None:
+def stop_group(proc: subprocess.Popen) -> None:
     """Stops the process group `proc` leads: every process in it, even once the leader has
     exited (the group lives while any member does)."""
     for sig in (signal.SIGTERM, signal.SIGKILL):
@@ -531,7 +532,7 @@ class LiveView:
 
     def close(self) -> None:
         """Stops the process (and its server) if it still runs; closes its pipes and log."""
-        _stop(self.proc)
+        stop_group(self.proc)
         for f in (self.proc.stdin, self.proc.stdout):
             if f is not None and not f.closed:
                 f.close()
