@@ -312,7 +312,11 @@ def run(
     try:
         if opts.view:
             viewer = live.LiveView(
-                out / "scenario.toml", opts.view_port, log=out / "live_view.log", save=out / live.FILE
+                out / "scenario.toml",
+                opts.view_port,
+                log=out / "live_view.log",
+                save=out / live.FILE,
+                realtime=opts.realtime,
             )
             print(f"live view: {viewer.url}", file=sys.stderr, flush=True)
         wall, error, startup = fly(

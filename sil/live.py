@@ -52,15 +52,15 @@ from typing import Any
 import numpy as np
 
 from aircraft import model as aircraft_model
-from bridge import mavlink_io
+from bridge import frames, mavlink_io
 from sil import recording
 from sil import scenario as scenario_mod
 
 FILE = "live.rrd"  # in the run folder: what the live view drew
 RCVBUF_BYTES = 1 << 21  # the bounded queue: about 4 s of a 40-vehicle realtime fleet's telemetry
 DRAW_HZ = 10.0  # draws a wall-clock second at most: the stream's rate in realtime
-TRAIL_S = 10.0
-SLOT_LINE, LINK = (150, 150, 150), (60, 200, 90)  # the trails' length in simulated seconds
+TRAIL_S = 10.0  # the trails' length in simulated seconds
+SLOT_LINE, LINK = (150, 150, 150), (60, 200, 90)  # the colours of a line to a slot and of a link
 NICE = 10  # where SCHED_IDLE is refused: below the fleet's nodes all the same
 READY_TIMEOUT_S = 60.0  # rerun's import and its server's start take seconds on 2 cores
 SERVER_TIMEOUT_S = 30.0
@@ -89,15 +89,16 @@ class Fleet:
     (roll, pitch, yaw in rad, NED) by their times (s), from the telemetry heard; pure, so a
     test can feed it packets. `frame()` is the fleet at one time: the newest that every
     vehicle has reported (vehicles report at the same stamps, but a lockstep lane may run a
-    batch ahead of another), not waiting for a vehicle silent for over STALE_S of wall time
-    (shown where it was last heard)."""
+    batch ahead of another). In realtime (`stale_s`) it does not wait for a vehicle silent for
+    over that much wall time (shown where it was last heard); in lockstep a vehicle that is
+    slow is waited for, never drawn out of its time."""
 
     WIRES = {k: mavlink_io.WIRES[k] for k in (_LOCAL, _ATTITUDE, _STATUSTEXT)}
     HISTORY = 64  # samples kept a vehicle: 6.4 s at the stream's 10 Hz
-    STALE_S = 1.0  # wall-clock seconds
+    STALE_S = 1.0  # wall-clock seconds: realtime's
 
-    def __init__(self, sc):
-        self.sc = sc
+    def __init__(self, sc, stale_s: float | None = None):
+        self.stale_s = stale_s
         self.formation = sc.formation_model
         self.n = sc.vehicles
         # each vehicle's samples, oldest first: [time_boot_ms, (e, n, u), (roll, pitch, yaw)]
@@ -125,7 +126,7 @@ class Fleet:
             ms, x, y, z = fields[:4]
             if hist and ms <= hist[-1][0]:
                 return False  # a duplicate or a late one: the view goes forward
-            hist.append([ms, (y, x, -z), self._euler[i]])  # NED -> ENU
+            hist.append([ms, frames.ned_to_enu((x, y, z)), self._euler[i]])
             self.heard_at[i] = wall_s
             return True
         if mid == _ATTITUDE:
@@ -139,16 +140,16 @@ class Fleet:
             return True
         return False
 
-    def frame(self, wall_s: float | None = None) -> tuple[float, np.ndarray, np.ndarray] | None:
+    def frame(self, wall_s: float = 0.0) -> tuple[float, np.ndarray, np.ndarray] | None:
         """(t in s, positions (N, 3) with NaN rows for vehicles not shown, attitudes (N, 3))
-        at wall time `wall_s` (None: wait for every vehicle heard); None before any position."""
+        at wall time `wall_s`; None before any position."""
         newest = [h[-1][0] for h in self.samples if h]
         if not newest:
             return None
         awake = [
             h[-1][0]
             for i, h in enumerate(self.samples)
-            if h and (wall_s is None or self.heard_at[i] >= wall_s - self.STALE_S)
+            if h and (self.stale_s is None or self.heard_at[i] >= wall_s - self.stale_s)
         ]
         ms = min(awake) if awake else max(newest)
         pos, euler = np.full((self.n, 3), np.nan), np.zeros((self.n, 3))
@@ -188,8 +189,9 @@ class Drawer:
         rec.log("/plots/errors_m", rr.SeriesLines(names=["I_a", "worst slot error"]), static=True)
 
     def draw(self, frames_heard: int) -> None:
-        """The newest state at the newest time heard; `frames_heard` fleet frames arrived since
-        the last draw (all but one are superseded). Vehicles not heard from yet are left out."""
+        """The fleet at the newest time every vehicle has reported (Fleet.frame), if it is
+        newer than the last drawn; `frames_heard` fleet frames arrived since the last draw
+        (those not drawn are superseded). Vehicles not heard from yet are left out."""
         rr, rec, f = self.rr, self.rec, self.fleet
         self.heard += frames_heard
         frame = f.frame(time.monotonic())
@@ -376,12 +378,12 @@ def _drain(sock: socket.socket, fleet: Fleet, counts: dict) -> int:
     """Every datagram waiting; the number of fleet frames (leader positions) among them.
     counts["dropped"] is the kernel's count of datagrams it dropped for want of room, as of
     the newest datagram received (SO_RXQ_OVFL)."""
-    frames = 0
+    leader_frames = 0
     while True:
         try:
             buf, anc, _, _ = sock.recvmsg(65536, socket.CMSG_SPACE(4))
         except BlockingIOError:
-            return frames
+            return leader_frames
         counts["datagrams"] += bool(buf)  # the empty one is our own, sent to read the final count
         wall = time.monotonic()
         for level, kind, data in anc:
@@ -390,7 +392,7 @@ def _drain(sock: socket.socket, fleet: Fleet, counts: dict) -> int:
         for mid, v, fields in mavlink_io.scan(buf, fleet.WIRES):
             counts["messages"] += 1
             if fleet.take(mid, v, fields, wall) and mid == _LOCAL and v == 1:
-                frames += 1
+                leader_frames += 1
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -399,13 +401,18 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--web-port", type=int, default=0, help="the web viewer's HTTP port (0: any free port)")
     p.add_argument("--native", action="store_true", help="start the native viewer instead of serving the web one")
     p.add_argument("--save", default=None, help="also write what is drawn to this .rrd file")
+    p.add_argument(
+        "--realtime",
+        action="store_true",
+        help="the fleet flies in realtime: a vehicle silent for 1 s is not waited for",
+    )
     a = p.parse_args(argv)
     _below_the_fleet()
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
     try:
         rr, rrb = recording._rerun()
         sc = scenario_mod.load(Path(a.scenario))
-        fleet = Fleet(sc)
+        fleet = Fleet(sc, Fleet.STALE_S if a.realtime else None)
         server, sdk_url, where = _serve(a.native, a.web_port)
     except (recording.RecordingUnavailable, LiveViewError, scenario_mod.ScenarioError, OSError) as exc:
         print(f"ERROR {exc}", flush=True)
@@ -476,15 +483,19 @@ class LiveView:
         native: bool | None = None,
         log: Path | None = None,
         save: Path | None = None,
+        realtime: bool = False,
     ):
         """Starts the process and waits for its READY (up to READY_TIMEOUT_S): `udp` is then
         the address the vehicles stream to, `url` where to watch. `save`: what is drawn goes
-        to this .rrd file as well; `log`: the process's messages; LiveViewError when it
+        to this .rrd file as well; `realtime`: the fleet flies paced (Fleet's stale rule);
+        `log`: the process's messages; LiveViewError when it
         cannot start (the message says why)."""
         native = has_display() if native is None else native
         args = [sys.executable, "-m", "sil.live", "--scenario", str(scenario_toml), "--web-port", str(web_port)]
         if save is not None:
             args += ["--save", str(save)]
+        if realtime:
+            args.append("--realtime")
         if native:
             args.append("--native")
         self._log: Any = open(log, "wb") if log else subprocess.DEVNULL

@@ -19,8 +19,8 @@ The scene, ENU with Z up (metres):
   their times;
 - /plots/...: each vehicle's slot error, tilt, thrust command and each rotor's thrust
   (kf x its throttle), I_a, with sensors the estimate's error, and each vehicle link's
-  loss a second (/plots/link_loss/leader_to_vehicle2, ...: from the nodes' reports,
-  where they have it).
+  loss a second (/plots/link_loss/leader_to_vehicle2, ...: metrics.json's `loss_by_s`,
+  where it has it).
 rerun-sdk is the `view` extra (`pip install "formation-sil[view]"`); without it `write`
 raises RecordingUnavailable saying so.
 """
@@ -38,6 +38,7 @@ import numpy as np
 
 from aircraft import model as aircraft_model
 from bridge import trajectory
+from sil import runfolder
 
 FILE = "flight.rrd"
 INSTALL_HINT = 'pip install "formation-sil[view]" (rerun-sdk)'
@@ -169,7 +170,7 @@ def write(run: Path, sc, metrics: dict | None = None, traj: dict[str, np.ndarray
             f"/plots/rotor_thrust_n/{v}", indexes=idx, columns=rr.Scalars.columns(scalars=model.kf_n * throttles)
         )
     _links(rr, rec, sc, traj, positions, metrics)
-    _link_loss(rr, rec, run, sc)
+    _link_loss(rr, rec, metrics, sc)
     t_ia, ia = trajectory.formation_error(traj)
     if len(t_ia):
         rec.send_columns(
@@ -220,8 +221,7 @@ def _links(rr: Any, rec: Any, sc, traj, positions: dict[int, np.ndarray], metric
     health = {x["link"]: x for x in metrics.get("links", []) if "->" in x.get("link", "")}
     colours = []
     for a, b in pairs:
-        name = f"{'leader' if a == 1 else f'vehicle{a}'}->vehicle{b}"
-        colours.append(_link_colour(health.get(name, {})))
+        colours.append(_link_colour(health.get(runfolder.link_name(a, b), {})))
     n = min(len(p) for p in positions.values())
     t = traj["t_s"][traj["vehicle"] == 1][:n] if 1 in positions else np.unique(traj["t_s"])[:n]
     strips = np.empty((n, len(pairs), 2, 3))
@@ -236,36 +236,17 @@ def _links(rr: Any, rec: Any, sc, traj, positions: dict[int, np.ndarray], metric
     rec.log("/world/links", rr.LineStrips3D.from_fields(colors=colours, radii=0.008), static=True)
 
 
-def link_loss(run: Path, sc) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Each vehicle link's loss over time from the run folder's node reports: link name ->
-    (t in s at the end of each second of the flight, the share of the samples sent in that
-    second that never reached the receiving vehicle's step: the network's loss and the
-    scenario's [links] faults alike). Links whose reports lack what it needs are left out."""
-    import json
-
-    reports: dict[int, dict] = {}
-    for v in range(1, sc.vehicles + 1):
-        try:
-            reports[v] = json.loads((Path(run) / f"vehicle{v}.json").read_text())["links"]
-        except (OSError, ValueError, KeyError):
-            pass
-    window = max(1, int(round(sc.control_rate_hz)))  # frames a second
+def link_loss(metrics: dict, rate_hz: float) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Each vehicle link's loss over time from metrics.json's `links` (their `loss_by_s`,
+    sil/runfolder.py): link name -> (t in s at the end of each second, the share of that
+    second's samples that never reached the receiving vehicle's step). Links without it (a
+    sim link, an older run folder) are left out."""
     out = {}
-    for a in range(1, sc.vehicles + 1):
-        for b in sc.heard_by(a):
-            tx, rx = reports.get(a), reports.get(b)
-            got = (rx or {}).get("vehicle_in", {}).get(str(a), {}).get("delivered_frames")
-            sent = (tx or {}).get("vehicle_out", {}).get("send_us")
-            if got is None or not sent:
-                continue
-            frames = np.array(sorted(int(k) for k in sent))
-            lost = ~np.isin(frames, np.array(got, dtype=frames.dtype))
-            bins = frames // window
-            n = np.bincount(bins)
-            share = np.bincount(bins, weights=lost) / np.maximum(n, 1)
-            keep = n > 0
-            t = (np.arange(len(n)) + 1) * window / sc.control_rate_hz
-            out[f"{'leader' if a == 1 else f'vehicle{a}'}->vehicle{b}"] = (t[keep], share[keep])
+    for link in metrics.get("links", []):
+        share = link.get("loss_by_s")
+        if share:
+            t = np.arange(1, len(share) + 1) * (round(rate_hz) / rate_hz)
+            out[link["link"]] = (t, np.asarray(share, dtype=float))
     return out
 
 
@@ -275,8 +256,8 @@ def entity_of_link(name: str) -> str:
     return name.replace("->", "_to_")
 
 
-def _link_loss(rr: Any, rec: Any, run: Path, sc) -> None:
-    for name, (t, share) in link_loss(run, sc).items():
+def _link_loss(rr: Any, rec: Any, metrics: dict, sc) -> None:
+    for name, (t, share) in link_loss(metrics, sc.control_rate_hz).items():
         rec.send_columns(
             f"/plots/link_loss/{entity_of_link(name)}",
             indexes=[rr.TimeColumn(TIMELINE, duration=t)],

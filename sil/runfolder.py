@@ -108,6 +108,27 @@ def _latency_ms(send_us: dict, recv_us: dict) -> float | None:
     return 1e-3 * max([recv_us[k] - send_us[k] for k in common])
 
 
+def link_name(a: int, b: int) -> str:
+    """The vehicle link from vehicle a to vehicle b, as metrics.json names it."""
+    return f"{'leader' if a == 1 else f'vehicle{a}'}->vehicle{b}"
+
+
+def loss_by_second(tx: dict, rx: dict, rate_hz: float) -> list[float] | None:
+    """A vehicle link's loss over the flight: for each second, the share of the samples sent
+    in it that never reached the receiving vehicle's step (the network's loss and the
+    scenario's [links] faults alike), from the sender's frames sent and the receiver's
+    frames delivered; None when a report lacks them."""
+    got, sent = rx.get("delivered_frames"), tx.get("send_us")
+    if got is None or not sent:
+        return None
+    frames = np.array(sorted(int(k) for k in sent))
+    lost = ~np.isin(frames, np.array(got, dtype=frames.dtype))
+    bins = frames // max(1, int(round(rate_hz)))  # frames -> the second they fall in
+    n = np.bincount(bins)
+    share = np.bincount(bins, weights=lost) / np.maximum(n, 1)
+    return [round(float(x), 6) for x in share]
+
+
 def links(run: Path, sc, realtime: bool = False, reports: tuple[list, list] | None = None) -> list[dict]:
     """Per link: sent, received, lost and max latency, from the counters at both ends; a
     vehicle link for every pair the topology joins ("leader->vehicle2", "vehicle2->vehicle3").
@@ -130,7 +151,7 @@ def links(run: Path, sc, realtime: bool = False, reports: tuple[list, list] | No
             tail = _in_flight_at_end(tx, rx) if realtime and lost and tx and rx else 0
             out.append(
                 {
-                    "link": f"{'leader' if a == 1 else f'vehicle{a}'}->vehicle{b}",
+                    "link": link_name(a, b),
                     "kind": "mavlink LOCAL_POSITION_NED",
                     "sent": sent,
                     "received": rec,
@@ -139,6 +160,7 @@ def links(run: Path, sc, realtime: bool = False, reports: tuple[list, list] | No
                     "injected_loss": rx.get("injected_loss", 0) if rx else 0,
                     "delivered": rx.get("delivered") if rx else None,
                     "max_latency_ms": _latency_ms(tx["send_us"], rx["recv_us"]) if tx and rx else None,
+                    "loss_by_s": loss_by_second(tx, rx, sc.control_rate_hz) if tx and rx else None,
                 }
             )
     for i in range(1, vehicles + 1):
@@ -222,7 +244,9 @@ METRIC_DOCS: dict[str, tuple[str, str]] = {
         "",
         "one entry per vehicle link and per sim link: `link`, `kind`, `sent`, `received`, `lost` "
         "(sent but never received: the network's loss), `injected_loss` (received, then dropped by "
-        "the scenario's [links] faults), `delivered`, `max_latency_ms`, `in_flight_at_end`",
+        "the scenario's [links] faults), `delivered`, `max_latency_ms`, `in_flight_at_end`; a vehicle "
+        "link's `loss_by_s`: for each second of the flight, the share of its samples that never reached "
+        "the receiving vehicle's step (the network's loss and the faults alike)",
     ),
     "link_loss_total": ("", "the vehicle links' `lost`, summed (the network's loss, not the injected faults)"),
     "link_in_flight_at_end_total": ("", "realtime: samples a receiver never got because it had stopped first"),

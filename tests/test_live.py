@@ -52,6 +52,22 @@ def test_the_fleet_is_drawn_at_the_newest_time_every_vehicle_has_reported():
     np.testing.assert_allclose(pos, [(1, 0.1, 1), (2, 0.1, 1), (3, 0.1, 1)], atol=1e-6)
 
 
+def test_in_realtime_a_silent_vehicle_is_not_waited_for_and_in_lockstep_it_is():
+    def heard(stale_s):
+        fleet = live.Fleet(scenario_mod.load("paper_triangle"), stale_s)
+        for v, times, wall in ((1, (0.0, 0.1, 0.2), 10.0), (2, (0.0,), 5.0), (3, (0.0, 0.1, 0.2), 10.0)):
+            mav = mavlink_io.encoder(v)
+            for t in times:
+                for p in mavlink_io.scan(mavlink_io.encode_local_position(mav, t, (v, t, 1.0), (0, 0, 0)), fleet.WIRES):
+                    fleet.take(*p, wall_s=wall)  # vehicle 2 last heard 5 s of wall time ago
+        return fleet.frame(wall_s=10.0)
+
+    t, pos, _ = heard(1.0)
+    assert t == pytest.approx(0.2)  # the others go on; vehicle 2 shown where it was last heard
+    np.testing.assert_allclose(pos[1], (2, 0.0, 1), atol=1e-6)
+    assert heard(None)[0] == pytest.approx(0.0)  # lockstep: waited for
+
+
 def test_a_damaged_packet_is_not_drawn():
     mav = mavlink_io.encoder(1)
     good = mavlink_io.encode_local_position(mav, 1.0, (1.0, 2.0, 3.0), (0.0, 0.0, 0.0))

@@ -168,7 +168,7 @@ def test_each_links_loss_is_plotted_over_time(tmp_path):
     res = launch.run(duration_s=3.0, link_loss=0.3, seed=4, out=out, plots=False, tlog=False)
     assert res.returncode == 0, res.error
     sc = scenario_mod.load(out / "scenario.toml")
-    loss = recording.link_loss(out, sc)
+    loss = recording.link_loss(res.metrics, sc.control_rate_hz)
     assert set(loss) == {"leader->vehicle2", "leader->vehicle3"}
     for name, (t, share) in loss.items():
         link = next(x for x in res.metrics["links"] if x["link"] == name)
