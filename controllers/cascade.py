@@ -23,6 +23,7 @@ from controllers.law import (
     LawInput,
     PositionLaw,
     Reference,
+    StateLaw,
     ThrustCommand,
     VehicleState,
     thrust_for,
@@ -64,6 +65,9 @@ class VehicleController:
         self.law = registry.build(law, law_params, self.airframe) if isinstance(law, str) else law
         self.attitude = AttitudeController(attitude_gains(model.spec, model.inertia_kgm2), model.inertia_kgm2)
         self.mixer = Mixer(model)
+        # A StateLaw's thrust(), called without the period's LawInput; None: update(inp).
+        self._thrust = StateLaw.direct(self.law)
+        self.reads_context = self._thrust is None  # False: step() need not be given heard and slots
 
     @property
     def gains(self) -> Any:
@@ -76,6 +80,23 @@ class VehicleController:
         """Throttles for the reference; a law that raises or returns anything but a finite
         thrust command is a LawFailure naming the law, the vehicle and the time. slots: the
         formation's Reference for each vehicle (LawInput.slots)."""
+        thrust = self._thrust
+        if thrust is not None:
+            try:
+                f, v = thrust(s, ref, self.dt)
+            except Exception as exc:
+                raise self._failure(s.t, f"raised {type(exc).__name__}: {exc}") from exc
+            if not math.isfinite(f + v[0] + v[1] + v[2]):
+                raise self._failure(s.t, f"returned {ThrustCommand(f, v)!r}, which is not finite")
+        else:
+            f, v = self._command(s, ref, heard, slots)
+        tau = self.attitude.torque(s.R, s.w, v, ref.yaw)
+        return Output(self.mixer.throttles(f, tau), f, v, tau)
+
+    def _command(
+        self, s: VehicleState, ref: Reference, heard: tuple[Any, ...], slots: Mapping[int, Reference]
+    ) -> tuple[float, Vec3]:
+        """(f, v) from any law's update(LawInput), checked to be a finite thrust command."""
         try:
             out = self.law.update(LawInput(s.t, self.dt, s, ref, heard, self.vehicle, slots))
         except Exception as exc:
@@ -94,8 +115,7 @@ class VehicleController:
             raise self._failure(s.t, f"returned {out!r}, which is not of the interface's form ({exc})") from None
         if not finite:
             raise self._failure(s.t, f"returned {out!r}, which is not finite")
-        tau = self.attitude.torque(s.R, s.w, v, ref.yaw)
-        return Output(self.mixer.throttles(f, tau), f, v, tau)
+        return f, v
 
     def _failure(self, t: float, what: str) -> LawFailure:
         return LawFailure(f"law {self.law_name!r} on vehicle {self.vehicle} {what} at t = {t:.3f} s")

@@ -68,6 +68,9 @@ class Formation:
         self.slots = spec.slots(vehicles)
         self.leader_frame = spec.frame == "leader"
         self._reshapes: list[tuple[float, float, tuple[Vec3, ...]]] = []  # (from t, over s, the new slots)
+        # The newest (path, t, point, the leader's Reference): the vehicles of one process that
+        # share this formation sample its path once a period (a path is a function of t).
+        self._at: tuple[Any, float, PathPoint, Reference] | None = None
 
     def copy(self) -> "Formation":
         """A copy that can be changed (a new path, a reshape) without changing this one."""
@@ -83,7 +86,14 @@ class Formation:
 
     def leader(self, t: float) -> PathPoint:
         """The leader's reference at t (Eq. 31 for the default line)."""
-        return self.path.sample(t)
+        return self._sample(t)[2]
+
+    def _sample(self, t: float) -> tuple[Any, float, PathPoint, Reference]:
+        at = self._at
+        if at is None or at[1] != t or at[0] is not self.path:
+            p = self.path.sample(t)
+            at = self._at = (self.path, t, p, Reference(p.r, p.v, p.a, p.yaw))
+        return at
 
     def slot(self, i: int, t: float) -> tuple[Vec3, Vec3, Vec3]:
         """Vehicle i's slot (forward, left, up; m) at t, with its rates (m/s, m/s^2)."""
@@ -132,9 +142,9 @@ class Formation:
     ) -> Reference:
         """Vehicle i's reference at t: the leader's path; a follower's is the position
         (and velocity) of the vehicle it follows plus the offset between their slots."""
-        p = self.leader(t)
+        _, _, p, lead = self._sample(t)
         if i == 1:
-            return Reference(p.r, p.v, p.a, p.yaw)
+            return lead
         if r_f is None or v_f is None:
             raise ValueError(f"follower {i} needs the position and velocity of vehicle {followed}")
         if not self.leader_frame and not self._reshapes:  # fixed slots: Eq. 30 as the paper writes it

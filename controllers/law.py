@@ -49,6 +49,11 @@ The heading always follows the reference's yaw. A law may keep state between per
 something that is not finite, the vehicle's controller names the law, the vehicle and the
 time, and the flight stops cleanly with its logs complete up to that period.
 
+A law that reads nothing of `LawInput` but the state, the reference and the period may
+subclass `StateLaw` instead and define `thrust(state, ref, dt) -> (f, v)`: its `update` is
+then that, and the controller calls `thrust` directly, without building the period's
+`LawInput` (the project's own laws are written so).
+
 Units SI; frames: ENU (x east, y north, z up) for positions, velocities and accelerations;
 body rates in FLU (forward, left, up); R rotates FLU into ENU.
 """
@@ -199,6 +204,28 @@ class PositionLaw:
 
     def update(self, inp: LawInput) -> ThrustCommand | Acceleration:
         raise NotImplementedError(f"{type(self).__name__} must define update(inp)")
+
+
+class StateLaw(PositionLaw):
+    """A position law that reads only the vehicle's own state, its reference and the control
+    period: it defines `thrust(state, ref, dt)` (a VehicleState, a Reference, s) returning
+    (f, v), the collective thrust (N) and the unit thrust direction (ENU), the same values
+    `update` would return as a ThrustCommand. The controller calls `thrust` directly as long
+    as a subclass does not override `update` (then `update` is called, as for any law)."""
+
+    def thrust(self, state: VehicleState, ref: Reference, dt: float) -> tuple[float, Vec3]:
+        raise NotImplementedError(f"{type(self).__name__} must define thrust(state, ref, dt)")
+
+    def update(self, inp: LawInput) -> ThrustCommand:
+        f, v = self.thrust(inp.state, inp.ref, inp.dt)
+        return ThrustCommand(f, v)
+
+    @staticmethod
+    def direct(law: object) -> Any:
+        """`law.thrust` if the controller may call it instead of `law.update`, else None."""
+        if isinstance(law, StateLaw) and type(law).update is StateLaw.update:
+            return law.thrust
+        return None
 
 
 def check_params(defaults: Mapping[str, Any], params: Mapping[str, Any]) -> dict[str, Any]:

@@ -38,7 +38,8 @@ class LeaderTracker:
         on a change, else None."""
         if self.timeout is None:
             return None
-        stale = self.age(t) > self.timeout + 1e-9
+        latest = self.latest
+        stale = t - (latest.t_s if latest is not None else 0.0) > self.timeout + 1e-9  # age(t) > timeout
         event = None
         if stale and not self.lost:
             self.lost, event = True, "leader_lost"

@@ -22,17 +22,18 @@ All vectors ENU (m, m/s, m/s^2), thrust in N.
 
 from __future__ import annotations
 
+import math
 from typing import Any, Mapping
 
-from controllers.gains import position_gains
+from controllers.gains import PositionGains, position_gains
 from controllers.law import (
     ZERO,
     Airframe,
-    LawInput,
     LawParamError,
     Limits,
-    PositionLaw,
-    ThrustCommand,
+    Reference,
+    StateLaw,
+    VehicleState,
     altitude_thrust,
     horizontal_direction,
 )
@@ -40,7 +41,7 @@ from controllers.law import (
 __all__ = ["PaperLaw", "TrackingLaw", "IntegralLaw", "Limits", "altitude_thrust", "horizontal_direction"]
 
 
-class _Eq24to28(PositionLaw):
+class _Eq24to28(StateLaw):
     """The altitude and horizontal laws with gains from the airframe's specification."""
 
     defaults = {"overshoot": None, "peak_time_s": None}
@@ -72,40 +73,83 @@ class _Eq24to28(PositionLaw):
         self.mass, self.g, self.limits = airframe.mass_kg, airframe.g_m_s2, airframe.limits
         self._int = [0.0, 0.0, 0.0]  # integral of the position error, m s
 
-    def update(self, inp: LawInput) -> ThrustCommand:
-        s, ref = inp.state, inp.ref
-        r, rdot, r_d, rdot_d = s.r, s.v, ref.r, ref.v
-        k = self.gains
-        e = (r[0] - r_d[0], r[1] - r_d[1], r[2] - r_d[2])
+    # The gains and limits may be replaced in flight (a ground station's PARAM_SET): the
+    # flat constants thrust() reads are made again whenever either is.
+    @property
+    def gains(self) -> PositionGains:
+        return self._gains
+
+    @gains.setter
+    def gains(self, gains: PositionGains) -> None:
+        self._gains = gains
+        self._flatten()
+
+    @property
+    def limits(self) -> Limits:
+        return self._limits
+
+    @limits.setter
+    def limits(self, limits: Limits) -> None:
+        self._limits = limits
+        self._flatten()
+
+    def _flatten(self) -> None:
+        k, lim = getattr(self, "_gains", None), getattr(self, "_limits", None)
+        if k is not None and lim is not None:
+            self._flat = (k.k1, k.k2, k.k3, k.k4, lim.f_min_n, lim.f_max_n, math.sin(lim.phi_max_rad))
+
+    def thrust(self, state: VehicleState, ref: Reference, dt: float) -> tuple[float, tuple[float, float, float]]:
+        """Eqs. 24-28 written out on locals (the same operations, in the same order, as
+        law.altitude_thrust and law.horizontal_direction): (f N, unit thrust direction ENU)."""
+        k1, k2, k3, k4, f_min, f_max, smax = self._flat
+        r, rdot, r_d = state.r, state.v, ref.r
+        e0, e1, e2 = r[0] - r_d[0], r[1] - r_d[1], r[2] - r_d[2]
         if self.feed_forward:
-            ed = (rdot[0] - rdot_d[0], rdot[1] - rdot_d[1], rdot[2] - rdot_d[2])
+            rdot_d = ref.v
+            ed0, ed1, ed2 = rdot[0] - rdot_d[0], rdot[1] - rdot_d[1], rdot[2] - rdot_d[2]
             a_d = ref.a
         else:
-            ed, a_d = rdot, ZERO
+            (ed0, ed1, ed2), a_d = rdot, ZERO
         if self.integral:
-            cap = k.integral_max_accel
-            acc_i = tuple(max(-cap, min(cap, k.ki * x)) for x in self._int)
-            acc3 = -k.k1 * e[2] - k.k2 * ed[2] - acc_i[2]
-            acc12 = (-k.k3 * e[0] - k.k4 * ed[0] - acc_i[0], -k.k3 * e[1] - k.k4 * ed[1] - acc_i[1])
+            k = self._gains
+            cap, ki = k.integral_max_accel, k.ki
+            i0, i1, i2 = (max(-cap, min(cap, ki * x)) for x in self._int)
+            acc3 = -k1 * e2 - k2 * ed2 - i2
+            acc1, acc2 = -k3 * e0 - k4 * ed0 - i0, -k3 * e1 - k4 * ed1 - i1
         else:  # the integral term's 0.0 left out: x - 0.0 is x to the bit
-            acc3 = -k.k1 * e[2] - k.k2 * ed[2]
-            acc12 = (-k.k3 * e[0] - k.k4 * ed[0], -k.k3 * e[1] - k.k4 * ed[1])
+            acc3 = -k1 * e2 - k2 * ed2
+            acc1, acc2 = -k3 * e0 - k4 * ed0, -k3 * e1 - k4 * ed1
         if a_d is not ZERO:  # adding +0.0 would turn a -0.0 into 0.0: skipped, the flights stay as they were
             acc3 += a_d[2]
-            acc12 = (acc12[0] + a_d[0], acc12[1] + a_d[1])
-        f, sat_f = altitude_thrust(self.mass, self.g, s.R[2][2], acc3, self.limits)
-        v, sat_v = horizontal_direction(self.mass, f, acc12, self.limits)
+            acc1, acc2 = acc1 + a_d[0], acc2 + a_d[1]
+        mass = self.mass
+        f = mass / max(state.R[2][2], 1e-3) * (self.g + acc3)  # Eqs. 24-25
+        sat_f = True
+        if f < f_min:
+            f = f_min
+        elif f > f_max:
+            f = f_max
+        else:
+            sat_f = False
+        a1 = mass / f * acc1  # Eqs. 26-28
+        a2 = mass / f * acc2
+        norm = math.hypot(a1, a2)
+        sat_v = norm > smax
+        if sat_v:
+            a1, a2 = a1 * smax / norm, a2 * smax / norm
+        v = (a1, a2, math.sqrt(max(0.0, 1.0 - a1 * a1 - a2 * a2)))
         if self.integral:
             # Conditional integration: hold the integral of an axis whose output is saturated,
             # or whose error is still large (a formation being formed is not a steady force).
-            band, dt = k.integral_band_m, inp.dt
+            band = self._gains.integral_band_m
             if not sat_v:
-                for axis in (0, 1):
-                    if abs(e[axis]) < band:
-                        self._int[axis] += e[axis] * dt
-            if not sat_f and abs(e[2]) < band:
-                self._int[2] += e[2] * dt
-        return ThrustCommand(f, v)
+                if abs(e0) < band:
+                    self._int[0] += e0 * dt
+                if abs(e1) < band:
+                    self._int[1] += e1 * dt
+            if not sat_f and abs(e2) < band:
+                self._int[2] += e2 * dt
+        return f, v
 
 
 class PaperLaw(_Eq24to28):

@@ -56,8 +56,14 @@ class RotorWatch:
         self._signature = tuple((*map(float, col), math.sqrt(sum(float(v) ** 2 for v in col))) for col in cols)
         # |residual| below this cannot be within MATCH of a signature of MIN_THRUST_N or more
         self._quiet2 = ((1.0 - MATCH) * MIN_THRUST_N) ** 2
+        # The thrust residual alone rules most periods out. Rotor j matches only if
+        # |e0 + u k0| <= |e + u k| < MATCH u size, so e0 < -u (k0 - MATCH size), and with
+        # u k0 >= MIN_THRUST_N, e0 < -MIN_THRUST_N (1 - MATCH size / k0). Half that bound, so
+        # round-off cannot rule out a match; no bound where a rotor's torque arms are so long
+        # that its thrust alone says nothing (then every period is judged in full).
+        c = min((1.0 - MATCH * sig[4] / sig[0]) if sig[0] > 0 else 0.0 for sig in self._signature)
+        self._thrust_bound = -0.5 * MIN_THRUST_N * c if c > 0 else math.inf
         self.failed: set[int] = set()
-        self.nearest = math.inf  # the smallest miss seen (1: a residual as large as a rotor's loss, 0: exactly one)
         self.reset()
 
     def reset(self) -> None:
@@ -78,14 +84,16 @@ class RotorWatch:
             # judged on until WARM_UP_PERIODS have made it forget that guess.
             self._lag = None if prev is None else (sent, sent)
             return None
-        y0, before = lag
+        # One body on locals: this runs every period of every vehicle.
+        (y00, y01, y02, y03), (b0, b1, b2, b3) = lag
+        s0, s1, s2, s3 = sent
         (a, b, c), (am, bm, cm) = self._lag_end, self._lag_mean
         self._lag = (
             (
-                a * y0[0] + b * sent[0] + c * before[0],
-                a * y0[1] + b * sent[1] + c * before[1],
-                a * y0[2] + b * sent[2] + c * before[2],
-                a * y0[3] + b * sent[3] + c * before[3],
+                a * y00 + b * s0 + c * b0,
+                a * y01 + b * s1 + c * b1,
+                a * y02 + b * s2 + c * b2,
+                a * y03 + b * s3 + c * b3,
             ),
             sent,
         )
@@ -94,13 +102,25 @@ class RotorWatch:
         if s.r[2] < MIN_HEIGHT_M or self._warm < WARM_UP_PERIODS or not 0.5 * self.period < dt < 1.5 * self.period:
             self._streak = (0, 0)  # on the ground, warming up, or a state lost or repeated
             return None
-        got = self._wrench(prev, s, dt)
+        # The wrench that moved the vehicle from prev to s: tau = J dw/dt + w x (J w) (body
+        # FLU, N m), and the thrust m (dv/dt + g z) along the mean body z axis (N).
+        (u0, v0, w0), (u1, v1, w1) = prev.v, s.v
+        Ra, Rb = prev.R, s.R
+        e0 = 0.5 * self.m * (
+            ((u1 - u0) / dt) * (Ra[0][2] + Rb[0][2])
+            + ((v1 - v0) / dt) * (Ra[1][2] + Rb[1][2])
+            + ((w1 - w0) / dt + self.g) * (Ra[2][2] + Rb[2][2])
+        ) - (am * y00 + bm * s0 + cm * b0)
+        if e0 > self._thrust_bound:  # no rotor's loss can look like this thrust (see __init__)
+            self._streak = (0, 0)
+            return None
+        I1, I2, I3 = self.J
+        (p0, q0, r0), (p1, q1, r1) = prev.w, s.w
+        p, q, r = 0.5 * (p0 + p1), 0.5 * (q0 + q1), 0.5 * (r0 + r1)
         L = self.arm
-        # got - asked, the torques over the arm length: all four in N
-        e0 = got[0] - (am * y0[0] + bm * sent[0] + cm * before[0])
-        e1 = (got[1] - (am * y0[1] + bm * sent[1] + cm * before[1])) / L
-        e2 = (got[2] - (am * y0[2] + bm * sent[2] + cm * before[2])) / L
-        e3 = (got[3] - (am * y0[3] + bm * sent[3] + cm * before[3])) / L
+        e1 = (I1 * (p1 - p0) / dt + (I3 - I2) * q * r - (am * y01 + bm * s1 + cm * b1)) / L
+        e2 = (I2 * (q1 - q0) / dt + (I1 - I3) * r * p - (am * y02 + bm * s2 + cm * b2)) / L
+        e3 = (I3 * (r1 - r0) / dt + (I2 - I1) * p * q - (am * y03 + bm * s3 + cm * b3)) / L
         if e0 * e0 + e1 * e1 + e2 * e2 + e3 * e3 < self._quiet2:  # smaller than any rotor's signature could match
             self._streak = (0, 0)
             return None
@@ -114,7 +134,6 @@ class RotorWatch:
             miss = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2 + d3 * d3) / (u * size)
             if miss < best_miss:
                 best, best_miss = j, miss
-        self.nearest = min(self.nearest, best_miss)
         if best_miss >= MATCH:
             self._streak = (0, 0)
             return None
@@ -126,29 +145,6 @@ class RotorWatch:
         self.failed.add(best)
         self.reset()
         return best
-
-    def _wrench(self, a: VehicleState, b: VehicleState, dt: float) -> tuple[float, float, float, float]:
-        """[f N, tau N m FLU] that moved the vehicle from state a to state b."""
-        I1, I2, I3 = self.J
-        (p0, q0, r0), (p1, q1, r1) = a.w, b.w
-        p, q, r = 0.5 * (p0 + p1), 0.5 * (q0 + q1), 0.5 * (r0 + r1)
-        # Euler: tau = J dw/dt + w x (J w)
-        t1 = I1 * (p1 - p0) / dt + (I3 - I2) * q * r
-        t2 = I2 * (q1 - q0) / dt + (I1 - I3) * r * p
-        t3 = I3 * (r1 - r0) / dt + (I2 - I1) * p * q
-        (u0, v0, w0), (u1, v1, w1) = a.v, b.v
-        Ra, Rb = a.R, b.R
-        # thrust: m (dv/dt + g z) along the mean body z axis
-        f = (
-            0.5
-            * self.m
-            * (
-                ((u1 - u0) / dt) * (Ra[0][2] + Rb[0][2])
-                + ((v1 - v0) / dt) * (Ra[1][2] + Rb[1][2])
-                + ((w1 - w0) / dt + self.g) * (Ra[2][2] + Rb[2][2])
-            )
-        )
-        return (f, t1, t2, t3)
 
 
 def _lag_weights(

@@ -200,8 +200,11 @@ class VehicleStep:
             if self._hold is None:
                 self._hold = s.r  # no formation reference yet: hold where we are
             return Reference(self._hold), event
-        r_l = formation.extrapolate(leader.r, leader.v, tracker.age(t)) if self.carry_forward else leader.r
-        ref = self.formation.reference(self.i, t, tracker_of, r_l, leader.v)
+        r_l, v_l = leader.r, leader.v
+        if self.carry_forward:  # formation.extrapolate, written out: this runs every period
+            age = t - leader.t_s
+            r_l = (r_l[0] + v_l[0] * age, r_l[1] + v_l[1] * age, r_l[2] + v_l[2] * age)
+        ref = self.formation.reference(self.i, t, tracker_of, r_l, v_l)
         self._hold = ref.r
         return ref, event
 
@@ -239,12 +242,15 @@ class VehicleStep:
         failed = self.rotor_watch.check(s, self.cascade.mixer)
         if failed is not None:
             self._rotor_failed(t, failed)
+        cascade = self.cascade
+        if not cascade.reads_context:  # a StateLaw: no heard, no slots to build
+            return StepResult(cascade.step(s, ref), ref, event)
         heard: tuple[Heard, ...] = (
             (self.tracker.latest,) if self.tracker is not None and self.tracker.latest is not None else ()
         )
         if self._others:
             heard = tuple(sorted(heard + tuple(self._others.values()), key=lambda h: h.vehicle))
-        return StepResult(self.cascade.step(s, ref, heard, formation.Slots(self.formation, t)), ref, event)
+        return StepResult(cascade.step(s, ref, heard, formation.Slots(self.formation, t)), ref, event)
 
     def _run_scheduled(self, t: float) -> None:
         """The scenario's commands that fall due by t; a refused one is recorded with its reason."""

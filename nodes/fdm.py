@@ -149,10 +149,12 @@ class Multirotor:
 
     def set_throttles(self, throttles) -> None:
         """Rotor throttle commands T_j, each clipped to [0, 1]; a failed rotor's is 0."""
-        for node, t in zip(self._cmd, throttles, strict=False):  # X-Plane's record has 8 slots; the rotors take theirs
+        # X-Plane's record has 8 slots; the rotors take theirs (zip stops at the shorter)
+        for node, t in zip(self._cmd, throttles):  # noqa: B905  # a keyword costs a period's call
             node.set_double_value(0.0 if t < 0.0 else 1.0 if t > 1.0 else float(t))
-        for j in self.failed:
-            self._cmd[j - 1].set_double_value(0.0)
+        if self.failed:
+            for j in self.failed:
+                self._cmd[j - 1].set_double_value(0.0)
 
     def fail_rotor(self, rotor: int) -> None:
         """Rotor `rotor` (1-based, as rotorN in the XML) gives no thrust from now on: its motor

@@ -340,6 +340,53 @@ def test_a_law_hears_the_leader_and_gets_its_reference(monkeypatch):
     assert isinstance(last.state, VehicleState) and isinstance(last.ref, Reference)
 
 
+def _eq24to28_by_the_helpers(law, s, ref):
+    """The paper's laws composed from law.altitude_thrust and law.horizontal_direction."""
+    from controllers.law import altitude_thrust, horizontal_direction
+
+    k = law.gains
+    e = [s.r[i] - ref.r[i] for i in range(3)]
+    ed = [s.v[i] - ref.v[i] for i in range(3)] if law.feed_forward else list(s.v)
+    acc3 = -k.k1 * e[2] - k.k2 * ed[2] + (ref.a[2] if law.feed_forward else 0.0)
+    acc12 = [-k.k3 * e[i] - k.k4 * ed[i] + (ref.a[i] if law.feed_forward else 0.0) for i in (0, 1)]
+    f, _ = altitude_thrust(law.mass, law.g, s.R[2][2], acc3, law.limits)
+    v, _ = horizontal_direction(law.mass, f, acc12, law.limits)
+    return f, v
+
+
+@pytest.mark.parametrize("name", ["paper", "tracking"])
+def test_the_built_in_laws_written_out_give_the_helpers_bits_and_follow_new_gains(name):
+    import dataclasses
+    import math
+
+    from controllers.cascade import VehicleController
+    from controllers.law import StateLaw
+
+    law = registry.build(name, {}, X8)
+    assert StateLaw.direct(law) == law.thrust  # the controller calls thrust() without a LawInput
+    rng = np.random.default_rng(7)
+    c, sn = math.cos(0.3), math.sin(0.3)
+    tilted = ((c, 0.0, sn), (0.0, 1.0, 0.0), (-sn, 0.0, c))
+    for k in range(300):
+        s = VehicleState(0.0, tuple(rng.normal(0, 3, 3)), tuple(rng.normal(0, 2, 3)), tilted, (0.0, 0.0, 0.0))
+        ref = Reference(tuple(rng.normal(0, 3, 3)), tuple(rng.normal(0, 1, 3)), tuple(rng.normal(0, 1, 3)))
+        if k % 3 == 0:  # the line's reference: no acceleration at all
+            ref = Reference(ref.r, ref.v)
+        assert law.thrust(s, ref, 1 / 90) == _eq24to28_by_the_helpers(law, s, ref)
+        assert law.update(LawInput(0.0, 1 / 90, s, ref, (), 1)) == law.thrust(s, ref, 1 / 90)
+    # a ground station's PARAM_SET replaces the gains and the limits: thrust() reads the new ones
+    s = VehicleState(0.0, (0.0, 0.0, 1.0), (0.0, 0.0, 0.0), tilted, (0.0, 0.0, 0.0))
+    ref = Reference((3.0, 0.0, 2.0))
+    before = law.thrust(s, ref, 1 / 90)
+    law.gains = dataclasses.replace(law.gains, k1=2 * law.gains.k1, k3=2 * law.gains.k3)
+    law.limits = dataclasses.replace(law.limits, phi_max_rad=math.radians(10.0))
+    after = law.thrust(s, ref, 1 / 90)
+    assert after != before and after == _eq24to28_by_the_helpers(law, s, ref)
+    assert math.degrees(math.acos(after[1][2])) == pytest.approx(10.0)
+    ctrl = VehicleController(aircraft_model.load(), law)
+    assert ctrl.step(s, ref).f == after[0]
+
+
 def test_acceleration_laws_are_saturated_by_the_airframe_limits():
     from controllers.cascade import VehicleController
     from controllers.law import Acceleration
