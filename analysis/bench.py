@@ -5,8 +5,9 @@
 
 Each figure is the median of --runs runs (at least 5 for the published table):
 - the paper's 3-vehicle 20 s flight in lockstep through the real launcher (processes, UDP,
-  MAVLink): flight-loop wall time and real-time factor (rtf_3), and the whole command's
-  wall time including start-up;
+  MAVLink), as the command line flies it (a pack per CPU): flight-loop wall time and
+  real-time factor (rtf_3), and the whole command's wall time including start-up; and in
+  the same alternation as process pairs (`--pack 0`, rtf_3_pairs);
 - the same flight with every vehicle on GNSS (`--sensors gnss`, the EKF in each controller),
   flown in alternation with the truth flights: rtf_3_gnss and its ratio to rtf_3
   (gnss_over_truth); and, alone, the sensor models' and the EKF's cost per vehicle-period
@@ -17,7 +18,8 @@ Each figure is the median of --runs runs (at least 5 for the published table):
 - the floor: the same FDMs and controllers stepped in one process with no sockets, at the
   same rates (floor_rtf_3), and the ratio of SIL time to floor time;
 - lockstep scaling for N vehicles (rtf_by_n), with the nodes' CPU per vehicle-period (cpu_us_by_n),
-  and the largest N again without lanes (the kernel interleaving the nodes period by period);
+  and the largest N again as process pairs without lanes (the kernel interleaving the nodes
+  period by period);
 - realtime at 90 Hz for N vehicles: tick interval p50, p99 and max, and the share of missed
   deadlines (a tick that starts a whole period late) (realtime_by_n); and the 3 vehicles
   again while a ground station throws 10,000 commands at the leader's API port over the
@@ -70,9 +72,15 @@ def _median(xs):
 
 
 def sil_once(
-    n: int, duration_s: float = 20.0, use_lanes: bool = True, sensors: str | None = None, rrd: bool = True
+    n: int,
+    duration_s: float = 20.0,
+    use_lanes: bool = True,
+    sensors: str | None = None,
+    rrd: bool = True,
+    pack: int | None = None,
 ) -> dict:
-    """One lockstep flight through launch.run: its flight loop's wall time and real-time
+    """One lockstep flight through launch.run, in packs of `pack` (None: as the command line
+    flies it, a pack per CPU; 0: process pairs): its flight loop's wall time and real-time
     factor, the whole call's wall time (`call_s`: start-up, the flight, the run folder's files,
     flight.rrd unless rrd is False) and the nodes' timers."""
     with tempfile.TemporaryDirectory(prefix="silbench-") as tmp:
@@ -85,6 +93,7 @@ def sil_once(
             use_lanes=use_lanes,
             sensors=sensors,
             rrd=rrd,
+            pack=pack,
         )
         call = time.perf_counter() - t0
         if res.returncode:
@@ -655,12 +664,14 @@ def run(
 ) -> dict:
     out: dict = {"machine": machine(), "runs": runs}
     log("3 vehicles, lockstep, through the launcher ...")
-    sil3, gnss3, bare3 = [], [], []
+    sil3, gnss3, bare3, pairs3 = [], [], [], []
     for _ in range(runs):  # in alternation: each ratio is of flights flown side by side
         sil3.append(sil_once(3))
         gnss3.append(sil_once(3, sensors="gnss"))
         bare3.append(sil_once(3, rrd=False))
+        pairs3.append(sil_once(3, pack=0))
     out["rtf_3"] = _median([r["rtf"] for r in sil3])
+    out["rtf_3_pairs"] = _median([r["rtf"] for r in pairs3])  # --pack 0: a process pair per vehicle
     out["rtf_3_gnss"] = _median([r["rtf"] for r in gnss3])
     out["gnss_over_truth"] = _median([g["rtf"] / t["rtf"] for t, g in zip(sil3, gnss3, strict=True)])
     out["loop_s_3"] = _median([r["loop_s"] for r in sil3])
@@ -687,7 +698,7 @@ def run(
     out["without_lanes"] = {}
     for n in sizes[-1:]:
         log(f"{n} vehicles, lockstep, without lanes ...")
-        rs = [sil_once(n, use_lanes=False) for _ in range(runs)]
+        rs = [sil_once(n, use_lanes=False, pack=0) for _ in range(runs)]
         rtf = _median([r["rtf"] for r in rs])
         mid = min(rs, key=lambda r: abs(r["rtf"] - rtf))["nodes"]
         out["without_lanes"][str(n)] = {"rtf": rtf, "controller": mid["controller_cpu_us"], "sim": mid["sim_cpu_us"]}
@@ -780,7 +791,14 @@ def table(r: dict) -> str:
         "",
         "| figure | value |",
         "| --- | --- |",
-        f"| rtf_3: 3 vehicles, 20 s lockstep, flight loop | {r['rtf_3']:.1f}x real time ({r['loop_s_3']:.3f} s) |",
+        "| rtf_3: 3 vehicles, 20 s lockstep "
+        + ("as the command line flies them (a pack per CPU)" if "rtf_3_pairs" in r else "as process pairs")
+        + f", flight loop | {r['rtf_3']:.1f}x real time ({r['loop_s_3']:.3f} s) |",
+        *(
+            [f"| rtf_3 as process pairs (`--pack 0`), flown in alternation | {r['rtf_3_pairs']:.1f}x real time |"]
+            if "rtf_3_pairs" in r
+            else []
+        ),
         f"| the whole command, start-up included | {r['command_s_3']:.2f} s |",
         f"| floor_rtf_3: same FDMs and laws, one process, no sockets | {r['floor_rtf_3']:.1f}x |",
         *(
@@ -817,7 +835,8 @@ def table(r: dict) -> str:
         lines.append(f"| lockstep, {n} vehicles | {v:.1f}x real time{per} |")
     for n, v in r.get("without_lanes", {}).items():
         lines.append(
-            f"| lockstep, {n} vehicles, without lanes (`--no-lanes`) | {v['rtf']:.1f}x real time (CPU per "
+            f"| lockstep, {n} vehicles as process pairs without lanes (`--pack 0 --no-lanes`) | {v['rtf']:.1f}x "
+            "real time (CPU per "
             f"vehicle-period: controller {v['controller']:.0f} us, sim {v['sim']:.0f} us) |"
         )
     for n, v in r["realtime_by_n"].items():

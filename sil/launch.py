@@ -220,10 +220,17 @@ def fly(
     return wall, error, startup
 
 
-def default_pack(vehicles: int, realtime: bool, fleet_file: bool) -> int:
-    """Vehicles per process when the command line does not say: packs of AUTO_PACK for a
-    realtime fleet of more than AUTO_PACK_ABOVE on this host, else 0 (a process pair each)."""
-    return AUTO_PACK if realtime and vehicles > AUTO_PACK_ABOVE and not fleet_file else 0
+def default_pack(vehicles: int, realtime: bool, fleet_file: bool, mesh: bool = False) -> int:
+    """Vehicles per process when the command line does not say. On this host only (no fleet
+    file): in lockstep, one pack per usable CPU (a pack flies its vehicles back to back, with
+    no wake-up of another process between a vehicle's sim and its controller; the flight is
+    the same to the byte), except a mesh, which a lockstep pack cannot fly; in realtime, packs
+    of AUTO_PACK for a fleet of more than AUTO_PACK_ABOVE. Else 0: a process pair each."""
+    if fleet_file:
+        return 0
+    if not realtime:
+        return 0 if mesh else -(-vehicles // len(lanes.usable_cpus()))
+    return AUTO_PACK if vehicles > AUTO_PACK_ABOVE else 0
 
 
 def default_out(sc: scenario_mod.Scenario) -> Path:
@@ -267,8 +274,8 @@ def run(
         overrides["motor_failures"] = scenario_mod.motor_failure_options(overrides["motor_failures"] or ())
     sc = scenario_mod.with_overrides(sc, **overrides)
     if pack is None:
-        pack = default_pack(sc.vehicles, realtime, opts.fleet_file is not None)
-        if pack and not quiet:
+        pack = default_pack(sc.vehicles, realtime, opts.fleet_file is not None, sc.topology == "mesh")
+        if pack and realtime and not quiet:
             print(
                 f"note: {sc.vehicles} vehicles in realtime fly in packs of {pack} (sil/pack.py); "
                 "--pack 0 for a process pair each",
@@ -519,8 +526,8 @@ def parser() -> argparse.ArgumentParser:
         metavar="K",
         help="fly K vehicles per process, each still behind its own X-Plane socket and "
         "MAVLink system id (sil/pack.py; fewer processes, for large fleets); 0: a process "
-        "pair per vehicle, as in the paper. Default: packs of "
-        f"{AUTO_PACK} for a realtime fleet of more than {AUTO_PACK_ABOVE}, else 0",
+        "pair per vehicle, as in the paper. Default: in lockstep, one pack per CPU (a mesh: "
+        f"0); in realtime, packs of {AUTO_PACK} for a fleet of more than {AUTO_PACK_ABOVE}, else 0",
     )
     p.add_argument(
         "--gcs",

@@ -30,8 +30,10 @@ pytestmark = pytest.mark.flight
 
 
 def _launcher(out: Path, *args) -> subprocess.Popen:
+    # process pairs (--pack 0): these tests find each node's process, and its ports, by its module
     return subprocess.Popen(
-        [sys.executable, "-m", "bridge.launch", "--out", str(out), "--no-plots", "--no-rrd", "--seed", "5", *args],
+        [sys.executable, "-m", "bridge.launch", "--out", str(out), "--no-plots", "--no-rrd", "--seed", "5"]
+        + ["--pack", "0", *args],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

@@ -28,12 +28,16 @@ def test_vehicles_go_into_packs_in_order():
         fleet_start.pack_groups(3, 0)
 
 
-def test_large_realtime_fleets_fly_in_packs_unless_told_otherwise():
+def test_large_realtime_fleets_and_every_lockstep_fleet_fly_in_packs_unless_told_otherwise(monkeypatch):
     assert launch.default_pack(3, realtime=True, fleet_file=False) == 0  # the paper's process pairs
     assert launch.default_pack(launch.AUTO_PACK_ABOVE, realtime=True, fleet_file=False) == 0
     assert launch.default_pack(60, realtime=True, fleet_file=False) == launch.AUTO_PACK
-    assert launch.default_pack(60, realtime=False, fleet_file=False) == 0  # lockstep flies in lanes
     assert launch.default_pack(60, realtime=True, fleet_file=True) == 0  # other hosts: a pair each
+    # lockstep: a pack per usable CPU, the last one smaller; a mesh and other hosts: pairs
+    monkeypatch.setattr(launch.lanes, "usable_cpus", lambda: [0, 1])
+    assert [launch.default_pack(n, realtime=False, fleet_file=False) for n in (1, 2, 3, 100)] == [1, 1, 2, 50]
+    assert launch.default_pack(3, realtime=False, fleet_file=False, mesh=True) == 0
+    assert launch.default_pack(3, realtime=False, fleet_file=True) == 0
 
 
 @pytest.mark.flight
