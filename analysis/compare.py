@@ -57,7 +57,17 @@ def run(
     out = runfolder.make(Path(out))
     if sil_run is None:
         sil_run = out / "sil"
-        res = launch.run(scenario=scenario, law=law, vehicles=vehicles, wind_speed=wind_speed, out=sil_run, plots=False)
+        # as the command line flies it (a pack per CPU unless a mesh, warm): the same flight as in pairs
+        res = launch.run(
+            scenario=scenario,
+            law=law,
+            vehicles=vehicles,
+            wind_speed=wind_speed,
+            out=sil_run,
+            plots=False,
+            pack=None,
+            warm_start=True,
+        )
         if res.returncode:
             raise RuntimeError(f"the SIL flight failed: {res.error}")
     sil_run = Path(sil_run)

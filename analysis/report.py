@@ -76,7 +76,10 @@ def run(docs: str | Path = "docs", work: str | Path | None = None, figures: bool
             f"| `{law}` | analytical | {_fmt_settle(ref['settle_time_s'])} | {_fmt_m(ref['steady_error_m'])} "
             f"| {ref['max_tilt_deg']:.1f} deg | - |"
         )
-        sil = launch.run(law=law, out=work / f"sil-{law}", plots=figures and law == "tracking")
+        # flown as the command line flies it (a pack per CPU, warm): the same flight as in pairs
+        sil = launch.run(
+            law=law, out=work / f"sil-{law}", plots=figures and law == "tracking", pack=None, warm_start=True
+        )
         m = sil.metrics
         md.append(
             f"| `{law}` | SIL | {_fmt_settle(m['settle_time_s'])} | {_fmt_m(m['steady_error_m'])} "
