@@ -10,7 +10,7 @@ with the arm length l in every arm entry.
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -26,6 +26,30 @@ def gamma_matrix(model: VehicleModel) -> np.ndarray:
         # Thrust along +Z_B at (x, y): torque r x F = (y f, -x f, 0); reaction torque spin*kappa*f.
         cols.append((1.0, y, -x, r.spin * kappa))
     return np.array(cols, dtype=float).T
+
+
+def _unrolled(rows: Sequence[Sequence[float]]) -> Callable[..., tuple[tuple[float, ...], bool]]:
+    """(f, tau1, tau2, tau3) -> (throttles clipped to [0, 1], was any clipped?) for these rows
+    of pinv(Gamma) / kf, written out with the rows' numbers in the code: the allocation runs
+    every period of every vehicle, and a loop over the rows costs about twice the arithmetic.
+    Each throttle is a * f + b * tau1 + c * tau2 + d * tau3, left to right, as a loop would
+    compute it (repr() gives each float back exactly)."""
+    lines = ["def solve(f, t1, t2, t3):", "    clipped = False"]
+    for j, (a, b, c, d) in enumerate(rows):
+        lines += [
+            f"    u{j} = ({a!r}) * f + ({b!r}) * t1 + ({c!r}) * t2 + ({d!r}) * t3",
+            f"    if u{j} < 0.0:",
+            f"        u{j} = 0.0",
+            "        clipped = True",
+            f"    elif u{j} > 1.0:",
+            f"        u{j} = 1.0",
+            "        clipped = True",
+        ]
+    lines.append("    return (" + "".join(f"u{j}, " for j in range(len(rows))) + "), clipped")
+    space: dict[str, Any] = {}
+    exec("\n".join(lines), space)  # noqa: S102  # code made from numbers only, above
+    solve: Callable[..., tuple[tuple[float, ...], bool]] = space["solve"]
+    return solve
 
 
 class AllocationError(ValueError):
@@ -60,22 +84,14 @@ class Mixer:
             self.pinv[j - 1, :] = 0.0  # exactly nothing, not pinv's round-off of it
         self._rows = tuple(tuple(float(v) / model.kf_n for v in row) for row in self.pinv)
         self._cols = tuple(tuple(float(v) * model.kf_n for v in col) for col in full.T)  # wrench per unit throttle
+        self._solve = _unrolled(self._rows)
         self.sent: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)  # [f, tau] of the last throttles
         self.last: tuple[float, ...] = (0.0,) * full.shape[1]  # the last throttles
 
     def throttles(self, f: float, tau: tuple[float, float, float]) -> tuple[float, ...]:
         """Throttles T_j in [0, 1] that produce thrust f (N) and torque tau (N m, FLU)."""
         t1, t2, t3 = tau
-        out: list[float] = []
-        clipped = False
-        for a, b, c, d in self._rows:
-            t = a * f + b * t1 + c * t2 + d * t3
-            if t < 0.0:
-                t, clipped = 0.0, True
-            elif t > 1.0:
-                t, clipped = 1.0, True
-            out.append(t)
-        got = tuple(out)
+        got, clipped = self._solve(f, t1, t2, t3)
         self.last = got
         # What the rotors are asked for: exactly [f, tau] unless a throttle was clipped.
         self.sent = self.wrench_of(got) if clipped else (f, t1, t2, t3)

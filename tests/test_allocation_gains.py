@@ -66,3 +66,23 @@ def test_vehicle_gains_come_from_its_spec(vehicle):
 def test_bad_overshoot_is_named(bad):
     with pytest.raises(ValueError, match="overshoot"):
         gains.from_step_spec(bad, 2.0)
+
+
+@pytest.mark.parametrize("name", ["gyro200_x8", "iris"])
+def test_the_written_out_allocation_gives_the_rows_loop_to_the_bit(name):
+    model = aircraft_model.load(name)
+    rng = np.random.default_rng(3)
+    for without in (frozenset(), frozenset({2})) if name == "gyro200_x8" else (frozenset(),):
+        mixer = Mixer(model, without=without)
+        weight = model.mass_kg * model.world.g0_m_s2
+        clipped_seen = False
+        for _ in range(500):
+            f = float(rng.uniform(0.0, 2.5 * weight))
+            tau = tuple(float(x) for x in rng.normal(0.0, 0.6, 3))
+            raw = [a * f + b * tau[0] + c * tau[1] + d * tau[2] for a, b, c, d in mixer._rows]  # pinv(Gamma) / kf
+            got = mixer.throttles(f, tau)
+            assert got == tuple(min(1.0, max(0.0, t)) for t in raw) and mixer.last == got
+            clipped = any(not 0.0 <= t <= 1.0 for t in raw)
+            clipped_seen |= clipped
+            assert mixer.sent == (mixer.wrench_of(got) if clipped else (f, *tau))
+        assert clipped_seen
