@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import socket
 import time
-from collections import Counter
+from collections import Counter, deque
 from typing import Any, Callable
 
 from bridge import netio, xplane
@@ -45,6 +45,16 @@ class SimLink:
         self.serve: Callable[..., None] | None = (
             None  # () -> None: lets a sim in this same process take what was sent (a pack)
         )
+        # a sim in this same process (a pack): (what it sent us, its inbox, our address); see local()
+        self._local: tuple[deque[bytes], deque[tuple[bytes, tuple[str, int]]], tuple[str, int]] | None = None
+
+    def local(self, sim: Any, own_addr: tuple[str, int]) -> None:
+        """Talk to `sim`, a nodes.simnode.SimNode in this same process, by handing each other
+        the same X-Plane datagrams in memory instead of through the sockets (two system calls
+        each way a period saved). Not with faults on this link: those act on the sockets' way."""
+        if self.link_faults is not None or sim.link_faults is not None:
+            return
+        self._local = (sim.local_client(own_addr), sim.inbox, own_addr)
 
     def subscribe(self) -> None:
         """DSEL: ask the sim to stream its state records here (it answers with its state at once)."""
@@ -60,11 +70,14 @@ class SimLink:
             netio.set_recv_timeout(self.sock, timeout)
             self._rcvtimeo = timeout
         t0 = time.perf_counter()
-        try:
-            buf, addr = self.sock.recvfrom(4096, flags)
-        except (socket.timeout, BlockingIOError):
-            self.timing["wait"] += time.perf_counter() - t0
-            return None
+        if self._local is not None and self._local[0]:
+            buf, addr = self._local[0].popleft(), self.sim
+        else:
+            try:
+                buf, addr = self.sock.recvfrom(4096, flags)
+            except (socket.timeout, BlockingIOError):
+                self.timing["wait"] += time.perf_counter() - t0
+                return None
         t1 = time.perf_counter()
         self.timing["wait"] += t1 - t0
         if addr != self.sim:
@@ -117,6 +130,9 @@ class SimLink:
         packet = xplane.encode_throttles(throttles, k / self.rate)
         self._last_frame = packet
         self.stats["send_us"][k] = netio.now_us()
-        netio.send(self.sock, packet, self.sim, self.faults)
+        if self._local is not None:
+            self._local[1].append((packet, self._local[2]))
+        else:
+            netio.send(self.sock, packet, self.sim, self.faults)
         self.stats["sent"] += 1
         self.timing["send"] += time.perf_counter() - t0

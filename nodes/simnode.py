@@ -23,7 +23,7 @@ import select
 import socket
 import sys
 import time
-from collections import Counter
+from collections import Counter, deque
 from pathlib import Path
 
 from aircraft import model as aircraft_model
@@ -66,6 +66,11 @@ class SimNode:
         self.failures_done: list[dict] = []
         self.diverged_at_s: float | None = None  # when the FDM left any physical range
         self.subscribers: list[tuple[str, int]] = []  # DSEL clients
+        # A client in this same process (a pack's controller): the datagrams it sends come in
+        # `inbox`, as (bytes, its address), and those for its address go to `local[1]`: the
+        # same X-Plane datagrams, handed over without a system call (see local_client)
+        self.inbox: deque[tuple[bytes, tuple[str, int]]] = deque()
+        self.local: tuple[tuple[str, int], deque[bytes]] | None = None
         self.rrefs: dict[tuple[str, int], dict[int, tuple[str, int]]] = {}  # addr -> index -> (name, every n ticks)
         self.throttles = list(fdm.state().throttles)
         self.counts: Counter = Counter()
@@ -239,8 +244,19 @@ class SimNode:
 
     # --- output ------------------------------------------------------------------------
     def _send(self, data: bytes, addr) -> None:
-        if netio.send(self.sock, data, addr, self.faults):
+        local = self.local
+        if local is not None and addr == local[0]:
+            local[1].append(data)
             self.counts["sent"] += 1
+        elif netio.send(self.sock, data, addr, self.faults):
+            self.counts["sent"] += 1
+
+    def local_client(self, addr: tuple[str, int]) -> deque[bytes]:
+        """Hand what this sim sends to `addr` (a client in this same process) to the deque
+        returned, instead of its socket; the client puts what it sends in `inbox`. Every
+        other client still talks to the socket, which drain() reads once `inbox` is empty."""
+        self.local = (addr, deque())
+        return self.local[1]
 
     def _advance(self) -> None:
         t0 = time.perf_counter()
@@ -397,12 +413,15 @@ class SimNode:
         once the FDM has stepped (a pack in lockstep: the frame its controller just sent), and
         so not pay for an empty read each period. What is left waits for the next drain."""
         fast = self._lockstep_frame if self.lockstep else None
-        k = self.k
+        k, inbox = self.k, self.inbox
         while True:
-            try:
-                buf, addr = self.sock.recvfrom(2048, socket.MSG_DONTWAIT)
-            except BlockingIOError:
-                return
+            if inbox:
+                buf, addr = inbox.popleft()
+            else:
+                try:
+                    buf, addr = self.sock.recvfrom(2048, socket.MSG_DONTWAIT)
+                except BlockingIOError:
+                    return
             if fast is None or not fast(buf, addr):
                 self.handle(buf, addr)
             if until_step and self.k != k:

@@ -61,6 +61,12 @@ class Member:
     sim: SimNode
     ctrl: ControllerNode = None  # type: ignore[assignment]  # set in main() once its sim is up, before any loop
 
+    def hand_over(self) -> None:
+        """The sim and the controller hand each other their X-Plane datagrams in memory (the
+        same bytes; every other X-Plane client still talks to the sim's socket)."""
+        assert self.sim.owner is not None
+        self.ctrl.simlink.local(self.sim, self.sim.owner)
+
     def answer(self) -> None:
         """The controller answers the newest state its sim sent (realtime)."""
         s = None
@@ -121,6 +127,7 @@ def fly_realtime(
     from one member to the next."""
     for m in members:
         m.ctrl.cpu0 = time.process_time()
+        m.hand_over()
         m.ctrl.simlink.subscribe()
     for m in members:
         m.sim.drain()  # the subscription: each sim sends its state of frame 0 at once
@@ -183,6 +190,7 @@ def fly_lockstep(
     more than a few batches. The flight is the same to the last bit as unpacked."""
     for m in members:
         m.ctrl.cpu0 = time.process_time()
+        m.hand_over()
         m.ctrl.simlink.serve = m.sim.drain  # a lost frame or state is asked for again, and served here
         m.ctrl.inp.bufsize = max(m.ctrl.inp.bufsize, batch * mavlink_io.LPN_PACKET_MAX)
         m.ctrl.simlink.subscribe()
@@ -198,6 +206,7 @@ def fly_lockstep(
                 loops.lockstep_period(node, k, last, False)
                 if k < last:
                     m.sim.drain(until_step=True)  # frame k's throttles: the sim steps to k + 1 and sends that state
+            m.sim.drain()  # what other X-Plane clients sent to the sim's socket meanwhile
             if node.out.followers:
                 node.out.publish()
         if reports is not None and not leads:
