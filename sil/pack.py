@@ -5,9 +5,11 @@
 Each vehicle in a pack keeps what it has alone: its JSBSim behind its own X-Plane socket
 (any X-Plane client may still subscribe to it), its controller behind its own sockets and
 MAVLink system id, its ground-station and API ports, its rows, tlog and reports. The sim
-and the controller still talk X-Plane UDP to each other. What a pack saves is processes:
-one wake-up per period for K vehicles instead of 2K processes woken in turn, and no context
-switch between a vehicle's sim and its controller.
+and the controller still talk X-Plane to each other, the same datagrams, but handed over in
+memory (`Member.hand_over`: no system call between them; a sim link with faults keeps the
+sockets), while every other X-Plane client talks to the sim's socket. What a pack saves is
+processes and system calls: one wake-up per period for K vehicles instead of 2K processes
+woken in turn, and no context switch between a vehicle's sim and its controller.
 
 Realtime (`fly_realtime`): one clock at the control rate for the pack. At each tick every
 sim steps one period and sends its state, then every controller answers, then every sim
