@@ -50,8 +50,8 @@ class SimLink:
 
     def local(self, sim: Any, own_addr: tuple[str, int]) -> None:
         """Talk to `sim`, a nodes.simnode.SimNode in this same process, by handing each other
-        the same X-Plane datagrams in memory instead of through the sockets (two system calls
-        each way a period saved). Not with faults on this link: those act on the sockets' way."""
+        the same X-Plane datagrams in memory instead of through the sockets (a sendto and a
+        recvfrom saved each way a period). Not with faults on this link: those act on the sockets' way."""
         if self.link_faults is not None or sim.link_faults is not None:
             return
         self._local = (sim.local_client(own_addr), sim.inbox, own_addr)

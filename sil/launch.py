@@ -220,13 +220,15 @@ def fly(
     return wall, error, startup
 
 
-def default_pack(vehicles: int, realtime: bool, fleet_file: bool, mesh: bool = False) -> int:
+def default_pack(vehicles: int, realtime: bool, fleet_file: bool, mesh: bool = False, use_lanes: bool = True) -> int:
     """Vehicles per process when the command line does not say. On this host only (no fleet
     file): in lockstep, one pack per usable CPU (a pack flies its vehicles back to back, with
     no wake-up of another process between a vehicle's sim and its controller; the flight is
-    the same to the byte), except a mesh, which a lockstep pack cannot fly; in realtime, packs
-    of AUTO_PACK for a fleet of more than AUTO_PACK_ABOVE. Else 0: a process pair each."""
-    if fleet_file:
+    the same to the byte), except a mesh, which a lockstep pack cannot fly, and a fleet told
+    not to fly in lanes (`use_lanes` False: process pairs the kernel interleaves, what
+    --no-lanes asks for); in realtime, packs of AUTO_PACK for a fleet of more than
+    AUTO_PACK_ABOVE. Else 0: a process pair each."""
+    if fleet_file or (not realtime and not use_lanes):
         return 0
     if not realtime:
         return 0 if mesh else -(-vehicles // len(lanes.usable_cpus()))
@@ -274,7 +276,7 @@ def run(
         overrides["motor_failures"] = scenario_mod.motor_failure_options(overrides["motor_failures"] or ())
     sc = scenario_mod.with_overrides(sc, **overrides)
     if pack is None:
-        pack = default_pack(sc.vehicles, realtime, opts.fleet_file is not None, sc.topology == "mesh")
+        pack = default_pack(sc.vehicles, realtime, opts.fleet_file is not None, sc.topology == "mesh", opts.use_lanes)
         if pack and realtime and not quiet:
             print(
                 f"note: {sc.vehicles} vehicles in realtime fly in packs of {pack} (sil/pack.py); "
@@ -599,8 +601,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--no-lanes",
         action="store_true",
-        help="lockstep: let the kernel interleave the nodes period by period instead of giving "
-        "each vehicle its CPU for a batch of periods (slower; the same flight)",
+        help="lockstep: fly process pairs (unless --pack says otherwise) and let the kernel interleave "
+        "the nodes period by period instead of giving each vehicle its CPU for a batch of periods "
+        "(slower; the same flight)",
     )
     return p
 

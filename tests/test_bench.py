@@ -34,6 +34,7 @@ def test_bench_reports_every_figure():
         "rtf_3_without_rrd",
         "rrd_rtf_ratio",
         "call_s_3_without_rrd",
+        "rtf_3_pairs",
     ):
         assert r[key] is not None, key
     assert set(r["rtf_by_n"]) == set(r["cpu_us_by_n"]) == {"1"} and set(r["realtime_by_n"]) == {"1"}

@@ -38,6 +38,7 @@ def test_large_realtime_fleets_and_every_lockstep_fleet_fly_in_packs_unless_told
     assert [launch.default_pack(n, realtime=False, fleet_file=False) for n in (1, 2, 3, 100)] == [1, 1, 2, 50]
     assert launch.default_pack(3, realtime=False, fleet_file=False, mesh=True) == 0
     assert launch.default_pack(3, realtime=False, fleet_file=True) == 0
+    assert launch.default_pack(3, realtime=False, fleet_file=False, use_lanes=False) == 0  # --no-lanes: pairs
 
 
 @pytest.mark.flight
