@@ -55,17 +55,25 @@ class _Wire(NamedTuple):
     payload: struct.Struct  # fields in wire order
 
 
-def _wire(cls) -> _Wire:
-    # The fast packer takes the fields in declaration order: right only where that is
-    # the wire order too (true for the messages it is used for; checked here).
-    if list(cls.ordered_fieldnames) != list(cls.fieldnames):
-        raise ValueError(f"{cls.msgname}: wire order differs from declaration order")
+def _wire(cls, wire_order: tuple[str, ...] | None = None) -> _Wire:
+    """The fast packer takes the fields in declaration order: right only where that is
+    the wire order too (checked here). For a message whose wire order differs (MAVLink
+    sorts the fields by size), the caller passes them in `wire_order`, which must be the
+    message's own."""
+    order = list(cls.fieldnames) if wire_order is None else list(wire_order)
+    if list(cls.ordered_fieldnames) != order:
+        raise ValueError(f"{cls.msgname}: the fields are not given in wire order")
     return _Wire(cls.id, cls.crc_extra, cls.unpacker)
 
 
 _LPN_WIRE = _wire(mavlink2.MAVLink_local_position_ned_message)
 _ATTITUDE_WIRE = _wire(mavlink2.MAVLink_attitude_message)
 _GPI_WIRE = _wire(mavlink2.MAVLink_global_position_int_message)
+_GPS_RAW_WIRE = _wire(
+    mavlink2.MAVLink_gps_raw_int_message,
+    ("time_usec", "lat", "lon", "alt", "eph", "epv", "vel", "cog", "fix_type", "satellites_visible")
+    + ("alt_ellipsoid", "h_acc", "v_acc", "vel_acc", "hdg_acc", "yaw"),  # the MAVLink 2 extensions
+)
 
 
 def pack(mav: mavlink2.MAVLink, msg) -> bytes:
@@ -231,21 +239,12 @@ def encode_gps_raw(mav: mavlink2.MAVLink, t: float, geodetic: Vec3, v_enu: Vec3)
     """GPS_RAW_INT of the true state (a 3D fix): degE7, mm, cm/s ground speed, cdeg course."""
     lat, lon, h = geodetic
     speed, cog = _course(v_enu)
-    return pack(
-        mav,
-        mav.gps_raw_int_encode(
-            int(round(t * 1e6)),
-            mavlink2.GPS_FIX_TYPE_3D_FIX,
-            int(round(math.degrees(lat) * 1e7)),
-            int(round(math.degrees(lon) * 1e7)),
-            int(round(h * 1000)),
-            100,
-            100,
-            int(round(speed * 100)),
-            cog,
-            12,
-        ),
-    )
+    us, fix = int(round(t * 1e6)), mavlink2.GPS_FIX_TYPE_3D_FIX
+    lat_e7, lon_e7 = int(round(math.degrees(lat) * 1e7)), int(round(math.degrees(lon) * 1e7))
+    alt_mm, vel = int(round(h * 1000)), int(round(speed * 100))
+    return _pack_fast(
+        mav, _GPS_RAW_WIRE, us, lat_e7, lon_e7, alt_mm, 100, 100, vel, cog, fix, 12, 0, 0, 0, 0, 0, 0
+    ) or (pack(mav, mav.gps_raw_int_encode(us, fix, lat_e7, lon_e7, alt_mm, 100, 100, vel, cog, 12)))
 
 
 def encode_home(mav: mavlink2.MAVLink, geodetic: Vec3, r_enu: Vec3) -> bytes:

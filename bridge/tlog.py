@@ -12,10 +12,12 @@ _TS = struct.Struct(">Q")
 
 
 class TlogWriter:
-    """Appends records; flushed on every write so an interrupted flight leaves a readable log."""
+    """Appends records. Unbuffered, each write is on disk at once; with `buffer_bytes`, the
+    records wait in memory until flush() (or a full buffer, or close()): the owner flushes
+    at its own rhythm, so an interrupted flight still leaves a readable log up to then."""
 
-    def __init__(self, path: str | Path):
-        self._fh = open(path, "ab", buffering=0)
+    def __init__(self, path: str | Path, buffer_bytes: int = 0):
+        self._fh = open(path, "ab", buffering=buffer_bytes)
 
     def write(self, t_us: int, packets: bytes | list[bytes]) -> None:
         """One packet, or several stamped t_us, in one write."""
@@ -24,6 +26,9 @@ class TlogWriter:
             self._fh.write(ts + packets)
         else:
             self._fh.write(b"".join(ts + p for p in packets))
+
+    def flush(self) -> None:
+        self._fh.flush()
 
     def close(self) -> None:
         self._fh.close()

@@ -10,8 +10,10 @@ from it. Telemetry goes to a ground station (nodes/gcs_port.py) and to the node'
 
 The pieces: the flight loops are nodes/loops.py, start-up (command line, the
 launcher's READY/GO handshake, signals, the report file) is nodes/node.py. Rows
-(vehicle<N>.rows, binary) and tlog records are written as they are made, so an interrupted
-flight leaves them complete up to that moment.
+(vehicle<N>.rows, binary), tlog records and estimates are buffered and written every
+FLUSH_EVERY periods (at the end of a lockstep batch) and when the node closes, however the flight ends short of SIGKILL (an exception, SIGINT, SIGTERM): an
+interrupted flight leaves them complete up to that moment. One write per vehicle a second,
+not three a period: a period's row alone cost a system call.
 """
 
 from __future__ import annotations
@@ -38,6 +40,8 @@ from nodes.simlink import SimLink
 from nodes.vehicle_links import VehicleIn, VehicleOut
 
 STATUS_EVERY = 45  # control frames between STATUS lines
+FLUSH_EVERY = lanes.BATCH  # control frames between writes of the logs (0.71 s at 90 Hz)
+LOG_BUFFER_BYTES = 1 << 16  # each log file's buffer: FLUSH_EVERY periods of rows or tlog records fit
 
 
 def link_id(sender: int, receiver: int) -> int:
@@ -95,8 +99,8 @@ class ControllerNode:
         )
         self._rows = self._tlog = None
         if out_dir is not None:
-            self._rows = open(Path(out_dir) / f"vehicle{vehicle}.rows", "wb", buffering=0)
-            self._tlog = TlogWriter(Path(out_dir) / f"vehicle{vehicle}.tlog") if tlog else None
+            self._rows = open(Path(out_dir) / f"vehicle{vehicle}.rows", "wb", buffering=LOG_BUFFER_BYTES)
+            self._tlog = TlogWriter(Path(out_dir) / f"vehicle{vehicle}.tlog", LOG_BUFFER_BYTES) if tlog else None
         link = GroundStationLink(
             self.mav, self.step, sc.tangent_frame(), self.rate, mav_type=vehicle_type(len(self.model.rotors))
         )
@@ -143,7 +147,7 @@ class ControllerNode:
         self.readings: Readings | None = None
         self._est = None
         if self.sensing and out_dir is not None:
-            self._est = open(Path(out_dir) / f"vehicle{vehicle}.est", "wb", buffering=0)
+            self._est = open(Path(out_dir) / f"vehicle{vehicle}.est", "wb", buffering=LOG_BUFFER_BYTES)
 
     def log_packets(self, t: float, packets: bytes | list[bytes]) -> None:
         """Log one packet, or several with the same stamp in one write."""
@@ -210,6 +214,8 @@ class ControllerNode:
         if k % STATUS_EVERY == 0:
             err = math.dist(self.step.formation.desired(self.i, t), s.r)
             self.status({"vehicle": self.i, "frame": k, "t": t, "slot_error_m": err})
+        if k % FLUSH_EVERY == FLUSH_EVERY - 1:
+            self.flush()
         self.frames = k + 1
         self.timing["log"] += time.perf_counter() - t0
 
@@ -256,6 +262,12 @@ class ControllerNode:
             "timing_s": dict(self.timing, **{f"sim_{k}": v for k, v in self.simlink.timing.items()}),
             "lane": None if self.lane is None else {"batch": self.lane.batch, "cpus": lanes.usable_cpus()},
         }
+
+    def flush(self) -> None:
+        """What the logs hold in memory (rows, tlog records, estimates) to their files."""
+        for fh in (self._rows, self._tlog, self._est):
+            if fh is not None:
+                fh.flush()
 
     def close(self) -> None:
         if self._rows is not None:

@@ -305,10 +305,11 @@ class SimNode:
                 link["sent"] += 1
                 link["send_us"][self.k] = netio.now_us()
             self._send(self._state_packet, addr)
-        if repeat:
+        if repeat or not self.rrefs:
+            self.timing["send"] += time.perf_counter() - t0
             return
-        state = self._state
-        for addr, subs in self.rrefs.items() if state is not None else ():
+        state = self._state  # built only for RREF clients
+        for addr, subs in self.rrefs.items():
             pairs = []
             for index, (name, every) in subs.items():
                 if self.k % every == 0:
@@ -343,12 +344,12 @@ class SimNode:
         if n != xplane.THROTTLE_SLOTS:
             thr = thr[:n]  # the airframe's own slots; the rest are ignored
         k = xplane.frame_index(t, self.rate)
-        if k != self.k or not all(0.0 <= x <= 1.0 for x in thr):
+        if k != self.k or min(thr) < 0.0 or max(thr) > 1.0:  # every value is finite here
             return False
         self.timing["decode"] += time.perf_counter() - t0
         self._count_frame(k, addr)
         self.throttles[:] = thr
-        self.fdm.set_throttles(thr)
+        self.fdm.set_unit_throttles(thr)
         self._advance()
         self._publish()
         return True

@@ -115,11 +115,13 @@ def fly_realtime(
     phase_s: float = 0.0,
     load_s: float = 0.0,
     report_ticks=None,
+    emit=None,
 ) -> None:
     """The whole realtime flight of a pack: at each tick, phase_s after the fleet's, the
     members in turn. A member's tick is late by when its FDM steps, its pack-mates' work
     before it included. report_ticks(lines) gets the tick reports that came due, one
-    "ticks missed late_ms vehicle" string each.
+    "ticks missed late_ms vehicle" string each; emit(), after every tick, writes what the
+    members had to tell the launcher (their STATUS lines), in one write.
 
     The members share the tick instead of each having a slot of its own in the period:
     measured with 60 vehicles in packs of 30, slots missed 6.0 % of the ticks against 1.5 %
@@ -162,6 +164,8 @@ def fly_realtime(
         if due:
             report_ticks(due)
             due.clear()
+        if emit is not None:
+            emit()
         deadline = lead.next_deadline(deadline, now)
     for m in members:
         m.sim.stepping = False  # the flight is over: what still comes is counted, nothing moves
@@ -182,6 +186,7 @@ def fly_lockstep(
     reports: lanes.BatchReports | None = None,
     pack_id: int = 1,
     other_packs: tuple[int, ...] = (),
+    emit=None,
 ) -> None:
     """The whole lockstep flight of a pack, batch by batch: each member flies `batch` frames
     (its controller answers frame k, its sim steps to k + 1), then sends the batch's samples
@@ -189,7 +194,10 @@ def fly_lockstep(
     vehicles upstream of it (no mesh, as in lanes), so what a member needs is already here
     or comes from an earlier pack. The leader's pack starts batch n only once every other
     pack reported batch n - AHEAD + 1 flown (bridge/lanes.py's rule), so no socket queues
-    more than a few batches. The flight is the same to the last bit as unpacked."""
+    more than a few batches. emit(), after every batch, writes what the members had to tell
+    the launcher (their STATUS lines) in one write: a wake-up of the launcher a batch, not
+    one a vehicle every STATUS_EVERY frames. The flight is the same to the last bit as
+    unpacked."""
     for m in members:
         m.ctrl.cpu0 = time.process_time()
         m.hand_over()
@@ -211,6 +219,8 @@ def fly_lockstep(
             m.sim.drain()  # what other X-Plane clients sent to the sim's socket meanwhile
             if node.out.followers:
                 node.out.publish()
+        if emit is not None:
+            emit()
         if reports is not None and not leads:
             reports.report(pack_id, n)
     for m in members:
@@ -268,13 +278,20 @@ def main(argv: list[str] | None = None) -> int:
     go = json.loads(line[3:])
     out = Path(a.out)
 
-    def status(d):  # one write of the whole line, as the StallWatch thread's lines are
-        sys.stdout.write("STATUS " + json.dumps(d) + "\n")
-        sys.stdout.flush()
+    pending: list[str] = []  # lines for the launcher, written together once a batch or tick
+
+    def status(d):
+        pending.append("STATUS " + json.dumps(d) + "\n")
+
+    def emit():  # one write of whole lines, as the StallWatch thread's lines are
+        if pending:
+            sys.stdout.write("".join(pending))
+            sys.stdout.flush()
+            pending.clear()
 
     def report_ticks(lines):
-        sys.stdout.write("".join(f"TICKS {x}\n" for x in lines))
-        sys.stdout.flush()
+        pending.extend(f"TICKS {x}\n" for x in lines)
+        emit()
 
     runtime.stop_on_signals()
     interrupted, error, rc = False, None, 0
@@ -319,6 +336,7 @@ def main(argv: list[str] | None = None) -> int:
                 phase_s=float(go.get("phase_s", 0.0)),
                 load_s=a.tick_load_ms / 1e3,
                 report_ticks=report_ticks,
+                emit=emit,
             )
         else:
             reports = go.get("reports")
@@ -327,6 +345,7 @@ def main(argv: list[str] | None = None) -> int:
                 sc.periods,
                 pack_id=members[0].vehicle,
                 other_packs=tuple(go.get("packs", ())),
+                emit=emit,
                 reports=None
                 if reports is None
                 else lanes.BatchReports(int(reports), timeout_s=GIVE_UP_S * (len(go.get("packs", ())) + 1), who=tag),

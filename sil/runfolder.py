@@ -1,7 +1,8 @@
 """A run folder's merged outputs: trajectory.csv, flight.tlog, metrics.json.
 
-Each node writes its own files as it flies (flushed as written); merging them here also
-works on the files of an interrupted flight, up to the moment it stopped.
+Each node writes its own files as it flies (written out every 64 periods and when it stops,
+nodes/controller.py); merging them here also works on the files of an interrupted flight,
+up to the moment it stopped.
 """
 
 from __future__ import annotations

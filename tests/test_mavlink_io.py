@@ -1,5 +1,8 @@
 """The leader link's hot decoder against pymavlink's own parser."""
 
+import math
+
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -44,6 +47,46 @@ def test_fast_packer_gives_pymavlinks_bytes(ms, f, i32, i16, hdg, sysid, seq):
         fast.seq = slow.seq = seq
         assert mavlink_io._pack_fast(fast, wire, *fields) == mavlink_io.pack(slow, encode(*fields))
         assert fast.seq == slow.seq == (seq + 1) % 256
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    st.floats(0, 3600),
+    st.floats(-1.5, 1.5),
+    st.floats(-3.1, 3.1),
+    st.floats(-100, 5000),
+    st.lists(st.floats(-30, 30), min_size=3, max_size=3),
+    st.integers(1, 255),
+    st.integers(0, 255),
+)
+def test_gps_raw_int_gives_pymavlinks_bytes(t, lat, lon, h, v, sysid, seq):
+    """GPS_RAW_INT's fields go on the wire sorted by size, its extensions after them."""
+    fast, slow = mavlink_io.encoder(sysid), mavlink_io.encoder(sysid)
+    fast.seq = slow.seq = seq
+    speed, cog = mavlink_io._course(tuple(v))
+    expected = mavlink_io.pack(
+        slow,
+        slow.gps_raw_int_encode(
+            int(round(t * 1e6)),
+            3,
+            int(round(math.degrees(lat) * 1e7)),
+            int(round(math.degrees(lon) * 1e7)),
+            int(round(h * 1000)),
+            100,
+            100,
+            int(round(speed * 100)),
+            cog,
+            12,
+        ),
+    )
+    assert mavlink_io.encode_gps_raw(fast, t, (lat, lon, h), tuple(v)) == expected
+    (msg,) = mavlink_io.parse_datagram(mavlink_io.parser(), expected)
+    assert msg.fix_type == 3 and msg.satellites_visible == 12
+
+
+def test_a_field_list_out_of_wire_order_is_refused():
+    with pytest.raises(ValueError, match="wire order"):
+        mavlink_io._wire(mavlink_io.mavlink2.MAVLink_gps_raw_int_message)
 
 
 def test_every_packet_of_a_node_has_the_next_sequence_number():
