@@ -132,6 +132,7 @@ class ControllerNode:
         mav_sock.settimeout(None)  # blocking; timeouts are the kernel's (netio.set_recv_timeout)
         self.frames = 0
         self.answered_t = -1.0  # realtime: the sim time of the newest state answered, s
+        self.poll_at = 0  # realtime: the frame from which the ground-station sockets are read again
         self.cpu0: float | None = None  # process CPU time when the flight started
         self.lane: lanes.Member | None = None
         self.busy_since: float | None = None  # perf_counter at the start of the period being controlled

@@ -90,6 +90,7 @@ SENSORS = (
 HEALTHY = SENSORS | M.MAV_SYS_STATUS_GEOFENCE
 LANDED_BELOW_M = guidance.Settings.landed_below_m  # height under which EXTENDED_SYS_STATE says on the ground
 STATUSTEXT_CHARS = 50
+NEVER_FRAMES = 1 << 40  # with no message streamed: frames until the schedule is looked at again
 # SET_POSITION_TARGET_* type_mask: the bits that say "ignore" for position, velocity, yaw
 IGNORE_POSITION, IGNORE_VELOCITY, IGNORE_YAW = 0b111, 0b111000, 1 << 10
 SETPOINT_FRAMES_GLOBAL = (
@@ -160,6 +161,9 @@ class GroundStationLink:
         self.home: SimState | None = None  # the first state: where the vehicle started
         self.every = dict(self.default_every)  # frames between two of each streamed message; 0: off
         self._due = self._schedule()
+        # the frame telemetry() last went through the schedule at, and the first frame after it
+        # at which a message is due: the frames between are skipped (one comparison, not one a message)
+        self._looked, self._soonest = -1, 0
         self.last: SimState | None = None  # the newest state, for messages asked for
         self.now = 0.0  # the flight time of the newest period, s: when commands take effect
         self.requests = 0
@@ -188,6 +192,7 @@ class GroundStationLink:
             self._mag = readings.mag.field_t
 
     def _schedule(self) -> list[tuple[int, int]]:
+        self._looked, self._soonest = -1, 0  # the next telemetry() goes through the new schedule
         return [(mid, self.every[mid]) for mid in STREAM_ORDER if self.every[mid]]
 
     def text(self, severity: int, text: str) -> list[bytes]:
@@ -252,11 +257,15 @@ class GroundStationLink:
         if self.home is None:
             self.home = s
         out = self._notices(s) if self.step.guidance.notices else []
+        if self._looked < k < self._soonest:  # no message is due at k: the schedule is not gone through
+            return out
         for mid, every in self._due:
             if k % every == 0:
                 packet = self._message(mid, s)
                 if packet is not None:
                     out.append(packet)
+        self._looked = k
+        self._soonest = min([(k // every + 1) * every for _, every in self._due], default=k + NEVER_FRAMES)
         return out
 
     def observe(self, s: SimState, t: float | None = None) -> None:

@@ -15,7 +15,7 @@ from bridge import lanes, mavlink_io, xplane
 from nodes.simlink import GIVE_UP_S, LinkTimeout
 
 END_GRACE_S = 0.1  # realtime: how long a vehicle listens for the last samples of those it hears
-GCS_POLL_EVERY = 9  # lockstep: frames between ground-station polls
+GCS_POLL_EVERY = 9  # frames between ground-station polls (0.1 s at 90 Hz; MAVSDK waits 0.5 s for an ACK)
 
 
 def fly_lockstep(node, lane: lanes.Member | None = None) -> None:
@@ -114,5 +114,7 @@ def answer(node, s) -> bool:
     out, r_d, t = node.control(k, s)
     node.simlink.send_throttles(k, out.throttles)
     node.log(k, s, out, r_d, t)
-    node.gcs.poll()
+    if k >= node.poll_at:  # every GCS_POLL_EVERY frames, even when the clock skipped some
+        node.gcs.poll()
+        node.poll_at = k + GCS_POLL_EVERY
     return k >= node.sc.periods

@@ -94,6 +94,13 @@ class SimLink:
             return None
         return s
 
+    def recv_local(self) -> xplane.SimState | None:
+        """The next state a sim in this same process handed over (local()), or None: no
+        socket read (a realtime pack reads the socket, where only strangers write, every few ticks)."""
+        if self._local is None or not self._local[0]:
+            return None
+        return self.recv(0.0)
+
     def received(self, k: int) -> None:
         self.stats["received"] += 1
         self.stats["recv_us"][k] = netio.now_us()

@@ -409,15 +409,19 @@ class SimNode:
         self.stepping = False
         self.run_lockstep()
 
-    def drain(self, until_step: bool = False) -> None:
-        """Take every datagram queued on the socket, without waiting; with `until_step`, stop
-        once the FDM has stepped (a pack in lockstep: the frame its controller just sent), and
-        so not pay for an empty read each period. What is left waits for the next drain."""
+    def drain(self, until_step: bool = False, sockets: bool = True) -> None:
+        """Take every datagram queued (the in-memory inbox first, then the socket), without
+        waiting; with `until_step`, stop once the FDM has stepped (a pack in lockstep: the
+        frame its controller just sent), and so not pay for an empty read each period. What
+        is left waits for the next drain. `sockets` False: the inbox only (a realtime pack
+        reads the socket, where only other X-Plane clients write, every few ticks)."""
         fast = self._lockstep_frame if self.lockstep else None
         k, inbox = self.k, self.inbox
         while True:
             if inbox:
                 buf, addr = inbox.popleft()
+            elif not sockets:
+                return
             else:
                 try:
                     buf, addr = self.sock.recvfrom(2048, socket.MSG_DONTWAIT)

@@ -14,7 +14,8 @@ woken in turn, and no context switch between a vehicle's sim and its controller.
 Realtime (`fly_realtime`): one clock at the control rate for the pack. At each tick every
 sim steps one period and sends its state, then every controller answers, then every sim
 takes its throttles, so each vehicle's throttles are in place for its next step, as alone.
-A vehicle's tick is late by when its FDM steps, and each vehicle's ticks are reported as a
+What other X-Plane clients send to a sim's or a controller's socket is read every
+GCS_POLL_EVERY ticks (0.1 s), as the ground-station sockets are. A vehicle's tick is late by when its FDM steps, and each vehicle's ticks are reported as a
 sim node's are (TICKS lines, bridge/overrun.py). The launcher starts the packs' clocks a
 fraction of a period apart (`phase_s`), so that packs sharing a CPU take turns.
 
@@ -69,11 +70,14 @@ class Member:
         assert self.sim.owner is not None
         self.ctrl.simlink.local(self.sim, self.sim.owner)
 
-    def answer(self) -> None:
-        """The controller answers the newest state its sim sent (realtime)."""
+    def answer(self, sockets: bool = True) -> None:
+        """The controller answers the newest state its sim sent (realtime); `sockets` False:
+        only what the sim handed over in memory is read, not the X-Plane socket, where only
+        strangers write."""
         s = None
+        link = self.ctrl.simlink
         while True:  # the newest state wins, as in a controller alone
-            nxt = self.ctrl.simlink.recv(0.0)
+            nxt = link.recv(0.0) if sockets else link.recv_local()
             if nxt is None:
                 break
             s = nxt
@@ -150,17 +154,24 @@ def fly_realtime(
         else {}
     )
     deadline = time.monotonic() + phase_s + period
+    ticks = 0
     while lead.k < last:
         now = time.monotonic()
         if deadline > now:
             time.sleep(deadline - now)
             continue
+        # the sockets, where only other X-Plane clients write, are read every few ticks:
+        # two empty reads a vehicle and tick saved
+        sockets = ticks % loops.GCS_POLL_EVERY == 0
+        ticks += 1
         for m in members:
             m.sim.tick(deadline, time.monotonic(), reporters.get(m.vehicle), load_s)
         for m in members:
-            m.answer()
+            m.answer(sockets)
         for m in members:
-            m.sim.drain()  # the throttles just sent, and whatever other clients sent, in place for the next tick
+            m.sim.drain(
+                sockets=sockets
+            )  # the throttles just sent (and what other clients sent), in place for the next tick
         if due:
             report_ticks(due)
             due.clear()

@@ -2,6 +2,7 @@
 
 import itertools
 import math
+import random
 
 import pytest
 
@@ -109,6 +110,25 @@ def test_every_command_gets_one_ack_with_the_true_result(link, kind):
     for bad in (math.nan, -3.0, 1.5):
         (ack,) = _command(link, g, mavlink2.MAV_CMD_REQUEST_MESSAGE, bad, kind=kind)
         assert ack.result == mavlink2.MAV_RESULT_DENIED
+
+
+def test_the_stream_follows_its_intervals_whatever_frames_come(link):
+    """Frames skipped (a late realtime controller), repeated, or an interval changed on the
+    way: a message goes out at frame k exactly when k is a multiple of its interval."""
+    g, s = _gcs(), _state()
+    att, hb = mavlink2.MAVLINK_MSG_ID_ATTITUDE, mavlink2.MAVLINK_MSG_ID_HEARTBEAT
+    rng = random.Random(3)
+    k, seen = 0, 0
+    for n in range(600):
+        k += rng.choice((0, 1, 1, 2, 5))
+        if n == 300:
+            (ack,) = _command(link, g, mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL, att, 77_778)  # 7 frames
+            assert ack.result == mavlink2.MAV_RESULT_ACCEPTED
+        got = {m.id for m in _decode(link.telemetry(k, s))}
+        assert (att in got) == (k % (9 if n < 300 else 7) == 0), k
+        assert (hb in got) == (k % 90 == 0), k
+        seen += att in got
+    assert seen > 50
 
 
 def test_set_message_interval_changes_the_stream(link):
