@@ -664,8 +664,9 @@ def run(
 ) -> dict:
     out: dict = {"machine": machine(), "runs": runs}
     log("3 vehicles, lockstep, through the launcher ...")
-    sil3, gnss3, bare3, pairs3 = [], [], [], []
+    sil3, gnss3, bare3, pairs3, floors3 = [], [], [], [], []
     for _ in range(runs):  # in alternation: each ratio is of flights flown side by side
+        floors3.append(floor_once(3))
         sil3.append(sil_once(3))
         gnss3.append(sil_once(3, sensors="gnss"))
         bare3.append(sil_once(3, rrd=False))
@@ -684,7 +685,10 @@ def run(
     out["command_s_3"] = _median([command_once(3) for _ in range(runs)])
     log("the floor: one process, no sockets ...")
     out["floor_rtf_3"] = host_speed(runs)
-    out["sil_over_floor"] = out["floor_rtf_3"] / out["rtf_3"]
+    # each round's floor over its own SIL flight, flown one after the other: a host whose
+    # speed drifts within the run moves both alike
+    out["sil_over_floor"] = _median([f / r["rtf"] for f, r in zip(floors3, sil3, strict=True)])
+    out["sil_over_floor_of_medians"] = out["floor_rtf_3"] / out["rtf_3"]
     out["host_speed"] = {"start": out["floor_rtf_3"]}  # floor_rtf_3 before each long section, and at the end
     best = min(sil3, key=lambda r: abs(r["rtf"] - out["rtf_3"]))["nodes"]
     out["period_breakdown_3"] = {"per_vehicle_in_flight": best, "alone_us": pieces()}
@@ -818,7 +822,8 @@ def table(r: dict) -> str:
             if "rrd_rtf_ratio" in r
             else []
         ),
-        f"| SIL time / floor time | {r['sil_over_floor']:.2f} |",
+        f"| SIL time / floor time (median of rounds, each floor flown beside its SIL flight) | "
+        f"{r['sil_over_floor']:.2f} (of the medians: {r.get('sil_over_floor_of_medians', r['sil_over_floor']):.2f}) |",
     ]
     if r.get("host_speed"):
         when = " / ".join(k.replace("_", " ") for k in r["host_speed"])

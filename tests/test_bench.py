@@ -27,6 +27,7 @@ def test_bench_reports_every_figure():
         "command_s_3",
         "floor_rtf_3",
         "sil_over_floor",
+        "sil_over_floor_of_medians",
         "rtf_by_n",
         "realtime_by_n",
         "period_breakdown_3",
