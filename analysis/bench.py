@@ -689,6 +689,7 @@ def run(
     # speed drifts within the run moves both alike
     out["sil_over_floor"] = _median([f / r["rtf"] for f, r in zip(floors3, sil3, strict=True)])
     out["sil_over_floor_of_medians"] = out["floor_rtf_3"] / out["rtf_3"]
+    out["rounds_3"] = [{"floor_rtf": f, "rtf": r["rtf"]} for f, r in zip(floors3, sil3, strict=True)]
     out["host_speed"] = {"start": out["floor_rtf_3"]}  # floor_rtf_3 before each long section, and at the end
     best = min(sil3, key=lambda r: abs(r["rtf"] - out["rtf_3"]))["nodes"]
     out["period_breakdown_3"] = {"per_vehicle_in_flight": best, "alone_us": pieces()}
@@ -919,7 +920,7 @@ def table(r: dict) -> str:
 
 
 def _packed(v: dict) -> str:
-    return f", in packs of {v['pack']} (`--pack {v['pack']}`)" if v.get("pack") else ""
+    return f", in packs of {v['pack']} (`--pack {v['pack']}`)" if v.get("pack") else ", as process pairs (`--pack 0`)"
 
 
 def _cpu(v: dict) -> str:
