@@ -110,7 +110,7 @@ class SimLink:
         With `serve` set (a pack's sim, flown in this same loop: sil/pack.py) an answer not
         already queued will not come by waiting: the frame is sent again at once and the sim
         served."""
-        deadline = time.monotonic() + GIVE_UP_S
+        deadline = None  # from the first silence: a state already there costs no clock read
         while True:
             s = self.recv(0.0 if self.serve is not None else RETRY_S)
             if s is not None:
@@ -119,7 +119,9 @@ class SimLink:
                     return s
                 self.faults["stale_state"] += 1  # the answer to an older, repeated frame
                 continue
-            if time.monotonic() > deadline:
+            if deadline is None:
+                deadline = time.monotonic() + GIVE_UP_S
+            elif time.monotonic() > deadline:
                 raise LinkTimeout(
                     f"{self.who}: no state for frame {k} from sim node {self.sim[0]}:{self.sim[1]} in {GIVE_UP_S:.0f} s"
                 )

@@ -176,10 +176,11 @@ class VehicleIn:
             for delay in self.link_faults[j].fate(frame, sample.t_s):
                 heapq.heappush(self._schedule, (now + delay, next(self._tie), j, frame, sample))
 
-    def _deliver(self, sample: mavlink_io.LeaderSample) -> None:
+    def _deliver(self, sample: mavlink_io.LeaderSample, frame: int | None = None) -> None:
+        """Hand `sample` (of `frame`, when the caller knows it) to the step."""
         stats = self.stats[sample.system_id]
         stats["delivered"] += 1
-        stats["delivered_frames"].add(mavlink_io.frame_of(sample.time_boot_ms, self.rate))
+        stats["delivered_frames"].add(mavlink_io.frame_of(sample.time_boot_ms, self.rate) if frame is None else frame)
         if not self._deliver_to(Heard(sample.system_id, sample.t_s, sample.r, sample.v)):
             self.faults["vehicle_sample_old"] += 1
 
@@ -187,7 +188,7 @@ class VehicleIn:
     def lockstep_frame(self, k: int) -> None:
         """Deliver every sample the fault layer lets through by frame k."""
         if self._only is not None:
-            self._deliver(self.wait_frame(self._only, k))
+            self._deliver(self.wait_frame(self._only, k), k)
             if k % 90 == 0:
                 self._prune(k)
             return
@@ -196,7 +197,7 @@ class VehicleIn:
             if not self._faulty[j]:  # every sample arrives, `lag` frames later
                 if k - lag >= 0:
                     self._fated[j] = k - lag
-                    self._deliver(self.wait_frame(j, k - lag))
+                    self._deliver(self.wait_frame(j, k - lag), k - lag)
                 continue
             lf = self.link_faults[j]
             while self._fated[j] < k - lag:
@@ -206,7 +207,7 @@ class VehicleIn:
                     heapq.heappush(self._schedule, (lf.delivery_frame(f, delay) + lag, next(self._tie), j, f, None))
         while self._schedule and self._schedule[0][0] <= k:
             _, _, j, f, _ = heapq.heappop(self._schedule)
-            self._deliver(self.wait_frame(j, f))
+            self._deliver(self.wait_frame(j, f), f)
         if k % 90 == 0:
             self._prune(k)
 
