@@ -77,7 +77,8 @@ def test_bench_reports_every_figure():
     assert "rtf_3" in text and "floor" in text and "without lanes" in text and "commands at the leader" in text
     assert "start-up, 2 vehicles" in text and "lockstep, 2 vehicles, warm-started" in text
     assert "sweep, 2 workers: CPU a flight / the floor's time for the same flight" in text
-    assert "realtime 90 Hz, 2 vehicles: missed" in text
+    assert "realtime 90 Hz, 2 vehicles, as process pairs (`--pack 0`): missed" in text
+    assert "lockstep, 2 vehicles, warm-started, as process pairs (`--pack 0`)" in text
     assert "realtime 90 Hz, 2 vehicles, in packs of 2 (`--pack 2`): missed" in text
     assert f"lockstep, 2 vehicles, warm-started, in packs of {per_cpu}" in text
 
