@@ -272,14 +272,14 @@ def decode_state(buf: bytes) -> SimState:
                 lx, ly, lz, lvx, lvy, lvz = v[37:43]
                 # The same as the general path below (a test holds them equal), with this
                 # module's own xplane_local_to_enu inlined; record 16 is Q, P, R.
-                # frames.frd_to_flu and units.ft_to_m inlined too; positional: the fields' order
+                # Positional, in the fields' order: cheaper than keywords.
                 return SimState(
                     v[2],
                     (lx, -lz, ly),
                     (lvx, -lvz, lvy),
                     (v[20] * _D2R, v[19] * _D2R, v[21] * _D2R),
-                    (v[11], -v[10], -v[12]),
-                    (v[28] * _D2R, v[29] * _D2R, v[31] * units.M_PER_FT),
+                    frames.frd_to_flu((v[11], v[10], v[12])),
+                    (v[28] * _D2R, v[29] * _D2R, units.ft_to_m(v[31])),
                     v[46:54],
                     None if n == _STATE_STRUCT.size else _sensor_records(buf, _STATE_STRUCT.size),
                 )

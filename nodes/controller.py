@@ -11,9 +11,10 @@ from it. Telemetry goes to a ground station (nodes/gcs_port.py) and to the node'
 The pieces: the flight loops are nodes/loops.py, start-up (command line, the
 launcher's READY/GO handshake, signals, the report file) is nodes/node.py. Rows
 (vehicle<N>.rows, binary), tlog records and estimates are buffered and written every
-FLUSH_EVERY periods (at the end of a lockstep batch) and when the node closes, however the flight ends short of SIGKILL (an exception, SIGINT, SIGTERM): an
-interrupted flight leaves them complete up to that moment. One write per vehicle a second,
-not three a period: a period's row alone cost a system call.
+FLUSH_EVERY periods (at the end of a lockstep batch) and when the node closes, however the
+flight ends short of SIGKILL (an exception, SIGINT, SIGTERM): an interrupted flight leaves
+them complete up to that moment. A write of each log every FLUSH_EVERY periods, not one a
+period: a period's row alone cost a system call.
 """
 
 from __future__ import annotations
