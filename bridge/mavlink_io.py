@@ -240,7 +240,7 @@ def encode_gps_raw(mav: mavlink2.MAVLink, t: float, geodetic: Vec3, v_enu: Vec3)
     lat, lon, h = geodetic
     speed, cog = _course(v_enu)
     us, fix = int(round(t * 1e6)), mavlink2.GPS_FIX_TYPE_3D_FIX
-    lat_e7, lon_e7 = int(round(math.degrees(lat) * 1e7)), int(round(math.degrees(lon) * 1e7))
+    lat_e7, lon_e7 = to_deg_e7(math.degrees(lat)), to_deg_e7(math.degrees(lon))
     alt_mm, vel = int(round(h * 1000)), int(round(speed * 100))
     return _pack_fast(
         mav, _GPS_RAW_WIRE, us, lat_e7, lon_e7, alt_mm, 100, 100, vel, cog, fix, 12, 0, 0, 0, 0, 0, 0

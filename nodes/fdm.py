@@ -156,15 +156,6 @@ class Multirotor:
             for j in self.failed:
                 self._cmd[j - 1].set_double_value(0.0)
 
-    def set_unit_throttles(self, throttles) -> None:
-        """set_throttles for throttles (floats) the caller has checked to be in [0, 1]: the
-        same commands, without clipping each again (the lockstep sim node's hot path)."""
-        for node, t in zip(self._cmd, throttles):  # noqa: B905  # X-Plane's 8 slots, the rotors' first
-            node.set_double_value(t)
-        if self.failed:
-            for j in self.failed:
-                self._cmd[j - 1].set_double_value(0.0)
-
     def fail_rotor(self, rotor: int) -> None:
         """Rotor `rotor` (1-based, as rotorN in the XML) gives no thrust from now on: its motor
         stops, spinning down through the motor lag, whatever it is commanded."""

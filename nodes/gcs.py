@@ -161,9 +161,6 @@ class GroundStationLink:
         self.home: SimState | None = None  # the first state: where the vehicle started
         self.every = dict(self.default_every)  # frames between two of each streamed message; 0: off
         self._due = self._schedule()
-        # the frame telemetry() last went through the schedule at, and the first frame after it
-        # at which a message is due: the frames between are skipped (one comparison, not one a message)
-        self._looked, self._soonest = -1, 0
         self.last: SimState | None = None  # the newest state, for messages asked for
         self.now = 0.0  # the flight time of the newest period, s: when commands take effect
         self.requests = 0
@@ -192,7 +189,10 @@ class GroundStationLink:
             self._mag = readings.mag.field_t
 
     def _schedule(self) -> list[tuple[int, int]]:
-        self._looked, self._soonest = -1, 0  # the next telemetry() goes through the new schedule
+        # the frame telemetry() last went through the schedule at, and the first frame after it
+        # at which a message is due (the frames between are skipped): the next telemetry()
+        # goes through the new schedule
+        self._looked, self._soonest = -1, 0
         return [(mid, self.every[mid]) for mid in STREAM_ORDER if self.every[mid]]
 
     def text(self, severity: int, text: str) -> list[bytes]:

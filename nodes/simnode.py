@@ -349,7 +349,7 @@ class SimNode:
         self.timing["decode"] += time.perf_counter() - t0
         self._count_frame(k, addr)
         self.throttles[:] = thr
-        self.fdm.set_unit_throttles(thr)
+        self.fdm.set_throttles(thr)
         self._advance()
         self._publish()
         return True

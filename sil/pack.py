@@ -15,7 +15,8 @@ Realtime (`fly_realtime`): one clock at the control rate for the pack. At each t
 sim steps one period and sends its state, then every controller answers, then every sim
 takes its throttles, so each vehicle's throttles are in place for its next step, as alone.
 What other X-Plane clients send to a sim's or a controller's socket is read every
-GCS_POLL_EVERY ticks (0.1 s), as the ground-station sockets are. A vehicle's tick is late by when its FDM steps, and each vehicle's ticks are reported as a
+GCS_POLL_EVERY ticks (0.1 s), as the ground-station sockets are. A vehicle's tick is late
+by when its FDM steps, and each vehicle's ticks are reported as a
 sim node's are (TICKS lines, bridge/overrun.py). The launcher starts the packs' clocks a
 fraction of a period apart (`phase_s`), so that packs sharing a CPU take turns.
 
@@ -169,9 +170,8 @@ def fly_realtime(
         for m in members:
             m.answer(sockets)
         for m in members:
-            m.sim.drain(
-                sockets=sockets
-            )  # the throttles just sent (and what other clients sent), in place for the next tick
+            # the throttles just sent (and what other clients sent), in place for the next tick
+            m.sim.drain(sockets=sockets)
         if due:
             report_ticks(due)
             due.clear()
