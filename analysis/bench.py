@@ -322,14 +322,19 @@ def realtime_capacity(
     duration_s: float = 10.0,
     log=lambda m: print(m, file=sys.stderr, flush=True),
     fly=None,
+    steadiness=None,
 ) -> dict:
     """The largest fleet that holds 90 Hz as the launcher flies it by default (process pairs
     up to launch.AUTO_PACK_ABOVE vehicles, packs of launch.AUTO_PACK past it), by bisection
     between `lo` and `hi` vehicles, one `duration_s` flight a probe; with the model that
     explains it: the FDM's cost after a tick's idle (four 360 Hz steps after 11.1 ms,
-    measured here) x N x 90 Hz, against the CPUs. `fly(n) -> at_scale_once's dict` flies a
-    probe (tests give their own)."""
+    measured here) x N x 90 Hz, against the CPUs; and the CPU a vehicle-period measured at
+    the capacity x N x 90 Hz against the CPUs, as it is and in the host's slower stretches
+    (host_steadiness' slow_ratio: a fleet holds only if its ticks fit their period there
+    too). `fly(n) -> at_scale_once's dict` flies a probe, `steadiness() -> host_steadiness'
+    dict` measures the host (tests give their own)."""
     fly = fly or (lambda n: at_scale_once(n, duration_s, realtime=True, pack=None))
+    steadiness = steadiness or host_steadiness
     probes: dict[int, dict] = {}
 
     def probe(n: int) -> bool:
@@ -367,6 +372,13 @@ def realtime_capacity(
         log(f"realtime capacity: no FDM model ({exc})")
     cpus = len(lanes.usable_cpus())
     rate = scenario_mod.load().control_rate_hz
+    host: dict | None = None
+    try:
+        host = steadiness()
+    except Exception as exc:  # as the FDM model: an explanation, not the figure
+        log(f"realtime capacity: no host steadiness ({exc})")
+    at = probes.get(best, {}).get("cpu_us_per_vehicle_period")
+    cpu_bound = cpus * 1e6 / (at * rate) if at else None
     return {
         "realtime_capacity": best,
         "probes": {str(k): v for k, v in sorted(probes.items())},
@@ -376,7 +388,13 @@ def realtime_capacity(
             "control_rate_hz": rate,
             # the fleet the cold FDM alone would fill the CPUs with: an upper bound
             "fdm_bound_vehicles": None if not cold_us else cpus * 1e6 / (cold_us * rate),
-            "cpu_us_per_vehicle_period_at_capacity": probes.get(best, {}).get("cpu_us_per_vehicle_period"),
+            "cpu_us_per_vehicle_period_at_capacity": at,
+            # the fleet that CPU cost fills the CPUs with; and in the host's slower stretches
+            "cpu_bound_vehicles": cpu_bound,
+            # the share of the CPUs the largest fleet that held kept busy: the headroom holding takes
+            "cpu_share_at_capacity": None if not cpu_bound else best / cpu_bound,
+            "host": host,
+            "slow_stretch_bound_vehicles": None if not (cpu_bound and host) else cpu_bound / host["slow_ratio"],
         },
     }
 
@@ -511,6 +529,87 @@ def fdm_after_idle(o, gaps_ms=(1.0, 11.1), n: int = 200) -> dict:
             o.step(4)
             total += time.perf_counter() - t0
         out[f"fdm_step_4x360Hz_after_{gap:g}ms_idle"] = total / n * 1e6
+    return out
+
+
+# A fixed pure-Python workload of `n` loop turns, paced at `rate` Hz for `ticks` ticks in this
+# child, pinned to `cpu` (-1: not pinned); the seconds each tick's work took, as JSON.
+_PACED = (
+    "import json, os, sys, time\n"
+    "n, rate, ticks, cpu = int(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])\n"
+    "if cpu >= 0 and hasattr(os, 'sched_setaffinity'):\n    os.sched_setaffinity(0, {cpu})\n"
+    "def work(n):\n    x = 0\n    for i in range(n):\n        x += i * i\n    return x\n"
+    "out, due = [], time.monotonic() + 1.0 / rate\n"
+    "for _ in range(ticks):\n"
+    "    time.sleep(max(0.0, due - time.monotonic()))\n"
+    "    t0 = time.perf_counter(); work(n)\n"
+    "    out.append(time.perf_counter() - t0); due += 1.0 / rate\n"
+    "print(json.dumps(out))\n"
+)
+
+
+def _work(n: int) -> int:
+    x = 0
+    for i in range(n):
+        x += i * i
+    return x
+
+
+def steadiness_of(alone: list[float], together: list[list[float]]) -> dict:
+    """The host's steadiness from a fixed workload's times (s) in one stretch: `alone`, one
+    process by itself; `together`, one process per CPU at once, just after. `slow_ratio`:
+    the 90th percentile of the times alone over their 10th (the host's slower stretches
+    against its faster: 1.0 on a steady CPU); `busy_ratio`: the median with every CPU busy
+    over the median alone (what a CPU loses while the others work too: 1.0 when the CPUs
+    are truly separate)."""
+    if not alone or not together or not all(together):
+        raise ValueError("steadiness_of needs the workload's times alone and with every CPU busy")
+
+    def q(xs: list[float], f: float) -> float:
+        return xs[min(len(xs) - 1, int(f * len(xs)))]
+
+    a, both = sorted(alone), sorted(x for xs in together for x in xs)
+    return {
+        "work_ms_p10": 1e3 * q(a, 0.1),
+        "work_ms_p50": 1e3 * q(a, 0.5),
+        "work_ms_p90": 1e3 * q(a, 0.9),
+        "work_ms_p50_every_cpu_busy": 1e3 * q(both, 0.5),
+        "slow_ratio": q(a, 0.9) / q(a, 0.1),
+        "busy_ratio": q(both, 0.5) / q(a, 0.5),
+    }
+
+
+def host_steadiness(rate_hz: float = 90.0, ticks: int = 180, work_s: float = 0.002, rounds: int = 3) -> dict:
+    """How steady this host's CPUs are, which a realtime fleet needs as headroom: a fixed
+    pure-Python workload of about `work_s` paced at `rate_hz` for `ticks` ticks, in one
+    process alone, then in one process per usable CPU at once (each pinned to its own),
+    `rounds` times in alternation. The medians over the rounds of steadiness_of's figures,
+    with each round's (`rounds_`). Every child is waited for or killed."""
+    n = 100_000
+    took = min(timeit.repeat(lambda: _work(n), number=1, repeat=3))  # the faster stretches: work_s at most
+    turns = max(1000, int(n * work_s / max(took, 1e-6)))
+    cpus = lanes.usable_cpus()
+
+    def fly(on: list[int]) -> list[list[float]]:
+        procs = [
+            subprocess.Popen(
+                [sys.executable, "-c", _PACED, str(turns), str(rate_hz), str(ticks), str(c)],
+                stdout=subprocess.PIPE,
+                text=True,
+            )
+            for c in on
+        ]
+        try:
+            return [json.loads(p.communicate(timeout=60 + 3 * ticks / rate_hz)[0]) for p in procs]
+        finally:
+            for p in procs:
+                if p.poll() is None:
+                    p.kill()
+                    p.wait()
+
+    each = [steadiness_of(fly([-1])[0], fly(cpus)) for _ in range(rounds)]
+    out: dict[str, Any] = {k: _median([r[k] for r in each]) for k in each[0]}
+    out.update(cpus=len(cpus), rate_hz=rate_hz, ticks=ticks, rounds_=each)
     return out
 
 
@@ -782,6 +881,17 @@ def capacity_line(c: dict) -> str:
     )
     at = m.get("cpu_us_per_vehicle_period_at_capacity")
     cpu = f"; CPU {at:.0f} us a vehicle-period there" if at else ""
+    if at and m.get("cpu_bound_vehicles"):
+        cpu += f", which fills them at {m['cpu_bound_vehicles']:.0f}"
+        if m.get("cpu_share_at_capacity"):
+            cpu += f" (the fleet that held kept {100 * m['cpu_share_at_capacity']:.0f} % of them busy)"
+    host = m.get("host")
+    if at and host and m.get("slow_stretch_bound_vehicles"):
+        cpu += (
+            f", at {m['slow_stretch_bound_vehicles']:.0f} in the host's slower stretches "
+            f"(a fixed workload's 90th percentile {host['slow_ratio']:.2f}x its 10th; "
+            f"{host['busy_ratio']:.2f}x with every CPU busy)"
+        )
     return (
         "realtime_capacity: the largest fleet holding 90 Hz as the launcher flies it (bisection) | "
         f"{c['realtime_capacity']} vehicles (probes {probes}); {model}{cpu}"

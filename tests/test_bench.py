@@ -106,12 +106,38 @@ def test_realtime_capacity_is_found_by_bisection():
         flown.append(n)
         return {"ok": n <= 37, "crashes": 0, "cpu_us_per_vehicle_period": 100.0}
 
-    c = bench.realtime_capacity(lo=3, hi=128, fly=fly, log=lambda m: None)
+    host = bench.steadiness_of([0.001] * 8 + [0.002] * 2, [[0.001] * 10, [0.0011] * 10])
+    c = bench.realtime_capacity(lo=3, hi=128, fly=fly, log=lambda m: None, steadiness=lambda: host)
     assert c["realtime_capacity"] == 37
     assert len(flown) <= 2 + 7 and set(c["probes"]) == {str(n) for n in flown}
-    assert "37 vehicles" in bench.capacity_line(c)
-    assert (
-        bench.realtime_capacity(lo=3, hi=128, fly=lambda n: {"ok": False}, log=lambda m: None)["realtime_capacity"] == 0
+    line = bench.capacity_line(c)
+    assert "37 vehicles" in line
+    # 100 us a vehicle-period at 90 Hz fills 2 CPUs at 222 vehicles; half that where the host runs at half speed
+    m = c["model"]
+    cpus = m["cpus"]
+    assert m["cpu_bound_vehicles"] == pytest.approx(cpus * 1e6 / (100.0 * 90.0))
+    assert m["slow_stretch_bound_vehicles"] == pytest.approx(m["cpu_bound_vehicles"] / 2.0)
+    assert m["cpu_share_at_capacity"] == pytest.approx(37 / m["cpu_bound_vehicles"])
+    assert f"at {m['slow_stretch_bound_vehicles']:.0f} in the host's slower stretches" in line and "2.00x" in line
+
+    def no_host():
+        raise OSError("no fork")
+
+    quiet = bench.realtime_capacity(lo=3, hi=128, fly=lambda n: {"ok": False}, log=lambda m: None, steadiness=no_host)
+    assert quiet["realtime_capacity"] == 0 and quiet["model"]["host"] is None
+    crashed = bench.realtime_capacity(
+        lo=3, hi=8, fly=lambda n: {"ok": True, "crashes": n > 5}, log=lambda m: None, steadiness=lambda: host
     )
-    crashed = bench.realtime_capacity(lo=3, hi=8, fly=lambda n: {"ok": True, "crashes": n > 5}, log=lambda m: None)
     assert crashed["realtime_capacity"] == 5
+
+
+def test_steadiness_of_a_host_reads_its_slow_stretches():
+    # a CPU that runs at half speed a fifth of the time, and 1.25x slower while the other works
+    alone = [0.002] * 80 + [0.004] * 20
+    s = bench.steadiness_of(alone, [[0.0025] * 50, [0.0025] * 50])
+    assert s["slow_ratio"] == pytest.approx(2.0) and s["busy_ratio"] == pytest.approx(1.25)
+    assert s["work_ms_p50"] == pytest.approx(2.0) and s["work_ms_p90"] == pytest.approx(4.0)
+    steady = bench.steadiness_of([0.002] * 10, [[0.002] * 10])
+    assert steady["slow_ratio"] == 1.0 == steady["busy_ratio"]
+    with pytest.raises(ValueError, match="alone and with every CPU busy"):
+        bench.steadiness_of([], [[0.002]])
