@@ -532,13 +532,13 @@ def fdm_after_idle(o, gaps_ms=(1.0, 11.1), n: int = 200) -> dict:
     return out
 
 
-# A fixed pure-Python workload of `n` loop turns, paced at `rate` Hz for `ticks` ticks in this
+# The fixed workload (_work) of `n` loop turns, paced at `rate` Hz for `ticks` ticks in this
 # child, pinned to `cpu` (-1: not pinned); the seconds each tick's work took, as JSON.
 _PACED = (
     "import json, os, sys, time\n"
+    "from analysis.bench import _work as work\n"
     "n, rate, ticks, cpu = int(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])\n"
     "if cpu >= 0 and hasattr(os, 'sched_setaffinity'):\n    os.sched_setaffinity(0, {cpu})\n"
-    "def work(n):\n    x = 0\n    for i in range(n):\n        x += i * i\n    return x\n"
     "out, due = [], time.monotonic() + 1.0 / rate\n"
     "for _ in range(ticks):\n"
     "    time.sleep(max(0.0, due - time.monotonic()))\n"
@@ -549,6 +549,7 @@ _PACED = (
 
 
 def _work(n: int) -> int:
+    """host_steadiness' workload: n turns of a pure-Python loop (the interpreter's own work)."""
     x = 0
     for i in range(n):
         x += i * i
