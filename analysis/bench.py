@@ -38,6 +38,10 @@ Each figure is the median of --runs runs (at least 5 for the published table):
   40, 60 and 100 vehicles: missed ticks, p99 lateness, crashes and leader samples lost
   (realtime_at_scale), and again in packs of 10 (realtime_at_scale_packed); the CPU per
   vehicle-period of each;
+- realtime_capacity (--capacity-max): the largest fleet that holds 90 Hz as the launcher
+  flies it, by bisection, with its model: the cold FDM's bound, the fleet the measured CPU
+  a vehicle-period fills the CPUs with, the share of them the fleet that held kept busy,
+  and the host's steadiness (host_steadiness: its slower stretches against its faster);
 - where the time goes in one control period: each node's own section timers (wall time,
   so it includes time spent preempted) and CPU time, and the same pieces measured alone.
 Timing is measured here only; tests check behaviour.

@@ -244,7 +244,7 @@ def encode_gps_raw(mav: mavlink2.MAVLink, t: float, geodetic: Vec3, v_enu: Vec3)
     alt_mm, vel = int(round(h * 1000)), int(round(speed * 100))
     return _pack_fast(
         mav, _GPS_RAW_WIRE, us, lat_e7, lon_e7, alt_mm, 100, 100, vel, cog, fix, 12, 0, 0, 0, 0, 0, 0
-    ) or (pack(mav, mav.gps_raw_int_encode(us, fix, lat_e7, lon_e7, alt_mm, 100, 100, vel, cog, 12)))
+    ) or pack(mav, mav.gps_raw_int_encode(us, fix, lat_e7, lon_e7, alt_mm, 100, 100, vel, cog, 12))
 
 
 def encode_home(mav: mavlink2.MAVLink, geodetic: Vec3, r_enu: Vec3) -> bytes:
