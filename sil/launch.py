@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import json
 import math
 import signal
@@ -30,7 +31,7 @@ from controllers.law import Airframe
 from controllers.sensors import PROFILES
 from nodes.signing import SigningError, load_key
 from nodes.simlink import GIVE_UP_S
-from sil import fleet_start, fleetfile, live, runfolder
+from sil import aside, fleet_start, fleetfile, live, runfolder
 from sil import metrics as fom
 from sil import options as options_mod
 from sil import scenario as scenario_mod
@@ -349,23 +350,46 @@ def run(
         m["realtime"].update(sustained_overrun=watch.first_sustained, on_overrun=opts.on_overrun)
     m["live_view"] = live_view  # what the live view heard, drew and dropped (sil/live.py); None: no --view
     m["recording"] = None
-    if opts.rrd and opts.trajectory and m["flown_s"] > 0:
-        from sil import recording
+    # The figures are drawn in two children (Fig. 6 alone takes about as long as the rest)
+    # while this process writes the recording: on two CPUs, about half the time in turn.
+    figures: list[aside.Aside] = []
+    try:
+        if opts.plots and m["flown_s"] > 0:
+            for only in _FIGURE_GROUPS:
+                figures.append(aside.start(functools.partial(_draw, out, sc, traj, only), f"drawing {', '.join(only)}"))
+        if opts.rrd and opts.trajectory and m["flown_s"] > 0:
+            from sil import recording
 
-        try:
-            m["recording"] = recording.write(out, sc, json.loads(json.dumps(m, default=_json_default))).name
-        except recording.RecordingUnavailable as exc:
-            m["recording"] = str(exc)  # what is missing, and how to get it
-    (out / "metrics.json").write_text(json.dumps(m, indent=2, sort_keys=True, default=_json_default) + "\n")
-    if opts.plots and m["flown_s"] > 0:
-        from sil import plots as plots_mod
-
-        plots_mod.run_folder(
-            out, band_m=sc.settle_band_m, formation=sc.formation_model, events=runfolder.scenario_events(sc)
-        )
+            try:
+                m["recording"] = recording.write(out, sc, json.loads(json.dumps(m, default=_json_default)), traj).name
+            except recording.RecordingUnavailable as exc:
+                m["recording"] = str(exc)  # what is missing, and how to get it
+        (out / "metrics.json").write_text(json.dumps(m, indent=2, sort_keys=True, default=_json_default) + "\n")
+        for f in figures:
+            f.wait()
+    finally:
+        for f in figures:
+            f.stop()  # only if it still runs: this process is failing or interrupted
     checks = runfolder.check(m, sc.expect)
     rc = 1 if error else 0
     return RunResult(out, m, checks, rc, error)
+
+
+_FIGURE_GROUPS = (("time_response.png",), ("xy.png", "formation_error.png", "estimate_xy.png"))
+
+
+def _draw(out: Path, sc: scenario_mod.Scenario, traj: dict, only: tuple[str, ...]) -> None:
+    """Those of the run folder's figures (sil/plots.py), from the trajectory's columns in memory."""
+    from sil import plots as plots_mod
+
+    plots_mod.run_folder(
+        out,
+        traj,
+        band_m=sc.settle_band_m,
+        formation=sc.formation_model,
+        events=runfolder.scenario_events(sc),
+        only=only,
+    )
 
 
 def _gains(sc: scenario_mod.Scenario) -> dict | None:

@@ -197,15 +197,32 @@ def estimate_xy(traj: dict, path: Path) -> bool:
     return True
 
 
-def run_folder(run: Path, traj: dict | None = None, band_m: float | None = None, formation=None, events=()) -> None:
+FIGURES = ("time_response.png", "xy.png", "formation_error.png", "estimate_xy.png")  # run_folder's, in its order
+
+
+def run_folder(
+    run: Path,
+    traj: dict | None = None,
+    band_m: float | None = None,
+    formation=None,
+    events=(),
+    only: tuple[str, ...] = FIGURES,
+) -> None:
     """The run folder's figures: time_response.png (Fig. 6), xy.png (Fig. 7),
     formation_error.png (each vehicle's slot error and I_a, events marked) and, with
-    sensors, estimate_xy.png (true against estimated tracks)."""
+    sensors, estimate_xy.png (true against estimated tracks); `only`: those of FIGURES."""
+    unknown = set(only) - set(FIGURES)
+    if unknown:
+        raise ValueError(f"no figure named {', '.join(sorted(unknown))}: the run folder's are {', '.join(FIGURES)}")
     traj = traj if traj is not None else trajectory.read(run / "trajectory.csv")
-    time_response(traj, run / "time_response.png")
-    xy(traj, run / "xy.png", formation)
-    slot_errors(traj, run / "formation_error.png", events, band_m)
-    estimate_xy(traj, run / "estimate_xy.png")
+    if "time_response.png" in only:
+        time_response(traj, run / "time_response.png")
+    if "xy.png" in only:
+        xy(traj, run / "xy.png", formation)
+    if "formation_error.png" in only:
+        slot_errors(traj, run / "formation_error.png", events, band_m)
+    if "estimate_xy.png" in only:
+        estimate_xy(traj, run / "estimate_xy.png")
 
 
 def redraw(run: Path) -> list[Path]:
@@ -220,8 +237,7 @@ def redraw(run: Path) -> list[Path]:
             raise scenario_mod.ScenarioError(f"{run} is not a run folder: it has no {name}")
     sc = scenario_mod.load(run / "scenario.toml")
     run_folder(run, band_m=sc.settle_band_m, formation=sc.formation_model, events=runfolder.scenario_events(sc))
-    names = ("time_response.png", "xy.png", "formation_error.png", "estimate_xy.png")
-    return [run / n for n in names if (run / n).exists()]
+    return [run / n for n in FIGURES if (run / n).exists()]
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -40,9 +40,11 @@ def merge_trajectory(run: Path, sc, write: bool = True) -> dict[str, np.ndarray]
     """vehicle<i>.rows -> trajectory.csv, rows ordered by (time, vehicle); complete records
     only; write False: no trajectory.csv (a flight whose run folder is not kept, a sweep's).
 
-    Returns the columns metrics() reads (trajectory.METRIC_COLUMNS), each value exactly as
-    the file gives it back, without reading it: round(x, 6) is float("%.6f" % x), both
-    correctly rounded to six decimals."""
+    Returns the file's columns as trajectory.read() gives them back, without reading it
+    (round(x, 6) is float("%.6f" % x), both correctly rounded to six decimals; an empty
+    cell is NaN), so that the recording and the figures need not parse the file again;
+    with write False, only the columns metrics() reads (trajectory.METRIC_COLUMNS). With
+    sensors, also each row's estimation_error_m and nees."""
     rows = []
     rotors = {i: len(aircraft_model.load(sc.airframe(i)).rotors) for i in range(1, sc.vehicles + 1)}
     width = aircraft_model.most_rotors(sc.airframes)
@@ -53,7 +55,7 @@ def merge_trajectory(run: Path, sc, write: bool = True) -> dict[str, np.ndarray]
     rows.sort()  # by (time, vehicle): no two rows share both
     estimates = {i: trajectory.read_est(run / f"vehicle{i}.est") for i in rotors if (run / f"vehicle{i}.est").exists()}
     formation = sc.formation_model
-    columns = trajectory.METRIC_COLUMNS
+    columns: tuple[str, ...] = trajectory.METRIC_COLUMNS
     leaders, t, leader = [], None, None
     for r in rows:
         if r[0] != t:  # the vehicles' rows of one period share the leader's point
@@ -68,8 +70,8 @@ def merge_trajectory(run: Path, sc, write: bool = True) -> dict[str, np.ndarray]
         with open(run / "trajectory.csv", "w") as fh:
             fh.write(trajectory.header(width))
             fh.writelines([trajectory.format_row(d) for d in derived])
-        picks = [trajectory.columns(width).index(c) for c in columns]
-        values: list[Any] = [[d[k] for k in picks] for d in derived]
+        columns = trajectory.columns(width)
+        values: list[Any] = derived  # None (an empty cell) is NaN as an array of floats
     else:
         values = [trajectory.derive_metric_columns(r[2], formation, p) for r, p in zip(rows, leaders, strict=True)]
     data = trajectory.round_as_written(values).reshape(-1, len(columns))

@@ -153,6 +153,25 @@ def test_a_flight_without_its_tlog_and_trajectory_is_the_same_flight(tmp_path):
     _no_children()
 
 
+def test_the_merged_columns_are_what_the_file_gives_back(tmp_path):
+    """merge_trajectory returns every column of the trajectory.csv it writes, each value
+    what trajectory.read() reads back (to the bit; an empty cell NaN in both), so that the
+    recording and the figures are drawn from the file's own numbers without parsing it.
+    A mixed fleet (quads behind the octocopter) leaves throttle cells empty."""
+    mixed = tmp_path / "mixed.toml"
+    mixed.write_text('name = "mixed"\nduration_s = 2.0\nvehicle = ["gyro200_x8", "iris", "iris"]\n')
+    a = launch.run(scenario=mixed, out=tmp_path / "a", plots=False, rrd=False)
+    assert a.returncode == 0, a.error
+    sc = scenario_mod.load(tmp_path / "a" / "scenario.toml")
+    merged = runfolder.merge_trajectory(tmp_path / "a", sc)
+    read = trajectory.read(tmp_path / "a" / "trajectory.csv")
+    assert set(read) <= set(merged)
+    for name, column in read.items():
+        assert column.tobytes() == merged[name].tobytes(), name
+    assert np.isnan(read["T5"][read["vehicle"] == 3]).all()
+    _no_children()
+
+
 def test_rounding_to_six_decimals_is_what_the_csv_gives_back():
     """merge_trajectory(write=False) rounds with round(x, 6) where the file holds "%.6f" % x."""
     rng = np.random.default_rng(3)

@@ -69,3 +69,36 @@ def test_a_finished_run_folder_is_redrawn_from_the_command_line(tmp_path):
         [sys.executable, "-m", "analysis.plots", str(tmp_path)], capture_output=True, text=True, timeout=300
     )
     assert bad.returncode == 2 and "is not a run folder: it has no trajectory.csv" in bad.stderr
+
+
+@pytest.mark.flight
+def test_the_launcher_draws_the_figures_aside_as_they_are_redrawn_from_the_file(tmp_path):
+    """The launcher draws the figures in children (sil/aside.py) from the trajectory's columns
+    in memory: the same PNG bytes as drawn again from the run folder's trajectory.csv."""
+    from sil import launch
+
+    res = launch.run(duration_s=2.0, out=tmp_path / "run", rrd=False, tlog=False)
+    assert res.returncode == 0, res.error
+    first = {
+        name: (tmp_path / "run" / name).read_bytes() for name in ("time_response.png", "xy.png", "formation_error.png")
+    }
+    plots.redraw(tmp_path / "run")
+    for name, data in first.items():
+        assert (tmp_path / "run" / name).read_bytes() == data, name
+    assert not (tmp_path / "run" / "estimate_xy.png").exists()  # no sensors: no estimates to draw
+
+
+@pytest.mark.flight
+def test_a_figure_that_fails_names_itself_and_the_rest_of_the_run_folder_is_written(tmp_path, monkeypatch):
+    from sil import aside, launch
+
+    def broken(*args, **kwargs):
+        raise ValueError("no column yd_north_m")
+
+    monkeypatch.setattr(plots, "xy", broken)  # the children are forked: they have it too
+    with pytest.raises(aside.AsideError, match=r"^drawing xy.png, .* failed: ValueError: no column yd_north_m"):
+        launch.run(duration_s=2.0, out=tmp_path / "run", rrd=False, tlog=False)
+    assert (tmp_path / "run" / "metrics.json").exists() and (tmp_path / "run" / "time_response.png").exists()
+    from tests.test_flights import _no_children
+
+    _no_children()
