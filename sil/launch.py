@@ -339,24 +339,25 @@ def run(
     if startup is not None and own is not None:
         startup += own.started_s  # the fork server this run started is part of its start-up
     traj = runfolder.merge_trajectory(out, sc, write=opts.trajectory)
-    if opts.tlog:
-        runfolder.merge_tlog(out, sc.vehicles)
-    m = runfolder.metrics(out, sc, wall_s=wall, realtime=realtime, gains=_gains(sc), traj=traj)
-    m["error"] = error
-    m["startup_s"] = startup  # wall time from the launch (its own fork server's start too) to GO; None: never
-    m["pack"] = pack  # vehicles per process; 0: a process pair per vehicle
-    if watch is not None and m.get("realtime") is not None:
-        # when the fleet first fell behind for good, as the launcher saw it while flying
-        m["realtime"].update(sustained_overrun=watch.first_sustained, on_overrun=opts.on_overrun)
-    m["live_view"] = live_view  # what the live view heard, drew and dropped (sil/live.py); None: no --view
-    m["recording"] = None
     # The figures are drawn in two children (Fig. 6 alone takes about as long as the rest)
-    # while this process writes the recording: on two CPUs, about half the time in turn.
+    # while this process merges the tlogs, computes the metrics and writes the recording:
+    # on two CPUs, about half the time of doing them in turn.
     figures: list[aside.Aside] = []
     try:
-        if opts.plots and m["flown_s"] > 0:
+        if opts.plots and runfolder.flown_s(traj) > 0:
             for only in _FIGURE_GROUPS:
                 figures.append(aside.start(functools.partial(_draw, out, sc, traj, only), f"drawing {', '.join(only)}"))
+        if opts.tlog:
+            runfolder.merge_tlog(out, sc.vehicles)
+        m = runfolder.metrics(out, sc, wall_s=wall, realtime=realtime, gains=_gains(sc), traj=traj)
+        m["error"] = error
+        m["startup_s"] = startup  # wall time from the launch (its own fork server's start too) to GO; None: never
+        m["pack"] = pack  # vehicles per process; 0: a process pair per vehicle
+        if watch is not None and m.get("realtime") is not None:
+            # when the fleet first fell behind for good, as the launcher saw it while flying
+            m["realtime"].update(sustained_overrun=watch.first_sustained, on_overrun=opts.on_overrun)
+        m["live_view"] = live_view  # what the live view heard, drew and dropped (sil/live.py); None: no --view
+        m["recording"] = None
         if opts.rrd and opts.trajectory and m["flown_s"] > 0:
             from sil import recording
 

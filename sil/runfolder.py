@@ -85,6 +85,15 @@ def merge_trajectory(run: Path, sc, write: bool = True) -> dict[str, np.ndarray]
     return out
 
 
+def flown_s(traj: dict[str, np.ndarray]) -> float:
+    """How far the fleet flew (s): the last time every vehicle has a row at (metrics.json's flown_s)."""
+    return _flown(trajectory.formation_error(traj)[0])
+
+
+def _flown(t: np.ndarray) -> float:
+    return float(t[-1]) if len(t) else 0.0
+
+
 def _position(est: list | None, n: int) -> tuple | None:
     """Row n's estimated position, or None (no estimate)."""
     if est is None or est[n] is None:
@@ -321,7 +330,7 @@ def metrics(
         traj = trajectory.read(run / "trajectory.csv")
     t, ia = trajectory.formation_error(traj)
     m = fom.summary(t, ia, sc.settle_band_m, sc.steady_window_s)
-    flown = float(t[-1]) if len(t) else 0.0
+    flown = _flown(t)
     reports, sims = _reports(run, sc.vehicles)
     ls = links(run, sc, realtime, (reports, sims))
     lost = [x["lost"] for x in ls if x["lost"] is not None]
