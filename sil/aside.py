@@ -8,7 +8,8 @@ nothing back but whether it succeeded: what it makes is files.
 
 A fork is taken only where it is safe: on Linux, and with no other thread running in the
 process (a Dask worker or a live view has some; a thread holding a lock at the fork would
-leave the child waiting on it for ever). Elsewhere the call runs at once, in this process.
+leave the child waiting on it for ever). Elsewhere the call runs at once, in this process,
+and fails the same way.
 """
 
 from __future__ import annotations
@@ -71,9 +72,13 @@ def can_fork() -> bool:
 
 def start(call: Callable[[], object], what: str) -> Aside:
     """Run call() in a forked child (what: the work, as an error names it); where a fork is
-    not safe (can_fork()), run it at once in this process, where its exceptions propagate."""
+    not safe (can_fork()), run it at once in this process. Its failure is an AsideError
+    either way (here, raised at once, the exception as its cause; a child's, by wait())."""
     if not can_fork():
-        call()
+        try:
+            call()
+        except Exception as exc:
+            raise AsideError(f"{what} failed: {type(exc).__name__}: {exc}") from exc
         return Aside(what, None, None)
     for stream in (sys.stdout, sys.stderr):  # nothing buffered here is written twice
         stream.flush()

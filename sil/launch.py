@@ -61,9 +61,11 @@ SCENARIO_CHANGES = {  # run()'s keyword -> with_overrides' name
     "sensors": "sensors",
 }
 # The command line's default in realtime: a fleet larger than this flies in packs of AUTO_PACK
-# (measured on 2 cores: 20 vehicles hold 90 Hz as process pairs, 40 do not; in packs of 10, 40 hold
-# and 60 are at the edge: docs/performance.md)
-AUTO_PACK_ABOVE = 30
+# (measured on 2 cores, alternated: 16 vehicles hold 90 Hz both ways, as pairs with less
+# lateness at twice the CPU; 24 as pairs missed 0.37 % of the ticks in one flight of three
+# at 600-760 us a vehicle-period, in packs of 10 none at 240-340 us; 40 pairs do not hold,
+# 40 in packs do: docs/performance.md)
+AUTO_PACK_ABOVE = 20
 AUTO_PACK = 10
 
 
@@ -341,12 +343,18 @@ def run(
     traj = runfolder.merge_trajectory(out, sc, write=opts.trajectory)
     # The figures are drawn in two children (Fig. 6 alone takes about as long as the rest)
     # while this process merges the tlogs, computes the metrics and writes the recording:
-    # on two CPUs, about half the time of doing them in turn.
+    # on two CPUs, about half the time of doing them in turn. Where no child can be forked
+    # they are drawn here, last, so that a figure that fails leaves the rest written.
     figures: list[aside.Aside] = []
+    aside_now = aside.can_fork()
+
+    def draw() -> None:
+        for only in _FIGURE_GROUPS:
+            figures.append(aside.start(functools.partial(_draw, out, sc, traj, only), f"drawing {', '.join(only)}"))
+
     try:
-        if opts.plots and runfolder.flown_s(traj) > 0:
-            for only in _FIGURE_GROUPS:
-                figures.append(aside.start(functools.partial(_draw, out, sc, traj, only), f"drawing {', '.join(only)}"))
+        if opts.plots and aside_now and runfolder.flown_s(traj) > 0:
+            draw()
         if opts.tlog:
             runfolder.merge_tlog(out, sc.vehicles)
         m = runfolder.metrics(out, sc, wall_s=wall, realtime=realtime, gains=_gains(sc), traj=traj)
@@ -366,6 +374,8 @@ def run(
             except recording.RecordingUnavailable as exc:
                 m["recording"] = str(exc)  # what is missing, and how to get it
         (out / "metrics.json").write_text(json.dumps(m, indent=2, sort_keys=True, default=_json_default) + "\n")
+        if opts.plots and not aside_now and m["flown_s"] > 0:
+            draw()
         for f in figures:
             f.wait()
     finally:

@@ -89,13 +89,19 @@ def test_the_launcher_draws_the_figures_aside_as_they_are_redrawn_from_the_file(
 
 
 @pytest.mark.flight
-def test_a_figure_that_fails_names_itself_and_the_rest_of_the_run_folder_is_written(tmp_path, monkeypatch):
+@pytest.mark.parametrize("forks", [True, False], ids=["in children", "in the launcher"])
+def test_a_figure_that_fails_names_itself_and_the_rest_of_the_run_folder_is_written(tmp_path, monkeypatch, forks):
+    """Drawn in children, or by the launcher itself where it cannot fork (other threads run:
+    a Dask worker), a figure that fails is an AsideError naming it, and metrics.json and the
+    other figures are written."""
     from sil import aside, launch
 
     def broken(*args, **kwargs):
         raise ValueError("no column yd_north_m")
 
-    monkeypatch.setattr(plots, "xy", broken)  # the children are forked: they have it too
+    monkeypatch.setattr(plots, "xy", broken)  # forked children have it too
+    if not forks:
+        monkeypatch.setattr(aside, "can_fork", lambda: False)
     with pytest.raises(aside.AsideError, match=r"^drawing xy.png, .* failed: ValueError: no column yd_north_m"):
         launch.run(duration_s=2.0, out=tmp_path / "run", rrd=False, tlog=False)
     assert (tmp_path / "run" / "metrics.json").exists() and (tmp_path / "run" / "time_response.png").exists()
