@@ -6,7 +6,8 @@
 Each figure is the median of --runs runs (at least 5 for the published table):
 - the paper's 3-vehicle 20 s flight in lockstep through the real launcher (processes, UDP,
   MAVLink), as the command line flies it (a pack per CPU): flight-loop wall time and
-  real-time factor (rtf_3), and the whole command's wall time including start-up; and in
+  real-time factor (rtf_3), and the whole command's wall time as typed (start-up, the flight,
+  the run folder's files and figures: command_s_3); and in
   the same alternation as process pairs (`--pack 0`, rtf_3_pairs);
 - the same flight with every vehicle on GNSS (`--sensors gnss`, the EKF in each controller),
   flown in alternation with the truth flights: rtf_3_gnss and its ratio to rtf_3
@@ -34,7 +35,8 @@ Each figure is the median of --runs runs (at least 5 for the published table):
   (sweep_speedup_2_over_1, sweep_speedup_2_over_1_same_cpus);
 - fleets at scale, one run each, warm-started from a fork server as the command line does:
   start-up (launch to GO) by fleet size, warm and cold (startup_by_n); lockstep at 100
-  vehicles (lockstep_big), and again in a pack per CPU (lockstep_big_packed); realtime at
+  vehicles (lockstep_big), that fleet's whole command as typed (lockstep_big_command), and
+  again in a pack per CPU (lockstep_big_packed); realtime at
   40, 60 and 100 vehicles: missed ticks, p99 lateness, crashes and leader samples lost
   (realtime_at_scale), and again in packs of 10 (realtime_at_scale_packed); the CPU per
   vehicle-period of each;
@@ -132,20 +134,15 @@ def _node_timing(run: Path) -> dict:
     }
 
 
-def command_once(n: int = 3) -> float:
+def command_once(n: int = 3, duration_s: float | None = None) -> float:
+    """Wall time (s) of `python -m bridge.launch --vehicles n [--duration d]` as a user types
+    it: start-up, the flight and the whole run folder (trajectory.csv, flight.tlog,
+    flight.rrd, metrics.json, the figures)."""
     with tempfile.TemporaryDirectory(prefix="silbench-") as tmp:
         t0 = time.perf_counter()
         subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "bridge.launch",
-                "--vehicles",
-                str(n),
-                "--no-plots",
-                "--out",
-                str(Path(tmp) / "run"),
-            ],
+            [sys.executable, "-m", "bridge.launch", "--vehicles", str(n), "--out", str(Path(tmp) / "run")]
+            + ([] if duration_s is None else ["--duration", f"{duration_s:g}"]),
             check=True,
             capture_output=True,
             timeout=600,
@@ -273,17 +270,19 @@ def startup_once(n: int, warm: bool) -> dict:
         return {"ready_s": res.metrics["startup_s"]}
 
 
-def at_scale_once(n: int, duration_s: float, realtime: bool, pack: int | None = 0) -> dict:
+def at_scale_once(n: int, duration_s: float, realtime: bool, pack: int | None = 0, ports: bool = False) -> dict:
     """n vehicles, warm-started as the command line does, in packs of `pack` (0: a process
     pair each; None: the launcher's default rule): lockstep (real-time factor, CPU per vehicle-period) or realtime at 90 Hz
-    (the realtime health of metrics.json, crashes, leader samples lost)."""
+    (the realtime health of metrics.json, crashes, leader samples lost). `ports`: with the
+    ground-station stream and the API ports a realtime flight has by default (udpout to
+    14550, vehicle i's port 14540 + i - 1); else without."""
     with tempfile.TemporaryDirectory(prefix="silbench-") as tmp:
         res = launch.run(
             vehicles=n,
             duration_s=duration_s,
             realtime=realtime,
-            gcs="none",
-            api_port_base=0,
+            gcs=None if ports else "none",
+            api_port_base=None if ports else 0,
             out=Path(tmp) / "run",
             plots=False,
             warm_start=True,
@@ -329,7 +328,8 @@ def realtime_capacity(
     steadiness=None,
 ) -> dict:
     """The largest fleet that holds 90 Hz as the launcher flies it by default (process pairs
-    up to launch.AUTO_PACK_ABOVE vehicles, packs of launch.AUTO_PACK past it), by bisection
+    up to launch.AUTO_PACK_ABOVE vehicles, packs of launch.AUTO_PACK past it; the
+    ground-station stream and the API ports a realtime flight has), by bisection
     between `lo` and `hi` vehicles, one `duration_s` flight a probe; with the model that
     explains it: the FDM's cost after a tick's idle (four 360 Hz steps after 11.1 ms,
     measured here) x N x 90 Hz, against the CPUs; and the CPU a vehicle-period measured at
@@ -337,7 +337,7 @@ def realtime_capacity(
     (host_steadiness' slow_ratio: a fleet holds only if its ticks fit their period there
     too). `fly(n) -> at_scale_once's dict` flies a probe, `steadiness() -> host_steadiness'
     dict` measures the host (tests give their own)."""
-    fly = fly or (lambda n: at_scale_once(n, duration_s, realtime=True, pack=None))
+    fly = fly or (lambda n: at_scale_once(n, duration_s, realtime=True, pack=None, ports=True))
     steadiness = steadiness or host_steadiness
     probes: dict[int, dict] = {}
 
@@ -836,6 +836,12 @@ def run(
     if lockstep_big:
         log(f"{lockstep_big} vehicles, lockstep {rt_duration_s:g} s ...")
         out["lockstep_big"] = dict(at_scale_once(lockstep_big, rt_duration_s, realtime=False), vehicles=lockstep_big)
+        log(f"{lockstep_big} vehicles, lockstep {rt_duration_s:g} s, the whole command ...")
+        out["lockstep_big_command"] = {
+            "vehicles": lockstep_big,
+            "duration_s": rt_duration_s,
+            "wall_s": command_once(lockstep_big, rt_duration_s),
+        }
         if scale_pack:
             k = -(-lockstep_big // len(lanes.usable_cpus()))  # a pack per CPU: the fewest processes
             log(f"{lockstep_big} vehicles, lockstep {rt_duration_s:g} s, in packs of {k} ...")
@@ -919,7 +925,8 @@ def table(r: dict) -> str:
             if "rtf_3_pairs" in r
             else []
         ),
-        f"| the whole command, start-up included | {r['command_s_3']:.2f} s |",
+        f"| the whole command as typed (`python -m bridge.launch`: start-up, the flight, the run folder's "
+        f"files and figures) | {r['command_s_3']:.2f} s |",
         f"| floor_rtf_3: same FDMs and laws, one process, no sockets | {r['floor_rtf_3']:.1f}x |",
         *(
             [
@@ -984,6 +991,12 @@ def table(r: dict) -> str:
                 f"| lockstep, {v['vehicles']} vehicles, warm-started{_packed(v)} | {v['rtf']:.2f}x real time "
                 f"(start-up {v['startup_s']:.2f} s{_cpu(v)}) |"
             )
+    if "lockstep_big_command" in r:
+        v = r["lockstep_big_command"]
+        lines.append(
+            f"| the whole command for {v['vehicles']} vehicles, {v['duration_s']:g} s (`python -m bridge.launch "
+            f"--vehicles {v['vehicles']} --duration {v['duration_s']:g}`, as typed) | {v['wall_s']:.2f} s |"
+        )
     for key in ("realtime_at_scale", "realtime_at_scale_packed"):
         for n, v in r.get(key, {}).items():
             lines.append(

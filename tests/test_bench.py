@@ -63,6 +63,7 @@ def test_bench_reports_every_figure():
     up = r["startup_by_n"]["2"]
     assert up["warm_s"] > 0 and up["cold_s"] > 0
     assert r["lockstep_big"]["vehicles"] == 2 and r["lockstep_big"]["rtf"] > 0
+    assert r["lockstep_big_command"]["vehicles"] == 2 and r["lockstep_big_command"]["wall_s"] > 0
     big = r["realtime_at_scale"]["2"]
     assert 0.0 <= big["missed_pct"] <= 100.0 and big["crashes"] >= 0 and big["leader_samples_lost"] >= 0
     assert big["leader_samples_unread_at_end"] >= 0 and big["cpu_us_per_vehicle_period"] > 0
@@ -76,6 +77,8 @@ def test_bench_reports_every_figure():
     assert "this host's speed through the run (floor_rtf_3 at start / fleets at scale / sweeps / end)" in text
     assert "rtf_3" in text and "floor" in text and "without lanes" in text and "commands at the leader" in text
     assert "start-up, 2 vehicles" in text and "lockstep, 2 vehicles, warm-started" in text
+    assert "the whole command for 2 vehicles, 1 s (`python -m bridge.launch --vehicles 2 --duration 1`" in text
+    assert "the whole command as typed" in text
     assert "sweep, 2 workers: CPU a flight / the floor's time for the same flight" in text
     assert "realtime 90 Hz, 2 vehicles, as process pairs (`--pack 0`): missed" in text
     assert "lockstep, 2 vehicles, warm-started, as process pairs (`--pack 0`)" in text
