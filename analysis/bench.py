@@ -785,7 +785,7 @@ def run(
     out["rrd_rtf_ratio"] = _median([a["rtf"] / b["rtf"] for a, b in zip(sil3, bare3, strict=True)])
     out["call_s_3"] = _median([r["call_s"] for r in sil3])
     out["call_s_3_without_rrd"] = _median([r["call_s"] for r in bare3])
-    log("the whole command, start-up included ...")
+    log("the whole command as typed ...")
     out["command_s_3"] = _median([command_once(3) for _ in range(runs)])
     log("the floor: one process, no sockets ...")
     out["floor_rtf_3"] = host_speed(runs)
