@@ -1,10 +1,10 @@
 """Work done aside: a call run in a forked child process while the launcher goes on.
 
-After a flight the launcher writes the recording and draws the figures, each about as
-long as the other and each on one CPU; with the CPUs idle once the fleet has landed, the
-figures are drawn in a child forked from the launcher (which holds the trajectory's
-columns already) while the launcher writes flight.rrd and metrics.json. The child shares
-nothing back but whether it succeeded: what it makes is files.
+After a flight the launcher merges the tlogs, computes the metrics, writes the recording
+and draws the figures, each a CPU's work; with the CPUs idle once the fleet has landed, the
+figures are drawn in children forked from the launcher (which holds the trajectory's
+columns already) while the launcher does the rest. A child shares nothing back but whether
+it succeeded: what it makes is files.
 
 A fork is taken only where it is safe: on Linux, and with no other thread running in the
 process (a Dask worker or a live view has some; a thread holding a lock at the fork would
@@ -25,7 +25,8 @@ ERROR_BYTES = 4000  # the end of the child's traceback that the error carries
 
 
 class AsideError(RuntimeError):
-    """The call failed in its child process; the message names the work and ends with the child's traceback."""
+    """The call failed: the message names the work and its exception; from a child, the
+    child's traceback follows (in this process, the exception is the cause)."""
 
 
 class Aside:
