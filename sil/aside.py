@@ -97,10 +97,16 @@ def start(call: Callable[[], object], what: str) -> Aside:
             except OSError:
                 pass
         finally:
-            try:
-                sys.stdout.flush()
-                sys.stderr.flush()
-            finally:
-                os._exit(code)
+            exit_now(code)
     os.close(write_end)
     return Aside(what, pid, read_end)
+
+
+def exit_now(code: int) -> None:
+    """A forked child's way out: what it printed is flushed, then os._exit(code) (no atexit
+    handler and none of the parent's buffered output runs or is written twice)."""
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    finally:
+        os._exit(code)

@@ -32,6 +32,8 @@ import sys
 import time
 import warnings
 
+from sil import aside
+
 WARM = ("numpy", "jsbsim", "pymavlink.dialects.v20.common", "nodes.simnode", "nodes.node", "sil.pack", "bridge.launch")
 _MAX_FDS = 64
 _HIGH_FD = 512  # received descriptors are parked above this before they take their numbers
@@ -309,11 +311,7 @@ def _child(req: dict, fds: list[int], server_fds: list[int]) -> None:
 
         traceback.print_exc()
     finally:
-        try:
-            sys.stdout.flush()
-            sys.stderr.flush()
-        finally:
-            os._exit(code)
+        aside.exit_now(code)
 
 
 def process_name(module: str, args: list[str]) -> str:
