@@ -7,7 +7,7 @@ columns already) while the launcher does the rest. A child shares nothing back b
 it succeeded: what it makes is files.
 
 A fork is taken only where it is safe: on Linux, and with no other thread running in the
-process (a Dask worker or a live view has some; a thread holding a lock at the fork would
+process (a Dask worker has some; a thread holding a lock at the fork would
 leave the child waiting on it for ever). Elsewhere the call runs at once, in this process,
 and fails the same way.
 """
