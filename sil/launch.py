@@ -25,7 +25,7 @@ from pathlib import Path
 import tomli_w
 
 from aircraft import model as aircraft_model
-from bridge import lanes, netio, overrun
+from bridge import lanes, netio, overrun, trajectory
 from controllers import registry
 from controllers.law import Airframe
 from controllers.sensors import PROFILES
@@ -346,18 +346,19 @@ def run(
     # on two CPUs, about half the time of doing them in turn. Where no child can be forked
     # they are drawn here, last, so that a figure that fails leaves the rest written.
     figures: list[aside.Aside] = []
-    aside_now = aside.can_fork()
+    forking = aside.can_fork()
+    ia = trajectory.formation_error(traj)  # I_a(t): the metrics' and, through flown_s, the figures' guard
 
     def draw() -> None:
         for only in _FIGURE_GROUPS:
             figures.append(aside.start(functools.partial(_draw, out, sc, traj, only), f"drawing {', '.join(only)}"))
 
     try:
-        if opts.plots and aside_now and runfolder.flown_s(traj) > 0:
+        if opts.plots and forking and runfolder.flown_s(ia) > 0:
             draw()
         if opts.tlog:
             runfolder.merge_tlog(out, sc.vehicles)
-        m = runfolder.metrics(out, sc, wall_s=wall, realtime=realtime, gains=_gains(sc), traj=traj)
+        m = runfolder.metrics(out, sc, wall_s=wall, realtime=realtime, gains=_gains(sc), traj=traj, ia=ia)
         m["error"] = error
         m["startup_s"] = startup  # wall time from the launch (its own fork server's start too) to GO; None: never
         m["pack"] = pack  # vehicles per process; 0: a process pair per vehicle
@@ -374,7 +375,7 @@ def run(
             except recording.RecordingUnavailable as exc:
                 m["recording"] = str(exc)  # what is missing, and how to get it
         (out / "metrics.json").write_text(json.dumps(m, indent=2, sort_keys=True, default=_json_default) + "\n")
-        if opts.plots and not aside_now and m["flown_s"] > 0:
+        if opts.plots and not forking and m["flown_s"] > 0:
             draw()
         for f in figures:
             f.wait()

@@ -85,12 +85,10 @@ def merge_trajectory(run: Path, sc, write: bool = True) -> dict[str, np.ndarray]
     return out
 
 
-def flown_s(traj: dict[str, np.ndarray]) -> float:
-    """How far the fleet flew (s): the last time every vehicle has a row at (metrics.json's flown_s)."""
-    return _flown(trajectory.formation_error(traj)[0])
-
-
-def _flown(t: np.ndarray) -> float:
+def flown_s(ia: tuple[np.ndarray, np.ndarray]) -> float:
+    """How far the fleet flew (s), metrics.json's flown_s: the last time every vehicle has
+    a row at, from trajectory.formation_error's (t, I_a)."""
+    t = ia[0]
     return float(t[-1]) if len(t) else 0.0
 
 
@@ -323,14 +321,16 @@ def metrics(
     realtime: bool,
     gains: dict | None,
     traj: dict[str, np.ndarray] | None = None,
+    ia: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> dict:
     """metrics.json's figures; `traj`: the columns merge_trajectory returned (the values of
-    the run folder's trajectory.csv, which is read when it is not given)."""
+    the run folder's trajectory.csv, which is read when it is not given); `ia`:
+    trajectory.formation_error(traj), when the caller has it already."""
     if traj is None:
         traj = trajectory.read(run / "trajectory.csv")
-    t, ia = trajectory.formation_error(traj)
-    m = fom.summary(t, ia, sc.settle_band_m, sc.steady_window_s)
-    flown = _flown(t)
+    t, i_a = ia if ia is not None else trajectory.formation_error(traj)
+    m = fom.summary(t, i_a, sc.settle_band_m, sc.steady_window_s)
+    flown = flown_s((t, i_a))
     reports, sims = _reports(run, sc.vehicles)
     ls = links(run, sc, realtime, (reports, sims))
     lost = [x["lost"] for x in ls if x["lost"] is not None]
