@@ -45,13 +45,17 @@ Each figure is the median of --runs runs (at least 5 for the published table):
   a vehicle-period fills the CPUs with, the share of them the fleet that held kept busy,
   and the host's steadiness (host_steadiness: its slower stretches against its faster);
 - where the time goes in one control period: each node's own section timers (wall time,
-  so it includes time spent preempted) and CPU time, and the same pieces measured alone.
+  so it includes time spent preempted) and CPU time, and the same pieces measured alone;
+- with valgrind on the PATH (or --instructions): the instructions of one vehicle-period of
+  the floor and of a lockstep pack, their ratio, and of each piece alone
+  (analysis/instructions.py), figures that do not move with the host's speed.
 Timing is measured here only; tests check behaviour.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import gc
 import json
 import math
@@ -65,9 +69,11 @@ import tempfile
 import threading
 import time
 import timeit
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
+from analysis import instructions as instructions_mod
 from bridge import lanes, runtime
 from sil import launch
 from sil import scenario as scenario_mod
@@ -677,16 +683,9 @@ def floor_of_tree(tree: Path, n: int = 3, duration_s: float = 20.0) -> float:
     return float(rtf)
 
 
-def against(
-    rev: str,
-    rounds: int = 4,
-    n: int = 3,
-    duration_s: float = 20.0,
-    log=lambda m: print(m, file=sys.stderr, flush=True),
-) -> dict:
-    """The floor of revision `rev` (a git worktree of it) and of the working tree, flown in
-    alternation, `rounds` each, on this host in one run: both medians and their ratio
-    (working tree / rev; above 1, the working tree's per-vehicle step is the cheaper)."""
+@contextlib.contextmanager
+def _worktree(rev: str):
+    """A git worktree of revision `rev`, removed afterwards: (its path, its short commit)."""
     with tempfile.TemporaryDirectory(prefix="silbench-against-") as tmp:
         tree = Path(tmp) / "rev"
         made = subprocess.run(
@@ -698,13 +697,27 @@ def against(
             sha = subprocess.run(
                 ["git", "-C", str(tree), "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
             ).stdout.strip()
-            theirs, ours = [], []
-            for k in range(rounds):
-                log(f"round {k + 1} of {rounds}: the floor of {sha}, then of the working tree ...")
-                theirs.append(floor_of_tree(tree, n, duration_s))
-                ours.append(floor_of_tree(ROOT, n, duration_s))
+            yield tree, sha
         finally:
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)], capture_output=True)
+
+
+def against(
+    rev: str,
+    rounds: int = 4,
+    n: int = 3,
+    duration_s: float = 20.0,
+    log=lambda m: print(m, file=sys.stderr, flush=True),
+) -> dict:
+    """The floor of revision `rev` (a git worktree of it) and of the working tree, flown in
+    alternation, `rounds` each, on this host in one run: both medians and their ratio
+    (working tree / rev; above 1, the working tree's per-vehicle step is the cheaper)."""
+    with _worktree(rev) as (tree, sha):
+        theirs, ours = [], []
+        for k in range(rounds):
+            log(f"round {k + 1} of {rounds}: the floor of {sha}, then of the working tree ...")
+            theirs.append(floor_of_tree(tree, n, duration_s))
+            ours.append(floor_of_tree(ROOT, n, duration_s))
     rev_median, ours_median = _median(theirs), _median(ours)
     return {
         "against": rev,
@@ -721,6 +734,60 @@ def against(
         "floor_ratio_by_round": [b / a for a, b in zip(theirs, ours, strict=True)],
         "floor_ratio_median_of_rounds": _median([b / a for a, b in zip(theirs, ours, strict=True)]),
     }
+
+
+def against_counted(
+    rev: str,
+    n: int = 3,
+    short_s: float = 2.0,
+    long_s: float = 20.0,
+    log=lambda m: print(m, file=sys.stderr, flush=True),
+) -> dict:
+    """The floor of revision `rev` and of the working tree in instructions a vehicle-period
+    (analysis/instructions.py: valgrind's count, which does not move with the host), and
+    their ratio as a speed (rev's count / the working tree's; above 1, the working tree's
+    per-vehicle step is the cheaper)."""
+    if not instructions_mod.available():
+        raise AgainstError("valgrind is not on the PATH: --instructions needs it")
+    rate = scenario_mod.load().control_rate_hz
+    with _worktree(rev) as (tree, sha):
+        log(f"the floor of {sha} and of the working tree, counted (valgrind) ...")
+        jobs = [(t, d) for t in (tree, ROOT) for d in (short_s, long_s)]
+        try:
+            with ThreadPoolExecutor(max_workers=2) as pool:
+                got = list(pool.map(lambda job: instructions_mod.floor_count(n, job[1], job[0]), jobs))
+        except instructions_mod.InstructionCountError as exc:
+            raise AgainstError(str(exc)) from None
+    theirs = instructions_mod.per_vehicle_period((got[0], got[1]), n, short_s, long_s, rate)
+    ours = instructions_mod.per_vehicle_period((got[2], got[3]), n, short_s, long_s, rate)
+    return {
+        "against": rev,
+        "against_commit": sha,
+        "vehicles": n,
+        "flights_s": [short_s, long_s],
+        "floor_instructions_against": round(theirs),
+        "floor_instructions_working_tree": round(ours),
+        "floor_ratio": theirs / ours,
+    }
+
+
+def against_counted_table(r: dict) -> str:
+    return "\n".join(
+        [
+            f"machine: {machine_line(machine())}",
+            "",
+            f"the floor (floor_once({r['vehicles']}, ...): the FDMs and per-vehicle steps in one process), in "
+            "instructions a vehicle-period (valgrind's count: the same on any host)",
+            "",
+            "| code | instructions a vehicle-period |",
+            "| --- | --- |",
+            f"| {r['against']} ({r['against_commit']}) | {r['floor_instructions_against']:,} |",
+            f"| working tree | {r['floor_instructions_working_tree']:,} |",
+            "",
+            f"floor ratio, working tree / {r['against']} (as a speed: its count over the working tree's): "
+            f"{r['floor_ratio']:.3f}",
+        ]
+    )
 
 
 def against_table(r: dict) -> str:
@@ -765,6 +832,7 @@ def run(
     lockstep_big: int = 100,
     scale_pack: int = 10,
     capacity_max: int = 0,
+    instructions: bool = False,
 ) -> dict:
     out: dict = {"machine": machine(), "runs": runs}
     log("3 vehicles, lockstep, through the launcher ...")
@@ -877,6 +945,9 @@ def run(
         out["sweep_speedup_2_over_1"] = two["flights_per_s"] / one["flights_per_s"]
         out["sweep_speedup_2_over_1_same_cpus"] = two["flights_per_s"] / one_cpu["flights_per_s"]
     out["host_speed"]["end"] = host_speed()
+    if instructions:
+        log("instructions a vehicle-period: the floor, a lockstep pack, the pieces (valgrind) ...")
+        out["instructions"] = dict(instructions_mod.measure(3), pieces=instructions_mod.pieces())
     return out
 
 
@@ -1026,6 +1097,8 @@ def table(r: dict) -> str:
         lines.append(
             f"| sweep throughput, 2 workers / 1, one CPU a worker | {r['sweep_speedup_2_over_1_same_cpus']:.2f} |"
         )
+    if "instructions" in r:
+        lines.append(f"| {instructions_line(r['instructions'])} |")
     b = r["period_breakdown_3"]
     nodes = b["per_vehicle_in_flight"]
     lines += [
@@ -1044,7 +1117,22 @@ def table(r: dict) -> str:
         fs = f"{s[1]:.1f}" if s[1] is not None else ""
         lines.append(f"| {a[0]} | {fa} | {s[0]} | {fs} |")
     lines += ["", "The same pieces alone (us): " + ", ".join(f"{k} {v:.1f}" for k, v in b["alone_us"].items())]
+    if "instructions" in r and r["instructions"].get("pieces"):
+        lines += [
+            "",
+            "The same pieces alone (instructions a call): "
+            + ", ".join(f"{k} {v:,}" for k, v in r["instructions"]["pieces"].items()),
+        ]
     return "\n".join(lines)
+
+
+def instructions_line(i: dict) -> str:
+    """The instruction counts, as the table's row (figure | value)."""
+    return (
+        f"instructions a vehicle-period, {i['vehicles']} vehicles (valgrind's count: the same on any host) | "
+        f"floor {i['floor_per_vehicle_period']:,}, lockstep pack {i['pack_per_vehicle_period']:,} "
+        f"(pack / floor {i['pack_over_floor']:.2f})"
+    )
 
 
 def _packed(v: dict) -> str:
@@ -1088,17 +1176,33 @@ def main(argv: list[str] | None = None) -> int:
         help="only compare the floor of git revision REV with the working tree's, alternately (no other figure)",
     )
     p.add_argument("--rounds", type=int, default=4, help="--against: rounds of each")
+    p.add_argument(
+        "--instructions",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="count instructions a vehicle-period with valgrind (the same on any host): the floor, a lockstep "
+        "pack and the pieces, about 4 minutes (default: when valgrind is on the PATH); with --against, compare "
+        "the two floors counted instead of timed",
+    )
     a = p.parse_args(argv)
     if a.against:
         try:
-            r = against(a.against, a.rounds)
+            if a.instructions:
+                r = against_counted(a.against)
+                text = against_counted_table(r)
+            else:
+                r = against(a.against, a.rounds)
+                text = against_table(r)
         except AgainstError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2
-        print(against_table(r))
+        print(text)
         if a.json:
             Path(a.json).write_text(json.dumps(r, indent=2) + "\n")
         return 0
+    if a.instructions and not instructions_mod.available():
+        print("error: --instructions needs valgrind on the PATH", file=sys.stderr)
+        return 2
     sizes = [int(x) for x in a.sizes.split(",") if x]
     rt = [int(x) for x in a.rt_sizes.split(",") if x]
     r = run(
@@ -1112,6 +1216,7 @@ def main(argv: list[str] | None = None) -> int:
         lockstep_big=a.lockstep_big,
         scale_pack=a.scale_pack,
         capacity_max=a.capacity_max,
+        instructions=instructions_mod.available() if a.instructions is None else a.instructions,
     )
     print(table(r))
     if a.json:
