@@ -136,8 +136,11 @@ class LocalTangentFrame:
         self._u = (cl * co, cl * so, sl)
 
     def to_enu(self, lat: float, lon: float, h: float) -> Vec3:
-        p = _ecef(lat, lon, h, self.radius)
-        dx, dy, dz = p[0] - self._o[0], p[1] - self._o[1], p[2] - self._o[2]
+        # _ecef, inlined (the sim's every period), its products in the same order: the same bits
+        rr = self.radius + h
+        rc = rr * math.cos(lat)
+        o = self._o
+        dx, dy, dz = rc * math.cos(lon) - o[0], rc * math.sin(lon) - o[1], rr * math.sin(lat) - o[2]
         e, n, u = self._e, self._n, self._u
         # the east axis lies in the equatorial plane: e[2] is 0
         return (e[0] * dx + e[1] * dy, n[0] * dx + n[1] * dy + n[2] * dz, u[0] * dx + u[1] * dy + u[2] * dz)

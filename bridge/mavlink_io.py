@@ -47,12 +47,15 @@ def frame_of(ms: int, rate_hz: float) -> int:
 
 
 _HEADER = struct.Struct("<BBBBBBBHB")  # MAVLink 2: magic, len, incompat, compat, seq, sys, comp, msgid (24 bit)
+_CRC = struct.Struct("<H")  # the checksum, after the payload
 
 
 class _Wire(NamedTuple):
     msg_id: int
     crc_extra: int
     payload: struct.Struct  # fields in wire order
+    extra_byte: bytes = b""  # crc_extra as the one byte the CRC runs over last
+    ids: tuple[int, int] = (0, 0)  # msg_id as the header's 16-bit and 8-bit fields
 
 
 def _wire(cls, wire_order: tuple[str, ...] | None = None) -> _Wire:
@@ -63,7 +66,7 @@ def _wire(cls, wire_order: tuple[str, ...] | None = None) -> _Wire:
     order = list(cls.fieldnames) if wire_order is None else list(wire_order)
     if list(cls.ordered_fieldnames) != order:
         raise ValueError(f"{cls.msgname}: the fields are not given in wire order")
-    return _Wire(cls.id, cls.crc_extra, cls.unpacker)
+    return _Wire(cls.id, cls.crc_extra, cls.unpacker, bytes((cls.crc_extra,)), (cls.id & 0xFFFF, cls.id >> 16))
 
 
 _LPN_WIRE = _wire(mavlink2.MAVLink_local_position_ned_message)
@@ -93,19 +96,15 @@ def _pack_fast(mav: mavlink2.MAVLink, wire: _Wire, *fields) -> bytes | None:
         return None
     payload = wire.payload.pack(*fields).rstrip(b"\0") or b"\0"  # MAVLink 2 drops trailing zeros
     seq = mav.seq
-    head = _HEADER.pack(
-        0xFD, len(payload), 0, 0, seq, mav.srcSystem, mav.srcComponent, wire.msg_id & 0xFFFF, wire.msg_id >> 16
-    )
-    body = head + payload
-    crc = _crc16(body[1:] + bytes((wire.crc_extra,)))
+    body = _HEADER.pack(0xFD, len(payload), 0, 0, seq, mav.srcSystem, mav.srcComponent, *wire.ids) + payload
     mav.seq = (seq + 1) % 256
-    return body + crc.to_bytes(2, "little")
+    return body + _CRC.pack(_crc16(body[1:] + wire.extra_byte))
 
 
 def encode_local_position(mav: mavlink2.MAVLink, t: float, r_enu: Vec3, v_enu: Vec3) -> bytes:
-    n, e, d = frames.enu_to_ned(r_enu)
-    vn, ve, vd = frames.enu_to_ned(v_enu)
-    ms = time_boot_ms(t)
+    n, e, d = r_enu[1], r_enu[0], -r_enu[2]  # frames.enu_to_ned and time_boot_ms, inlined: the leader link's hot path
+    vn, ve, vd = v_enu[1], v_enu[0], -v_enu[2]
+    ms = int(round(t * 1000.0))
     return _pack_fast(mav, _LPN_WIRE, ms, n, e, d, vn, ve, vd) or pack(
         mav, mav.local_position_ned_encode(ms, n, e, d, vn, ve, vd)
     )
@@ -320,6 +319,9 @@ def valid_messages(p: mavlink2.MAVLink, buf: bytes, verifier, faults) -> list:
 
 _LPN_LEN = _LPN_WIRE.payload.size  # 28 bytes, untruncated
 _LPN_EXTRA_BYTE = bytes((_LPN_WIRE.crc_extra,))
+_LPN_ID = _LPN_WIRE.msg_id
+_LPN_UNPACK, _LPN_UNPACK_FROM = _LPN_WIRE.payload.unpack, _LPN_WIRE.payload.unpack_from
+_tuple_new = tuple.__new__  # a NamedTuple from its fields' tuple, without its Python-level __new__
 LPN_PACKET_MAX = 12 + _LPN_LEN + 13  # bytes of one LOCAL_POSITION_NED packet, signed
 
 
@@ -370,7 +372,7 @@ def scan(buf: bytes, wires: dict[int, _Wire]) -> list[tuple[int, int, tuple]]:
         wire = wires.get(mid)
         if wire is not None and plen <= wire.payload.size:
             body = bytes(buf[off + 1 : off + 10 + plen])
-            if _crc16(body + bytes((wire.crc_extra,))) == (buf[off + 10 + plen] | buf[off + 11 + plen] << 8):
+            if _crc16(body + wire.extra_byte) == (buf[off + 10 + plen] | buf[off + 11 + plen] << 8):
                 out.append((mid, buf[off + 5], wire.payload.unpack(body[9:].ljust(wire.payload.size, b"\0"))))
         off = end
     return out
@@ -379,17 +381,34 @@ def scan(buf: bytes, wires: dict[int, _Wire]) -> list[tuple[int, int, tuple]]:
 def fast_local_positions(buf: bytes) -> list[LeaderSample] | None:
     """The samples of a datagram of one or more unsigned LOCAL_POSITION_NED packets back to
     back (a lockstep leader sends a batch's samples in one datagram), each decoded and
-    checked as fast_local_position does. None when any part of it is anything else."""
+    checked as fast_local_position does (a test holds them equal), in one loop over the
+    datagram. None when any part of it is anything else."""
+    if not isinstance(buf, bytes):
+        buf = bytes(buf)
     n = len(buf)
     if n == 0:
         return None
     out = []
     off = 0
     while off < n:
-        end = off + 12 + buf[off + 1] if n - off >= 12 else n + 1
-        sample = fast_local_position(buf[off:end]) if end <= n else None
-        if sample is None:
+        if n - off < 12:
             return None
-        out.append(sample)
+        plen = buf[off + 1]
+        end = off + 12 + plen
+        if (
+            end > n
+            or buf[off] != 0xFD
+            or buf[off + 2] != 0
+            or plen > _LPN_LEN
+            or (buf[off + 7] | buf[off + 8] << 8 | buf[off + 9] << 16) != _LPN_ID
+            or _crc16(buf[off + 1 : end - 2] + _LPN_EXTRA_BYTE) != (buf[end - 2] | buf[end - 1] << 8)
+        ):
+            return None
+        if plen == _LPN_LEN:
+            ms, x, y, z, vx, vy, vz = _LPN_UNPACK_FROM(buf, off + 10)
+        else:  # MAVLink 2 dropped the payload's trailing zeros
+            ms, x, y, z, vx, vy, vz = _LPN_UNPACK(buf[off + 10 : end - 2].ljust(_LPN_LEN, b"\0"))
+        # frames.ned_to_enu, inlined
+        out.append(_tuple_new(LeaderSample, (ms, (y, x, -z), (vy, vx, -vz), buf[off + 5])))
         off = end
     return out

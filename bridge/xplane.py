@@ -183,8 +183,17 @@ _STATE_RECORDS = (REC_TIMES, REC_RATES, REC_ATTITUDE, REC_GEO, REC_LOCAL)
 _NV = NO_VALUE
 STATE_LAYOUT = (REC_TIMES, REC_RATES, REC_ATTITUDE, REC_GEO, REC_LOCAL, REC_THROTTLE_ACT)  # the sim node's
 _STATE_STRUCT = struct.Struct("<5x" + "i8f" * len(STATE_LAYOUT))  # the sim node's own packet, in order
-_STATE_PACK = struct.Struct("<" + "i8f" * len(STATE_LAYOUT))
+# What decode_state reads of that packet: each record's index, the first six values of
+# records 1, 16, 17, 20 and 21 (the ones it checks) and the eight throttles; the two
+# unused slots of those five records are skipped (8x), so the checked values and the four
+# record indices between them (finite ints) are one run, v[1:35]
+_STATE_READ = struct.Struct("<5x" + "i6f8x" * (len(STATE_LAYOUT) - 1) + "i8f")
+_STATE_READ_LAYOUT = slice(0, 36, 7)  # where the record indices are in what _STATE_READ gives
+_M_PER_FT = units.M_PER_FT
+_tuple_new = tuple.__new__  # a NamedTuple from its fields' tuple, without its Python-level __new__
+_STATE_PACK = struct.Struct("<5s" + "i8f" * len(STATE_LAYOUT))  # with the DATA header
 _D2R = units.RAD_PER_DEG
+_R2D = 180.0 / math.pi  # math.degrees' own factor: x * _R2D is math.degrees(x), bit for bit (a test holds it)
 
 
 def encode_state_flat(
@@ -199,13 +208,15 @@ def encode_state_flat(
     ground_height_m: float = 0.0,
 ) -> bytes:
     """encode_state's packet, packed in one go (the sim node's hot path); the same bytes
-    (a test holds them equal), with this module's own enu_to_xplane_local inlined."""
+    (a test holds them equal), with this module's own enu_to_xplane_local, frames'
+    flu_to_frd and units' m_to_ft inlined, and math.degrees as its own product."""
     roll, pitch, heading = euler_ned
-    hd = math.degrees(heading) % 360.0
+    hd = heading * _R2D % 360.0
     lat, lon, h = geodetic
-    h_ft, msl_ft = units.m_to_ft(h), units.m_to_ft(h + ground_height_m)
-    p, q, rr = frames.flu_to_frd(w_flu)
-    return b"DATA\x00" + _STATE_PACK.pack(
+    h_ft, msl_ft = h / _M_PER_FT, (h + ground_height_m) / _M_PER_FT
+    p, q, rr = w_flu[0], -w_flu[1], -w_flu[2]
+    return _STATE_PACK.pack(
+        b"DATA\x00",
         REC_TIMES,
         real_time_s,
         t,
@@ -225,8 +236,8 @@ def encode_state_flat(
         _NV,
         _NV,
         REC_ATTITUDE,
-        math.degrees(pitch),
-        math.degrees(roll),
+        pitch * _R2D,
+        roll * _R2D,
         hd,
         hd,
         _NV,
@@ -234,8 +245,8 @@ def encode_state_flat(
         _NV,
         _NV,
         REC_GEO,
-        math.degrees(lat),
-        math.degrees(lon),
+        lat * _R2D,
+        lon * _R2D,
         msl_ft,
         h_ft,
         0.0,
@@ -263,25 +274,29 @@ def decode_state(buf: bytes) -> SimState:
     one go; any other valid DATA packet takes the general path.
     """
     n = len(buf)
-    if n >= _STATE_STRUCT.size and buf[:4] == b"DATA" and (n - _STATE_STRUCT.size) % RECORD.size == 0:
-        v = _STATE_STRUCT.unpack_from(buf)
-        if v[0::9] == STATE_LAYOUT:
+    size = _STATE_STRUCT.size
+    if n >= size and buf[:4] == b"DATA" and (n - size) % RECORD.size == 0:
+        v = _STATE_READ.unpack_from(buf)
+        if v[_STATE_READ_LAYOUT] == STATE_LAYOUT:
             # One sum is finite exactly when every term is (float32 values cannot overflow
             # a double's sum; NaN and infinity propagate): cheaper than a test per value.
-            if isfinite(sum(v[1:7]) + sum(v[10:16]) + sum(v[19:25]) + sum(v[28:34]) + sum(v[37:43])):
-                lx, ly, lz, lvx, lvy, lvz = v[37:43]
+            if isfinite(sum(v[1:35])):
+                lx, ly, lz, lvx, lvy, lvz = v[29:35]
                 # The same as the general path below (a test holds them equal), with this
-                # module's own xplane_local_to_enu inlined; record 16 is Q, P, R.
-                # Positional, in the fields' order: cheaper than keywords.
-                return SimState(
-                    v[2],
-                    (lx, -lz, ly),
-                    (lvx, -lvz, lvy),
-                    (v[20] * _D2R, v[19] * _D2R, v[21] * _D2R),
-                    frames.frd_to_flu((v[11], v[10], v[12])),
-                    (v[28] * _D2R, v[29] * _D2R, units.ft_to_m(v[31])),
-                    v[46:54],
-                    None if n == _STATE_STRUCT.size else _sensor_records(buf, _STATE_STRUCT.size),
+                # module's own xplane_local_to_enu and frames.frd_to_flu inlined; record 16
+                # is Q, P, R.
+                return _tuple_new(
+                    SimState,
+                    (
+                        v[2],
+                        (lx, -lz, ly),
+                        (lvx, -lvz, lvy),
+                        (v[16] * _D2R, v[15] * _D2R, v[17] * _D2R),
+                        (v[9], -v[8], -v[10]),
+                        (v[22] * _D2R, v[23] * _D2R, v[25] * _M_PER_FT),
+                        v[36:44],
+                        None if n == size else _sensor_records(buf, size),
+                    ),
                 )
             raise XPlaneDecodeError("non_finite", "state packet holds NaN or infinity")
     rec = decode_data(buf)

@@ -25,6 +25,9 @@ TURBULENCE_W20_KT = {"none": 0.0, "light": 15.0, "moderate": 30.0, "severe": 45.
 TURBULENCE_SEVERITY = {"none": 0, "light": 3, "moderate": 4, "severe": 6}  # probability-of-exceedance index
 
 
+_M_PER_FT = units.M_PER_FT
+
+
 class FdmError(RuntimeError):
     """JSBSim failed to load the model or diverged."""
 
@@ -108,6 +111,9 @@ class Multirotor:
         self._mass: Any = node("inertia/mass-slugs", False)
         if any(x is None for x in self._cmd + self._pos + self._state_nodes + self._wind + self._force + [self._mass]):
             raise FdmError(f"{self.model.xml_path}: a property the bridge needs is missing")
+        # flat_state's reads, bound once: a method lookup saved on each of 20 reads a period
+        self._state_reads = [nd.get_double_value for nd in self._state_nodes]
+        self._pos_reads = [nd.get_double_value for nd in self._pos]
         f["atmosphere/turb-type"] = 0  # still air unless a scenario asks for turbulence
         self.failed: frozenset[int] = frozenset()  # rotors (1-based) that give no thrust
         self.steps = 0
@@ -234,19 +240,20 @@ class Multirotor:
     def flat_state(self) -> tuple:
         """(t, r, v, euler_ned, w, geodetic, throttles) as in FdmState, without the rotation
         matrix: the sim node's hot path needs only these."""
-        lat, lon, h_ft, vn, ve, vd, phi, theta, psi, p, q, r = [nd.get_double_value() for nd in self._state_nodes]
+        lat, lon, h_ft, vn, ve, vd, phi, theta, psi, p, q, r = [read() for read in self._state_reads]
         # NaN fails the comparison too; past 1e15 (ft, ft/s, rad/s) no state is a flight any more
         if not (h_ft * h_ft + vn * vn + ve * ve + vd * vd + p * p + q * q + r * r + phi + theta + psi) < 1e30:
             raise FdmDiverged(f"JSBSim diverged at t = {self.t:.4f} s")
-        h = units.ft_to_m(h_ft)
+        k = _M_PER_FT  # units.ft_to_m and frames' ned_to_enu and frd_to_flu, inlined: the sim's hot path
+        h = h_ft * k
         return (
-            self.t,
+            self.steps * self.dt,
             self.tangent.to_enu(lat, lon, h),
-            frames.ned_to_enu((units.ft_to_m(vn), units.ft_to_m(ve), units.ft_to_m(vd))),
+            (ve * k, vn * k, -(vd * k)),
             (phi, theta, psi),
-            frames.frd_to_flu((p, q, r)),
+            (p, -q, -r),
             (lat, lon, h),
-            tuple([nd.get_double_value() for nd in self._pos]),
+            tuple([read() for read in self._pos_reads]),
         )
 
     def state(self) -> FdmState:

@@ -105,6 +105,32 @@ def test_a_batch_datagram_decodes_as_pymavlink_reads_it(samples):
     assert mavlink_io.fast_local_positions(buf) == slow and len(slow) == len(samples)
 
 
+def _packet_by_packet(buf):
+    """fast_local_positions as fast_local_position, one packet at a time."""
+    out, off, n = [], 0, len(buf)
+    while off < n:
+        end = off + 12 + buf[off + 1] if n - off >= 12 else n + 1
+        sample = mavlink_io.fast_local_position(buf[off:end]) if end <= n else None
+        if sample is None:
+            return None
+        out.append(sample)
+        off = end
+    return out or None
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.integers(0, 4), st.integers(0, 200), st.integers(0, 255), st.binary(max_size=40))
+def test_a_batch_decodes_as_its_packets_do_one_at_a_time(count, at, value, tail):
+    mav = mavlink_io.encoder(2)
+    buf = bytearray(
+        b"".join(mavlink_io.encode_local_position(mav, k / 90, (1.0, -2.0, 0.0), (0.5, 0.0, 0.0)) for k in range(count))
+    )
+    if buf and at < len(buf):
+        buf[at] = value  # any byte of any packet, anything
+    buf += tail if at % 2 else b""
+    assert mavlink_io.fast_local_positions(bytes(buf)) == _packet_by_packet(bytes(buf))
+
+
 def test_a_batch_with_anything_wrong_in_it_goes_to_the_general_path():
     mav = mavlink_io.encoder(1)
     pkts = [mavlink_io.encode_local_position(mav, k / 90, (1.0, 2.0, 3.0), (0.0, 0.0, 0.0)) for k in range(3)]

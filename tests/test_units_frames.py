@@ -4,6 +4,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from bridge import frames, units
 
@@ -123,3 +125,14 @@ def test_the_fused_attitude_is_the_composed_one_to_the_bit():
     for phi, theta, psi in rng.uniform(-4.0, 4.0, (500, 3)):
         composed = frames.attitude_ned_to_enu(frames.euler_ned_to_matrix(phi, theta, psi))
         assert frames.attitude_enu_from_euler_ned(phi, theta, psi) == composed
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(-1.5, 1.5), st.floats(-3.2, 3.2), st.floats(-100.0, 1e4))
+def test_the_tangent_frame_is_its_ecef_difference_bit_for_bit(lat, lon, h):
+    f = frames.LocalTangentFrame(math.radians(-23.2), math.radians(-45.9), 6371000.0)
+    p, o = frames._ecef(lat, lon, h, f.radius), f._o
+    dx, dy, dz = p[0] - o[0], p[1] - o[1], p[2] - o[2]
+    e, n, u = f._e, f._n, f._u
+    want = (e[0] * dx + e[1] * dy, n[0] * dx + n[1] * dy + n[2] * dz, u[0] * dx + u[1] * dy + u[2] * dz)
+    assert f.to_enu(lat, lon, h) == want

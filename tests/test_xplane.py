@@ -93,6 +93,12 @@ def test_hot_paths_agree_with_the_general_ones(vals, t):
     )
 
 
+@settings(max_examples=500, deadline=None)
+@given(st.floats(allow_nan=False, allow_infinity=False))
+def test_the_state_encoders_factor_is_math_degrees_bit_for_bit(x):
+    assert struct.pack("<d", x * xplane._R2D) == struct.pack("<d", math.degrees(x))
+
+
 def test_rref_request_and_reply_bytes():
     req = xplane.encode_rref_request(30, 7, "sim/flightmodel/position/elevation")
     assert len(req) == 413 and req[:5] == b"RREF\x00"
