@@ -26,7 +26,7 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
-from bridge import frames, lanes, mavlink_io, trajectory, xplane
+from bridge import frames, lanes, mavlink_io, stamps, trajectory, xplane
 from bridge.faults import LinkFaults
 from bridge.tlog import TlogWriter
 from controllers import scenario as scenario_mod
@@ -231,12 +231,16 @@ class ControllerNode:
 
     # --- the end ---------------------------------------------------------------------------
     def report(self, interrupted: bool = False, error: str | None = None) -> dict:
+        sim, out = self.simlink.stats, self.out.stats
         links: dict[str, Any] = {
-            "sim": self.simlink.stats,
-            "vehicle_out": self.out.stats,
+            "sim": dict(sim, send_us=stamps.pack(sim["send_us"]), recv_us=stamps.pack(sim["recv_us"])),
+            "vehicle_out": dict(out, send_us=stamps.pack(out["send_us"])),
             "vehicle_in": {
                 str(j): dict(
-                    st, delivered_frames=sorted(st["delivered_frames"]), injected_loss=self.inp.link_faults[j].lost
+                    st,
+                    recv_us=stamps.pack(st["recv_us"]),
+                    delivered_frames=sorted(st["delivered_frames"]),
+                    injected_loss=self.inp.link_faults[j].lost,
                 )
                 for j, st in self.inp.stats.items()
             },

@@ -27,7 +27,7 @@ from collections import Counter, deque
 from pathlib import Path
 
 from aircraft import model as aircraft_model
-from bridge import frames, netio, overrun, runtime, xplane
+from bridge import frames, netio, overrun, runtime, stamps, xplane
 from bridge.faults import LinkFaults, LinkFaultSpec
 from controllers.sensors import SensorFault, SensorSpec, SensorSuite, Truth
 from nodes import sensorwire
@@ -458,7 +458,10 @@ class SimNode:
             "diverged_at_s": self.diverged_at_s,
             "counts": dict(self.counts),
             "faults": dict(self.faults),
-            "links": {f"{a[0]}:{a[1]}": v for a, v in self.links.items()},
+            "links": {
+                f"{a[0]}:{a[1]}": dict(v, recv_us=stamps.pack(v["recv_us"]), send_us=stamps.pack(v["send_us"]))
+                for a, v in self.links.items()
+            },
             "injected_loss": self.link_faults.lost if self.link_faults else 0,
             "tick_lateness_ms": None
             if not lat

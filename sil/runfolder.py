@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from aircraft import model as aircraft_model
-from bridge import tlog, trajectory
+from bridge import stamps, tlog, trajectory
 from sil import metrics as fom
 
 
@@ -110,8 +110,10 @@ def _load(path: Path) -> dict | None:
         return None
 
 
-def _latency_ms(send_us: dict, recv_us: dict) -> float | None:
-    """The largest receipt-minus-send of the frames both ends stamped (whole us), in ms."""
+def _latency_ms(send: dict, recv: dict) -> float | None:
+    """The largest receipt-minus-send of the frames both ends stamped (whole us; the
+    reports' stamps, bridge/stamps.py), in ms."""
+    send_us, recv_us = stamps.unpack(send), stamps.unpack(recv)
     common = send_us.keys() & recv_us.keys()
     if not common:
         return None
@@ -128,10 +130,10 @@ def loss_by_second(tx: dict, rx: dict, rate_hz: float) -> list[float] | None:
     in it that never reached the receiving vehicle's step (the network's loss and the
     scenario's [links] faults alike), from the sender's frames sent and the receiver's
     frames delivered; None when a report lacks them."""
-    got, sent = rx.get("delivered_frames"), tx.get("send_us")
+    got, sent = rx.get("delivered_frames"), stamps.unpack(tx.get("send_us", {}))
     if got is None or not sent:
         return None
-    frames = np.array(sorted(int(k) for k in sent))
+    frames = np.array(sorted(sent))
     lost = ~np.isin(frames, np.array(got, dtype=frames.dtype))
     bins = frames // max(1, int(round(rate_hz)))  # frames -> the second they fall in
     n = np.bincount(bins)
@@ -403,9 +405,8 @@ def metrics(
 
 def _in_flight_at_end(tx: dict, rx: dict) -> int:
     """Samples (by frame) sent after the last frame the receiver got."""
-    got = [int(k) for k in rx.get("recv_us", {})]
-    last = max(got, default=-1)
-    return sum(1 for k in tx.get("send_us", {}) if int(k) > last)
+    last = max(stamps.unpack(rx.get("recv_us", {})), default=-1)
+    return sum(1 for k in stamps.unpack(tx.get("send_us", {})) if k > last)
 
 
 def crashes(reports: list, sims: list) -> list[dict]:
