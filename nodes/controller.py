@@ -40,6 +40,7 @@ from nodes.signing import Verifier, sign_outgoing
 from nodes.simlink import SimLink
 from nodes.vehicle_links import VehicleIn, VehicleOut
 
+_tuple_new = tuple.__new__  # a NamedTuple from its fields' tuple, without its Python-level __new__
 STATUS_EVERY = 45  # control frames between STATUS lines
 FLUSH_EVERY = lanes.BATCH  # control frames between writes of the logs (0.71 s at 90 Hz)
 LOG_BUFFER_BYTES = 1 << 16  # each log file's buffer: FLUSH_EVERY periods of rows or tlog records fit
@@ -99,6 +100,8 @@ class ControllerNode:
             link_faults=LinkFaults(sc.sim_link, sc.seed, 300 + vehicle, period),
         )
         self._rows = self._tlog = None
+        # trajectory.pack_raw's record, its packer looked up once: the row is written every period
+        self._pack_row = trajectory.raw_struct(len(self.model.rotors)).pack
         if out_dir is not None:
             self._rows = open(Path(out_dir) / f"vehicle{vehicle}.rows", "wb", buffering=LOG_BUFFER_BYTES)
             self._tlog = TlogWriter(Path(out_dir) / f"vehicle{vehicle}.tlog", LOG_BUFFER_BYTES) if tlog else None
@@ -182,7 +185,7 @@ class ControllerNode:
         self.busy_t, self.busy_since = t, t0  # a StallWatch names a period that does not return
         if self.sensing:
             self.told(k, s)  # the estimate first: the step reads it
-        res = self.step.update(t, VehicleState(t, s.r, s.v, s.R, s.w), self.readings)
+        res = self.step.update(t, _tuple_new(VehicleState, (t, s.r, s.v, s.R, s.w)), self.readings)
         self.busy_since = None
         if res.event:
             self._announce(t, res.event)
@@ -206,7 +209,7 @@ class ControllerNode:
         Derived columns (degrees, tilt, slot error) are computed after the flight."""
         t0 = time.perf_counter()
         if self._rows is not None:
-            self._rows.write(trajectory.pack_raw(t, self.i, s.r, s.v, s.euler_ned, s.w, out.throttles, out.f, r_d))
+            self._rows.write(self._pack_row(t, self.i, *s.r, *s.v, *s.euler_ned, *s.w, *out.throttles, out.f, *r_d))
         if self.sensing:
             self._log_estimate(t, s)
             self.gcs.link.sensed(self.readings, self.step.estimate)

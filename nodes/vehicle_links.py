@@ -27,6 +27,7 @@ from bridge.faults import LinkFaults
 from controllers.law import Heard
 from nodes.simlink import GIVE_UP_S, RETRY_S, LinkTimeout
 
+_tuple_new = tuple.__new__  # a NamedTuple from its fields' tuple, without its Python-level __new__
 MAX_LEAD_S = 1.0  # realtime: a leader sample this far ahead of our own clock is not believed
 LEADER = 1
 
@@ -181,7 +182,9 @@ class VehicleIn:
         stats = self.stats[sample.system_id]
         stats["delivered"] += 1
         stats["delivered_frames"].add(mavlink_io.frame_of(sample.time_boot_ms, self.rate) if frame is None else frame)
-        if not self._deliver_to(Heard(sample.system_id, sample.t_s, sample.r, sample.v)):
+        if not self._deliver_to(
+            _tuple_new(Heard, (sample.system_id, sample.time_boot_ms / 1000.0, sample.r, sample.v))
+        ):
             self.faults["vehicle_sample_old"] += 1
 
     # --- delivery ------------------------------------------------------------------------
