@@ -114,6 +114,7 @@ class Multirotor:
         # flat_state's reads, bound once: a method lookup saved on each of 20 reads a period
         self._state_reads = [nd.get_double_value for nd in self._state_nodes]
         self._pos_reads = [nd.get_double_value for nd in self._pos]
+        self._cmd_writes = [nd.set_double_value for nd in self._cmd]
         f["atmosphere/turb-type"] = 0  # still air unless a scenario asks for turbulence
         self.failed: frozenset[int] = frozenset()  # rotors (1-based) that give no thrust
         self.steps = 0
@@ -156,8 +157,8 @@ class Multirotor:
     def set_throttles(self, throttles) -> None:
         """Rotor throttle commands T_j, each clipped to [0, 1]; a failed rotor's is 0."""
         # X-Plane's record has 8 slots; the rotors take theirs (zip stops at the shorter)
-        for node, t in zip(self._cmd, throttles):  # noqa: B905  # a keyword costs a period's call
-            node.set_double_value(0.0 if t < 0.0 else 1.0 if t > 1.0 else float(t))
+        for write, t in zip(self._cmd_writes, throttles):  # noqa: B905  # a keyword costs a period's call
+            write(0.0 if t < 0.0 else 1.0 if t > 1.0 else float(t))
         if self.failed:
             for j in self.failed:
                 self._cmd[j - 1].set_double_value(0.0)

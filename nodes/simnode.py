@@ -301,7 +301,7 @@ class SimNode:
         t0 = time.perf_counter()
         for addr in self.subscribers:
             if not repeat:
-                link = self._link(addr)
+                link = self.links.get(addr) or self._link(addr)
                 link["sent"] += 1
                 link["send_us"][self.k] = netio.now_us()
             self._send(self._state_packet, addr)
@@ -347,7 +347,13 @@ class SimNode:
         if k != self.k or min(thr) < 0.0 or max(thr) > 1.0:  # every value is finite here
             return False
         self.timing["decode"] += time.perf_counter() - t0
-        self._count_frame(k, addr)
+        # _count_frame, inlined (every period)
+        self.counts["throttle_frames"] += 1
+        link = self.links.get(addr) or self._link(addr)
+        stamped = link["recv_us"]
+        if k not in stamped:
+            link["received"] += 1
+            stamped[k] = netio.now_us()
         self.throttles[:] = thr
         self.fdm.set_throttles(thr)
         self._advance()
