@@ -469,9 +469,10 @@ def test_workers_and_cpus_that_cannot_be_placed_are_refused_before_anything_flie
 
 @pytest.mark.flight
 def test_ctrl_c_stops_the_sweep_leaves_no_process_and_keeps_the_finished_rows(tmp_path):
-    # 30 flights: after the second one ends, over ten seconds of flying are left, so the signal
-    # comes while flights are under way even if this test process stalls for a while
-    spec = _spec(tmp_path, 'scenario = "paper_triangle"\nrepeats = 30\n[grid]\nduration_s = [4.0]\n')
+    # 40 flights of 8 s: after the second one ends, about ten seconds of flying are left on two
+    # workers, so the signal comes while flights are under way even if this test process
+    # stalls for a while (a flight's CPU is about 0.4 s: the window is set in flights, not s)
+    spec = _spec(tmp_path, 'scenario = "paper_triangle"\nrepeats = 40\n[grid]\nduration_s = [8.0]\n')
     out = tmp_path / "out"
     p = subprocess.Popen(
         [sys.executable, "-m", "analysis.sweep", str(spec), "--out", str(out), "--workers", "2"],
@@ -496,12 +497,12 @@ def test_ctrl_c_stops_the_sweep_leaves_no_process_and_keeps_the_finished_rows(tm
     assert p.returncode == 130 and "stopped" in err
     finished = (out / "results.jsonl").read_text().count("\n")
     with open(out / "results.csv") as fh:
-        assert 2 <= len(list(csv.DictReader(fh))) == finished < 30
+        assert 2 <= len(list(csv.DictReader(fh))) == finished < 40
     assert not children_of(os.getpid())  # the workers and every flight's nodes are gone
     _one_fork_server_a_worker(out / "results.jsonl")
     # and it resumes from there
     s = sweep.run(spec, out, workers=2, quiet=True)
-    assert s["flights"] == 30 and s["failed"] == 0
+    assert s["flights"] == 40 and s["failed"] == 0
 
 
 @pytest.mark.flight
