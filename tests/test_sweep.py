@@ -494,8 +494,8 @@ def test_ctrl_c_stops_the_sweep_leaves_no_process_and_keeps_the_finished_rows(tm
         if p.poll() is None:
             os.killpg(p.pid, signal.SIGKILL)
             p.wait()
-    assert p.returncode == 130 and "stopped" in err
     finished = (out / "results.jsonl").read_text().count("\n")
+    assert p.returncode == 130 and "stopped" in err, (p.returncode, finished, err[-3000:])
     with open(out / "results.csv") as fh:
         assert 2 <= len(list(csv.DictReader(fh))) == finished < 40
     assert not children_of(os.getpid())  # the workers and every flight's nodes are gone
