@@ -474,8 +474,14 @@ def test_ctrl_c_stops_the_sweep_leaves_no_process_and_keeps_the_finished_rows(tm
     # stalls for a while (a flight's CPU is about 0.4 s: the window is set in flights, not s)
     spec = _spec(tmp_path, 'scenario = "paper_triangle"\nrepeats = 40\n[grid]\nduration_s = [8.0]\n')
     out = tmp_path / "out"
+    # Ctrl-C as at a terminal: a test run started in the background (a non-interactive shell's
+    # `&`) hands its children SIGINT ignored, which the sweep, as any program, then keeps
+    at_terminal = (
+        "import runpy, signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+        "sys.argv[0] = 'analysis.sweep'; runpy.run_module('analysis.sweep', run_name='__main__', alter_sys=True)"
+    )
     p = subprocess.Popen(
-        [sys.executable, "-m", "analysis.sweep", str(spec), "--out", str(out), "--workers", "2"],
+        [sys.executable, "-c", at_terminal, str(spec), "--out", str(out), "--workers", "2"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
