@@ -777,7 +777,7 @@ def against_counted_table(r: dict) -> str:
             f"machine: {machine_line(machine())}",
             "",
             f"the floor (floor_once({r['vehicles']}, ...): the FDMs and per-vehicle steps in one process), in "
-            "instructions a vehicle-period (valgrind's count: the same on any host)",
+            "instructions a vehicle-period (valgrind's count: it does not move with the host's speed)",
             "",
             "| code | instructions a vehicle-period |",
             "| --- | --- |",
@@ -1129,7 +1129,7 @@ def table(r: dict) -> str:
 def instructions_line(i: dict) -> str:
     """The instruction counts, as the table's row (figure | value)."""
     return (
-        f"instructions a vehicle-period, {i['vehicles']} vehicles (valgrind's count: the same on any host) | "
+        f"instructions a vehicle-period, {i['vehicles']} vehicles (valgrind's count: it does not move with the host's speed) | "
         f"floor {i['floor_per_vehicle_period']:,}, lockstep pack {i['pack_per_vehicle_period']:,} "
         f"(pack / floor {i['pack_over_floor']:.2f})"
     )
@@ -1180,8 +1180,8 @@ def main(argv: list[str] | None = None) -> int:
         "--instructions",
         action=argparse.BooleanOptionalAction,
         default=None,
-        help="count instructions a vehicle-period with valgrind (the same on any host): the floor, a lockstep "
-        "pack and the pieces, about 4 minutes (default: when valgrind is on the PATH); with --against, compare "
+        help="count instructions a vehicle-period with valgrind (a count that does not move with the host's speed): the floor, a lockstep "
+        "pack and the pieces, about 3 minutes (default: when valgrind is on the PATH); with --against, compare "
         "the two floors counted instead of timed",
     )
     a = p.parse_args(argv)

@@ -5,7 +5,7 @@
 A timed figure moves with the host (these machines' speed moves by 3x between runs, and
 by 1.5x within one); the number of user-space instructions a piece of code runs does not.
 Valgrind's cachegrind counts them (without its cache model: `--cache-sim=no`), and what it
-counts of a flight is the same to within about 1 % from run to run. So this module gives
+counts of a flight is the same to within 0.3 % from run to run. So this module gives
 the benchmark (`python -m bridge.bench`) a figure of the SIL's own cost that holds on any
 host: the instructions of one vehicle-period
 

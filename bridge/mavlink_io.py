@@ -337,17 +337,8 @@ def fast_local_position(buf: bytes) -> LeaderSample | None:
     byte-wise parser (the leader link's hot path); its CRC is checked. None when the
     datagram is anything else (signed, another message, several, damaged): the caller then
     takes the general path, which also counts what is wrong with it."""
-    n = len(buf)
-    if n < 12 or buf[0] != 0xFD or buf[2] != 0:
-        return None
-    plen = buf[1]
-    if n != 12 + plen or plen > _LPN_LEN or (buf[7] | buf[8] << 8 | buf[9] << 16) != _LPN_WIRE.msg_id:
-        return None
-    if _crc16(bytes(buf[1 : 10 + plen]) + _LPN_EXTRA_BYTE) != (buf[10 + plen] | buf[11 + plen] << 8):
-        return None
-    payload = buf[10 : 10 + plen] if plen == _LPN_LEN else bytes(buf[10 : 10 + plen]).ljust(_LPN_LEN, b"\0")
-    ms, x, y, z, vx, vy, vz = _LPN_WIRE.payload.unpack(payload)
-    return LeaderSample(ms, frames.ned_to_enu((x, y, z)), frames.ned_to_enu((vx, vy, vz)), buf[5])
+    samples = fast_local_positions(buf)
+    return samples[0] if samples is not None and len(samples) == 1 else None
 
 
 WIRES = {

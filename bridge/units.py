@@ -14,6 +14,7 @@ NM_PER_LBFFT = N_PER_LBF * M_PER_FT  # 1.3558179483 N m
 PA_PER_PSF = N_PER_LBF / M_PER_FT**2  # 47.880258889 Pa
 MPS_PER_KT = 1852.0 / 3600.0  # exact, international knot
 RAD_PER_DEG = math.pi / 180.0
+DEG_PER_RAD = 180.0 / math.pi  # math.degrees' own factor: x * DEG_PER_RAD is math.degrees(x), bit for bit
 M2_PER_FT2 = M_PER_FT**2
 
 

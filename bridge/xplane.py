@@ -193,7 +193,7 @@ _M_PER_FT = units.M_PER_FT
 _tuple_new = tuple.__new__  # a NamedTuple from its fields' tuple, without its Python-level __new__
 _STATE_PACK = struct.Struct("<5s" + "i8f" * len(STATE_LAYOUT))  # with the DATA header
 _D2R = units.RAD_PER_DEG
-_R2D = 180.0 / math.pi  # math.degrees' own factor: x * _R2D is math.degrees(x), bit for bit (a test holds it)
+_R2D = units.DEG_PER_RAD
 
 
 def encode_state_flat(

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bridge import xplane
+from bridge import units, xplane
 
 
 def test_data_packet_layout():
@@ -96,7 +96,7 @@ def test_hot_paths_agree_with_the_general_ones(vals, t):
 @settings(max_examples=500, deadline=None)
 @given(st.floats(allow_nan=False, allow_infinity=False))
 def test_the_state_encoders_factor_is_math_degrees_bit_for_bit(x):
-    assert struct.pack("<d", x * xplane._R2D) == struct.pack("<d", math.degrees(x))
+    assert struct.pack("<d", x * units.DEG_PER_RAD) == struct.pack("<d", math.degrees(x))
 
 
 def test_rref_request_and_reply_bytes():
