@@ -95,10 +95,12 @@ def fly_realtime(node) -> None:
             return
 
 
-def answer(node, s) -> bool:
+def answer(node, s, vehicle_sockets: bool = True) -> bool:
     """Realtime: answer the sim's state s (its throttles, the samples to those who hear this
     vehicle, the row, the ground station) unless it is no newer than the last one answered
-    (counted stale). True once it was the flight's last period."""
+    (counted stale). True once it was the flight's last period. `vehicle_sockets` False: the
+    samples of the vehicles heard are read from the in-memory inbox only (a pack whose
+    member hears only pack-mates reads its socket, where only strangers write, every few ticks)."""
     if s.t <= node.answered_t:
         node.faults["stale_state"] += 1
         return False
@@ -110,7 +112,7 @@ def answer(node, s) -> bool:
         node.out.publish()
     if node.inp.hears:
         node.inp.own_t = s.t
-        node.inp.realtime()
+        node.inp.realtime(vehicle_sockets)
     out, r_d, t = node.control(k, s)
     node.simlink.send_throttles(k, out.throttles)
     node.log(k, s, out, r_d, t)

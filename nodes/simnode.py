@@ -360,6 +360,33 @@ class SimNode:
         self._publish()
         return True
 
+    def _realtime_frame(self, buf: bytes, addr) -> bool:
+        """Realtime: a throttle frame from the owner, with every throttle in [0, 1] and no
+        fault layer: counted and put in place for the next tick (the latest wins), as
+        handle() does, in fewer calls (the realtime hot path). False for anything else,
+        which handle() then takes."""
+        t0 = time.perf_counter()
+        decoded = xplane.decode_lockstep_frame(buf)
+        if decoded is None or addr != self.owner or self.link_faults is not None or not self.stepping:
+            return False
+        t, thr = decoded
+        if len(self.throttles) != xplane.THROTTLE_SLOTS:
+            thr = thr[: len(self.throttles)]  # the airframe's own slots; the rest are ignored
+        if min(thr) < 0.0 or max(thr) > 1.0:  # every value is finite here
+            return False
+        self.timing["decode"] += time.perf_counter() - t0
+        k = xplane.frame_index(t, self.rate)
+        # _count_frame, inlined (every period)
+        self.counts["throttle_frames"] += 1
+        link = self.links.get(addr) or self._link(addr)
+        stamped = link["recv_us"]
+        if k not in stamped:
+            link["received"] += 1
+            stamped[k] = netio.now_us()
+        self.throttles[:] = thr
+        self.fdm.set_throttles(thr)
+        return True
+
     def wait_for_subscriber(self) -> None:
         while not self.subscribers:
             buf, addr = self.sock.recvfrom(2048)
@@ -421,7 +448,7 @@ class SimNode:
         frame its controller just sent), and so not pay for an empty read each period. What
         is left waits for the next drain. `sockets` False: the inbox only (a realtime pack
         reads the socket, where only other X-Plane clients write, every few ticks)."""
-        fast = self._lockstep_frame if self.lockstep else None
+        fast = self._lockstep_frame if self.lockstep else self._realtime_frame
         k, inbox = self.k, self.inbox
         while True:
             if inbox:
@@ -433,7 +460,7 @@ class SimNode:
                     buf, addr = self.sock.recvfrom(2048, socket.MSG_DONTWAIT)
                 except BlockingIOError:
                     return
-            if fast is None or not fast(buf, addr):
+            if not fast(buf, addr):
                 self.handle(buf, addr)
             if until_step and self.k != k:
                 return

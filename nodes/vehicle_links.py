@@ -19,7 +19,7 @@ import heapq
 import itertools
 import socket
 import time
-from collections import Counter
+from collections import Counter, deque
 from typing import Any
 
 from bridge import mavlink_io, netio
@@ -42,7 +42,16 @@ class VehicleOut:
         self.faults = faults
         self._log = log_packets  # (t, packet) -> None: the node's tlog
         self._unsent: list[tuple[int, bytes]] = []  # (frame, LOCAL_POSITION_NED) not yet sent
+        self._remote = self.followers  # the followers sent to over UDP; local(): the rest in memory
+        self._inboxes: list[deque] = []
         self.stats: dict[str, Any] = {"sent": 0, "peers": len(self.followers), "send_us": {}}
+
+    def local(self, inboxes: dict[tuple[str, int], deque]) -> None:
+        """Hand the datagrams for the followers in this same process (by their MAVLink
+        socket's address) to their inboxes (`VehicleIn.inbox`), the same bytes with the
+        time of the hand-over, instead of sending them; every other follower is still sent to."""
+        self._inboxes = [inboxes[a] for a in self.followers if a in inboxes]
+        self._remote = [a for a in self.followers if a not in inboxes]
 
     def position(self, k: int, s) -> None:
         """Frame k's LOCAL_POSITION_NED of state s: logged now, sent with the next publish()."""
@@ -56,8 +65,10 @@ class VehicleOut:
         for k, _ in self._unsent:
             self.stats["send_us"][k] = now
         datagram = b"".join(packet for _, packet in self._unsent)  # MAVLink packets back to back
-        for addr in self.followers:
+        for addr in self._remote:
             netio.send(self.sock, datagram, addr, self.faults)
+        for inbox in self._inboxes:
+            inbox.append((datagram, now))
         self.stats["sent"] += len(self._unsent)
         self._unsent.clear()
 
@@ -93,6 +104,9 @@ class VehicleIn:
         self.verifier = verifier
         self.parser = mavlink_io.parser()
         self.bufsize = 4096  # bytes: a datagram of a vehicle link, at most
+        # (datagram, Unix time us) handed over in memory by the vehicles heard that fly in
+        # this same process (VehicleOut.local); what the others send comes to the socket
+        self.inbox: deque[tuple[bytes, int]] = deque()
         self.own_t = 0.0  # realtime: our own clock, against which a sample from the future is judged
         self._fated = {j: -1 for j in self.hears}  # lockstep: frames whose fate is decided
         self._schedule: list = []  # (delivery frame or time, tie, sender, frame, sample)
@@ -255,9 +269,15 @@ class VehicleIn:
                     if not self.recv(RETRY_S) and time.monotonic() > deadline:
                         raise LinkTimeout(f"vehicle {self.i}: frame {f} of vehicle {j} never came")
 
-    def realtime(self) -> None:
-        """Read what has arrived and deliver what is due on the wall clock."""
-        self.drain(0.0)
+    def realtime(self, sockets: bool = True) -> None:
+        """Read what has arrived (the inbox, then the socket; `sockets` False: the inbox only)
+        and deliver what is due on the wall clock."""
+        inbox = self.inbox
+        while inbox:
+            buf, rx_us = inbox.popleft()
+            self.on_datagram(buf, rx_us)
+        if sockets:
+            self.drain(0.0)
         now = time.monotonic()
         while self._schedule and self._schedule[0][0] <= now:
             _, _, _, _, sample = heapq.heappop(self._schedule)

@@ -7,7 +7,8 @@ Each vehicle in a pack keeps what it has alone: its JSBSim behind its own X-Plan
 MAVLink system id, its ground-station and API ports, its rows, tlog and reports. The sim
 and the controller still talk X-Plane to each other, the same datagrams, but handed over in
 memory (`Member.hand_over`: no system call between them; a sim link with faults keeps the
-sockets), while every other X-Plane client talks to the sim's socket. What a pack saves is
+sockets), while every other X-Plane client talks to the sim's socket. In realtime the
+leader link between pack-mates goes in memory too (`share_vehicle_links`). What a pack saves is
 processes and system calls: one wake-up per period for K vehicles instead of 2K processes
 woken in turn, and no context switch between a vehicle's sim and its controller.
 
@@ -64,6 +65,7 @@ class Member:
     vehicle: int
     sim: SimNode
     ctrl: ControllerNode = None  # type: ignore[assignment]  # set in main() once its sim is up, before any loop
+    hears_strangers: bool = True  # hears a vehicle of another pack: its MAVLink socket is read every tick
 
     def hand_over(self) -> None:
         """The sim and the controller hand each other their X-Plane datagrams in memory (the
@@ -73,8 +75,9 @@ class Member:
 
     def answer(self, sockets: bool = True) -> None:
         """The controller answers the newest state its sim sent (realtime); `sockets` False:
-        only what the sim handed over in memory is read, not the X-Plane socket, where only
-        strangers write."""
+        only what the sim and the pack-mates it hears handed over in memory is read, not the
+        X-Plane socket, nor the MAVLink socket unless it hears a vehicle of another pack:
+        there only strangers write."""
         s = None
         link = self.ctrl.simlink
         while True:  # the newest state wins, as in a controller alone
@@ -83,7 +86,8 @@ class Member:
                 break
             s = nxt
         if s is not None:
-            loops.answer(self.ctrl, s)  # the pack's clock, not the answer, says when the flight ends
+            # the pack's clock, not the answer, says when the flight ends
+            loops.answer(self.ctrl, s, sockets or self.hears_strangers)
 
 
 def parse_range(text: str) -> list[int]:
@@ -134,6 +138,7 @@ def fly_realtime(
     tick goes stage by stage over the members (every sim steps, then every controller
     answers, then every sim takes its throttles), so each stage's code stays in the caches
     from one member to the next."""
+    share_vehicle_links(members)
     for m in members:
         m.ctrl.cpu0 = time.process_time()
         m.hand_over()
@@ -187,6 +192,23 @@ def fly_realtime(
         for m in listening:
             m.ctrl.inp.drain(0.0)
         time.sleep(0.005)
+
+
+def share_vehicle_links(members: list[Member]) -> None:
+    """Realtime: each member's LOCAL_POSITION_NED datagrams to the pack-mates that hear it are
+    handed over in memory (the same bytes, stamped at the hand-over), not sent: a system
+    call saved on each end of each such link every period. The pack-mates are known by the
+    addresses of their MAVLink sockets, as the launcher named them; a member that hears a
+    vehicle whose datagrams still come by socket (of another pack) reads it every tick."""
+    by_addr = {tuple(m.ctrl.inp.sock.getsockname()[:2]): m for m in members}
+    in_memory: dict[int, set[int]] = {m.vehicle: set() for m in members}  # member -> who hands it over
+    for m in members:
+        m.ctrl.out.local({a: x.ctrl.inp.inbox for a, x in by_addr.items()})
+        for a in m.ctrl.out.followers:
+            if a in by_addr:
+                in_memory[by_addr[a].vehicle].add(m.vehicle)
+    for m in members:
+        m.hears_strangers = any(j not in in_memory[m.vehicle] for j in m.ctrl.inp.hears)
 
 
 def fly_lockstep(

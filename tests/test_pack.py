@@ -13,6 +13,7 @@ import sys
 import pytest
 from pymavlink import mavutil
 
+from bridge import stamps
 from sil import fleet_start, launch, runfolder
 from sil import scenario as scenario_mod
 from tests.conftest import free_udp_port, summary_of, until_message
@@ -194,6 +195,17 @@ def test_a_realtime_pack_counts_every_vehicles_ticks(tmp_path):
     # every throttle frame the controllers sent reached their sims, the last one too
     assert res.metrics["link_loss_total"] == 0
     assert res.metrics["flown_s"] == pytest.approx(2.0, abs=0.02)
+    # the leader's samples reach its pack-mate in memory (received as they were sent, to the
+    # microsecond) and vehicle 3, in the other pack, through its socket: every one, both ways
+    sent = stamps.unpack(
+        json.loads((tmp_path / "run" / "vehicle1.json").read_text())["links"]["vehicle_out"]["send_us"]
+    )
+    heard = {
+        i: json.loads((tmp_path / "run" / f"vehicle{i}.json").read_text())["links"]["vehicle_in"]["1"] for i in (2, 3)
+    }
+    assert len(sent) == 181 and all(heard[i]["received"] == heard[i]["delivered"] == 181 for i in (2, 3))
+    assert stamps.unpack(heard[2]["recv_us"]) == sent
+    assert stamps.unpack(heard[3]["recv_us"]) != sent  # the kernel's receive stamps
 
 
 @pytest.mark.flight
