@@ -207,13 +207,15 @@ def round_as_written(values) -> np.ndarray:
     x * 1e6 is within half an ulp of the exact product, so where it is more than two ulps
     from a half-integer, rint() picks the integer N that round() does, and N / 1e6 (both
     exact, one correctly rounded division) is the double nearest N * 10**-6, as round()
-    gives. The elements too near a tie, too large, or not finite take round() itself."""
+    gives. NaN (an empty cell) stays NaN, as round() leaves it. The elements too near a
+    tie, too large, or infinite take round() itself."""
     a = np.array(values, dtype=float)
     p = a * 1e6
     n = np.rint(p)
     out = n / 1e6
     with np.errstate(invalid="ignore"):  # inf - inf for the elements that take round() anyway
         sure = (np.abs(a) < _ROUNDS_EXACTLY_BELOW) & (np.abs(np.abs(p - n) - 0.5) > 2.0 * np.spacing(np.abs(p)))
+        sure |= np.isnan(a)  # every row of a flight without sensors has three empty cells
     unsure = np.flatnonzero(~sure)
     if unsure.size:
         flat_in, flat_out = a.reshape(-1), out.reshape(-1)

@@ -9,6 +9,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
 
 from bridge import trajectory  # noqa: E402
 from sil import metrics  # noqa: E402
@@ -77,20 +78,19 @@ def xy(traj: dict, path: Path, formation=None, shapes_every_s: float | None = No
             k = t_all[np.argmin(np.abs(t_all - t))]
             at = traj["t_s"] == k
             pts = np.column_stack([traj["x_east_m"][at], traj["y_north_m"][at]])
-            for p in pts[1:]:  # the shape as flown: each vehicle joined to the leader
-                ax.plot([pts[0][0], p[0]], [pts[0][1], p[1]], color="0.3", lw=0.6, alpha=0.6)
+            # the shape as flown: each vehicle joined to the leader, one artist for them all
+            # (an artist a segment took a second of a 100-vehicle run's figures)
+            ax.add_collection(
+                LineCollection([(pts[0], p) for p in pts[1:]], colors="0.3", linewidths=0.6, alpha=0.6),
+                autolim=True,
+            )
     vehicles = np.unique(traj["vehicle"]).astype(int)
-    for v in vehicles:
-        sel = traj["vehicle"] == v
-        style = _vehicle_style(v, vehicles, lw=1.5)
-        ax.plot(traj["x_east_m"][sel], traj["y_north_m"][sel], **style)
-        ax.plot(
-            traj["x_east_m"][sel][-1],
-            traj["y_north_m"][sel][-1],
-            "o",
-            color=ax.lines[-1].get_color(),
-            ms=6 if len(vehicles) <= LEGEND_VEHICLES else 3,
-        )
+    ends: dict = {}  # each vehicle's last point, one marker artist a colour
+    for color, sel in _tracks(ax, traj, "x_east_m", "y_north_m", vehicles, lw=1.5):
+        ends.setdefault(color, []).append((traj["x_east_m"][sel][-1], traj["y_north_m"][sel][-1]))
+    for color, pts in ends.items():
+        xs, ys = zip(*pts, strict=True)
+        ax.plot(xs, ys, "o", ls="none", color=color, ms=6 if len(vehicles) <= LEGEND_VEHICLES else 3)
     ax.set_xlabel("x (east), m")
     ax.set_ylabel("y (north), m")
     ax.set_aspect("equal", adjustable="datalim")
@@ -99,6 +99,36 @@ def xy(traj: dict, path: Path, formation=None, shapes_every_s: float | None = No
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def _tracks(ax, traj: dict, x: str, y: str, vehicles, lw: float) -> list:
+    """Each vehicle's line of columns x against y, styled by _vehicle_style; the followers of
+    a fleet past LEGEND_VEHICLES, which share one style, drawn as one artist (a line each
+    took most of a 100-vehicle figure's time). Returns (colour, rows) of each vehicle."""
+    drawn, shared, color = [], [], None
+    for v in vehicles:
+        sel = traj["vehicle"] == v
+        style = _vehicle_style(v, vehicles, lw)
+        if len(vehicles) > LEGEND_VEHICLES and v != vehicles[0]:
+            shared.append(np.column_stack([traj[x][sel], traj[y][sel]]))
+            drawn.append((style["color"], sel))
+            color = style
+            continue
+        (line,) = ax.plot(traj[x][sel], traj[y][sel], **style)
+        drawn.append((line.get_color(), sel))
+    if color is not None:
+        ax.add_collection(
+            LineCollection(
+                shared,
+                colors=color["color"],
+                linewidths=color["lw"],
+                alpha=color["alpha"],
+                label=f"vehicles {vehicles[1]}-{vehicles[-1]}",
+            ),
+            autolim=True,
+        )
+        ax.autoscale_view()
+    return drawn
 
 
 def _vehicle_style(v: int, vehicles, lw: float) -> dict:
@@ -141,9 +171,7 @@ def slot_errors(traj: dict, path: Path, events=(), band_m: float | None = None) 
     t, ia = trajectory.formation_error(traj)
     ax.plot(t, ia, color="k", lw=1.4, label="$I_a$")
     vehicles = np.unique(traj["vehicle"]).astype(int)
-    for v in vehicles:
-        sel = traj["vehicle"] == v
-        ax.plot(traj["t_s"][sel], traj["slot_error_m"][sel], **_vehicle_style(v, vehicles, lw=0.9))
+    _tracks(ax, traj, "t_s", "slot_error_m", vehicles, lw=0.9)
     for e in events:
         ax.axvline(e["t_s"], color="tab:red", ls="--", lw=0.9)
         ax.text(
