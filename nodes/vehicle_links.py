@@ -269,13 +269,18 @@ class VehicleIn:
                     if not self.recv(RETRY_S) and time.monotonic() > deadline:
                         raise LinkTimeout(f"vehicle {self.i}: frame {f} of vehicle {j} never came")
 
-    def realtime(self, sockets: bool = True) -> None:
-        """Read what has arrived (the inbox, then the socket; `sockets` False: the inbox only)
-        and deliver what is due on the wall clock."""
+    def read_inbox(self) -> None:
+        """Take what the vehicles heard in this same process handed over (VehicleOut.local),
+        as recv() takes a datagram from the socket."""
         inbox = self.inbox
         while inbox:
             buf, rx_us = inbox.popleft()
             self.on_datagram(buf, rx_us)
+
+    def realtime(self, sockets: bool = True) -> None:
+        """Read what has arrived (the inbox, then the socket; `sockets` False: the inbox only)
+        and deliver what is due on the wall clock."""
+        self.read_inbox()
         if sockets:
             self.drain(0.0)
         now = time.monotonic()

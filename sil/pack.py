@@ -190,6 +190,7 @@ def fly_realtime(
     end = time.monotonic() + loops.END_GRACE_S
     while listening and time.monotonic() < end:  # the last samples of other packs may be on their way
         for m in listening:
+            m.ctrl.inp.read_inbox()  # a pack-mate that answered after this vehicle in the last tick
             m.ctrl.inp.drain(0.0)
         time.sleep(0.005)
 
@@ -201,9 +202,10 @@ def share_vehicle_links(members: list[Member]) -> None:
     addresses of their MAVLink sockets, as the launcher named them; a member that hears a
     vehicle whose datagrams still come by socket (of another pack) reads it every tick."""
     by_addr = {tuple(m.ctrl.inp.sock.getsockname()[:2]): m for m in members}
+    inboxes = {a: x.ctrl.inp.inbox for a, x in by_addr.items()}
     in_memory: dict[int, set[int]] = {m.vehicle: set() for m in members}  # member -> who hands it over
     for m in members:
-        m.ctrl.out.local({a: x.ctrl.inp.inbox for a, x in by_addr.items()})
+        m.ctrl.out.local(inboxes)
         for a in m.ctrl.out.followers:
             if a in by_addr:
                 in_memory[by_addr[a].vehicle].add(m.vehicle)

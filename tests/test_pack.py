@@ -5,6 +5,7 @@ realtime pack reports each vehicle's ticks; a MAVLink client steers a packed veh
 own port. No clock is judged here (how fast packs are is the benchmark's).
 """
 
+import dataclasses
 import json
 import math
 import subprocess
@@ -206,6 +207,28 @@ def test_a_realtime_pack_counts_every_vehicles_ticks(tmp_path):
     assert len(sent) == 181 and all(heard[i]["received"] == heard[i]["delivered"] == 181 for i in (2, 3))
     assert stamps.unpack(heard[2]["recv_us"]) == sent
     assert stamps.unpack(heard[3]["recv_us"]) != sent  # the kernel's receive stamps
+
+
+@pytest.mark.flight
+def test_a_realtime_pack_mate_heard_in_memory_gets_every_sample_the_last_too(tmp_path):
+    # vehicle 2 follows vehicle 3, which answers after it in each tick: 3's sample of a tick
+    # waits in 2's inbox for the next one, and the last for the end of the flight
+    sc = dataclasses.replace(scenario_mod.load(), topology="follows", follows=(3, 1))
+    res = launch.run(
+        scenario=sc,
+        realtime=True,
+        duration_s=2.0,
+        pack=3,
+        gcs="none",
+        api_port_base=0,
+        out=tmp_path / "run",
+        plots=False,
+    )
+    assert res.returncode == 0, res.error
+    rep = {i: json.loads((tmp_path / "run" / f"vehicle{i}.json").read_text())["links"] for i in (1, 2, 3)}
+    assert rep[3]["vehicle_out"]["sent"] == rep[1]["vehicle_out"]["sent"] == 181
+    assert rep[2]["vehicle_in"]["3"]["received"] == rep[3]["vehicle_in"]["1"]["received"] == 181
+    assert res.metrics["link_in_flight_at_end_total"] == 0
 
 
 @pytest.mark.flight
