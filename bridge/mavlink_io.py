@@ -21,6 +21,11 @@ from pymavlink.generator.mavcrc import mcrf4xx, x25crc  # noqa: E402
 from bridge import frames, units  # noqa: E402
 from bridge.frames import Vec3  # noqa: E402
 
+try:  # the framing and the leader link's decoder in compiled code (bridge/_wire.c), the same bytes
+    from bridge import _wire as _compiled  # type: ignore[attr-defined]  # noqa: E402
+except ImportError:  # not built: the Python paths alone
+    _compiled = None
+
 COMPONENT = mavlink2.MAV_COMP_ID_AUTOPILOT1
 
 
@@ -91,11 +96,19 @@ def pack(mav: mavlink2.MAVLink, msg) -> bytes:
 
 def _pack_fast(mav: mavlink2.MAVLink, wire: _Wire, *fields) -> bytes | None:
     """The bytes pymavlink's pack() gives for an unsigned MAVLink 2 message (a test holds
-    them equal), in a few calls; None when the encoder signs (pymavlink does that)."""
+    them equal), in a few calls (the framing in bridge/_wire.c when it is built); None when
+    the encoder signs (pymavlink does that)."""
     if mav.signing.sign_outgoing:
         return None
-    payload = wire.payload.pack(*fields).rstrip(b"\0") or b"\0"  # MAVLink 2 drops trailing zeros
     seq = mav.seq
+    if _wire_frame is not None:
+        packet = _wire_frame(
+            wire.payload.pack(*fields), seq, mav.srcSystem, mav.srcComponent, wire.msg_id, wire.crc_extra
+        )
+        if packet is not None:
+            mav.seq = (seq + 1) % 256
+            return packet
+    payload = wire.payload.pack(*fields).rstrip(b"\0") or b"\0"  # MAVLink 2 drops trailing zeros
     body = _HEADER.pack(0xFD, len(payload), 0, 0, seq, mav.srcSystem, mav.srcComponent, *wire.ids) + payload
     mav.seq = (seq + 1) % 256
     return body + _CRC.pack(_crc16(body[1:] + wire.extra_byte))
@@ -373,7 +386,17 @@ def fast_local_positions(buf: bytes) -> list[LeaderSample] | None:
     """The samples of a datagram of one or more unsigned LOCAL_POSITION_NED packets back to
     back (a lockstep leader sends a batch's samples in one datagram), each decoded and
     checked as fast_local_position does (a test holds them equal), in one loop over the
-    datagram. None when any part of it is anything else."""
+    datagram (bridge/_wire.c's when it is built, the same values). None when any part of
+    it is anything else."""
+    if _wire_positions is not None:
+        samples = _wire_positions(buf)
+        if samples is not None:
+            return samples
+    return _fast_local_positions(buf)
+
+
+def _fast_local_positions(buf: bytes) -> list[LeaderSample] | None:
+    """fast_local_positions in Python alone: the reference of bridge/_wire.c's."""
     if not isinstance(buf, bytes):
         buf = bytes(buf)
     n = len(buf)
@@ -403,3 +426,10 @@ def fast_local_positions(buf: bytes) -> list[LeaderSample] | None:
         out.append(_tuple_new(LeaderSample, (ms, (y, x, -z), (vy, vx, -vz), buf[off + 5])))
         off = end
     return out
+
+
+_wire_frame = _wire_positions = None
+if _compiled is not None and _compiled.available and _LPN_ID == 32 and _LPN_WIRE.payload.format == "<Iffffff":
+    # the compiled decoder knows LOCAL_POSITION_NED's id and wire layout (checked here against pymavlink's)
+    _compiled.setup_mavlink(LeaderSample, _LPN_WIRE.crc_extra)
+    _wire_frame, _wire_positions = _compiled.frame, _compiled.local_positions

@@ -51,6 +51,11 @@ from typing import NamedTuple
 from bridge import frames, units
 from bridge.frames import Vec3
 
+try:  # the hot paths in compiled code (bridge/_wire.c), the same bytes; without it, Python's own
+    from bridge import _wire  # type: ignore[attr-defined]
+except ImportError:  # not built (no compiler where it was installed): the Python paths alone
+    _wire = None
+
 NO_VALUE = -999.0
 THROTTLE_SLOTS = 8  # values in a DATA record, so throttles in record 25 or 26
 RECORD = struct.Struct("<i%df" % THROTTLE_SLOTS)
@@ -207,6 +212,27 @@ def encode_state_flat(
     throttles: tuple[float, ...],
     ground_height_m: float = 0.0,
 ) -> bytes:
+    """encode_state's packet, packed in one go (the sim node's hot path): bridge/_wire.c's
+    when it is built and takes these arguments (tuples of floats, eight throttles), else
+    _encode_state_flat's; the same bytes (a test holds them equal)."""
+    if _wire is not None:
+        packet = _wire_encode_state(t, real_time_s, r, v, euler_ned, w_flu, geodetic, throttles, ground_height_m)
+        if packet is not None:
+            return packet
+    return _encode_state_flat(t, real_time_s, r, v, euler_ned, w_flu, geodetic, throttles, ground_height_m)
+
+
+def _encode_state_flat(
+    t: float,
+    real_time_s: float,
+    r: Vec3,
+    v: Vec3,
+    euler_ned: Vec3,
+    w_flu: Vec3,
+    geodetic: Vec3,
+    throttles: tuple[float, ...],
+    ground_height_m: float = 0.0,
+) -> bytes:
     """encode_state's packet, packed in one go (the sim node's hot path); the same bytes
     (a test holds them equal), with this module's own enu_to_xplane_local, frames'
     flu_to_frd and units' m_to_ft inlined, and math.degrees as its own product."""
@@ -271,8 +297,20 @@ def decode_state(buf: bytes) -> SimState:
     """SimState from a state packet; position from record 21 (float32 keeps sub-mm there).
 
     The sim node's own layout (records 1, 16, 17, 20, 21, 26 in that order) is unpacked in
-    one go; any other valid DATA packet takes the general path.
+    one go, by bridge/_wire.c when it is built (the same doubles; a test holds them equal);
+    any other valid DATA packet takes the general path (_decode_state).
     """
+    if _wire is not None:
+        fields = _wire_decode_state(buf)
+        if fields is not None:
+            if len(buf) == _STATE_STRUCT.size:
+                return _tuple_new(SimState, fields)
+            return _tuple_new(SimState, (*fields[:7], _sensor_records(buf, _STATE_STRUCT.size)))
+    return _decode_state(buf)
+
+
+def _decode_state(buf: bytes) -> SimState:
+    """decode_state in Python alone: the reference of bridge/_wire.c's."""
     n = len(buf)
     size = _STATE_STRUCT.size
     if n >= size and buf[:4] == b"DATA" and (n - size) % RECORD.size == 0:
@@ -353,6 +391,10 @@ def encode_throttles(throttles: tuple[float, ...], frame_time_s: float | None = 
     if len(throttles) != THROTTLE_SLOTS:
         throttles = slots(throttles)
     if frame_time_s is not None:  # the lockstep frame, packed in one go
+        if _wire is not None:
+            packet = _wire_encode_frame(throttles, frame_time_s)
+            if packet is not None:
+                return packet
         return _FRAME_PACK.pack(
             b"DATA\x00", REC_TIMES, NO_VALUE, frame_time_s, _NV, _NV, _NV, _NV, _NV, _NV, REC_THROTTLE_CMD, *throttles
         )
@@ -396,7 +438,17 @@ def decode_throttles(buf: bytes, n: int = THROTTLE_SLOTS) -> tuple[float | None,
 
 def decode_lockstep_frame(buf: bytes) -> tuple[float, tuple[float, ...]] | None:
     """(frame time s, THROTTLE_SLOTS throttles) of a lockstep throttle frame with every value
-    finite and given; None for any other packet (decode_throttles then says what it is)."""
+    finite and given; None for any other packet (decode_throttles then says what it is).
+    bridge/_wire.c's when it is built, else _decode_lockstep_frame's: the same values."""
+    if _wire is not None:
+        frame = _wire_decode_frame(buf)
+        if frame is not None:
+            return frame
+    return _decode_lockstep_frame(buf)
+
+
+def _decode_lockstep_frame(buf: bytes) -> tuple[float, tuple[float, ...]] | None:
+    """decode_lockstep_frame in Python alone: the reference of bridge/_wire.c's."""
     if len(buf) != _FRAME_STRUCT.size or buf[:4] != b"DATA":
         return None
     v = _FRAME_STRUCT.unpack(buf)
@@ -560,3 +612,12 @@ _READABLE = frozenset(
         "theta phi psi true_theta true_phi true_psi P Q R Prad Qrad Rrad groundspeed vh_ind"
     ).split()
 )
+
+
+if _wire is not None and _wire.available:
+    # the same doubles as this module multiplies by, so both paths give the same bits
+    _wire.setup(_D2R, _R2D, _M_PER_FT, NO_VALUE)
+    _wire_decode_state, _wire_encode_state = _wire.decode_state, _wire.encode_state
+    _wire_decode_frame, _wire_encode_frame = _wire.decode_frame, _wire.encode_frame
+else:
+    _wire = None

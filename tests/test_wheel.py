@@ -8,6 +8,7 @@ import os
 import shutil
 import subprocess
 import sys
+import sysconfig
 from pathlib import Path
 
 import pytest
@@ -17,6 +18,7 @@ from tests.conftest import children_of
 ROOT = Path(__file__).resolve().parents[1]
 SOURCES = (
     "pyproject.toml",
+    "setup.py",
     "README.md",
     "aircraft",
     "bridge",
@@ -37,7 +39,8 @@ def _copy_sources(to: Path) -> None:
         src, dst = ROOT / name, to / name
         dst.parent.mkdir(parents=True, exist_ok=True)
         if src.is_dir():
-            shutil.copytree(src, dst, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+            # no compiled module of this checkout's: the wheel builds its own
+            shutil.copytree(src, dst, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.so"))
         else:
             shutil.copy2(src, dst)
 
@@ -87,6 +90,10 @@ def test_a_wheel_in_a_fresh_venv_flies_from_another_folder(tmp_path):
     )
     assert where.returncode == 0, where.stderr
     assert all(str(venv) in f for f in json.loads(where.stdout)), where.stdout  # the wheel's, not the checkout's
+    compiled = run("-c", "from bridge import xplane, mavlink_io; print(xplane._wire, mavlink_io._wire_frame)")
+    assert compiled.returncode == 0, compiled.stderr
+    if shutil.which((sysconfig.get_config_var("CC") or "cc").split()[0]):  # built where a compiler is
+        assert str(venv) in compiled.stdout and "built-in function frame" in compiled.stdout, compiled.stdout
     res = run("-m", "bridge.launch", "--vehicles", "3", "--no-plots")
     assert res.returncode == 0, res.stdout + res.stderr
     (folder,) = (elsewhere / "runs").glob("paper_triangle-*")

@@ -1,0 +1,207 @@
+"""bridge/_wire.c, the compiled X-Plane hot paths, against bridge/xplane.py's Python ones: the
+same bytes and the same doubles, to the bit, on any input; where the compiled path declines
+(None), the Python path is what runs, with its own answer or error."""
+
+import math
+import shutil
+import struct
+import sysconfig
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from bridge import xplane
+
+wire = xplane._wire
+compiled = pytest.mark.skipif(wire is None, reason="bridge/_wire.c is not built here: the Python paths alone run")
+
+
+def bits(x):
+    """A value as comparable bits: floats by their IEEE bytes (NaN's and -0.0's too)."""
+    if isinstance(x, float):
+        return struct.pack("<d", x)
+    if isinstance(x, tuple):
+        return tuple(bits(v) for v in x)
+    return x
+
+
+def test_the_compiled_module_is_built_where_a_compiler_was():
+    # setup.py builds it where it can (optional): with a C compiler here, it must be in use
+    compiler = (sysconfig.get_config_var("CC") or "cc").split()[0]
+    if shutil.which(compiler) is None:
+        pytest.skip(f"no C compiler ({compiler}) here: the install runs the Python paths alone")
+    assert xplane._wire is not None and xplane._wire.available == 1
+
+
+anything = st.floats(allow_nan=True, allow_infinity=True, width=64)
+flight = st.floats(min_value=-1e6, max_value=1e6, allow_nan=False, width=64)
+vec = st.tuples(anything, anything, anything)
+state_args = st.tuples(anything, anything, vec, vec, vec, vec, vec, st.tuples(*[anything] * 8), anything)
+flight_args = st.tuples(flight, flight, *[st.tuples(flight, flight, flight)] * 5, st.tuples(*[flight] * 8), flight)
+
+
+def python_encode(args):
+    try:
+        return xplane._encode_state_flat(*args)
+    except (OverflowError, struct.error) as exc:
+        return type(exc)
+
+
+@compiled
+@settings(max_examples=400, deadline=None)
+@given(st.one_of(state_args, flight_args))
+def test_the_state_packet_is_the_same_bytes(args):
+    packet = wire.encode_state(*args)
+    expected = python_encode(args)
+    if packet is None:  # declined: only where Python raises (a value too large for float32)
+        assert expected is OverflowError
+    else:
+        assert packet == expected
+    assert (xplane.encode_state_flat(*args) if expected is not OverflowError else OverflowError) == expected
+
+
+@compiled
+def test_the_state_packet_declines_what_it_does_not_take():
+    args = (1.0, 2.0, (1.0, 2.0, 3.0), (0.0,) * 3, (0.0,) * 3, (0.0,) * 3, (0.5, 0.5, 1.0), (0.5,) * 8, 0.0)
+    assert wire.encode_state(*args) == xplane._encode_state_flat(*args)
+    assert wire.encode_state(*args[:8]) is None  # the ground height is always given
+    assert wire.encode_state(1, *args[1:]) is None  # an int: Python's own path
+    assert wire.encode_state(*args[:7], (0.5,) * 4, 0.0) is None  # four rotors: Python pads the slots
+    assert wire.encode_state(*args[:2], [1.0, 2.0, 3.0], *args[3:]) is None  # a list
+
+
+floats32 = st.floats(width=32, allow_nan=True, allow_infinity=True)
+
+
+def state_packet(values, extra_records: int = 0) -> bytes:
+    """The sim node's layout with any float32 values in it (and extra records after it)."""
+    body = b"".join(xplane.RECORD.pack(i, *values[8 * n : 8 * n + 8]) for n, i in enumerate(xplane.STATE_LAYOUT))
+    extra = b"".join(xplane.RECORD.pack(240, *([1.0] * 8)) for _ in range(extra_records))
+    return b"DATA\x00" + body + extra
+
+
+@compiled
+@settings(max_examples=400, deadline=None)
+@given(st.lists(floats32, min_size=48, max_size=48), st.integers(0, 1))
+def test_the_state_decodes_to_the_same_doubles(values, extra):
+    buf = state_packet(values, extra)
+    fields = wire.decode_state(buf)
+    finite = all(math.isfinite(values[8 * r + k]) for r in range(5) for k in range(6))
+    assert (fields is not None) == finite
+    if fields is not None:
+        assert bits(fields[:7]) == bits(tuple(xplane._decode_state(buf))[:7])
+        assert bits(tuple(xplane.decode_state(buf))) == bits(tuple(xplane._decode_state(buf)))
+
+
+@compiled
+@settings(max_examples=200, deadline=None)
+@given(st.binary(min_size=0, max_size=300))
+def test_any_other_datagram_is_left_to_the_python_path(buf):
+    assert wire.decode_state(buf) is None or buf[:4] == b"DATA"
+    assert wire.decode_frame(buf) is None or buf[:4] == b"DATA"
+    if wire.decode_frame(buf) is not None:
+        assert bits(wire.decode_frame(buf)) == bits(xplane._decode_lockstep_frame(buf))
+
+
+@compiled
+def test_a_state_of_another_layout_is_left_to_the_python_path():
+    values = [0.5] * 48
+    buf = bytearray(state_packet(values))
+    assert wire.decode_state(bytes(buf)) is not None
+    struct.pack_into("<i", buf, 5 + 36, 17)  # record 16 is now a second 17
+    assert wire.decode_state(bytes(buf)) is None
+    assert wire.decode_state(bytes(state_packet(values))[:-1]) is None  # a partial record
+
+
+@compiled
+@settings(max_examples=400, deadline=None)
+@given(st.tuples(*[anything] * 8), anything)
+def test_the_throttle_frame_is_the_same_bytes_both_ways(throttles, t):
+    packet = wire.encode_frame(throttles, t)
+    try:
+        expected = xplane._FRAME_PACK.pack(
+            b"DATA\x00",
+            xplane.REC_TIMES,
+            xplane.NO_VALUE,
+            t,
+            *[xplane.NO_VALUE] * 6,
+            xplane.REC_THROTTLE_CMD,
+            *throttles,
+        )
+    except OverflowError:
+        assert packet is None
+        return
+    assert packet == expected
+    assert bits(wire.decode_frame(packet)) == bits(xplane._decode_lockstep_frame(packet))
+
+
+@compiled
+def test_a_frame_with_a_slot_left_as_it_is_decodes_in_python():
+    packet = xplane.encode_throttles((0.5, xplane.NO_VALUE) + (0.5,) * 6, 1.0)
+    assert wire.decode_frame(packet) is None and xplane._decode_lockstep_frame(packet) is None
+
+
+# --- MAVLink 2: the framing and the leader link's batches ---------------------------------
+
+from bridge import mavlink_io  # noqa: E402
+
+positions = st.tuples(st.integers(0, 2**32 - 1), *[floats32] * 6)
+
+
+def lpn_datagram(samples, system: int = 2) -> bytes:
+    """LOCAL_POSITION_NED packets of these (time_boot_ms, x, y, z, vx, vy, vz), back to back,
+    framed by pymavlink itself."""
+    mav = mavlink_io.mavlink2.MAVLink(None, srcSystem=system, srcComponent=1)
+    return b"".join(mavlink_io.pack(mav, mav.local_position_ned_encode(*s)) for s in samples)
+
+
+@compiled
+@settings(max_examples=300, deadline=None)
+@given(st.lists(positions, min_size=1, max_size=5), st.integers(1, 255))
+def test_a_batch_of_samples_decodes_to_the_same_values(samples, system):
+    buf = lpn_datagram(samples, system)
+    got = wire.local_positions(buf)
+    assert got is not None and bits(tuple(map(tuple, got))) == bits(
+        tuple(map(tuple, mavlink_io._fast_local_positions(buf)))
+    )
+    assert all(type(s) is mavlink_io.LeaderSample and s.system_id == system for s in got)
+
+
+@compiled
+@settings(max_examples=300, deadline=None)
+@given(st.lists(positions, min_size=1, max_size=3), st.integers(0, 200), st.integers(0, 255))
+def test_a_damaged_batch_is_refused_as_the_python_path_refuses_it(samples, where, byte):
+    buf = bytearray(lpn_datagram(samples))
+    buf[where % len(buf)] = byte
+    buf = bytes(buf)
+    python = mavlink_io._fast_local_positions(buf)
+    got = wire.local_positions(buf)
+    assert (got is None) == (python is None)
+    if got is not None:
+        assert bits(tuple(map(tuple, got))) == bits(tuple(map(tuple, python)))
+
+
+@compiled
+@settings(max_examples=300, deadline=None)
+@given(positions, st.integers(0, 255), st.integers(1, 255), st.integers(0, 255))
+def test_a_packet_is_framed_as_pymavlink_frames_it(fields, seq, system, component):
+    mav = mavlink_io.mavlink2.MAVLink(None, srcSystem=system, srcComponent=component)
+    mav.seq = seq
+    ours = mavlink_io.encode_local_position(
+        mav, fields[0] / 1000.0, (fields[2], fields[1], -fields[3]), (fields[5], fields[4], -fields[6])
+    )
+    ref = mavlink_io.mavlink2.MAVLink(None, srcSystem=system, srcComponent=component)
+    ref.seq = seq
+    theirs = mavlink_io.pack(ref, ref.local_position_ned_encode(int(round(fields[0] / 1000.0 * 1000.0)), *fields[1:]))
+    assert ours == theirs and mav.seq == ref.seq == (seq + 1) % 256
+
+
+@compiled
+def test_an_all_zero_payload_keeps_one_byte_and_a_bad_header_field_is_left_to_python():
+    wire_ = mavlink_io._LPN_WIRE
+    payload = wire_.payload.pack(0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    packet = wire.frame(payload, 7, 1, 1, wire_.msg_id, wire_.crc_extra)
+    assert len(packet) == 12 + 1 and packet[1] == 1
+    assert wire.frame(payload, 256, 1, 1, wire_.msg_id, wire_.crc_extra) is None  # struct would raise
+    assert wire.frame(b"", 0, 1, 1, wire_.msg_id, wire_.crc_extra) is None
