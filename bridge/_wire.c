@@ -102,7 +102,7 @@ static PyObject *decode_state(PyObject *self, PyObject *arg) {
     if (n < STATE_BYTES || memcmp(buf, "DATA", 4) != 0 || (n - STATE_BYTES) % RECORD_BYTES != 0) goto done;
     for (int r = 0; r < STATE_RECORDS; r++)
         if (rec_index(buf + HEADER_BYTES + r * RECORD_BYTES) != STATE_LAYOUT[r]) goto done;
-    /* what the Python path sums: the first six values of records 0..4, and the throttles */
+    /* what the Python path sums: the first six values of records 0..4 (not the throttles) */
     for (int r = 0; r < 5; r++)
         for (int k = 0; k < 6; k++)
             if (!isfinite(value(buf, r, k))) goto done;
