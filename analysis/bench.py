@@ -74,7 +74,7 @@ from pathlib import Path
 from typing import Any
 
 from analysis import instructions as instructions_mod
-from bridge import lanes, runtime
+from bridge import compiled, lanes, runtime
 from sil import launch
 from sil import scenario as scenario_mod
 
@@ -625,7 +625,8 @@ def host_steadiness(rate_hz: float = 90.0, ticks: int = 180, work_s: float = 0.0
 
 
 def machine() -> dict:
-    """What ran the bench: cores, CPU model, Python, the OS, and the day (UTC)."""
+    """What ran the bench: cores, CPU model, Python, the OS, the day (UTC), and whether the
+    datagrams ran compiled (bridge/_wire.c) or on the Python paths alone."""
     model = platform.processor()
     try:
         with open("/proc/cpuinfo") as fh:
@@ -638,13 +639,17 @@ def machine() -> dict:
         "python": platform.python_version(),
         "platform": platform.platform(),
         "date": time.strftime("%Y-%m-%d", time.gmtime()),
+        "compiled": compiled.wire is not None,
     }
 
 
 def machine_line(m: dict) -> str:
-    """The machine of a bench run in one line (older runs lack the CPU model and the day)."""
+    """The machine of a bench run in one line (older runs lack the CPU model, the day and
+    whether the datagrams ran compiled)."""
     parts = [f"{m['cpus']} cores"] + [m[k] for k in ("cpu_model",) if m.get(k)]
     parts += [f"Python {m['python']}", m["platform"]] + [m[k] for k in ("date",) if m.get(k)]
+    if "compiled" in m:
+        parts.append("datagrams compiled (bridge/_wire.c)" if m["compiled"] else "the Python paths alone")
     return ", ".join(parts)
 
 

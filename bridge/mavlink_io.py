@@ -19,12 +19,8 @@ from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
 from pymavlink.generator.mavcrc import mcrf4xx, x25crc  # noqa: E402
 
 from bridge import frames, units  # noqa: E402
+from bridge.compiled import wire as _compiled  # noqa: E402  # the framing and batch decoder compiled, or None
 from bridge.frames import Vec3  # noqa: E402
-
-try:  # the framing and the leader link's decoder in compiled code (bridge/_wire.c), the same bytes
-    from bridge import _wire as _compiled  # type: ignore[attr-defined]  # noqa: E402
-except ImportError:  # not built: the Python paths alone
-    _compiled = None
 
 COMPONENT = mavlink2.MAV_COMP_ID_AUTOPILOT1
 
@@ -429,7 +425,7 @@ def _fast_local_positions(buf: bytes) -> list[LeaderSample] | None:
 
 
 _wire_frame = _wire_positions = None
-if _compiled is not None and _compiled.available and _LPN_ID == 32 and _LPN_WIRE.payload.format == "<Iffffff":
+if _compiled is not None and _LPN_ID == 32 and _LPN_WIRE.payload.format == "<Iffffff":
     # the compiled decoder knows LOCAL_POSITION_NED's id and wire layout (checked here against pymavlink's)
     _compiled.setup_mavlink(LeaderSample, _LPN_WIRE.crc_extra)
     _wire_frame, _wire_positions = _compiled.frame, _compiled.local_positions

@@ -49,12 +49,8 @@ from math import isfinite
 from typing import NamedTuple
 
 from bridge import frames, units
+from bridge.compiled import wire as _wire  # the hot paths in compiled code, or None: Python's alone
 from bridge.frames import Vec3
-
-try:  # the hot paths in compiled code (bridge/_wire.c), the same bytes; without it, Python's own
-    from bridge import _wire  # type: ignore[attr-defined]
-except ImportError:  # not built (no compiler where it was installed): the Python paths alone
-    _wire = None
 
 NO_VALUE = -999.0
 THROTTLE_SLOTS = 8  # values in a DATA record, so throttles in record 25 or 26
@@ -614,10 +610,8 @@ _READABLE = frozenset(
 )
 
 
-if _wire is not None and _wire.available:
+if _wire is not None:
     # the same doubles as this module multiplies by, so both paths give the same bits
     _wire.setup(_D2R, _R2D, _M_PER_FT, NO_VALUE)
     _wire_decode_state, _wire_encode_state = _wire.decode_state, _wire.encode_state
     _wire_decode_frame, _wire_encode_frame = _wire.decode_frame, _wire.encode_frame
-else:
-    _wire = None

@@ -27,7 +27,7 @@ from collections import Counter, deque
 from pathlib import Path
 
 from aircraft import model as aircraft_model
-from bridge import frames, netio, overrun, runtime, stamps, xplane
+from bridge import compiled, frames, netio, overrun, runtime, stamps, xplane
 from bridge.faults import LinkFaults, LinkFaultSpec
 from controllers.sensors import SensorFault, SensorSpec, SensorSuite, Truth
 from nodes import sensorwire
@@ -472,6 +472,7 @@ class SimNode:
         return {
             "timing_s": self.timing,
             "cpu_s": None if self._cpu0 is None else time.process_time() - self._cpu0,
+            "compiled": compiled.wire is not None,  # its datagrams through bridge/_wire.c, or Python's paths alone
             "tick_interval_ms": None
             if not intervals
             else {

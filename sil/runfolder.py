@@ -110,10 +110,9 @@ def _load(path: Path) -> dict | None:
         return None
 
 
-def _latency_ms(send: dict, recv: dict) -> float | None:
-    """The largest receipt-minus-send of the frames both ends stamped (whole us; the
-    reports' stamps, bridge/stamps.py), in ms."""
-    send_us, recv_us = stamps.unpack(send), stamps.unpack(recv)
+def _latency_ms(send_us: dict[int, int], recv_us: dict[int, int]) -> float | None:
+    """The largest receipt-minus-send of the frames both ends stamped (frame -> whole us, the
+    reports' stamps unpacked: bridge/stamps.py), in ms."""
     common = send_us.keys() & recv_us.keys()
     if not common:
         return None
@@ -125,12 +124,12 @@ def link_name(a: int, b: int) -> str:
     return f"{'leader' if a == 1 else f'vehicle{a}'}->vehicle{b}"
 
 
-def loss_by_second(tx: dict, rx: dict, rate_hz: float) -> list[float] | None:
+def loss_by_second(sent: dict[int, int], rx: dict, rate_hz: float) -> list[float] | None:
     """A vehicle link's loss over the flight: for each second, the share of the samples sent
     in it that never reached the receiving vehicle's step (the network's loss and the
-    scenario's [links] faults alike), from the sender's frames sent and the receiver's
-    frames delivered; None when a report lacks them."""
-    got, sent = rx.get("delivered_frames"), stamps.unpack(tx.get("send_us", {}))
+    scenario's [links] faults alike), from the sender's frames sent (its `send_us`
+    unpacked) and the receiver's frames delivered; None when a report lacks them."""
+    got = rx.get("delivered_frames")
     if got is None or not sent:
         return None
     frames = np.array(sorted(sent))
@@ -153,14 +152,17 @@ def links(run: Path, sc, realtime: bool = False, reports: tuple[list, list] | No
     ctrl, sims = dict(enumerate(ctrl_list, start=1)), dict(enumerate(sim_list, start=1))
     out = []
     for a in range(1, vehicles + 1):
+        src = ctrl.get(a)
+        tx = src["links"]["vehicle_out"] if src else None
+        send_us = stamps.unpack(tx.get("send_us", {})) if tx else {}  # once: the leader's, for every follower
         for b in sc.heard_by(a):
-            src, dst = ctrl.get(a), ctrl.get(b)
-            tx = src["links"]["vehicle_out"] if src else None
+            dst = ctrl.get(b)
             rx = dst["links"]["vehicle_in"].get(str(a)) if dst else None
+            recv_us = stamps.unpack(rx.get("recv_us", {})) if rx else {}
             sent = tx["sent"] if tx else None
             rec = rx["received"] if rx else None
             lost = None if sent is None or rec is None else sent - rec
-            tail = _in_flight_at_end(tx, rx) if realtime and lost and tx and rx else 0
+            tail = _in_flight_at_end(send_us, recv_us) if realtime and lost and tx and rx else 0
             out.append(
                 {
                     "link": link_name(a, b),
@@ -171,8 +173,8 @@ def links(run: Path, sc, realtime: bool = False, reports: tuple[list, list] | No
                     "in_flight_at_end": tail,
                     "injected_loss": rx.get("injected_loss", 0) if rx else 0,
                     "delivered": rx.get("delivered") if rx else None,
-                    "max_latency_ms": _latency_ms(tx["send_us"], rx["recv_us"]) if tx and rx else None,
-                    "loss_by_s": loss_by_second(tx, rx, sc.control_rate_hz) if tx and rx else None,
+                    "max_latency_ms": _latency_ms(send_us, recv_us) if tx and rx else None,
+                    "loss_by_s": loss_by_second(send_us, rx, sc.control_rate_hz) if tx and rx else None,
                 }
             )
     for i in range(1, vehicles + 1):
@@ -196,7 +198,9 @@ def links(run: Path, sc, realtime: bool = False, reports: tuple[list, list] | No
                     "received": rec,
                     "lost": None if sent is None or rec is None else sent - rec,
                     "injected_loss": injected,
-                    "max_latency_ms": _latency_ms(from_link[sa], to_link[rb]) if from_link and to_link else None,
+                    "max_latency_ms": _latency_ms(stamps.unpack(from_link[sa]), stamps.unpack(to_link[rb]))
+                    if from_link and to_link
+                    else None,
                 }
             )
     return out
@@ -403,10 +407,10 @@ def metrics(
     return m
 
 
-def _in_flight_at_end(tx: dict, rx: dict) -> int:
-    """Samples (by frame) sent after the last frame the receiver got."""
-    last = max(stamps.unpack(rx.get("recv_us", {})), default=-1)
-    return sum(1 for k in stamps.unpack(tx.get("send_us", {})) if k > last)
+def _in_flight_at_end(send_us: dict[int, int], recv_us: dict[int, int]) -> int:
+    """Samples (by frame) sent after the last frame the receiver got (the stamps unpacked)."""
+    last = max(recv_us, default=-1)
+    return sum(1 for k in send_us if k > last)
 
 
 def crashes(reports: list, sims: list) -> list[dict]:

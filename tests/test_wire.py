@@ -2,15 +2,20 @@
 same bytes and the same doubles, to the bit, on any input; where the compiled path declines
 (None), the Python path is what runs, with its own answer or error."""
 
+import json
 import math
+import os
 import shutil
 import struct
+import subprocess
+import sys
 import sysconfig
 
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from bridge import compiled as compiled_mod
 from bridge import xplane
 
 wire = xplane._wire
@@ -31,6 +36,8 @@ def test_the_compiled_module_is_built_where_a_compiler_was():
     compiler = (sysconfig.get_config_var("CC") or "cc").split()[0]
     if shutil.which(compiler) is None:
         pytest.skip(f"no C compiler ({compiler}) here: the install runs the Python paths alone")
+    if os.environ.get(compiled_mod.VARIABLE):
+        pytest.skip(f"${compiled_mod.VARIABLE} is set: the Python paths alone run")
     assert xplane._wire is not None and xplane._wire.available == 1
 
 
@@ -205,3 +212,26 @@ def test_an_all_zero_payload_keeps_one_byte_and_a_bad_header_field_is_left_to_py
     assert len(packet) == 12 + 1 and packet[1] == 1
     assert wire.frame(payload, 256, 1, 1, wire_.msg_id, wire_.crc_extra) is None  # struct would raise
     assert wire.frame(b"", 0, 1, 1, wire_.msg_id, wire_.crc_extra) is None
+
+
+def test_the_variable_rules_the_compiled_code_out():
+    code = "from bridge import compiled, xplane, mavlink_io; print(compiled.wire, xplane._wire, mavlink_io._wire_frame)"
+    env = dict(os.environ, **{compiled_mod.VARIABLE: "1"})
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and out.stdout.split() == ["None", "None", "None"], out.stdout + out.stderr
+
+
+@compiled
+@pytest.mark.flight
+def test_a_flight_on_the_python_paths_alone_is_the_same_to_the_byte(tmp_path, monkeypatch):
+    from sil import launch
+
+    runs = {}
+    for name, pure in (("compiled", ""), ("python", "1")):
+        monkeypatch.setenv(compiled_mod.VARIABLE, pure)  # the nodes' processes, forked from a fork server started here
+        res = launch.run(vehicles=3, duration_s=4.0, out=tmp_path / name, plots=False, rrd=False, pack=None)
+        assert res.returncode == 0, res.error
+        runs[name] = (tmp_path / name / "trajectory.csv").read_bytes()
+        sims = [json.loads((tmp_path / name / f"sim{i}.json").read_text()) for i in (1, 2, 3)]
+        assert [s["compiled"] for s in sims] == [not pure] * 3  # each node ran the path asked for
+    assert runs["compiled"] == runs["python"] and len(runs["python"]) > 10_000

@@ -1,0 +1,28 @@
+"""The compiled twin of the datagrams' hot paths (bridge/_wire.c), if it is in use.
+
+`wire` is the module when setup.py built it here, the host is one it serves (little-endian
+IEEE floats) and $FORMATION_SIL_PURE_PYTHON is unset or empty; else None, and
+bridge/xplane.py and bridge/mavlink_io.py run their Python paths alone (the same bytes,
+more slowly). Setting the variable is how to compare the two, or to rule the compiled code
+out when looking for a fault.
+"""
+
+from __future__ import annotations
+
+import os
+from types import ModuleType
+
+VARIABLE = "FORMATION_SIL_PURE_PYTHON"
+
+
+def _load() -> ModuleType | None:
+    if os.environ.get(VARIABLE):
+        return None
+    try:
+        from bridge import _wire  # type: ignore[attr-defined]
+    except ImportError:  # not built (no compiler where it was installed)
+        return None
+    return _wire if _wire.available else None
+
+
+wire = _load()
