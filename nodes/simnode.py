@@ -332,39 +332,21 @@ class SimNode:
                 self.handle(buf, addr)
 
     def _lockstep_frame(self, buf: bytes, addr) -> bool:
-        """The next throttle frame from the owner, with every throttle in [0, 1] and no
-        fault layer: step and publish, the same as handle() does, in fewer calls (the
-        flight's hot path). False for anything else, which handle() then takes."""
-        t0 = time.perf_counter()
-        decoded = xplane.decode_lockstep_frame(buf)
-        if decoded is None or addr != self.owner or self.link_faults is not None or not self.stepping or self.rrefs:
+        """The next throttle frame from the owner (the hot path's handle(): see _owner_frame),
+        with no RREF client to serve: step and publish. False for anything else, which
+        handle() then takes."""
+        if self.rrefs or not self._owner_frame(buf, addr, self.k):
             return False
-        t, thr = decoded
-        n = len(self.throttles)
-        if n != xplane.THROTTLE_SLOTS:
-            thr = thr[:n]  # the airframe's own slots; the rest are ignored
-        k = xplane.frame_index(t, self.rate)
-        if k != self.k or min(thr) < 0.0 or max(thr) > 1.0:  # every value is finite here
-            return False
-        self.timing["decode"] += time.perf_counter() - t0
-        # _count_frame, inlined (every period)
-        self.counts["throttle_frames"] += 1
-        link = self.links.get(addr) or self._link(addr)
-        stamped = link["recv_us"]
-        if k not in stamped:
-            link["received"] += 1
-            stamped[k] = netio.now_us()
-        self.throttles[:] = thr
-        self.fdm.set_throttles(thr)
         self._advance()
         self._publish()
         return True
 
-    def _realtime_frame(self, buf: bytes, addr) -> bool:
-        """Realtime: a throttle frame from the owner, with every throttle in [0, 1] and no
-        fault layer: counted and put in place for the next tick (the latest wins), as
-        handle() does, in fewer calls (the realtime hot path). False for anything else,
-        which handle() then takes."""
+    def _owner_frame(self, buf: bytes, addr, frame: int | None = None) -> bool:
+        """A throttle frame from the owner, with every throttle in [0, 1], no fault layer and
+        the flight on (and, given `frame`, of that frame): counted, its first arrival timed and
+        its throttles put in place (realtime: for the next tick, the latest wins), as handle()
+        does, in fewer calls (the flight's hot path). False for anything else, which handle()
+        then takes."""
         t0 = time.perf_counter()
         decoded = xplane.decode_lockstep_frame(buf)
         if decoded is None or addr != self.owner or self.link_faults is not None or not self.stepping:
@@ -372,10 +354,10 @@ class SimNode:
         t, thr = decoded
         if len(self.throttles) != xplane.THROTTLE_SLOTS:
             thr = thr[: len(self.throttles)]  # the airframe's own slots; the rest are ignored
-        if min(thr) < 0.0 or max(thr) > 1.0:  # every value is finite here
+        k = xplane.frame_index(t, self.rate)
+        if (frame is not None and k != frame) or min(thr) < 0.0 or max(thr) > 1.0:  # every value is finite here
             return False
         self.timing["decode"] += time.perf_counter() - t0
-        k = xplane.frame_index(t, self.rate)
         # _count_frame, inlined (every period)
         self.counts["throttle_frames"] += 1
         link = self.links.get(addr) or self._link(addr)
@@ -448,7 +430,7 @@ class SimNode:
         frame its controller just sent), and so not pay for an empty read each period. What
         is left waits for the next drain. `sockets` False: the inbox only (a realtime pack
         reads the socket, where only other X-Plane clients write, every few ticks)."""
-        fast = self._lockstep_frame if self.lockstep else self._realtime_frame
+        fast = self._lockstep_frame if self.lockstep else self._owner_frame
         k, inbox = self.k, self.inbox
         while True:
             if inbox:
