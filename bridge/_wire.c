@@ -50,35 +50,30 @@ static double f32(const char *p) {
 /* the k-th value (0..7) of record r (0..) of a packet */
 static double value(const char *buf, int r, int k) { return f32(buf + HEADER_BYTES + r * RECORD_BYTES + 4 + 4 * k); }
 
-static PyObject *triple(double a, double b, double c) {
-    PyObject *t = PyTuple_New(3);
-    if (t == NULL) return NULL;
-    PyObject *x = PyFloat_FromDouble(a), *y = PyFloat_FromDouble(b), *z = PyFloat_FromDouble(c);
-    if (x == NULL || y == NULL || z == NULL) {
-        Py_XDECREF(x);
-        Py_XDECREF(y);
-        Py_XDECREF(z);
-        Py_DECREF(t);
+/* t (a new tuple, or a tuple subtype's instance, of n items) filled with items, each
+ * reference stolen; NULL, with everything released, where t or an item is NULL */
+static PyObject *fill(PyObject *t, PyObject **items, int n) {
+    int failed = t == NULL;
+    for (int i = 0; i < n; i++) failed |= items[i] == NULL;
+    if (failed) {
+        for (int i = 0; i < n; i++) Py_XDECREF(items[i]);
+        Py_XDECREF(t);
         return NULL;
     }
-    PyTuple_SET_ITEM(t, 0, x);
-    PyTuple_SET_ITEM(t, 1, y);
-    PyTuple_SET_ITEM(t, 2, z);
+    for (int i = 0; i < n; i++) PyTuple_SET_ITEM(t, i, items[i]);
     return t;
 }
 
+static PyObject *triple(double a, double b, double c) {
+    PyObject *items[3] = {PyFloat_FromDouble(a), PyFloat_FromDouble(b), PyFloat_FromDouble(c)};
+    return fill(PyTuple_New(3), items, 3);
+}
+
+/* the eight values of record r of a packet, as floats */
 static PyObject *eight(const char *buf, int r) {
-    PyObject *t = PyTuple_New(8);
-    if (t == NULL) return NULL;
-    for (int k = 0; k < 8; k++) {
-        PyObject *x = PyFloat_FromDouble(value(buf, r, k));
-        if (x == NULL) {
-            Py_DECREF(t);
-            return NULL;
-        }
-        PyTuple_SET_ITEM(t, k, x);
-    }
-    return t;
+    PyObject *items[8];
+    for (int k = 0; k < 8; k++) items[k] = PyFloat_FromDouble(value(buf, r, k));
+    return fill(PyTuple_New(8), items, 8);
 }
 
 static PyObject *setup(PyObject *self, PyObject *args) {
@@ -98,7 +93,6 @@ static PyObject *decode_state(PyObject *self, PyObject *arg) {
     const char *buf = view.buf;
     Py_ssize_t n = view.len;
     PyObject *out = Py_None;
-    Py_INCREF(out);
     if (n < STATE_BYTES || memcmp(buf, "DATA", 4) != 0 || (n - STATE_BYTES) % RECORD_BYTES != 0) goto done;
     for (int r = 0; r < STATE_RECORDS; r++)
         if (rec_index(buf + HEADER_BYTES + r * RECORD_BYTES) != STATE_LAYOUT[r]) goto done;
@@ -108,31 +102,21 @@ static PyObject *decode_state(PyObject *self, PyObject *arg) {
             if (!isfinite(value(buf, r, k))) goto done;
     double lx = value(buf, 4, 0), ly = value(buf, 4, 1), lz = value(buf, 4, 2);
     double lvx = value(buf, 4, 3), lvy = value(buf, 4, 4), lvz = value(buf, 4, 5);
-    PyObject *f[7];
-    f[0] = PyFloat_FromDouble(value(buf, 0, 1));
-    f[1] = triple(lx, -lz, ly);
-    f[2] = triple(lvx, -lvz, lvy);
-    f[3] = triple(value(buf, 2, 1) * D2R, value(buf, 2, 0) * D2R, value(buf, 2, 2) * D2R);
-    f[4] = triple(value(buf, 1, 1), -value(buf, 1, 0), -value(buf, 1, 2));
-    f[5] = triple(value(buf, 3, 0) * D2R, value(buf, 3, 1) * D2R, value(buf, 3, 3) * M_PER_FT);
-    f[6] = eight(buf, 5);
-    PyObject *t = PyTuple_New(8);
-    int failed = t == NULL;
-    for (int i = 0; i < 7; i++) failed |= f[i] == NULL;
-    if (failed) {
-        for (int i = 0; i < 7; i++) Py_XDECREF(f[i]);
-        Py_XDECREF(t);
-        Py_DECREF(out);
-        out = NULL;
-        goto done;
-    }
-    for (int i = 0; i < 7; i++) PyTuple_SET_ITEM(t, i, f[i]);
-    Py_INCREF(Py_None);
-    PyTuple_SET_ITEM(t, 7, Py_None);
-    Py_DECREF(out);
-    out = t;
+    Py_INCREF(Py_None); /* the sensors' field: Python fills it when records follow */
+    PyObject *fields[8] = {
+        PyFloat_FromDouble(value(buf, 0, 1)),
+        triple(lx, -lz, ly),
+        triple(lvx, -lvz, lvy),
+        triple(value(buf, 2, 1) * D2R, value(buf, 2, 0) * D2R, value(buf, 2, 2) * D2R),
+        triple(value(buf, 1, 1), -value(buf, 1, 0), -value(buf, 1, 2)),
+        triple(value(buf, 3, 0) * D2R, value(buf, 3, 1) * D2R, value(buf, 3, 3) * M_PER_FT),
+        eight(buf, 5),
+        Py_None,
+    };
+    out = fill(PyTuple_New(8), fields, 8);
 done:
     PyBuffer_Release(&view);
+    if (out == Py_None) Py_INCREF(out); /* declined: the caller owns a reference to None */
     return out;
 }
 
@@ -224,22 +208,8 @@ static PyObject *decode_frame(PyObject *self, PyObject *arg) {
         double x = value(buf, 1, k);
         if (!isfinite(x) || x == NO_VALUE) Py_RETURN_NONE;
     }
-    PyObject *thr = eight(buf, 1);
-    if (thr == NULL) return NULL;
-    PyObject *ft = PyFloat_FromDouble(t);
-    if (ft == NULL) {
-        Py_DECREF(thr);
-        return NULL;
-    }
-    PyObject *out = PyTuple_New(2);
-    if (out == NULL) {
-        Py_DECREF(thr);
-        Py_DECREF(ft);
-        return NULL;
-    }
-    PyTuple_SET_ITEM(out, 0, ft);
-    PyTuple_SET_ITEM(out, 1, thr);
-    return out;
+    PyObject *items[2] = {PyFloat_FromDouble(t), eight(buf, 1)};
+    return fill(PyTuple_New(2), items, 2);
 }
 
 /* encode_throttles(throttles, frame_time_s), the lockstep frame: its bytes, or None */
@@ -324,22 +294,8 @@ static PyObject *sample(const unsigned char *payload, int plen, int sys_id) {
     memcpy(&ms, p, 4);
     double x = f32((const char *)p + 4), y = f32((const char *)p + 8), z = f32((const char *)p + 12);
     double vx = f32((const char *)p + 16), vy = f32((const char *)p + 20), vz = f32((const char *)p + 24);
-    PyObject *fms = PyLong_FromUnsignedLong(ms), *r = triple(y, x, -z), *v = triple(vy, vx, -vz);
-    PyObject *sid = PyLong_FromLong(sys_id);
-    PyObject *o = leader_sample->tp_alloc(leader_sample, 4);
-    if (fms == NULL || r == NULL || v == NULL || sid == NULL || o == NULL) {
-        Py_XDECREF(fms);
-        Py_XDECREF(r);
-        Py_XDECREF(v);
-        Py_XDECREF(sid);
-        Py_XDECREF(o);
-        return NULL;
-    }
-    PyTuple_SET_ITEM(o, 0, fms);
-    PyTuple_SET_ITEM(o, 1, r);
-    PyTuple_SET_ITEM(o, 2, v);
-    PyTuple_SET_ITEM(o, 3, sid);
-    return o;
+    PyObject *items[4] = {PyLong_FromUnsignedLong(ms), triple(y, x, -z), triple(vy, vx, -vz), PyLong_FromLong(sys_id)};
+    return fill(leader_sample->tp_alloc(leader_sample, 4), items, 4);
 }
 
 /* local_positions(buf): fast_local_positions' list of LeaderSample, or None where it gives

@@ -4,7 +4,9 @@
 IEEE floats) and $FORMATION_SIL_PURE_PYTHON is unset or empty; else None, and
 bridge/xplane.py and bridge/mavlink_io.py run their Python paths alone (the same bytes,
 more slowly). Setting the variable is how to compare the two, or to rule the compiled code
-out when looking for a fault.
+out when looking for a fault. After an edit of bridge/_wire.c, `pip install -e .` (or
+`python setup.py build_ext --inplace`) builds it again: an editable install keeps the
+module it built.
 """
 
 from __future__ import annotations

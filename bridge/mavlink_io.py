@@ -96,15 +96,13 @@ def _pack_fast(mav: mavlink2.MAVLink, wire: _Wire, *fields) -> bytes | None:
     the encoder signs (pymavlink does that)."""
     if mav.signing.sign_outgoing:
         return None
-    seq = mav.seq
+    seq, packed = mav.seq, wire.payload.pack(*fields)
     if _wire_frame is not None:
-        packet = _wire_frame(
-            wire.payload.pack(*fields), seq, mav.srcSystem, mav.srcComponent, wire.msg_id, wire.crc_extra
-        )
+        packet = _wire_frame(packed, seq, mav.srcSystem, mav.srcComponent, wire.msg_id, wire.crc_extra)
         if packet is not None:
             mav.seq = (seq + 1) % 256
             return packet
-    payload = wire.payload.pack(*fields).rstrip(b"\0") or b"\0"  # MAVLink 2 drops trailing zeros
+    payload = packed.rstrip(b"\0") or b"\0"  # MAVLink 2 drops trailing zeros
     body = _HEADER.pack(0xFD, len(payload), 0, 0, seq, mav.srcSystem, mav.srcComponent, *wire.ids) + payload
     mav.seq = (seq + 1) % 256
     return body + _CRC.pack(_crc16(body[1:] + wire.extra_byte))

@@ -49,7 +49,7 @@ from math import isfinite
 from typing import NamedTuple
 
 from bridge import frames, units
-from bridge.compiled import wire as _wire  # the hot paths in compiled code, or None: Python's alone
+from bridge.compiled import wire as _compiled  # the hot paths in compiled code, or None: Python's alone
 from bridge.frames import Vec3
 
 NO_VALUE = -999.0
@@ -184,6 +184,7 @@ _STATE_RECORDS = (REC_TIMES, REC_RATES, REC_ATTITUDE, REC_GEO, REC_LOCAL)
 _NV = NO_VALUE
 STATE_LAYOUT = (REC_TIMES, REC_RATES, REC_ATTITUDE, REC_GEO, REC_LOCAL, REC_THROTTLE_ACT)  # the sim node's
 _STATE_STRUCT = struct.Struct("<5x" + "i8f" * len(STATE_LAYOUT))  # the sim node's own packet, in order
+_STATE_SIZE = _STATE_STRUCT.size  # 221 bytes
 # What decode_state reads of that packet: each record's index, the first six values of
 # records 1, 16, 17, 20 and 21 (the ones it checks) and the eight throttles; the two
 # unused slots of those five records are skipped (8x), so the checked values and the four
@@ -211,7 +212,7 @@ def encode_state_flat(
     """encode_state's packet, packed in one go (the sim node's hot path): bridge/_wire.c's
     when it is built and takes these arguments (tuples of floats, eight throttles), else
     _encode_state_flat's; the same bytes (a test holds them equal)."""
-    if _wire is not None:
+    if _compiled is not None:
         packet = _wire_encode_state(t, real_time_s, r, v, euler_ned, w_flu, geodetic, throttles, ground_height_m)
         if packet is not None:
             return packet
@@ -296,12 +297,12 @@ def decode_state(buf: bytes) -> SimState:
     one go, by bridge/_wire.c when it is built (the same doubles; a test holds them equal);
     any other valid DATA packet takes the general path (_decode_state).
     """
-    if _wire is not None:
+    if _compiled is not None:
         fields = _wire_decode_state(buf)
         if fields is not None:
-            if len(buf) == _STATE_STRUCT.size:
+            if len(buf) == _STATE_SIZE:
                 return _tuple_new(SimState, fields)
-            return _tuple_new(SimState, (*fields[:7], _sensor_records(buf, _STATE_STRUCT.size)))
+            return _tuple_new(SimState, (*fields[:7], _sensor_records(buf, _STATE_SIZE)))
     return _decode_state(buf)
 
 
@@ -387,7 +388,7 @@ def encode_throttles(throttles: tuple[float, ...], frame_time_s: float | None = 
     if len(throttles) != THROTTLE_SLOTS:
         throttles = slots(throttles)
     if frame_time_s is not None:  # the lockstep frame, packed in one go
-        if _wire is not None:
+        if _compiled is not None:
             packet = _wire_encode_frame(throttles, frame_time_s)
             if packet is not None:
                 return packet
@@ -436,7 +437,7 @@ def decode_lockstep_frame(buf: bytes) -> tuple[float, tuple[float, ...]] | None:
     """(frame time s, THROTTLE_SLOTS throttles) of a lockstep throttle frame with every value
     finite and given; None for any other packet (decode_throttles then says what it is).
     bridge/_wire.c's when it is built, else _decode_lockstep_frame's: the same values."""
-    if _wire is not None:
+    if _compiled is not None:
         frame = _wire_decode_frame(buf)
         if frame is not None:
             return frame
@@ -610,8 +611,8 @@ _READABLE = frozenset(
 )
 
 
-if _wire is not None:
+if _compiled is not None:
     # the same doubles as this module multiplies by, so both paths give the same bits
-    _wire.setup(_D2R, _R2D, _M_PER_FT, NO_VALUE)
-    _wire_decode_state, _wire_encode_state = _wire.decode_state, _wire.encode_state
-    _wire_decode_frame, _wire_encode_frame = _wire.decode_frame, _wire.encode_frame
+    _compiled.setup(_D2R, _R2D, _M_PER_FT, NO_VALUE)
+    _wire_decode_state, _wire_encode_state = _compiled.decode_state, _compiled.encode_state
+    _wire_decode_frame, _wire_encode_frame = _compiled.decode_frame, _compiled.encode_frame

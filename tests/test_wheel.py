@@ -90,7 +90,7 @@ def test_a_wheel_in_a_fresh_venv_flies_from_another_folder(tmp_path):
     )
     assert where.returncode == 0, where.stderr
     assert all(str(venv) in f for f in json.loads(where.stdout)), where.stdout  # the wheel's, not the checkout's
-    compiled = run("-c", "from bridge import xplane, mavlink_io; print(xplane._wire, mavlink_io._wire_frame)")
+    compiled = run("-c", "from bridge import compiled, mavlink_io; print(compiled.wire, mavlink_io._wire_frame)")
     assert compiled.returncode == 0, compiled.stderr
     if shutil.which((sysconfig.get_config_var("CC") or "cc").split()[0]):  # built where a compiler is
         assert str(venv) in compiled.stdout and "built-in function frame" in compiled.stdout, compiled.stdout

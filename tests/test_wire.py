@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 from bridge import compiled as compiled_mod
 from bridge import xplane
 
-wire = xplane._wire
+wire = compiled_mod.wire
 compiled = pytest.mark.skipif(wire is None, reason="bridge/_wire.c is not built here: the Python paths alone run")
 
 
@@ -38,7 +38,7 @@ def test_the_compiled_module_is_built_where_a_compiler_was():
         pytest.skip(f"no C compiler ({compiler}) here: the install runs the Python paths alone")
     if os.environ.get(compiled_mod.VARIABLE):
         pytest.skip(f"${compiled_mod.VARIABLE} is set: the Python paths alone run")
-    assert xplane._wire is not None and xplane._wire.available == 1
+    assert wire is not None and wire.available == 1
 
 
 anything = st.floats(allow_nan=True, allow_infinity=True, width=64)
@@ -215,7 +215,7 @@ def test_an_all_zero_payload_keeps_one_byte_and_a_bad_header_field_is_left_to_py
 
 
 def test_the_variable_rules_the_compiled_code_out():
-    code = "from bridge import compiled, xplane, mavlink_io; print(compiled.wire, xplane._wire, mavlink_io._wire_frame)"
+    code = "from bridge import compiled, xplane, mavlink_io; print(compiled.wire, xplane._compiled, mavlink_io._wire_frame)"
     env = dict(os.environ, **{compiled_mod.VARIABLE: "1"})
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0 and out.stdout.split() == ["None", "None", "None"], out.stdout + out.stderr
