@@ -1,17 +1,19 @@
-"""The one compiled piece: bridge/_wire.c, the sim node's X-Plane datagrams (everything else
-is in pyproject.toml). Optional: where it cannot be built, the pure-Python paths in
-bridge/xplane.py, which give the same bytes, are used instead."""
+"""The compiled pieces (everything else is in pyproject.toml): bridge/_wire.c, a vehicle-period's
+datagrams, and controllers/_cascade.c, the built-in control cascade. Optional: where they
+cannot be built, the pure-Python paths (bridge/xplane.py, bridge/mavlink_io.py,
+controllers/cascade.py), which give the same bytes and the same bits, are used instead."""
 
 from setuptools import Extension, setup
 
 setup(
     ext_modules=[
         Extension(
-            "bridge._wire",
-            ["bridge/_wire.c"],
+            name,
+            [source],
             # each product and sum rounded as Python rounds it: no fused multiply-add
             extra_compile_args=["-O2", "-ffp-contract=off"],
             optional=True,
         )
+        for name, source in (("bridge._wire", "bridge/_wire.c"), ("controllers._cascade", "controllers/_cascade.c"))
     ]
 )

@@ -17,8 +17,14 @@ from types import ModuleType
 VARIABLE = "FORMATION_SIL_PURE_PYTHON"
 
 
+def wanted() -> bool:
+    """False where $FORMATION_SIL_PURE_PYTHON rules the compiled code out (controllers/cascade.py
+    asks too, for its own compiled cascade, controllers/_cascade.c)."""
+    return not os.environ.get(VARIABLE)
+
+
 def _load() -> ModuleType | None:
-    if os.environ.get(VARIABLE):
+    if not wanted():
         return None
     try:
         from bridge import _wire  # type: ignore[attr-defined]

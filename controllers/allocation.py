@@ -10,6 +10,7 @@ with the arm length l in every arm entry.
 
 from __future__ import annotations
 
+import struct
 from typing import Any, Callable, Sequence
 
 import numpy as np
@@ -85,6 +86,8 @@ class Mixer:
         self._rows = tuple(tuple(float(v) / model.kf_n for v in row) for row in self.pinv)
         self._cols = tuple(tuple(float(v) * model.kf_n for v in col) for col in full.T)  # wrench per unit throttle
         self._solve = _unrolled(self._rows)
+        # the rows, then the columns, as native doubles: what the compiled cascade reads
+        self.packed = struct.pack(f"={8 * len(self._rows)}d", *(x for rc in self._rows + self._cols for x in rc))
         self.sent: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)  # [f, tau] of the last throttles
         self.last: tuple[float, ...] = (0.0,) * full.shape[1]  # the last throttles
 

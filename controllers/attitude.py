@@ -56,8 +56,31 @@ class AttitudeController:
     """Body torque (N m, FLU) from attitude R (FLU into ENU), rate w (rad/s, FLU), v and yaw."""
 
     def __init__(self, gains: AttitudeGains, inertia_kgm2: tuple[float, float, float]):
-        self.gains = gains
-        self.inertia = inertia_kgm2
+        self._gains, self._inertia = gains, inertia_kgm2
+        self._flatten()
+
+    # The gains and inertia may be replaced: the flat constants the compiled cascade reads
+    # (controllers/_cascade.c: kr, kw, inertia) are made again whenever either is.
+    @property
+    def gains(self) -> AttitudeGains:
+        return self._gains
+
+    @gains.setter
+    def gains(self, gains: AttitudeGains) -> None:
+        self._gains = gains
+        self._flatten()
+
+    @property
+    def inertia(self) -> tuple[float, float, float]:
+        return self._inertia
+
+    @inertia.setter
+    def inertia(self, inertia_kgm2: tuple[float, float, float]) -> None:
+        self._inertia = inertia_kgm2
+        self._flatten()
+
+    def _flatten(self) -> None:
+        self.flat = (*self._gains.kr, *self._gains.kw, *self._inertia)
 
     def torque(self, r: Mat3, w: Vec3, v_des: Vec3, yaw_des: float) -> Vec3:
         """Torque towards the attitude with thrust axis v_des and heading yaw_des:

@@ -8,9 +8,10 @@ reference and calls it; identification (analysis/sysid.py) drives its pieces dir
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping, NamedTuple
+from typing import Any, Callable, Mapping, NamedTuple
 
 from aircraft.model import VehicleModel
+from bridge import compiled
 from bridge.frames import Mat3, Vec3, tilt_deg_from_up_z
 from controllers import registry
 from controllers.allocation import Mixer
@@ -18,6 +19,7 @@ from controllers.attitude import AttitudeController
 from controllers.gains import attitude_gains
 from controllers.law import (
     EMPTY_SLOTS,
+    ZERO,
     Acceleration,
     Airframe,
     LawInput,
@@ -28,6 +30,7 @@ from controllers.law import (
     VehicleState,
     thrust_for,
 )
+from controllers.position import _Eq24to28
 
 __all__ = ["VehicleController", "VehicleState", "Reference", "Output", "LawFailure", "tilt_deg"]
 
@@ -41,6 +44,28 @@ class Output(NamedTuple):
 
 class LawFailure(RuntimeError):
     """A position law raised, or returned something that is not a finite thrust command."""
+
+
+# (throttles, f, v_des, tau, the mixer's `sent`), or None: the Python path takes the period
+_Kernel = Callable[..., "tuple[tuple[float, ...], float, Vec3, Vec3, tuple[float, float, float, float]] | None"]
+_tuple_new = tuple.__new__
+
+
+def _load_kernel() -> _Kernel | None:
+    """controllers/_cascade.c's step where setup.py built it and $FORMATION_SIL_PURE_PYTHON
+    (bridge/compiled.py) does not rule it out; else None."""
+    if not compiled.wanted():
+        return None
+    try:
+        from controllers import _cascade  # type: ignore[attr-defined]
+    except ImportError:  # not built (no compiler where it was installed)
+        return None
+    _cascade.setup(ZERO, math.hypot)
+    kernel: _Kernel = _cascade.step
+    return kernel
+
+
+KERNEL = _load_kernel()
 
 
 class VehicleController:
@@ -68,6 +93,11 @@ class VehicleController:
         # A StateLaw's thrust(), called without the period's LawInput; None: update(inp).
         self._thrust = StateLaw.direct(self.law)
         self.reads_context = self._thrust is None  # False: step() need not be given heard and slots
+        # The paper's and the tracking law (no integral term) over this attitude loop and
+        # mixer: the whole cascade in compiled code, the same bits (controllers/_cascade.c)
+        self._eq = self.law if isinstance(self.law, _Eq24to28) and self.law.compiled_form else None
+        self._kernel = KERNEL if self._eq is not None else None
+        self.compiled_steps = 0  # the periods the compiled cascade flew
 
     @property
     def gains(self) -> Any:
@@ -80,6 +110,17 @@ class VehicleController:
         """Throttles for the reference; a law that raises or returns anything but a finite
         thrust command is a LawFailure naming the law, the vehicle and the time. slots: the
         formation's Reference for each vehicle (LawInput.slots)."""
+        kernel, eq = self._kernel, self._eq
+        if kernel is not None and eq is not None:
+            attitude, mixer = self.attitude, self.mixer
+            if type(attitude) is AttitudeController and type(mixer) is Mixer:
+                got = kernel(s, ref, eq._flat, eq.mass, eq.g, eq.feed_forward, attitude.flat, mixer.packed)
+                if got is not None:
+                    throttles, f, v, tau, mixer.sent = got
+                    mixer.last = throttles
+                    self.compiled_steps += 1
+                    out: Output = _tuple_new(Output, (throttles, f, v, tau))
+                    return out
         thrust = self._thrust
         if thrust is not None:
             try:

@@ -98,6 +98,20 @@ class _Eq24to28(StateLaw):
         if k is not None and lim is not None:
             self._flat = (k.k1, k.k2, k.k3, k.k4, lim.f_min_n, lim.f_max_n, math.sin(lim.phi_max_rad))
 
+    @property
+    def compiled_form(self) -> bool:
+        """True when the controller calls thrust() directly (update() is StateLaw's own) and
+        thrust() is this class's own without the integral term: what the compiled cascade
+        (controllers/_cascade.c) computes to the bit, from `_flat`, `mass`, `g` and
+        `feed_forward`. A subclass that overrides either method flies its own Python."""
+        cls = type(self)
+        return (
+            cls.update is StateLaw.update
+            and cls.thrust is _Eq24to28.thrust
+            and not self.integral
+            and type(self.feed_forward) is bool
+        )
+
     def thrust(self, state: VehicleState, ref: Reference, dt: float) -> tuple[float, tuple[float, float, float]]:
         """Eqs. 24-28 written out on locals (the same operations, in the same order, as
         law.altitude_thrust and law.horizontal_direction): (f N, unit thrust direction ENU)."""

@@ -268,6 +268,7 @@ class ControllerNode:
             "interrupted": interrupted,
             "error": error,
             "cpu_s": None if self.cpu0 is None else time.process_time() - self.cpu0,
+            "compiled_steps": self.step.cascade.compiled_steps,
             "timing_s": dict(self.timing, **{f"sim_{k}": v for k, v in self.simlink.timing.items()}),
             "lane": None if self.lane is None else {"batch": self.lane.batch, "cpus": lanes.usable_cpus()},
         }

@@ -231,7 +231,13 @@ def test_a_flight_on_the_python_paths_alone_is_the_same_to_the_byte(tmp_path, mo
         monkeypatch.setenv(compiled_mod.VARIABLE, pure)  # the nodes' processes, forked from a fork server started here
         res = launch.run(vehicles=3, duration_s=4.0, out=tmp_path / name, plots=False, rrd=False, pack=None)
         assert res.returncode == 0, res.error
-        runs[name] = (tmp_path / name / "trajectory.csv").read_bytes()
+        # the rows hold every double as flown (throttles, thrust): the same bits both ways
+        runs[name] = [
+            (tmp_path / name / f).read_bytes() for f in ("trajectory.csv", *(f"vehicle{i}.rows" for i in (1, 2, 3)))
+        ]
         sims = [json.loads((tmp_path / name / f"sim{i}.json").read_text()) for i in (1, 2, 3)]
         assert [s["compiled"] for s in sims] == [not pure] * 3  # each node ran the path asked for
-    assert runs["compiled"] == runs["python"] and len(runs["python"]) > 10_000
+        ctrls = [json.loads((tmp_path / name / f"vehicle{i}.json").read_text()) for i in (1, 2, 3)]
+        # and each controller's cascade: the compiled one every period, or never
+        assert [c["compiled_steps"] for c in ctrls] == [0 if pure else c["frames"] for c in ctrls]
+    assert runs["compiled"] == runs["python"] and len(runs["python"][0]) > 10_000

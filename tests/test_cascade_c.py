@@ -1,0 +1,188 @@
+"""controllers/_cascade.c, the compiled cascade (position law, attitude loop, allocation),
+against controllers/cascade.py's Python path: the same throttles, thrust, direction, torque
+and mixer state, to the bit, on any input; where the compiled path declines, the Python
+path runs, with its own answer or error."""
+
+import dataclasses
+import math
+import os
+import struct
+import subprocess
+import sys
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from aircraft import model as aircraft_model
+from bridge import compiled as compiled_mod
+from bridge import frames
+from controllers import cascade
+from controllers.allocation import Mixer
+from controllers.cascade import VehicleController
+from controllers.law import ZERO, Airframe, Reference, VehicleState
+from controllers.position import TrackingLaw
+
+compiled = pytest.mark.skipif(
+    cascade.KERNEL is None, reason="controllers/_cascade.c is not built here: the Python path alone runs"
+)
+MODELS = {name: aircraft_model.load(name) for name in ("gyro200_x8", "iris")}
+
+
+def bits(x):
+    """A value as comparable bits: floats by their IEEE bytes (NaN's and -0.0's too)."""
+    if isinstance(x, float):
+        return struct.pack("<d", x)
+    if isinstance(x, tuple):
+        return (type(x).__name__, *(bits(v) for v in x))
+    return x
+
+
+def outcome(c: VehicleController, s, ref):
+    """(output, mixer.sent, mixer.last) as bits, or the error's type and text."""
+    try:
+        out = c.step(s, ref)
+    except Exception as exc:  # the error is part of what must be the same
+        return (type(exc).__name__, str(exc))
+    return bits(out), bits(c.mixer.sent), bits(c.mixer.last)
+
+
+def pair(model: str, law: str = "tracking", without: frozenset[int] = frozenset()):
+    """The same controller twice: compiled and (kernel off) Python."""
+    a, b = (VehicleController(MODELS[model], law, vehicle=2) for _ in range(2))
+    if without:
+        a.mixer, b.mixer = Mixer(MODELS[model], without), Mixer(MODELS[model], without)
+    b._kernel = None
+    return a, b
+
+
+def same(a: VehicleController, b: VehicleController, s, ref) -> None:
+    ran = a.compiled_steps
+    assert outcome(a, s, ref) == outcome(b, s, ref)
+    assert b.compiled_steps == 0
+    return a.compiled_steps > ran
+
+
+anything = st.floats(allow_nan=True, allow_infinity=True, width=64)
+flight = st.floats(min_value=-50.0, max_value=50.0, allow_nan=False, width=64)
+small = st.floats(min_value=-3.0, max_value=3.0, allow_nan=False, width=64)
+number = st.one_of(flight, anything, st.sampled_from([0.0, -0.0, 1e-300, -1e-300, 1e300]))
+vec = st.tuples(number, number, number)
+angles = st.tuples(small, st.floats(-1.5, 1.5), small)
+
+
+@st.composite
+def states(draw):
+    """A VehicleState: a true rotation (from Euler angles) or any nine numbers."""
+    if draw(st.booleans()):
+        roll, pitch, heading = draw(angles)
+        R = frames.attitude_enu_from_euler_ned(roll, pitch, heading)
+    else:
+        R = tuple(draw(vec) for _ in range(3))
+    return VehicleState(draw(flight), draw(vec), draw(vec), R, draw(vec))
+
+
+@st.composite
+def references(draw):
+    a = draw(st.one_of(st.just(ZERO), st.just((0.0, 0.0, 0.0)), st.just((-0.0, 0.0, -0.0)), vec))
+    return Reference(draw(vec), draw(st.one_of(st.just(ZERO), vec)), a, draw(st.one_of(small, number)))
+
+
+@compiled
+@settings(max_examples=600, deadline=None)
+@given(
+    st.sampled_from(sorted(MODELS)),
+    st.sampled_from(["tracking", "paper"]),
+    states(),
+    references(),
+)
+def test_the_compiled_cascade_gives_the_python_bits_on_any_input(model, law, s, ref):
+    a, b = pair(model, law)
+    same(a, b, s, ref)
+
+
+@compiled
+@settings(max_examples=300, deadline=None)
+@given(
+    st.sampled_from(sorted(MODELS)),
+    st.tuples(*[flight] * 3),
+    st.tuples(*[st.floats(-2.0, 2.0)] * 3),
+    angles,
+    st.tuples(*[st.floats(-3.0, 3.0)] * 3),
+    st.tuples(*[flight] * 3),
+    st.tuples(*[st.floats(-2.0, 2.0)] * 3),
+    small,
+)
+def test_in_flight_the_compiled_cascade_takes_every_period(model, r, v, euler, w, r_d, v_d, yaw):
+    a, b = pair(model)
+    s = VehicleState(1.0, r, v, frames.attitude_enu_from_euler_ned(*euler), w)
+    assert same(a, b, s, Reference(r_d, v_d, ZERO, yaw))
+    assert same(a, b, s, Reference(r_d, v_d, (0.1, -0.2, 0.3), yaw))
+
+
+@compiled
+def test_the_compiled_cascade_declines_what_python_would_refuse_or_does_otherwise():
+    a, b = pair("gyro200_x8")
+    level = frames.attitude_enu_from_euler_ned(0.0, 0.0, 0.0)
+    s = VehicleState(0.0, (0.0, 0.0, 2.0), (0.0, 0.0, 0.0), level, (0.0, 0.0, 0.0))
+    declined = [
+        (s, Reference((0.0, 0.0, 2.0), yaw=math.inf)),  # math.cos(inf) raises ValueError
+        (s, Reference((0, 0, 2))),  # ints: Python's arithmetic, not C's
+        (s._replace(r=[0.0, 0.0, 2.0]), Reference((0.0, 0.0, 2.0))),  # a list
+        (s._replace(v=(math.nan, 0.0, 0.0)), Reference((0.0, 0.0, 2.0))),  # not finite: a LawFailure
+    ]
+    for state, ref in declined:
+        assert not same(a, b, state, ref)
+    assert "which is not finite" in outcome(a, *declined[-1])[1]
+    assert same(a, b, s, Reference((0.0, 0.0, 2.0)))
+
+
+@compiled
+def test_gains_limits_and_a_new_mixer_reach_the_compiled_cascade():
+    """What a ground station's PARAM_SET replaces (the law's gains and limits), a motor
+    failure's new mixer, and new attitude gains: the compiled cascade reads them all."""
+    a, b = pair("gyro200_x8")
+    tilted = frames.attitude_enu_from_euler_ned(0.2, -0.1, 0.3)
+    s = VehicleState(0.0, (0.5, -0.4, 1.5), (0.3, 0.1, -0.2), tilted, (0.1, -0.2, 0.05))
+    ref = Reference((3.0, 2.0, 2.5), (0.5, 0.0, 0.0), ZERO, 0.4)
+    before = outcome(a, s, ref)
+    for c in (a, b):
+        c.law.gains = dataclasses.replace(c.law.gains, k3=c.law.gains.k3 * 2.0)
+        c.law.limits = dataclasses.replace(c.law.limits, phi_max_rad=math.radians(10.0))
+    assert same(a, b, s, ref) and outcome(a, s, ref) != before
+    for c in (a, b):
+        c.mixer = Mixer(c.model, without=frozenset({3}))
+    assert same(a, b, s, ref) and a.mixer.last[2] == 0.0
+    for c in (a, b):
+        c.attitude.gains = dataclasses.replace(c.attitude.gains, kw=(0.0, 0.0, 0.0))
+    assert same(a, b, s, ref) and a.attitude.flat[3:6] == (0.0, 0.0, 0.0)
+
+
+class OwnUpdate(TrackingLaw):
+    def update(self, inp):
+        return super().update(inp)._replace(f=10.0)
+
+
+class OwnThrust(TrackingLaw):
+    def thrust(self, state, ref, dt):
+        f, v = super().thrust(state, ref, dt)
+        return 10.0, v
+
+
+@pytest.mark.parametrize("law", ["integral", OwnUpdate, OwnThrust])
+def test_laws_the_compiled_cascade_does_not_compute_fly_their_python(law):
+    model = MODELS["gyro200_x8"]
+    c = VehicleController(model, law if isinstance(law, str) else law({}, Airframe.from_model(model)))
+    assert c._kernel is None
+    s = VehicleState(0.0, (0.0, 0.0, 2.0), (0.0, 0.0, 0.0), frames.attitude_enu_from_euler_ned(0.0, 0.0, 0.0), ZERO)
+    out = c.step(s, Reference((1.0, 0.0, 2.0)))
+    assert c.compiled_steps == 0
+    if not isinstance(law, str):
+        assert out.f == 10.0
+
+
+def test_the_variable_rules_the_compiled_cascade_out():
+    code = "from controllers import cascade; print(cascade.KERNEL)"
+    env = dict(os.environ, **{compiled_mod.VARIABLE: "1"})
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and out.stdout.split() == ["None"], out.stdout + out.stderr
