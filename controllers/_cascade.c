@@ -9,7 +9,8 @@
  * wherever the Python path would not take its ordinary course: an argument of another type
  * (an int where a float is, a list where a tuple is), a division by zero or a math domain
  * error that Python would raise, a thrust command that is not finite (the Python path then
- * raises its LawFailure), the attitude loop's degenerate branch. The caller then runs the
+ * raises its LawFailure), the attitude loop's degenerate branch, a NaN in what it would
+ * return (whose sign and payload would be the compiler's choice of operand order). The caller then runs the
  * Python path, which gives the answer or the error it always gave. So this module decides
  * nothing alone.
  *
@@ -231,6 +232,12 @@ static PyObject *step(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
         sent[2] = s2;
         sent[3] = s3;
     }
+    /* A NaN out of two NaNs may carry either one's sign and payload, as the compiler ordered
+     * the operands: a period with one anywhere is the Python path's, to the bit. */
+    int nan = isnan(tau[0]) || isnan(tau[1]) || isnan(tau[2]) || isnan(sent[0]) || isnan(sent[1]) ||
+              isnan(sent[2]) || isnan(sent[3]);
+    for (int j = 0; j < n; j++) nan |= isnan(u[j]);
+    if (nan) Py_RETURN_NONE;
     PyObject *items[5] = {tuple_of(u, n), PyFloat_FromDouble(f), tuple_of(vdes, 3), tuple_of(tau, 3),
                           tuple_of(sent, 4)};
     PyObject *out = PyTuple_New(5);

@@ -30,9 +30,12 @@ MODELS = {name: aircraft_model.load(name) for name in ("gyro200_x8", "iris")}
 
 
 def bits(x):
-    """A value as comparable bits: floats by their IEEE bytes (NaN's and -0.0's too)."""
+    """A value as comparable bits: floats by their IEEE bytes (-0.0's too), a NaN as NaN.
+    A NaN's sign and payload are not kept even by Python: out of two NaNs, CPython's generic
+    float arithmetic and the one its interpreter specializes a hot line to may return either,
+    so the same line gives one NaN on its first calls and another once warm."""
     if isinstance(x, float):
-        return struct.pack("<d", x)
+        return "nan" if math.isnan(x) else struct.pack("<d", x)
     if isinstance(x, tuple):
         return (type(x).__name__, *(bits(v) for v in x))
     return x
