@@ -1,7 +1,7 @@
 """The compiled pieces (everything else is in pyproject.toml): bridge/_wire.c, a vehicle-period's
-datagrams, and controllers/_cascade.c, the built-in control cascade. Optional: where they
+datagrams, and controllers/_kernels.c, the per-vehicle step's arithmetic. Optional: where they
 cannot be built, the pure-Python paths (bridge/xplane.py, bridge/mavlink_io.py,
-controllers/cascade.py), which give the same bytes and the same bits, are used instead."""
+controllers/cascade.py, controllers/rotor_watch.py), which give the same bytes and the same bits, are used instead."""
 
 from setuptools import Extension, setup
 
@@ -14,6 +14,6 @@ setup(
             extra_compile_args=["-O2", "-ffp-contract=off"],
             optional=True,
         )
-        for name, source in (("bridge._wire", "bridge/_wire.c"), ("controllers._cascade", "controllers/_cascade.c"))
+        for name, source in (("bridge._wire", "bridge/_wire.c"), ("controllers._kernels", "controllers/_kernels.c"))
     ]
 )

@@ -19,7 +19,7 @@ VARIABLE = "FORMATION_SIL_PURE_PYTHON"
 
 def wanted() -> bool:
     """False where $FORMATION_SIL_PURE_PYTHON rules the compiled code out (controllers/cascade.py
-    asks too, for its own compiled cascade, controllers/_cascade.c)."""
+    asks too, for the per-vehicle step's compiled arithmetic, controllers/kernels.py)."""
     return not os.environ.get(VARIABLE)
 
 

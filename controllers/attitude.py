@@ -60,7 +60,7 @@ class AttitudeController:
         self._flatten()
 
     # The gains and inertia may be replaced: the flat constants the compiled cascade reads
-    # (controllers/_cascade.c: kr, kw, inertia) are made again whenever either is.
+    # (controllers/_kernels.c: kr, kw, inertia) are made again whenever either is.
     @property
     def gains(self) -> AttitudeGains:
         return self._gains

@@ -8,18 +8,16 @@ reference and calls it; identification (analysis/sysid.py) drives its pieces dir
 from __future__ import annotations
 
 import math
-from typing import Any, Callable, Mapping, NamedTuple
+from typing import Any, Mapping, NamedTuple
 
 from aircraft.model import VehicleModel
-from bridge import compiled
 from bridge.frames import Mat3, Vec3, tilt_deg_from_up_z
-from controllers import registry
+from controllers import kernels, registry
 from controllers.allocation import Mixer
 from controllers.attitude import AttitudeController
 from controllers.gains import attitude_gains
 from controllers.law import (
     EMPTY_SLOTS,
-    ZERO,
     Acceleration,
     Airframe,
     LawInput,
@@ -46,26 +44,7 @@ class LawFailure(RuntimeError):
     """A position law raised, or returned something that is not a finite thrust command."""
 
 
-# (throttles, f, v_des, tau, the mixer's `sent`), or None: the Python path takes the period
-_Kernel = Callable[..., "tuple[tuple[float, ...], float, Vec3, Vec3, tuple[float, float, float, float]] | None"]
 _tuple_new = tuple.__new__
-
-
-def _load_kernel() -> _Kernel | None:
-    """controllers/_cascade.c's step where setup.py built it and $FORMATION_SIL_PURE_PYTHON
-    (bridge/compiled.py) does not rule it out; else None."""
-    if not compiled.wanted():
-        return None
-    try:
-        from controllers import _cascade  # type: ignore[attr-defined]
-    except ImportError:  # not built (no compiler where it was installed)
-        return None
-    _cascade.setup(ZERO, math.hypot)
-    kernel: _Kernel = _cascade.step
-    return kernel
-
-
-KERNEL = _load_kernel()
 
 
 class VehicleController:
@@ -94,9 +73,9 @@ class VehicleController:
         self._thrust = StateLaw.direct(self.law)
         self.reads_context = self._thrust is None  # False: step() need not be given heard and slots
         # The paper's and the tracking law (no integral term) over this attitude loop and
-        # mixer: the whole cascade in compiled code, the same bits (controllers/_cascade.c)
+        # mixer: the whole cascade in compiled code, the same bits (controllers/_kernels.c)
         self._eq = self.law if isinstance(self.law, _Eq24to28) and self.law.compiled_form else None
-        self._kernel = KERNEL if self._eq is not None else None
+        self._kernel = kernels.cascade if self._eq is not None else None
         self.compiled_steps = 0  # the periods the compiled cascade flew
 
     @property

@@ -102,7 +102,7 @@ class _Eq24to28(StateLaw):
     def compiled_form(self) -> bool:
         """True when the controller calls thrust() directly (update() is StateLaw's own) and
         thrust() is this class's own without the integral term: what the compiled cascade
-        (controllers/_cascade.c) computes to the bit, from `_flat`, `mass`, `g` and
+        (controllers/_kernels.c) computes to the bit, from `_flat`, `mass`, `g` and
         `feed_forward`. A subclass that overrides either method flies its own Python."""
         cls = type(self)
         return (

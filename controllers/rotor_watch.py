@@ -20,6 +20,7 @@ import math
 from typing import Any, cast
 
 from aircraft.model import VehicleModel
+from controllers import kernels
 from controllers.allocation import Mixer, gamma_matrix
 from controllers.law import VehicleState
 
@@ -63,6 +64,23 @@ class RotorWatch:
         # that its thrust alone says nothing (then every period is judged in full).
         c = min((1.0 - MATCH * sig[4] / sig[0]) if sig[0] > 0 else 0.0 for sig in self._signature)
         self._thrust_bound = -0.5 * MIN_THRUST_N * c if c > 0 else math.inf
+        # what the compiled lag and residual read (controllers/_kernels.c), all of it fixed here
+        self.flat = tuple(
+            float(x)
+            for x in (
+                *self._lag_end,
+                *self._lag_mean,
+                self.m,
+                self.g,
+                *self.J,
+                self.arm,
+                self.period,
+                self._thrust_bound,
+                self._quiet2,
+                MIN_HEIGHT_M,
+            )
+        )
+        self.compiled = kernels.rotor_residual
         self.failed: set[int] = set()
         self.reset()
 
@@ -84,6 +102,15 @@ class RotorWatch:
             # judged on until WARM_UP_PERIODS have made it forget that guess.
             self._lag = None if prev is None else (sent, sent)
             return None
+        self._warm += 1
+        if self.compiled is not None:  # the lag and the residual below, to the bit
+            got = self.compiled(prev, s, lag, sent, self._warm >= WARM_UP_PERIODS, self.flat)
+            if got is not None:
+                self._lag, e = got
+                if e is None:
+                    self._streak = (0, 0)
+                    return None
+                return self._match(e, mixer)
         # One body on locals: this runs every period of every vehicle.
         (y00, y01, y02, y03), (b0, b1, b2, b3) = lag
         s0, s1, s2, s3 = sent
@@ -97,7 +124,6 @@ class RotorWatch:
             ),
             sent,
         )
-        self._warm += 1
         dt = s.t - prev.t
         if s.r[2] < MIN_HEIGHT_M or self._warm < WARM_UP_PERIODS or not 0.5 * self.period < dt < 1.5 * self.period:
             self._streak = (0, 0)  # on the ground, warming up, or a state lost or repeated
@@ -124,6 +150,12 @@ class RotorWatch:
         if e0 * e0 + e1 * e1 + e2 * e2 + e3 * e3 < self._quiet2:  # smaller than any rotor's signature could match
             self._streak = (0, 0)
             return None
+        return self._match((e0, e1, e2, e3), mixer)
+
+    def _match(self, e: tuple[float, float, float, float], mixer: Mixer) -> int | None:
+        """The rotor whose signature the residual e (thrust N, torques / arm N) is, once it
+        has been for CONFIRM_PERIODS periods in a row; else None."""
+        e0, e1, e2, e3 = e
         best, best_miss = 0, math.inf
         for j, u in enumerate(mixer.last, start=1):
             k0, k1, k2, k3, size = self._signature[j - 1]  # of a unit throttle, in N

@@ -92,13 +92,13 @@ def test_a_wheel_in_a_fresh_venv_flies_from_another_folder(tmp_path):
     assert all(str(venv) in f for f in json.loads(where.stdout)), where.stdout  # the wheel's, not the checkout's
     compiled = run(
         "-c",
-        "from bridge import compiled, mavlink_io; from controllers import cascade, _cascade; "
-        "print(compiled.wire, mavlink_io._wire_frame, _cascade.__file__, cascade.KERNEL)",
+        "from bridge import compiled, mavlink_io; from controllers import kernels, _kernels; "
+        "print(compiled.wire, mavlink_io._wire_frame, _kernels.__file__, kernels.cascade, kernels.rotor_residual)",
     )
     if shutil.which((sysconfig.get_config_var("CC") or "cc").split()[0]):  # built where a compiler is
         assert compiled.returncode == 0, compiled.stderr
         assert compiled.stdout.count(str(venv)) == 2, compiled.stdout  # both compiled modules, the wheel's
-        assert "built-in function frame" in compiled.stdout and "built-in function step" in compiled.stdout
+        assert "built-in function frame" in compiled.stdout and "built-in function cascade" in compiled.stdout
     res = run("-m", "bridge.launch", "--vehicles", "3", "--no-plots")
     assert res.returncode == 0, res.stdout + res.stderr
     (folder,) = (elsewhere / "runs").glob("paper_triangle-*")

@@ -1,18 +1,22 @@
-/* The built-in cascade of one vehicle-period in compiled code: the paper's position law
- * (Eqs. 24-28, controllers/position.py, the `paper` and `tracking` forms), the geometric
- * attitude loop (controllers/attitude.py, AttitudeController.torque) and the allocation
- * (controllers/allocation.py, Mixer.throttles), the same operations in the same order as
- * those Python methods, which stay the reference and the fallback (tests/test_cascade_c.py
- * holds the two equal to the bit on every input it is given).
+/* The per-vehicle step's arithmetic in compiled code, the same operations in the same order
+ * as the Python methods, which stay the reference and the fallback (tests/test_kernels.py
+ * holds the two equal to the bit on every input it is given):
  *
- * step() does the work of VehicleController.step for those three pieces, or returns None
- * wherever the Python path would not take its ordinary course: an argument of another type
- * (an int where a float is, a list where a tuple is), a division by zero or a math domain
- * error that Python would raise, a thrust command that is not finite (the Python path then
- * raises its LawFailure), the attitude loop's degenerate branch, a NaN in what it would
- * return (whose sign and payload would be the compiler's choice of operand order). The caller then runs the
- * Python path, which gives the answer or the error it always gave. So this module decides
- * nothing alone.
+ * - cascade(): the built-in cascade of one vehicle-period, the paper's position law
+ *   (Eqs. 24-28, controllers/position.py, the `paper` and `tracking` forms), the geometric
+ *   attitude loop (controllers/attitude.py, AttitudeController.torque) and the allocation
+ *   (controllers/allocation.py, Mixer.throttles): VehicleController.step for those three;
+ * - rotor_residual(): controllers/rotor_watch.py's RotorWatch.check, from its motor-lag
+ *   update to its last early exit (the matching of a residual against the rotors, which
+ *   a period rarely reaches, stays in Python).
+ *
+ * Each returns None wherever the Python path would not take its ordinary course: an
+ * argument of another type (an int where a float is, a list where a tuple is), a division
+ * by zero or a math domain error that Python would raise, a thrust command that is not
+ * finite (the Python path then raises its LawFailure), the attitude loop's degenerate
+ * branch, a NaN in what cascade() would return (whose sign and payload would be the
+ * compiler's choice of operand order). The caller then runs the Python path, which gives
+ * the answer or the error it always gave. So this module decides nothing alone.
  *
  * math.hypot is Python's own (handed over by setup()): CPython computes it with its own
  * algorithm, which need not round as the C library's hypot does. sqrt, sin and cos are the
@@ -39,6 +43,14 @@ static int doubles(PyObject *o, double *out, Py_ssize_t n) {
         if (!PyFloat_CheckExact(x)) return 0;
         out[i] = PyFloat_AS_DOUBLE(x);
     }
+    return 1;
+}
+
+/* the nine doubles of an exact tuple of three exact tuples of three exact floats, or 0 */
+static int matrix(PyObject *o, double out[3][3]) {
+    if (!PyTuple_CheckExact(o) || PyTuple_GET_SIZE(o) != 3) return 0;
+    for (int i = 0; i < 3; i++)
+        if (!doubles(PyTuple_GET_ITEM(o, i), out[i], 3)) return 0;
     return 1;
 }
 
@@ -80,7 +92,7 @@ static PyObject *tuple_of(const double *x, Py_ssize_t n) {
     return t;
 }
 
-/* step(state, ref, law_flat, mass, g, feed_forward, attitude_flat, mixer_packed):
+/* cascade(state, ref, law_flat, mass, g, feed_forward, attitude_flat, mixer_packed):
  *   state: a VehicleState (t, r, v, R, w); ref: a Reference (r, v, a, yaw);
  *   law_flat: the law's (k1, k2, k3, k4, f_min N, f_max N, sin(phi_max));
  *   mass (kg), g (m/s^2): the law's; feed_forward: True for `tracking`, False for `paper`;
@@ -89,7 +101,7 @@ static PyObject *tuple_of(const double *x, Py_ssize_t n) {
  *                 4 doubles each, n of each (bytes, native doubles).
  * -> (throttles, f, v_des, tau, sent) as VehicleController.step's Output and the mixer's
  *    `sent`, or None. */
-static PyObject *step(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+static PyObject *cascade(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     (void)self;
     if (nargs != 8 || ZERO == NULL || HYPOT == NULL) Py_RETURN_NONE;
     PyObject *s = args[0], *ref = args[1];
@@ -97,12 +109,9 @@ static PyObject *step(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
         Py_RETURN_NONE;
     double r[3], v[3], w[3], R[3][3], rd[3], vd[3] = {0.0, 0.0, 0.0}, ad[3] = {0.0, 0.0, 0.0};
     double law[7], mass, g, att[9], yaw;
-    PyObject *rows = PyTuple_GET_ITEM(s, 3);
     if (!doubles(PyTuple_GET_ITEM(s, 1), r, 3) || !doubles(PyTuple_GET_ITEM(s, 2), v, 3) ||
-        !doubles(PyTuple_GET_ITEM(s, 4), w, 3) || !PyTuple_CheckExact(rows) || PyTuple_GET_SIZE(rows) != 3)
+        !doubles(PyTuple_GET_ITEM(s, 4), w, 3) || !matrix(PyTuple_GET_ITEM(s, 3), R))
         Py_RETURN_NONE;
-    for (int i = 0; i < 3; i++)
-        if (!doubles(PyTuple_GET_ITEM(rows, i), R[i], 3)) Py_RETURN_NONE;
     if (!doubles(PyTuple_GET_ITEM(ref, 0), rd, 3) || !real(PyTuple_GET_ITEM(ref, 3), &yaw)) Py_RETURN_NONE;
     if (!doubles(args[2], law, 7) || !real(args[3], &mass) || !real(args[4], &g) || !doubles(args[6], att, 9))
         Py_RETURN_NONE;
@@ -252,6 +261,78 @@ static PyObject *step(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     return out;
 }
 
+/* rotor_residual(prev, s, lag, sent, warm, flat): RotorWatch.check's arithmetic from its
+ * lag update to its last early exit, or None (the Python path then runs):
+ *   prev, s: the VehicleStates of the last period and of this one;
+ *   lag: the watch's ((the lag's output at prev, 4 doubles), (its input then, 4 doubles));
+ *   sent: the wrench [f, tau1, tau2, tau3] the throttles flown since prev were sent for;
+ *   warm: whether WARM_UP_PERIODS have passed since the watch's reset;
+ *   flat: RotorWatch.flat (the lag's weights, mass, g, inertia, arm, period, bounds).
+ * -> ((the lag's output at s, sent), e): e the residual (e0, e1, e2, e3) to match against
+ *    the rotors' signatures, or None where check() returns None before matching. */
+static PyObject *rotor_residual(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    (void)self;
+    if (nargs != 6) Py_RETURN_NONE;
+    PyObject *prev = args[0], *s = args[1], *lag = args[2], *sent_obj = args[3];
+    double c[16], y[4], x[4], sent[4];
+    if (!doubles(args[5], c, 16) || !PyTuple_CheckExact(lag) || PyTuple_GET_SIZE(lag) != 2 ||
+        !doubles(PyTuple_GET_ITEM(lag, 0), y, 4) || !doubles(PyTuple_GET_ITEM(lag, 1), x, 4) ||
+        !doubles(sent_obj, sent, 4) || (args[4] != Py_True && args[4] != Py_False))
+        Py_RETURN_NONE;
+    double a = c[0], b = c[1], cc = c[2], am = c[3], bm = c[4], cm = c[5], m = c[6], g = c[7];
+    double I1 = c[8], I2 = c[9], I3 = c[10], L = c[11], period = c[12], bound = c[13], quiet2 = c[14];
+    double min_height = c[15];
+    if (L == 0.0) Py_RETURN_NONE; /* / L raises */
+    double ny[4];
+    for (int i = 0; i < 4; i++) ny[i] = a * y[i] + b * sent[i] + cc * x[i];
+    PyObject *ylag = tuple_of(ny, 4);
+    if (ylag == NULL) return NULL;
+    PyObject *new_lag = PyTuple_Pack(2, ylag, sent_obj);
+    Py_DECREF(ylag);
+    if (new_lag == NULL) return NULL;
+    /* what the Python path reads of the states; anything else is its own to read */
+    double t0, t1, r1[3], v0[3], v1[3], w0[3], w1[3], Ra[3][3], Rb[3][3];
+    int ok = PyTuple_Check(prev) && PyTuple_GET_SIZE(prev) == 5 && PyTuple_Check(s) && PyTuple_GET_SIZE(s) == 5 &&
+             real(PyTuple_GET_ITEM(prev, 0), &t0) && real(PyTuple_GET_ITEM(s, 0), &t1) &&
+             doubles(PyTuple_GET_ITEM(s, 1), r1, 3) && doubles(PyTuple_GET_ITEM(prev, 2), v0, 3) &&
+             doubles(PyTuple_GET_ITEM(s, 2), v1, 3) && doubles(PyTuple_GET_ITEM(prev, 4), w0, 3) &&
+             doubles(PyTuple_GET_ITEM(s, 4), w1, 3) && matrix(PyTuple_GET_ITEM(prev, 3), Ra) &&
+             matrix(PyTuple_GET_ITEM(s, 3), Rb);
+    if (!ok) {
+        Py_DECREF(new_lag);
+        Py_RETURN_NONE;
+    }
+    double dt = t1 - t0;
+    PyObject *e = NULL;
+    if (!(r1[2] < min_height || args[4] == Py_False || !(0.5 * period < dt && dt < 1.5 * period))) {
+        double e0 = 0.5 * m *
+                        ((v1[0] - v0[0]) / dt * (Ra[0][2] + Rb[0][2]) + (v1[1] - v0[1]) / dt * (Ra[1][2] + Rb[1][2]) +
+                         ((v1[2] - v0[2]) / dt + g) * (Ra[2][2] + Rb[2][2])) -
+                    (am * y[0] + bm * sent[0] + cm * x[0]);
+        if (!(e0 > bound)) {
+            double p = 0.5 * (w0[0] + w1[0]), q = 0.5 * (w0[1] + w1[1]), r = 0.5 * (w0[2] + w1[2]);
+            double res[4] = {
+                e0,
+                (I1 * (w1[0] - w0[0]) / dt + (I3 - I2) * q * r - (am * y[1] + bm * sent[1] + cm * x[1])) / L,
+                (I2 * (w1[1] - w0[1]) / dt + (I1 - I3) * r * p - (am * y[2] + bm * sent[2] + cm * x[2])) / L,
+                (I3 * (w1[2] - w0[2]) / dt + (I2 - I1) * p * q - (am * y[3] + bm * sent[3] + cm * x[3])) / L,
+            };
+            if (!(res[0] * res[0] + res[1] * res[1] + res[2] * res[2] + res[3] * res[3] < quiet2)) {
+                e = tuple_of(res, 4);
+                if (e == NULL) {
+                    Py_DECREF(new_lag);
+                    return NULL;
+                }
+            }
+        }
+    }
+    if (e == NULL) e = Py_NewRef(Py_None);
+    PyObject *out = PyTuple_Pack(2, new_lag, e);
+    Py_DECREF(new_lag);
+    Py_DECREF(e);
+    return out;
+}
+
 /* setup(ZERO, math.hypot): controllers/cascade.py's, once */
 static PyObject *setup(PyObject *self, PyObject *args) {
     (void)self;
@@ -263,11 +344,13 @@ static PyObject *setup(PyObject *self, PyObject *args) {
 }
 
 static PyMethodDef methods[] = {
-    {"step", (PyCFunction)(void (*)(void))step, METH_FASTCALL, "VehicleController.step's cascade, or None"},
+    {"cascade", (PyCFunction)(void (*)(void))cascade, METH_FASTCALL, "VehicleController.step's cascade, or None"},
+    {"rotor_residual", (PyCFunction)(void (*)(void))rotor_residual, METH_FASTCALL,
+     "RotorWatch.check's lag and residual, or None"},
     {"setup", setup, METH_VARARGS, "setup(controllers.law.ZERO, math.hypot)"},
     {NULL, NULL, 0, NULL},
 };
 
-static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_cascade", NULL, -1, methods};
+static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_kernels", NULL, -1, methods};
 
-PyMODINIT_FUNC PyInit__cascade(void) { return PyModule_Create(&module); }
+PyMODINIT_FUNC PyInit__kernels(void) { return PyModule_Create(&module); }

@@ -1,7 +1,8 @@
-"""controllers/_cascade.c, the compiled cascade (position law, attitude loop, allocation),
-against controllers/cascade.py's Python path: the same throttles, thrust, direction, torque
-and mixer state, to the bit, on any input; where the compiled path declines, the Python
-path runs, with its own answer or error."""
+"""controllers/_kernels.c, the per-vehicle step's compiled arithmetic, against the Python
+paths: the cascade (position law, attitude loop, allocation: the same throttles, thrust,
+direction, torque and mixer state) and the rotor watch (the same lag, residual and verdict),
+to the bit, on any input; where the compiled path declines, the Python path runs, with its
+own answer or error."""
 
 import dataclasses
 import math
@@ -15,16 +16,19 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from aircraft import model as aircraft_model
+from analysis import reference
 from bridge import compiled as compiled_mod
 from bridge import frames
-from controllers import cascade
+from controllers import kernels
 from controllers.allocation import Mixer
 from controllers.cascade import VehicleController
 from controllers.law import ZERO, Airframe, Reference, VehicleState
 from controllers.position import TrackingLaw
+from controllers.rotor_watch import WARM_UP_PERIODS, RotorWatch
+from sil import scenario as scenario_mod
 
 compiled = pytest.mark.skipif(
-    cascade.KERNEL is None, reason="controllers/_cascade.c is not built here: the Python path alone runs"
+    kernels.cascade is None, reason="controllers/_kernels.c is not built here: the Python paths alone run"
 )
 MODELS = {name: aircraft_model.load(name) for name in ("gyro200_x8", "iris")}
 
@@ -184,8 +188,87 @@ def test_laws_the_compiled_cascade_does_not_compute_fly_their_python(law):
         assert out.f == 10.0
 
 
-def test_the_variable_rules_the_compiled_cascade_out():
-    code = "from controllers import cascade; print(cascade.KERNEL)"
+# --- the rotor watch -------------------------------------------------------------------------
+
+
+def watched(w: RotorWatch):
+    """What a watch keeps from one period to the next, as bits."""
+    return bits(w._prev), bits(w._lag), w._streak, w._warm, sorted(w.failed)
+
+
+wrench = st.tuples(number, number, number, number)
+
+
+@st.composite
+def periods(draw):
+    """A run of (state, sent wrench, throttles) a period apart, now and then a period lost,
+    repeated or late, at any height."""
+    t, out = draw(st.floats(0.0, 100.0)), []
+    for _ in range(draw(st.integers(2, WARM_UP_PERIODS + 6))):
+        t += draw(st.sampled_from([1 / 90, 1 / 90, 1 / 90, 1 / 90, 0.0, 2 / 90, 0.9 / 90]))
+        s = draw(states())
+        out.append((s._replace(t=t), draw(wrench), draw(st.tuples(*[st.floats(0.0, 1.0)] * 8))))
+    return out
+
+
+@compiled
+@settings(max_examples=300, deadline=None)
+@given(st.sampled_from(sorted(MODELS)), periods())
+def test_the_compiled_rotor_watch_keeps_the_python_lag_and_verdicts_on_any_input(model, run):
+    a, b = (RotorWatch(MODELS[model], 90.0) for _ in range(2))
+    b.compiled = None
+    mixer = Mixer(MODELS[model])
+    n = len(MODELS[model].rotors)
+    for s, sent, last in run:
+        mixer.sent, mixer.last = sent, last[:n]
+        got = []
+        for w in (a, b):
+            try:
+                got.append(w.check(s, mixer))
+            except Exception as exc:  # the error is part of what must be the same
+                got.append((type(exc).__name__, str(exc)))
+        assert got[0] == got[1] and watched(a) == watched(b)
+
+
+def test_the_rotor_watch_reads_only_floats_of_its_own():
+    w = RotorWatch(MODELS["gyro200_x8"], 90.0)
+    assert len(w.flat) == 16 and all(type(x) is float for x in w.flat)  # else the compiled path declines
+
+
+@compiled
+def test_the_compiled_rotor_watch_declines_what_is_not_floats_in_tuples():
+    w = RotorWatch(MODELS["gyro200_x8"], 90.0)
+    level = frames.attitude_enu_from_euler_ned(0.0, 0.0, 0.0)
+    s = VehicleState(1.0, (0.0, 0.0, 2.0), (0.0, 0.0, 0.0), level, (0.0, 0.0, 0.0))
+    lag = ((20.0, 0.0, 0.0, 0.0), (20.0, 0.0, 0.0, 0.0))
+    ok = kernels.rotor_residual(s._replace(t=1.0 - 1 / 90), s, lag, lag[0], True, w.flat)
+    assert ok is not None and ok[1] is None  # a vehicle in hover: nothing to match
+    for prev, now in (
+        (s._replace(t=1), s),  # an int time
+        (s, s._replace(v=[0.0, 0.0, 0.0])),  # a list
+        (s, s._replace(R=[list(row) for row in level])),
+    ):
+        assert kernels.rotor_residual(prev, now, lag, lag[0], True, w.flat) is None
+
+
+@compiled
+@pytest.mark.parametrize("rotor", [1, 6])
+def test_a_motor_failure_is_found_in_the_same_period_with_the_same_flight_both_ways(rotor, monkeypatch):
+    sc = scenario_mod.with_overrides(scenario_mod.load(), duration_s=5.0, motor_failures=[(2, rotor, 4.0)])
+    flights = []
+    for on in (True, False):
+        if not on:
+            monkeypatch.setattr(kernels, "cascade", None)
+            monkeypatch.setattr(kernels, "rotor_residual", None)
+        rows: list = []
+        m = reference.fly(sc, rows=rows)
+        flights.append((rows, m["vehicle_events"]))
+    assert flights[0] == flights[1]
+    assert [e["rotor"] for e in flights[0][1] if e["event"] == "motor_failure_detected"] == [rotor]
+
+
+def test_the_variable_rules_the_compiled_kernels_out():
+    code = "from controllers import kernels; print(kernels.cascade, kernels.rotor_residual)"
     env = dict(os.environ, **{compiled_mod.VARIABLE: "1"})
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
-    assert out.returncode == 0 and out.stdout.split() == ["None"], out.stdout + out.stderr
+    assert out.returncode == 0 and out.stdout.split() == ["None", "None"], out.stdout + out.stderr
