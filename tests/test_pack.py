@@ -201,10 +201,15 @@ def test_a_realtime_pack_counts_every_vehicles_ticks(tmp_path):
     sent = stamps.unpack(
         json.loads((tmp_path / "run" / "vehicle1.json").read_text())["links"]["vehicle_out"]["send_us"]
     )
-    heard = {
-        i: json.loads((tmp_path / "run" / f"vehicle{i}.json").read_text())["links"]["vehicle_in"]["1"] for i in (2, 3)
-    }
-    assert len(sent) == 181 and all(heard[i]["received"] == heard[i]["delivered"] == 181 for i in (2, 3))
+    links = {i: json.loads((tmp_path / "run" / f"vehicle{i}.json").read_text())["links"] for i in (2, 3)}
+    heard = {i: links[i]["vehicle_in"]["1"] for i in (2, 3)}
+    assert len(sent) == 181 and all(heard[i]["received"] == 181 for i in (2, 3))
+    assert heard[2]["delivered"] == 181  # a pack-mate answers after its leader in every tick
+    # The other pack ticks half a period later, on its own clock: on a loaded host the
+    # leader's last tick can come after vehicle 3's last period, and then only that last
+    # sample is received but never delivered (to a period that does not come).
+    missing = set(range(181)) - set(heard[3]["delivered_frames"])
+    assert missing <= {180} and len(missing) == links[3]["undelivered_at_end"] == 181 - heard[3]["delivered"]
     assert stamps.unpack(heard[2]["recv_us"]) == sent
     assert stamps.unpack(heard[3]["recv_us"]) != sent  # the kernel's receive stamps
 
