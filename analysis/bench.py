@@ -75,6 +75,7 @@ from typing import Any
 
 from analysis import instructions as instructions_mod
 from bridge import compiled, lanes, runtime
+from controllers import kernels
 from sil import launch
 from sil import scenario as scenario_mod
 
@@ -626,7 +627,8 @@ def host_steadiness(rate_hz: float = 90.0, ticks: int = 180, work_s: float = 0.0
 
 def machine() -> dict:
     """What ran the bench: cores, CPU model, Python, the OS, the day (UTC), and whether the
-    datagrams ran compiled (bridge/_wire.c) or on the Python paths alone."""
+    datagrams (bridge/_wire.c) and the per-vehicle step's arithmetic (controllers/_kernels.c)
+    ran compiled or on the Python paths alone."""
     model = platform.processor()
     try:
         with open("/proc/cpuinfo") as fh:
@@ -640,6 +642,7 @@ def machine() -> dict:
         "platform": platform.platform(),
         "date": time.strftime("%Y-%m-%d", time.gmtime()),
         "compiled": compiled.wire is not None,
+        "kernels": kernels.cascade is not None,
     }
 
 
@@ -648,8 +651,12 @@ def machine_line(m: dict) -> str:
     whether the datagrams ran compiled)."""
     parts = [f"{m['cpus']} cores"] + [m[k] for k in ("cpu_model",) if m.get(k)]
     parts += [f"Python {m['python']}", m["platform"]] + [m[k] for k in ("date",) if m.get(k)]
-    if "compiled" in m:
-        parts.append("datagrams compiled (bridge/_wire.c)" if m["compiled"] else "the Python paths alone")
+    if m.get("compiled") and m.get("kernels"):
+        parts.append("the datagrams and the per-vehicle step compiled (bridge/_wire.c, controllers/_kernels.c)")
+    elif m.get("compiled"):
+        parts.append("datagrams compiled (bridge/_wire.c)")
+    elif "compiled" in m:
+        parts.append("the Python paths alone")
     return ", ".join(parts)
 
 

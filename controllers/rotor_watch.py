@@ -80,7 +80,7 @@ class RotorWatch:
                 MIN_HEIGHT_M,
             )
         )
-        self.compiled = kernels.rotor_residual
+        self.compiled = kernels.rotor_residual  # None: check() runs its Python alone
         self.failed: set[int] = set()
         self.reset()
 
