@@ -3,8 +3,9 @@
 `wire` is the module when setup.py built it here, the host is one it serves (little-endian
 IEEE floats) and $FORMATION_SIL_PURE_PYTHON is unset or empty; else None, and
 bridge/xplane.py and bridge/mavlink_io.py run their Python paths alone (the same bytes,
-more slowly). Setting the variable is how to compare the two, or to rule the compiled code
-out when looking for a fault. After an edit of bridge/_wire.c, `pip install -e .` (or
+more slowly). The same variable rules out the per-vehicle step's compiled arithmetic
+(controllers/kernels.py asks `wanted()`). Setting it is how to compare the two, or to rule
+the compiled code out when looking for a fault. After an edit of bridge/_wire.c, `pip install -e .` (or
 `python setup.py build_ext --inplace`) builds it again: an editable install keeps the
 module it built.
 """
@@ -18,8 +19,8 @@ VARIABLE = "FORMATION_SIL_PURE_PYTHON"
 
 
 def wanted() -> bool:
-    """False where $FORMATION_SIL_PURE_PYTHON rules the compiled code out (controllers/cascade.py
-    asks too, for the per-vehicle step's compiled arithmetic, controllers/kernels.py)."""
+    """False where $FORMATION_SIL_PURE_PYTHON rules the compiled code out: this module's
+    `wire`, and controllers/kernels.py's functions."""
     return not os.environ.get(VARIABLE)
 
 
