@@ -219,3 +219,18 @@ def assert_near_documented(figure, value, what: str) -> None:
         assert value < figure[1], f"{what}: {value} is not < {figure[1]} as documented"
     else:
         assert abs(value - figure[0]) <= figure[1], f"{what}: {value} is not the documented {figure[0]}"
+
+
+def skip_unless_compiled_expected() -> None:
+    """Skip unless setup.py's optional compiled modules must be in use here: a C compiler is
+    found and $FORMATION_SIL_PURE_PYTHON does not rule them out."""
+    import shutil
+    import sysconfig
+
+    from bridge import compiled
+
+    compiler = (sysconfig.get_config_var("CC") or "cc").split()[0]
+    if shutil.which(compiler) is None:
+        pytest.skip(f"no C compiler ({compiler}) here: the install runs the Python paths alone")
+    if not compiled.wanted():
+        pytest.skip(f"${compiled.VARIABLE} is set: the Python paths alone run")

@@ -7,11 +7,9 @@ own answer or error."""
 import dataclasses
 import math
 import os
-import shutil
 import struct
 import subprocess
 import sys
-import sysconfig
 
 import pytest
 from hypothesis import given, settings
@@ -28,6 +26,7 @@ from controllers.law import ZERO, Airframe, Reference, VehicleState
 from controllers.position import TrackingLaw
 from controllers.rotor_watch import WARM_UP_PERIODS, RotorWatch
 from sil import scenario as scenario_mod
+from tests.conftest import skip_unless_compiled_expected
 
 compiled = pytest.mark.skipif(
     kernels.cascade is None, reason="controllers/_kernels.c is not built here: the Python paths alone run"
@@ -38,11 +37,7 @@ MODELS = {name: aircraft_model.load(name) for name in ("gyro200_x8", "iris")}
 def test_the_kernels_are_built_where_a_compiler_was():
     # setup.py builds them where it can (optional): with a C compiler here they must be in
     # use, or every test below would skip and say nothing
-    compiler = (sysconfig.get_config_var("CC") or "cc").split()[0]
-    if shutil.which(compiler) is None:
-        pytest.skip(f"no C compiler ({compiler}) here: the install runs the Python paths alone")
-    if os.environ.get(compiled_mod.VARIABLE):
-        pytest.skip(f"${compiled_mod.VARIABLE} is set: the Python paths alone run")
+    skip_unless_compiled_expected()
     assert kernels.cascade is not None and kernels.rotor_residual is not None
 
 

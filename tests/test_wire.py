@@ -5,11 +5,9 @@ same bytes and the same doubles, to the bit, on any input; where the compiled pa
 import json
 import math
 import os
-import shutil
 import struct
 import subprocess
 import sys
-import sysconfig
 
 import pytest
 from hypothesis import given, settings
@@ -17,6 +15,7 @@ from hypothesis import strategies as st
 
 from bridge import compiled as compiled_mod
 from bridge import xplane
+from tests.conftest import skip_unless_compiled_expected
 
 wire = compiled_mod.wire
 compiled = pytest.mark.skipif(wire is None, reason="bridge/_wire.c is not built here: the Python paths alone run")
@@ -33,11 +32,7 @@ def bits(x):
 
 def test_the_compiled_module_is_built_where_a_compiler_was():
     # setup.py builds it where it can (optional): with a C compiler here, it must be in use
-    compiler = (sysconfig.get_config_var("CC") or "cc").split()[0]
-    if shutil.which(compiler) is None:
-        pytest.skip(f"no C compiler ({compiler}) here: the install runs the Python paths alone")
-    if os.environ.get(compiled_mod.VARIABLE):
-        pytest.skip(f"${compiled_mod.VARIABLE} is set: the Python paths alone run")
+    skip_unless_compiled_expected()
     assert wire is not None and wire.available == 1
 
 
