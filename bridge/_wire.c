@@ -345,6 +345,168 @@ static PyObject *setup_mavlink(PyObject *self, PyObject *args) {
     Py_RETURN_NONE;
 }
 
+/* --- trajectory.csv: a flight's rows as text and as the doubles the text reads back as ---
+ *
+ * One cell as "%.6f" % x writes it (col 1: "%d" % i), and round(x, 6), what the cell reads
+ * back as. Where |x| * 1e6 is below 2**52 and more than two ulps from a half-integer, the
+ * product's rint() is the integer N that correct rounding gives (trajectory.round_as_written
+ * says why), and the cell is N's digits with a point before the last six; elsewhere (a tie
+ * too near to tell, a large or non-finite value) Python's own PyOS_double_to_string writes
+ * it and PyOS_string_to_double reads it back, which is what "%.6f" and round() call. */
+#define CELL_MAX 400 /* "%.6f" of the largest double is 309 + 1 + 6 characters, and a sign */
+static const double ROUNDS_EXACTLY_BELOW = 4503599627370496.0 / 1e6; /* 2**52 / 1e6 */
+
+/* write "%.6f" % x at out (returns its length, or -1 with an error set) and set *rounded */
+static int cell_f6(double x, char *out, double *rounded) {
+    if (fabs(x) < ROUNDS_EXACTLY_BELOW) {
+        double p = x * 1e6, n = rint(p), ap = fabs(p);
+        if (fabs(fabs(p - n) - 0.5) > 2.0 * (nextafter(ap, INFINITY) - ap)) {
+            *rounded = n / 1e6;
+            unsigned long long an = (unsigned long long)fabs(n), whole = an / 1000000ULL;
+            unsigned frac = (unsigned)(an % 1000000ULL);
+            char digits[24], *o = out;
+            int k = 0;
+            if (signbit(x)) *o++ = '-';
+            do {
+                digits[k++] = (char)('0' + whole % 10);
+                whole /= 10;
+            } while (whole);
+            while (k) *o++ = digits[--k];
+            *o++ = '.';
+            for (int j = 5; j >= 0; j--) {
+                o[j] = (char)('0' + frac % 10);
+                frac /= 10;
+            }
+            return (int)(o + 6 - out);
+        }
+    }
+    char *s = PyOS_double_to_string(x, 'f', 6, 0, NULL);
+    if (s == NULL) return -1;
+    size_t len = strlen(s);
+    if (len >= CELL_MAX) { /* cannot happen for a double; refuse rather than overrun */
+        PyMem_Free(s);
+        PyErr_SetString(PyExc_OverflowError, "a cell longer than a double's");
+        return -1;
+    }
+    memcpy(out, s, len);
+    if (isfinite(x)) {
+        *rounded = PyOS_string_to_double(s, NULL, NULL);
+        if (*rounded == -1.0 && PyErr_Occurred()) {
+            PyMem_Free(s);
+            return -1;
+        }
+    } else {
+        *rounded = x; /* round() leaves inf and NaN as they are */
+    }
+    PyMem_Free(s);
+    return (int)len;
+}
+
+/* rows (a list of equal-length tuples of floats, ints and None) -> (text, doubles): the
+ * lines trajectory.format_row writes for them, joined (None instead with text False), and
+ * a bytearray of each cell's round(x, 6) (NaN for None), row after row; None for anything
+ * else (another type, unequal lengths, an empty list, an int too large), which the Python
+ * path takes */
+static PyObject *csv_rows(PyObject *self, PyObject *args) {
+    PyObject *rows;
+    int text;
+    if (!PyArg_ParseTuple(args, "Op", &rows, &text)) return NULL;
+    if (!PyList_CheckExact(rows) || PyList_GET_SIZE(rows) == 0) Py_RETURN_NONE;
+    Py_ssize_t n_rows = PyList_GET_SIZE(rows);
+    PyObject *first = PyList_GET_ITEM(rows, 0);
+    if (!PyTuple_CheckExact(first) || PyTuple_GET_SIZE(first) < 2) Py_RETURN_NONE;
+    Py_ssize_t width = PyTuple_GET_SIZE(first);
+    if (n_rows > PY_SSIZE_T_MAX / width / (Py_ssize_t)sizeof(double)) Py_RETURN_NONE;
+    PyObject *values = PyByteArray_FromStringAndSize(NULL, n_rows * width * (Py_ssize_t)sizeof(double));
+    if (values == NULL) return NULL;
+    double *v = (double *)PyByteArray_AS_STRING(values);
+    char *buf = NULL;
+    size_t cap = 0, used = 0;
+    if (text) {
+        cap = (size_t)n_rows * (size_t)width * 16 + 64;
+        buf = PyMem_Malloc(cap);
+        if (buf == NULL) {
+            Py_DECREF(values);
+            return PyErr_NoMemory();
+        }
+    }
+    for (Py_ssize_t r = 0; r < n_rows; r++) {
+        PyObject *row = PyList_GET_ITEM(rows, r);
+        if (!PyTuple_CheckExact(row) || PyTuple_GET_SIZE(row) != width) goto decline;
+        if (text && cap - used < (size_t)width * CELL_MAX + 2) {
+            size_t want = cap * 2 + (size_t)width * CELL_MAX;
+            char *grown = PyMem_Realloc(buf, want);
+            if (grown == NULL) {
+                PyErr_NoMemory();
+                goto fail;
+            }
+            buf = grown;
+            cap = want;
+        }
+        char scratch[CELL_MAX];
+        for (Py_ssize_t c = 0; c < width; c++) {
+            PyObject *x = PyTuple_GET_ITEM(row, c);
+            char *out = text ? buf + used : scratch;
+            int len = 0;
+            if (x == Py_None) {
+                *v++ = NAN;
+            } else if (c == 1) { /* "%d": the vehicle, an int */
+                if (!PyLong_CheckExact(x)) goto decline;
+                int overflow = 0;
+                long long i = PyLong_AsLongLongAndOverflow(x, &overflow);
+                if (overflow || (i == -1 && PyErr_Occurred()) || i > (1LL << 53) || i < -(1LL << 53)) {
+                    PyErr_Clear();
+                    goto decline;
+                }
+                len = snprintf(out, CELL_MAX, "%lld", i);
+                *v++ = (double)i;
+            } else {
+                double d;
+                if (PyFloat_Check(x)) {
+                    d = PyFloat_AS_DOUBLE(x);
+                } else if (PyLong_CheckExact(x)) {
+                    d = PyLong_AsDouble(x);
+                    if (d == -1.0 && PyErr_Occurred()) {
+                        PyErr_Clear();
+                        goto decline; /* too large: Python's path raises as it always did */
+                    }
+                } else {
+                    goto decline;
+                }
+                len = cell_f6(d, out, v++);
+                if (len < 0) goto fail;
+            }
+            if (text) {
+                used += (size_t)len;
+                buf[used++] = c + 1 < width ? ',' : '\n';
+            }
+        }
+    }
+    PyObject *lines = Py_None;
+    if (text) {
+        lines = PyUnicode_DecodeASCII(buf, (Py_ssize_t)used, NULL);
+        PyMem_Free(buf);
+        if (lines == NULL) {
+            Py_DECREF(values);
+            return NULL;
+        }
+    } else {
+        Py_INCREF(lines);
+    }
+    PyObject *pair = PyTuple_Pack(2, lines, values);
+    Py_DECREF(lines);
+    Py_DECREF(values);
+    return pair;
+decline:
+    PyMem_Free(buf);
+    Py_DECREF(values);
+    Py_RETURN_NONE;
+fail:
+    PyMem_Free(buf);
+    Py_DECREF(values);
+    return NULL;
+}
+
 static PyMethodDef methods[] = {
     {"frame", (PyCFunction)(void (*)(void))frame, METH_FASTCALL, "an unsigned MAVLink 2 packet of a payload, or None"},
     {"local_positions", local_positions, METH_O, "fast_local_positions' samples, or None"},
@@ -354,6 +516,7 @@ static PyMethodDef methods[] = {
     {"encode_state", (PyCFunction)(void (*)(void))encode_state, METH_FASTCALL, "encode_state_flat's bytes, or None"},
     {"decode_frame", decode_frame, METH_O, "decode_lockstep_frame's (t, throttles), or None"},
     {"encode_frame", (PyCFunction)(void (*)(void))encode_frame, METH_FASTCALL, "a lockstep frame's bytes, or None"},
+    {"csv_rows", csv_rows, METH_VARARGS, "csv_rows(rows, text): trajectory.csv's lines and round(x, 6) of each cell, or None"},
     {NULL, NULL, 0, NULL},
 };
 

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from bridge import frames
+from bridge.compiled import wire as _compiled  # rows written in compiled code, or None: Python's alone
 from bridge.frames import tilt_deg_from_up_z  # the same formula the flight used
 
 _BEFORE = (
@@ -210,10 +211,10 @@ def round_as_written(values) -> np.ndarray:
     gives. NaN (an empty cell) stays NaN, as round() leaves it. The elements too near a
     tie, too large, or infinite take round() itself."""
     a = np.array(values, dtype=float)
-    p = a * 1e6
-    n = np.rint(p)
-    out = n / 1e6
-    with np.errstate(invalid="ignore"):  # inf - inf for the elements that take round() anyway
+    with np.errstate(over="ignore", invalid="ignore"):  # past 1.8e302, or inf - inf: they take round() anyway
+        p = a * 1e6
+        n = np.rint(p)
+        out = n / 1e6
         sure = (np.abs(a) < _ROUNDS_EXACTLY_BELOW) & (np.abs(np.abs(p - n) - 0.5) > 2.0 * np.spacing(np.abs(p)))
         sure |= np.isnan(a)  # every row of a flight without sensors has three empty cells
     unsure = np.flatnonzero(~sure)
@@ -248,6 +249,22 @@ def format_row(values: tuple) -> str:
         return _line_format(len(values)) % values  # one format for the whole line: the merge's hot path
     except TypeError:  # a None: a rotor this vehicle lacks
         return ",".join("" if v is None else f % v for f, v in zip(_formats(len(values)), values, strict=True)) + "\n"
+
+
+def written(rows: list[tuple], text: bool = True) -> tuple[str | None, np.ndarray]:
+    """What trajectory.csv holds of `rows` (tuples of one length, as derive() or
+    derive_metric_columns() give them): the lines format_row() writes, joined (None with
+    `text` False), and round_as_written(rows), the cells as they read back (len(rows) x the
+    rows' width; an empty cell is NaN). bridge/_wire.c does both in one pass when it is
+    built (the same characters and the same doubles: a test holds them equal); else, and
+    for anything it declines, they are done here."""
+    if _compiled is not None:
+        got = _compiled.csv_rows(rows, text)
+        if got is not None:
+            lines, values = got
+            return lines, np.frombuffer(values, dtype=float).reshape(len(rows), -1)
+    lines = "".join([format_row(r) for r in rows]) if text else None
+    return lines, round_as_written(rows)
 
 
 def rotors_of(names) -> int:

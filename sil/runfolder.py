@@ -10,7 +10,6 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -67,14 +66,15 @@ def merge_trajectory(run: Path, sc, write: bool = True) -> dict[str, np.ndarray]
             trajectory.derive(r[2], formation, width, p, _position(est, n))
             for n, (r, p) in enumerate(zip(rows, leaders, strict=True))
         ]
+        lines, data = trajectory.written(derived)
         with open(run / "trajectory.csv", "w") as fh:
             fh.write(trajectory.header(width))
-            fh.writelines([trajectory.format_row(d) for d in derived])
+            fh.write(lines or "")
         columns = trajectory.columns(width)
-        values: list[Any] = derived  # None (an empty cell) is NaN as an array of floats
     else:
         values = [trajectory.derive_metric_columns(r[2], formation, p) for r, p in zip(rows, leaders, strict=True)]
-    data = trajectory.round_as_written(values).reshape(-1, len(columns))
+        _, data = trajectory.written(values, text=False)
+    data = data.reshape(-1, len(columns))
     out = {c: data[:, n] for n, c in enumerate(columns)}
     if est is not None:  # what each vehicle knew: its estimate's error and NEES, NaN where none
         nan = (math.nan,) * 4

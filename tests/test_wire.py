@@ -9,12 +9,13 @@ import struct
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from bridge import compiled as compiled_mod
-from bridge import xplane
+from bridge import trajectory, xplane
 from tests.conftest import skip_unless_compiled_expected
 
 wire = compiled_mod.wire
@@ -236,3 +237,100 @@ def test_a_flight_on_the_python_paths_alone_is_the_same_to_the_byte(tmp_path, mo
         # and each controller's cascade: the compiled one every period, or never
         assert [c["compiled_steps"] for c in ctrls] == [0 if pure else c["frames"] for c in ctrls]
     assert runs["compiled"] == runs["python"] and len(runs["python"][0]) > 10_000
+
+
+# --- trajectory.csv's rows (trajectory.written) ----------------------------------------------
+def tie_adjacent(k: int, step: int) -> float:
+    """A value at a tie of the sixth decimal, or `step` ulps either side of it."""
+    x = (k + 0.5) / 1e6
+    for _ in range(abs(step)):
+        x = math.nextafter(x, math.inf if step > 0 else -math.inf)
+    return x
+
+
+cell = st.one_of(
+    st.none(),
+    anything,
+    st.floats(min_value=-1e4, max_value=1e4, width=64),
+    st.builds(tie_adjacent, st.integers(-(10**10), 10**10), st.integers(-3, 3)),
+    st.integers(-(2**70), 2**70),
+    st.sampled_from([0.0, -0.0, 5e-7, -5e-7, 2.0**52 / 1e6, 4.6e9, 1e300, -1e-300, 5e-324]),
+)
+
+
+@st.composite
+def csv_rows(draw):
+    """Rows as derive() gives them: t, the vehicle (an int), cells, and an estimate's three
+    cells that are all there or all empty."""
+    width = draw(st.integers(5, 34))
+    rows = []
+    for _ in range(draw(st.integers(1, 6))):
+        est = draw(st.one_of(st.just((None, None, None)), st.tuples(*[st.floats(width=64)] * 3)))
+        cells = draw(st.tuples(*[cell] * (width - 5)))
+        rows.append((draw(cell), draw(st.integers(-(2**40), 2**40)), *cells, *est))
+    return rows
+
+
+def python_written(rows):
+    try:
+        text = "".join(trajectory.format_row(r) for r in rows)
+    except OverflowError as exc:  # an int too large for a double: the Python path's own error
+        return type(exc)
+    return text, trajectory.round_as_written(rows).reshape(len(rows), -1)
+
+
+@compiled
+@settings(max_examples=400, deadline=None)
+@given(csv_rows())
+def test_the_rows_are_the_same_text_and_doubles_as_pythons(rows):
+    want = python_written(rows)
+    got = wire.csv_rows(rows, True)
+    if got is None:  # declined: only where Python's path would not write the row as a plain float
+        assert want is OverflowError or any(type(x) is int and abs(x) > 2**53 for r in rows for x in r)
+        return
+    text, values = got
+    assert want is not OverflowError
+    assert text == want[0]
+    doubles = np.frombuffer(values, dtype=float).reshape(len(rows), -1)
+    same_bits = doubles.view(np.int64) == want[1].view(np.int64)
+    assert (same_bits | (np.isnan(doubles) & np.isnan(want[1]))).all()  # a NaN's payload is not kept
+    assert wire.csv_rows(rows, False) == (None, values)  # the doubles alone: the same
+
+
+@compiled
+def test_rows_it_does_not_take_are_left_to_the_python_path():
+    for rows in (
+        [],  # nothing to write
+        [(0.0, 1.0, 2.0)],  # a vehicle that is not an int
+        [(0.0, True, 2.0)],  # a bool: "%d" % True is "1", but not the compiled path's
+        [(0.0, 1, "2.0")],
+        [(0.0, 1, 2.0), (0.0, 1)],  # rows of unequal length
+        [[0.0, 1, 2.0]],  # not tuples
+        ((0.0, 1, 2.0),),  # not a list
+        [(0.0, 2**60, 2.0)],  # a vehicle beyond a double's integers
+        [(0.0, 1, 10**400)],  # an int no double holds: Python's path raises OverflowError
+    ):
+        assert wire.csv_rows(rows, True) is None, rows
+    assert trajectory.written([(0.0, 1.0, 2.0)])[0] == "0.000000,1,2.000000\n"  # the Python path's answer
+
+
+@pytest.mark.flight
+def test_a_trajectory_merged_in_python_alone_is_the_same_to_the_byte(tmp_path, monkeypatch):
+    from sil import launch, runfolder
+    from sil import scenario as scenario_mod
+
+    res = launch.run(vehicles=3, duration_s=2.0, out=tmp_path, plots=False, rrd=False)
+    assert res.returncode == 0, res.error
+    sc = scenario_mod.load(tmp_path / "scenario.toml")
+    merged = {}
+    for name, module in (("compiled", trajectory._compiled), ("python", None)):
+        monkeypatch.setattr(trajectory, "_compiled", module)
+        cols = runfolder.merge_trajectory(tmp_path, sc)
+        metric_cols = runfolder.merge_trajectory(tmp_path, sc, write=False)
+        merged[name] = ((tmp_path / "trajectory.csv").read_bytes(), cols, metric_cols)
+    (csv_c, cols_c, met_c), (csv_p, cols_p, met_p) = merged["compiled"], merged["python"]
+    assert csv_c == csv_p and csv_c.count(b"\n") == 1 + 3 * 181
+    for got, want in ((cols_c, cols_p), (met_c, met_p)):
+        assert got.keys() == want.keys()
+        for c in want:
+            assert np.array_equal(got[c], want[c], equal_nan=True), c
