@@ -368,12 +368,7 @@ def run(
         m["live_view"] = live_view  # what the live view heard, drew and dropped (sil/live.py); None: no --view
         m["recording"] = None
         if opts.rrd and opts.trajectory and m["flown_s"] > 0:
-            from sil import recording
-
-            try:
-                m["recording"] = recording.write(out, sc, json.loads(json.dumps(m, default=_json_default)), traj).name
-            except recording.RecordingUnavailable as exc:
-                m["recording"] = str(exc)  # what is missing, and how to get it
+            m["recording"] = _record(out, sc, json.loads(json.dumps(m, default=_json_default)), traj, forking)
         (out / "metrics.json").write_text(json.dumps(m, indent=2, sort_keys=True, default=_json_default) + "\n")
         if opts.plots and not forking and m["flown_s"] > 0:
             draw()
@@ -388,6 +383,48 @@ def run(
 
 
 _FIGURE_GROUPS = (("time_response.png",), ("xy.png", "formation_error.png", "estimate_xy.png"))
+
+
+def _record(out: Path, sc: scenario_mod.Scenario, m: dict, traj: dict, forking: bool) -> str:
+    """The run folder's recording (sil/recording.py), written beside the figures in a child
+    of its own where one can be forked: metrics.json's `recording`, its file's name, or
+    what is missing to write one and how to get it."""
+    from sil import recording
+
+    if not forking:
+        try:
+            return recording.write(out, sc, m, traj).name
+        except recording.RecordingUnavailable as exc:
+            return str(exc)
+    (out / recording.FILE).unlink(missing_ok=True)
+    aside.start(functools.partial(_record_here, out, sc, m, traj), "writing the recording").wait()
+    if (out / recording.FILE).exists():
+        return recording.FILE
+    return str(recording.RecordingUnavailable(recording.UNAVAILABLE))
+
+
+def _record_here(out: Path, sc: scenario_mod.Scenario, m: dict, traj: dict) -> None:
+    """recording.write() in a forked child that does nothing else; no rerun-sdk: no file."""
+    from sil import recording
+
+    if "pandas" not in sys.modules:
+        # pyarrow imports pandas, where it is installed, the first time it converts a list
+        # (rerun's ViewCoordinates is one): 0.6-0.8 s of CPU for nothing a recording holds.
+        # Refused here, in this child alone, which exits once the file is written.
+        sys.meta_path.insert(0, _NoPandas())
+    try:
+        recording.write(out, sc, m, traj)
+    except recording.RecordingUnavailable:
+        pass  # the launcher finds no file, and says what is missing
+
+
+class _NoPandas:
+    """An import finder that refuses pandas, as if it were not installed."""
+
+    def find_spec(self, name: str, path=None, target=None):
+        if name == "pandas" or name.startswith("pandas."):
+            raise ModuleNotFoundError(f"No module named {name!r}", name=name)
+        return None
 
 
 def _draw(out: Path, sc: scenario_mod.Scenario, traj: dict, only: tuple[str, ...]) -> None:

@@ -43,6 +43,7 @@ from sil import runfolder
 FILE = "flight.rrd"
 INSTALL_HINT = 'pip install "formation-sil[view]" (rerun-sdk)'
 TIMELINE = "sim_time"
+UNAVAILABLE = f"no {FILE}: the view needs rerun-sdk: {INSTALL_HINT}"
 
 
 class RecordingUnavailable(RuntimeError):
@@ -54,7 +55,7 @@ def _rerun():
         import rerun as rr
         import rerun.blueprint as rrb
     except ImportError:
-        raise RecordingUnavailable(f"no {FILE}: the view needs rerun-sdk: {INSTALL_HINT}") from None
+        raise RecordingUnavailable(UNAVAILABLE) from None
     return rr, rrb
 
 

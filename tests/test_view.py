@@ -180,3 +180,21 @@ def test_each_links_loss_is_plotted_over_time(tmp_path):
         df = _read(out / "flight.rrd", path)
         logged = [float(np.asarray(x).ravel()[0]) for x in df[f"{path}:Scalars:scalars"] if x is not None]
         np.testing.assert_allclose(logged, share)
+
+
+def test_the_recordings_child_refuses_pandas_and_rerun_writes_without_it(tmp_path):
+    # sil/launch.py writes the recording in a child that refuses pandas, which pyarrow would
+    # import (where installed) on its first conversion of a list: the recording needs none
+    code = (
+        "import sys; from sil import launch; sys.meta_path.insert(0, launch._NoPandas()); "
+        "import pyarrow as pa, rerun as rr; print(len(pa.array([1, 2])), 'pandas' in sys.modules); "
+        "rec = rr.RecordingStream('t'); rec.save(sys.argv[1]); "
+        "rec.log('/world', rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True); rec.disconnect(); "
+        "import importlib; importlib.import_module('pandas')"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code, str(tmp_path / "t.rrd")], capture_output=True, text=True, timeout=120
+    )
+    assert out.stdout.split() == ["2", "False"], out.stdout + out.stderr
+    assert "ModuleNotFoundError: No module named 'pandas'" in out.stderr
+    assert (tmp_path / "t.rrd").stat().st_size > 0
