@@ -424,7 +424,10 @@ def _cpu_per_vehicle_period(run: Path, n: int) -> float | None:
 
 def sweep_once(flights: int, workers: int, cpus_per_worker: int | None = None) -> dict:
     """A sweep of `flights` triangles (one seed each) on `workers` local workers (each with
-    `cpus_per_worker` CPUs, or the CPUs shared out), start-up included."""
+    `cpus_per_worker` CPUs, or the CPUs shared out), the cluster's start-up included (not
+    Dask's import, which a process pays once: the first of several sweeps would carry it alone)."""
+    import distributed  # noqa: F401  # before the clock: see above
+
     from analysis import sweep
 
     with tempfile.TemporaryDirectory(prefix="silbench-") as tmp:
