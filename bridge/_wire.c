@@ -1,7 +1,8 @@
 /* The datagrams of a vehicle-period's hot path, in compiled code: the X-Plane state and
  * throttle packets (bridge/xplane.py) and the MAVLink 2 framing and LOCAL_POSITION_NED
- * batches of the leader link (bridge/mavlink_io.py), the same bytes and the same doubles as
- * those modules' pure-Python fast paths, which stay the reference and the fallback (tests
+ * batches of the leader link (bridge/mavlink_io.py); and trajectory.csv's lines
+ * (bridge/trajectory.py's written()): the same bytes and the same doubles as
+ * those modules' pure-Python paths, which stay the reference and the fallback (tests
  * hold the two equal on every input they are given).
  *
  * Each function does the work of one of those fast paths, or returns None where that path
