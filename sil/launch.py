@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import functools
+import importlib
 import json
 import math
 import signal
@@ -316,10 +317,14 @@ def run(
     )
     own = None
     if opts.warm_start and spawner is None and not any(h.command for h in hosts):
+        warming = _warm_figures() if opts.plots and aside.can_fork() else None
         try:
             spawner = own = Spawner()  # one warm interpreter forks every node: 100 vehicles start in seconds
         except SpawnerError as exc:
             print(f"note: {exc}; starting the nodes cold", file=sys.stderr)
+        finally:
+            if warming is not None:
+                warming.join()  # no thread may run when the figures' children are forked
     viewer = None
     try:
         if opts.view:
@@ -383,6 +388,35 @@ def run(
 
 
 _FIGURE_GROUPS = (("time_response.png",), ("xy.png", "formation_error.png", "estimate_xy.png"))
+
+
+# What the figures' children would each import (about 0.3 s of CPU a child, the font cache
+# included): matplotlib's backend-neutral modules, which select no backend (sil/plots.py does
+# that, in the child, where it draws)
+_FIGURE_MODULES = (
+    "matplotlib",
+    "matplotlib.figure",
+    "matplotlib.collections",
+    "matplotlib.font_manager",
+    "matplotlib.backends.backend_agg",
+)
+
+
+def _warm_figures() -> threading.Thread:
+    """Import _FIGURE_MODULES in a thread while this process waits for its fork server (an
+    interpreter of its own, on another CPU), so that the figures' children fork with them.
+    The caller joins it before anything is forked from here."""
+
+    def load() -> None:
+        for name in _FIGURE_MODULES:
+            try:
+                importlib.import_module(name)
+            except Exception:  # the child that draws imports it again, and names what fails
+                return
+
+    warming = threading.Thread(target=load, name="warm-figures", daemon=True)
+    warming.start()
+    return warming
 
 
 def _record(out: Path, sc: scenario_mod.Scenario, m: dict, traj: dict, forking: bool) -> str:

@@ -4,6 +4,7 @@ The forking cases run in a fresh interpreter: this test process may hold threads
 earlier tests left (a Dask client's offload thread), and with another thread running
 aside.start() rightly runs the call in its own process instead."""
 
+import json
 import os
 import subprocess
 import sys
@@ -131,3 +132,31 @@ def test_the_launcher_draws_its_figures_in_two_children(tmp_path):
     assert sorted(who.values()) == ["time_response.png", "xy.png,formation_error.png,estimate_xy.png"]
     for name in ("time_response.png", "xy.png", "formation_error.png"):
         assert (tmp_path / "run" / name).stat().st_size > 1000
+
+
+@linux_only
+@pytest.mark.flight
+def test_the_figures_children_fork_with_matplotlib_loaded_and_no_backend_chosen(tmp_path):
+    """While its fork server starts (warm_start, as the command line flies), the launcher imports matplotlib's backend-neutral modules
+    in a thread, so that each figure's child need not: by each fork that thread has ended,
+    and the launcher itself has chosen no backend (pyplot is the children's)."""
+    out = _fresh(
+        f"""
+        import json, sys, threading
+        from sil import aside, launch
+        seen, original = [], aside.start
+        def start(call, what):
+            mods = sys.modules
+            seen.append([what, "matplotlib.backends.backend_agg" in mods, "matplotlib.pyplot" in mods,
+                         threading.active_count()])
+            return original(call, what)
+        aside.start = start
+        res = launch.run(duration_s=1.0, out={str(tmp_path / "run")!r}, rrd=False, tlog=False, warm_start=True)
+        assert res.returncode == 0, res.error
+        print(json.dumps(seen))
+        """
+    )
+    seen = json.loads(out.splitlines()[-1])
+    assert [s[0] for s in seen] == ["drawing time_response.png", "drawing xy.png, formation_error.png, estimate_xy.png"]
+    assert all(s[1:] == [True, False, 1] for s in seen), seen
+    assert (tmp_path / "run" / "time_response.png").stat().st_size > 1000
