@@ -373,7 +373,7 @@ def run(
         m["live_view"] = live_view  # what the live view heard, drew and dropped (sil/live.py); None: no --view
         m["recording"] = None
         if opts.rrd and opts.trajectory and m["flown_s"] > 0:
-            m["recording"] = _record(out, sc, json.loads(json.dumps(m, default=_json_default)), traj, forking)
+            m["recording"] = _record(out, sc, json.loads(json.dumps(m, default=_json_default)), traj)
         (out / "metrics.json").write_text(json.dumps(m, indent=2, sort_keys=True, default=_json_default) + "\n")
         if opts.plots and not forking and m["flown_s"] > 0:
             draw()
@@ -419,22 +419,20 @@ def _warm_figures() -> threading.Thread:
     return warming
 
 
-def _record(out: Path, sc: scenario_mod.Scenario, m: dict, traj: dict, forking: bool) -> str:
+def _record(out: Path, sc: scenario_mod.Scenario, m: dict, traj: dict) -> str:
     """The run folder's recording (sil/recording.py), written beside the figures in a child
     of its own where one can be forked: metrics.json's `recording`, its file's name, or
     what is missing to write one and how to get it."""
     from sil import recording
 
-    if not forking:
+    if not aside.can_fork():  # here, then, as it is: _record_here's import finder is a child's alone
         try:
             return recording.write(out, sc, m, traj).name
         except recording.RecordingUnavailable as exc:
             return str(exc)
     (out / recording.FILE).unlink(missing_ok=True)
     aside.start(functools.partial(_record_here, out, sc, m, traj), "writing the recording").wait()
-    if (out / recording.FILE).exists():
-        return recording.FILE
-    return str(recording.RecordingUnavailable(recording.UNAVAILABLE))
+    return recording.FILE if (out / recording.FILE).exists() else recording.UNAVAILABLE
 
 
 def _record_here(out: Path, sc: scenario_mod.Scenario, m: dict, traj: dict) -> None:
