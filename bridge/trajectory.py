@@ -255,7 +255,7 @@ def written(rows: list[tuple], text: bool = True) -> tuple[str | None, np.ndarra
     """What trajectory.csv holds of `rows` (tuples of one length, as derive() or
     derive_metric_columns() give them): the lines format_row() writes, joined (None with
     `text` False), and round_as_written(rows), the cells as they read back (len(rows) x the
-    rows' width; an empty cell is NaN). bridge/_wire.c does both in one pass when it is
+    rows' width, or an empty array for no rows; an empty cell is NaN). bridge/_wire.c does both in one pass when it is
     built (the same characters and the same doubles: a test holds them equal); else, and
     for anything it declines, they are done here."""
     if _compiled is not None:

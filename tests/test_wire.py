@@ -272,11 +272,7 @@ def csv_rows(draw):
 
 
 def python_written(rows):
-    try:
-        text = "".join(trajectory.format_row(r) for r in rows)
-    except OverflowError as exc:  # an int too large for a double: the Python path's own error
-        return type(exc)
-    return text, trajectory.round_as_written(rows).reshape(len(rows), -1)
+    return "".join(trajectory.format_row(r) for r in rows), trajectory.round_as_written(rows).reshape(len(rows), -1)
 
 
 @compiled
@@ -285,11 +281,10 @@ def python_written(rows):
 def test_the_rows_are_the_same_text_and_doubles_as_pythons(rows):
     want = python_written(rows)
     got = wire.csv_rows(rows, True)
-    if got is None:  # declined: only where Python's path would not write the row as a plain float
-        assert want is OverflowError or any(type(x) is int and abs(x) > 2**53 for r in rows for x in r)
-        return
+    # these rows hold nothing it declines (test_rows_it_does_not_take...): no int past a
+    # double's range, no vehicle past 2**53, only floats, ints and None
+    assert got is not None
     text, values = got
-    assert want is not OverflowError
     assert text == want[0]
     doubles = np.frombuffer(values, dtype=float).reshape(len(rows), -1)
     same_bits = doubles.view(np.int64) == want[1].view(np.int64)
@@ -314,6 +309,7 @@ def test_rows_it_does_not_take_are_left_to_the_python_path():
     assert trajectory.written([(0.0, 1.0, 2.0)])[0] == "0.000000,1,2.000000\n"  # the Python path's answer
 
 
+@compiled
 @pytest.mark.flight
 def test_a_trajectory_merged_in_python_alone_is_the_same_to_the_byte(tmp_path, monkeypatch):
     from sil import launch, runfolder
